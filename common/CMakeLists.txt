@@ -1,0 +1,10 @@
+# The shared library ("fabric"): one folder = one target pw::<module> = one namespace pw::<module>.
+add_subdirectory(core)
+add_subdirectory(io)
+add_subdirectory(octree)
+add_subdirectory(visibility)
+add_subdirectory(cache)
+add_subdirectory(gfx)
+add_subdirectory(render)
+add_subdirectory(net)
+add_subdirectory(wall)

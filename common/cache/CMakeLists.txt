@@ -1,0 +1,1 @@
+# pw::cache (see docs/architecture.md)

@@ -1,0 +1,1 @@
+# pw::gfx (see docs/architecture.md)

@@ -1,0 +1,1 @@
+# pw::net (see docs/architecture.md)

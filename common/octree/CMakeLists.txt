@@ -1,0 +1,1 @@
+# pw::octree (see docs/architecture.md)

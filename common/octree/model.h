@@ -1,0 +1,96 @@
+// Reading a pointwall model (format v1, docs/formats/model.md): metadata, the in-memory
+// hierarchy, and node data read on demand. Thread-safe for concurrent ReadNode calls.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/box.h"
+#include "core/result.h"
+#include "io/point_chunk.h"
+#include "io/reader.h"
+
+namespace pw::octree {
+
+inline constexpr int kFormatVersion = 1;
+
+// A node's place in the tree: its level (root = 0) and integer cell coordinates at that level.
+struct NodeKey {
+  uint8_t level = 0;
+  uint32_t x = 0, y = 0, z = 0;
+  bool operator==(const NodeKey&) const = default;
+};
+std::string ToString(const NodeKey& k);  // "3-5-1-7" (level-x-y-z)
+
+struct Node {
+  NodeKey key;
+  core::Box3d box;                 // the node's cube in world coordinates (half-open)
+  core::Box3d tight;               // tight bounds of the points stored in this node itself
+  int32_t parent = -1;             // index into Model::nodes(), -1 for the root
+  std::array<int32_t, 8> children{-1, -1, -1, -1, -1, -1, -1, -1};  // octant i: x|y<<1|z<<2
+  uint8_t child_mask = 0;          // bit i set when children[i] exists
+  uint64_t point_count = 0;        // points stored in this node itself (a uniform subsample)
+  uint64_t subtree_points = 0;     // this node and all its descendants
+  double spacing = 0;              // typical distance between this node's points (splat size)
+  // Where the node's points are: data file index, byte offset and size, CRC-32C of the bytes.
+  uint32_t file = 0;
+  uint64_t offset = 0, bytes = 0;
+  uint32_t checksum = 0;
+  bool is_leaf() const { return child_mask == 0; }
+};
+
+struct Metadata {
+  int version = kFormatVersion;
+  core::Box3d bounds;          // tight bounds of all points
+  core::Box3d cube;            // the root node's cube
+  core::Vec3d origin;          // quantisation origin
+  double resolution = 1e-4;    // position step in metres: exact to resolution/2
+  uint32_t attributes = 0;     // io::Attribute flags stored per point
+  uint64_t total_points = 0;
+  uint32_t node_capacity = 0;  // build parameter: max points kept in a node before it splits
+  std::vector<io::ScanDesc> scans;
+  std::string generator;       // "pw-prep 0.1.0"
+};
+
+// A node's points for drawing: float positions relative to `origin` (the node box min, in
+// double), so that precision does not depend on the model's world coordinates.
+struct NodePoints {
+  core::Vec3d origin;
+  std::vector<core::Vec3f> local;
+  std::vector<float> intensity;     // when metadata().attributes has io::kIntensity
+  std::vector<io::Rgb16> color;     // when io::kColor
+  std::vector<core::Vec3f> normal;  // when io::kNormal
+  size_t size() const { return local.size(); }
+  size_t bytes() const;             // memory held, for cache accounting
+};
+
+class Model {
+ public:
+  static core::Result<Model> Open(const std::string& dir);
+  Model(Model&&) noexcept;
+  Model& operator=(Model&&) noexcept;
+  ~Model();
+
+  const std::string& path() const;
+  const Metadata& metadata() const;
+  const std::vector<Node>& nodes() const;  // nodes()[0] is the root
+
+  // The first min(max_points, point_count) points of node i: a uniform random subsample,
+  // because points are shuffled within each node. The checksum is verified when the whole
+  // node is read.
+  core::Result<NodePoints> ReadNode(size_t i,
+                                    size_t max_points = std::numeric_limits<size_t>::max()) const;
+  // All points of node i with exact double positions and every stored attribute.
+  core::Result<io::PointChunk> ReadNodeExact(size_t i) const;
+
+ private:
+  struct Impl;
+  explicit Model(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pw::octree

@@ -1,0 +1,1 @@
+# pw::render (see docs/architecture.md)

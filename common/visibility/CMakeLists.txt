@@ -1,0 +1,1 @@
+# pw::visibility (see docs/architecture.md)

@@ -1,0 +1,1 @@
+# pw::wall (see docs/architecture.md)

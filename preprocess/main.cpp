@@ -1,0 +1,24 @@
+// pw-prep: everything before rendering (acquisition, scan tools, registration, octree building).
+#include <exception>
+
+#include "command.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"pw-prep: pointwall preprocessing (scans, registration, colour, octree models)"};
+  app.require_subcommand(1);
+  pw::prep::RunFn run;
+  pw::prep::RegisterScanCommands(app, run);
+  pw::prep::RegisterOctreeCommands(app, run);
+  pw::prep::RegisterAcquisitionCommands(app, run);
+  pw::prep::RegisterRegistrationCommands(app, run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return run ? run() : 0;
+  } catch (const std::exception& e) {
+    return pw::prep::ReportError({e.what()});
+  }
+}

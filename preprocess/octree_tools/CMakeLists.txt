@@ -1,0 +1,3 @@
+add_library(pw_prep_octree_tools STATIC commands.cpp)
+target_include_directories(pw_prep_octree_tools PUBLIC ${PROJECT_SOURCE_DIR}/preprocess)
+target_link_libraries(pw_prep_octree_tools PUBLIC pw::core CLI11::CLI11 PRIVATE pw::warnings)

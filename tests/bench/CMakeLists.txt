@@ -1,0 +1,1 @@
+# benchmarks (built, not run by ctest); deploy/bench.sh runs them

@@ -1,0 +1,1 @@
+# real-data tests of registration

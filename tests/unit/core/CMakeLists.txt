@@ -1,0 +1,1 @@
+pw_add_test(core_test SOURCES core_test.cpp DEPS pw::core LABELS unit)
