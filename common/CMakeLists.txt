@@ -1,6 +1,7 @@
 # The shared library ("fabric"): one folder = one target pw::<module> = one namespace pw::<module>.
 add_subdirectory(core)
 add_subdirectory(io)
+add_subdirectory(image)
 add_subdirectory(octree)
 add_subdirectory(visibility)
 add_subdirectory(cache)
@@ -8,3 +9,4 @@ add_subdirectory(gfx)
 add_subdirectory(render)
 add_subdirectory(net)
 add_subdirectory(wall)
+add_subdirectory(viewer)

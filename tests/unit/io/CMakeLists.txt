@@ -1,1 +1,1 @@
-# unit tests of io
+include(${CMAKE_CURRENT_SOURCE_DIR}/e57.cmake OPTIONAL)

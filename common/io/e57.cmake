@@ -1,0 +1,2 @@
+# E57 sources of pw::io (listed here so the E57 reader can grow on its own).
+set(PW_IO_E57_SOURCES e57_reader.h e57_reader.cpp)

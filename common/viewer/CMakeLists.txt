@@ -1,0 +1,1 @@
+# pw::viewer (sequential frame renderer)
