@@ -39,3 +39,65 @@ TEST(Box, EmptyUntilExtended) {
 
 }  // namespace
 }  // namespace pw::core
+
+#include <cmath>
+
+#include "core/camera.h"
+
+namespace pw::core {
+namespace {
+
+TEST(Camera, FrustumPlanesAgreeWithProjection) {
+  View v;
+  v.position = {500000.25, 5000000.5, 10};
+  v.orientation = LookRotation({1, 2, -0.3}, {0, 0, 1});
+  v.fov_y = 0.9;
+  v.aspect = 1.5;
+  v.near_plane = 0.5;
+  v.far_plane = 200;
+  Frustum fr = v.frustum();
+  Mat4d pv = Mul(ProjectionMatrix(fr), ViewMatrix(v));
+  auto planes = FrustumPlanes(v, fr);
+  uint64_t s = 12345;
+  auto rnd = [&] { s = s * 6364136223846793005ull + 1442695040888963407ull; return (s >> 11) * 0x1.0p-53; };
+  int inside = 0;
+  for (int i = 0; i < 20000; ++i) {
+    Vec3d p = v.position + Vec3d{rnd() * 400 - 200, rnd() * 400 - 200, rnd() * 400 - 200};
+    Vec3d ndc = TransformPoint(pv, p);
+    Vec3d cam = TransformPoint(ViewMatrix(v), p);
+    bool in_ndc = cam.z < 0 && std::abs(ndc.x) <= 1 && std::abs(ndc.y) <= 1 && std::abs(ndc.z) <= 1;
+    bool in_planes = true;
+    for (const auto& pl : planes) in_planes = in_planes && Dot(pl.n, p) + pl.d >= 0;
+    // Points within 1e-9 of a face may disagree by rounding; none should here.
+    EXPECT_EQ(in_ndc, in_planes) << p.x << " " << p.y << " " << p.z;
+    inside += in_ndc;
+  }
+  EXPECT_GT(inside, 50);  // the sample actually exercises the inside
+}
+
+TEST(Camera, LookRotationLooksDownMinusZ) {
+  Vec3d fwd = Normalized(Vec3d{0.3, -1, 0.2});
+  Quat q = LookRotation(fwd, {0, 0, 1});
+  Vec3d f = Rotate(q, {0, 0, -1});
+  EXPECT_NEAR(Norm(f - fwd), 0, 1e-14);
+  EXPECT_GT(Rotate(q, {0, 1, 0}).z, 0);  // camera up has a positive world-z part
+}
+
+TEST(Camera, SlerpIsStableForNearlyIdenticalAndOppositeQuaternions) {
+  Quat a = FromAxisAngle({0, 0, 1}, 0.3);
+  Quat b = FromAxisAngle({0, 0, 1}, 0.3 + 1e-12);
+  Quat m = Slerp(a, b, 0.5);
+  EXPECT_TRUE(std::isfinite(m.w) && std::isfinite(m.x) && std::isfinite(m.y) && std::isfinite(m.z));
+  EXPECT_NEAR(m.w, a.w, 1e-12);
+  // -a is the same rotation as a: interpolating a -> -a must stay at a, not pass through 180 deg.
+  Quat na{-a.w, -a.x, -a.y, -a.z};
+  Quat h = Slerp(a, na, 0.5);
+  Vec3d v = Rotate(h, {1, 0, 0}), va = Rotate(a, {1, 0, 0});
+  EXPECT_NEAR(Norm(v - va), 0, 1e-12);
+  // A quarter turn interpolates to an eighth turn.
+  Quat c = Slerp(Quat{}, FromAxisAngle({0, 0, 1}, M_PI / 2), 0.5);
+  EXPECT_NEAR(2 * std::atan2(std::hypot(c.x, std::hypot(c.y, c.z)), c.w), M_PI / 4, 1e-14);
+}
+
+}  // namespace
+}  // namespace pw::core
