@@ -30,6 +30,12 @@ find_package(nlohmann_json REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 
+if(PW_FUZZ)
+  # Instrument every library for coverage-guided fuzzing; only fuzz targets are built then.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 include(deploy/cmake/pw_helpers.cmake)
 
 add_subdirectory(common)
