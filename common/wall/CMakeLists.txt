@@ -1,1 +1,5 @@
-# pw::wall (see docs/architecture.md)
+# pw::wall: wall configuration (TOML) and per-tile off-axis frustums (ALGORITHMS.md section 6),
+# plus the deterministic point renderer used as the stitching reference.
+pw_add_library(wall SOURCES geometry.cpp wall_config.cpp point_renderer.cpp geometry.h
+               wall_config.h point_renderer.h
+               DEPS pw::core pw::image PRIVATE_DEPS PkgConfig::TOMLPP)

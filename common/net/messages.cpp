@@ -1,0 +1,240 @@
+#include "net/messages.h"
+
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+
+namespace pw::net {
+
+using core::Fail;
+
+static_assert(std::endian::native == std::endian::little,
+              "the wire format is little-endian; add byte swapping for this platform");
+
+bool ViewMessage::operator==(const ViewMessage& o) const {
+  const core::View &a = view, &b = o.view;
+  return seq == o.seq && send_time_us == o.send_time_us && a.position == b.position &&
+         a.orientation == b.orientation && a.fov_y == b.fov_y && a.aspect == b.aspect &&
+         a.near_plane == b.near_plane && a.far_plane == b.far_plane;
+}
+
+namespace {
+
+constexpr size_t kViewPayload = 8 + 8 + 3 * 8 + 4 * 8 + 4 * 8;  // 104
+constexpr size_t kControlPayload = 8 + 4;                        // 12
+constexpr size_t kStatsFixed = 8 * 4 + 8 + 4 + 8 * 3 + 4;        // 72
+constexpr size_t kTileBytes = 4 + 4 + 8 + 8 + 8;                 // 32
+
+class Writer {
+ public:
+  template <class T>
+  void Put(T v) {
+    uint8_t b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));
+    out.insert(out.end(), b, b + sizeof(T));
+  }
+  std::vector<uint8_t> out;
+};
+
+class Reader {
+ public:
+  Reader(const uint8_t* p, size_t n) : p_(p), n_(n) {}
+  template <class T>
+  T Get() {  // callers check sizes first
+    T v;
+    std::memcpy(&v, p_ + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return v;
+  }
+  size_t pos() const { return pos_; }
+
+ private:
+  const uint8_t* p_;
+  size_t n_;
+  size_t pos_ = 0;
+};
+
+void PutHeader(Writer& w, MessageType t, size_t payload) {
+  for (uint8_t c : kMagic) w.Put<uint8_t>(c);
+  w.Put<uint16_t>(kVersion);
+  w.Put<uint16_t>(uint16_t(t));
+  w.Put<uint32_t>(uint32_t(payload));
+}
+
+std::string D(double v) {
+  char buf[64];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+}  // namespace
+
+core::Status ValidateView(const core::View& v) {
+  const double nums[] = {v.position.x, v.position.y, v.position.z, v.orientation.w,
+                         v.orientation.x, v.orientation.y, v.orientation.z, v.fov_y,
+                         v.aspect, v.near_plane, v.far_plane};
+  const char* names[] = {"position.x", "position.y", "position.z", "orientation.w",
+                         "orientation.x", "orientation.y", "orientation.z", "fov_y",
+                         "aspect", "near", "far"};
+  for (int k = 0; k < 11; ++k)
+    if (!std::isfinite(nums[k])) return Fail("view ", names[k], " is not finite");
+  const core::Quat& q = v.orientation;
+  double qn = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  if (std::abs(qn - 1) > 1e-3) return Fail("view orientation is not a unit quaternion (norm ", D(qn), ")");
+  if (!(v.fov_y > 0 && v.fov_y < M_PI)) return Fail("view fov_y ", D(v.fov_y), " is outside (0, pi)");
+  if (!(v.aspect > 0 && v.aspect <= 1000)) return Fail("view aspect ", D(v.aspect), " is outside (0, 1000]");
+  if (!(v.near_plane > 0 && v.far_plane > v.near_plane))
+    return Fail("view near ", D(v.near_plane), " / far ", D(v.far_plane), " are not 0 < near < far");
+  if (std::abs(v.position.x) > 1e12 || std::abs(v.position.y) > 1e12 ||
+      std::abs(v.position.z) > 1e12)
+    return Fail("view position is beyond 1e12");
+  return core::Ok();
+}
+
+std::vector<uint8_t> Encode(const Message& m) {
+  Writer w;
+  if (auto* v = std::get_if<ViewMessage>(&m)) {
+    PutHeader(w, MessageType::kView, kViewPayload);
+    w.Put(v->seq);
+    w.Put(v->send_time_us);
+    const core::View& x = v->view;
+    for (double d : {x.position.x, x.position.y, x.position.z, x.orientation.w, x.orientation.x,
+                     x.orientation.y, x.orientation.z, x.fov_y, x.aspect, x.near_plane,
+                     x.far_plane})
+      w.Put(d);
+  } else if (auto* c = std::get_if<ControlMessage>(&m)) {
+    PutHeader(w, MessageType::kControl, kControlPayload);
+    w.Put(c->seq);
+    w.Put(uint32_t(c->command));
+  } else {
+    const auto& s = std::get<StatsMessage>(m);
+    PutHeader(w, MessageType::kStats, kStatsFixed + kTileBytes * s.tiles.size());
+    w.Put(s.frame);
+    w.Put(s.view_seq);
+    w.Put(s.send_time_us);
+    w.Put(s.wall_ms);
+    w.Put(s.slowest_tile_ms);
+    w.Put(s.slowest_rank);
+    w.Put(s.points_drawn);
+    w.Put(s.coherence_violations);
+    w.Put(s.dropped_messages);
+    w.Put(uint32_t(s.tiles.size()));
+    for (const TileStats& t : s.tiles) {
+      w.Put(t.rank);
+      w.Put(t.ok);
+      w.Put(t.view_seq);
+      w.Put(t.render_ms);
+      w.Put(t.points_drawn);
+    }
+  }
+  return std::move(w.out);
+}
+
+core::Result<Message> Decode(const void* data, size_t size, const std::string& peer) {
+  const auto* p = static_cast<const uint8_t*>(data);
+  auto bad = [&](size_t offset, const std::string& what) {
+    return Fail(peer, ": offset ", std::to_string(offset), ": ", what);
+  };
+  if (size > kMaxMessageBytes)
+    return bad(0, "message of " + std::to_string(size) + " bytes exceeds the limit of " +
+                      std::to_string(kMaxMessageBytes));
+  if (size < kHeaderBytes)
+    return bad(0, "truncated header: " + std::to_string(size) + " of " +
+                      std::to_string(kHeaderBytes) + " bytes");
+  if (std::memcmp(p, kMagic, 4) != 0) return bad(0, "bad magic (not a pointwall message)");
+  Reader r(p + 4, size - 4);
+  uint16_t version = r.Get<uint16_t>();
+  uint16_t type = r.Get<uint16_t>();
+  uint32_t payload = r.Get<uint32_t>();
+  if (version != kVersion)
+    return bad(4, "protocol version " + std::to_string(version) + ", expected " +
+                      std::to_string(kVersion));
+  if (size_t(payload) != size - kHeaderBytes)
+    return bad(8, "payload size field says " + std::to_string(payload) + " bytes but " +
+                      std::to_string(size - kHeaderBytes) + " follow");
+  Reader b(p + kHeaderBytes, payload);
+  switch (MessageType(type)) {
+    case MessageType::kView: {
+      if (payload != kViewPayload)
+        return bad(8, "view payload of " + std::to_string(payload) + " bytes, expected " +
+                          std::to_string(kViewPayload));
+      ViewMessage v;
+      v.seq = b.Get<uint64_t>();
+      v.send_time_us = b.Get<int64_t>();
+      core::View& x = v.view;
+      x.position.x = b.Get<double>();
+      x.position.y = b.Get<double>();
+      x.position.z = b.Get<double>();
+      x.orientation.w = b.Get<double>();
+      x.orientation.x = b.Get<double>();
+      x.orientation.y = b.Get<double>();
+      x.orientation.z = b.Get<double>();
+      x.fov_y = b.Get<double>();
+      x.aspect = b.Get<double>();
+      x.near_plane = b.Get<double>();
+      x.far_plane = b.Get<double>();
+      if (auto st = ValidateView(x); !st.ok()) return bad(kHeaderBytes + 16, st.error().message);
+      x.orientation = core::Normalized(x.orientation);
+      return Message(v);
+    }
+    case MessageType::kControl: {
+      if (payload != kControlPayload)
+        return bad(8, "control payload of " + std::to_string(payload) + " bytes, expected " +
+                          std::to_string(kControlPayload));
+      ControlMessage c;
+      c.seq = b.Get<uint64_t>();
+      uint32_t cmd = b.Get<uint32_t>();
+      if (cmd != uint32_t(Command::kQuit))
+        return bad(kHeaderBytes + 8, "unknown control command " + std::to_string(cmd));
+      c.command = Command(cmd);
+      return Message(c);
+    }
+    case MessageType::kStats: {
+      if (payload < kStatsFixed)
+        return bad(8, "stats payload of " + std::to_string(payload) + " bytes is shorter than " +
+                          std::to_string(kStatsFixed));
+      StatsMessage s;
+      s.frame = b.Get<uint64_t>();
+      s.view_seq = b.Get<uint64_t>();
+      s.send_time_us = b.Get<int64_t>();
+      s.wall_ms = b.Get<double>();
+      s.slowest_tile_ms = b.Get<double>();
+      s.slowest_rank = b.Get<uint32_t>();
+      s.points_drawn = b.Get<uint64_t>();
+      s.coherence_violations = b.Get<uint64_t>();
+      s.dropped_messages = b.Get<uint64_t>();
+      uint32_t n = b.Get<uint32_t>();
+      if (n > kMaxTiles)
+        return bad(kHeaderBytes + kStatsFixed - 4,
+                   "tile count " + std::to_string(n) + " exceeds " + std::to_string(kMaxTiles));
+      if (payload != kStatsFixed + size_t(n) * kTileBytes)
+        return bad(8, "stats payload of " + std::to_string(payload) + " bytes does not hold " +
+                          std::to_string(n) + " tiles (" +
+                          std::to_string(kStatsFixed + size_t(n) * kTileBytes) + " bytes)");
+      if (!std::isfinite(s.wall_ms) || s.wall_ms < 0 || !std::isfinite(s.slowest_tile_ms) ||
+          s.slowest_tile_ms < 0)
+        return bad(kHeaderBytes + 24, "frame times must be finite and non-negative");
+      if (n > 0 && s.slowest_rank >= n)
+        return bad(kHeaderBytes + 40, "slowest rank " + std::to_string(s.slowest_rank) +
+                                          " is not among the " + std::to_string(n) + " tiles");
+      s.tiles.resize(n);
+      for (uint32_t k = 0; k < n; ++k) {
+        TileStats& t = s.tiles[k];
+        size_t off = kHeaderBytes + b.pos();
+        t.rank = b.Get<uint32_t>();
+        t.ok = b.Get<uint32_t>();
+        t.view_seq = b.Get<uint64_t>();
+        t.render_ms = b.Get<double>();
+        t.points_drawn = b.Get<uint64_t>();
+        if (t.ok > 1) return bad(off + 4, "tile " + std::to_string(k) + ": ok flag must be 0 or 1");
+        if (!std::isfinite(t.render_ms) || t.render_ms < 0)
+          return bad(off + 16, "tile " + std::to_string(k) + ": render time must be finite and non-negative");
+      }
+      return Message(std::move(s));
+    }
+  }
+  return bad(6, "unknown message type " + std::to_string(type));
+}
+
+}  // namespace pw::net

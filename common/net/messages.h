@@ -1,0 +1,75 @@
+// Versioned binary messages between pw-client and pw-server (docs/formats/protocol.md):
+// a 12-byte header (magic "PWMS", version, type, payload size) and a fixed little-endian payload.
+// Every message is validated on receipt (sizes, finite numbers, ranges); a bad one is rejected
+// with a one-line reason and never trusted.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/result.h"
+
+namespace pw::net {
+
+inline constexpr uint8_t kMagic[4] = {'P', 'W', 'M', 'S'};
+inline constexpr uint16_t kVersion = 1;
+inline constexpr size_t kHeaderBytes = 12;
+inline constexpr size_t kMaxMessageBytes = 64 * 1024;  // larger messages are dropped unread
+inline constexpr uint32_t kMaxTiles = 4096;
+
+enum class MessageType : uint16_t { kView = 1, kControl = 2, kStats = 3 };
+
+// A view of the whole canvas with its sequence number (frame coherence is checked against it).
+struct ViewMessage {
+  uint64_t seq = 0;
+  int64_t send_time_us = 0;  // client's clock, echoed back in the statistics
+  core::View view;
+  bool operator==(const ViewMessage& o) const;
+};
+
+enum class Command : uint32_t { kQuit = 1 };
+
+struct ControlMessage {
+  uint64_t seq = 0;
+  Command command = Command::kQuit;
+  bool operator==(const ControlMessage&) const = default;
+};
+
+struct TileStats {
+  uint32_t rank = 0;
+  uint32_t ok = 1;         // 0: the render failed (the tile kept its previous image)
+  uint64_t view_seq = 0;   // the view this tile rendered
+  double render_ms = 0;    // the rank's own render time, draw finished
+  uint64_t points_drawn = 0;
+  bool operator==(const TileStats&) const = default;
+};
+
+struct StatsMessage {
+  uint64_t frame = 0;          // server frame counter
+  uint64_t view_seq = 0;       // the view broadcast for this frame
+  int64_t send_time_us = 0;    // echoed from the view
+  double wall_ms = 0;          // broadcast to the end of the barrier, on rank 0
+  double slowest_tile_ms = 0;
+  uint32_t slowest_rank = 0;
+  uint64_t points_drawn = 0;   // all tiles together
+  uint64_t coherence_violations = 0;  // since start: tiles that rendered another view
+  uint64_t dropped_messages = 0;      // since start: malformed or oversized messages
+  std::vector<TileStats> tiles;
+  bool operator==(const StatsMessage&) const = default;
+};
+
+using Message = std::variant<ViewMessage, ControlMessage, StatsMessage>;
+
+std::vector<uint8_t> Encode(const Message& m);
+// `peer` names the sender in error messages ("tcp://127.0.0.1:5560").
+core::Result<Message> Decode(const void* data, size_t size, const std::string& peer);
+
+// Checks a view's numbers: finite, unit quaternion (within 1e-3; normalised on decode),
+// 0 < fov_y < pi, 0 < aspect <= 1000, 0 < near < far.
+core::Status ValidateView(const core::View& v);
+
+}  // namespace pw::net

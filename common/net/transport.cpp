@@ -1,0 +1,304 @@
+#include "net/transport.h"
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <thread>
+
+#include <zmq.hpp>
+
+namespace pw::net {
+
+using core::Fail;
+
+namespace {
+
+constexpr int kLingerMs = 1000;
+// Hard limit in libzmq: a peer sending more is disconnected (memory protection). Messages
+// between kMaxMessageBytes and this are received and dropped by Decode, and counted.
+constexpr int64_t kTransportMaxBytes = 16 * int64_t(kMaxMessageBytes);
+
+core::Result<std::vector<uint8_t>> Z85Key(const std::string& z85, const char* what) {
+  if (z85.size() != 40) return Fail("curve: ", what, " must be 40 Z85 characters");
+  std::vector<uint8_t> key(32);
+  if (!zmq_z85_decode(key.data(), z85.c_str())) return Fail("curve: ", what, " is not valid Z85");
+  return key;
+}
+
+core::Status CheckCurve(const CurveKeys& k) {
+  if (!k.enabled()) return core::Ok();
+  if (!zmq_has("curve")) return Fail("curve: this libzmq was built without CURVE support");
+  PW_TRY(Z85Key(k.server_public, "server_public"));
+  PW_TRY(Z85Key(k.server_secret, "server_secret"));
+  PW_TRY(Z85Key(k.client_public, "client_public"));
+  PW_TRY(Z85Key(k.client_secret, "client_secret"));
+  return core::Ok();
+}
+
+// ZAP handler: admits CURVE clients whose public key is `allowed` (32 bytes), nobody else.
+class ZapHandler {
+ public:
+  ZapHandler(zmq::context_t& ctx, std::vector<uint8_t> allowed)
+      : sock_(ctx, zmq::socket_type::rep), allowed_(std::move(allowed)) {
+    sock_.bind("inproc://zeromq.zap.01");
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~ZapHandler() {
+    stop_ = true;
+    thread_.join();
+  }
+
+ private:
+  void Run() {
+    while (!stop_) {
+      zmq::pollitem_t item{sock_.handle(), 0, ZMQ_POLLIN, 0};
+      try {
+        zmq::poll(&item, 1, std::chrono::milliseconds(100));
+        if (!(item.revents & ZMQ_POLLIN)) continue;
+        std::vector<zmq::message_t> frames;
+        while (true) {
+          zmq::message_t m;
+          if (!sock_.recv(m)) break;
+          bool more = m.more();
+          frames.push_back(std::move(m));
+          if (!more) break;
+        }
+        // version, request id, domain, address, identity, mechanism, credentials...
+        bool ok = frames.size() >= 7 && frames[5].to_string() == "CURVE" &&
+                  frames[6].size() == allowed_.size() &&
+                  std::memcmp(frames[6].data(), allowed_.data(), allowed_.size()) == 0;
+        std::string id = frames.size() > 1 ? frames[1].to_string() : "";
+        sock_.send(zmq::buffer(std::string("1.0")), zmq::send_flags::sndmore);
+        sock_.send(zmq::buffer(id), zmq::send_flags::sndmore);
+        sock_.send(zmq::buffer(std::string(ok ? "200" : "400")), zmq::send_flags::sndmore);
+        sock_.send(zmq::buffer(std::string(ok ? "OK" : "key not admitted")),
+                   zmq::send_flags::sndmore);
+        sock_.send(zmq::buffer(std::string()), zmq::send_flags::sndmore);
+        sock_.send(zmq::buffer(std::string()), zmq::send_flags::none);
+      } catch (const zmq::error_t&) {
+        if (stop_) break;
+      }
+    }
+    sock_.close();
+  }
+
+  zmq::socket_t sock_;
+  std::vector<uint8_t> allowed_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+void SetCurveServer(zmq::socket_t& s, const CurveKeys& k) {
+  s.set(zmq::sockopt::zap_domain, "pointwall");
+  s.set(zmq::sockopt::curve_server, 1);
+  s.set(zmq::sockopt::curve_secretkey, k.client_secret);
+}
+
+void SetCurveClient(zmq::socket_t& s, const CurveKeys& k) {
+  s.set(zmq::sockopt::curve_serverkey, k.client_public);
+  s.set(zmq::sockopt::curve_publickey, k.server_public);
+  s.set(zmq::sockopt::curve_secretkey, k.server_secret);
+}
+
+class ClientLinkImpl final : public ClientLink {
+ public:
+  ClientLinkImpl(const std::string& ve, const std::string& se, const CurveKeys& curve)
+      : views_(ctx_, zmq::socket_type::xpub), stats_(ctx_, zmq::socket_type::sub) {
+    if (curve.enabled()) {
+      zap_ = std::make_unique<ZapHandler>(ctx_, Z85Key(curve.server_public, "server_public").value());
+      SetCurveServer(views_, curve);
+      SetCurveServer(stats_, curve);
+    }
+    views_.set(zmq::sockopt::linger, kLingerMs);
+    views_.set(zmq::sockopt::xpub_verboser, 1);  // every subscribe and unsubscribe reaches us
+    views_.set(zmq::sockopt::sndhwm, 16);
+    stats_.set(zmq::sockopt::linger, 0);
+    stats_.set(zmq::sockopt::maxmsgsize, kTransportMaxBytes);
+    stats_.set(zmq::sockopt::subscribe, "");
+    views_.bind(ve);
+    stats_.bind(se);
+    view_ep_ = views_.get(zmq::sockopt::last_endpoint);
+    stats_ep_ = stats_.get(zmq::sockopt::last_endpoint);
+    peer_ = "stats from " + stats_ep_;
+  }
+  ~ClientLinkImpl() override {
+    views_.close();
+    stats_.close();
+    zap_.reset();
+  }
+
+  core::Status Send(const Message& m) override { return SendRaw(Encode(m)); }
+
+  core::Status SendRaw(const std::vector<uint8_t>& bytes) override {
+    try {
+      PollSubscriptions(0);
+      views_.send(zmq::buffer(bytes), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t& e) {
+      return Fail(view_ep_, ": send failed: ", e.what());
+    }
+    return core::Ok();
+  }
+
+  int subscribers() override {
+    PollSubscriptions(0);
+    return subscribers_;
+  }
+
+  bool WaitForSubscribers(int n, int timeout_ms) override {
+    auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (true) {
+      PollSubscriptions(10);
+      if (subscribers_ >= n) return true;
+      if (std::chrono::steady_clock::now() >= end) return false;
+    }
+  }
+
+  core::Result<std::optional<StatsMessage>> ReceiveStats(int timeout_ms) override {
+    auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    try {
+      while (true) {
+        PollSubscriptions(0);
+        auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            end - std::chrono::steady_clock::now());
+        zmq::pollitem_t item{stats_.handle(), 0, ZMQ_POLLIN, 0};
+        zmq::poll(&item, 1, std::max(left, std::chrono::milliseconds(0)));
+        if (item.revents & ZMQ_POLLIN) {
+          zmq::message_t m;
+          if (stats_.recv(m, zmq::recv_flags::dontwait)) {
+            auto d = Decode(m.data(), m.size(), peer_);
+            if (d.ok() && std::holds_alternative<StatsMessage>(*d)) {
+              ++counters_.received;
+              return std::optional<StatsMessage>(std::get<StatsMessage>(std::move(*d)));
+            }
+            ++counters_.dropped;
+            counters_.last_drop = d.ok() ? peer_ + ": not a stats message" : d.error().message;
+          }
+        }
+        if (std::chrono::steady_clock::now() >= end) return std::optional<StatsMessage>{};
+      }
+    } catch (const zmq::error_t& e) {
+      return Fail(stats_ep_, ": receive failed: ", e.what());
+    }
+  }
+
+  const LinkCounters& counters() const override { return counters_; }
+  std::string view_endpoint() const override { return view_ep_; }
+  std::string stats_endpoint() const override { return stats_ep_; }
+
+ private:
+  void PollSubscriptions(int timeout_ms) {
+    zmq::pollitem_t item{views_.handle(), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms));
+    while (item.revents & ZMQ_POLLIN) {
+      zmq::message_t m;
+      if (!views_.recv(m, zmq::recv_flags::dontwait)) break;
+      if (m.size() >= 1) subscribers_ += static_cast<const uint8_t*>(m.data())[0] == 1 ? 1 : -1;
+    }
+    if (subscribers_ < 0) subscribers_ = 0;
+  }
+
+  zmq::context_t ctx_;
+  std::unique_ptr<ZapHandler> zap_;
+  zmq::socket_t views_, stats_;
+  std::string view_ep_, stats_ep_, peer_;
+  int subscribers_ = 0;
+  LinkCounters counters_;
+};
+
+class ServerLinkImpl final : public ServerLink {
+ public:
+  ServerLinkImpl(const std::string& ve, const std::string& se, const CurveKeys& curve)
+      : views_(ctx_, zmq::socket_type::sub), stats_(ctx_, zmq::socket_type::pub), peer_(ve) {
+    if (curve.enabled()) {
+      SetCurveClient(views_, curve);
+      SetCurveClient(stats_, curve);
+    }
+    views_.set(zmq::sockopt::conflate, 1);  // only the newest view; set before connect
+    views_.set(zmq::sockopt::linger, 0);
+    views_.set(zmq::sockopt::maxmsgsize, kTransportMaxBytes);
+    views_.set(zmq::sockopt::reconnect_ivl, 100);
+    views_.set(zmq::sockopt::reconnect_ivl_max, 500);
+    views_.set(zmq::sockopt::subscribe, "");
+    stats_.set(zmq::sockopt::linger, 200);
+    stats_.set(zmq::sockopt::sndhwm, 64);
+    stats_.set(zmq::sockopt::reconnect_ivl, 100);
+    stats_.set(zmq::sockopt::reconnect_ivl_max, 500);
+    views_.connect(ve);
+    stats_.connect(se);
+  }
+
+  std::optional<Message> Receive(int timeout_ms) override {
+    std::optional<Message> newest;
+    try {
+      zmq::pollitem_t item{views_.handle(), 0, ZMQ_POLLIN, 0};
+      zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms));
+      while (true) {
+        zmq::message_t m;
+        if (!views_.recv(m, zmq::recv_flags::dontwait)) break;
+        auto d = Decode(m.data(), m.size(), peer_);
+        if (!d.ok() || std::holds_alternative<StatsMessage>(*d)) {
+          ++counters_.dropped;
+          counters_.last_drop = d.ok() ? peer_ + ": stats message on the view socket" : d.error().message;
+          continue;
+        }
+        ++counters_.received;
+        if (newest && std::holds_alternative<ControlMessage>(*newest)) continue;  // quit wins
+        newest = std::move(*d);
+      }
+    } catch (const zmq::error_t& e) {
+      ++counters_.dropped;
+      counters_.last_drop = peer_ + ": receive failed: " + e.what();
+    }
+    return newest;
+  }
+
+  core::Status SendStats(const StatsMessage& s) override {
+    try {
+      stats_.send(zmq::buffer(Encode(s)), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t& e) {
+      return Fail("stats: send failed: ", e.what());
+    }
+    return core::Ok();
+  }
+
+  const LinkCounters& counters() const override { return counters_; }
+
+ private:
+  zmq::context_t ctx_;
+  zmq::socket_t views_, stats_;
+  std::string peer_;
+  LinkCounters counters_;
+};
+
+}  // namespace
+
+core::Result<std::pair<std::string, std::string>> CurveKeyPair() {
+  if (!zmq_has("curve")) return Fail("curve: this libzmq was built without CURVE support");
+  char pub[41], sec[41];
+  if (zmq_curve_keypair(pub, sec) != 0) return Fail("curve: zmq_curve_keypair failed");
+  return std::make_pair(std::string(pub), std::string(sec));
+}
+
+core::Result<std::unique_ptr<ClientLink>> ClientLink::Create(const std::string& ve,
+                                                             const std::string& se,
+                                                             const CurveKeys& curve) {
+  PW_TRY(CheckCurve(curve));
+  try {
+    return std::unique_ptr<ClientLink>(new ClientLinkImpl(ve, se, curve));
+  } catch (const zmq::error_t& e) {
+    return Fail(ve, " / ", se, ": cannot bind: ", e.what());
+  }
+}
+
+core::Result<std::unique_ptr<ServerLink>> ServerLink::Create(const std::string& ve,
+                                                             const std::string& se,
+                                                             const CurveKeys& curve) {
+  PW_TRY(CheckCurve(curve));
+  try {
+    return std::unique_ptr<ServerLink>(new ServerLinkImpl(ve, se, curve));
+  } catch (const zmq::error_t& e) {
+    return Fail(ve, " / ", se, ": cannot connect: ", e.what());
+  }
+}
+
+}  // namespace pw::net
