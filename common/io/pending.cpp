@@ -1,0 +1,19 @@
+// Temporary: formats whose readers/writers are being written (this file goes away with them).
+#include "io/sink.h"
+#include "io/source.h"
+
+namespace pw::io {
+namespace {
+core::Error NotYet(const std::string& name, const char* fmt) {
+  return core::Fail(name, ": ", fmt, " support is not built into this version yet");
+}
+}  // namespace
+core::Result<std::unique_ptr<PointReader>> OpenPcdReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "PCD"); }
+core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "LAS"); }
+core::Result<std::unique_ptr<PointReader>> OpenPtsReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "PTS"); }
+core::Result<std::unique_ptr<PointReader>> OpenXyzReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "XYZ"); }
+core::Result<std::unique_ptr<PointReader>> OpenRtpiReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "rtpi"); }
+core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "LAS writing"); }
+core::Result<std::unique_ptr<PointWriter>> CreateRtpiWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "rtpi writing"); }
+core::Result<std::unique_ptr<PointWriter>> CreateXyzWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "XYZ writing"); }
+}  // namespace pw::io

@@ -1,0 +1,68 @@
+// Readers on the real files of ../shared/data (skipped when the folder is absent).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "io/reader.h"
+
+namespace pw::io {
+namespace {
+
+std::string DataDir() { return std::string(PW_SOURCE_DIR) + "/../shared/data"; }
+
+std::string Need(const std::string& rel) {
+  std::string p = DataDir() + "/" + rel;
+  return std::filesystem::exists(p) ? p : "";
+}
+
+#define NEED(var, rel)                                                        \
+  std::string var = Need(rel);                                                \
+  if (var.empty()) GTEST_SKIP() << "../shared/data/" << rel << " is absent";
+
+struct Stats {
+  uint64_t points = 0, skipped = 0;
+  core::Box3d bounds;
+  uint32_t attributes = 0;
+  ScanInfo info;
+};
+
+core::Result<Stats> Scan(const std::string& path) {
+  PW_TRY_ASSIGN(auto r, OpenPointReader(path));
+  Stats s;
+  s.info = r->info();
+  s.attributes = r->info().attributes;
+  PointChunk c;
+  while (true) {
+    PW_TRY_ASSIGN(size_t n, r->Read(c, 10000));
+    if (n == 0) break;
+    for (const auto& p : c.position) s.bounds.extend(p);
+    s.points += n;
+  }
+  s.skipped = r->skipped();
+  return s;
+}
+
+TEST(RealData, BunnyPly) {
+  NEED(path, "bunny-scans/bun000.ply");
+  auto s = Scan(path);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->points, 40256u);  // "element vertex 40256"; the range_grid element follows
+  EXPECT_EQ(s->info.format_version, "ascii 1.0");
+  EXPECT_EQ(s->attributes, 0u);
+  // The bunny scan is about 15 cm across.
+  EXPECT_GT(s->bounds.max_extent(), 0.1);
+  EXPECT_LT(s->bounds.max_extent(), 0.3);
+}
+
+TEST(RealData, PumpDerivedPly) {
+  NEED(path, "pump-e57/pumpA.derived.ply");
+  auto s = Scan(path);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->points, 155201u);
+  EXPECT_EQ(s->attributes, kIntensity | kColor | kRowCol);
+}
+
+}  // namespace
+}  // namespace pw::io
