@@ -33,14 +33,23 @@ CropRect TileCropTopDown(const WallGeometry& g, int i, int j) {
   return {o.x0, g.total_height() - (o.y0 + g.tile_height), g.tile_width, g.tile_height};
 }
 
+namespace {
+// a + (b - a) * k / n, exactly a at k = 0 and exactly b at k = n (the canvas edges).
+double Lerp(double a, double b, int k, int n) {
+  if (k == 0) return a;
+  if (k == n) return b;
+  return a + (b - a) * double(k) / double(n);
+}
+}  // namespace
+
 core::Frustum TileFrustum(const core::Frustum& gl, const WallGeometry& g, int i, int j) {
   TileOrigin o = TileOriginBottomUp(g, i, j);
-  const double W = g.total_width(), H = g.total_height();
+  const int W = g.total_width(), H = g.total_height();
   core::Frustum t = gl;
-  t.l = gl.l + (gl.r - gl.l) * o.x0 / W;
-  t.r = gl.l + (gl.r - gl.l) * (o.x0 + g.tile_width) / W;
-  t.b = gl.b + (gl.t - gl.b) * o.y0 / H;
-  t.t = gl.b + (gl.t - gl.b) * (o.y0 + g.tile_height) / H;
+  t.l = Lerp(gl.l, gl.r, o.x0, W);
+  t.r = Lerp(gl.l, gl.r, o.x0 + g.tile_width, W);
+  t.b = Lerp(gl.b, gl.t, o.y0, H);
+  t.t = Lerp(gl.b, gl.t, o.y0 + g.tile_height, H);
   return t;
 }
 
