@@ -1,0 +1,202 @@
+#include "visibility/plp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "visibility/lod.h"
+
+namespace pw::visibility {
+
+int32_t StartCell(const Cells& cells, const FrustumCuller& culler) {
+  int32_t c = cells.Locate(culler.eye());
+  if (c >= 0 && culler.Visible(cells.cells()[size_t(c)].box)) return c;
+  int32_t best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < cells.size(); ++i) {
+    const Cell& cell = cells.cells()[i];
+    if (!culler.Visible(cell.box)) continue;
+    double d = DistanceToBox(culler.eye(), cell.box);
+    if (d < best_d) {
+      best_d = d;
+      best = int32_t(i);
+    }
+  }
+  return best;
+}
+
+std::vector<int32_t> FrustumCells(const Cells& cells, const FrustumCuller& culler) {
+  std::vector<int32_t> out;
+  for (size_t i = 0; i < cells.size(); ++i)
+    if (!cells.cells()[i].empty() && culler.Visible(cells.cells()[i].box)) out.push_back(int32_t(i));
+  return out;
+}
+
+std::vector<int32_t> NodesOfCells(const Cells& cells, const std::vector<int32_t>& cell_list) {
+  std::vector<uint8_t> mark(cells.nodes().size(), 0);
+  std::vector<int32_t> out;
+  for (int32_t c : cell_list)
+    for (int32_t n : cells.chain(size_t(c)))
+      if (!mark[size_t(n)]) {
+        mark[size_t(n)] = 1;
+        out.push_back(n);
+      }
+  return out;
+}
+
+Plp::Plp(const Cells& cells)
+    : cells_(cells),
+      state_(cells.size(), kClean),
+      layer_(cells.size(), 0),
+      acc_(cells.size(), 0),
+      node_mark_(cells.nodes().size(), 0) {}
+
+void Plp::Run(const core::View& view, const core::Frustum& frustum, const PlpOptions& opt) {
+  culler_ = FrustumCuller(view, frustum);
+  opt_ = opt;
+  heap_ = {};
+  std::fill(state_.begin(), state_.end(), uint8_t(kClean));
+  std::fill(layer_.begin(), layer_.end(), 0);
+  std::fill(acc_.begin(), acc_.end(), 0.0);
+  if (++epoch_ == 0) {
+    std::fill(node_mark_.begin(), node_mark_.end(), 0u);
+    epoch_ = 1;
+  }
+  stamp_ = cost_ = 0;
+  projected_.clear();
+  visible_.clear();
+  draw_nodes_.clear();
+  depth_drawn_ = 0;
+
+  int32_t start = StartCell(cells_, culler_);
+  if (start < 0) return;
+  state_[size_t(start)] = kFront;
+  heap_.push({0.0, stamp_++, start});
+  while (!heap_.empty()) {
+    Item it = heap_.top();
+    heap_.pop();
+    if (state_[size_t(it.cell)] != kFront) continue;
+    Project(it.cell);
+    PushNeighbours(it.cell);
+    if (cost_ >= opt_.budget) break;  // after the neighbours: the front stays complete
+  }
+}
+
+void Plp::Project(int32_t c) {
+  state_[size_t(c)] = kProjected;
+  projected_.push_back(c);
+  const Cell& cell = cells_.cells()[size_t(c)];
+  if (cell.empty()) return;
+  visible_.push_back(c);
+  const auto& nodes = cells_.nodes();
+  for (int32_t n : cells_.chain(size_t(c))) {
+    if (node_mark_[size_t(n)] == epoch_) continue;
+    node_mark_[size_t(n)] = epoch_;
+    draw_nodes_.push_back(n);
+    cost_ += LodPoints(nodes[size_t(n)].point_count, opt_.lod);
+  }
+}
+
+void Plp::PushNeighbours(int32_t c) {
+  const Cell& from = cells_.cells()[size_t(c)];
+  const double solidity = cells_.max_points() > 0 ? from.points / cells_.max_points() : 0.0;
+  const core::Vec3d fc = from.box.center();
+  for (int32_t n : cells_.neighbors(size_t(c))) {
+    if (state_[size_t(n)] != kClean) continue;
+    const Cell& to = cells_.cells()[size_t(n)];
+    if (!culler_.Visible(to.box)) {
+      state_[size_t(n)] = kUnseen;
+      continue;
+    }
+    layer_[size_t(n)] = layer_[size_t(c)] + 1;
+    double pri;
+    if (opt_.priority == Priority::kLayer) {
+      pri = layer_[size_t(n)];
+    } else {
+      // Solidity passed through on the way from the eye, weighted by how squarely the view
+      // ray crosses the shared face ([ours]; see docs/architecture-viewer.md).
+      core::Vec3d step = to.box.center() - fc;
+      core::Vec3d ray = to.box.center() - culler_.eye();
+      double nr = core::Norm(ray), ns = core::Norm(step);
+      double w = (nr > 0 && ns > 0) ? std::abs(core::Dot(ray, step)) / (nr * ns) : 1.0;
+      pri = acc_[size_t(c)] + solidity * w;
+    }
+    acc_[size_t(n)] = pri;
+    state_[size_t(n)] = kFront;
+    heap_.push({pri, stamp_++, n});
+  }
+}
+
+std::vector<int32_t> Plp::front() const {
+  auto copy = heap_;
+  std::vector<int32_t> out;
+  while (!copy.empty()) {
+    if (state_[size_t(copy.top().cell)] == kFront) out.push_back(copy.top().cell);
+    copy.pop();
+  }
+  return out;
+}
+
+CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
+                            const DrawNodeFn& draw_node) {
+  CplpStats st;
+  if (depth.width != proj.width() || depth.height != proj.height())
+    depth.Resize(proj.width(), proj.height());
+  auto draw_new_depth = [&] {
+    for (; depth_drawn_ < draw_nodes_.size(); ++depth_drawn_) draw_node(draw_nodes_[depth_drawn_], depth);
+  };
+  draw_new_depth();
+  std::vector<int32_t> front_cells = front();
+  heap_ = {};
+  TileMask tiles(proj.width(), proj.height());
+  image::Image ids(proj.width(), proj.height());
+  std::vector<core::Box3d> boxes;
+  std::vector<int32_t> next;
+  while (!front_cells.empty() && tiles.active_count() > 0) {
+    boxes.clear();
+    for (int32_t c : front_cells) boxes.push_back(cells_.cells()[size_t(c)].box);
+    // More front cells than IDs: draw in slices (each slice is a complete ID pass); a tile
+    // stays active when any slice shows an ID in it.
+    std::vector<uint32_t> seen_all;
+    const TileMask before = tiles;
+    std::fill(tiles.active.begin(), tiles.active.end(), uint8_t(0));
+    for (size_t base = 0; base < boxes.size(); base += kMaxId) {
+      size_t cnt = std::min<size_t>(kMaxId, boxes.size() - base);
+      TileMask slice = before;
+      DrawBoxIds(proj, std::span<const core::Box3d>(boxes.data() + base, cnt), margin, depth,
+                 slice, ids);
+      for (uint32_t id : ReadBackIds(ids, slice)) seen_all.push_back(uint32_t(base) + id);
+      for (size_t t = 0; t < tiles.active.size(); ++t) tiles.active[t] |= slice.active[t];
+    }
+    ++st.passes;
+    st.boxes_drawn += boxes.size();
+    if (seen_all.empty()) break;
+    std::vector<uint8_t> hit(front_cells.size(), 0);
+    for (uint32_t id : seen_all) hit[id - 1] = 1;
+    next.clear();
+    std::vector<int32_t> newly;
+    for (size_t j = 0; j < front_cells.size(); ++j) {
+      if (hit[j]) {
+        Project(front_cells[j]);
+        newly.push_back(front_cells[j]);
+        ++st.added;
+      } else {
+        next.push_back(front_cells[j]);
+      }
+    }
+    for (int32_t c : newly) {
+      PushNeighbours(c);
+      while (!heap_.empty()) {
+        next.push_back(heap_.top().cell);
+        heap_.pop();
+      }
+    }
+    draw_new_depth();
+    front_cells.swap(next);
+  }
+  // Leave the remaining front in the queue so front() still reports it.
+  for (int32_t c : front_cells) heap_.push({acc_[size_t(c)], stamp_++, c});
+  return st;
+}
+
+}  // namespace pw::visibility
