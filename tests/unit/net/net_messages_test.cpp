@@ -1,0 +1,177 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "net/messages.h"
+
+namespace pw::net {
+namespace {
+
+ViewMessage SampleView() {
+  ViewMessage v;
+  v.seq = 0x0102030405060708ull;
+  v.send_time_us = -12345;
+  v.view.position = {1.5, -2.25, 1e6};
+  v.view.orientation = core::Normalized(core::Quat{0.9, 0.1, -0.3, 0.2});
+  v.view.fov_y = 0.8;
+  v.view.aspect = 4216.0 / 3162.0;
+  v.view.near_plane = 0.05;
+  v.view.far_plane = 5000;
+  return v;
+}
+
+StatsMessage SampleStats() {
+  StatsMessage s;
+  s.frame = 77;
+  s.view_seq = 99;
+  s.send_time_us = 1234567;
+  s.wall_ms = 20.5;
+  s.slowest_tile_ms = 19.25;
+  s.slowest_rank = 2;
+  s.points_drawn = 1'000'000;
+  s.coherence_violations = 0;
+  s.dropped_messages = 3;
+  for (uint32_t r = 0; r < 4; ++r) s.tiles.push_back({r, 1, 99, 10.0 + r, 250'000 + r});
+  return s;
+}
+
+core::Result<Message> Dec(const std::vector<uint8_t>& b) { return Decode(b.data(), b.size(), "peer"); }
+
+TEST(Messages, RoundTrip) {
+  ViewMessage v = SampleView();
+  auto dv = Dec(Encode(v));
+  ASSERT_TRUE(dv.ok()) << dv.error().message;
+  EXPECT_TRUE(std::get<ViewMessage>(*dv) == v);
+  EXPECT_EQ(Encode(v).size(), kHeaderBytes + 104);
+
+  ControlMessage c{42, Command::kQuit};
+  auto dc = Dec(Encode(c));
+  ASSERT_TRUE(dc.ok()) << dc.error().message;
+  EXPECT_EQ(std::get<ControlMessage>(*dc), c);
+
+  StatsMessage s = SampleStats();
+  auto ds = Dec(Encode(s));
+  ASSERT_TRUE(ds.ok()) << ds.error().message;
+  EXPECT_EQ(std::get<StatsMessage>(*ds), s);
+  s.tiles.clear();
+  s.slowest_rank = 0;
+  auto de = Dec(Encode(s));
+  ASSERT_TRUE(de.ok()) << de.error().message;
+  EXPECT_EQ(std::get<StatsMessage>(*de), s);
+}
+
+TEST(Messages, HeaderLayoutIsPinned) {
+  auto b = Encode(ControlMessage{1, Command::kQuit});
+  ASSERT_EQ(b.size(), 24u);
+  const uint8_t expect[] = {'P', 'W', 'M', 'S', 1, 0, 2, 0, 12, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
+  EXPECT_EQ(std::memcmp(b.data(), expect, 24), 0);
+}
+
+void ExpectRejected(const std::vector<uint8_t>& b, const std::string& needle) {
+  auto d = Dec(b);
+  ASSERT_FALSE(d.ok()) << "accepted, expected: " << needle;
+  EXPECT_NE(d.error().message.find(needle), std::string::npos) << d.error().message;
+  EXPECT_EQ(d.error().message.rfind("peer: offset ", 0), 0u) << d.error().message;
+}
+
+TEST(Messages, RejectsGarbageTruncatedAndOversized) {
+  ExpectRejected({}, "truncated header: 0 of 12 bytes");
+  ExpectRejected({'P', 'W'}, "truncated header");
+  ExpectRejected(std::vector<uint8_t>(40, 0xAB), "bad magic");
+  auto v = Encode(SampleView());
+  for (size_t n = 0; n < v.size(); ++n) {  // every truncation
+    std::vector<uint8_t> t(v.begin(), v.begin() + long(n));
+    EXPECT_FALSE(Dec(t).ok()) << n;
+  }
+  ExpectRejected(std::vector<uint8_t>(v.begin(), v.end() - 1), "payload size field says 104 bytes but 103 follow");
+  auto longer = v;
+  longer.push_back(0);
+  ExpectRejected(longer, "but 105 follow");
+  auto ver = v;
+  ver[4] = 2;
+  ExpectRejected(ver, "protocol version 2, expected 1");
+  auto type = v;
+  type[6] = 9;
+  ExpectRejected(type, "unknown message type 9");
+  std::vector<uint8_t> big(kMaxMessageBytes + 1, 0);
+  std::memcpy(big.data(), kMagic, 4);
+  ExpectRejected(big, "exceeds the limit of 65536");
+  auto ctl = Encode(ControlMessage{1, Command::kQuit});
+  ctl[20] = 7;
+  ExpectRejected(ctl, "unknown control command 7");
+  // A view-sized payload labelled as control.
+  auto mis = v;
+  mis[6] = 2;
+  ExpectRejected(mis, "control payload of 104 bytes, expected 12");
+}
+
+TEST(Messages, RejectsNonFiniteAndOutOfRangeViews) {
+  const double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const double kInf = std::numeric_limits<double>::infinity();
+  for (int field = 0; field < 11; ++field)
+    for (double bad : {kNaN, kInf, -kInf}) {
+      auto b = Encode(SampleView());
+      std::memcpy(b.data() + kHeaderBytes + 16 + 8 * field, &bad, 8);
+      ExpectRejected(b, "is not finite");
+    }
+  auto mod = [](auto f) {
+    ViewMessage v = SampleView();
+    f(v.view);
+    return Encode(v);
+  };
+  ExpectRejected(mod([](core::View& x) { x.orientation = {2, 0, 0, 0}; }), "not a unit quaternion");
+  ExpectRejected(mod([](core::View& x) { x.orientation = {0, 0, 0, 0}; }), "not a unit quaternion");
+  ExpectRejected(mod([](core::View& x) { x.fov_y = 0; }), "fov_y 0 is outside");
+  ExpectRejected(mod([](core::View& x) { x.fov_y = 3.5; }), "fov_y 3.5 is outside");
+  ExpectRejected(mod([](core::View& x) { x.aspect = -1; }), "aspect -1 is outside");
+  ExpectRejected(mod([](core::View& x) { x.near_plane = 0; }), "0 < near < far");
+  ExpectRejected(mod([](core::View& x) { x.far_plane = 0.01; }), "0 < near < far");
+  ExpectRejected(mod([](core::View& x) { x.position.y = 1e13; }), "beyond 1e12");
+  // A slightly denormalised quaternion is accepted and normalised.
+  ViewMessage v = SampleView();
+  v.view.orientation = {1.0004, 0, 0, 0};
+  auto d = Dec(Encode(v));
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_DOUBLE_EQ(std::get<ViewMessage>(*d).view.orientation.w, 1.0);
+}
+
+TEST(Messages, RejectsBadStats) {
+  auto s = SampleStats();
+  auto b = Encode(s);
+  uint32_t n = 5000;
+  auto too_many = b;
+  std::memcpy(too_many.data() + kHeaderBytes + 68, &n, 4);
+  ExpectRejected(too_many, "tile count 5000 exceeds 4096");
+  n = 5;
+  auto wrong = b;
+  std::memcpy(wrong.data() + kHeaderBytes + 68, &n, 4);
+  ExpectRejected(wrong, "does not hold 5 tiles");
+  s.wall_ms = std::nan("");
+  ExpectRejected(Encode(s), "frame times must be finite");
+  s = SampleStats();
+  s.tiles[1].render_ms = -1;
+  ExpectRejected(Encode(s), "tile 1: render time");
+  s = SampleStats();
+  s.slowest_rank = 4;
+  ExpectRejected(Encode(s), "slowest rank 4 is not among the 4 tiles");
+}
+
+TEST(Messages, RandomBytesNeverCrash) {
+  std::mt19937_64 rng(5);
+  auto good = Encode(SampleStats());
+  int accepted = 0;
+  for (int k = 0; k < 20000; ++k) {
+    std::vector<uint8_t> b = good;
+    int flips = 1 + int(rng() % 4);
+    for (int f = 0; f < flips; ++f) b[rng() % b.size()] = uint8_t(rng());
+    if (rng() % 3 == 0) b.resize(rng() % b.size());
+    accepted += Dec(b).ok();
+  }
+  EXPECT_LT(accepted, 20000);  // most mutations are caught; none crash (ASan in the fuzz build)
+}
+
+}  // namespace
+}  // namespace pw::net
