@@ -12,8 +12,6 @@ core::Result<std::unique_ptr<PointReader>> OpenPcdReader(std::unique_ptr<Source>
 core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "LAS"); }
 core::Result<std::unique_ptr<PointReader>> OpenPtsReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "PTS"); }
 core::Result<std::unique_ptr<PointReader>> OpenXyzReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "XYZ"); }
-core::Result<std::unique_ptr<PointReader>> OpenRtpiReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "rtpi"); }
 core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "LAS writing"); }
-core::Result<std::unique_ptr<PointWriter>> CreateRtpiWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "rtpi writing"); }
 core::Result<std::unique_ptr<PointWriter>> CreateXyzWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "XYZ writing"); }
 }  // namespace pw::io

@@ -15,6 +15,8 @@ struct WriterOptions {
   core::Box3d bounds;         // optional hint (LAS header scale/offset); writers may rescan
   double las_scale = 1e-4;    // LAS: coordinate resolution in metres
   bool ascii = false;         // PLY: ascii instead of binary_little_endian
+  Pose pose;                  // rtpi: scanner pose (points are converted to its frame)
+  std::string scan_name;      // rtpi: scan name stored in the header
 };
 
 class PointWriter {
