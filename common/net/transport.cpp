@@ -111,7 +111,6 @@ class ClientLinkImpl final : public ClientLink {
     }
     views_.set(zmq::sockopt::linger, kLingerMs);
     views_.set(zmq::sockopt::xpub_verboser, 1);  // every subscribe and unsubscribe reaches us
-    views_.set(zmq::sockopt::sndhwm, 16);
     stats_.set(zmq::sockopt::linger, 0);
     stats_.set(zmq::sockopt::maxmsgsize, kTransportMaxBytes);
     stats_.set(zmq::sockopt::subscribe, "");
