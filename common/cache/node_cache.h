@@ -1,0 +1,124 @@
+// The node cache of paper 000 section 6 (DESIGN.md decision 6, ALGORITHMS.md section 5
+// "Runtime"): an LRU cache bounded in bytes, fetch threads that load the nodes the render thread
+// asks for, and prefetch threads that load what the look-ahead thread predicts, but only while no
+// fetch is pending and within a per-frame byte budget. The render thread never blocks on disk
+// unless it calls Wait (the `--complete` mode for reference renders).
+//
+// Memory: resident bytes never exceed the capacity. Data handed out by Get/Wait is shared: an
+// entry evicted while the renderer still holds it lives until the renderer lets go, so the peak
+// is the capacity plus what one frame holds plus one node per loading thread.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+#include <deque>
+#include <vector>
+
+#include "core/result.h"
+#include "octree/model.h"
+
+namespace pw::cache {
+
+struct NodeData {
+  std::shared_ptr<const octree::NodePoints> points;
+  uint64_t bytes = 0;  // memory it holds, for the byte budget
+};
+
+enum class LoadKind { kFetch, kPrefetch, kWait };
+
+// Loads one node; called on the cache's threads (or on the caller's thread for Wait), so it
+// must be thread-safe (octree::Model::ReadNode is).
+using Loader = std::function<core::Result<NodeData>(int32_t node, LoadKind kind)>;
+
+struct CacheOptions {
+  uint64_t capacity_bytes = 512ull << 20;
+  int fetch_threads = 2;
+  int prefetch_threads = 1;
+  uint64_t prefetch_bytes_per_frame = 32ull << 20;  // I/O budget of the prefetch threads
+};
+
+struct CacheStats {
+  uint64_t hits = 0, misses = 0;
+  uint64_t fetched = 0, prefetched = 0, waited = 0;  // loads completed, by kind
+  uint64_t prefetch_hits = 0;   // first use of a node that a prefetch brought in
+  uint64_t bytes_read = 0;      // bytes of all completed loads
+  uint64_t evictions = 0, cancelled = 0, errors = 0, uncacheable = 0;
+  uint64_t resident_bytes = 0, peak_resident_bytes = 0, resident_nodes = 0;
+  uint64_t queued_fetches = 0, queued_prefetches = 0, in_flight = 0;
+};
+
+class NodeCache {
+ public:
+  NodeCache(const CacheOptions& opt, Loader loader);
+  ~NodeCache();  // cancels queued work, waits for loads in flight, joins the threads
+  NodeCache(const NodeCache&) = delete;
+  NodeCache& operator=(const NodeCache&) = delete;
+
+  // Render thread. The node's data when resident (it becomes most recently used); otherwise
+  // null, and a fetch is queued unless one is queued or running already.
+  std::shared_ptr<const octree::NodePoints> Get(int32_t node);
+  bool Resident(int32_t node) const;
+
+  // The fetches of this frame, most important first: queued fetches of other nodes are
+  // cancelled, and each listed node that is neither resident, loading nor failed is queued.
+  void RequestFrame(std::span<const int32_t> nodes);
+  // Blocks until the node is loaded (on this thread when it is only queued) and returns it,
+  // even when it is too large to be cached; the error of a node that failed to load.
+  core::Result<std::shared_ptr<const octree::NodePoints>> Wait(int32_t node);
+
+  // Look-ahead thread: the nodes it expects soon, most urgent first. Queued prefetches of other
+  // nodes are cancelled.
+  void SetPrefetch(std::span<const int32_t> nodes);
+  // Starts a frame: the prefetch threads get a fresh per-frame byte budget.
+  void BeginFrame();
+  // Cancels every queued fetch and prefetch (loads in flight finish).
+  void CancelAll();
+  // Waits until nothing is queued or loading (tests, benchmarks).
+  void Drain();
+
+  CacheStats stats() const;
+  // The first failure of a node, if any.
+  std::string error(int32_t node) const;
+  // Resident nodes from most to least recently used (tests).
+  std::vector<int32_t> LruOrder() const;
+
+ private:
+  struct Entry {
+    NodeData data;
+    std::list<int32_t>::iterator lru;
+    bool prefetched = false, used = false;
+  };
+  void FetchLoop();
+  void PrefetchLoop();
+  bool FetchPending() const { return !fetch_queue_.empty() || in_flight_fetches_ > 0; }
+  // With mu_ held: stores a loaded node (evicting LRU entries to fit).
+  void Insert(int32_t node, NodeData data, bool prefetched);
+  void Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r);  // with mu_ held
+
+  CacheOptions opt_;
+  Loader loader_;
+  mutable std::mutex mu_;
+  std::condition_variable fetch_cv_, prefetch_cv_, done_cv_;
+  bool stop_ = false;
+  std::unordered_map<int32_t, Entry> entries_;
+  std::list<int32_t> lru_;  // front = most recently used
+  std::deque<int32_t> fetch_queue_, prefetch_queue_;
+  std::unordered_set<int32_t> fetch_queued_, prefetch_queued_;
+  std::unordered_map<int32_t, LoadKind> in_flight_;
+  int in_flight_fetches_ = 0;
+  std::unordered_map<int32_t, std::string> failed_;
+  uint64_t prefetch_bytes_frame_ = 0;
+  CacheStats stats_;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace pw::cache

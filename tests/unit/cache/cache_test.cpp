@@ -1,0 +1,273 @@
+// Node cache and look-ahead: byte budget, LRU order, no prefetch while a fetch is pending, the
+// per-frame prefetch budget, cancellation without leaks, errors, prediction.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <thread>
+
+#include "cache/look_ahead.h"
+#include "cache/node_cache.h"
+
+namespace pw::cache {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::atomic<int64_t> g_live{0};
+
+// A node's data with a live-object count, so leaks show.
+NodeData MakeData(int32_t node, uint64_t bytes) {
+  auto* p = new octree::NodePoints;
+  p->origin = {double(node), 0, 0};
+  ++g_live;
+  NodeData d;
+  d.points = std::shared_ptr<const octree::NodePoints>(p, [](const octree::NodePoints* q) {
+    --g_live;
+    delete q;
+  });
+  d.bytes = bytes;
+  return d;
+}
+
+TEST(NodeCache, NeverAboveItsByteBudget) {
+  CacheOptions o;
+  o.capacity_bytes = 10000;
+  o.fetch_threads = 2;
+  o.prefetch_threads = 1;
+  o.prefetch_bytes_per_frame = 5000;
+  auto size_of = [](int32_t n) { return uint64_t(100 + (n * 7919) % 2900); };
+  NodeCache c(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, size_of(n)); });
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int32_t> pick(0, 499);
+  for (int frame = 0; frame < 200; ++frame) {
+    c.BeginFrame();
+    std::vector<int32_t> want, pre;
+    for (int i = 0; i < 12; ++i) want.push_back(pick(rng));
+    for (int i = 0; i < 6; ++i) pre.push_back(pick(rng));
+    c.RequestFrame(want);
+    c.SetPrefetch(pre);
+    for (int32_t n : want) (void)c.Get(n);
+    CacheStats s = c.stats();
+    ASSERT_LE(s.resident_bytes, o.capacity_bytes);
+    ASSERT_LE(s.peak_resident_bytes, o.capacity_bytes);
+  }
+  c.Drain();
+  CacheStats s = c.stats();
+  EXPECT_LE(s.peak_resident_bytes, o.capacity_bytes);
+  EXPECT_GT(s.evictions, 0u);
+  EXPECT_GT(s.peak_resident_bytes, o.capacity_bytes / 2);  // it did fill up
+  // A node larger than the whole cache is handed out but never cached.
+  NodeCache c2(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 20000); });
+  auto big = c2.Wait(7);
+  ASSERT_TRUE(big.ok());
+  EXPECT_TRUE(*big);
+  EXPECT_FALSE(c2.Resident(7));
+  EXPECT_EQ(c2.stats().resident_bytes, 0u);
+  EXPECT_EQ(c2.stats().uncacheable, 1u);
+}
+
+TEST(NodeCache, EvictsLeastRecentlyUsed) {
+  CacheOptions o;
+  o.capacity_bytes = 300;
+  o.fetch_threads = 1;
+  o.prefetch_threads = 0;
+  NodeCache c(o, [](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 100); });
+  for (int32_t n : {1, 2, 3}) ASSERT_TRUE(c.Wait(n).ok());
+  EXPECT_EQ(c.LruOrder(), (std::vector<int32_t>{3, 2, 1}));
+  ASSERT_TRUE(c.Get(1));
+  EXPECT_EQ(c.LruOrder(), (std::vector<int32_t>{1, 3, 2}));
+  ASSERT_TRUE(c.Wait(4).ok());  // evicts 2, the least recently used
+  EXPECT_EQ(c.LruOrder(), (std::vector<int32_t>{4, 1, 3}));
+  EXPECT_FALSE(c.Resident(2));
+  ASSERT_TRUE(c.Get(3));
+  ASSERT_TRUE(c.Wait(5).ok());  // evicts 1
+  EXPECT_EQ(c.LruOrder(), (std::vector<int32_t>{5, 3, 4}));
+  EXPECT_EQ(c.stats().evictions, 2u);
+  // A miss queues a fetch; the node arrives without blocking the caller.
+  EXPECT_FALSE(c.Get(9));
+  c.Drain();
+  EXPECT_TRUE(c.Get(9));
+}
+
+TEST(NodeCache, NoPrefetchWhileAFetchIsPending) {
+  CacheOptions o;
+  o.capacity_bytes = 1 << 20;
+  o.fetch_threads = 1;
+  o.prefetch_threads = 2;
+  std::mutex m;
+  std::condition_variable cv;
+  bool release = false, fetch_started = false, fetch_done = false;
+  std::atomic<int> prefetch_starts{0}, violations{0};
+  NodeCache c(o, [&](int32_t n, LoadKind k) -> core::Result<NodeData> {
+    std::unique_lock<std::mutex> lk(m);
+    if (k == LoadKind::kFetch) {
+      fetch_started = true;
+      cv.notify_all();
+      cv.wait(lk, [&] { return release; });
+      fetch_done = n == 2 ? true : fetch_done;
+    } else {
+      ++prefetch_starts;
+      if (!fetch_done) ++violations;
+    }
+    return MakeData(n, 10);
+  });
+  // Two fetches (one loading, one queued) and a prefetch list.
+  std::vector<int32_t> fetch{1, 2};
+  c.RequestFrame(fetch);
+  {
+    std::unique_lock<std::mutex> lk(m);
+    cv.wait(lk, [&] { return fetch_started; });
+  }
+  std::vector<int32_t> pre{10, 11, 12, 13};
+  c.SetPrefetch(pre);
+  c.BeginFrame();
+  std::this_thread::sleep_for(150ms);
+  EXPECT_EQ(prefetch_starts.load(), 0);
+  {
+    std::lock_guard<std::mutex> lk(m);
+    release = true;
+  }
+  cv.notify_all();
+  c.Drain();
+  EXPECT_EQ(prefetch_starts.load(), 4);  // they ran once the fetches were done
+  EXPECT_EQ(violations.load(), 0);
+  EXPECT_EQ(c.stats().prefetched, 4u);
+  EXPECT_TRUE(c.Get(12));
+  EXPECT_EQ(c.stats().prefetch_hits, 1u);
+  EXPECT_TRUE(c.Get(12));
+  EXPECT_EQ(c.stats().prefetch_hits, 1u);  // counted on first use only
+}
+
+TEST(NodeCache, PrefetchStaysWithinThePerFrameBudget) {
+  CacheOptions o;
+  o.capacity_bytes = 1 << 20;
+  o.fetch_threads = 1;
+  o.prefetch_threads = 1;
+  o.prefetch_bytes_per_frame = 300;
+  NodeCache c(o, [](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 100); });
+  std::vector<int32_t> pre;
+  for (int i = 0; i < 20; ++i) pre.push_back(100 + i);
+  c.SetPrefetch(pre);
+  c.BeginFrame();
+  c.Drain();
+  EXPECT_EQ(c.stats().prefetched, 3u);
+  c.BeginFrame();
+  c.Drain();
+  EXPECT_EQ(c.stats().prefetched, 6u);
+  EXPECT_EQ(c.stats().queued_prefetches, 14u);
+}
+
+TEST(NodeCache, CancelledRequestsDoNotLeak) {
+  g_live = 0;
+  {
+    CacheOptions o;
+    o.capacity_bytes = 1000;  // ten nodes
+    o.fetch_threads = 2;
+    o.prefetch_threads = 1;
+    std::atomic<int> loads{0};
+    NodeCache c(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> {
+      std::this_thread::sleep_for(1ms);
+      ++loads;
+      return MakeData(n, 100);
+    });
+    std::vector<int32_t> a, b, p;
+    for (int i = 0; i < 100; ++i) {
+      a.push_back(i);
+      b.push_back(1000 + i);
+      p.push_back(2000 + i);
+    }
+    c.RequestFrame(a);
+    c.SetPrefetch(p);
+    std::this_thread::sleep_for(5ms);
+    c.RequestFrame(b);  // most of frame a's fetches are cancelled
+    c.CancelAll();
+    c.Drain();
+    CacheStats s = c.stats();
+    EXPECT_EQ(s.queued_fetches, 0u);
+    EXPECT_EQ(s.queued_prefetches, 0u);
+    EXPECT_EQ(s.in_flight, 0u);
+    EXPECT_GT(s.cancelled, 100u);
+    EXPECT_EQ(s.cancelled + s.fetched + s.prefetched, 300u);
+    EXPECT_EQ(uint64_t(loads.load()), s.fetched + s.prefetched);
+    EXPECT_LE(int64_t(s.resident_nodes), 10);
+    EXPECT_EQ(g_live.load(), int64_t(s.resident_nodes));  // evicted data was freed
+    // Destroying with work queued and loading must neither hang nor leak.
+    c.RequestFrame(a);
+    c.SetPrefetch(p);
+  }
+  EXPECT_EQ(g_live.load(), 0);
+}
+
+TEST(NodeCache, FailedNodesReportTheirErrorOnce) {
+  CacheOptions o;
+  std::atomic<int> calls{0};
+  NodeCache c(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> {
+    ++calls;
+    if (n == 3) return core::Fail("model/data.bin: node 3: checksum mismatch");
+    return MakeData(n, 10);
+  });
+  auto r = c.Wait(3);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message, "model/data.bin: node 3: checksum mismatch");
+  EXPECT_FALSE(c.Get(3));
+  c.Drain();
+  EXPECT_FALSE(c.Wait(3).ok());
+  EXPECT_EQ(calls.load(), 1);
+  EXPECT_EQ(c.stats().errors, 1u);
+  EXPECT_EQ(c.error(3), "model/data.bin: node 3: checksum mismatch");
+}
+
+core::View ViewAt(core::Vec3d p, double yaw) {
+  core::View v;
+  v.position = p;
+  v.orientation = core::FromAxisAngle({0, 0, 1}, yaw);
+  return v;
+}
+
+TEST(LookAhead, PredictsFromPositionAndVelocity) {
+  LookAheadOptions o;
+  o.frames = 4;
+  o.frame_dt = 0.1;
+  std::vector<ViewSample> h{{ViewAt({0, 0, 0}, 0.0), 1.0}, {ViewAt({1, 2, 0}, 0.1), 1.5}};
+  auto v = PredictViews(h, o);
+  ASSERT_EQ(v.size(), 4u);
+  for (int k = 1; k <= 4; ++k) {
+    core::Vec3d want = core::Vec3d{1, 2, 0} + core::Vec3d{2, 4, 0} * (0.1 * k);
+    EXPECT_NEAR(v[size_t(k - 1)].position.x, want.x, 1e-12);
+    EXPECT_NEAR(v[size_t(k - 1)].position.y, want.y, 1e-12);
+    core::Vec3d fwd = core::Rotate(v[size_t(k - 1)].orientation, {1, 0, 0});
+    EXPECT_NEAR(std::atan2(fwd.y, fwd.x), 0.1 + 0.2 * 0.1 * k, 1e-9);
+  }
+  EXPECT_EQ(PredictViews({h[0]}, o).size(), 1u);  // one sample: the view itself
+  // Standing still: every prediction is the current view.
+  std::vector<ViewSample> still{{ViewAt({3, 3, 3}, 0.5), 0.0}, {ViewAt({3, 3, 3}, 0.5), 1.0}};
+  for (const auto& pv : PredictViews(still, o)) EXPECT_NEAR(pv.position.x, 3, 1e-12);
+}
+
+TEST(LookAhead, PrefetchesWhereTheViewerIsGoing) {
+  CacheOptions o;
+  o.fetch_threads = 1;
+  o.prefetch_threads = 1;
+  NodeCache c(o, [](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 10); });
+  LookAheadOptions lo;
+  lo.frames = 5;
+  lo.frame_dt = 1.0;
+  lo.max_extrapolation_s = 10;
+  // Node i covers x in [i, i + 1).
+  LookAhead la(c, [](const core::View& v) { return std::vector<int32_t>{int32_t(std::floor(v.position.x))}; }, lo);
+  c.BeginFrame();
+  la.Update(ViewAt({0.5, 0, 0}, 0), 0.0);
+  la.Update(ViewAt({1.5, 0, 0}, 0), 1.0);  // moving +1 per second
+  la.Sync();
+  c.Drain();
+  for (int32_t n = 2; n <= 6; ++n) EXPECT_TRUE(c.Resident(n)) << n;
+  EXPECT_FALSE(c.Resident(7));  // beyond the five predicted frames
+  EXPECT_GE(la.predictions(), 5u);
+}
+
+}  // namespace
+}  // namespace pw::cache
