@@ -151,8 +151,8 @@ TEST(NodeCache, PrefetchStaysWithinThePerFrameBudget) {
   NodeCache c(o, [](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 100); });
   std::vector<int32_t> pre;
   for (int i = 0; i < 20; ++i) pre.push_back(100 + i);
-  c.SetPrefetch(pre);
   c.BeginFrame();
+  c.SetPrefetch(pre);
   c.Drain();
   EXPECT_EQ(c.stats().prefetched, 3u);
   c.BeginFrame();
