@@ -9,9 +9,7 @@ core::Error NotYet(const std::string& name, const char* fmt) {
 }
 }  // namespace
 core::Result<std::unique_ptr<PointReader>> OpenPcdReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "PCD"); }
-core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "LAS"); }
 core::Result<std::unique_ptr<PointReader>> OpenPtsReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "PTS"); }
 core::Result<std::unique_ptr<PointReader>> OpenXyzReader(std::unique_ptr<Source> s) { return NotYet(s->name(), "XYZ"); }
-core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "LAS writing"); }
 core::Result<std::unique_ptr<PointWriter>> CreateXyzWriter(const std::string& p, const WriterOptions&) { return NotYet(p, "XYZ writing"); }
 }  // namespace pw::io

@@ -129,7 +129,7 @@ core::Result<bool> Source::ReadLine(std::string& line, size_t max_len) {
 
 std::string FormatDouble(double v) {
   char b[64];
-  auto r = std::to_chars(b, b + sizeof b, v);
+  auto r = std::to_chars(b, b + sizeof b, v, std::chars_format::general);
   return std::string(b, r.ptr);
 }
 

@@ -64,5 +64,40 @@ TEST(RealData, PumpDerivedPly) {
   EXPECT_EQ(s->attributes, kIntensity | kColor | kRowCol);
 }
 
+// The computed bounds must equal the header's (LAS writers store the exact extremes) up to
+// the coordinate resolution.
+void ExpectBoundsMatchHeader(const Stats& s, double tol) {
+  ASSERT_FALSE(s.info.declared_bounds.empty());
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(s.bounds.min[a], s.info.declared_bounds.min[a], tol) << a;
+    EXPECT_NEAR(s.bounds.max[a], s.info.declared_bounds.max[a], tol) << a;
+  }
+}
+
+TEST(RealData, AutzenLas) {
+  NEED(path, "autzen-las/autzen_trim.las");
+  auto s = Scan(path);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->info.format_version, "1.2");
+  EXPECT_EQ(s->points, 110000u);
+  EXPECT_EQ(s->info.declared_points, 110000u);
+  EXPECT_EQ(s->attributes, kIntensity | kColor);
+  ExpectBoundsMatchHeader(*s, 0.01);
+}
+
+TEST(RealData, LasWithColor) {
+  NEED(path, "autzen-las/1.2-with-color.las");
+  auto c = ReadAll(path);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->size(), 1065u);
+  ASSERT_TRUE(c->has(kColor));
+  size_t coloured = 0;
+  for (const auto& k : c->color) coloured += (k.r | k.g | k.b) != 0;
+  EXPECT_GT(coloured, 1000u);
+  auto s = Scan(path);
+  ASSERT_TRUE(s.ok());
+  ExpectBoundsMatchHeader(*s, 0.01);
+}
+
 }  // namespace
 }  // namespace pw::io

@@ -1,0 +1,271 @@
+// LAS 1.0-1.4 reader (point formats 0-10, uncompressed) and LAS 1.4 writer: docs/formats/las.md.
+#include <cmath>
+#include <ctime>
+#include <limits>
+
+#include "io/sink.h"
+#include "io/source.h"
+
+namespace pw::io {
+namespace {
+
+// Minimum record length and offset of the RGB triple (0 when the format has none).
+constexpr uint16_t kMinLength[11] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
+constexpr uint16_t kRgbOffset[11] = {0, 0, 20, 28, 0, 28, 0, 30, 30, 0, 30};
+
+class LasReader final : public PointReader {
+ public:
+  explicit LasReader(std::unique_ptr<Source> src) : src_(std::move(src)) {}
+
+  core::Status Open() {
+    const std::string& name = src_->name();
+    unsigned char h[375] = {};
+    size_t got = src_->ReadSome(h, 227);
+    if (got < 4 || std::memcmp(h, "LASF", 4) != 0)
+      return src_->Fail(0, "not a LAS file (no \"LASF\" signature)");
+    if (got < 227) return src_->Fail(got, "truncated LAS header (" + std::to_string(got) + " of 227 bytes)");
+    int major = h[24], minor = h[25];
+    if (major != 1 || minor > 4) {
+      return src_->Fail(24, "unknown LAS version " + std::to_string(major) + "." +
+                                std::to_string(minor) + " (this reader knows 1.0-1.4)");
+    }
+    uint16_t header_size = LoadLE<uint16_t>(h + 94);
+    offset_ = LoadLE<uint32_t>(h + 96);
+    uint8_t fmt_id = h[104];
+    record_length_ = LoadLE<uint16_t>(h + 105);
+    uint64_t count = LoadLE<uint32_t>(h + 107);
+    size_t need = minor >= 4 ? 375 : (minor == 3 ? 235 : 227);
+    if (header_size < need || header_size > src_->size()) {
+      return src_->Fail(94, "header size " + std::to_string(header_size) + " is invalid for LAS 1." +
+                                std::to_string(minor) + " (needs " + std::to_string(need) +
+                                " bytes, file has " + std::to_string(src_->size()) + ")");
+    }
+    if (need > 227) PW_TRY(src_->ReadExact(h + 227, need - 227, "LAS header"));
+    if (fmt_id & 0xC0) {
+      return core::Fail(name, ": offset 104: LAZ (compressed LAS, point format byte ",
+                        std::to_string(fmt_id),
+                        ") cannot be decoded: no LAZ decoder is available in Debian's packages; "
+                        "convert it first with `las2las in.laz out.las` or `pdal translate in.laz out.las`");
+    }
+    fmt_ = fmt_id;
+    if (fmt_ > 10) return src_->Fail(104, "unknown point data format " + std::to_string(fmt_));
+    if (record_length_ < kMinLength[fmt_]) {
+      return src_->Fail(105, "point record length " + std::to_string(record_length_) +
+                                 " is shorter than format " + std::to_string(fmt_) + "'s " +
+                                 std::to_string(kMinLength[fmt_]) + " bytes");
+    }
+    if (minor >= 4) {
+      uint64_t c64 = LoadLE<uint64_t>(h + 247);
+      if (c64 != 0) {
+        if (count != 0 && count != c64) {
+          return src_->Fail(107, "legacy point count " + std::to_string(count) +
+                                     " disagrees with the 64-bit count " + std::to_string(c64));
+        }
+        count = c64;
+      }
+    }
+    if (offset_ < header_size || offset_ > src_->size()) {
+      return src_->Fail(96, "offset to point data " + std::to_string(offset_) +
+                                " lies outside [header size " + std::to_string(header_size) +
+                                ", file size " + std::to_string(src_->size()) + "]");
+    }
+    uint64_t avail = src_->size() - offset_;
+    if (count > avail / record_length_) {
+      return src_->Fail(offset_, "header declares " + std::to_string(count) + " points of " +
+                                     std::to_string(record_length_) + " bytes but only " +
+                                     std::to_string(avail) + " bytes follow (file truncated?)");
+    }
+    for (int a = 0; a < 3; ++a) {
+      scale_[a] = LoadLE<double>(h + 131 + 8 * a);
+      offs_[a] = LoadLE<double>(h + 155 + 8 * a);
+      if (!std::isfinite(scale_[a]) || scale_[a] == 0 || !std::isfinite(offs_[a]))
+        return src_->Fail(131 + 8 * a, "scale/offset must be finite and the scale non-zero");
+    }
+    count_ = count;
+    info_.path = name;
+    info_.format = "las";
+    info_.format_version = std::to_string(major) + "." + std::to_string(minor);
+    info_.declared_points = count;
+    info_.count_known = true;
+    core::Vec3d mx{LoadLE<double>(h + 179), LoadLE<double>(h + 195), LoadLE<double>(h + 211)};
+    core::Vec3d mn{LoadLE<double>(h + 187), LoadLE<double>(h + 203), LoadLE<double>(h + 219)};
+    info_.declared_bounds = core::Box3d(mn, mx);
+    info_.attributes = kIntensity | (kRgbOffset[fmt_] ? kColor : 0u);
+    PW_TRY(src_->SeekForward(offset_, "point data"));
+    return core::Ok();
+  }
+
+  const ScanInfo& info() const override { return info_; }
+
+  core::Result<size_t> Read(PointChunk& out, size_t max_points) override {
+    out.clear();
+    out.attributes = info_.attributes;
+    size_t n = static_cast<size_t>(std::min<uint64_t>(count_ - done_, max_points));
+    if (n == 0) return size_t{0};
+    out.reserve(n);
+    size_t rl = record_length_;
+    size_t rgb = kRgbOffset[fmt_];
+    constexpr size_t kBlock = 1 << 15;
+    for (size_t d = 0; d < n;) {
+      size_t k = std::min(kBlock, n - d);
+      buf_.resize(k * rl);
+      PW_TRY(src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_)));
+      for (size_t i = 0; i < k; ++i) {
+        const unsigned char* p = buf_.data() + i * rl;
+        out.position.push_back({LoadLE<int32_t>(p) * scale_[0] + offs_[0],
+                                LoadLE<int32_t>(p + 4) * scale_[1] + offs_[1],
+                                LoadLE<int32_t>(p + 8) * scale_[2] + offs_[2]});
+        out.intensity.push_back(static_cast<float>(LoadLE<uint16_t>(p + 12) / 65535.0));
+        if (rgb) {
+          out.color.push_back({LoadLE<uint16_t>(p + rgb), LoadLE<uint16_t>(p + rgb + 2),
+                               LoadLE<uint16_t>(p + rgb + 4)});
+        }
+      }
+      d += k;
+      done_ += k;
+    }
+    return n;
+  }
+
+ private:
+  std::unique_ptr<Source> src_;
+  ScanInfo info_;
+  uint32_t offset_ = 0;
+  uint16_t record_length_ = 0;
+  int fmt_ = 0;
+  uint64_t count_ = 0, done_ = 0;
+  double scale_[3] = {1, 1, 1}, offs_[3] = {0, 0, 0};
+  std::vector<unsigned char> buf_;
+};
+
+template <class T>
+void PutAt(unsigned char* p, T v) {
+  std::memcpy(p, &v, sizeof v);
+}
+
+class LasWriter final : public PointWriter {
+ public:
+  LasWriter(std::unique_ptr<Sink> sink, const WriterOptions& o)
+      : sink_(std::move(sink)), opts_(o), color_(o.attributes & kColor) {}
+
+  core::Status Begin() {
+    double s = opts_.las_scale;
+    if (!(std::isfinite(s) && s > 0)) return core::Fail(sink_->path(), ": LAS scale must be positive");
+    if (!opts_.bounds.empty()) {
+      if (!core::IsFinite(opts_.bounds.min) || !core::IsFinite(opts_.bounds.max))
+        return core::Fail(sink_->path(), ": bounds hint is not finite");
+      SetOffset(opts_.bounds.center());
+    }
+    unsigned char h[375] = {};
+    return sink_->Write(h, sizeof h);  // rewritten at Close
+  }
+
+  core::Status Write(const PointChunk& c) override {
+    if (closed_) return core::Fail(sink_->path(), ": write after close");
+    size_t rl = color_ ? 36 : 30;
+    buf_.assign(c.size() * rl, 0);
+    for (size_t i = 0; i < c.size(); ++i) {
+      const core::Vec3d& p = c.position[i];
+      uint64_t idx = count_ + i;
+      if (!core::IsFinite(p))
+        return core::Fail(sink_->path(), ": point ", std::to_string(idx), ": non-finite coordinate");
+      if (!have_offset_) SetOffset(p);
+      unsigned char* r = buf_.data() + i * rl;
+      for (int a = 0; a < 3; ++a) {
+        double q = std::round((p[a] - offset_[a]) / opts_.las_scale);
+        if (!(q >= -2147483648.0 && q <= 2147483647.0)) {
+          return core::Fail(sink_->path(), ": point ", std::to_string(idx), ": ", "xyz"[a], " = ",
+                            FormatDouble(p[a]), " cannot be stored with scale ",
+                            FormatDouble(opts_.las_scale), " and offset ", FormatDouble(offset_[a]),
+                            " (int32 overflow); use a coarser las_scale");
+        }
+        int32_t v = static_cast<int32_t>(q);
+        PutAt(r + 4 * a, v);
+        lo_[a] = std::min(lo_[a], v);
+        hi_[a] = std::max(hi_[a], v);
+      }
+      double in = c.has(kIntensity) ? c.intensity[i] : 0.0;
+      if (!(in >= 0)) in = 0;
+      PutAt<uint16_t>(r + 12, static_cast<uint16_t>(std::lround(std::min(in, 1.0) * 65535.0)));
+      r[14] = 0x11;  // return 1 of 1
+      if (color_) {
+        Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};
+        PutAt(r + 30, k.r);
+        PutAt(r + 32, k.g);
+        PutAt(r + 34, k.b);
+      }
+    }
+    PW_TRY(sink_->Write(buf_.data(), buf_.size()));
+    count_ += c.size();
+    return core::Ok();
+  }
+
+  core::Status Close() override {
+    if (closed_) return core::Fail(sink_->path(), ": closed twice");
+    closed_ = true;
+    unsigned char h[375] = {};
+    std::memcpy(h, "LASF", 4);
+    PutAt<uint16_t>(h + 6, 0x10);  // global encoding: WKT coordinate system bit (formats 6-10)
+    h[24] = 1;
+    h[25] = 4;
+    std::memcpy(h + 26, "pointwall", 9);
+    std::memcpy(h + 58, "pointwall pw::io", 16);
+    std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    PutAt<uint16_t>(h + 90, static_cast<uint16_t>(tm.tm_yday + 1));
+    PutAt<uint16_t>(h + 92, static_cast<uint16_t>(tm.tm_year + 1900));
+    PutAt<uint16_t>(h + 94, 375);
+    PutAt<uint32_t>(h + 96, 375);
+    PutAt<uint32_t>(h + 100, 0);
+    h[104] = color_ ? 7 : 6;
+    PutAt<uint16_t>(h + 105, color_ ? 36 : 30);
+    PutAt<uint32_t>(h + 107, 0);  // legacy count: 0 for formats 6-10
+    for (int a = 0; a < 3; ++a) {
+      PutAt<double>(h + 131 + 8 * a, opts_.las_scale);
+      PutAt<double>(h + 155 + 8 * a, offset_[a]);
+      double mx = count_ ? hi_[a] * opts_.las_scale + offset_[a] : 0;
+      double mn = count_ ? lo_[a] * opts_.las_scale + offset_[a] : 0;
+      PutAt<double>(h + 179 + 16 * a, mx);
+      PutAt<double>(h + 187 + 16 * a, mn);
+    }
+    PutAt<uint64_t>(h + 247, count_);
+    PutAt<uint64_t>(h + 255, count_);  // all points are first returns
+    PW_TRY(sink_->WriteAt(0, h, sizeof h));
+    return sink_->Commit();
+  }
+
+ private:
+  // Offsets are whole metres near the data so the int32 range (+-214 km at 0.1 mm) is centred.
+  void SetOffset(const core::Vec3d& p) {
+    for (int a = 0; a < 3; ++a) offset_[a] = std::floor(p[a]);
+    have_offset_ = true;
+  }
+
+  std::unique_ptr<Sink> sink_;
+  WriterOptions opts_;
+  bool color_;
+  bool closed_ = false, have_offset_ = false;
+  double offset_[3] = {0, 0, 0};
+  int32_t lo_[3] = {INT32_MAX, INT32_MAX, INT32_MAX}, hi_[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
+  uint64_t count_ = 0;
+  std::vector<unsigned char> buf_;
+};
+
+}  // namespace
+
+core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source> src) {
+  auto r = std::make_unique<LasReader>(std::move(src));
+  PW_TRY(r->Open());
+  return std::unique_ptr<PointReader>(std::move(r));
+}
+
+core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& path,
+                                                           const WriterOptions& o) {
+  PW_TRY_ASSIGN(auto sink, Sink::Create(path));
+  auto w = std::make_unique<LasWriter>(std::move(sink), o);
+  PW_TRY(w->Begin());
+  return std::unique_ptr<PointWriter>(std::move(w));
+}
+
+}  // namespace pw::io
