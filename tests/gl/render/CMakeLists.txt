@@ -1,1 +1,24 @@
-# gl tests
+# gl tests of pw::gfx and pw::render. They run on Mesa llvmpipe (EGL surfaceless); a test that
+# cannot get a GL context skips with the reason.
+pw_add_test(gl_render_backend_test
+  SOURCES render_backend_test.cpp render_test_util.cpp render_test_util.h
+  DEPS pw::render pw::gfx
+  LABELS gl TIMEOUT 300)
+set_tests_properties(gl_render_backend_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
+
+pw_add_test(gl_gfx_context_test
+  SOURCES gfx_context_test.cpp
+  DEPS pw::render pw::gfx
+  LABELS gl TIMEOUT 120)
+set_tests_properties(gl_gfx_context_test PROPERTIES ENVIRONMENT "LP_NUM_THREADS=2")
+# The window cases need a display: run the same binary under a virtual X server when available.
+find_program(PW_XVFB_RUN xvfb-run)
+if(PW_XVFB_RUN)
+  add_test(NAME gl_gfx_window_test
+           COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
+                   $<TARGET_FILE:gl_gfx_context_test> --gtest_filter=GlfwContext.*
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(gl_gfx_window_test PROPERTIES LABELS gl TIMEOUT 120 SKIP_RETURN_CODE 77
+                       ENVIRONMENT "LP_NUM_THREADS=2")
+endif()

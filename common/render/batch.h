@@ -1,0 +1,103 @@
+// What the draw backends draw (docs/architecture-render.md): batches of points with a double
+// origin and float local positions, frame parameters, settings, counters and the ID image.
+//
+// Pixel rules, the same in every backend (cpu and gl-compute bit for bit, gl-points as the GPU
+// rasterises points, i.e. up to ties on pixel edges):
+//   - Transform (camera-relative): d = batch.origin - eye in double; the batch matrix
+//     T = Viewport * projection * view_rotation * Translate(d) is composed in double and then
+//     rounded to float; a point's window position is (T*p).xy / (T*p).w in float, with the
+//     products summed left to right (x, y, z, constant) and 1/w multiplied (no fused ops).
+//   - A point is kept when w > 0 and -w <= z_clip <= w (near and far planes).
+//   - Splat of N px (N = round(point size), 1..64): columns [x0, x0 + N) with
+//     x0 = floor(xw) - (N-1)/2 for odd N and x0 = floor(xw + 0.5) - N/2 for even N, rows alike:
+//     a one-pixel point covers pixel (floor(xw), floor(yw)) (window coordinates, y up). Splat
+//     pixels outside the viewport are dropped; the rest of the splat is drawn (gl-points follows
+//     GL instead, which drops a point whose centre is outside the viewport).
+//   - Depth = the clip w (distance along the view axis). Nearest wins; equal depth: the point
+//     drawn first in the frame wins (batches in Draw order, points in index order).
+//   - Colour of the winning point per ColorMode, in integer or exactly specified float
+//     arithmetic (colour.h); ID = the batch id (0 = background).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/result.h"
+#include "core/vec.h"
+#include "io/point_chunk.h"
+
+namespace pw::render {
+
+enum class ColorMode : uint8_t {
+  kRgb,        // the point's colour (Rgb16 or RGBA8); intensity as grey without colour; else white
+  kIntensity,  // intensity as grey; the rgb rule without intensity
+  kElevation,  // world z over [elevation_min, elevation_max] through a 256-entry colour ramp
+  kNormal,     // the rgb colour shaded by |normal . direction to the eye|; unshaded without normals
+};
+core::Result<ColorMode> ParseColorMode(std::string_view name);  // "rgb", "intensity", ...
+const char* ToString(ColorMode mode);
+
+// One draw call's points. Nothing is copied by Draw() for the cpu backend: the arrays must stay
+// valid until End() returns. Optional arrays are empty spans; when given they must hold at least
+// `count` elements. Node data of the octree (octree::NodePoints) maps onto this without
+// conversion (render/node_batch.h).
+struct DrawBatch {
+  uint32_t id = 0;                      // non-zero; the ID-buffer value and the GPU cache key
+  core::Vec3d origin{};                 // world position of local (0, 0, 0)
+  std::span<const core::Vec3f> local{}; // positions relative to origin
+  std::span<const io::Rgb16> rgb16{};   // optional colour, 16 bits per channel
+  std::span<const uint32_t> rgba8{};    // optional colour r | g << 8 | b << 16 | a << 24 (used
+                                        // when rgb16 is empty)
+  std::span<const float> intensity{};   // optional, [0, 1]
+  std::span<const core::Vec3f> normal{};// optional unit normals (world frame)
+  size_t count = 0;                     // draw the prefix [0, count) (level of detail)
+  float point_size = 0;                 // splat side in pixels; 0 = DrawSettings::point_size
+};
+
+struct DrawSettings {
+  ColorMode color_mode = ColorMode::kRgb;
+  float point_size = 1;                         // splat side in pixels (rounded, 1..64)
+  double elevation_min = 0, elevation_max = 1;  // world z range of the elevation ramp
+  bool eye_dome_lighting = false;
+  float edl_strength = 1.0f;  // Potree's edlStrength: shade = exp(-response * 300 * strength)
+  float edl_radius = 1.4f;    // pixels to the 8 neighbours (Potree's default 1.4)
+  std::array<uint8_t, 4> background{0, 0, 0, 255};
+};
+
+struct FrameParams {
+  core::Vec3d eye;                              // camera position in world coordinates
+  core::Mat4d view_rotation = core::Identity(); // world -> camera rotation; translation ignored
+  core::Mat4d projection = core::Identity();    // camera -> clip (any glFrustum-like matrix)
+  int width = 0, height = 0;                    // framebuffer (viewport) size in pixels
+  DrawSettings settings;
+};
+// Frame parameters of a view seen through `frustum` (the whole view or one wall tile).
+FrameParams MakeFrameParams(const core::View& view, const core::Frustum& frustum, int width,
+                            int height, const DrawSettings& settings = {});
+
+// Per-frame counters, returned by End().
+struct FrameCounters {
+  uint64_t batches = 0;
+  uint64_t points = 0;          // points submitted (sum of the batches' counts)
+  uint64_t uploads = 0;         // batches uploaded to the GPU this frame
+  uint64_t upload_bytes = 0;
+  uint64_t cache_hits = 0;      // batches drawn from GPU buffers already resident
+  uint64_t evictions = 0;       // GPU buffers evicted this frame (budget or Evict calls)
+  uint64_t cached_bytes = 0;    // GPU buffer bytes resident after the frame
+  double upload_ms = 0;         // time spent uploading in Draw()
+  double draw_ms = 0;           // Begin() to the end of End(), which waits for the GPU
+};
+
+// Per-pixel batch id of the winning point (0 = background), rows top-down like image::Image.
+struct IdImage {
+  int width = 0, height = 0;
+  std::vector<uint32_t> ids;
+  uint32_t at(int x, int y) const { return ids[size_t(y) * size_t(width) + size_t(x)]; }
+};
+
+}  // namespace pw::render

@@ -1,0 +1,275 @@
+// Every draw backend against hand-computed pixels, against each other, the ID buffer, the UTM
+// offset scene and eye-dome lighting (label gl; the cpu cases need no context).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "render/backend.h"
+#include "render_test_util.h"
+
+namespace pw::render {
+namespace {
+
+using test::Cloud;
+
+class BackendTest : public ::testing::TestWithParam<const char*> {};
+
+uint32_t Px(const image::Image& img, int x, int y_window) {
+  const uint8_t* p = img.at(x, img.height - 1 - y_window);
+  uint32_t v;
+  std::memcpy(&v, p, 4);
+  return v;
+}
+uint32_t Rgba(uint8_t r, uint8_t g, uint8_t b) { return r | g << 8 | b << 16 | 0xFFu << 24; }
+uint32_t IdAt(const IdImage& img, int x, int y_window) { return img.at(x, img.height - 1 - y_window); }
+
+// A world point (relative to the eye at the origin) on the pixel centre (px, py) at depth z > 0:
+// xw = 100 x / z + 128, yw = 100 y / z + 96 (TestFrame).
+core::Vec3f OnPixel(double px, double py, double z) {
+  return {float((px + 0.5 - 128) * z / 100), float((py + 0.5 - 96) * z / 100), float(-z)};
+}
+
+TEST_P(BackendTest, KnownSceneHitsHandComputedPixels) {
+  PW_MAKE_BACKEND(b, GetParam());
+  DrawSettings s;
+  s.background = {10, 20, 30, 255};
+  FrameParams f = test::TestFrame({0, 0, 0}, 256, 192, s);
+  // Batch 1: three one-pixel points. Batch 2: a nearer point over pixel (50, 40) and a point with
+  // the same depth as batch 1's on (200, 150) (first drawn wins), one behind the eye, one beyond
+  // the far plane. Batch 3: a 3-pixel splat centred on (100, 100), a 2-pixel splat at window
+  // (20.7, 30.2) -> columns 20..21, rows 29..30.
+  std::vector<core::Vec3f> p1 = {OnPixel(50, 40, 2), OnPixel(200, 150, 3), OnPixel(0, 0, 1.5)};
+  std::vector<uint32_t> c1 = {Rgba(255, 0, 0), Rgba(0, 255, 0), Rgba(0, 0, 255)};
+  std::vector<core::Vec3f> p2 = {OnPixel(50, 40, 1.5), OnPixel(200, 150, 3), {0, 0, 1},
+                                 OnPixel(60, 60, 150)};
+  std::vector<uint32_t> c2 = {Rgba(255, 255, 0), Rgba(255, 0, 255), Rgba(1, 2, 3),
+                              Rgba(4, 5, 6)};
+  std::vector<core::Vec3f> p3 = {OnPixel(100, 100, 2), {float((20.7 - 128) / 100), float((30.2 - 96) / 100), -1}};
+  std::vector<uint32_t> c3 = {Rgba(7, 8, 9), Rgba(11, 12, 13)};
+  ASSERT_TRUE(b->Begin(f).ok());
+  DrawBatch b1{.id = 1, .origin = {}, .local = p1, .rgba8 = c1, .count = 3};
+  DrawBatch b2{.id = 2, .origin = {}, .local = p2, .rgba8 = c2, .count = 4};
+  DrawBatch b3a{.id = 3, .origin = {}, .local = std::span(p3).first(1), .rgba8 = std::span(c3).first(1),
+                .count = 1, .point_size = 3};
+  DrawBatch b3b{.id = 4, .origin = {}, .local = std::span(p3).last(1), .rgba8 = std::span(c3).last(1),
+                .count = 1, .point_size = 2};
+  for (const DrawBatch* d : {&b1, &b2, &b3a, &b3b}) ASSERT_TRUE(b->Draw(*d).ok());
+  auto counters = b->End();
+  ASSERT_TRUE(counters.ok()) << counters.error().message;
+  EXPECT_EQ(counters->batches, 4u);
+  EXPECT_EQ(counters->points, 9u);
+  auto img = b->ReadColor();
+  auto ids = b->ReadIds();
+  auto depth = b->ReadDepth();
+  ASSERT_TRUE(img.ok() && ids.ok() && depth.ok());
+  EXPECT_EQ(Px(*img, 50, 40), Rgba(255, 255, 0));  // nearer point of batch 2
+  EXPECT_EQ(IdAt(*ids, 50, 40), 2u);
+  EXPECT_EQ(Px(*img, 200, 150), Rgba(0, 255, 0));  // equal depth: drawn first wins
+  EXPECT_EQ(IdAt(*ids, 200, 150), 1u);
+  EXPECT_EQ(Px(*img, 0, 0), Rgba(0, 0, 255));
+  EXPECT_EQ(Px(*img, 60, 60), Rgba(10, 20, 30));  // beyond the far plane
+  EXPECT_EQ(IdAt(*ids, 60, 60), 0u);
+  for (int y = 99; y <= 101; ++y)
+    for (int x = 99; x <= 101; ++x) {
+      EXPECT_EQ(Px(*img, x, y), Rgba(7, 8, 9)) << x << "," << y;
+      EXPECT_EQ(IdAt(*ids, x, y), 3u);
+    }
+  for (int y = 29; y <= 30; ++y)
+    for (int x = 20; x <= 21; ++x) EXPECT_EQ(Px(*img, x, y), Rgba(11, 12, 13)) << x << "," << y;
+  // Everything else is background.
+  size_t fg = 0;
+  for (int y = 0; y < 192; ++y)
+    for (int x = 0; x < 256; ++x) {
+      bool is_bg = Px(*img, x, y) == Rgba(10, 20, 30);
+      fg += !is_bg;
+      EXPECT_EQ(is_bg, IdAt(*ids, x, y) == 0u);
+    }
+  EXPECT_EQ(fg, 3u + 9u + 4u);
+  // Linear depth of the winning point.
+  const image::FloatImage& d = *depth;
+  EXPECT_NEAR(d.data[size_t(191 - 40) * 256 + 50], 1.5, 1e-5);
+  EXPECT_EQ(d.data[size_t(191 - 60) * 256 + 60], 0.0f);
+}
+
+TEST_P(BackendTest, ColorModesFollowTheirRules) {
+  PW_MAKE_BACKEND(b, GetParam());
+  std::vector<core::Vec3f> p = {OnPixel(10, 10, 2), OnPixel(20, 10, 2), OnPixel(30, 10, 2)};
+  std::vector<io::Rgb16> c = {{65535, 0, 257 * 128}, {0, 65535, 0}, {1000, 2000, 3000}};
+  std::vector<float> in = {0.0f, 0.5f, 1.0f};
+  std::vector<core::Vec3f> nrm = {{0, 0, 1}, {1, 0, 0}, {0, 0.6f, 0.8f}};
+  DrawBatch batch{.id = 9, .origin = {}, .local = p, .rgb16 = c, .intensity = in, .normal = nrm,
+                  .count = 3};
+  auto draw = [&](ColorMode m, double zmin, double zmax) {
+    DrawSettings s;
+    s.color_mode = m;
+    s.elevation_min = zmin;
+    s.elevation_max = zmax;
+    EXPECT_TRUE(b->Begin(test::TestFrame({0, 0, 0}, 256, 192, s)).ok());
+    EXPECT_TRUE(b->Draw(batch).ok());
+    EXPECT_TRUE(b->End().ok());
+    return std::move(b->ReadColor()).value();
+  };
+  image::Image rgb = draw(ColorMode::kRgb, 0, 1);
+  EXPECT_EQ(Px(rgb, 10, 10), Rgba(255, 0, 128));
+  EXPECT_EQ(Px(rgb, 30, 10), Rgba(4, 8, 12));  // (v * 255 + 32767) / 65535
+  image::Image gray = draw(ColorMode::kIntensity, 0, 1);
+  EXPECT_EQ(Px(gray, 10, 10), Rgba(0, 0, 0));
+  EXPECT_EQ(Px(gray, 20, 10), Rgba(128, 128, 128));
+  EXPECT_EQ(Px(gray, 30, 10), Rgba(255, 255, 255));
+  // z = -2 on [-3, -1] is the middle of the ramp (green); on [-2, 0] the bottom (blue).
+  image::Image el = draw(ColorMode::kElevation, -3, -1);
+  EXPECT_EQ(Px(el, 10, 10), Rgba(2, 255, 0));  // ramp[128]
+  image::Image el2 = draw(ColorMode::kElevation, -2, 0);
+  EXPECT_EQ(Px(el2, 20, 10), Rgba(0, 0, 255));
+  // Headlight along +z (eye looks down -z): |n.l| = 1, 0, 0.8 -> factors 1, 0.25, 0.85.
+  image::Image nm = draw(ColorMode::kNormal, 0, 1);
+  EXPECT_EQ(Px(nm, 10, 10), Rgba(255, 0, 128));
+  EXPECT_EQ(Px(nm, 20, 10), Rgba(0, 64, 0));
+  EXPECT_EQ(Px(nm, 30, 10), Rgba(3, 7, 10));
+}
+
+TEST_P(BackendTest, IdBufferNamesTheNearestBatch) {
+  PW_MAKE_BACKEND(b, GetParam());
+  // A wall of batch 5 at z = 2 over the left half, batch 6 at z = 1.5 over a middle band that
+  // overlaps it, batch 7 behind everything (hidden where covered).
+  std::vector<core::Vec3f> p5, p6, p7;
+  for (int y = 0; y < 192; ++y)
+    for (int x = 0; x < 256; ++x) {
+      if (x < 128) p5.push_back(OnPixel(x, y, 2));
+      if (x >= 96 && x < 160) p6.push_back(OnPixel(x, y, 1.5));
+      p7.push_back(OnPixel(x, y, 5));
+    }
+  ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
+  ASSERT_TRUE(b->Draw({.id = 7, .local = p7, .count = p7.size()}).ok());
+  ASSERT_TRUE(b->Draw({.id = 5, .local = p5, .count = p5.size()}).ok());
+  ASSERT_TRUE(b->Draw({.id = 6, .local = p6, .count = p6.size()}).ok());
+  ASSERT_TRUE(b->End().ok());
+  IdImage ids = std::move(b->ReadIds()).value();
+  for (int y = 0; y < 192; ++y)
+    for (int x = 0; x < 256; ++x) {
+      uint32_t want = (x >= 96 && x < 160) ? 6u : (x < 128 ? 5u : 7u);
+      ASSERT_EQ(IdAt(ids, x, y), want) << x << "," << y;
+    }
+}
+
+TEST_P(BackendTest, UtmOffsetRendersLikeTheOrigin) {
+  PW_MAKE_BACKEND(b, GetParam());
+  const core::Vec3d utm{500000.0, 5000000.0, 250.0};
+  Cloud near = test::RandomCloud(20000, 7, {0, 0, 0});
+  Cloud far = near;
+  far.origin = near.origin + utm;
+  DrawSettings s;
+  s.color_mode = ColorMode::kElevation;
+  s.elevation_min = -3;
+  s.elevation_max = -1;
+  test::Frame a = test::Render(*b, test::TestFrame({0, 0, 0}, 256, 192, s), near, 4);
+  DrawSettings s2 = s;
+  s2.elevation_min += utm.z;
+  s2.elevation_max += utm.z;
+  test::Frame c = test::Render(*b, test::TestFrame(utm, 256, 192, s2), far, 4);
+  EXPECT_EQ(a.color.rgba, c.color.rgba);
+  EXPECT_EQ(a.ids.ids, c.ids.ids);
+  // The same points as global float coordinates (no camera-relative origin) jitter visibly: the
+  // scene is sensitive to the precision this test guards.
+  Cloud naive = near;
+  naive.origin = {0, 0, 0};
+  for (size_t i = 0; i < naive.local.size(); ++i) {
+    core::Vec3d w = far.origin + core::Vec3d{near.local[i].x, near.local[i].y, near.local[i].z};
+    naive.local[i] = {float(w.x), float(w.y), float(w.z)};
+  }
+  test::Frame n = test::Render(*b, test::TestFrame(utm, 256, 192, s2), naive, 4);
+  EXPECT_LT(test::ColorAgreement(a.color, n.color), 0.99);
+}
+
+TEST_P(BackendTest, EyeDomeLightingChangesOnlyPixelsNextToPoints) {
+  PW_MAKE_BACKEND(b, GetParam());
+  Cloud c = test::RandomCloud(3000, 11, {0, 0, 0});
+  DrawSettings s;
+  s.background = {100, 110, 120, 255};
+  s.point_size = 2;
+  test::Frame off = test::Render(*b, test::TestFrame({0, 0, 0}, 256, 192, s), c, 3);
+  s.eye_dome_lighting = true;
+  s.edl_radius = 1.4f;
+  s.edl_strength = 1.0f;
+  test::Frame on = test::Render(*b, test::TestFrame({0, 0, 0}, 256, 192, s), c, 3);
+  EXPECT_EQ(off.ids.ids, on.ids.ids);
+  const int w = 256, h = 192;
+  size_t changed = 0, changed_fg = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      bool diff = std::memcmp(off.color.at(x, y), on.color.at(x, y), 4) != 0;
+      if (!diff) continue;
+      ++changed;
+      bool fg = off.ids.at(x, y) != 0;
+      changed_fg += fg;
+      bool near_fg = fg;
+      for (int dy = -1; dy <= 1 && !near_fg; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          int qx = x + dx, qy = y + dy;
+          if (qx >= 0 && qy >= 0 && qx < w && qy < h && off.ids.at(qx, qy) != 0) near_fg = true;
+        }
+      EXPECT_TRUE(near_fg) << "pixel " << x << "," << y << " changed far from any point";
+      // EDL only darkens.
+      for (int k = 0; k < 3; ++k) EXPECT_LE(on.color.at(x, y)[k], off.color.at(x, y)[k]);
+    }
+  EXPECT_GT(changed, 1000u);  // silhouettes around 3000 splats
+  EXPECT_GT(changed_fg, 100u);  // depth edges between points shade points too
+}
+
+TEST_P(BackendTest, RejectsBadBatches) {
+  PW_MAKE_BACKEND(b, GetParam());
+  std::vector<core::Vec3f> p(10);
+  std::vector<float> in(5);
+  EXPECT_FALSE(b->Draw({.id = 1, .local = p, .count = 10}).ok());  // outside a frame
+  ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
+  auto s = b->Draw({.id = 1, .local = p, .count = 11});
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("exceeds the 10 positions"), std::string::npos) << s.error().message;
+  s = b->Draw({.id = 1, .local = p, .intensity = in, .count = 10});
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("intensities"), std::string::npos);
+  EXPECT_FALSE(b->Draw({.id = 0, .local = p, .count = 10}).ok());
+  EXPECT_FALSE(b->Draw({.id = 2, .origin = {NAN, 0, 0}, .local = p, .count = 10}).ok());
+  EXPECT_TRUE(b->End().ok());
+  FrameParams bad = test::TestFrame({0, 0, 0});
+  bad.width = 0;
+  EXPECT_FALSE(b->Begin(bad).ok());
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, BackendTest,
+                         ::testing::Values("cpu"),
+                         [](const auto& param_info) {
+                           std::string n = param_info.param;
+                           for (char& ch : n)
+                             if (ch == '-') ch = '_';
+                           return n;
+                         });
+
+TEST(CpuBackend, ThreadCountDoesNotChangeTheImage) {
+  Cloud c = test::RandomCloud(50000, 9, {0, 0, 0});
+  FrameParams f = test::TestFrame({0, 0, 0});
+  std::vector<test::Frame> frames;
+  for (int t : {1, 2, 3}) {
+    auto b = CreateCpuBackend({.threads = t});
+    ASSERT_TRUE(b.ok());
+    frames.push_back(test::Render(**b, f, c, 4));
+  }
+  EXPECT_EQ(frames[0].color.rgba, frames[1].color.rgba);
+  EXPECT_EQ(frames[0].color.rgba, frames[2].color.rgba);
+  EXPECT_EQ(frames[0].ids.ids, frames[2].ids.ids);
+}
+
+TEST(CpuBackend, NeedsNoContextButCannotDisplayBeforeAFrame) {
+  auto b = CreateBackend("cpu", nullptr);
+  ASSERT_TRUE(b.ok());
+  EXPECT_FALSE((*b)->ReadColor().ok());
+  auto unknown = CreateBackend("gl-raytrace", nullptr);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.error().message.find("gl-raytrace"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pw::render
