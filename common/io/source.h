@@ -74,6 +74,10 @@ core::Result<std::unique_ptr<PointReader>> OpenPtsReader(std::unique_ptr<Source>
 core::Result<std::unique_ptr<PointReader>> OpenXyzReader(std::unique_ptr<Source> src);
 core::Result<std::unique_ptr<PointReader>> OpenRtpiReader(std::unique_ptr<Source> src);
 
+// LZF (liblzf format, used by PCD binary_compressed); false on malformed input or when the
+// output is not exactly out_size bytes.
+bool LzfDecompress(const unsigned char* in, size_t in_size, unsigned char* out, size_t out_size);
+
 // Text helpers shared by the ASCII formats.
 std::string FormatDouble(double v);  // shortest round-trip form
 // Splits on spaces, tabs (and commas when `commas`); empty fields are dropped.

@@ -99,5 +99,89 @@ TEST(RealData, LasWithColor) {
   ExpectBoundsMatchHeader(*s, 0.01);
 }
 
+TEST(RealData, PclBun0) {
+  NEED(path, "pcl/bun0.pcd");
+  auto s = Scan(path);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->points, 397u);
+  EXPECT_EQ(s->skipped, 0u);
+  EXPECT_EQ(s->attributes, kNormal);
+}
+
+TEST(RealData, PclSacPlaneWithNormals) {
+  NEED(path, "pcl/sac_plane_test.pcd");
+  auto c = ReadAll(path);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->size(), 3283u);
+  ASSERT_TRUE(c->has(kNormal));
+  // 15 points have "nan" normals (their positions are valid, so they are kept).
+  int nan_normals = 0;
+  for (const auto& n : c->normal) {
+    double len = std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+    if (std::isnan(len)) {
+      ++nan_normals;
+      continue;
+    }
+    ASSERT_NEAR(len, 1.0, 1e-3);
+  }
+  EXPECT_EQ(nan_normals, 15);
+}
+
+// Organized 640x480 Kinect clouds, LZF-compressed, with NaN where there was no depth: every
+// point is either returned or counted as skipped.
+void CheckOrganized(const std::string& path) {
+  auto r = OpenPointReader(path);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ((*r)->info().declared_points, 640u * 480u);
+  EXPECT_EQ((*r)->info().attributes, kColor | kRowCol);
+  PointChunk c;
+  uint64_t valid = 0;
+  int32_t max_row = 0, max_col = 0;
+  while (true) {
+    auto n = (*r)->Read(c, 50000);
+    ASSERT_TRUE(n.ok()) << n.error().message;
+    if (*n == 0) break;
+    valid += *n;
+    for (size_t i = 0; i < c.size(); ++i) {
+      ASSERT_TRUE(core::IsFinite(c.position[i]));
+      max_row = std::max(max_row, c.row[i]);
+      max_col = std::max(max_col, c.col[i]);
+    }
+  }
+  EXPECT_GT(valid, 100000u);
+  EXPECT_GT((*r)->skipped(), 0u);
+  EXPECT_EQ(valid + (*r)->skipped(), 640u * 480u);
+  EXPECT_LE(max_row, 479);
+  EXPECT_LE(max_col, 639);
+  EXPECT_GT(max_row, 400);
+}
+
+TEST(RealData, PclTableSceneOrganized) {
+  NEED(path, "pcl/table_scene_mug_stereo_textured.pcd");
+  CheckOrganized(path);
+}
+
+TEST(RealData, KinectFrames) {
+  NEED(dir, "kinect-rgbd/pcd");
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".pcd") continue;
+    SCOPED_TRACE(e.path().string());
+    CheckOrganized(e.path().string());
+    ++n;
+  }
+  EXPECT_EQ(n, 3);
+}
+
+TEST(RealData, PclMilkColor) {
+  NEED(path, "pcl/milk_color.pcd");
+  auto c = ReadAll(path);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->size(), 13704u);
+  size_t coloured = 0;
+  for (const auto& k : c->color) coloured += (k.r | k.g | k.b) != 0;
+  EXPECT_GT(coloured, 13000u);
+}
+
 }  // namespace
 }  // namespace pw::io
