@@ -7,9 +7,14 @@
 #include <memory>
 #include <string>
 
+#include "core/box.h"
 #include "core/camera.h"
 #include "core/result.h"
 #include "image/image.h"
+
+namespace pw::gfx {
+class Context;
+}
 
 namespace pw::viewer {
 
@@ -26,6 +31,15 @@ struct RenderSettings {
   double point_size = 0;              // pixels; 0 = adaptive to level of detail
   bool eye_dome_lighting = false;
   int fetch_threads = 2, prefetch_threads = 1;
+  // Added by the viewer (docs/architecture-viewer.md):
+  bool measure_accuracy = false;      // also render the exact frame and compare ID buffers
+  std::string priority = "solidity";  // PLP order: "solidity" or "layer"
+  uint64_t prefetch_bytes_per_frame = 32ull << 20;
+  int look_ahead_frames = 8;          // predicted views per frame (0: no look-ahead thread)
+  double frame_dt = 1.0 / 30;         // seconds between predicted views
+  double reference_speed = 0;         // adaptive LOD halves per doubling of 1 + speed / this;
+                                      // 0 = a tenth of the root cube's side per second
+  int gpu_device = -1;                // EGL device for GL backends (-1: default platform)
 };
 
 struct FrameStats {
@@ -35,6 +49,13 @@ struct FrameStats {
   uint64_t nodes_visible = 0, nodes_drawn = 0, nodes_missing = 0;
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
+  // Added by the viewer:
+  double lod = 1;                  // level of detail used this frame
+  uint64_t cells_projected = 0;    // PLP/cPLP cells projected (empty ones included)
+  uint64_t front_cells = 0;        // cells left in the front
+  int cplp_passes = 0;             // ID passes of cPLP
+  uint64_t cache_resident_bytes = 0, cache_evictions = 0, prefetched = 0;
+  double visibility_ms = 0, draw_ms = 0;
 };
 
 class FrameRenderer {
@@ -44,9 +65,26 @@ class FrameRenderer {
   // off-axis part of it) into the framebuffer and waits until the draw has finished.
   virtual core::Result<FrameStats> Render(const core::View& view, const core::Frustum& tile) = 0;
   virtual core::Result<image::Image> ReadColor() = 0;
+
+  // Added by the viewer:
+  // The ID buffer of the last frame (node index + 1 per pixel, encoded as in
+  // visibility/raster.h; 0 = background).
+  virtual core::Result<image::Image> ReadIds() = 0;
+  // Shows the last frame in a window context (then call context.Present()).
+  virtual core::Status Display(gfx::Context& window) = 0;
+  // The time of the next Render, in seconds (path time; speed for adaptive LOD and the
+  // look-ahead come from it). Without it the wall clock is used.
+  virtual void SetTime(double seconds) = 0;
+  virtual core::Box3d model_bounds() const = 0;  // tight bounds of the model's points
+  virtual RenderSettings& settings() = 0;        // may be changed between frames
 };
 
 core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,
                                                                  const RenderSettings& settings);
+// With a context the caller owns (a window, or a wall rank's context), current on this thread;
+// the GL backends draw through it. Without one, GL backends get their own EGL context.
+core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,
+                                                                 const RenderSettings& settings,
+                                                                 gfx::Context* context);
 
 }  // namespace pw::viewer

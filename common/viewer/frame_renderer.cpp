@@ -1,0 +1,339 @@
+#include "viewer/frame_renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+#include "cache/look_ahead.h"
+#include "cache/node_cache.h"
+#include "gfx/context.h"
+#include "octree/model.h"
+#include "render/backend.h"
+#include "render/node_batch.h"
+#include "visibility/cells.h"
+#include "visibility/lod.h"
+#include "visibility/plp.h"
+#include "visibility/raster.h"
+
+namespace pw::viewer {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+core::Status CheckSettings(const RenderSettings& s) {
+  if (s.width < 1 || s.height < 1 || s.width > 16384 || s.height > 16384)
+    return core::Fail("viewer: framebuffer size ", std::to_string(s.width), "x",
+                      std::to_string(s.height), " is out of range (1..16384)");
+  if (s.visibility != "frustum" && s.visibility != "plp" && s.visibility != "cplp")
+    return core::Fail("viewer: visibility \"", s.visibility, "\" is not one of frustum, plp, cplp");
+  if (s.priority != "solidity" && s.priority != "layer")
+    return core::Fail("viewer: priority \"", s.priority, "\" is not one of solidity, layer");
+  if (!(s.lod > 0 && s.lod <= 1)) return core::Fail("viewer: level of detail must be in (0, 1]");
+  if (s.fetch_threads < 1 || s.fetch_threads > 64 || s.prefetch_threads < 0 || s.prefetch_threads > 64)
+    return core::Fail("viewer: fetch threads must be 1..64 and prefetch threads 0..64");
+  if (!(s.point_size >= 0 && s.point_size <= 64)) return core::Fail("viewer: point size must be 0..64");
+  return core::Ok();
+}
+
+class OutOfCoreRenderer final : public FrameRenderer {
+ public:
+  static core::Result<std::unique_ptr<FrameRenderer>> Create(const std::string& dir,
+                                                             const RenderSettings& s,
+                                                             gfx::Context* context) {
+    PW_TRY(CheckSettings(s));
+    auto r = std::unique_ptr<OutOfCoreRenderer>(new OutOfCoreRenderer(s));
+    PW_TRY_ASSIGN(octree::Model m, octree::Model::Open(dir));
+    r->model_ = std::make_unique<octree::Model>(std::move(m));
+    PW_TRY_ASSIGN(visibility::Cells c, visibility::Cells::Build(r->model_->nodes(), dir));
+    r->cells_ = std::make_unique<visibility::Cells>(std::move(c));
+    r->plp_ = std::make_unique<visibility::Plp>(*r->cells_);
+    PW_TRY(ParseColor(s));
+    if (s.backend == "cpu") {
+      PW_TRY_ASSIGN(r->backend_, render::CreateCpuBackend({}));
+    } else {
+      gfx::Context* ctx = context;
+      if (!ctx) {
+        gfx::ContextOptions co;
+        co.backend = "egl";
+        co.width = s.width;
+        co.height = s.height;
+        co.device = s.gpu_device;
+        PW_TRY_ASSIGN(r->own_context_, gfx::CreateContext(co));
+        ctx = r->own_context_.get();
+      }
+      render::BackendOptions bo;
+      bo.gpu_cache_bytes = s.cache_bytes;
+      PW_TRY_ASSIGN(r->backend_, render::CreateBackend(s.backend, ctx, bo));
+    }
+    cache::CacheOptions co;
+    co.capacity_bytes = s.cache_bytes;
+    co.fetch_threads = s.fetch_threads;
+    co.prefetch_threads = s.prefetch_threads;
+    co.prefetch_bytes_per_frame = s.prefetch_bytes_per_frame;
+    const octree::Model* model = r->model_.get();
+    r->cache_ = std::make_unique<cache::NodeCache>(
+        co, [model](int32_t node, cache::LoadKind) -> core::Result<cache::NodeData> {
+          PW_TRY_ASSIGN(octree::NodePoints p, model->ReadNode(size_t(node)));
+          cache::NodeData d;
+          d.bytes = p.bytes();
+          d.points = std::make_shared<const octree::NodePoints>(std::move(p));
+          return d;
+        });
+    if (s.look_ahead_frames > 0 && s.prefetch_threads > 0) {
+      r->plp_la_ = std::make_unique<visibility::Plp>(*r->cells_);
+      cache::LookAheadOptions lo;
+      lo.frames = s.look_ahead_frames;
+      lo.frame_dt = s.frame_dt;
+      OutOfCoreRenderer* self = r.get();
+      r->look_ahead_ = std::make_unique<cache::LookAhead>(
+          *r->cache_, [self](const core::View& v) { return self->PredictNodes(v); }, lo);
+    }
+    return std::unique_ptr<FrameRenderer>(std::move(r));
+  }
+
+  ~OutOfCoreRenderer() override {
+    look_ahead_.reset();  // before the cache and the PLP it uses
+    cache_.reset();
+  }
+
+  core::Result<FrameStats> Render(const core::View& view, const core::Frustum& tile) override {
+    const auto t0 = Clock::now();
+    FrameStats fs;
+    fs.frame = ++frame_;
+    if (!core::IsFinite(view.position)) return core::Fail("viewer: frame ", std::to_string(frame_), ": eye position is not finite");
+    double now = have_time_ ? next_time_ : std::chrono::duration<double>(t0.time_since_epoch()).count();
+    have_time_ = false;
+    double speed = 0;
+    if (have_last_ && now > last_time_) speed = core::Norm(view.position - last_pos_) / (now - last_time_);
+    last_pos_ = view.position;
+    last_time_ = now;
+    have_last_ = true;
+
+    const RenderSettings& s = settings_;
+    double lod = visibility::SnapLod(s.lod);
+    if (s.adaptive_lod) {
+      visibility::AdaptiveLodOptions ao;
+      ao.reference_speed = s.reference_speed > 0 ? s.reference_speed
+                                                 : 0.1 * cells_->root_box().max_extent();
+      lod = visibility::AdaptiveLod(s.lod, speed, ao);
+    }
+    fs.lod = lod;
+    {
+      std::lock_guard<std::mutex> lk(la_mu_);
+      la_frustum_ = tile;
+      la_budget_ = s.point_budget;
+      la_lod_ = lod;
+    }
+    cache_->BeginFrame();
+    const cache::CacheStats before = cache_->stats();
+
+    // Visibility.
+    std::vector<int32_t> nodes;
+    visibility::Projector proj(view, tile, s.width, s.height);
+    if (s.visibility == "frustum") {
+      visibility::FrustumCuller cul(view, tile);
+      auto cells = visibility::FrustumCells(*cells_, cul);
+      nodes = visibility::NodesOfCells(*cells_, cells);
+      fs.cells_projected = cells.size();
+    } else {
+      visibility::PlpOptions po;
+      po.budget = s.point_budget;
+      po.lod = lod;
+      po.priority = s.priority == "layer" ? visibility::Priority::kLayer : visibility::Priority::kSolidity;
+      plp_->Run(view, tile, po);
+      if (s.visibility == "cplp") {
+        const int margin = int(std::ceil(PointSize(lod) / 2)) + 1;
+        auto st = plp_->Conservative(proj, margin, depth_, [&](int32_t n, visibility::DepthIdBuffer& d) {
+          auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
+          if (pts) visibility::SplatPoints(proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod), uint32_t(n + 1), d);
+        });
+        fs.cplp_passes = st.passes;
+      }
+      nodes = plp_->draw_nodes();
+      fs.cells_projected = plp_->projected().size();
+      fs.front_cells = plp_->front().size();
+    }
+    fs.nodes_visible = nodes.size();
+    fs.visibility_ms = Ms(Clock::now() - t0);
+    cache_->RequestFrame(nodes);
+    // Draw in node order: the image does not depend on the visibility order (depth ties).
+    std::sort(nodes.begin(), nodes.end());
+    auto td = Clock::now();
+    PW_TRY_ASSIGN(auto drawn, DrawNodes(view, tile, nodes, lod, s.complete, &fs.nodes_missing));
+    fs.nodes_drawn = drawn.nodes;
+    fs.points_drawn = drawn.points;
+    fs.draw_ms = Ms(Clock::now() - td);
+    held_.clear();  // the frame is finished: the renderer holds no node data between frames
+    if (look_ahead_) look_ahead_->Update(view, now);
+    const cache::CacheStats after = cache_->stats();
+    fs.cache_hits = after.hits - before.hits;
+    fs.bytes_read = after.bytes_read - before.bytes_read;
+    fs.prefetch_hits = after.prefetch_hits - before.prefetch_hits;
+    fs.prefetched = after.prefetched - before.prefetched;
+    fs.cache_evictions = after.evictions - before.evictions;
+    fs.cache_resident_bytes = after.resident_bytes;
+    fs.frame_ms = Ms(Clock::now() - t0);
+
+    color_valid_ = false;
+    if (s.measure_accuracy) {
+      PW_TRY_ASSIGN(color_, backend_->ReadColor());
+      PW_TRY_ASSIGN(render::IdImage mine, backend_->ReadIds());
+      ids_ = mine;
+      color_valid_ = true;
+      visibility::FrustumCuller cul(view, tile);
+      auto all = visibility::NodesOfCells(*cells_, visibility::FrustumCells(*cells_, cul));
+      std::sort(all.begin(), all.end());
+      uint64_t ignore = 0;
+      PW_TRY(DrawNodes(view, tile, all, lod, true, &ignore));
+      held_.clear();
+      PW_TRY_ASSIGN(render::IdImage exact, backend_->ReadIds());
+      visibility::Accuracy acc = visibility::CompareIds(mine.ids, exact.ids);
+      fs.accuracy = acc.all;
+      fs.accuracy_foreground = acc.foreground;
+    }
+    return fs;
+  }
+
+  core::Result<image::Image> ReadColor() override {
+    if (color_valid_) return color_;
+    return backend_->ReadColor();
+  }
+
+  core::Result<image::Image> ReadIds() override {
+    render::IdImage ids;
+    if (color_valid_) {
+      ids = ids_;
+    } else {
+      PW_TRY_ASSIGN(ids, backend_->ReadIds());
+    }
+    image::Image img(ids.width, ids.height);
+    for (size_t i = 0; i < ids.ids.size(); ++i)
+      if (ids.ids[i]) visibility::EncodeId(ids.ids[i], &img.rgba[i * 4]);
+    return img;
+  }
+
+  core::Status Display(gfx::Context& window) override { return backend_->Display(window); }
+  void SetTime(double seconds) override {
+    next_time_ = seconds;
+    have_time_ = true;
+  }
+  core::Box3d model_bounds() const override { return model_->metadata().bounds; }
+  RenderSettings& settings() override { return settings_; }
+
+ private:
+  explicit OutOfCoreRenderer(const RenderSettings& s) : settings_(s) {}
+
+  static core::Status ParseColor(const RenderSettings& s) {
+    auto m = render::ParseColorMode(s.color_mode);
+    if (!m.ok()) return m.error();
+    return core::Ok();
+  }
+
+  double PointSize(double lod) const {
+    if (settings_.point_size > 0) return settings_.point_size;
+    return std::clamp(std::round(visibility::LodSplatScale(lod)), 1.0, 64.0);
+  }
+
+  std::shared_ptr<const octree::NodePoints> WaitNode(int32_t n) {
+    auto r = cache_->Wait(n);
+    if (!r.ok()) {
+      last_error_ = r.error().message;
+      return nullptr;
+    }
+    return r.value();
+  }
+
+  struct Drawn {
+    uint64_t nodes = 0, points = 0;
+  };
+  core::Result<Drawn> DrawNodes(const core::View& view, const core::Frustum& tile,
+                                const std::vector<int32_t>& nodes, double lod, bool complete,
+                                uint64_t* missing) {
+    const RenderSettings& s = settings_;
+    render::DrawSettings ds;
+    PW_TRY_ASSIGN(ds.color_mode, render::ParseColorMode(s.color_mode));
+    ds.point_size = float(PointSize(lod));
+    ds.eye_dome_lighting = s.eye_dome_lighting;
+    const core::Box3d& b = model_->metadata().bounds;
+    if (!b.empty()) {
+      ds.elevation_min = b.min.z;
+      ds.elevation_max = b.max.z > b.min.z ? b.max.z : b.min.z + 1;
+    }
+    PW_TRY(backend_->Begin(render::MakeFrameParams(view, tile, s.width, s.height, ds)));
+    Drawn d;
+    for (int32_t n : nodes) {
+      const octree::Node& node = model_->nodes()[size_t(n)];
+      if (node.point_count == 0) continue;
+      std::shared_ptr<const octree::NodePoints> pts = complete ? WaitNode(n) : cache_->Get(n);
+      if (!pts) {
+        std::string err = cache_->error(n);
+        if (!err.empty()) return core::Fail(err);  // a broken node is an error, not a gap
+        ++*missing;
+        continue;
+      }
+      size_t count = visibility::LodPoints(pts->size(), lod);
+      PW_TRY(backend_->Draw(render::BatchFromNode(*pts, uint32_t(n + 1), count)));
+      held_.push_back(std::move(pts));
+      ++d.nodes;
+      d.points += count;
+    }
+    PW_TRY_ASSIGN(render::FrameCounters fc, backend_->End());
+    (void)fc;
+    return d;
+  }
+
+  // Look-ahead thread: the nodes PLP (budgeted, geometry-free) wants for a predicted view.
+  std::vector<int32_t> PredictNodes(const core::View& v) {
+    core::Frustum fr;
+    visibility::PlpOptions po;
+    {
+      std::lock_guard<std::mutex> lk(la_mu_);
+      fr = la_frustum_;
+      po.budget = la_budget_;
+      po.lod = la_lod_;
+    }
+    plp_la_->Run(v, fr, po);
+    return plp_la_->draw_nodes();
+  }
+
+  RenderSettings settings_;
+  std::unique_ptr<octree::Model> model_;
+  std::unique_ptr<visibility::Cells> cells_;
+  std::unique_ptr<visibility::Plp> plp_, plp_la_;
+  std::unique_ptr<gfx::Context> own_context_;
+  std::unique_ptr<render::Backend> backend_;
+  std::unique_ptr<cache::NodeCache> cache_;
+  std::unique_ptr<cache::LookAhead> look_ahead_;
+  std::mutex la_mu_;
+  core::Frustum la_frustum_;
+  uint64_t la_budget_ = 0;
+  double la_lod_ = 1;
+  visibility::DepthIdBuffer depth_;
+  std::vector<std::shared_ptr<const octree::NodePoints>> held_;
+  uint64_t frame_ = 0;
+  bool have_time_ = false, have_last_ = false;
+  double next_time_ = 0, last_time_ = 0;
+  core::Vec3d last_pos_;
+  bool color_valid_ = false;
+  image::Image color_;
+  render::IdImage ids_;
+  std::string last_error_;
+};
+
+}  // namespace
+
+core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,
+                                                                 const RenderSettings& settings) {
+  return OutOfCoreRenderer::Create(model_dir, settings, nullptr);
+}
+
+core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,
+                                                                 const RenderSettings& settings,
+                                                                 gfx::Context* context) {
+  return OutOfCoreRenderer::Create(model_dir, settings, context);
+}
+
+}  // namespace pw::viewer

@@ -1,0 +1,3 @@
+# Tests of the viewer: camera paths (unit), the out-of-core frame renderer and pw-server's
+# standalone mode on the cpu backend (gl: they build small models and may use GL contexts).
+pw_add_test(viewer_camera_path_test SOURCES camera_path_test.cpp DEPS pw::viewer LABELS unit TIMEOUT 60)
