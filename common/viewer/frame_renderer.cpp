@@ -216,12 +216,13 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
 
   core::Status Display(gfx::Context& window) override { return backend_->Display(window); }
+  
   void SetTime(double seconds) override {
     next_time_ = seconds;
     have_time_ = true;
   }
   core::Box3d model_bounds() const override { return model_->metadata().bounds; }
-  RenderSettings& settings() override { return settings_; }
+  RenderSettings* mutable_settings() override { return &settings_; }
 
  private:
   explicit OutOfCoreRenderer(const RenderSettings& s) : settings_(s) {}

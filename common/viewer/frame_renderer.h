@@ -66,17 +66,21 @@ class FrameRenderer {
   virtual core::Result<FrameStats> Render(const core::View& view, const core::Frustum& tile) = 0;
   virtual core::Result<image::Image> ReadColor() = 0;
 
-  // Added by the viewer:
+  // Added by the viewer, with defaults so that other implementations (test renderers) need not
+  // provide them:
   // The ID buffer of the last frame (node index + 1 per pixel, encoded as in
   // visibility/raster.h; 0 = background).
-  virtual core::Result<image::Image> ReadIds() = 0;
+  virtual core::Result<image::Image> ReadIds() { return core::Fail("viewer: this renderer has no ID buffer"); }
   // Shows the last frame in a window context (then call context.Present()).
-  virtual core::Status Display(gfx::Context& window) = 0;
+  virtual core::Status Display(gfx::Context& window) { return core::Fail("viewer: this renderer cannot display"); }
   // The time of the next Render, in seconds (path time; speed for adaptive LOD and the
   // look-ahead come from it). Without it the wall clock is used.
-  virtual void SetTime(double seconds) = 0;
-  virtual core::Box3d model_bounds() const = 0;  // tight bounds of the model's points
-  virtual RenderSettings& settings() = 0;        // may be changed between frames
+  virtual void SetTime(double seconds) {}
+  virtual core::Box3d model_bounds() const { return {}; }  // tight bounds of the model's points
+  // Settings that may be changed between frames (lod, adaptive_lod, point_budget, visibility,
+  // priority, color_mode, point_size, eye_dome_lighting, complete, measure_accuracy); null
+  // when the renderer does not support it.
+  virtual RenderSettings* mutable_settings() { return nullptr; }
 };
 
 core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,
