@@ -183,5 +183,17 @@ TEST(RealData, PclMilkColor) {
   EXPECT_GT(coloured, 13000u);
 }
 
+TEST(RealData, LeicaPts) {
+  NEED(path, "autzen-las/test.pts");
+  auto c = ReadAll(path);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->size(), 19u);  // the count line says 19
+  EXPECT_EQ(c->attributes, kIntensity | kColor);
+  // First point: 3.980972 -2.006119 -0.010086 -1035 97 59 38
+  EXPECT_EQ(c->position[0], (core::Vec3d{3.980972, -2.006119, -0.010086}));
+  EXPECT_FLOAT_EQ(c->intensity[0], static_cast<float>((-1035 + 2048) / 4095.0));
+  EXPECT_EQ(c->color[0], (Rgb16{97 * 257, 59 * 257, 38 * 257}));
+}
+
 }  // namespace
 }  // namespace pw::io
