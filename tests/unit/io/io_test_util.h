@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "io/reader.h"
+#include "io/rtpi.h"
 #include "io/writer.h"
 
 namespace pw::io::test {
