@@ -85,7 +85,7 @@ TEST(GlfwContext, WindowShowsTheRenderedFrame) {
   EXPECT_TRUE(ctx.has_window());
   EXPECT_EQ(ctx.width(), 160);
   EXPECT_EQ(ctx.height(), 120);
-  for (const char* name : {"cpu"}) {
+  for (const char* name : {"cpu", "gl-points", "gl-compute"}) {
     auto b = render::CreateBackend(name, &ctx);
     ASSERT_TRUE(b.ok()) << b.error().message;
     render::DrawSettings s;

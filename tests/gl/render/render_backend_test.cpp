@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -240,13 +241,52 @@ TEST_P(BackendTest, RejectsBadBatches) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, BackendTest,
-                         ::testing::Values("cpu"),
+                         ::testing::Values("cpu", "gl-points", "gl-compute"),
                          [](const auto& param_info) {
                            std::string n = param_info.param;
                            for (char& ch : n)
                              if (ch == '-') ch = '_';
                            return n;
                          });
+
+TEST(BackendAgreement, CpuAndGlComputeMatchExactlyOnRandomClouds) {
+  PW_MAKE_BACKEND(cpu, "cpu");
+  PW_MAKE_BACKEND(gc, "gl-compute");
+  Cloud c = test::RandomCloud(100000, 3, {1.5, -2.25, 0.75});
+  for (ColorMode m : {ColorMode::kRgb, ColorMode::kIntensity, ColorMode::kElevation,
+                      ColorMode::kNormal}) {
+    for (float size : {1.0f, 3.0f}) {
+      DrawSettings s;
+      s.color_mode = m;
+      s.point_size = size;
+      s.elevation_min = -2.5;
+      s.elevation_max = 1.0;
+      FrameParams f = test::TestFrame({1.5, -2.25, 0.75}, 256, 192, s);
+      test::Frame a = test::Render(*cpu, f, c, 7);
+      test::Frame b = test::Render(*gc, f, c, 7);
+      EXPECT_EQ(a.color.rgba, b.color.rgba) << ToString(m) << " size " << size;
+      EXPECT_EQ(a.ids.ids, b.ids.ids) << ToString(m) << " size " << size;
+      EXPECT_EQ(a.depth.data, b.depth.data) << ToString(m) << " size " << size;
+    }
+  }
+}
+
+TEST(BackendAgreement, GlPointsAgreesWithCpuOnAtLeast999Permille) {
+  PW_MAKE_BACKEND(cpu, "cpu");
+  PW_MAKE_BACKEND(gp, "gl-points");
+  Cloud c = test::RandomCloud(100000, 5, {0, 0, 0});
+  FrameParams f = test::TestFrame({0, 0, 0});
+  test::Frame a = test::Render(*cpu, f, c, 5);
+  test::Frame b = test::Render(*gp, f, c, 5);
+  double agree = test::ColorAgreement(a.color, b.color);
+  EXPECT_GE(agree, 0.999);
+  size_t same_id = 0;
+  for (size_t i = 0; i < a.ids.ids.size(); ++i) same_id += a.ids.ids[i] == b.ids.ids[i];
+  EXPECT_GE(double(same_id) / double(a.ids.ids.size()), 0.999);
+  RecordProperty("color_agreement", std::to_string(agree));
+  std::printf("gl-points vs cpu: %.6f of pixels agree in colour, %.6f in id\n", agree,
+              double(same_id) / double(a.ids.ids.size()));
+}
 
 TEST(CpuBackend, ThreadCountDoesNotChangeTheImage) {
   Cloud c = test::RandomCloud(50000, 9, {0, 0, 0});

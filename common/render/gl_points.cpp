@@ -1,0 +1,230 @@
+// The gl-points backend: GL_POINTS from one cached GPU buffer per batch, position and colour
+// computed in the vertex shader by the rules of raster.h, glPointSize for splats, GL_LESS depth
+// test on GL's window depth (the first point drawn wins ties), rendering into GlTargets (colour,
+// id, linear depth). It differs from cpu/gl-compute only where GL's depth values tie or order
+// differently from the linear depth, and for splats whose centre lies outside the viewport
+// (GL clips those points).
+#include <chrono>
+#include <string>
+
+#include "gfx/context.h"
+#include "render/gl_api.h"
+#include "render/gl_backends.h"
+#include "render/gl_targets.h"
+#include "render/glsl_common.h"
+#include "render/gpu_cache.h"
+#include "render/raster.h"
+
+namespace pw::render::detail {
+
+void SetFrameColorUniforms(unsigned p, const ColorParams& cp) {
+  glProgramUniform1i(p, glGetUniformLocation(p, "u_mode"), int(cp.mode));
+  glProgramUniform3f(p, glGetUniformLocation(p, "u_light"), cp.light[0], cp.light[1], cp.light[2]);
+  glProgramUniform1uiv(p, glGetUniformLocation(p, "u_ramp"), 256, cp.ramp.data());
+}
+
+void SetBatchColorUniforms(unsigned p, unsigned flags, const ElevationAB& e) {
+  glProgramUniform1ui(p, glGetUniformLocation(p, "u_flags"), flags);
+  glProgramUniform1f(p, glGetUniformLocation(p, "u_elev_a"), e.a);
+  glProgramUniform1f(p, glGetUniformLocation(p, "u_elev_b"), e.b);
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const char* const kVertexHead = R"(#version 450
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in uvec3 a_rgb16;
+layout(location = 2) in uint a_rgba8;
+layout(location = 3) in float a_intensity;
+layout(location = 4) in vec3 a_normal;
+uniform vec2 u_size;
+uniform int u_splat;
+flat out uint v_color;
+flat out float v_depth;
+)";
+// The point is placed on the pixel grid by the rule of batch.h (the same window position as the
+// cpu and gl-compute backends), so that GL's own rounding and sub-pixel snapping cannot move it
+// to a neighbouring pixel: the centre of an odd splat is a pixel centre, of an even one a corner.
+const char* const kVertexMain = R"(
+void main() {
+  PwProj q = pw_project(a_pos);
+  float cx = (u_splat & 1) != 0 ? floor(q.xw) + 0.5 : floor(q.xw + 0.5);
+  float cy = (u_splat & 1) != 0 ? floor(q.yw) + 0.5 : floor(q.yw + 0.5);
+  float cz = u_T[0][2] * a_pos.x + u_T[1][2] * a_pos.y + u_T[2][2] * a_pos.z + u_T[3][2];
+  float w = uintBitsToFloat(q.depth);
+  gl_Position = q.keep ? vec4(cx / u_size.x * 2.0 - 1.0, cy / u_size.y * 2.0 - 1.0, cz / w, 1.0)
+                       : vec4(0.0, 0.0, 2.0, 1.0);
+  v_depth = w;
+  v_color = pw_color(a_pos, a_rgb16, a_rgba8, a_intensity, a_normal);
+}
+)";
+const char* const kFragment = R"(#version 450
+flat in uint v_color;
+flat in float v_depth;
+uniform uint u_id;
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out uint o_id;
+layout(location = 2) out float o_depth;
+void main() {
+  o_color = unpackUnorm4x8(v_color);
+  o_id = u_id;
+  o_depth = v_depth;
+}
+)";
+
+class GlPointsBackend final : public Backend {
+ public:
+  GlPointsBackend(const BackendOptions& o) : cache_(o.gpu_cache_bytes) {}
+  ~GlPointsBackend() override {
+    if (vao_) glDeleteVertexArrays(1, &vao_);
+  }
+
+  core::Status Init() {
+    PW_TRY(targets_.Init());
+    std::string vs = std::string(kVertexHead) + kGlslColor + kGlslProject + kVertexMain;
+    PW_TRY_ASSIGN(unsigned p, BuildProgram({{GL_VERTEX_SHADER, vs}, {GL_FRAGMENT_SHADER, kFragment}},
+                                           "gl-points"));
+    program_ = Program(p);
+    u_T_ = program_.uniform("u_T");
+    u_size_ = program_.uniform("u_size");
+    u_splat_ = program_.uniform("u_splat");
+    u_id_ = program_.uniform("u_id");
+    glCreateVertexArrays(1, &vao_);
+    glVertexArrayAttribFormat(vao_, 0, 3, GL_FLOAT, GL_FALSE, 0);
+    glVertexArrayAttribIFormat(vao_, 1, 3, GL_UNSIGNED_SHORT, 0);
+    glVertexArrayAttribIFormat(vao_, 2, 1, GL_UNSIGNED_INT, 0);
+    glVertexArrayAttribFormat(vao_, 3, 1, GL_FLOAT, GL_FALSE, 0);
+    glVertexArrayAttribFormat(vao_, 4, 3, GL_FLOAT, GL_FALSE, 0);
+    for (GLuint a = 0; a < 5; ++a) glVertexArrayAttribBinding(vao_, a, a);
+    glEnableVertexArrayAttrib(vao_, 0);
+    return CheckGl("gl-points setup");
+  }
+
+  const char* name() const override { return "gl-points"; }
+  std::string description() const override { return "gl-points (GL_POINTS, glPointSize)"; }
+
+  core::Status Begin(const FrameParams& f) override {
+    PW_TRY(targets_.Resize(f.width, f.height));
+    frame_ = f;
+    in_frame_ = true;
+    start_ = Clock::now();
+    counters_ = {};
+    cache_.BeginFrame();
+    color_ = MakeColorParams(f);
+    targets_.Clear(f.settings);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, targets_.fbo());
+    glViewport(0, 0, f.width, f.height);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    glDisable(GL_BLEND);
+    glDisable(GL_FRAMEBUFFER_SRGB);
+    glDisable(GL_PROGRAM_POINT_SIZE);
+    glDisable(GL_SCISSOR_TEST);
+    glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    glUseProgram(program_.id());
+    glBindVertexArray(vao_);
+    SetFrameColorUniforms(program_.id(), color_);
+    glProgramUniform2f(program_.id(), u_size_, float(f.width), float(f.height));
+    return CheckGl("gl-points: starting a frame");
+  }
+
+  core::Status Draw(const DrawBatch& b) override {
+    if (!in_frame_) return core::Fail("gl-points: Draw() outside Begin()/End()");
+    PW_TRY(ValidateBatch(b, "gl-points"));
+    counters_.batches++;
+    counters_.points += b.count;
+    if (b.count == 0) return core::Ok();
+    PW_TRY_ASSIGN(GpuBatch g, cache_.Acquire(b, counters_));
+    BatchTransform t = MakeBatchTransform(frame_, b.origin);
+    int splat = SplatSize(b.point_size, frame_.settings.point_size);
+    GLuint p = program_.id();
+    glProgramUniformMatrix4fv(p, u_T_, 1, GL_FALSE, t.m.data());
+    glProgramUniform1i(p, u_splat_, splat);
+    glProgramUniform1ui(p, u_id_, b.id);
+    SetBatchColorUniforms(p, g.flags, MakeElevation(frame_, b.origin));
+    glVertexArrayVertexBuffer(vao_, 0, g.buffer, GLintptr(g.off_pos), 12);
+    auto attrib = [&](GLuint a, unsigned flag, size_t off, GLsizei stride) {
+      if (g.flags & flag) {
+        glVertexArrayVertexBuffer(vao_, a, g.buffer, GLintptr(off), stride);
+        glEnableVertexArrayAttrib(vao_, a);
+      } else {
+        glDisableVertexArrayAttrib(vao_, a);
+      }
+    };
+    attrib(1, kHasRgb16, g.off_rgb16, 6);
+    attrib(2, kHasRgba8, g.off_rgba8, 4);
+    attrib(3, kHasIntensity, g.off_intensity, 4);
+    attrib(4, kHasNormal, g.off_normal, 12);
+    glPointSize(float(splat));
+    glDrawArrays(GL_POINTS, 0, GLsizei(b.count));
+    return core::Ok();
+  }
+
+  core::Result<FrameCounters> End() override {
+    if (!in_frame_) return core::Fail("gl-points: End() without Begin()");
+    in_frame_ = false;
+    PW_TRY(CheckGl("gl-points: drawing"));
+    PW_TRY(targets_.Finish(frame_.settings));
+    cache_.EndFrame(counters_);
+    has_frame_ = true;
+    counters_.draw_ms = std::chrono::duration<double, std::milli>(Clock::now() - start_).count();
+    return counters_;
+  }
+
+  core::Result<image::Image> ReadColor() override {
+    PW_TRY(CheckFrame());
+    return targets_.ReadColor();
+  }
+  core::Result<IdImage> ReadIds() override {
+    PW_TRY(CheckFrame());
+    return targets_.ReadIds();
+  }
+  core::Result<image::FloatImage> ReadDepth() override {
+    PW_TRY(CheckFrame());
+    return targets_.ReadDepth();
+  }
+  core::Status Display(gfx::Context& context) override {
+    PW_TRY(CheckFrame());
+    return targets_.Display(context);
+  }
+
+  void Evict(uint32_t id) override { cache_.Evict(id); }
+  void EvictAll() override { cache_.EvictAll(); }
+  void SetCacheBudget(uint64_t bytes) override { cache_.SetBudget(bytes); }
+  uint64_t cached_bytes() const override { return cache_.bytes(); }
+  bool IsCached(uint32_t id) const override { return cache_.contains(id); }
+
+ private:
+  core::Status CheckFrame() const {
+    if (!has_frame_) return core::Fail("gl-points: no frame has been rendered yet");
+    if (in_frame_) return core::Fail("gl-points: the frame is not finished (call End() first)");
+    return core::Ok();
+  }
+
+  GpuCache cache_;
+  GlTargets targets_;
+  Program program_;
+  int u_T_ = -1, u_size_ = -1, u_splat_ = -1, u_id_ = -1;
+  GLuint vao_ = 0;
+  FrameParams frame_;
+  ColorParams color_;
+  bool in_frame_ = false, has_frame_ = false;
+  Clock::time_point start_;
+  FrameCounters counters_;
+};
+
+}  // namespace
+
+core::Result<std::unique_ptr<Backend>> CreateGlPointsBackend(gfx::Context& ctx,
+                                                             const BackendOptions& o) {
+  if (GlVersion() < 45)
+    return core::Fail("gl-points: needs OpenGL 4.5, the context has ", ctx.info().gl_version);
+  auto b = std::make_unique<GlPointsBackend>(o);
+  PW_TRY(b->Init());
+  return std::unique_ptr<Backend>(std::move(b));
+}
+
+}  // namespace pw::render::detail
