@@ -1,1 +1,11 @@
-# pw-client
+# pw-client: headless camera-path playback and statistics (client/playback.*), thin main.
+pw_add_library(client_playback SOURCES playback.cpp playback.h
+               DEPS pw::core pw::net PRIVATE_DEPS nlohmann_json::nlohmann_json)
+target_include_directories(pw_client_playback PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+
+add_executable(pw-client main.cpp)
+target_link_libraries(pw-client PRIVATE pw::client_playback pw::wall pw::net CLI11::CLI11 pw::warnings)
+if(TARGET pw::viewer AND EXISTS ${PROJECT_SOURCE_DIR}/common/viewer/camera_path.h)
+  target_link_libraries(pw-client PRIVATE pw::viewer)
+  target_compile_definitions(pw-client PRIVATE PW_HAVE_CAMERA_PATH=1)
+endif()

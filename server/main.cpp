@@ -1,0 +1,89 @@
+// pw-server: the MPI render server of the display wall (--wall), or the standalone renderer
+// (--standalone, server/standalone.h). Thin: parse options, run, turn the result into an exit code.
+#include <cstring>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "server/wall_server.h"
+#ifdef PW_HAVE_STANDALONE
+#include "server/standalone.h"
+#endif
+
+namespace {
+
+bool HasFlag(int argc, char** argv, const char* flag) {
+  for (int k = 1; k < argc; ++k)
+    if (std::strcmp(argv[k], flag) == 0) return true;
+  return false;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (HasFlag(argc, argv, "--standalone")) {
+#ifdef PW_HAVE_STANDALONE
+    CLI::App app{"pw-server --standalone: one process renders a model (no MPI, no wall)"};
+    bool standalone = true;
+    app.add_flag("--standalone", standalone, "Run the standalone renderer");
+    pw::server::StandaloneOptions so;
+    pw::server::AddStandaloneOptions(app, so);
+    CLI11_PARSE(app, argc, argv);
+    return pw::server::RunStandalone(so);
+#else
+    std::fprintf(stderr, "pw-server: --standalone is not part of this build yet (server/standalone.h)\n");
+    return 2;
+#endif
+  }
+
+  CLI::App app{
+      "pw-server: display-wall render server, one MPI rank per tile (mpirun -n <tiles> pw-server "
+      "--wall WALL.toml). Rank 0 takes views from pw-client over ZeroMQ and broadcasts them; each "
+      "rank renders its tile; a barrier ends each frame. Also: pw-server --standalone --help."};
+  pw::server::WallServerOptions o;
+  app.add_option("--wall", o.wall_config, "Wall configuration (config/walls/*.toml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--renderer", o.renderer,
+                 "model: the out-of-core renderer on the config's model; test: a synthetic "
+                 "deterministic point scene (tests, demo, overhead benchmarks)")
+      ->check(CLI::IsMember({"model", "test"}))
+      ->capture_default_str();
+  app.add_option("--backend", o.render.backend, "Draw backend: cpu, gl-points, gl-compute")
+      ->capture_default_str();
+  app.add_option("--lod", o.render.lod, "Fraction of each node's points")->capture_default_str();
+  app.add_option("--budget", o.render.point_budget, "Point budget per frame and tile")
+      ->capture_default_str();
+  uint64_t cache_mb = o.render.cache_bytes >> 20;
+  app.add_option("--cache-mb", cache_mb, "Node cache per rank in MiB")->capture_default_str();
+  app.add_option("--visibility", o.render.visibility, "frustum, plp or cplp")->capture_default_str();
+  app.add_option("--test-points", o.test_scene.points, "Points of the synthetic scene")
+      ->capture_default_str();
+  app.add_option("--test-seed", o.test_scene.seed, "Seed of the synthetic scene")->capture_default_str();
+  app.add_option("--test-splat", o.test_scene.splat_radius, "Splat radius of the synthetic scene")
+      ->capture_default_str();
+  app.add_option("--view-endpoint", o.view_endpoint, "Override [client] view_endpoint");
+  app.add_option("--stats-endpoint", o.stats_endpoint, "Override [client] stats_endpoint");
+  app.add_option("--write-tiles", o.write_tiles, "Each rank writes DIR/v<seq>_r<rank>.png per frame");
+  app.add_option("--write-wall", o.write_wall,
+                 "Rank 0 gathers the tiles and writes the stitched canvas DIR/v<seq>.png");
+  app.add_option("--frames", o.max_frames, "End after this many frames (0: at a quit message)")
+      ->capture_default_str();
+  app.add_option("--poll-ms", o.poll_ms, "Idle heartbeat: broadcast interval without views")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  app.add_option("--hang-timeout", o.hang_timeout_s,
+                 "Seconds a rank may wait in a broadcast or end-of-frame barrier before the job "
+                 "is ended with the missing rank named")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  bool no_model_check = false;
+  app.add_flag("--no-model-check", no_model_check,
+               "Skip the start-up check that every rank's model path exists");
+  app.add_option("--status-dir", o.status_dir, "Each rank writes rank<r>.pid into this directory");
+  app.add_flag("--json", o.json, "Print a one-line JSON summary on rank 0 at the end");
+  CLI11_PARSE(app, argc, argv);
+  o.render.cache_bytes = cache_mb << 20;
+  o.check_model = !no_model_check;
+  return pw::server::RunWallServer(argc, argv, o);
+}

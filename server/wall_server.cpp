@@ -1,0 +1,412 @@
+#include "server/wall_server.h"
+
+#include <mpi.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+#include <type_traits>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "image/image.h"
+#include "net/messages.h"
+#include "net/transport.h"
+#include "wall/wall_config.h"
+
+namespace pw::server {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+enum class Kind : uint32_t { kIdle = 0, kFrame = 1, kQuit = 2 };
+
+// What rank 0 broadcasts every iteration (fixed size; the view is the validated wire record).
+struct Command {
+  uint32_t kind = 0;
+  uint32_t view_bytes = 0;
+  uint64_t frame = 0;
+  uint8_t view[128] = {};
+};
+static_assert(std::is_trivially_copyable_v<Command>);
+
+// What every rank reports to rank 0 after its draw finished.
+struct TileReport {
+  uint32_t rank = 0, ok = 0;
+  uint64_t frame = 0, view_seq = 0;
+  double render_ms = 0;
+  uint64_t points = 0;
+};
+static_assert(std::is_trivially_copyable_v<TileReport>);
+
+constexpr int kTagReport = 17;
+constexpr size_t kErrBytes = 480;
+constexpr size_t kHostBytes = 64;
+
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+int g_rank = 0;
+
+[[noreturn]] void Abort(const std::string& msg, int code = 3) {
+  std::fprintf(stderr, "pw-server: rank %d: %s; ending the job\n", g_rank, msg.c_str());
+  std::fflush(stderr);
+  MPI_Abort(MPI_COMM_WORLD, code);
+  std::_Exit(code);
+}
+
+void CheckMpi(int rc, const char* what) {
+  if (rc == MPI_SUCCESS) return;
+  char s[MPI_MAX_ERROR_STRING];
+  int len = 0;
+  MPI_Error_string(rc, s, &len);
+  Abort(std::string("MPI error in ") + what + ": " + std::string(s, size_t(len)));
+}
+
+// Polls requests until all are done or the timeout passes, sleeping between tests so that
+// waiting ranks leave the cores to the ones still drawing. Returns the indices still pending.
+std::vector<int> WaitEach(std::vector<MPI_Request>& reqs, double timeout_s, const char* what) {
+  auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(timeout_s));
+  int spins = 0;
+  while (true) {
+    bool all = true;
+    for (MPI_Request& r : reqs) {
+      if (r == MPI_REQUEST_NULL) continue;
+      int flag = 0;
+      CheckMpi(MPI_Test(&r, &flag, MPI_STATUS_IGNORE), what);
+      if (!flag) all = false;
+    }
+    if (all) return {};
+    if (Clock::now() >= end) break;
+    if (++spins < 200)
+      std::this_thread::yield();
+    else
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  std::vector<int> pending;
+  for (size_t k = 0; k < reqs.size(); ++k)
+    if (reqs[k] != MPI_REQUEST_NULL) pending.push_back(int(k));
+  return pending;
+}
+
+std::string Trunc(std::string s, size_t n) {
+  if (s.size() >= n) s.resize(n - 1);
+  return s;
+}
+
+struct RankSetup {
+  wall::WallConfig cfg;
+  std::unique_ptr<viewer::FrameRenderer> renderer;
+  std::unique_ptr<net::ServerLink> link;
+};
+
+std::string HostName() {
+  char h[256] = {};
+  if (gethostname(h, sizeof h - 1) != 0) return "unknown-host";
+  return h;
+}
+
+// Everything that can fail before the first frame; returns an empty string or one line.
+std::string Setup(const WallServerOptions& o, int rank, int size, const std::string& host,
+                  RankSetup& rs) {
+  auto cfg = wall::LoadWallConfig(o.wall_config);
+  if (!cfg.ok()) return cfg.error().message;
+  rs.cfg = std::move(*cfg);
+  if (size != rs.cfg.ranks())
+    return o.wall_config + ": the wall has " + std::to_string(rs.cfg.ranks()) +
+           " tiles (ranks) but mpirun started " + std::to_string(size) + " ranks";
+  const wall::TileConfig& tile = rs.cfg.tiles[size_t(rank)];
+  if (!tile.display.empty()) setenv("DISPLAY", tile.display.c_str(), 1);
+  std::string model = rs.cfg.ModelPathFor(rank);
+  if (o.check_model) {
+    if (model.empty())
+      return o.wall_config + ": no model location for rank " + std::to_string(rank) +
+             " (set [model] path, [model.local] or the tile's model_path)";
+    std::error_code ec;
+    if (!fs::exists(model, ec))
+      return "host " + host + ": model '" + model + "' not found (rank " + std::to_string(rank) +
+             ", tile column " + std::to_string(tile.column) + " row " + std::to_string(tile.row) +
+             " of " + o.wall_config + ")";
+  }
+  viewer::RenderSettings s = o.render;
+  s.width = rs.cfg.geometry.tile_width;
+  s.height = rs.cfg.geometry.tile_height;
+  if (o.renderer == "test") {
+    rs.renderer = CreateTestSceneRenderer(s, o.test_scene);
+  } else if (o.renderer == "model") {
+#ifdef PW_HAVE_VIEWER
+    auto r = viewer::CreateFrameRenderer(model, s);
+    if (!r.ok()) return "host " + host + ": " + r.error().message;
+    rs.renderer = std::move(*r);
+#else
+    return "this pw-server was built without the viewer library (common/viewer); use "
+           "--renderer test for the synthetic scene";
+#endif
+  } else {
+    return "unknown renderer '" + o.renderer + "' (model or test)";
+  }
+  for (const std::string& d : {o.write_tiles, o.write_wall}) {
+    if (d.empty()) continue;
+    std::error_code ec;
+    fs::create_directories(d, ec);
+    if (!fs::is_directory(d)) return d + ": cannot create the output directory";
+  }
+  if (!o.status_dir.empty()) {
+    std::ofstream(o.status_dir + "/rank" + std::to_string(rank) + ".pid") << getpid() << "\n";
+  }
+  if (rank == 0) {
+    net::CurveKeys ck{rs.cfg.curve.server_public, rs.cfg.curve.server_secret,
+                      rs.cfg.curve.client_public, rs.cfg.curve.client_secret};
+    auto link = net::ServerLink::Create(o.view_endpoint.empty() ? rs.cfg.view_endpoint : o.view_endpoint,
+                                        o.stats_endpoint.empty() ? rs.cfg.stats_endpoint : o.stats_endpoint, ck);
+    if (!link.ok()) return link.error().message;
+    rs.link = std::move(*link);
+  }
+  return "";
+}
+
+}  // namespace
+
+int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
+  if (MPI_Init(&argc, &argv) != MPI_SUCCESS) {
+    std::fprintf(stderr, "pw-server: MPI_Init failed\n");
+    return 1;
+  }
+  MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  g_rank = rank;
+  const std::string host = HostName();
+
+  // Start-up: every rank checks its own part; rank 0 prints all problems, by rank and host.
+  RankSetup rs;
+  std::string err = Setup(o, rank, size, host, rs);
+  std::vector<char> mine(kErrBytes + kHostBytes, 0), all;
+  std::strncpy(mine.data(), Trunc(err, kErrBytes).c_str(), kErrBytes - 1);
+  std::strncpy(mine.data() + kErrBytes, Trunc(host, kHostBytes).c_str(), kHostBytes - 1);
+  all.resize(mine.size() * size_t(size));
+  CheckMpi(MPI_Allgather(mine.data(), int(mine.size()), MPI_CHAR, all.data(), int(mine.size()),
+                         MPI_CHAR, MPI_COMM_WORLD),
+           "start-up gather");
+  int failed = 0;
+  std::vector<std::string> hosts(static_cast<size_t>(size));
+  std::string previous;
+  for (int r = 0; r < size; ++r) {
+    const char* e = all.data() + size_t(r) * mine.size();
+    hosts[size_t(r)] = std::string(e + kErrBytes);
+    if (!*e) continue;
+    ++failed;
+    if (rank == 0 && previous != e) std::fprintf(stderr, "pw-server: rank %d: %s\n", r, e);
+    previous = e;
+  }
+  if (failed) {
+    MPI_Finalize();
+    return 1;
+  }
+  const wall::WallConfig& cfg = rs.cfg;
+
+  uint64_t frames = 0, violations = 0, failures = 0, reported_drops = 0;
+  double sum_wall = 0, sum_slowest = 0;
+  int render_errors_printed = 0;
+  bool stop_next = false;
+  std::vector<TileReport> reports(static_cast<size_t>(size));
+
+  while (true) {
+    Command cmd;
+    if (rank == 0) {
+      std::optional<net::Message> m;
+      if (stop_next)
+        cmd.kind = uint32_t(Kind::kQuit);
+      else
+        m = rs.link->Receive(o.poll_ms);
+      const net::LinkCounters& lc = rs.link->counters();
+      if (lc.dropped > reported_drops) {
+        if (reported_drops < 10 || lc.dropped % 100 == 0)
+          std::fprintf(stderr, "pw-server: rank 0: dropped message %llu: %s\n",
+                       (unsigned long long)lc.dropped, lc.last_drop.c_str());
+        reported_drops = lc.dropped;
+      }
+      if (m && std::holds_alternative<net::ControlMessage>(*m)) {
+        cmd.kind = uint32_t(Kind::kQuit);
+      } else if (m) {
+        auto bytes = net::Encode(*m);
+        cmd.kind = uint32_t(Kind::kFrame);
+        cmd.frame = frames + 1;
+        cmd.view_bytes = uint32_t(bytes.size());
+        std::memcpy(cmd.view, bytes.data(), bytes.size());
+      }
+    }
+    const Clock::time_point t_start = Clock::now();
+    {
+      std::vector<MPI_Request> req(1);
+      CheckMpi(MPI_Ibcast(&cmd, int(sizeof cmd), MPI_BYTE, 0, MPI_COMM_WORLD, &req[0]),
+               "broadcast");
+      if (!WaitEach(req, o.hang_timeout_s, "broadcast").empty())
+        Abort("no broadcast from rank 0 (host " + hosts[0] +
+              ") for " + std::to_string(int(o.hang_timeout_s)) + " s: it hangs or died");
+    }
+    if (cmd.kind == uint32_t(Kind::kQuit)) break;
+    if (cmd.kind != uint32_t(Kind::kFrame)) continue;
+
+    auto decoded = net::Decode(cmd.view, cmd.view_bytes, "broadcast from rank 0");
+    if (!decoded.ok() || !std::holds_alternative<net::ViewMessage>(*decoded))
+      Abort("frame " + std::to_string(cmd.frame) + ": bad broadcast view: " +
+            (decoded.ok() ? std::string("not a view") : decoded.error().message));
+    const net::ViewMessage vm = std::get<net::ViewMessage>(*decoded);
+
+    TileReport rep;
+    rep.rank = uint32_t(rank);
+    rep.frame = cmd.frame;
+    rep.view_seq = vm.seq;
+    auto tv = wall::ResolveTileView(cfg, vm.view, rank);
+    std::string render_error;
+    if (!tv.ok()) {
+      render_error = tv.error().message;
+    } else {
+      auto t0 = Clock::now();
+      auto st = rs.renderer->Render(tv->view, tv->tile);
+      rep.render_ms = Ms(Clock::now() - t0);
+      if (st.ok()) {
+        rep.ok = 1;
+        rep.points = st->points_drawn;
+      } else {
+        render_error = st.error().message;
+      }
+    }
+    if (!render_error.empty() && render_errors_printed++ < 5)
+      std::fprintf(stderr, "pw-server: rank %d: frame %llu: %s\n", rank,
+                   (unsigned long long)cmd.frame, render_error.c_str());
+
+    // Reports to rank 0 and the end-of-frame barrier, both watched by the hang timeout.
+    std::vector<MPI_Request> req;
+    if (rank == 0) {
+      reports[0] = rep;
+      req.assign(size_t(size), MPI_REQUEST_NULL);
+      for (int r = 1; r < size; ++r)
+        CheckMpi(MPI_Irecv(&reports[size_t(r)], int(sizeof(TileReport)), MPI_BYTE, r, kTagReport,
+                           MPI_COMM_WORLD, &req[size_t(r)]),
+                 "receive report");
+    } else {
+      req.assign(1, MPI_REQUEST_NULL);
+      CheckMpi(MPI_Isend(&rep, int(sizeof rep), MPI_BYTE, 0, kTagReport, MPI_COMM_WORLD, &req[0]),
+               "send report");
+    }
+    MPI_Request barrier;
+    CheckMpi(MPI_Ibarrier(MPI_COMM_WORLD, &barrier), "barrier");
+    req.push_back(barrier);
+    auto pending = WaitEach(req, o.hang_timeout_s, "end of frame");
+    if (!pending.empty()) {
+      std::string who;
+      if (rank == 0)
+        for (int k : pending)
+          if (k > 0 && k < size)
+            who += (who.empty() ? "" : ", ") + std::string("rank ") + std::to_string(k) +
+                   " (host " + hosts[size_t(k)] + ")";
+      Abort("frame " + std::to_string(cmd.frame) + ": " +
+            (who.empty() ? std::string("the end-of-frame barrier")
+                         : "no report from " + who) +
+            " within " + std::to_string(int(o.hang_timeout_s)) + " s: a rank hangs or died");
+    }
+    const double wall_ms = Ms(Clock::now() - t_start);
+
+    if (rank == 0) {
+      net::StatsMessage s;
+      s.frame = cmd.frame;
+      s.view_seq = vm.seq;
+      s.send_time_us = vm.send_time_us;
+      s.wall_ms = wall_ms;
+      for (int r = 0; r < size; ++r) {
+        const TileReport& t = reports[size_t(r)];
+        if (t.frame != cmd.frame || t.view_seq != vm.seq || t.rank != uint32_t(r)) ++violations;
+        if (!t.ok) ++failures;
+        s.tiles.push_back({t.rank, t.ok, t.view_seq, t.render_ms, t.points});
+        s.points_drawn += t.points;
+        if (t.render_ms >= s.slowest_tile_ms) {
+          s.slowest_tile_ms = t.render_ms;
+          s.slowest_rank = uint32_t(r);
+        }
+      }
+      s.coherence_violations = violations;
+      s.dropped_messages = rs.link->counters().dropped;
+      (void)rs.link->SendStats(s);  // best effort: a client that is gone does not stop the wall
+      sum_wall += wall_ms;
+      sum_slowest += s.slowest_tile_ms;
+    }
+    ++frames;
+
+    // Present / write, after the barrier (outside the timed frame).
+    if (!o.write_tiles.empty() || !o.write_wall.empty()) {
+      auto img = rs.renderer->ReadColor();
+      image::Image tile_img = img.ok() ? std::move(*img)
+                                       : image::Image(cfg.geometry.tile_width, cfg.geometry.tile_height);
+      if (tile_img.width != cfg.geometry.tile_width || tile_img.height != cfg.geometry.tile_height)
+        Abort("renderer returned a " + std::to_string(tile_img.width) + "x" +
+              std::to_string(tile_img.height) + " image for a " +
+              std::to_string(cfg.geometry.tile_width) + "x" +
+              std::to_string(cfg.geometry.tile_height) + " tile");
+      if (!o.write_tiles.empty()) {
+        std::string p = o.write_tiles + "/v" + std::to_string(vm.seq) + "_r" +
+                        std::to_string(rank) + ".png";
+        if (auto st = image::WritePng(p, tile_img); !st.ok())
+          std::fprintf(stderr, "pw-server: rank %d: %s\n", rank, st.error().message.c_str());
+      }
+      if (!o.write_wall.empty()) {
+        std::vector<uint8_t> gathered;
+        if (rank == 0) gathered.resize(tile_img.rgba.size() * size_t(size));
+        std::vector<MPI_Request> g(1);
+        CheckMpi(MPI_Igather(tile_img.rgba.data(), int(tile_img.rgba.size()), MPI_BYTE,
+                             gathered.data(), int(tile_img.rgba.size()), MPI_BYTE, 0,
+                             MPI_COMM_WORLD, &g[0]),
+                 "gather tiles");
+        if (!WaitEach(g, o.hang_timeout_s, "gather tiles").empty())
+          Abort("frame " + std::to_string(cmd.frame) + ": tile gather did not complete within " +
+                std::to_string(int(o.hang_timeout_s)) + " s");
+        if (rank == 0) {
+          const wall::WallGeometry& geo = cfg.geometry;
+          image::Image canvas(geo.total_width(), geo.total_height());
+          for (size_t k = 3; k < canvas.rgba.size(); k += 4) canvas.rgba[k] = 255;
+          for (int r = 0; r < size; ++r) {
+            const wall::TileConfig& t = cfg.tiles[size_t(r)];
+            wall::CropRect c = wall::TileCropTopDown(geo, t.i(), t.j(geo.rows));
+            const uint8_t* src = gathered.data() + tile_img.rgba.size() * size_t(r);
+            for (int y = 0; y < c.height; ++y)
+              std::memcpy(canvas.at(c.x, c.y + y), src + size_t(y) * c.width * 4, size_t(c.width) * 4);
+          }
+          std::string p = o.write_wall + "/v" + std::to_string(vm.seq) + ".png";
+          if (auto st = image::WritePng(p, canvas); !st.ok())
+            std::fprintf(stderr, "pw-server: rank 0: %s\n", st.error().message.c_str());
+        }
+      }
+    }
+    if (rank == 0 && o.max_frames && frames >= o.max_frames) stop_next = true;
+  }
+
+  if (rank == 0 && o.json) {
+    nlohmann::json j;
+    j["frames"] = frames;
+    j["ranks"] = size;
+    j["coherence_violations"] = violations;
+    j["render_failures"] = failures;
+    j["dropped_messages"] = rs.link->counters().dropped;
+    j["received_messages"] = rs.link->counters().received;
+    j["mean_wall_ms"] = frames ? sum_wall / double(frames) : 0.0;
+    j["mean_slowest_tile_ms"] = frames ? sum_slowest / double(frames) : 0.0;
+    std::printf("%s\n", j.dump().c_str());
+    std::fflush(stdout);
+  }
+  rs.link.reset();
+  rs.renderer.reset();
+  MPI_Finalize();
+  return 0;
+}
+
+}  // namespace pw::server

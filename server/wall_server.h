@@ -1,0 +1,34 @@
+// pw-server's display-wall mode: one MPI rank per tile (paper 000 section 7, DESIGN.md).
+// Rank 0 takes the newest view from the client and broadcasts it; every rank renders its tile
+// with its own off-axis frustum; a barrier after the draw ends the frame; then tiles are
+// presented or written; statistics go to rank 0 and back to the client.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "server/test_renderer.h"
+#include "viewer/frame_renderer.h"
+
+namespace pw::server {
+
+struct WallServerOptions {
+  std::string wall_config;
+  std::string renderer = "model";        // "model" (viewer::CreateFrameRenderer) or "test"
+  viewer::RenderSettings render;         // width/height come from the wall config
+  TestSceneOptions test_scene;
+  std::string view_endpoint, stats_endpoint;  // override the config when set
+  std::string write_tiles;               // directory: each rank writes its tile per frame
+  std::string write_wall;                // directory: rank 0 writes the stitched canvas
+  uint64_t max_frames = 0;               // 0: until a quit message
+  int poll_ms = 50;                      // idle heartbeat between broadcasts
+  double hang_timeout_s = 20;            // a collective waiting longer ends the job
+  bool check_model = true;
+  std::string status_dir;                // each rank writes rank<r>.pid there (tests)
+  bool json = false;                     // summary as one JSON line on rank 0
+};
+
+// Runs the whole MPI job for this process (MPI_Init .. MPI_Finalize); returns the exit code.
+int RunWallServer(int argc, char** argv, const WallServerOptions& o);
+
+}  // namespace pw::server

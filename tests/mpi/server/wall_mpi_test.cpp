@@ -1,0 +1,430 @@
+// The display wall end to end: mpirun on loopback (127.0.0.1 only, shared-memory transport),
+// pw-server with the synthetic test scene, and a ZeroMQ client in this process or pw-client.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "image/image.h"
+#include "net/transport.h"
+#include "wall/point_renderer.h"
+#include "wall/wall_config.h"
+
+namespace pw {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+constexpr size_t kPoints = 30000;
+constexpr uint64_t kSeed = 4;
+
+// A child process in its own process group (so that cleanup reaches the ranks of mpirun).
+class Child {
+ public:
+  Child(const std::vector<std::string>& args, const std::string& log) : log_(log) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      setpgid(0, 0);
+      int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      dup2(fd, 1);
+      dup2(fd, 2);
+      setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
+      setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+      std::vector<char*> argv;
+      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    setpgid(pid_, pid_);
+  }
+  ~Child() {
+    if (pid_ > 0 && !done_) {
+      kill(-pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  // Exit status, or -1 after the timeout.
+  int Wait(double seconds) {
+    auto end = Clock::now() + std::chrono::milliseconds(int(seconds * 1000));
+    while (Clock::now() < end) {
+      if (Poll()) return rc_;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+  bool Poll() {
+    if (done_) return true;
+    int st = 0;
+    if (waitpid(pid_, &st, WNOHANG) == pid_) {
+      done_ = true;
+      rc_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    }
+    return done_;
+  }
+  void Kill(int sig) { kill(pid_, sig); }
+  std::string Output() const {
+    std::ifstream f(log_);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  }
+
+ private:
+  std::string log_;
+  pid_t pid_ = -1;
+  bool done_ = false;
+  int rc_ = -1;
+};
+
+class WallMpi : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(PW_BINARY_DIR) / "tests" / "mpi_wall" /
+           (std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    auto c = net::ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*");
+    ASSERT_TRUE(c.ok()) << c.error().message;
+    client_ = std::move(*c);
+  }
+
+  std::string Config(const std::string& name) {
+    return std::string(PW_SOURCE_DIR) + "/config/walls/" + name;
+  }
+
+  std::unique_ptr<Child> StartServer(int ranks, const std::string& config,
+                                     std::vector<std::string> extra, bool model_check = false) {
+    std::vector<std::string> a = {PW_MPIEXEC, "-n", std::to_string(ranks), "--oversubscribe",
+                                  "--bind-to", "none", "--mca", "btl", "self,vader", "--mca",
+                                  "oob_tcp_if_include", "lo", PW_SERVER_BIN, "--wall", config,
+                                  "--renderer", "test", "--test-points", std::to_string(kPoints),
+                                  "--test-seed", std::to_string(kSeed), "--view-endpoint",
+                                  client_->view_endpoint(), "--stats-endpoint",
+                                  client_->stats_endpoint(), "--status-dir", dir_.string(),
+                                  "--json"};
+    if (!model_check) a.push_back("--no-model-check");
+    for (auto& e : extra) a.push_back(e);
+    return std::make_unique<Child>(a, (dir_ / "server.log").string());
+  }
+
+  static core::View ViewFor(uint64_t k) {
+    core::View v;
+    double a = 0.37 * double(k);
+    v.position = {2.8 * std::sin(a), 0.4 + 0.1 * std::cos(3 * a), 2.8 * std::cos(a)};
+    v.orientation = core::LookRotation(core::Vec3d{0, 0, 0} - v.position, {0, 1, 0});
+    v.fov_y = 0.9;  // the configs fix 60 degrees; this one is overridden
+    v.near_plane = 0.05;
+    v.far_plane = 100;
+    return v;
+  }
+
+  // Sends view `seq` until its statistics come back (or the deadline passes).
+  std::optional<net::StatsMessage> Frame(uint64_t seq, double timeout_s = 60) {
+    auto end = Clock::now() + std::chrono::milliseconds(int(timeout_s * 1000));
+    while (Clock::now() < end) {
+      EXPECT_TRUE(client_->Send(net::ViewMessage{seq, 0, ViewFor(seq)}).ok());
+      auto resend = Clock::now() + std::chrono::seconds(3);
+      while (Clock::now() < resend) {
+        auto s = client_->ReceiveStats(100);
+        if (!s.ok()) return std::nullopt;
+        if (*s && (*s)->view_seq == seq) return **s;
+      }
+    }
+    return std::nullopt;
+  }
+
+  void Quit() {
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_TRUE(client_->Send(net::ControlMessage{1000000, net::Command::kQuit}).ok());
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+
+  bool WaitSubscribed(Child& server, double seconds = 90) {
+    auto end = Clock::now() + std::chrono::milliseconds(int(seconds * 1000));
+    while (Clock::now() < end) {
+      if (client_->WaitForSubscribers(1, 100)) return true;
+      if (server.Poll()) return false;
+    }
+    return false;
+  }
+
+  int ReadPid(int rank) {
+    std::ifstream f(dir_ / ("rank" + std::to_string(rank) + ".pid"));
+    int pid = 0;
+    f >> pid;
+    return pid;
+  }
+
+  fs::path dir_;
+  std::unique_ptr<net::ClientLink> client_;
+};
+
+// Reference: one render of the whole canvas with the global frustum.
+image::Image WholeCanvas(const wall::WallConfig& cfg, const core::View& v) {
+  static const auto pts = wall::TestScene(kSeed, kPoints);
+  auto tv = wall::ResolveTileView(cfg, v, 0);
+  EXPECT_TRUE(tv.ok());
+  return wall::RenderPoints(pts, tv->view, tv->global, cfg.geometry.total_width(),
+                            cfg.geometry.total_height(), 1);
+}
+
+// Output names of pw-server: DIR/v<seq>.png (stitched) and DIR/v<seq>_r<rank>.png (tiles).
+std::string Name(const fs::path& dir, uint64_t seq, int rank) {
+  char b[64];
+  if (rank < 0)
+    std::snprintf(b, sizeof b, "v%llu.png", (unsigned long long)seq);
+  else
+    std::snprintf(b, sizeof b, "v%llu_r%d.png", (unsigned long long)seq, rank);
+  return (dir / b).string();
+}
+
+TEST_F(WallMpi, FourRanksStitchedFramesEqualSingleRenders) {
+  // The shipped 2x2 wall (no bezels: the whole stitched canvas must match) and a variant with
+  // bezels and a different tile order (every tile must match its crop).
+  std::string bezel_cfg = (dir_ / "bezels-2x2.toml").string();
+  std::ofstream(bezel_cfg) << "[wall]\ncolumns = 2\nrows = 2\ntile_width = 200\ntile_height = 150\n"
+                              "bezel_x = 16\nbezel_y = 12\n[view]\nfov_y_deg = 55.0\n"
+                              "[[tile]]\nrank = 0\ncolumn = 1\nrow = 1\n"
+                              "[[tile]]\nrank = 1\ncolumn = 0\nrow = 1\n"
+                              "[[tile]]\nrank = 2\ncolumn = 1\nrow = 0\n"
+                              "[[tile]]\nrank = 3\ncolumn = 0\nrow = 0\n";
+  for (const std::string& cfg_path : {Config("local-2x2.toml"), bezel_cfg}) {
+    auto cfg = wall::LoadWallConfig(cfg_path);
+    ASSERT_TRUE(cfg.ok()) << cfg.error().message;
+    fs::path tiles = dir_ / "tiles", whole = dir_ / "wall";
+    fs::remove_all(tiles);
+    fs::remove_all(whole);
+    auto server = StartServer(4, cfg_path, {"--write-tiles", tiles.string(), "--write-wall", whole.string()});
+    ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+    for (uint64_t seq = 1; seq <= 4; ++seq) ASSERT_TRUE(Frame(seq).has_value()) << server->Output();
+    Quit();
+    ASSERT_EQ(server->Wait(60), 0) << server->Output();
+    const wall::WallGeometry& g = cfg->geometry;
+    for (uint64_t seq = 1; seq <= 4; ++seq) {
+      image::Image ref = WholeCanvas(*cfg, ViewFor(seq));
+      auto stitched = image::ReadImage(Name(whole, seq, -1));
+      ASSERT_TRUE(stitched.ok()) << stitched.error().message;
+      ASSERT_EQ(stitched->width, g.total_width());
+      ASSERT_EQ(stitched->height, g.total_height());
+      for (int r = 0; r < 4; ++r) {
+        const wall::TileConfig& t = cfg->tiles[size_t(r)];
+        wall::CropRect c = wall::TileCropTopDown(g, t.i(), t.j(g.rows));
+        auto tile = image::ReadImage(Name(tiles, seq, r));
+        ASSERT_TRUE(tile.ok()) << tile.error().message;
+        int diff_tile = 0, diff_stitched = 0, lit = 0;
+        for (int y = 0; y < c.height; ++y)
+          for (int x = 0; x < c.width; ++x) {
+            const uint8_t* want = ref.at(c.x + x, c.y + y);
+            diff_tile += std::memcmp(tile->at(x, y), want, 4) != 0;
+            diff_stitched += std::memcmp(stitched->at(c.x + x, c.y + y), want, 4) != 0;
+            lit += (want[0] | want[1] | want[2]) != 0;
+          }
+        EXPECT_EQ(diff_tile, 0) << cfg_path << " view " << seq << " rank " << r;
+        EXPECT_EQ(diff_stitched, 0) << cfg_path << " view " << seq << " rank " << r;
+        EXPECT_GT(lit, 100) << "rank " << r << " tile is nearly empty: the test would prove little";
+      }
+      if (g.bezel_x == 0 && g.bezel_y == 0) {
+        EXPECT_EQ(stitched->rgba, ref.rgba) << "view " << seq;
+      }
+    }
+  }
+}
+
+TEST_F(WallMpi, HundredFramesWithoutCoherenceViolations) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  uint64_t last_frame = 0;
+  for (uint64_t seq = 1; seq <= 100; ++seq) {
+    auto s = Frame(seq);
+    ASSERT_TRUE(s.has_value()) << "view " << seq << "\n" << server->Output();
+    EXPECT_EQ(s->coherence_violations, 0u);
+    EXPECT_GT(s->frame, last_frame);
+    last_frame = s->frame;
+    ASSERT_EQ(s->tiles.size(), 4u);
+    for (uint32_t r = 0; r < 4; ++r) {
+      EXPECT_EQ(s->tiles[r].rank, r);
+      EXPECT_EQ(s->tiles[r].view_seq, seq) << "rank " << r << " rendered another view";
+      EXPECT_EQ(s->tiles[r].ok, 1u);
+    }
+    EXPECT_GE(s->wall_ms, s->slowest_tile_ms);
+  }
+  Quit();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  std::string out = server->Output();
+  EXPECT_NE(out.find("\"coherence_violations\":0"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"frames\":100"), std::string::npos) << out;
+}
+
+TEST_F(WallMpi, ClientKilledAndRestartedMidRun) {
+  std::string ve = client_->view_endpoint(), se = client_->stats_endpoint();
+  fs::path tiles = dir_ / "tiles";
+  client_.reset();  // pw-client binds these endpoints first
+  auto make_client = [&] {
+    auto c = net::ClientLink::Create(ve, se);
+    EXPECT_TRUE(c.ok()) << c.error().message;
+    return c.ok() ? std::move(*c) : nullptr;
+  };
+  client_ = make_client();  // only to fill the server's endpoint arguments
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--write-tiles", tiles.string()});
+  client_.reset();
+  auto count_frames = [&] {
+    int n = 0;
+    if (fs::exists(tiles))
+      for (auto& e : fs::directory_iterator(tiles)) n += e.path().string().ends_with("_r3.png");
+    return n;
+  };
+  Child first({PW_CLIENT_BIN, "--view-endpoint", ve, "--stats-endpoint", se, "--rate", "20",
+               "--duration", "300", "--connect-timeout", "120"},
+              (dir_ / "client1.log").string());
+  auto end = Clock::now() + std::chrono::seconds(120);
+  while (count_frames() < 5 && Clock::now() < end && !server->Poll())
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_GE(count_frames(), 5) << server->Output() << first.Output();
+  first.Kill(SIGKILL);
+  first.Wait(10);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  int frozen = count_frames();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_LE(count_frames(), frozen + 1) << "frames kept coming without a client";
+  EXPECT_FALSE(server->Poll()) << "the wall ended when its client died:\n" << server->Output();
+
+  // A new client on the same endpoints is picked up without restarting the servers.
+  client_ = make_client();
+  ASSERT_TRUE(client_);
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  for (uint64_t seq = 1; seq <= 5; ++seq) {
+    auto s = Frame(seq);
+    ASSERT_TRUE(s.has_value()) << server->Output();
+    EXPECT_EQ(s->coherence_violations, 0u);
+  }
+  Quit();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+}
+
+TEST_F(WallMpi, GarbageAndTruncatedMessagesAreDroppedAndCounted) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  ASSERT_TRUE(Frame(1).has_value()) << server->Output();
+  auto truncated = net::Encode(net::ViewMessage{2, 0, ViewFor(2)});
+  truncated.resize(truncated.size() / 2);
+  auto nan_view = net::Encode(net::ViewMessage{3, 0, ViewFor(3)});
+  double nan = std::nan("");
+  std::memcpy(nan_view.data() + net::kHeaderBytes + 16, &nan, 8);
+  auto old_version = net::Encode(net::ViewMessage{4, 0, ViewFor(4)});
+  old_version[4] = 0;
+  const std::vector<std::vector<uint8_t>> bad = {
+      std::vector<uint8_t>(64, 0x5A), truncated, nan_view, old_version,
+      std::vector<uint8_t>(200 * 1024, 'P')};
+  uint64_t seq = 10;
+  for (const auto& b : bad) {
+    ASSERT_TRUE(client_->SendRaw(b).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // read before the next view
+    auto s = Frame(++seq);
+    ASSERT_TRUE(s.has_value()) << "the wall stopped answering after a bad message\n" << server->Output();
+  }
+  auto s = Frame(++seq);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->dropped_messages, bad.size()) << server->Output();
+  EXPECT_EQ(s->coherence_violations, 0u);
+  Quit();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  std::string out = server->Output();
+  EXPECT_NE(out.find("bad magic"), std::string::npos) << out;
+  EXPECT_NE(out.find("is not finite"), std::string::npos) << out;
+  EXPECT_NE(out.find("protocol version 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("exceeds the limit"), std::string::npos) << out;
+}
+
+TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000", "--hang-timeout", "5"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  ASSERT_TRUE(Frame(1).has_value()) << server->Output();
+  int victim = ReadPid(2);
+  ASSERT_GT(victim, 0);
+  std::atomic<bool> stop{false};
+  std::thread feeder([&] {  // keep the wall busy while a rank dies
+    for (uint64_t k = 2; !stop; ++k) {
+      (void)client_->Send(net::ViewMessage{k, 0, ViewFor(k)});
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    }
+  });
+  auto t0 = Clock::now();
+  kill(victim, SIGKILL);
+  int rc = server->Wait(30);
+  double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  stop = true;
+  feeder.join();
+  ASSERT_NE(rc, -1) << "the job hung after rank 2 died\n" << server->Output();
+  EXPECT_NE(rc, 0);
+  EXPECT_LT(took, 15.0);
+  std::string out = server->Output();
+  EXPECT_NE(out.find("rank 2"), std::string::npos) << out;
+}
+
+TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000", "--hang-timeout", "3"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  ASSERT_TRUE(Frame(1).has_value()) << server->Output();
+  int victim = ReadPid(1);
+  ASSERT_GT(victim, 0);
+  kill(victim, SIGSTOP);
+  auto t0 = Clock::now();
+  (void)client_->Send(net::ViewMessage{2, 0, ViewFor(2)});
+  int rc = server->Wait(40);
+  double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  kill(victim, SIGCONT);
+  ASSERT_NE(rc, -1) << "the job hung with rank 1 stopped\n" << server->Output();
+  EXPECT_NE(rc, 0);
+  EXPECT_LT(took, 20.0);
+  std::string out = server->Output();
+  EXPECT_NE(out.find("no report from rank 1"), std::string::npos) << out;
+}
+
+TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
+  fs::create_directories(dir_ / "model");
+  std::string cfg = (dir_ / "wall.toml").string();
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
+                        "[model]\npath = \"" << (dir_ / "model").string() << "\"\n"
+                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
+                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nmodel_path = \"/nonexistent/pw-model\"\n";
+  auto server = StartServer(2, cfg, {}, /*model_check=*/true);
+  int rc = server->Wait(60);
+  ASSERT_NE(rc, -1) << server->Output();
+  EXPECT_NE(rc, 0);
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  std::string out = server->Output();
+  std::string want = "pw-server: rank 1: host ";
+  want += host;
+  want += ": model '/nonexistent/pw-model' not found (rank 1";
+  EXPECT_NE(out.find(want), std::string::npos) << out;
+  EXPECT_EQ(out.find("pw-server: rank 0:"), std::string::npos) << "rank 0's model exists\n" << out;
+}
+
+TEST_F(WallMpi, RankCountMustMatchTheWall) {
+  auto server = StartServer(3, Config("local-2x2.toml"), {});
+  int rc = server->Wait(60);
+  ASSERT_NE(rc, -1);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(server->Output().find("the wall has 4 tiles (ranks) but mpirun started 3 ranks"),
+            std::string::npos)
+      << server->Output();
+}
+
+}  // namespace
+}  // namespace pw
