@@ -78,7 +78,9 @@ class LasReader final : public PointReader {
     for (int a = 0; a < 3; ++a) {
       scale_[a] = LoadLE<double>(h + 131 + 8 * a);
       offs_[a] = LoadLE<double>(h + 155 + 8 * a);
-      if (!std::isfinite(scale_[a]) || scale_[a] == 0 || !std::isfinite(offs_[a]))
+      // Every int32 coordinate must map to a finite value.
+      if (!std::isfinite(scale_[a]) || scale_[a] == 0 || !std::isfinite(offs_[a]) ||
+          !std::isfinite(std::fabs(scale_[a]) * 2147483648.0 + std::fabs(offs_[a])))
         return src_->Fail(131 + 8 * a, "scale/offset must be finite and the scale non-zero");
     }
     count_ = count;

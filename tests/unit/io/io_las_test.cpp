@@ -162,6 +162,9 @@ TEST(Las, BadHeaders) {
   s = good;
   PutAt<double>(s, 131, 0.0);
   expect(s, {"offset 131", "scale"});
+  s = good;
+  PutAt<double>(s, 147, 1e308);  // z scale: int32 coordinates would overflow to infinity
+  expect(s, {"offset 147", "scale"});
   // Truncations at several offsets: errors, never short results.
   for (size_t cut : {size_t{3}, size_t{100}, size_t{226}, size_t{227}, size_t{240}, good.size() - 1}) {
     test::WriteBytes(path, good.substr(0, cut));
