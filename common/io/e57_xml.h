@@ -1,0 +1,33 @@
+// A small XML parser, sufficient for the XML section of E57 files: elements, attributes, character
+// data, CDATA sections, comments, processing instructions and the predefined/numeric entities.
+// DOCTYPE declarations are rejected. Nesting depth is limited (kMaxXmlDepth).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "core/result.h"
+
+namespace pw::io::e57 {
+
+inline constexpr size_t kMaxXmlDepth = 256;
+
+struct XmlElement {
+  std::string name;  // qualified name as written ("cartesianX", "nor:normalX")
+  std::vector<std::pair<std::string, std::string>> attributes;
+  std::string text;  // character data and CDATA directly inside this element, entities decoded
+  std::vector<XmlElement> children;
+  uint64_t offset = 0;  // byte offset of the start tag in the XML text
+
+  const std::string* attribute(std::string_view key) const;
+  const XmlElement* child(std::string_view child_name) const;
+  std::string_view local_name() const;  // name without its namespace prefix
+};
+
+// Parses a whole document. Errors read "XML byte N: <problem>".
+core::Result<XmlElement> ParseXml(std::string_view text);
+
+}  // namespace pw::io::e57
