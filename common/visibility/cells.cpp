@@ -82,6 +82,7 @@ core::Result<Cells> Cells::Build(const std::vector<octree::Node>& nodes, const s
       cell.key = key;
       cell.box = KeyBox(rb, key);
       cell.node = i;
+      cell.parent = nd.parent;
       out.node_cell_[size_t(i)] = int32_t(out.cells_.size());
       map[key] = {int32_t(out.cells_.size()), -1};
       out.cells_.push_back(cell);
@@ -101,6 +102,7 @@ core::Result<Cells> Cells::Build(const std::vector<octree::Node>& nodes, const s
       if (c == -1) {
         Cell cell;
         cell.key = ck;
+        cell.parent = i;
         cell.box = KeyBox(rb, ck);
         out.child_cell_[size_t(i)][size_t(o)] = int32_t(out.cells_.size());
         map[ck] = {int32_t(out.cells_.size()), -1};
@@ -142,20 +144,29 @@ core::Result<Cells> Cells::Build(const std::vector<octree::Node>& nodes, const s
         leaf_sum[size_t(n)] += double(nodes[size_t(cell.node)].point_count);
   out.chain_begin_.assign(out.cells_.size() + 1, 0);
   std::vector<int32_t> tmp;
+  auto meets = [&](int32_t n, const core::Box3d& box) {
+    const octree::Node& a = nodes[size_t(n)];
+    if (a.point_count == 0) return false;
+    const core::Box3d& t = a.tight.empty() ? a.box : a.tight;  // no tight bounds: the cube
+    return t.intersects(box);
+  };
   for (size_t c = 0; c < out.cells_.size(); ++c) {
     out.chain_begin_[c] = out.chains_.size();
     Cell& cell = out.cells_[c];
-    if (cell.node < 0) continue;
     tmp.clear();
-    for (int32_t n = cell.node; n >= 0; n = nodes[size_t(n)].parent) tmp.push_back(n);
+    if (cell.node >= 0 && meets(cell.node, cell.box)) tmp.push_back(cell.node);
+    for (int32_t n = cell.parent; n >= 0; n = nodes[size_t(n)].parent)
+      if (meets(n, cell.box)) tmp.push_back(n);
     std::reverse(tmp.begin(), tmp.end());
     out.chains_.insert(out.chains_.end(), tmp.begin(), tmp.end());
+    cell.has_points = !tmp.empty();
+    if (cell.node < 0) continue;
     const octree::Node& leaf = nodes[size_t(cell.node)];
     double pts = double(leaf.point_count);
-    for (size_t j = 0; j + 1 < tmp.size(); ++j) {
-      const octree::Node& a = nodes[size_t(tmp[j])];
-      if (leaf_sum[size_t(tmp[j])] > 0)
-        pts += double(a.point_count) * double(leaf.point_count) / leaf_sum[size_t(tmp[j])];
+    for (int32_t n = cell.parent; n >= 0; n = nodes[size_t(n)].parent) {
+      const octree::Node& a = nodes[size_t(n)];
+      if (leaf_sum[size_t(n)] > 0)
+        pts += double(a.point_count) * double(leaf.point_count) / leaf_sum[size_t(n)];
     }
     cell.points = pts;
     out.max_points_ = std::max(out.max_points_, pts);

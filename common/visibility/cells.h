@@ -26,9 +26,11 @@ struct CellKey {
 struct Cell {
   CellKey key;
   core::Box3d box;
-  int32_t node = -1;     // the leaf node, -1 for an empty octant
-  double points = 0;     // expected points drawn inside this cell's box (solidity, budget)
-  bool empty() const { return node < 0 || points <= 0; }
+  int32_t node = -1;       // the leaf node, -1 for a missing octant of an internal node
+  int32_t parent = -1;     // the internal node this cell lies in (-1 for a leaf root)
+  double points = 0;       // expected points of the leaf inside this cell (solidity)
+  bool has_points = false; // some node's points may lie in this cell (its chain is not empty)
+  bool empty() const { return !has_points; }
 };
 
 class Cells {
@@ -45,8 +47,10 @@ class Cells {
   std::span<const int32_t> neighbors(size_t c) const {
     return {adjacency_.data() + adj_begin_[c], adjacency_.data() + adj_begin_[c + 1]};
   }
-  // Node indices from the root down to the cell's leaf (the nodes whose points fall in the
-  // cell); empty for empty cells.
+  // The nodes whose points may lie in the cell, from the root down: the cell's leaf and those
+  // of its ancestors (or, for a missing octant, of the internal nodes containing it) with
+  // points whose tight bounds meet the cell's box. Internal nodes hold subsamples that can lie
+  // in missing octants too, which is why those are not simply empty.
   std::span<const int32_t> chain(size_t c) const {
     return {chains_.data() + chain_begin_[c], chains_.data() + chain_begin_[c + 1]};
   }

@@ -25,6 +25,29 @@ int32_t StartCell(const Cells& cells, const FrustumCuller& culler) {
   return best;
 }
 
+std::vector<int32_t> StartCells(const Cells& cells, const FrustumCuller& culler) {
+  const core::Vec3d& e = culler.eye();
+  int32_t c = cells.Locate(e);
+  if (c >= 0 && culler.Visible(cells.cells()[size_t(c)].box)) return {c};
+  // The eye is outside the root: rays enter the root through its faces towards the eye, so
+  // every cell on those faces inside the frustum borders the (empty, projected) outside.
+  const core::Box3d& r = cells.root_box();
+  std::vector<std::pair<double, int32_t>> seeds;
+  for (size_t i = 0; i < cells.size(); ++i) {
+    const core::Box3d& b = cells.cells()[i].box;
+    bool facing = false;
+    for (int a = 0; a < 3 && !facing; ++a)
+      facing = (e[a] < r.min[a] && b.min[a] == r.min[a]) || (e[a] > r.max[a] && b.max[a] == r.max[a]);
+    if (facing && culler.Visible(b)) seeds.push_back({DistanceToBox(e, b), int32_t(i)});
+  }
+  std::stable_sort(seeds.begin(), seeds.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<int32_t> out;
+  for (const auto& s : seeds) out.push_back(s.second);
+  if (out.empty() && (c = StartCell(cells, culler)) >= 0) out.push_back(c);
+  return out;
+}
+
 std::vector<int32_t> FrustumCells(const Cells& cells, const FrustumCuller& culler) {
   std::vector<int32_t> out;
   for (size_t i = 0; i < cells.size(); ++i)
@@ -68,10 +91,10 @@ void Plp::Run(const core::View& view, const core::Frustum& frustum, const PlpOpt
   draw_nodes_.clear();
   depth_drawn_ = 0;
 
-  int32_t start = StartCell(cells_, culler_);
-  if (start < 0) return;
-  state_[size_t(start)] = kFront;
-  heap_.push({0.0, stamp_++, start});
+  for (int32_t c : StartCells(cells_, culler_)) {
+    state_[size_t(c)] = kFront;
+    heap_.push({0.0, stamp_++, c});
+  }
   while (!heap_.empty()) {
     Item it = heap_.top();
     heap_.pop();
@@ -140,8 +163,7 @@ std::vector<int32_t> Plp::front() const {
 CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
                             const DrawNodeFn& draw_node) {
   CplpStats st;
-  if (depth.width != proj.width() || depth.height != proj.height())
-    depth.Resize(proj.width(), proj.height());
+  depth.Resize(proj.width(), proj.height());  // cleared: starts from this frame's visible set
   auto draw_new_depth = [&] {
     for (; depth_drawn_ < draw_nodes_.size(); ++depth_drawn_) draw_node(draw_nodes_[depth_drawn_], depth);
   };

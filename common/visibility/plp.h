@@ -46,7 +46,7 @@ class Plp {
   // and simply projects more cells).
   using DrawNodeFn = std::function<void(int32_t node, DepthIdBuffer& depth)>;
   // cPLP after Run: draws the depth of the visible set, then ID passes over the front until
-  // no front cell shows. `margin` grows box rectangles (>= the splat radius in pixels + 1).
+  // no front cell shows. `depth` is cleared first. `margin` grows box rectangles (>= the splat radius in pixels + 1).
   CplpStats Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
                          const DrawNodeFn& draw_node);
 
@@ -88,6 +88,11 @@ class Plp {
 // The start cell: the cell containing the eye, or when the eye is outside the root (or its
 // cell is culled) the cell nearest the eye among those inside the frustum; -1 if none.
 int32_t StartCell(const Cells& cells, const FrustumCuller& culler);
+
+// The cells PLP starts from: the start cell when the eye is inside the root; otherwise every
+// cell on the root's faces towards the eye inside the frustum, nearest first (StartCell first),
+// so that the front separates the outside from unprojected space, as cPLP needs.
+std::vector<int32_t> StartCells(const Cells& cells, const FrustumCuller& culler);
 
 // Brute force: every non-empty cell whose box meets the frustum, in cell order.
 std::vector<int32_t> FrustumCells(const Cells& cells, const FrustumCuller& culler);

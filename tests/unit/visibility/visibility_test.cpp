@@ -124,7 +124,7 @@ TEST(Cells, GridAdjacencyAndLocate) {
       Vec3d d = cells->cells()[size_t(nb)].box.center() - ctr;
       EXPECT_DOUBLE_EQ(std::abs(d.x) + std::abs(d.y) + std::abs(d.z), 1.0);
     }
-    EXPECT_EQ(cells->chain(c).size(), 3u);
+    EXPECT_EQ(cells->chain(c).size(), 1u);  // internal nodes hold no points here
   }
   EXPECT_EQ(cells->Locate({4, 4, 4}), cells->Locate({3.5, 3.5, 3.5}));  // root max inclusive
   EXPECT_EQ(cells->Locate({4.01, 0, 0}), -1);
@@ -174,6 +174,39 @@ TEST(Cells, MixedLevelsAndEmptyOctantsAreSymmetricAndTessellate) {
   double sum = 0;
   for (const Cell& c : cells->cells()) sum += c.points;
   EXPECT_NEAR(sum, double(TotalPoints(m)), 1e-6 * double(TotalPoints(m)) + 1);
+}
+
+// An internal node's subsample may lie where it has no child (all points of that octant were
+// kept in the node itself): that octant's cell is not empty, and projecting it draws the node.
+TEST(Cells, AncestorPointsInMissingOctants) {
+  test::SyntheticModel m;
+  octree::Node root;
+  root.box = Box3d({0, 0, 0}, {2, 2, 2});
+  root.point_count = 10;
+  root.subtree_points = 30;
+  root.tight = Box3d({1.2, 1.2, 1.2}, {1.8, 1.8, 1.8});  // inside octant 7 only
+  root.children[0] = 1;
+  root.child_mask = 1;
+  octree::Node leaf;
+  leaf.box = Box3d({0, 0, 0}, {1, 1, 1});
+  leaf.parent = 0;
+  leaf.point_count = 20;
+  leaf.subtree_points = 20;
+  leaf.tight = Box3d({0.1, 0.1, 0.1}, {0.9, 0.9, 0.9});
+  m.nodes = {root, leaf};
+  auto cells = Cells::Build(m.nodes);
+  ASSERT_TRUE(cells.ok());
+  int32_t c7 = cells->Locate({1.5, 1.5, 1.5}), c0 = cells->Locate({0.5, 0.5, 0.5});
+  int32_t c3 = cells->Locate({1.5, 1.5, 0.5});
+  EXPECT_FALSE(cells->cells()[size_t(c7)].empty());
+  EXPECT_EQ(std::vector<int32_t>(cells->chain(size_t(c7)).begin(), cells->chain(size_t(c7)).end()),
+            std::vector<int32_t>{0});
+  EXPECT_EQ(cells->chain(size_t(c0)).size(), 1u);  // the root's points do not reach octant 0
+  EXPECT_TRUE(cells->cells()[size_t(c3)].empty());
+  Plp plp(*cells);
+  auto v = MakeView({1.5, 1.5, 5}, {1.5, 1.5, 0}, 5, 1.0, {0, 1, 0});
+  plp.Run(v, v.frustum(), {~0ull, 1.0, Priority::kSolidity});
+  EXPECT_EQ(plp.draw_nodes(), std::vector<int32_t>{0});
 }
 
 TEST(Cells, RejectsBrokenHierarchies) {
@@ -444,6 +477,7 @@ TEST(Plp, ConservativeEqualsBruteForceOnRandomViews) {
   Plp plp(cells);
   std::uniform_real_distribution<double> ux(0.5, 15.5), uz(0.5, 3.0), ua(0, 2 * std::numbers::pi);
   int saved = 0;
+  DepthIdBuffer depth;  // reused across frames, as a renderer does
   for (int t = 0; t < 12; ++t) {
     Vec3d eye{ux(rng), ux(rng), uz(rng)};
     if (t % 4 == 3) eye = {-6.0 + t, -4.0, 2.0};  // outside the root
@@ -452,7 +486,6 @@ TEST(Plp, ConservativeEqualsBruteForceOnRandomViews) {
     if (t % 4 == 3) v = MakeView(eye, {8, 8, 1}, 70);
     Projector proj(v, v.frustum(), 128, 96);
     plp.Run(v, v.frustum(), {2000, 1.0, Priority::kSolidity});
-    DepthIdBuffer depth;
     plp.Conservative(proj, 1, depth, DepthDrawer(m, proj));
     FrustumCuller cul(v, v.frustum());
     auto all = FrustumCells(cells, cul);
