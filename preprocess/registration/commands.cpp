@@ -1,7 +1,482 @@
+// pw-prep denoise, rtpi-register and colorize: parse options, call the library, report.
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "camera_cv.h"
+#include "camera_model.h"
+#include "colorize.h"
 #include "command.h"
+#include "core/progress.h"
+#include "correspondences.h"
+#include "image/image.h"
+#include "io/reader.h"
+#include "io/rtpi.h"
+#include "io/writer.h"
+#include "mls.h"
+#include "register_scans.h"
+#include "transforms_file.h"
 
 namespace pw::prep {
 
-void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {}
+namespace {
+
+using core::Vec3d;
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  if (s.size() < suffix.size()) return false;
+  std::string t = s.substr(s.size() - suffix.size());
+  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return t == suffix;
+}
+
+std::string BaseName(const std::string& p) {
+  const size_t s = p.find_last_of('/');
+  return s == std::string::npos ? p : p.substr(s + 1);
+}
+
+int Report(const std::string& msg) { return ReportError({msg}); }
+
+core::Status WriteChunk(const std::string& path, const io::PointChunk& chunk) {
+  io::WriterOptions wo;
+  wo.attributes = chunk.attributes;
+  PW_TRY_ASSIGN(auto w, io::CreatePointWriter(path, wo));
+  PW_TRY(w->Write(chunk));
+  return w->Close();
+}
+
+Eigen::Matrix4d PoseMatrix(const io::Pose& p) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = Eigen::Quaterniond(p.qw, p.qx, p.qy, p.qz).normalized().toRotationMatrix();
+  m.topRightCorner<3, 1>() = Eigen::Vector3d(p.t.x, p.t.y, p.t.z);
+  return m;
+}
+
+io::Pose ToIoPose(const Eigen::Matrix4d& m) {
+  const Eigen::Quaterniond q = reg::QuaternionFromMatrix(m.topLeftCorner<3, 3>());
+  io::Pose p;
+  p.qw = q.w();
+  p.qx = q.x();
+  p.qy = q.y();
+  p.qz = q.z();
+  p.t = {m(0, 3), m(1, 3), m(2, 3)};
+  return p;
+}
+
+nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) a.push_back(m(r, c));
+  return a;
+}
+
+// ---------------------------------------------------------------- denoise
+struct DenoiseOpts {
+  std::string input, output;
+  double accuracy = 0.0127;
+  double h = 0, support = 0;
+  int degree = 2, min_neighbors = 3, threads = 0;
+  std::vector<double> viewpoint;
+  bool json = false;
+};
+
+int RunDenoise(DenoiseOpts& o) {
+  reg::MlsOptions mo;
+  if (!(o.accuracy > 0)) return Report("denoise: --accuracy must be positive");
+  mo.h = o.h > 0 ? o.h : 4 * o.accuracy;
+  mo.support_radius = o.support;
+  mo.degree = o.degree;
+  mo.min_neighbors = o.min_neighbors;
+  mo.threads = o.threads;
+  io::PointChunk chunk;
+  io::RtpiScan rtpi;
+  const bool is_rtpi = EndsWith(o.input, ".rtpi");
+  std::vector<Vec3d> views;
+  if (is_rtpi) {
+    auto r = io::ReadRtpi(o.input);
+    if (!r.ok()) return ReportError(r.error());
+    rtpi = std::move(r).value();
+    chunk = io::RtpiToPoints(rtpi);
+    views.push_back(rtpi.pose.t);  // the scanner origin in world coordinates
+  } else {
+    auto r = io::ReadAll(o.input);
+    if (!r.ok()) return ReportError(r.error());
+    chunk = std::move(r).value();
+  }
+  if (o.viewpoint.size() == 3) views = {Vec3d{o.viewpoint[0], o.viewpoint[1], o.viewpoint[2]}};
+  core::ProgressLine line;
+  auto res = reg::MlsProject(chunk.position, mo, views, {}, line.fn());
+  line.Finish();
+  if (!res.ok()) return Report(o.input + ": " + res.error().message);
+  const reg::MlsResult& m = *res;
+  if (is_rtpi && EndsWith(o.output, ".rtpi")) {
+    // Same strips and samples, each moved along to its projected position.
+    size_t k = 0;
+    for (auto& strip : rtpi.strips)
+      for (auto& s : strip.samples) {
+        const Vec3d local = io::PoseApplyInverse(rtpi.pose, m.position[k++]);
+        s = io::LocalToRtpi(local, s.intensity);
+      }
+    if (auto st = io::WriteRtpi(o.output, rtpi); !st.ok()) return ReportError(st.error());
+  } else {
+    chunk.position = m.position;
+    chunk.attributes |= io::kNormal;
+    chunk.normal.resize(m.normal.size());
+    for (size_t i = 0; i < m.normal.size(); ++i)
+      chunk.normal[i] = {float(m.normal[i].x), float(m.normal[i].y), float(m.normal[i].z)};
+    if (auto st = WriteChunk(o.output, chunk); !st.ok()) return ReportError(st.error());
+  }
+  const double pps = m.seconds > 0 ? double(chunk.size()) / m.seconds : 0;
+  if (o.json) {
+    nlohmann::json j;
+    j["input"] = o.input;
+    j["output"] = o.output;
+    j["points"] = chunk.size();
+    j["h"] = mo.h;
+    j["support_radius"] = mo.support_radius > 0 ? mo.support_radius : 3 * mo.h;
+    j["degree"] = mo.degree;
+    for (int s = 0; s < 5; ++s) j["status"][reg::ToString(reg::MlsStatus(s))] = m.count[s];
+    j["seconds"] = m.seconds;
+    j["points_per_second"] = pps;
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("denoise: %zu points in %.2f s (%.0f points/s); degree2 %llu, degree1 %llu, plane %llu, "
+                "unsmoothed (too few neighbours) %llu, invalid %llu\n",
+                chunk.size(), m.seconds, pps, (unsigned long long)m.count[0],
+                (unsigned long long)m.count[1], (unsigned long long)m.count[2],
+                (unsigned long long)m.count[3], (unsigned long long)m.count[4]);
+  }
+  return 0;
+}
+
+// ---------------------------------------------------------------- rtpi-register
+struct RegisterOpts {
+  std::vector<std::string> scans;
+  std::string output, picks, initial;
+  bool no_icp = false, no_auto = false, point_to_plane = false, global = false, json = false;
+  bool svd = false;
+  double max_distance = 0.05, epsilon = 1e-8, voxel = 0, min_overlap = 0.05;
+  int iterations = 50, rounds = 3;
+};
+
+int RunRegister(RegisterOpts& o) {
+  if (o.scans.size() < 2) return Report("rtpi-register: give at least two scans (the first is fixed)");
+  if (!o.picks.empty() && o.scans.size() != 2)
+    return Report("rtpi-register: --picks needs exactly two scans (moving pairs first, fixed second)");
+  std::vector<std::vector<Vec3d>> pts;
+  for (const auto& s : o.scans) {
+    auto r = io::ReadAll(s);
+    if (!r.ok()) return ReportError(r.error());
+    if (r->size() < 10) return Report(s + ": fewer than 10 points, nothing to register");
+    pts.push_back(std::move(r->position));
+  }
+  std::vector<reg::RigidPose> initial(pts.size());
+  bool have_initial = false;
+  if (!o.initial.empty()) {
+    auto tf = reg::ReadTransforms(o.initial);
+    if (!tf.ok()) return ReportError(tf.error());
+    for (size_t k = 0; k < o.scans.size(); ++k) {
+      const reg::ScanTransform* st = tf->Find(BaseName(o.scans[k]));
+      if (!st) return Report(o.initial + ": no transform for scan " + BaseName(o.scans[k]));
+      initial[k] = reg::FromMatrix(PoseMatrix(st->pose));
+    }
+    have_initial = true;
+  }
+  reg::IcpOptions icp;
+  icp.max_iterations = o.iterations;
+  icp.max_correspondence_distance = o.max_distance;
+  icp.transformation_epsilon = o.epsilon;
+  icp.point_to_plane = o.point_to_plane;
+  reg::PairOptions po;
+  po.use_icp = !o.no_icp;
+  po.icp = icp;
+  po.features.voxel = o.voxel;
+  nlohmann::json js;
+  js["scans"] = o.scans;
+  core::ProgressLine line;
+  std::vector<reg::RigidPose> poses = initial;
+  const bool pairwise = o.scans.size() == 2 && !o.global;
+  // Pairwise chain (also the start of the global mode when no initial poses were given):
+  // scan k moves onto scan k-1 as already placed.
+  if (pairwise || !have_initial) {
+    for (size_t k = 1; k < pts.size(); ++k) {
+      const auto fixed = reg::TransformPoints(pts[k - 1], poses[k - 1]);
+      reg::PointPairs pp;
+      if (!o.picks.empty()) {
+        auto r = reg::ReadPointPairs(o.picks);
+        if (!r.ok()) return ReportError(r.error());
+        pp = std::move(r).value();
+        if (o.svd) {
+          const auto u = reg::UmeyamaAlign(pp.a, pp.b, pp.w);
+          js["svd"] = {{"status", reg::ToString(u.status)}, {"rms", u.rms}};
+        }
+      }
+      const bool use_picks = !o.picks.empty();
+      const Eigen::Matrix4d start = ToMatrix(poses[k]);
+      // Without picks the coarse step runs on points in the pose they already have.
+      auto moving = reg::TransformPoints(pts[k], poses[k]);
+      auto r = reg::AlignPair(use_picks ? pts[k] : moving, fixed, use_picks ? &pp.a : nullptr,
+                              use_picks ? &pp.b : nullptr, use_picks ? &pp.w : nullptr,
+                              !use_picks && o.no_auto, Eigen::Matrix4d::Identity(), po);
+      if (!r.ok()) return Report(o.scans[k] + " -> " + o.scans[k - 1] + ": " + r.error().message);
+      const Eigen::Matrix4d T = use_picks ? r->transform : Eigen::Matrix4d(r->transform * start);
+      poses[k] = reg::FromMatrix(T);
+      nlohmann::json pj;
+      pj["moving"] = o.scans[k];
+      pj["fixed"] = o.scans[k - 1];
+      pj["coarse"] = r->coarse;
+      if (r->coarse == "picks")
+        pj["picks"] = {{"status", reg::ToString(r->picks.status)}, {"rms", r->picks.rms},
+                       {"pairs", r->picks.used_pairs}};
+      if (r->coarse == "features")
+        pj["features"] = {{"inliers", r->features.inliers}, {"fitness", r->features.fitness},
+                          {"seconds", r->features.seconds}};
+      if (r->icp_ran)
+        pj["icp"] = {{"converged", r->icp.converged}, {"fitness", r->icp.fitness},
+                     {"seconds", r->icp.seconds}};
+      pj["overlap"] = r->overlap.overlap;
+      pj["residual_rms"] = r->overlap.rms;
+      pj["residual_median"] = r->overlap.median;
+      pj["transform"] = MatrixJson(ToMatrix(poses[k]));
+      js["pairs"].push_back(pj);
+      if (!o.json)
+        std::printf("%s -> %s: %s%s, overlap %.1f%%, residual RMS %.3g m, median %.3g m\n",
+                    BaseName(o.scans[k]).c_str(), BaseName(o.scans[k - 1]).c_str(),
+                    r->coarse.c_str(), r->icp_ran ? " + ICP" : "", 100 * r->overlap.overlap,
+                    r->overlap.rms, r->overlap.median);
+    }
+  }
+  if (!pairwise) {
+    reg::GlobalOptions go;
+    go.icp = icp;
+    go.rounds = o.rounds;
+    go.min_overlap = o.min_overlap;
+    auto g = reg::RegisterGlobal(pts, poses, go, line.fn());
+    line.Finish();
+    if (!g.ok()) return ReportError(g.error());
+    poses = g->poses;
+    js["global"] = {{"rms_before", g->rms_before}, {"rms_after", g->rms_after},
+                    {"seconds", g->seconds}};
+    for (const auto& e : g->edges) {
+      js["global"]["edges"].push_back({{"i", e.i}, {"j", e.j}, {"overlap", e.overlap},
+                                       {"residual_rms", e.rms}, {"residual_median", e.median},
+                                       {"pairs", e.pairs}});
+      if (!o.json)
+        std::printf("edge %s - %s: overlap %.1f%%, residual RMS %.3g m, median %.3g m\n",
+                    BaseName(o.scans[e.i]).c_str(), BaseName(o.scans[e.j]).c_str(),
+                    100 * e.overlap, e.rms, e.median);
+    }
+    if (!o.json)
+      std::printf("global: pose-graph RMS %.3g m -> %.3g m in %.1f s\n", g->rms_before,
+                  g->rms_after, g->seconds);
+  }
+  reg::TransformsFile tf;
+  for (size_t k = 0; k < o.scans.size(); ++k)
+    tf.scans.push_back({BaseName(o.scans[k]), ToIoPose(ToMatrix(poses[k]))});
+  if (auto st = reg::WriteTransforms(o.output, tf); !st.ok()) return ReportError(st.error());
+  if (o.json) std::printf("%s\n", js.dump(2).c_str());
+  return 0;
+}
+
+// ---------------------------------------------------------------- colorize
+struct ColorizeOpts {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::vector<std::string> photos, intrinsics, picks, poses, pose_out;
+  std::string calibrate, board = "9x6";
+  double square = 0.025;
+  bool undistort = false, json = false;
+  double reject = 50, depth_tolerance = 0.01, splat_scale = 0.75, ransac_px = 3, max_rms = 2;
+};
+
+int RunCalibrate(ColorizeOpts& o) {
+  reg::CheckerboardOptions co;
+  if (std::sscanf(o.board.c_str(), "%dx%d", &co.inner_cols, &co.inner_rows) != 2)
+    return Report("colorize: --board must look like 9x6 (inner corners)");
+  co.square = o.square;
+  std::vector<image::Image> imgs;
+  for (const auto& p : o.inputs) {
+    auto r = image::ReadImage(p);
+    if (!r.ok()) return ReportError(r.error());
+    imgs.push_back(std::move(r).value());
+  }
+  auto rep = reg::CalibrateFromCheckerboards(imgs, co);
+  if (!rep.ok()) return ReportError(rep.error());
+  if (auto st = reg::WriteIntrinsics(o.calibrate, rep->intrinsics); !st.ok()) return ReportError(st.error());
+  const auto& k = rep->intrinsics;
+  if (o.json) {
+    nlohmann::json j = {{"views_used", rep->views_used}, {"rms_px", k.rms}, {"fx", k.fx},
+                        {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy},
+                        {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}}};
+    j["board_found"] = rep->board_found;
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("calibrated from %zu of %zu photos: f = (%.2f, %.2f), c = (%.2f, %.2f), RMS %.3f px\n",
+                rep->views_used, imgs.size(), k.fx, k.fy, k.cx, k.cy, k.rms);
+  }
+  return 0;
+}
+
+int RunColorize(ColorizeOpts& o) {
+  if (!o.calibrate.empty()) return RunCalibrate(o);
+  if (o.inputs.size() != 1) return Report("colorize: give exactly one point file (or --calibrate)");
+  if (o.output.empty()) return Report("colorize: -o is required");
+  const size_t np = o.photos.size();
+  if (np == 0) return Report("colorize: give at least one --photo");
+  if (!(o.intrinsics.size() == 1 || o.intrinsics.size() == np))
+    return Report("colorize: give one --intrinsics for all photos or one per photo");
+  if (o.picks.size() + o.poses.size() != np || (!o.picks.empty() && !o.poses.empty()))
+    return Report("colorize: give one --picks file per photo, or one --pose file per photo");
+  auto cr = io::ReadAll(o.inputs[0]);
+  if (!cr.ok()) return ReportError(cr.error());
+  io::PointChunk chunk = std::move(cr).value();
+  std::vector<image::Image> images(np);
+  std::vector<reg::Photo> photos(np);
+  nlohmann::json js;
+  for (size_t p = 0; p < np; ++p) {
+    auto img = image::ReadImage(o.photos[p]);
+    if (!img.ok()) return ReportError(img.error());
+    auto k = reg::ReadIntrinsics(o.intrinsics.size() == 1 ? o.intrinsics[0] : o.intrinsics[p]);
+    if (!k.ok()) return ReportError(k.error());
+    if (k->width != img->width || k->height != img->height)
+      return Report(o.photos[p] + ": photo size differs from its intrinsics");
+    reg::Intrinsics use_k = *k;
+    images[p] = std::move(img).value();
+    nlohmann::json pj;
+    pj["photo"] = o.photos[p];
+    reg::CameraPose pose;
+    if (!o.picks.empty()) {
+      auto pairs = reg::ReadImagePairs(o.picks[p]);
+      if (!pairs.ok()) return ReportError(pairs.error());
+      reg::PnpOptions po;
+      po.ransac_threshold_px = o.ransac_px;
+      po.max_rms_px = o.max_rms;
+      const reg::PnpResult r = reg::SolvePnp(pairs->point, pairs->pixel, *k, po);
+      pj["pnp"] = {{"status", reg::ToString(r.status)}, {"message", r.message},
+                   {"rms_px", r.rms_px}, {"inliers", r.inliers}, {"method", reg::ToString(r.method_used)}};
+      if (r.status != reg::PnpStatus::kOk)
+        return Report(o.picks[p] + ": pose " + reg::ToString(r.status) + ": " + r.message);
+      pose = r.pose;
+      if (p < o.pose_out.size())
+        if (auto st = reg::WriteCameraPose(o.pose_out[p], pose); !st.ok()) return ReportError(st.error());
+    } else {
+      auto pr = reg::ReadCameraPose(o.poses[p]);
+      if (!pr.ok()) return ReportError(pr.error());
+      pose = *pr;
+    }
+    if (o.undistort && k->has_distortion()) {
+      reg::Intrinsics nk;
+      auto und = reg::UndistortImage(images[p], *k, 0.0, nk);
+      if (!und.ok()) return Report(o.photos[p] + ": " + und.error().message);
+      images[p] = std::move(und).value();
+      use_k = nk;
+    }
+    photos[p] = {BaseName(o.photos[p]), &images[p], use_k, pose};
+    js["photos"].push_back(pj);
+  }
+  reg::ColorizeOptions co;
+  co.blend.reject_threshold = o.reject;
+  co.depth_tolerance = o.depth_tolerance;
+  co.splat_scale = o.splat_scale;
+  std::vector<Vec3d> normals;
+  if (chunk.has(io::kNormal))
+    for (const auto& n : chunk.normal) normals.push_back({n.x, n.y, n.z});
+  core::ProgressLine line;
+  auto res = reg::ColorizePoints(chunk.position, normals, photos, co, line.fn());
+  line.Finish();
+  if (!res.ok()) return Report(o.inputs[0] + ": " + res.error().message);
+  chunk.attributes |= io::kColor;
+  chunk.color.resize(chunk.size());
+  for (size_t i = 0; i < chunk.size(); ++i)
+    if (res->colored[i] || !chunk.has(io::kColor))
+      chunk.color[i] = {uint16_t(res->rgb[3 * i] * 257), uint16_t(res->rgb[3 * i + 1] * 257),
+                        uint16_t(res->rgb[3 * i + 2] * 257)};
+  if (auto st = WriteChunk(o.output, chunk); !st.ok()) return ReportError(st.error());
+  if (o.json) {
+    js["points"] = chunk.size();
+    js["colored"] = res->colored_count;
+    js["fallback"] = res->fallback_count;
+    js["seconds"] = res->seconds;
+    for (size_t p = 0; p < np; ++p)
+      js["photos"][p]["stats"] = {{"in_front", res->photos[p].in_front},
+                                  {"in_image", res->photos[p].in_image},
+                                  {"visible", res->photos[p].visible}};
+    std::printf("%s\n", js.dump(2).c_str());
+  } else {
+    std::printf("colorize: %zu of %zu points coloured from %zu photos (%zu by fallback) in %.2f s\n",
+                res->colored_count, chunk.size(), np, res->fallback_count, res->seconds);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
+  AddCommand<DenoiseOpts>(
+      app, run, "denoise",
+      "MLS projection (Levin, theta = exp(-d^2/h^2), h = 4a) with normals towards the scanner",
+      [](CLI::App& s, DenoiseOpts& o) {
+        s.add_option("input", o.input, "point file or .rtpi scan")->required();
+        s.add_option("-o,--output", o.output, "output (.rtpi keeps the scan structure; else normals are added)")->required();
+        s.add_option("--accuracy", o.accuracy, "scanner accuracy a in metres (h = 4a)")->capture_default_str();
+        s.add_option("--h", o.h, "Gaussian width h in metres (overrides --accuracy)");
+        s.add_option("--support", o.support, "support radius in metres (default 3h)");
+        s.add_option("--degree", o.degree, "polynomial degree 0, 1 or 2")->capture_default_str();
+        s.add_option("--min-neighbors", o.min_neighbors, "fewer neighbours: point kept unsmoothed")->capture_default_str();
+        s.add_option("--threads", o.threads, "worker threads (0: all cores)");
+        s.add_option("--viewpoint", o.viewpoint, "scanner origin x y z for normal orientation")->expected(3);
+        s.add_flag("--json", o.json, "print a JSON report");
+      },
+      RunDenoise);
+  AddCommand<RegisterOpts>(
+      app, run, "rtpi-register",
+      "rigid registration: picks (Horn) or FPFH + RANSAC, ICP refinement, global pose graph",
+      [](CLI::App& s, RegisterOpts& o) {
+        s.add_option("scans", o.scans, "scans; the first is the fixed reference")->required();
+        s.add_option("-o,--output", o.output, "transforms file to write (docs/formats/transforms.md)")->required();
+        s.add_option("--picks", o.picks, "picked pairs, moving scan first (docs/formats/correspondences.md)");
+        s.add_option("--initial", o.initial, "start from the poses of this transforms file");
+        s.add_flag("--no-icp", o.no_icp, "skip ICP refinement (pairwise mode)");
+        s.add_flag("--no-auto", o.no_auto, "no automatic (FPFH + RANSAC) coarse alignment");
+        s.add_flag("--point-to-plane", o.point_to_plane, "point-to-plane ICP");
+        s.add_flag("--svd", o.svd, "also report the SVD (Umeyama) solution of the picks");
+        s.add_flag("--global", o.global, "pose-graph alignment even for two scans");
+        s.add_option("--max-distance", o.max_distance, "ICP max correspondence distance (m)")->capture_default_str();
+        s.add_option("--iterations", o.iterations, "ICP iterations")->capture_default_str();
+        s.add_option("--epsilon", o.epsilon, "ICP transformation epsilon")->capture_default_str();
+        s.add_option("--voxel", o.voxel, "FPFH downsampling leaf (m; 0: 1/100 of the extent)");
+        s.add_option("--rounds", o.rounds, "global rounds (distance halves each round)")->capture_default_str();
+        s.add_option("--min-overlap", o.min_overlap, "pairs below this overlap are not edges")->capture_default_str();
+        s.add_flag("--json", o.json, "print a JSON report");
+      },
+      RunRegister);
+  AddCommand<ColorizeOpts>(
+      app, run, "colorize",
+      "colours from photos: calibration, PnP extrinsics, visibility, median/cos-d blending",
+      [](CLI::App& s, ColorizeOpts& o) {
+        s.add_option("inputs", o.inputs, "point file (or checkerboard photos with --calibrate)")->required();
+        s.add_option("-o,--output", o.output, "coloured point file");
+        s.add_option("--photo", o.photos, "photo (repeat for several)");
+        s.add_option("--intrinsics", o.intrinsics, "intrinsics JSON (one, or one per photo)");
+        s.add_option("--picks", o.picks, "2-D/3-D picks per photo (PnP)");
+        s.add_option("--pose", o.poses, "camera pose JSON per photo (instead of picks)");
+        s.add_option("--pose-out", o.pose_out, "write the PnP pose of each photo here");
+        s.add_flag("--undistort", o.undistort, "undistort the photos first (new K, no distortion)");
+        s.add_option("--reject", o.reject, "median rejection threshold d_T (0-255)")->capture_default_str();
+        s.add_option("--depth-tolerance", o.depth_tolerance, "visibility tolerance, fraction of depth")->capture_default_str();
+        s.add_option("--splat-scale", o.splat_scale, "depth splat radius in point spacings")->capture_default_str();
+        s.add_option("--ransac-px", o.ransac_px, "PnP RANSAC threshold (px)")->capture_default_str();
+        s.add_option("--max-rms", o.max_rms, "PnP accept limit (px)")->capture_default_str();
+        s.add_option("--calibrate", o.calibrate, "calibrate from checkerboard photos, write intrinsics here");
+        s.add_option("--board", o.board, "inner corners, e.g. 9x6")->capture_default_str();
+        s.add_option("--square", o.square, "square size (m)")->capture_default_str();
+        s.add_flag("--json", o.json, "print a JSON report");
+      },
+      RunColorize);
+}
 
 }  // namespace pw::prep

@@ -1,1 +1,7 @@
-# unit tests of registration
+# Unit tests of preprocess/registration (ALGORITHMS.md sections 1, 3, 9 and 10).
+pw_add_test(registration_rigid_test SOURCES rigid_test.cpp DEPS pw::prep_registration LABELS unit)
+pw_add_test(registration_mls_test SOURCES mls_test.cpp DEPS pw::prep_registration LABELS unit)
+pw_add_test(registration_blend_test SOURCES blend_test.cpp DEPS pw::prep_registration LABELS unit)
+pw_add_test(registration_pnp_test SOURCES pnp_test.cpp DEPS pw::prep_registration LABELS unit)
+pw_add_test(registration_pipeline_test SOURCES pipeline_test.cpp DEPS pw::prep_registration
+            LABELS unit)

@@ -1,0 +1,37 @@
+// Colour blending of several photo samples of one surface point (paper 003, ALGORITHMS.md
+// section 9): per-channel median baseline, rejection of samples with d_C > d_T (Chebyshev
+// distance on the 0-255 scale), then a cos(theta)/d weighted mean of the survivors.
+// Reusable: point colouring uses it now, the mesh-colour pipeline later.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace pw::reg {
+
+struct ColorSample {
+  double rgb[3] = {0, 0, 0};  // 0-255 scale
+  double cos_theta = 1;       // between the surface normal and the direction to the camera
+  double distance = 1;        // from the point to the camera centre (> 0)
+};
+
+struct BlendOptions {
+  double reject_threshold = 50;  // d_T on the 0-255 scale
+  // Negative cosines (normal facing away) count as 0 (PCA normals carry a random sign: orient
+  // them towards the camera before, or rely on this clamp).
+  bool clamp_negative_cos = true;
+};
+
+struct BlendResult {
+  bool valid = false;      // false only when there were no usable samples
+  double rgb[3] = {0, 0, 0};
+  double median[3] = {0, 0, 0};
+  size_t used = 0;         // samples that survived the rejection and carry weight
+  size_t rejected = 0;
+  bool fallback = false;   // every sample rejected (or weightless): the one nearest the median
+};
+
+// Samples with non-finite values or distance <= 0 are ignored.
+BlendResult BlendColors(const std::vector<ColorSample>& samples, const BlendOptions& options = {});
+
+}  // namespace pw::reg
