@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
       "pw-client: sends views to the display wall (pw-server) over ZeroMQ and collects its frame "
       "statistics. Headless: plays a camera path or an orbit at real time (--rate) or as fast as "
       "the wall renders (--paced)."};
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   std::string config, view_ep, stats_ep, path_file, record, stats_json, stats_csv;
   pw::client::PlaybackOptions o;
   std::vector<double> center{0, 0, 0};

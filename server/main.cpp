@@ -1,5 +1,6 @@
 // pw-server: the MPI render server of the display wall (--wall), or the standalone renderer
 // (--standalone, server/standalone.h). Thin: parse options, run, turn the result into an exit code.
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -40,6 +41,7 @@ int main(int argc, char** argv) {
       "pw-server: display-wall render server, one MPI rank per tile (mpirun -n <tiles> pw-server "
       "--wall WALL.toml). Rank 0 takes views from pw-client over ZeroMQ and broadcasts them; each "
       "rank renders its tile; a barrier ends each frame. Also: pw-server --standalone --help."};
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   pw::server::WallServerOptions o;
   app.add_option("--wall", o.wall_config, "Wall configuration (config/walls/*.toml)")
       ->required()

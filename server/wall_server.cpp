@@ -303,7 +303,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     MPI_Request barrier;
     CheckMpi(MPI_Ibarrier(MPI_COMM_WORLD, &barrier), "barrier");
     req.push_back(barrier);
-    auto pending = WaitEach(req, o.hang_timeout_s, "end of frame");
+    // Non-root ranks wait a little longer, so that rank 0, which knows who is missing, speaks first.
+    auto pending = WaitEach(req, o.hang_timeout_s + (rank == 0 ? 0.0 : 2.0), "end of frame");
     if (!pending.empty()) {
       std::string who;
       if (rank == 0)
@@ -312,7 +313,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
             who += (who.empty() ? "" : ", ") + std::string("rank ") + std::to_string(k) +
                    " (host " + hosts[size_t(k)] + ")";
       Abort("frame " + std::to_string(cmd.frame) + ": " +
-            (who.empty() ? std::string("the end-of-frame barrier")
+            (who.empty() ? std::string("the end-of-frame barrier did not complete")
                          : "no report from " + who) +
             " within " + std::to_string(int(o.hang_timeout_s)) + " s: a rank hangs or died");
     }

@@ -107,11 +107,12 @@ class WallMpi : public ::testing::Test {
   }
 
   std::unique_ptr<Child> StartServer(int ranks, const std::string& config,
-                                     std::vector<std::string> extra, bool model_check = false) {
+                                     std::vector<std::string> extra, bool model_check = false,
+                                     size_t points = kPoints) {
     std::vector<std::string> a = {PW_MPIEXEC, "-n", std::to_string(ranks), "--oversubscribe",
                                   "--bind-to", "none", "--mca", "btl", "self,vader", "--mca",
                                   "oob_tcp_if_include", "lo", PW_SERVER_BIN, "--wall", config,
-                                  "--renderer", "test", "--test-points", std::to_string(kPoints),
+                                  "--renderer", "test", "--test-points", std::to_string(points),
                                   "--test-seed", std::to_string(kSeed), "--view-endpoint",
                                   client_->view_endpoint(), "--stats-endpoint",
                                   client_->stats_endpoint(), "--status-dir", dir_.string(),
@@ -246,7 +247,7 @@ TEST_F(WallMpi, FourRanksStitchedFramesEqualSingleRenders) {
 }
 
 TEST_F(WallMpi, HundredFramesWithoutCoherenceViolations) {
-  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000"});
+  auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000);
   ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
   uint64_t last_frame = 0;
   for (uint64_t seq = 1; seq <= 100; ++seq) {
@@ -317,7 +318,7 @@ TEST_F(WallMpi, ClientKilledAndRestartedMidRun) {
 }
 
 TEST_F(WallMpi, GarbageAndTruncatedMessagesAreDroppedAndCounted) {
-  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000"});
+  auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000);
   ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
   ASSERT_TRUE(Frame(1).has_value()) << server->Output();
   auto truncated = net::Encode(net::ViewMessage{2, 0, ViewFor(2)});
@@ -351,7 +352,7 @@ TEST_F(WallMpi, GarbageAndTruncatedMessagesAreDroppedAndCounted) {
 }
 
 TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
-  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000", "--hang-timeout", "5"});
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "5"}, false, 5000);
   ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
   ASSERT_TRUE(Frame(1).has_value()) << server->Output();
   int victim = ReadPid(2);
@@ -377,7 +378,7 @@ TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
 }
 
 TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
-  auto server = StartServer(4, Config("local-2x2.toml"), {"--test-points", "5000", "--hang-timeout", "3"});
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "3"}, false, 5000);
   ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
   ASSERT_TRUE(Frame(1).has_value()) << server->Output();
   int victim = ReadPid(1);
