@@ -102,6 +102,7 @@ class LasReader final : public PointReader {
   core::Result<size_t> Read(PointChunk& out, size_t max_points) override {
     out.clear();
     out.attributes = info_.attributes;
+    if (failed_) return core::Fail(info_.path, ": reading after an error");
     size_t n = static_cast<size_t>(std::min<uint64_t>(count_ - done_, max_points));
     if (n == 0) return size_t{0};
     out.reserve(n);
@@ -111,7 +112,11 @@ class LasReader final : public PointReader {
     for (size_t d = 0; d < n;) {
       size_t k = std::min(kBlock, n - d);
       buf_.resize(k * rl);
-      PW_TRY(src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_)));
+      auto st = src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_));
+      if (!st.ok()) {
+        failed_ = true;
+        return st.error();
+      }
       for (size_t i = 0; i < k; ++i) {
         const unsigned char* p = buf_.data() + i * rl;
         out.position.push_back({LoadLE<int32_t>(p) * scale_[0] + offs_[0],
@@ -136,6 +141,7 @@ class LasReader final : public PointReader {
   uint16_t record_length_ = 0;
   int fmt_ = 0;
   uint64_t count_ = 0, done_ = 0;
+  bool failed_ = false;
   double scale_[3] = {1, 1, 1}, offs_[3] = {0, 0, 0};
   std::vector<unsigned char> buf_;
 };

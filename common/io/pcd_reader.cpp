@@ -233,7 +233,7 @@ class PcdReader final : public PointReader {
     uint64_t at = src_->tell();
     PW_TRY(src_->ReadExact(h, 8, "binary_compressed sizes"));
     uint32_t csize = LoadLE<uint32_t>(h), usize = LoadLE<uint32_t>(h + 4);
-    if (static_cast<uint64_t>(usize) != points_ * record_size_) {
+    if (points_ > UINT32_MAX / record_size_ || static_cast<uint64_t>(usize) != points_ * record_size_) {
       return src_->Fail(at + 4, "uncompressed size " + std::to_string(usize) + " disagrees with " +
                                     std::to_string(points_) + " points of " +
                                     std::to_string(record_size_) + " bytes");
