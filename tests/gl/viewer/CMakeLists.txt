@@ -6,3 +6,5 @@ if(TARGET pw_server_standalone)
               DEPS pw::viewer pw::octree pw_server_standalone nlohmann_json::nlohmann_json
               LABELS gl TIMEOUT 300)
 endif()
+pw_add_test(gl_viewer_memory_test SOURCES memory_test.cpp scene.h DEPS pw::viewer pw::octree
+            LABELS gl TIMEOUT 600)
