@@ -66,9 +66,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--view-endpoint", o.view_endpoint, "Override [client] view_endpoint");
   app.add_option("--stats-endpoint", o.stats_endpoint, "Override [client] stats_endpoint");
-  app.add_option("--write-tiles", o.write_tiles, "Each rank writes DIR/v<seq>_r<rank>.png per frame");
+  app.add_option("--write-tiles", o.write_tiles, "Each rank writes DIR/frame_<seq>_r<rank>.png per frame");
   app.add_option("--write-wall", o.write_wall,
-                 "Rank 0 gathers the tiles and writes the stitched canvas DIR/v<seq>.png");
+                 "Rank 0 gathers the tiles and writes the stitched canvas DIR/frame_<seq>.png");
   app.add_option("--frames", o.max_frames, "End after this many frames (0: at a quit message)")
       ->capture_default_str();
   app.add_option("--poll-ms", o.poll_ms, "Idle heartbeat: broadcast interval without views")

@@ -355,8 +355,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
               std::to_string(cfg.geometry.tile_width) + "x" +
               std::to_string(cfg.geometry.tile_height) + " tile");
       if (!o.write_tiles.empty()) {
-        std::string p = o.write_tiles + "/v" + std::to_string(vm.seq) + "_r" +
-                        std::to_string(rank) + ".png";
+        char name[64];
+        std::snprintf(name, sizeof name, "/frame_%06llu_r%d.png", (unsigned long long)vm.seq, rank);
+        std::string p = o.write_tiles + name;
         if (auto st = image::WritePng(p, tile_img); !st.ok())
           std::fprintf(stderr, "pw-server: rank %d: %s\n", rank, st.error().message.c_str());
       }
@@ -382,7 +383,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
             for (int y = 0; y < c.height; ++y)
               std::memcpy(canvas.at(c.x, c.y + y), src + size_t(y) * c.width * 4, size_t(c.width) * 4);
           }
-          std::string p = o.write_wall + "/v" + std::to_string(vm.seq) + ".png";
+          char name[64];
+          std::snprintf(name, sizeof name, "/frame_%06llu.png", (unsigned long long)vm.seq);
+          std::string p = o.write_wall + name;
           if (auto st = image::WritePng(p, canvas); !st.ok())
             std::fprintf(stderr, "pw-server: rank 0: %s\n", st.error().message.c_str());
         }

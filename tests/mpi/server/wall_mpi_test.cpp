@@ -184,13 +184,13 @@ image::Image WholeCanvas(const wall::WallConfig& cfg, const core::View& v) {
                             cfg.geometry.total_height(), 1);
 }
 
-// Output names of pw-server: DIR/v<seq>.png (stitched) and DIR/v<seq>_r<rank>.png (tiles).
+// Output names of pw-server: DIR/frame_<seq>.png (stitched), DIR/frame_<seq>_r<rank>.png (tiles).
 std::string Name(const fs::path& dir, uint64_t seq, int rank) {
   char b[64];
   if (rank < 0)
-    std::snprintf(b, sizeof b, "v%llu.png", (unsigned long long)seq);
+    std::snprintf(b, sizeof b, "frame_%06llu.png", (unsigned long long)seq);
   else
-    std::snprintf(b, sizeof b, "v%llu_r%d.png", (unsigned long long)seq, rank);
+    std::snprintf(b, sizeof b, "frame_%06llu_r%d.png", (unsigned long long)seq, rank);
   return (dir / b).string();
 }
 
