@@ -43,6 +43,14 @@ struct Node {
   bool is_leaf() const { return child_mask == 0; }
 };
 
+// One append-only pack file of node data: data-<index>.bin, of which the first `bytes` bytes are
+// committed (anything after them is the leftover of an interrupted update and is ignored).
+struct PackFile {
+  uint32_t index = 0;
+  uint64_t bytes = 0;
+  bool operator==(const PackFile&) const = default;
+};
+
 struct Metadata {
   int version = kFormatVersion;
   core::Box3d bounds;          // tight bounds of all points
@@ -54,6 +62,20 @@ struct Metadata {
   uint32_t node_capacity = 0;  // build parameter: max points kept in a node before it splits
   std::vector<io::ScanDesc> scans;
   std::string generator;       // "pw-prep 0.1.0"
+
+  // Added by the octree module (docs/formats/model.md):
+  uint64_t generation = 0;               // increases by one with every committed update
+  std::array<int64_t, 3> cube_min{};     // root cube in quantisation units, relative to origin
+  int cube_log2 = 0;                     // root side = 2^cube_log2 units
+  uint32_t record_bytes = 0;             // bytes per stored point
+  uint64_t node_count = 0;
+  std::string hierarchy_file;            // "hierarchy-<generation>.bin"
+  uint64_t hierarchy_bytes = 0;
+  uint32_t hierarchy_crc = 0;            // CRC-32C of the whole hierarchy file
+  std::vector<PackFile> packs;
+  uint64_t garbage_bytes = 0;            // pack bytes no node refers to (freed by compaction)
+  uint64_t seed = 0;                     // build parameter: random seed of the sampling
+  uint64_t memory_budget = 0;            // build parameter: --memory of the last build/update
 };
 
 // A node's points for drawing: float positions relative to `origin` (the node box min, in
@@ -86,6 +108,10 @@ class Model {
                                     size_t max_points = std::numeric_limits<size_t>::max()) const;
   // All points of node i with exact double positions and every stored attribute.
   core::Result<io::PointChunk> ReadNodeExact(size_t i) const;
+  // The stored records of node i (record_bytes each, docs/formats/model.md), checksum verified.
+  core::Result<std::vector<uint8_t>> ReadNodeRaw(size_t i) const;
+  // Index of the node with key k, or -1.
+  int64_t Find(const NodeKey& k) const;
 
  private:
   struct Impl;

@@ -1,7 +1,216 @@
+// info and convert: any scan file or model (docs/tools/pw-prep.md).
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
 #include "command.h"
+#include "core/progress.h"
+#include "io/reader.h"
+#include "io/writer.h"
+#include "octree/format.h"
+#include "octree/input.h"
+#include "octree/model.h"
 
 namespace pw::prep {
 
-void RegisterScanCommands(CLI::App& app, RunFn& run) {}
+namespace {
+
+struct InfoOpts {
+  std::string path;
+  bool json = false;
+  bool header_only = false;
+};
+
+struct ConvertOpts {
+  std::string input;
+  std::string output;
+  bool ascii = false;
+  double las_scale = 1e-4;
+  bool progress = false;
+};
+
+nlohmann::json BoxJson(const core::Box3d& b) {
+  if (b.empty()) return nullptr;
+  return {{"min", {b.min.x, b.min.y, b.min.z}}, {"max", {b.max.x, b.max.y, b.max.z}}};
+}
+
+std::string BoxText(const core::Box3d& b) {
+  if (b.empty()) return "(empty)";
+  char s[256];
+  std::snprintf(s, sizeof s, "(%.6f, %.6f, %.6f) .. (%.6f, %.6f, %.6f)", b.min.x, b.min.y, b.min.z, b.max.x,
+                b.max.y, b.max.z);
+  return s;
+}
+
+int ModelInfo(const InfoOpts& o) {
+  auto model = octree::Model::Open(o.path);
+  if (!model.ok()) return ReportError(model.error());
+  const octree::Metadata& m = model->metadata();
+  struct Level {
+    uint64_t nodes = 0, leaves = 0, points = 0, max_points = 0;
+    double spacing = 0;
+  };
+  std::map<int, Level> levels;
+  for (const auto& n : model->nodes()) {
+    Level& l = levels[n.key.level];
+    ++l.nodes;
+    l.leaves += n.is_leaf();
+    l.points += n.point_count;
+    l.max_points = std::max<uint64_t>(l.max_points, n.point_count);
+    l.spacing += n.spacing;
+  }
+  uint64_t pack_bytes = 0;
+  for (const auto& p : m.packs) pack_bytes += p.bytes;
+  if (o.json) {
+    nlohmann::json lv = nlohmann::json::array();
+    for (auto& [k, l] : levels)
+      lv.push_back({{"level", k}, {"nodes", l.nodes}, {"leaves", l.leaves}, {"points", l.points},
+                    {"max_points", l.max_points}, {"mean_spacing", l.spacing / double(l.nodes)}});
+    nlohmann::json scans = nlohmann::json::array();
+    for (const auto& s : m.scans) scans.push_back({{"name", s.name}, {"points", s.points}});
+    nlohmann::json j = {{"path", o.path},
+                        {"format", "model"},
+                        {"version", m.version},
+                        {"generation", m.generation},
+                        {"points", m.total_points},
+                        {"bounds", BoxJson(m.bounds)},
+                        {"cube", BoxJson(m.cube)},
+                        {"resolution", m.resolution},
+                        {"origin", {m.origin.x, m.origin.y, m.origin.z}},
+                        {"attributes", octree::AttributeNames(m.attributes)},
+                        {"record_bytes", m.record_bytes},
+                        {"node_capacity", m.node_capacity},
+                        {"nodes", model->nodes().size()},
+                        {"pack_files", m.packs.size()},
+                        {"pack_bytes", pack_bytes},
+                        {"garbage_bytes", m.garbage_bytes},
+                        {"levels", lv},
+                        {"scans", scans}};
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("%s: pointwall model v%d, generation %llu\n", o.path.c_str(), m.version,
+              (unsigned long long)m.generation);
+  std::printf("  points      %llu\n", (unsigned long long)m.total_points);
+  std::printf("  bounds      %s\n", BoxText(m.bounds).c_str());
+  std::printf("  cube        %s\n", BoxText(m.cube).c_str());
+  std::printf("  resolution  %g m (origin %.6f, %.6f, %.6f)\n", m.resolution, m.origin.x, m.origin.y, m.origin.z);
+  std::printf("  attributes  %s (%u bytes per point)\n", octree::AttributeNames(m.attributes).c_str(),
+              m.record_bytes);
+  std::printf("  nodes       %zu (capacity %u), %zu pack files, %llu bytes (%llu garbage)\n",
+              model->nodes().size(), m.node_capacity, m.packs.size(), (unsigned long long)pack_bytes,
+              (unsigned long long)m.garbage_bytes);
+  std::printf("  scans       %zu\n", m.scans.size());
+  for (const auto& s : m.scans) std::printf("    %s: %llu points\n", s.name.c_str(), (unsigned long long)s.points);
+  std::printf("  level  nodes  leaves  points  max/node  mean spacing (m)\n");
+  for (auto& [k, l] : levels)
+    std::printf("  %5d %6llu %7llu %7llu %9llu  %.6g\n", k, (unsigned long long)l.nodes,
+                (unsigned long long)l.leaves, (unsigned long long)l.points, (unsigned long long)l.max_points,
+                l.spacing / double(l.nodes));
+  return 0;
+}
+
+int ScanFileInfo(const InfoOpts& o) {
+  auto reader = io::OpenPointReader(o.path);
+  if (!reader.ok()) return ReportError(reader.error());
+  const io::ScanInfo& info = (*reader)->info();
+  core::Box3d bounds;
+  uint64_t count = 0;
+  if (!o.header_only) {
+    io::PointChunk c;
+    for (;;) {
+      auto got = (*reader)->Read(c, 1 << 18);
+      if (!got.ok()) return ReportError(got.error());
+      if (*got == 0) break;
+      for (const auto& p : c.position) bounds.extend(p);
+      count += *got;
+    }
+  }
+  if (o.json) {
+    nlohmann::json scans = nlohmann::json::array();
+    for (const auto& s : info.scans) scans.push_back({{"name", s.name}, {"points", s.points}});
+    nlohmann::json j = {{"path", o.path},
+                        {"format", info.format},
+                        {"format_version", info.format_version},
+                        {"declared_points", info.count_known ? nlohmann::json(info.declared_points) : nullptr},
+                        {"declared_bounds", BoxJson(info.declared_bounds)},
+                        {"attributes", octree::AttributeNames(info.attributes)},
+                        {"scans", scans}};
+    if (!o.header_only) {
+      j["points"] = count;
+      j["skipped"] = (*reader)->skipped();
+      j["bounds"] = BoxJson(bounds);
+    }
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("%s: %s %s\n", o.path.c_str(), info.format.c_str(), info.format_version.c_str());
+  if (info.count_known) std::printf("  declared    %llu points\n", (unsigned long long)info.declared_points);
+  if (!info.declared_bounds.empty()) std::printf("  header box  %s\n", BoxText(info.declared_bounds).c_str());
+  if (!o.header_only) {
+    std::printf("  points      %llu (%llu skipped)\n", (unsigned long long)count,
+                (unsigned long long)(*reader)->skipped());
+    std::printf("  bounds      %s\n", BoxText(bounds).c_str());
+  }
+  std::printf("  attributes  %s\n", octree::AttributeNames(info.attributes).c_str());
+  for (const auto& s : info.scans) std::printf("  scan        %s: %llu points\n", s.name.c_str(), (unsigned long long)s.points);
+  return 0;
+}
+
+}  // namespace
+
+void RegisterScanCommands(CLI::App& app, RunFn& run) {
+  AddCommand<InfoOpts>(
+      app, run, "info", "Print point count, bounds, attributes (and per-level stats of a model)",
+      [](CLI::App& c, InfoOpts& o) {
+        c.add_option("path", o.path, "A scan file or a model directory")->required();
+        c.add_flag("--json", o.json, "Print JSON");
+        c.add_flag("--header-only", o.header_only, "Scan files: print what the header says, without reading the points");
+      },
+      [](InfoOpts& o) { return octree::IsModelDir(o.path) ? ModelInfo(o) : ScanFileInfo(o); });
+
+  AddCommand<ConvertOpts>(
+      app, run, "convert", "Convert between point formats; a model is exported with all its points",
+      [](CLI::App& c, ConvertOpts& o) {
+        c.add_option("input", o.input, "A scan file or a model directory")->required();
+        c.add_option("-o,--output", o.output, "Output file: .ply, .las, .xyz, .rtpi (by extension)")->required();
+        c.add_flag("--ascii", o.ascii, "PLY: write ascii instead of binary");
+        c.add_option("--las-scale", o.las_scale, "LAS: coordinate step in metres")->capture_default_str()
+            ->check(CLI::PositiveNumber);
+        c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
+      },
+      [](ConvertOpts& o) {
+        auto reader = octree::OpenAnyReader(o.input);
+        if (!reader.ok()) return ReportError(reader.error());
+        const io::ScanInfo& info = (*reader)->info();
+        io::WriterOptions w;
+        w.attributes = info.attributes;
+        w.bounds = info.declared_bounds;
+        w.las_scale = o.las_scale;
+        w.ascii = o.ascii;
+        auto writer = io::CreatePointWriter(o.output, w);
+        if (!writer.ok()) return ReportError(writer.error());
+        core::ProgressLine line(o.progress);
+        io::PointChunk c;
+        uint64_t done = 0;
+        for (;;) {
+          auto got = (*reader)->Read(c, 1 << 18);
+          if (!got.ok()) return line.Finish(), ReportError(got.error());
+          if (*got == 0) break;
+          auto st = (*writer)->Write(c);
+          if (!st.ok()) return line.Finish(), ReportError(st.error());
+          done += *got;
+          line({"converting", done, info.count_known ? info.declared_points : 0, "points"});
+        }
+        auto st = (*writer)->Close();
+        line.Finish();
+        if (!st.ok()) return ReportError(st.error());
+        std::printf("convert: %s -> %s: %llu points\n", o.input.c_str(), o.output.c_str(), (unsigned long long)done);
+        return 0;
+      });
+}
 
 }  // namespace pw::prep

@@ -1,0 +1,346 @@
+// oct-add: grow the root towards new points, route the new points through the existing
+// hierarchy (in memory), rebuild only the nodes they reach, append their data to a pack file
+// and commit a new generation with one rename (docs/formats/model.md, "Updates").
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <unordered_map>
+
+#include "octree/build_internal.h"
+#include "octree/builder.h"
+
+namespace pw::octree {
+
+namespace fs = std::filesystem;
+using core::Fail;
+using namespace detail;
+
+namespace {
+
+struct Target {
+  int kind = 0;  // 0: rebuild leaf `node`; 1: add to node `node` (it has room); 2: new child
+  int32_t node = -1;
+  int octant = 0;
+  std::vector<uint32_t> points;  // indices into the batch
+};
+
+}  // namespace
+
+core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<InputSpec>& inputs,
+                                      const BuildOptions& opt) {
+  auto t0 = std::chrono::steady_clock::now();
+  PW_TRY_ASSIGN(ModelLock lock, ModelLock::Acquire(dir));
+  Metadata m;
+  std::vector<Node> nodes;
+  {
+    PW_TRY_ASSIGN(Model model, Model::Open(dir));
+    m = model.metadata();
+    nodes = model.nodes();
+  }
+  {
+    auto cleaned = CleanLeftovers(dir, m);
+    if (!cleaned.ok()) return cleaned.error();
+  }
+  const uint64_t memory = opt.memory ? opt.memory : DefaultMemoryBudget();
+  const int threads = ThreadCount(opt.threads);
+  Grid g = Grid::Of(m);
+  const RecordLayout layout = RecordLayout::For(m.attributes);
+  const size_t R = layout.bytes;
+  const uint32_t cap = m.node_capacity;
+  BuildSummary sum;
+
+  // 1. New points' bounds.
+  std::vector<InputStats> stats;
+  core::Box3d nb;
+  uint64_t total = 0;
+  for (const auto& in : inputs) {
+    PW_TRY_ASSIGN(InputStats st, ScanInput(in, opt.trust_header_bounds, opt.progress, total, 0));
+    nb.extend(st.bounds);
+    total += st.count;
+    sum.dropped_attributes |= st.attributes & kStoredAttributes & ~m.attributes;
+    stats.push_back(st);
+  }
+  if (m.scans.size() + inputs.size() > 65536) return Fail(dir, ": more than 65536 scans");
+
+  // 2. Grow: while the new points do not lie strictly inside the root, double it towards them.
+  if (!nb.empty()) {
+    IVec3 lo = g.Quantize(nb.min), hi = g.Quantize(nb.max);
+    IVec3 old_hi = m.bounds.empty() ? IVec3{INT64_MIN, INT64_MIN, INT64_MIN} : g.Quantize(m.bounds.max);
+    for (;;) {
+      int64_t side = int64_t{1} << g.log2;
+      bool inside = true;
+      for (int a = 0; a < 3; ++a)
+        if (lo[a] < g.cube_min[a] || hi[a] >= g.cube_min[a] + side) inside = false;
+      if (inside) break;
+      if (g.log2 >= kMaxCubeLog2)
+        return Fail(dir, ": the new points lie too far away: the root would exceed 2^32 steps");
+      int octant = 0;
+      IVec3 cmin = g.cube_min;
+      for (int a = 0; a < 3; ++a) {
+        if (lo[a] < g.cube_min[a]) {
+          octant |= 1 << a;  // grow downwards: the old root becomes the upper half
+          cmin[a] -= side;
+        } else if (old_hi[a] >= g.cube_min[a] + side) {
+          // Old points on the (inclusive) max face would fall outside the old root's octant.
+          return Fail(dir, ": the model has points on its root's max face; growing it upwards would "
+                           "misplace them (rebuild it with oct-gen)");
+        }
+      }
+      for (int a = 0; a < 3; ++a)
+        if (cmin[a] < -(int64_t{1} << 40))
+          return Fail(dir, ": growing the root would leave the range of the model's grid");
+      for (auto& n : nodes) {
+        uint32_t shift = n.key.level;
+        n.key.x += uint32_t(octant & 1) << shift;
+        n.key.y += uint32_t((octant >> 1) & 1) << shift;
+        n.key.z += uint32_t((octant >> 2) & 1) << shift;
+        n.key.level = static_cast<uint8_t>(n.key.level + 1);
+      }
+      Node root;
+      nodes.push_back(root);
+      g.cube_min = cmin;
+      g.log2 += 1;
+      ++sum.growth_steps;
+    }
+  }
+  PW_TRY(FinalizeHierarchy(nodes, g));
+
+  // 3. Pack to append to, and readers for the old data.
+  uint32_t last = 0;
+  uint64_t last_bytes = 0;
+  bool have = false;
+  for (const auto& p : m.packs)
+    if (!have || p.index > last) {
+      last = p.index;
+      last_bytes = p.bytes;
+      have = true;
+    }
+  uint32_t target_pack = have && last_bytes < kPackLimitBytes ? last : (have ? last + 1 : 0);
+  PW_TRY_ASSIGN(PackWriter pack,
+                PackWriter::Open(dir, target_pack, target_pack == last && have ? last_bytes : 0));
+  std::map<uint32_t, int> fds;
+  struct FdCloser {
+    std::map<uint32_t, int>& f;
+    ~FdCloser() {
+      for (auto& [i, fd] : f) ::close(fd);
+    }
+  } closer{fds};
+  for (const auto& p : m.packs) {
+    std::string path = dir + "/" + PackName(p.index);
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return Fail(path, ": cannot open: ", std::strerror(errno));
+    fds[p.index] = fd;
+  }
+  auto fd_of = [&](uint32_t file) { return file == pack.index() ? pack.fd() : fds.at(file); };
+  uint64_t garbage = m.garbage_bytes;
+
+  // 4. Batches of new points, each routed and applied.
+  const uint64_t batch_limit = std::max<uint64_t>(cap + 1, uint64_t(double(memory) * 0.4 / (2 * R + 24)));
+  std::vector<uint8_t> batch;
+  uint64_t added = 0;
+  core::Box3d tight = m.bounds;
+  struct KeyCmp {
+    bool operator()(const NodeKey& a, const NodeKey& b) const { return KeyLess(a, b); }
+  };
+  std::map<NodeKey, bool, KeyCmp> written;
+
+  auto apply_batch = [&]() -> core::Status {
+    size_t n = batch.size() / R;
+    if (n == 0) return core::Ok();
+    std::vector<uint32_t> order(n);
+    for (size_t k = 0; k < n; ++k) order[k] = uint32_t(k);
+    Shuffle(order.data(), n, SplitMix(opt.seed ^ m.generation ^ added));
+    std::unordered_map<uint64_t, Target> targets;
+    std::vector<uint32_t> taken(nodes.size(), 0);
+    for (uint32_t k : order) {
+      IVec3 q = RecordLayout::Q(batch.data() + size_t(k) * R);
+      int32_t i = 0;
+      for (;;) {
+        Node& nd = nodes[i];
+        if (nd.child_mask == 0) {
+          Target& t = targets[uint64_t(i) * 16];
+          t.kind = 0;
+          t.node = i;
+          t.points.push_back(k);
+          break;
+        }
+        if (nd.point_count + taken[i] < cap) {
+          ++taken[i];
+          Target& t = targets[uint64_t(i) * 16 + 1];
+          t.kind = 1;
+          t.node = i;
+          t.points.push_back(k);
+          break;
+        }
+        int o = g.Octant(nd.key, q);
+        if (nd.children[o] < 0) {
+          Target& t = targets[uint64_t(i) * 16 + 8 + uint64_t(o)];
+          t.kind = 2;
+          t.node = i;
+          t.octant = o;
+          t.points.push_back(k);
+          break;
+        }
+        i = nd.children[o];
+      }
+    }
+    std::vector<Target*> list;
+    for (auto& [id, t] : targets) list.push_back(&t);
+    std::sort(list.begin(), list.end(), [](const Target* a, const Target* b) {
+      return a->node != b->node ? a->node < b->node : a->kind != b->kind ? a->kind < b->kind : a->octant < b->octant;
+    });
+    NodeSink sink(g, layout, pack);
+    core::Status parallel = (ParallelFor(list.size(), threads, [&](size_t ti) -> core::Status {
+      const Target& t = *list[ti];
+      const Node& nd = nodes[t.node];
+      std::vector<uint8_t> recs;
+      if (t.kind != 2 && nd.bytes > 0) {
+        PW_TRY_ASSIGN(recs, ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file)));
+      }
+      size_t old = recs.size() / R;
+      recs.resize((old + t.points.size()) * R);
+      for (size_t k = 0; k < t.points.size(); ++k)
+        std::memcpy(recs.data() + (old + k) * R, batch.data() + size_t(t.points[k]) * R, R);
+      size_t cnt = old + t.points.size();
+      uint64_t seed = SplitMix(opt.seed ^ (m.generation + 1) ^ added);
+      if (t.kind == 0) return BuildSubtree(nd.key, recs.data(), R, 0, cnt, cap, seed, g, sink);
+      if (t.kind == 2) return BuildSubtree(ChildKey(nd.key, t.octant), recs.data(), R, 0, cnt, cap, seed, g, sink);
+      std::vector<uint32_t> idx(cnt);
+      for (size_t k = 0; k < cnt; ++k) idx[k] = uint32_t(k);
+      Shuffle(idx.data(), cnt, KeySeed(seed, nd.key));
+      return sink.Emit(nd.key, recs.data(), R, 0, idx.data(), cnt);
+    }));
+    if (!parallel.ok()) return parallel.error();
+    std::vector<Node> fresh = sink.Take();
+    std::unordered_map<NodeKey, int32_t, NodeKeyHash> index;
+    for (size_t k = 0; k < nodes.size(); ++k) index.emplace(nodes[k].key, int32_t(k));
+    for (Node& f : fresh) {
+      written[f.key] = true;
+      sum.bytes_written += f.bytes;
+      auto it = index.find(f.key);
+      if (it != index.end()) {
+        garbage += nodes[it->second].bytes;
+        nodes[it->second] = f;
+      } else {
+        nodes.push_back(f);
+      }
+    }
+    added += n;
+    batch.clear();
+    PW_TRY(FinalizeHierarchy(nodes, g));
+    if (opt.progress) opt.progress({"adding", added, total, "points"});
+    return core::Ok();
+  };
+
+  uint16_t scan_base = static_cast<uint16_t>(m.scans.size());
+  for (size_t f = 0; f < inputs.size(); ++f) {
+    const InputSpec& in = inputs[f];
+    uint64_t seen = 0;
+    core::Status streamed = (StreamInput(in, [&](const io::PointChunk& c, uint64_t first) -> core::Status {
+      for (size_t i = 0; i < c.size(); ++i) {
+        IVec3 q = g.Quantize(c.position[i]);
+        int64_t side = int64_t{1} << g.log2;
+        bool ok = true;
+        for (int a = 0; a < 3; ++a)
+          if (q[a] < g.cube_min[a] || q[a] >= g.cube_min[a] + side || q[a] < INT32_MIN || q[a] > INT32_MAX)
+            ok = false;
+        if (!ok) {
+          char b[160];
+          std::snprintf(b, sizeof b, "(%.6f, %.6f, %.6f)", c.position[i].x, c.position[i].y, c.position[i].z);
+          return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b,
+                      " lies outside the bounds ", stats[f].from_header ? "its header declares" : "first counted");
+        }
+        size_t at = batch.size();
+        batch.resize(at + R);
+        layout.Encode(c, i, q, scan_base, batch.data() + at);
+        tight.extend(g.World(q));
+        if (batch.size() / R >= batch_limit) PW_TRY(apply_batch());
+      }
+      seen += c.size();
+      return core::Ok();
+    }));
+    if (!streamed.ok()) return streamed.error();
+    if (seen != stats[f].count)
+      return Fail(in.name, ": read ", std::to_string(seen), " points but ",
+                  stats[f].from_header ? "its header declares " : "the first pass counted ",
+                  std::to_string(stats[f].count));
+    if (stats[f].scans.empty()) {
+      io::ScanDesc d;
+      d.name = BaseName(in.name);
+      d.points = seen;
+      m.scans.push_back(d);
+    } else {
+      for (const auto& d : stats[f].scans) m.scans.push_back(d);
+    }
+    if (m.scans.size() > 65536) return Fail(dir, ": more than 65536 scans");
+    scan_base = static_cast<uint16_t>(m.scans.size());
+  }
+  PW_TRY(apply_batch());
+
+  // 5. Compaction when most pack bytes are garbage (or when asked).
+  uint64_t pack_total = 0;
+  std::vector<PackFile> packs = m.packs;
+  bool listed = false;
+  for (auto& p : packs)
+    if (p.index == pack.index()) {
+      p.bytes = pack.size();
+      listed = true;
+    }
+  if (!listed) packs.push_back(PackFile{pack.index(), pack.size()});
+  for (const auto& p : packs) pack_total += p.bytes;
+  std::vector<uint32_t> old_packs;
+  if (opt.compact || (pack_total > 0 && double(garbage) > kCompactGarbageFraction * double(pack_total))) {
+    uint32_t fresh_index = 0;
+    for (const auto& p : packs) fresh_index = std::max(fresh_index, p.index + 1);
+    PW_TRY_ASSIGN(PackWriter out, PackWriter::Open(dir, fresh_index, 0));
+    for (auto& nd : nodes) {
+      if (nd.bytes == 0) continue;
+      PW_TRY_ASSIGN(auto bytes, ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file)));
+      PW_TRY_ASSIGN(nd.offset, out.Append(bytes.data(), bytes.size()));
+      nd.file = fresh_index;
+    }
+    PW_TRY(out.Sync());
+    for (const auto& p : packs) old_packs.push_back(p.index);
+    packs = {PackFile{fresh_index, out.size()}};
+    garbage = 0;
+    sum.compacted = true;
+    sum.bytes_written += out.size();
+  }
+  PW_TRY(pack.Sync());
+
+  // 6. Commit the new generation.
+  std::string old_hierarchy = m.hierarchy_file;
+  m.generation += 1;
+  m.packs = packs;
+  m.garbage_bytes = garbage;
+  m.total_points += added;
+  m.bounds = tight;
+  m.cube_min = g.cube_min;
+  m.cube_log2 = g.log2;
+  m.cube = g.Cube();
+  m.memory_budget = memory;
+  PW_TRY(CommitGeneration(dir, m, nodes));
+  std::error_code ec;
+  fs::remove(dir + "/" + old_hierarchy, ec);
+  for (uint32_t p : old_packs) fs::remove(dir + "/" + PackName(p), ec);
+
+  sum.input_points = added;
+  sum.total_points = m.total_points;
+  sum.nodes = nodes.size();
+  for (const auto& n : nodes) {
+    if (n.is_leaf()) ++sum.leaves;
+    sum.depth = std::max<int>(sum.depth, n.key.level);
+  }
+  sum.nodes_written = written.size();
+  sum.generation = m.generation;
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sum;
+}
+
+}  // namespace pw::octree

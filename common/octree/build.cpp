@@ -1,0 +1,478 @@
+// oct-gen: bounds, then one distribution pass into spill chunks with the coarse levels sampled
+// on the fly, then each chunk's subtree built in memory, several chunks at a time.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <unordered_map>
+
+#include "octree/build_internal.h"
+#include "octree/builder.h"
+
+namespace pw::octree {
+
+namespace fs = std::filesystem;
+using core::Fail;
+using namespace detail;
+
+namespace {
+
+constexpr int kMaxTopDepth = 6;
+
+// A spill chunk: the points of one cell that the coarse levels did not keep. Records are
+// [uint32 priority][model record]; in a file or in memory.
+struct Spill {
+  NodeKey key;
+  uint64_t count = 0;
+  std::vector<uint8_t> buf;  // memory mode: everything; file mode: unflushed tail
+  std::string path;          // file mode
+};
+
+// Sends records of one cell down through its coarse levels: each coarse node keeps the
+// `capacity` records of smallest priority among those reaching it (a uniform sample of its
+// cell minus what its ancestors kept); the others land in the chunk of their cell at
+// base.level + depth.
+class Distributor {
+ public:
+  Distributor(const Grid& g, const NodeKey& base, int depth, uint32_t capacity, size_t rec_bytes,
+              bool in_memory, std::string spill_dir, size_t flush_bytes, std::string* spill_prefix)
+      : g_(g), base_(base), depth_(depth), cap_(capacity), R_(rec_bytes), S_(rec_bytes + 4),
+        in_memory_(in_memory), dir_(std::move(spill_dir)), flush_(flush_bytes),
+        prefix_(spill_prefix ? *spill_prefix : std::string("c")) {
+    cell_path_.assign(size_t{1} << (3 * depth_), -1);
+    cur_.assign(S_, 0);
+    tmp_.assign(S_, 0);
+  }
+
+  core::Status Put(uint32_t u, const uint8_t* rec) {
+    std::memcpy(cur_.data(), &u, 4);
+    return Descend(rec, u, 0);
+  }
+
+  // Flushes the chunks, writes the coarse nodes, and returns the chunks.
+  core::Result<std::vector<Spill>> Finish(NodeSink& sink, uint64_t seed) {
+    for (auto& s : spills_) PW_TRY(Flush(s));
+    for (auto& up : uppers_) {
+      std::vector<uint32_t> idx(up.heap.size());
+      for (size_t k = 0; k < idx.size(); ++k) idx[k] = up.heap[k].second;
+      std::sort(idx.begin(), idx.end());
+      Shuffle(idx.data(), idx.size(), KeySeed(seed, up.key));
+      PW_TRY(sink.Emit(up.key, up.recs.data(), S_, 4, idx.data(), idx.size()));
+      up.recs = {};
+      up.heap = {};
+    }
+    return std::move(spills_);
+  }
+
+ private:
+  struct Upper {
+    NodeKey key;
+    std::vector<uint8_t> recs;                        // slots of S_ bytes
+    std::vector<std::pair<uint32_t, uint32_t>> heap;  // (priority, slot), max-heap
+  };
+  struct Path {
+    std::array<int32_t, kMaxTopDepth + 2> upper{};
+    int32_t spill = -1;
+  };
+
+  int32_t PathOf(const IVec3& q) {
+    NodeKey cell = g_.KeyOf(q, base_.level + depth_);
+    uint64_t rx = cell.x - (uint64_t(base_.x) << depth_), ry = cell.y - (uint64_t(base_.y) << depth_),
+             rz = cell.z - (uint64_t(base_.z) << depth_);
+    size_t dense = size_t(rx | (ry << depth_) | (rz << (2 * depth_)));
+    int32_t& slot = cell_path_[dense];
+    if (slot >= 0) return slot;
+    Path p;
+    for (int l = 0; l < depth_; ++l) {
+      NodeKey k = g_.KeyOf(q, base_.level + l);
+      auto it = upper_index_.find(k);
+      if (it == upper_index_.end()) {
+        it = upper_index_.emplace(k, static_cast<int32_t>(uppers_.size())).first;
+        uppers_.push_back(Upper{k, {}, {}});
+      }
+      p.upper[l] = it->second;
+    }
+    p.spill = static_cast<int32_t>(spills_.size());
+    Spill s;
+    s.key = cell;
+    if (!in_memory_) s.path = dir_ + "/" + prefix_ + "-" + ToString(cell) + ".spill";
+    spills_.push_back(std::move(s));
+    paths_.push_back(p);
+    slot = static_cast<int32_t>(paths_.size() - 1);
+    return slot;
+  }
+
+  core::Status Descend(const uint8_t* rec, uint32_t u, int from_level) {
+    // cur_ holds [u][rec] of the record travelling down.
+    std::memcpy(cur_.data() + 4, rec, R_);
+    for (;;) {
+      IVec3 q = RecordLayout::Q(cur_.data() + 4);
+      if (!g_.InRoot(q) || !g_.Contains(base_, q))
+        return Fail("octree: a point fell outside its chunk ", ToString(base_), " (internal error)");
+      const Path& p = paths_[PathOf(q)];
+      bool moved = false;
+      for (int l = from_level; l < depth_; ++l) {
+        Upper& up = uppers_[p.upper[l]];
+        if (up.heap.size() < cap_) {
+          uint32_t slot = static_cast<uint32_t>(up.heap.size());
+          up.recs.insert(up.recs.end(), cur_.begin(), cur_.end());
+          up.heap.emplace_back(u, slot);
+          std::push_heap(up.heap.begin(), up.heap.end());
+          return core::Ok();
+        }
+        if (u < up.heap.front().first) {
+          // Swap: the new record takes the slot of the largest priority, which travels on.
+          std::pop_heap(up.heap.begin(), up.heap.end());
+          uint32_t slot = up.heap.back().second;
+          uint8_t* dst = up.recs.data() + size_t(slot) * S_;
+          std::memcpy(tmp_.data(), dst, S_);
+          std::memcpy(dst, cur_.data(), S_);
+          up.heap.back() = {u, slot};
+          std::push_heap(up.heap.begin(), up.heap.end());
+          std::swap(cur_, tmp_);
+          std::memcpy(&u, cur_.data(), 4);
+          from_level = l + 1;
+          moved = true;
+          break;
+        }
+      }
+      if (moved) continue;  // the evicted record may lie in another cell: recompute its path
+      Spill& s = spills_[p.spill];
+      s.buf.insert(s.buf.end(), cur_.begin(), cur_.end());
+      ++s.count;
+      if (!in_memory_ && s.buf.size() >= flush_) PW_TRY(Flush(s));
+      return core::Ok();
+    }
+  }
+
+  core::Status Flush(Spill& s) {
+    if (in_memory_ || s.buf.empty()) return core::Ok();
+    int fd = ::open(s.path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) return Fail(s.path, ": cannot create a spill file: ", std::strerror(errno));
+    size_t done = 0;
+    while (done < s.buf.size()) {
+      ssize_t w = ::write(fd, s.buf.data() + done, s.buf.size() - done);
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        std::string e = std::strerror(errno);
+        ::close(fd);
+        return Fail(s.path, ": write failed: ", e);
+      }
+      done += size_t(w);
+    }
+    ::close(fd);
+    s.buf.clear();
+    s.buf.shrink_to_fit();
+    return core::Ok();
+  }
+
+  const Grid& g_;
+  NodeKey base_;
+  int depth_;
+  uint32_t cap_;
+  size_t R_, S_;
+  bool in_memory_;
+  std::string dir_;
+  size_t flush_;
+  std::string prefix_;
+  std::vector<int32_t> cell_path_;
+  std::vector<Path> paths_;
+  std::vector<Upper> uppers_;
+  std::unordered_map<NodeKey, int32_t, NodeKeyHash> upper_index_;
+  std::vector<Spill> spills_;
+  std::vector<uint8_t> cur_, tmp_;
+};
+
+struct GenContext {
+  const Grid& g;
+  const RecordLayout& layout;
+  uint32_t capacity;
+  uint64_t seed;
+  uint64_t chunk_limit;  // points a worker may hold in memory
+  uint64_t memory;
+  std::string spill_dir;
+  NodeSink& sink;
+  std::atomic<uint64_t>& built;
+  std::atomic<uint64_t>& respilled;
+  uint64_t total;
+  const core::ProgressFn& progress;
+  std::mutex& progress_mu;
+};
+
+int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t memory, int max_depth) {
+  int d = 0;
+  while (d < max_depth && d < kMaxTopDepth && double(n) / std::pow(4.0, d) > double(chunk_limit) / 2) ++d;
+  // Keep the coarse nodes' samples within a quarter of the budget.
+  while (d > 1 && (std::pow(8.0, d) - 1) / 7 * cap * (S + 8) > double(memory) / 4) --d;
+  return d;
+}
+
+core::Status LoadSpill(Spill& s, size_t S) {
+  if (s.path.empty()) return core::Ok();
+  PW_TRY_ASSIGN(std::string bytes, ReadWholeFile(s.path));
+  if (bytes.size() != s.count * S)
+    return Fail(s.path, ": spill file holds ", std::to_string(bytes.size()), " bytes, expected ",
+                std::to_string(s.count * S));
+  s.buf.assign(bytes.begin(), bytes.end());
+  return core::Ok();
+}
+
+core::Status ProcessSpill(Spill& s, GenContext& cx) {
+  size_t S = cx.layout.bytes + 4;
+  if (s.count == 0) return core::Ok();  // every point reaching the cell stayed in a coarse node
+  if (s.count <= cx.chunk_limit || s.key.level >= cx.g.log2) {
+    PW_TRY(LoadSpill(s, S));
+    if (!s.path.empty()) std::filesystem::remove(s.path);
+    PW_TRY(BuildSubtree(s.key, s.buf.data(), S, 4, s.count, cx.capacity, cx.seed, cx.g, cx.sink));
+    s.buf = {};
+    uint64_t done = cx.built += s.count;
+    if (cx.progress) {
+      std::lock_guard<std::mutex> lock(cx.progress_mu);
+      cx.progress({"building", done, cx.total, "points"});
+    }
+    return core::Ok();
+  }
+  // Too large for memory: split this cell once more through its own coarse levels (files).
+  ++cx.respilled;
+  int depth = std::max(1, TopDepth(s.count, cx.chunk_limit, cx.capacity, S, cx.memory,
+                                   cx.g.log2 - s.key.level));
+  std::string prefix = "r" + ToString(s.key);
+  Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, 1 << 20, &prefix);
+  {
+    int fd = ::open(s.path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return Fail(s.path, ": cannot open a spill file: ", std::strerror(errno));
+    std::vector<uint8_t> block(S * 65536);
+    uint64_t left = s.count;
+    while (left > 0) {
+      size_t want = static_cast<size_t>(std::min<uint64_t>(left, 65536)) * S, got = 0;
+      while (got < want) {
+        ssize_t r = ::read(fd, block.data() + got, want - got);
+        if (r <= 0) {
+          ::close(fd);
+          return Fail(s.path, ": spill file ended early");
+        }
+        got += size_t(r);
+      }
+      for (size_t k = 0; k < want / S; ++k) {
+        uint32_t u;
+        std::memcpy(&u, block.data() + k * S, 4);
+        PW_TRY(d.Put(u, block.data() + k * S + 4));
+      }
+      left -= want / S;
+    }
+    ::close(fd);
+  }
+  std::filesystem::remove(s.path);
+  uint64_t before = cx.sink.points();
+  PW_TRY_ASSIGN(std::vector<Spill> subs, d.Finish(cx.sink, cx.seed));
+  cx.built += cx.sink.points() - before;
+  for (auto& sub : subs) PW_TRY(ProcessSpill(sub, cx));
+  return core::Ok();
+}
+
+}  // namespace
+
+core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, const std::string& out_dir,
+                                      const BuildOptions& opt) {
+  auto t0 = std::chrono::steady_clock::now();
+  if (inputs.empty()) return Fail("oct-gen: no input");
+  if (opt.capacity == 0) return Fail("oct-gen: --capacity must be at least 1");
+  if (!(opt.resolution > 0) || !std::isfinite(opt.resolution))
+    return Fail("oct-gen: --resolution must be a positive number");
+  std::error_code ec;
+  if (fs::exists(out_dir, ec) && !opt.overwrite)
+    return Fail(out_dir, ": already exists (pass --force to replace it)");
+  const uint64_t memory = opt.memory ? opt.memory : DefaultMemoryBudget();
+  const int threads = ThreadCount(opt.threads);
+  if (inputs.size() > 65535) return Fail("oct-gen: at most 65535 inputs");
+
+  // 1. Bounds, counts, attributes (from headers where they are complete and trusted).
+  std::vector<InputStats> stats;
+  core::Box3d bounds;
+  uint64_t total = 0;
+  uint32_t attrs = io::kScanIndex;
+  Metadata m;
+  for (const auto& in : inputs) {
+    PW_TRY_ASSIGN(InputStats st, ScanInput(in, opt.trust_header_bounds, opt.progress, total, 0));
+    bounds.extend(st.bounds);
+    total += st.count;
+    attrs |= st.attributes & kStoredAttributes;
+    stats.push_back(st);
+  }
+  const RecordLayout layout = RecordLayout::For(attrs);
+
+  // 2. The grid: origin at whole metres below the bounds, a cube of 2^L steps that holds
+  //    every point strictly inside its max faces (so that the root can grow later).
+  Grid g;
+  g.resolution = opt.resolution;
+  if (opt.grid) {
+    g.origin = opt.grid->origin;
+    g.cube_min = opt.grid->cube_min;
+    g.log2 = opt.grid->cube_log2;
+    if (g.log2 < 0 || g.log2 > kMaxCubeLog2) return Fail("oct-gen: grid cube_log2 out of range");
+  } else if (!bounds.empty()) {
+    double unit = std::max(1.0, opt.resolution);
+    g.origin = {std::floor(bounds.min.x / unit) * unit, std::floor(bounds.min.y / unit) * unit,
+                std::floor(bounds.min.z / unit) * unit};
+    IVec3 lo = g.Quantize(bounds.min), hi = g.Quantize(bounds.max);
+    int64_t extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    g.log2 = 0;
+    while (g.log2 < 40 && (int64_t{1} << g.log2) <= extent) ++g.log2;
+    g.cube_min = lo;
+  }
+  if (g.log2 > kMaxCubeLog2)
+    return Fail("oct-gen: the input spans more than 2^32 steps of ", std::to_string(opt.resolution),
+                " m; use a coarser --resolution");
+  for (int a = 0; a < 3; ++a)
+    if (g.cube_min[a] < INT32_MIN || g.cube_min[a] + (int64_t{1} << g.log2) > INT32_MAX)
+      return Fail("oct-gen: the input spans more than the 32-bit range of ", std::to_string(opt.resolution),
+                  " m steps around its origin; use a coarser --resolution");
+
+  // 3. Output directory (renamed into place at the end).
+  std::string tmp_dir = out_dir + ".tmp-" + std::to_string(::getpid());
+  fs::remove_all(tmp_dir, ec);
+  fs::create_directories(tmp_dir, ec);
+  if (ec) return Fail(tmp_dir, ": cannot create: ", ec.message());
+  std::string spill_dir = opt.temp_dir.empty() ? tmp_dir + "/spill" : opt.temp_dir + "/pw-spill-" + std::to_string(::getpid());
+  fs::create_directories(spill_dir, ec);
+  if (ec) return Fail(spill_dir, ": cannot create: ", ec.message());
+  struct Cleanup {
+    std::string a, b;
+    bool keep = false;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(b, e);
+      if (!keep) fs::remove_all(a, e);
+    }
+  } cleanup{tmp_dir, spill_dir};
+
+  PW_TRY_ASSIGN(PackWriter pack, PackWriter::Open(tmp_dir, 0, 0));
+  NodeSink sink(g, layout, pack);
+  const size_t S = layout.bytes + 4;
+  const uint64_t per_point = 2 * layout.bytes + 16;
+  const uint64_t chunk_limit = std::max<uint64_t>(opt.capacity + 1, uint64_t(double(memory) * 0.55 / threads / per_point));
+  const bool in_memory = double(total) * (S + 8) <= double(memory) * 0.3;
+  int depth = TopDepth(total, chunk_limit, opt.capacity, S, memory, g.log2);
+  size_t max_cells = size_t{1} << (3 * depth);
+  size_t flush = std::clamp<size_t>(size_t(memory / 4) / std::min<size_t>(max_cells, 4096), 16 << 10, 4 << 20);
+  Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush, nullptr);
+
+  // 4. Distribution pass.
+  BuildSummary sum;
+  core::Box3d tight;
+  uint64_t index = 0;
+  std::vector<uint8_t> rec(layout.bytes);
+  uint16_t scan_base = 0;
+  for (size_t f = 0; f < inputs.size(); ++f) {
+    const InputSpec& in = inputs[f];
+    uint64_t seen = 0;
+    core::Status streamed = (StreamInput(in, [&](const io::PointChunk& c, uint64_t first) -> core::Status {
+      for (size_t i = 0; i < c.size(); ++i) {
+        IVec3 q = g.Quantize(c.position[i]);
+        if (!g.InRoot(q)) {
+          char b[160];
+          std::snprintf(b, sizeof b, "(%.6f, %.6f, %.6f)", c.position[i].x, c.position[i].y, c.position[i].z);
+          return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b,
+                      stats[f].from_header ? " lies outside the bounds its header declares"
+                                           : " lies outside the model's cube");
+        }
+        layout.Encode(c, i, q, scan_base, rec.data());
+        tight.extend(g.World(q));
+        uint32_t u = static_cast<uint32_t>(SplitMix(opt.seed ^ (index * 0x9E3779B97F4A7C15ull)) >> 32);
+        ++index;
+        PW_TRY(dist.Put(u, rec.data()));
+      }
+      seen += c.size();
+      if (opt.progress) opt.progress({"distributing", index, total, "points"});
+      return core::Ok();
+    }));
+    if (!streamed.ok()) return streamed.error();
+    if (seen != stats[f].count)
+      return Fail(in.name, ": read ", std::to_string(seen), " points but ",
+                  stats[f].from_header ? "its header declares " : "the first pass counted ",
+                  std::to_string(stats[f].count));
+    // Scans: those the input declares (E57, models), else the input itself.
+    if (stats[f].scans.empty()) {
+      io::ScanDesc d;
+      d.name = BaseName(in.name);
+      d.points = seen;
+      m.scans.push_back(d);
+    } else {
+      for (const auto& d : stats[f].scans) m.scans.push_back(d);
+    }
+    if (m.scans.size() > 65536) return Fail("oct-gen: more than 65536 scans");
+    scan_base = static_cast<uint16_t>(m.scans.size());
+  }
+  PW_TRY_ASSIGN(std::vector<Spill> spills, dist.Finish(sink, opt.seed));
+  std::sort(spills.begin(), spills.end(), [](const Spill& a, const Spill& b) { return a.count > b.count; });
+
+  // 5. Chunks in parallel.
+  std::atomic<uint64_t> built{sink.points()}, respilled{0};
+  std::mutex progress_mu;
+  GenContext cx{g, layout, opt.capacity, opt.seed, chunk_limit, memory, spill_dir, sink, built, respilled,
+                total, opt.progress, progress_mu};
+  core::Status parallel = (ParallelFor(spills.size(), threads, [&](size_t i) { return ProcessSpill(spills[i], cx); }));
+  if (!parallel.ok()) return parallel.error();
+  PW_TRY(pack.Sync());
+
+  // 6. Hierarchy and metadata, then the whole directory into place.
+  std::vector<Node> nodes = sink.Take();
+  if (nodes.empty()) {  // an empty model still has a root
+    Node root;
+    root.spacing = double(g.Side(0)) * g.resolution;
+    nodes.push_back(root);
+  }
+  PW_TRY(FinalizeHierarchy(nodes, g));
+  m.bounds = tight;
+  m.origin = g.origin;
+  m.resolution = g.resolution;
+  m.cube_min = g.cube_min;
+  m.cube_log2 = g.log2;
+  m.cube = g.Cube();
+  m.attributes = layout.attributes;
+  m.record_bytes = layout.bytes;
+  m.total_points = index;
+  m.node_capacity = opt.capacity;
+  m.generator = "pw-prep 0.1.0";
+  m.generation = 1;
+  m.packs = {PackFile{0, pack.size()}};
+  m.seed = opt.seed;
+  m.memory_budget = memory;
+  PW_TRY(CommitGeneration(tmp_dir, m, nodes));
+  fs::remove_all(spill_dir, ec);
+  if (fs::exists(out_dir, ec)) {
+    std::string old = out_dir + ".old-" + std::to_string(::getpid());
+    fs::rename(out_dir, old, ec);
+    if (ec) return Fail(out_dir, ": cannot move the old model aside: ", ec.message());
+    fs::rename(tmp_dir, out_dir, ec);
+    if (ec) return Fail(out_dir, ": cannot rename the new model into place: ", ec.message());
+    fs::remove_all(old, ec);
+  } else {
+    fs::rename(tmp_dir, out_dir, ec);
+    if (ec) return Fail(out_dir, ": cannot rename the new model into place: ", ec.message());
+  }
+  cleanup.keep = true;
+  std::string parent = fs::absolute(out_dir).parent_path().string();
+  PW_TRY(FsyncDir(parent));
+
+  sum.input_points = index;
+  sum.total_points = index;
+  sum.nodes = nodes.size();
+  for (const auto& n : nodes) {
+    if (n.is_leaf()) ++sum.leaves;
+    sum.depth = std::max<int>(sum.depth, n.key.level);
+  }
+  sum.nodes_written = nodes.size();
+  sum.bytes_written = pack.size();
+  sum.spill_chunks = spills.size();
+  sum.respilled = respilled.load();
+  sum.generation = 1;
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sum;
+}
+
+}  // namespace pw::octree

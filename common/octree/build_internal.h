@@ -1,0 +1,78 @@
+// Pieces shared by BuildModel and AddToModel (not part of the public API).
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/box.h"
+#include "core/progress.h"
+#include "core/result.h"
+#include "octree/builder.h"
+#include "octree/format.h"
+#include "octree/store.h"
+
+namespace pw::octree::detail {
+
+inline uint64_t SplitMix(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+uint64_t KeySeed(uint64_t seed, const NodeKey& k);
+// Fisher-Yates with a splitmix64 stream seeded by `seed`.
+void Shuffle(uint32_t* idx, size_t n, uint64_t seed);
+
+// Writes nodes into a pack file (thread-safe) and collects their hierarchy records.
+class NodeSink {
+ public:
+  NodeSink(const Grid& g, const RecordLayout& l, PackWriter& pack) : grid_(g), layout_(l), pack_(pack) {}
+  // Writes records idx[0..n) (each `stride` bytes apart in `base`, the model record at
+  // `rec_offset`) in that order as node `key`.
+  core::Status Emit(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
+                    const uint32_t* idx, size_t n);
+  std::vector<Node> Take();
+  uint64_t bytes() const { return bytes_.load(); }
+  uint64_t points() const { return points_.load(); }
+
+ private:
+  const Grid& grid_;
+  const RecordLayout& layout_;
+  PackWriter& pack_;
+  std::mutex mu_;
+  std::vector<Node> nodes_;
+  std::atomic<uint64_t> bytes_{0}, points_{0};
+};
+
+// Builds the subtree rooted at `key` from n records: shuffles them, keeps `capacity` in each
+// node and splits the rest among the octants; a node whose cell is one quantisation step wide
+// keeps everything (the depth cap).
+core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
+                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink);
+
+// Runs fn(i) for i in [0, n) on `threads` threads; returns the first error.
+core::Status ParallelFor(size_t n, int threads, const std::function<core::Status(size_t)>& fn);
+
+struct InputStats {
+  core::Box3d bounds;
+  uint64_t count = 0;
+  uint32_t attributes = 0;
+  std::vector<io::ScanDesc> scans;  // as the input declares them (E57, models), else empty
+  bool from_header = false;
+};
+// Bounds, count and attributes of an input: from its header when trusted and complete,
+// otherwise by reading it (rejecting non-finite positions with the point index).
+core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const core::ProgressFn& progress,
+                                   uint64_t done_before, uint64_t total);
+// Reads an input chunk by chunk (a background thread reads ahead), rejecting non-finite
+// positions. fn(chunk, index of its first point).
+core::Status StreamInput(const InputSpec& in,
+                         const std::function<core::Status(const io::PointChunk&, uint64_t)>& fn);
+
+std::string BaseName(const std::string& path);
+int ThreadCount(int requested);
+
+}  // namespace pw::octree::detail

@@ -1,0 +1,171 @@
+#include "octree/model.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <map>
+#include <unordered_map>
+
+#include "octree/format.h"
+#include "octree/store.h"
+
+namespace pw::octree {
+
+using core::Fail;
+
+size_t NodePoints::bytes() const {
+  return sizeof(NodePoints) + local.capacity() * sizeof(core::Vec3f) +
+         intensity.capacity() * sizeof(float) + color.capacity() * sizeof(io::Rgb16) +
+         normal.capacity() * sizeof(core::Vec3f);
+}
+
+struct Model::Impl {
+  std::string dir;
+  Metadata meta;
+  std::vector<Node> nodes;
+  RecordLayout layout;
+  Grid grid;
+  std::map<uint32_t, int> fds;  // pack index -> fd
+  std::unordered_map<NodeKey, int32_t, NodeKeyHash> index;
+  ~Impl() {
+    for (auto& [i, fd] : fds) ::close(fd);
+  }
+  std::string PackPath(uint32_t i) const { return dir + "/" + PackName(i); }
+};
+
+Model::Model(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Model::Model(Model&&) noexcept = default;
+Model& Model::operator=(Model&&) noexcept = default;
+Model::~Model() = default;
+
+core::Result<Model> Model::Open(const std::string& dir) {
+  auto impl = std::make_unique<Impl>();
+  impl->dir = dir;
+  std::string meta_path = dir + "/" + kMetadataFile;
+  PW_TRY_ASSIGN(std::string text, ReadWholeFile(meta_path));
+  PW_TRY_ASSIGN(impl->meta, ParseMetadata(text, meta_path));
+  Metadata& m = impl->meta;
+  std::string hpath = dir + "/" + m.hierarchy_file;
+  PW_TRY_ASSIGN(std::string hbytes, ReadWholeFile(hpath));
+  if (hbytes.size() != m.hierarchy_bytes)
+    return Fail(hpath, ": holds ", std::to_string(hbytes.size()), " bytes but ", kMetadataFile,
+                " says ", std::to_string(m.hierarchy_bytes));
+  auto hdata = reinterpret_cast<const uint8_t*>(hbytes.data());
+  uint64_t gen = 0;
+  PW_TRY_ASSIGN(impl->nodes, ParseHierarchy(hdata, hbytes.size(), hpath, &gen));
+  if (gen != m.generation)
+    return Fail(hpath, ": generation ", std::to_string(gen), " but ", kMetadataFile, " is at ",
+                std::to_string(m.generation));
+  if (impl->nodes.size() != m.node_count)
+    return Fail(hpath, ": ", std::to_string(impl->nodes.size()), " nodes but ", kMetadataFile,
+                " says ", std::to_string(m.node_count));
+  impl->grid = Grid::Of(m);
+  impl->layout = RecordLayout::For(m.attributes);
+  auto problems = LinkHierarchy(impl->nodes, impl->grid);
+  if (!problems.empty()) return Fail(hpath, ": ", problems.front());
+  uint64_t total = 0;
+  std::map<uint32_t, uint64_t> committed;
+  for (const auto& p : m.packs) committed[p.index] = p.bytes;
+  for (size_t i = 0; i < impl->nodes.size(); ++i) {
+    const Node& n = impl->nodes[i];
+    total += n.point_count;
+    if (n.bytes != n.point_count * impl->layout.bytes)
+      return Fail(hpath, ": node ", ToString(n.key), " claims ", std::to_string(n.point_count),
+                  " points but ", std::to_string(n.bytes), " bytes (records are ",
+                  std::to_string(impl->layout.bytes), " bytes)");
+    if (n.bytes == 0) continue;
+    auto it = committed.find(n.file);
+    if (it == committed.end())
+      return Fail(hpath, ": node ", ToString(n.key), " refers to pack ", std::to_string(n.file),
+                  " which the model does not list");
+    if (n.offset > it->second || n.bytes > it->second - n.offset)
+      return Fail(hpath, ": node ", ToString(n.key), " lies outside the committed bytes of ",
+                  PackName(n.file));
+  }
+  for (size_t i = 0; i < impl->nodes.size(); ++i) impl->index.emplace(impl->nodes[i].key, int32_t(i));
+  if (total != m.total_points)
+    return Fail(hpath, ": nodes hold ", std::to_string(total), " points but ", kMetadataFile, " says ",
+                std::to_string(m.total_points));
+  for (const auto& p : m.packs) {
+    std::string path = impl->PackPath(p.index);
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return Fail(path, ": cannot open: ", std::strerror(errno));
+    impl->fds[p.index] = fd;
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || static_cast<uint64_t>(st.st_size) < p.bytes)
+      return Fail(path, ": holds ", std::to_string(st.st_size), " bytes, fewer than the ",
+                  std::to_string(p.bytes), " committed");
+  }
+  return Model(std::move(impl));
+}
+
+const std::string& Model::path() const { return impl_->dir; }
+const Metadata& Model::metadata() const { return impl_->meta; }
+const std::vector<Node>& Model::nodes() const { return impl_->nodes; }
+
+int64_t Model::Find(const NodeKey& k) const {
+  auto it = impl_->index.find(k);
+  return it == impl_->index.end() ? -1 : it->second;
+}
+
+core::Result<std::vector<uint8_t>> Model::ReadNodeRaw(size_t i) const {
+  if (i >= impl_->nodes.size()) return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
+  const Node& n = impl_->nodes[i];
+  if (n.bytes == 0) return std::vector<uint8_t>{};
+  return ReadNodeBytes(impl_->fds.at(n.file), n, impl_->PackPath(n.file));
+}
+
+core::Result<NodePoints> Model::ReadNode(size_t i, size_t max_points) const {
+  if (i >= impl_->nodes.size()) return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
+  const Node& n = impl_->nodes[i];
+  const RecordLayout& L = impl_->layout;
+  uint64_t count = std::min<uint64_t>(n.point_count, max_points);
+  std::vector<uint8_t> raw;
+  if (count > 0) {
+    PW_TRY_ASSIGN(raw, ReadNodeBytes(impl_->fds.at(n.file), n, impl_->PackPath(n.file), true,
+                                     count * L.bytes));
+  }
+  NodePoints out;
+  out.origin = n.box.min;
+  const Grid& g = impl_->grid;
+  core::Vec3d base = g.origin - n.box.min;  // exact enough: both are near each other in scale
+  out.local.resize(count);
+  if (L.attributes & io::kIntensity) out.intensity.resize(count);
+  if (L.attributes & io::kColor) out.color.resize(count);
+  if (L.attributes & io::kNormal) out.normal.resize(count);
+  for (size_t k = 0; k < count; ++k) {
+    const uint8_t* r = raw.data() + k * L.bytes;
+    IVec3 q = RecordLayout::Q(r);
+    out.local[k] = {static_cast<float>(base.x + double(q[0]) * g.resolution),
+                    static_cast<float>(base.y + double(q[1]) * g.resolution),
+                    static_cast<float>(base.z + double(q[2]) * g.resolution)};
+    if (L.attributes & io::kIntensity) std::memcpy(&out.intensity[k], r + L.intensity, 4);
+    if (L.attributes & io::kColor) {
+      uint16_t rgb[3];
+      std::memcpy(rgb, r + L.color, 6);
+      out.color[k] = {rgb[0], rgb[1], rgb[2]};
+    }
+    if (L.attributes & io::kNormal) {
+      float v[3];
+      std::memcpy(v, r + L.normal, 12);
+      out.normal[k] = {v[0], v[1], v[2]};
+    }
+  }
+  return out;
+}
+
+core::Result<io::PointChunk> Model::ReadNodeExact(size_t i) const {
+  PW_TRY_ASSIGN(std::vector<uint8_t> raw, ReadNodeRaw(i));
+  const RecordLayout& L = impl_->layout;
+  io::PointChunk c;
+  c.attributes = L.attributes;
+  size_t n = raw.size() / L.bytes;
+  c.reserve(n);
+  for (size_t k = 0; k < n; ++k) L.DecodeAppend(raw.data() + k * L.bytes, impl_->grid, c);
+  return c;
+}
+
+}  // namespace pw::octree

@@ -1,0 +1,74 @@
+// Files of a model directory: durable writes, the commit (atomic rename of model.json), the
+// writer lock, pack files, and the cleanup of what an interrupted update left behind.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/result.h"
+#include "octree/model.h"
+
+namespace pw::octree {
+
+core::Result<std::string> ReadWholeFile(const std::string& path);
+// Writes the file and fsyncs it (not its directory).
+core::Status WriteFileDurable(const std::string& path, const void* data, size_t n);
+core::Status FsyncDir(const std::string& dir);
+
+// Reads a node's bytes from an open pack file and checks their CRC-32C.
+core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const std::string& where,
+                                                 bool check = true, uint64_t max_bytes = UINT64_MAX);
+
+// An exclusive advisory lock on <dir>/lock, held for the life of the object.
+class ModelLock {
+ public:
+  static core::Result<ModelLock> Acquire(const std::string& dir);
+  ModelLock(ModelLock&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
+  ModelLock& operator=(ModelLock&&) = delete;
+  ~ModelLock();
+
+ private:
+  explicit ModelLock(int fd) : fd_(fd) {}
+  int fd_ = -1;
+};
+
+// Appends node data to one pack file from several threads (pwrite at reserved offsets).
+class PackWriter {
+ public:
+  // Opens <dir>/data-<index>.bin, truncating it to `committed` bytes (its committed length).
+  static core::Result<PackWriter> Open(const std::string& dir, uint32_t index, uint64_t committed);
+  PackWriter(PackWriter&& o) noexcept;
+  PackWriter& operator=(PackWriter&&) = delete;
+  ~PackWriter();
+  // Returns the offset the bytes were written at.
+  core::Result<uint64_t> Append(const void* data, size_t n);
+  core::Status Sync();
+  uint32_t index() const { return index_; }
+  uint64_t size() const { return end_.load(); }
+  int fd() const { return fd_; }
+
+ private:
+  PackWriter(int fd, uint32_t index, uint64_t end, std::string path)
+      : fd_(fd), index_(index), end_(end), path_(std::move(path)) {}
+  int fd_ = -1;
+  uint32_t index_ = 0;
+  std::atomic<uint64_t> end_{0};
+  std::string path_;
+};
+
+// Writes hierarchy-<m.generation>.bin and model.json (fills m's hierarchy fields and
+// node_count), each fsynced, then renames model.json.tmp over model.json and fsyncs the
+// directory: the rename is the commit point.
+core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::vector<Node>& nodes);
+
+// Removes what no committed state refers to: model.json.tmp, hierarchy files of other
+// generations, pack files not listed, and bytes after a pack's committed length. Only a
+// writer holding the lock may call it. Returns the number of leftovers removed.
+core::Result<int> CleanLeftovers(const std::string& dir, const Metadata& m);
+
+// Lists leftovers without touching them (for oct-verify's report).
+std::vector<std::string> ListLeftovers(const std::string& dir, const Metadata& m);
+
+}  // namespace pw::octree

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# oct-gen / oct-add benchmark (called by deploy/bench.sh): generated LAS files of 1M, 10M and
+# 50M points and the real autzen LAS, timed with /usr/bin/time -v; then oct-add of 10% more points
+# (a new adjacent tile, and an overlapping scan) against a full rebuild. Writes the "octree"
+# section of docs/benchmarks.md and docs/benchmarks-octree.png.
+# Environment: PW_BUILD (default build), PW_BENCH_DIR (scratch, default /tmp/pw-bench-octree),
+# PW_BENCH_SIZES (default "1000000 10000000 50000000"), PW_BENCH_ADD_BASE (default 10000000).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+BUILD=${PW_BUILD:-build}
+PREP=$BUILD/bin/pw-prep
+GEN=$BUILD/tests/bench/octree_gen_las
+WORK=${PW_BENCH_DIR:-/tmp/pw-bench-octree}
+SIZES=${PW_BENCH_SIZES:-"1000000 10000000 50000000"}
+BASE=${PW_BENCH_ADD_BASE:-10000000}
+mkdir -p "$WORK"
+RESULTS=$WORK/results.jsonl
+: > "$RESULTS"
+
+# run NAME KIND POINTS -- command...: records wall seconds and peak RSS.
+run() {
+  local name=$1 kind=$2 points=$3
+  shift 4
+  echo "bench octree: $name" >&2
+  /usr/bin/time -v "$@" > "$WORK/$name.out" 2> "$WORK/$name.time"
+  local wall rss
+  wall=$(grep "Elapsed (wall clock)" "$WORK/$name.time" | awk '{print $NF}')
+  rss=$(grep "Maximum resident set size" "$WORK/$name.time" | awk '{print $NF}')
+  echo "{\"name\":\"$name\",\"kind\":\"$kind\",\"points\":$points,\"wall\":\"$wall\",\"rss_kb\":$rss}" >> "$RESULTS"
+}
+
+for n in $SIZES; do
+  f=$WORK/gen-$n.las
+  [ -s "$f" ] || "$GEN" "$f" "$n" --seed 1
+  run "read-$n" read "$n" -- "$PREP" info "$f"
+  run "gen-$n" gen "$n" -- "$PREP" oct-gen "$f" -o "$WORK/m-$n" --force --json
+done
+
+AUTZEN=../shared/data/autzen-las/autzen_trim.las
+if [ -f "$AUTZEN" ]; then
+  run "read-autzen" read 110000 -- "$PREP" info "$AUTZEN"
+  run "gen-autzen" gen 110000 -- "$PREP" oct-gen "$AUTZEN" -o "$WORK/m-autzen" --force --json
+fi
+
+# oct-add of 10% more points against a full rebuild of the union.
+tenth=$((BASE / 10))
+base=$WORK/gen-$BASE.las
+[ -s "$base" ] || "$GEN" "$base" "$BASE" --seed 1
+[ -d "$WORK/m-$BASE" ] || "$PREP" oct-gen "$base" -o "$WORK/m-$BASE" --force > /dev/null
+tile=$WORK/add-tile-$tenth.las
+[ -s "$tile" ] || "$GEN" "$tile" "$tenth" --seed 2 --origin 502000 5000000 --extent 632
+over=$WORK/add-over-$tenth.las
+[ -s "$over" ] || "$GEN" "$over" "$tenth" --seed 3
+for kind in tile over; do
+  rm -rf "$WORK/add-$kind"
+  cp -r "$WORK/m-$BASE" "$WORK/add-$kind"
+  sync
+  f=$WORK/add-$kind-$tenth.las
+  run "add-$kind" "add-$kind" "$tenth" -- "$PREP" oct-add "$WORK/add-$kind" "$f" --json
+  run "rebuild-$kind" "rebuild-$kind" $((BASE + tenth)) -- "$PREP" oct-gen "$base" "$f" -o "$WORK/rebuild-$kind" --force --json
+  "$PREP" oct-verify "$WORK/add-$kind" > "$WORK/verify-$kind.out"
+done
+
+/usr/bin/python3 tests/bench/octree_report.py "$WORK" docs/benchmarks.md docs/benchmarks-octree.png
