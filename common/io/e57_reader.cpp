@@ -347,6 +347,15 @@ core::Result<ScanPlan> ParseScan(const XmlElement& vc, size_t index, PagedFile& 
     return Fail(at, ": sectionLogicalLength ", std::to_string(len), " runs past the end of the file");
   p.section_logical = sec;
   p.section_end = sec + len;
+  // The data must be able to hold every record: this bounds the work a hostile recordCount can
+  // ask for (zero-width records, all fields constant, are limited separately).
+  uint64_t bits_per_record = 0;  // at most 65535 fields of 64 bits: no overflow
+  for (const auto& f : p.fields) bits_per_record += f.type == FieldType::kString ? 8 : f.bits;
+  if (bits_per_record > 0 && p.records > len * 8 / bits_per_record)
+    return Fail(at, " (", p.where, "/points): recordCount ", std::to_string(p.records), " needs more data than the section's ",
+                std::to_string(len), " bytes hold");
+  if (bits_per_record == 0 && p.records > (uint64_t(1) << 32))
+    return Fail(pw, ": recordCount ", std::to_string(p.records), " of zero-width records is implausible");
   if (p.records > 0) {
     uint64_t dl = 0;
     if (!e57::PhysicalToLogical(data_phys, &dl) || dl < sec + 32 || dl >= p.section_end)

@@ -130,6 +130,8 @@ class Parser {
           PW_TRY(Decode(s_.substr(pos_, vend - pos_), pos_, value));
           pos_ = vend + 1;
           if (e.attribute(key)) return Err(apos, "duplicate attribute " + key + " in <" + e.name + ">");
+          if (e.attributes.size() >= kMaxXmlAttributes)
+            return Err(apos, "more than " + std::to_string(kMaxXmlAttributes) + " attributes in <" + e.name + ">");
           e.attributes.emplace_back(std::move(key), std::move(value));
         }
         if (have_root && stack.empty()) return Err(start, "more than one root element");

@@ -1,6 +1,6 @@
 // A small XML parser, sufficient for the XML section of E57 files: elements, attributes, character
 // data, CDATA sections, comments, processing instructions and the predefined/numeric entities.
-// DOCTYPE declarations are rejected. Nesting depth is limited (kMaxXmlDepth).
+// DOCTYPE declarations are rejected. Nesting depth and attributes per element are limited.
 #pragma once
 
 #include <cstdint>
@@ -14,6 +14,7 @@
 namespace pw::io::e57 {
 
 inline constexpr size_t kMaxXmlDepth = 256;
+inline constexpr size_t kMaxXmlAttributes = 64;  // per element
 
 struct XmlElement {
   std::string name;  // qualified name as written ("cartesianX", "nor:normalX")
