@@ -8,3 +8,16 @@ if(TARGET pw_server_standalone)
 endif()
 pw_add_test(gl_viewer_memory_test SOURCES memory_test.cpp scene.h DEPS pw::viewer pw::octree
             LABELS gl TIMEOUT 600)
+if(TARGET pw_server_standalone)
+  pw_add_test(gl_viewer_window_test SOURCES window_test.cpp scene.h
+              DEPS pw::viewer pw::octree pw::gfx pw_server_standalone LABELS gl TIMEOUT 120)
+  find_program(PW_XVFB_RUN xvfb-run)
+  if(PW_XVFB_RUN)
+    # Under a virtual X server (the plain registration above skips where there is no display).
+    add_test(NAME gl_viewer_window_xvfb_test
+             COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24" $<TARGET_FILE:gl_viewer_window_test>
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(gl_viewer_window_xvfb_test PROPERTIES LABELS gl TIMEOUT 120
+                         SKIP_RETURN_CODE 77 ENVIRONMENT "LP_NUM_THREADS=2")
+  endif()
+endif()
