@@ -161,6 +161,11 @@ TEST(RealData, PclTableSceneOrganized) {
   CheckOrganized(path);
 }
 
+TEST(RealData, PclOffice1Organized) {
+  NEED(path, "pcl/office1.pcd");  // packed float rgb rather than uint rgba
+  CheckOrganized(path);
+}
+
 TEST(RealData, KinectFrames) {
   NEED(dir, "kinect-rgbd/pcd");
   int n = 0;
