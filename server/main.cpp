@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "server/wall_server.h"
+#include "wall/wall_config.h"
 #ifdef PW_HAVE_STANDALONE
 #include "server/standalone.h"
 #endif
@@ -84,7 +85,25 @@ int main(int argc, char** argv) {
                "Skip the start-up check that every rank's model path exists");
   app.add_option("--status-dir", o.status_dir, "Each rank writes rank<r>.pid into this directory");
   app.add_flag("--json", o.json, "Print a one-line JSON summary on rank 0 at the end");
+  bool list_tiles = false;
+  app.add_flag("--list-tiles", list_tiles,
+               "Print 'rank host display column row model_path' per tile and exit (no MPI; used "
+               "by the deploy scripts)");
   CLI11_PARSE(app, argc, argv);
+  if (list_tiles) {
+    auto cfg = pw::wall::LoadWallConfig(o.wall_config);
+    if (!cfg.ok()) {
+      std::fprintf(stderr, "pw-server: %s\n", cfg.error().message.c_str());
+      return 1;
+    }
+    for (int r = 0; r < cfg->ranks(); ++r) {
+      const auto& t = cfg->tiles[size_t(r)];
+      std::printf("%d\t%s\t%s\t%d\t%d\t%s\n", r, t.host.c_str(),
+                  t.display.empty() ? "-" : t.display.c_str(), t.column, t.row,
+                  cfg->ModelPathFor(r).c_str());
+    }
+    return 0;
+  }
   o.render.cache_bytes = cache_mb << 20;
   o.check_model = !no_model_check;
   return pw::server::RunWallServer(argc, argv, o);

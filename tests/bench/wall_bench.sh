@@ -3,7 +3,8 @@
 # same 1024x768 canvas (1x1, 2x1 and 2x2 tiles), the synthetic test scene, and pw-client.
 #  - paced: as fast as the wall renders; wall frame time against the slowest tile's own render
 #    time (synchronisation overhead = wall - slowest tile), frames per second;
-#  - real time at 5 views/s: client-to-frame latency (send -> statistics back) on an idle wall.
+#  - real time at 5 views/s with a small scene (PW_BENCH_LATENCY_POINTS, default 10000):
+#    client-to-frame latency (send -> statistics back) when the wall is not saturated.
 # Writes $OUT/wall_bench.json and prints a Markdown table. The machine's core count is stated:
 # with more ranks than cores the ranks time-share, which inflates tile times and overhead.
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (default /tmp/pw-bench-wall),
@@ -14,6 +15,7 @@ BUILD=${PW_BUILD:-build}
 OUT=${PW_BENCH_DIR:-/tmp/pw-bench-wall}
 FRAMES=${PW_BENCH_FRAMES:-60}
 POINTS=${PW_BENCH_POINTS:-400000}
+LAT_POINTS=${PW_BENCH_LATENCY_POINTS:-10000}
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 MPI=(mpirun --oversubscribe --bind-to none --mca btl self,vader --mca oob_tcp_if_include lo)
@@ -36,9 +38,10 @@ write_cfg 2 1 512 768 "$OUT/r2.toml"
 write_cfg 2 2 512 384 "$OUT/r4.toml"
 
 run() {  # ranks mode(paced|rt) -> client JSON on stdout
-  local n=$1 mode=$2
+  local n=$1 mode=$2 points=$POINTS
+  [ "$mode" = rt ] && points=$LAT_POINTS
   "${MPI[@]}" -n "$n" "$BUILD/bin/pw-server" --wall "$OUT/r$n.toml" --renderer test \
-      --test-points "$POINTS" --no-model-check --view-endpoint $VE --stats-endpoint $SE \
+      --test-points "$points" --no-model-check --view-endpoint $VE --stats-endpoint $SE \
       --poll-ms 5 --json > "$OUT/server_${n}_$mode.log" 2>&1 &
   local spid=$!
   local args=(--view-endpoint $VE --stats-endpoint $SE --quit --json --orbit-radius 2.6
@@ -66,7 +69,8 @@ for n in (1, 2, 4):
                 f"{p['latency_ms']['p50']:.1f} | {r['latency_ms']['p50']:.1f} / {r['latency_ms']['p95']:.1f} | "
                 f"{r['wall_ms']['mean']:.1f} | {p['coherence_violations']} |")
 json.dump({"cores": int(cores), "runs": data}, open(f"{out}/wall_bench.json", "w"), indent=2)
-print(f"Wall benchmark: synthetic test scene, 1024x768 canvas, {cores} cores (ranks beyond that time-share).\n")
+print(f"Wall benchmark: synthetic test scene (every rank projects every point: no culling), 1024x768 canvas, "
+      f"{cores} cores (ranks beyond that time-share). Idle columns: 5 views/s with a small scene.\n")
 print("| ranks | paced fps | wall ms | slowest tile ms | sync overhead ms | paced latency p50 ms | idle latency p50 / p95 ms | idle wall ms | coherence violations |")
 print("|---|---|---|---|---|---|---|---|---|")
 print("\n".join(rows))
