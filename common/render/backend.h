@@ -15,11 +15,12 @@
 // be called on the thread where their context is current.
 //
 // GPU buffer cache (GL backends): buffers are keyed by DrawBatch::id. A batch is uploaded when
-// its id is not resident, or is resident with fewer points or other attributes than asked for.
-// The caller (the node cache) calls Evict(id) when it drops or changes a node's data. Beyond the
-// byte budget, buffers not used in the current frame are evicted least recently used first; the
-// current frame's buffers are never evicted before End() (the budget may be exceeded for one
-// frame when a frame alone needs more).
+// its id is not resident, or is resident with fewer points or other attributes than asked for
+// (an upload takes every point the spans hold, so a later, longer prefix needs none). The caller
+// (the node cache) calls Evict(id) when it drops or changes a node's data. Beyond the byte
+// budget, buffers are evicted least recently used first: during a frame only those not used in
+// it (a frame that alone needs more than the budget is still drawn completely), and at End()
+// any, so that cached_bytes() <= budget after every End().
 #pragma once
 
 #include <cstdint>
@@ -41,6 +42,8 @@ struct BackendOptions {
   int threads = 0;                        // cpu: worker threads (0 = hardware concurrency)
   uint64_t gpu_cache_bytes = 512ull << 20;  // GL backends: byte budget of cached GPU buffers
   bool allow_int64_atomics = true;        // gl-compute: false forces the 32-bit passes
+  int max_dispatch_groups = 65535;        // gl-compute: work groups per dispatch (GL's minimum
+                                          // maximum); larger batches are split (tests lower it)
 };
 
 class Backend {

@@ -3,6 +3,7 @@
 // draw index), so no atomics are shared; the buffers are then merged by minimum per pixel and the
 // winning point's colour is computed per pixel (work per pixel, not per point).
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -42,20 +43,55 @@ struct Record {
   uint64_t start = 0;  // draw index of the batch's first point
 };
 
+static_assert(sizeof(core::Vec3f) == 3 * sizeof(float), "Vec3f must be three packed floats");
+
 void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, uint64_t* buf) {
   const detail::BatchTransform& t = r.transform;
   const core::Vec3f* p = r.batch.local.data();
   const float fw = float(w), fh = float(h);
   const uint64_t start = r.start;
   if (r.splat == 1) {
-    for (size_t i = i0; i < i1; ++i) {
-      detail::Projected q = detail::Project(t, p[i]);
-      if (!q.keep) continue;
-      if (!(q.xw >= 0.0f && q.xw < fw && q.yw >= 0.0f && q.yw < fh)) continue;
-      int px = int(q.xw), py = int(q.yw);
-      uint64_t key = (uint64_t(q.depth_bits) << 32) | (start + i);
-      uint64_t& k = buf[size_t(py) * size_t(w) + size_t(px)];
-      if (key < k) k = key;
+    // Blocks of kBlock points: a branch-free projection loop the compiler vectorises, then the
+    // depth test. Points outside the view go to the spare slot buf[w * h].
+    constexpr size_t kBlock = 256;
+    alignas(64) int32_t ox[kBlock];
+    alignas(64) int32_t oy[kBlock];
+    alignas(64) uint32_t depth[kBlock];
+    const size_t spare = size_t(w) * size_t(h);
+    const float* m = t.m.data();
+    const float m0 = m[0], m1 = m[1], m2 = m[2], m3 = m[3], m4 = m[4], m5 = m[5], m6 = m[6],
+                m7 = m[7], m8 = m[8], m9 = m[9], m10 = m[10], m11 = m[11], m12 = m[12],
+                m13 = m[13], m14 = m[14], m15 = m[15];
+    for (size_t b0 = i0; b0 < i1; b0 += kBlock) {
+      const size_t nb = std::min(kBlock, i1 - b0);
+      // Vec3f is three packed floats (static_assert above): read them as one float array.
+      const float* pf = reinterpret_cast<const float*>(p + b0);
+      for (size_t j = 0; j < nb; ++j) {
+        // The same operations in the same order as detail::Project(); no branches and no
+        // 32-bit vector multiply (SSE2 has none), so that it vectorises.
+        const float x = pf[3 * j], y = pf[3 * j + 1], z = pf[3 * j + 2];
+        const float cx = m0 * x + m4 * y + m8 * z + m12;
+        const float cy = m1 * x + m5 * y + m9 * z + m13;
+        const float cz = m2 * x + m6 * y + m10 * z + m14;
+        const float cw = m3 * x + m7 * y + m11 * z + m15;
+        const float inv = 1.0f / cw;
+        const float xw = cx * inv, yw = cy * inv;
+        const int keep = (cw > 0.0f) & (cz >= -cw) & (cz <= cw) & (xw >= 0.0f) & (xw < fw) &
+                         (yw >= 0.0f) & (yw < fh);
+        ox[j] = keep ? int32_t(xw) : -1;
+        oy[j] = int32_t(keep ? yw : 0.0f);
+        depth[j] = std::bit_cast<uint32_t>(cw);
+      }
+      const uint64_t first = start + b0;
+      for (size_t j = 0; j < nb; ++j) {
+        const uint64_t key = (uint64_t(depth[j]) << 32) | (first + j);
+        const size_t slot =
+            ox[j] >= 0 ? size_t(oy[j]) * size_t(w) + size_t(ox[j]) : spare;
+        uint64_t& k = buf[slot];
+        // Branch-free minimum: a mispredicted compare after a cache miss would serialise the
+        // loop's independent random accesses.
+        k = std::min(k, key);
+      }
     }
     return;
   }
@@ -101,7 +137,7 @@ class CpuBackend final : public Backend {
     color_params_ = detail::MakeColorParams(f);
     size_t px = size_t(f.width) * size_t(f.height);
     if (keys_.size() != size_t(threads_)) keys_.assign(size_t(threads_), {});
-    for (auto& k : keys_) k.resize(px);  // cleared in parallel by End()
+    for (auto& k : keys_) k.resize(px + 1);  // + the spare slot; cleared in parallel by End()
     color_.resize(px);
     ids_.resize(px);
     depth_.resize(px);
@@ -137,7 +173,7 @@ class CpuBackend final : public Backend {
     // 1. Each thread clears its buffer and draws its share of the draw indices.
     RunParallel(nt, [&](int k) {
       uint64_t* buf = keys_[size_t(k)].data();
-      std::fill(buf, buf + px, kEmpty);
+      std::fill(buf, buf + px + 1, kEmpty);
       uint64_t lo = total_ * uint64_t(k) / uint64_t(nt), hi = total_ * uint64_t(k + 1) / uint64_t(nt);
       for (const Record& r : records_) {
         uint64_t a = std::max(lo, r.start), b = std::min(hi, r.start + r.batch.count);
@@ -152,29 +188,53 @@ class CpuBackend final : public Backend {
     const uint32_t background = detail::Pack(bg[0], bg[1], bg[2], bg[3]);
     const bool edl = frame_.settings.eye_dome_lighting;
     if (edl) log_depth_.resize(px);
+    const ColorMode mode = frame_.settings.color_mode;
     RunParallel(nt, [&](int k) {
       size_t y0 = size_t(h) * size_t(k) / size_t(nt), y1 = size_t(h) * size_t(k + 1) / size_t(nt);
-      for (size_t p = y0 * size_t(w); p < y1 * size_t(w); ++p) {
-        uint64_t key = keys_[0][p];
-        for (int t = 1; t < nt; ++t) key = std::min(key, keys_[size_t(t)][p]);
-        if (key == kEmpty) {
-          color_[p] = background;
-          ids_[p] = 0;
-          depth_[p] = 0;
-          if (edl) log_depth_[p] = 0;
-          continue;
+      // Blocks of pixels: first find each winner and prefetch its attributes (random reads
+      // into the batches), then compute the colours, so that the reads overlap.
+      constexpr size_t kBlock = 64;
+      uint64_t keys[kBlock];
+      uint32_t rec_of[kBlock];
+      const size_t p_end = y1 * size_t(w);
+      for (size_t p0 = y0 * size_t(w); p0 < p_end; p0 += kBlock) {
+        const size_t nb = std::min(kBlock, p_end - p0);
+        for (size_t j = 0; j < nb; ++j) {
+          const size_t p = p0 + j;
+          uint64_t key = keys_[0][p];
+          for (int t = 1; t < nt; ++t) key = std::min(key, keys_[size_t(t)][p]);
+          keys[j] = key;
+          if (key == kEmpty) continue;
+          const uint64_t index = key & 0xFFFFFFFFull;
+          const size_t r =
+              size_t(std::upper_bound(starts.begin(), starts.end(), index) - starts.begin()) - 1;
+          rec_of[j] = uint32_t(r);
+          const DrawBatch& bt = records_[r].batch;
+          const size_t i = size_t(index - records_[r].start);
+          if (!bt.rgb16.empty()) __builtin_prefetch(&bt.rgb16[i]);
+          else if (!bt.rgba8.empty()) __builtin_prefetch(&bt.rgba8[i]);
+          if (!bt.intensity.empty() && mode != ColorMode::kElevation) __builtin_prefetch(&bt.intensity[i]);
+          if (mode == ColorMode::kElevation) __builtin_prefetch(&bt.local[i]);
+          if (mode == ColorMode::kNormal && !bt.normal.empty()) __builtin_prefetch(&bt.normal[i]);
         }
-        uint64_t index = key & 0xFFFFFFFFull;
-        size_t r = size_t(std::upper_bound(starts.begin(), starts.end(), index) - starts.begin()) - 1;
-        const Record& rec = records_[r];
-        color_[p] = detail::PointColor(color_params_, rec.elevation, rec.batch,
-                                       size_t(index - rec.start));
-        ids_[p] = rec.batch.id;
-        uint32_t bits = uint32_t(key >> 32);
-        float d;
-        std::memcpy(&d, &bits, 4);
-        depth_[p] = d;
-        if (edl) log_depth_[p] = std::log2(d);
+        for (size_t j = 0; j < nb; ++j) {
+          const size_t p = p0 + j;
+          const uint64_t key = keys[j];
+          if (key == kEmpty) {
+            color_[p] = background;
+            ids_[p] = 0;
+            depth_[p] = 0;
+            if (edl) log_depth_[p] = 0;
+            continue;
+          }
+          const Record& rec = records_[rec_of[j]];
+          color_[p] = detail::PointColor(color_params_, rec.elevation, rec.batch,
+                                         size_t((key & 0xFFFFFFFFull) - rec.start));
+          ids_[p] = rec.batch.id;
+          const float d = std::bit_cast<float>(uint32_t(key >> 32));
+          depth_[p] = d;
+          if (edl) log_depth_[p] = std::log2(d);
+        }
       }
     });
     // 3. Eye-dome lighting.

@@ -142,6 +142,9 @@ class GlComputeBackend final : public Backend {
 
   core::Status Init() {
     PW_TRY(targets_.Init());
+    GLint max_x = 0;
+    glGetIntegeri_v(GL_MAX_COMPUTE_WORK_GROUP_COUNT, 0, &max_x);
+    max_groups_ = std::clamp(options_.max_dispatch_groups, 1, std::max(1, int(max_x)));
     int64_ = options_.allow_int64_atomics && HasGlExtension("GL_NV_shader_atomic_int64") &&
              (HasGlExtension("GL_ARB_gpu_shader_int64") || HasGlExtension("GL_NV_gpu_shader5"));
     std::vector<int> passes = int64_ ? std::vector<int>{4, 5} : std::vector<int>{1, 2, 3};
@@ -266,8 +269,9 @@ class GlComputeBackend final : public Backend {
         glProgramUniform1ui(p, pp.u_count, r.count);
         glProgramUniform1ui(p, pp.u_base, r.base);
         glProgramUniform1i(p, pp.u_splat, r.splat);
-        for (uint64_t first = 0; first < r.count; first += uint64_t(65535) * kGroup) {
-          uint64_t n = std::min<uint64_t>(r.count - first, uint64_t(65535) * kGroup);
+        const uint64_t per_dispatch = uint64_t(max_groups_) * kGroup;
+        for (uint64_t first = 0; first < r.count; first += per_dispatch) {
+          uint64_t n = std::min<uint64_t>(r.count - first, per_dispatch);
           glProgramUniform1ui(p, pp.u_first, uint32_t(first));
           glDispatchCompute(GLuint((n + kGroup - 1) / kGroup), 1, 1);
         }
@@ -342,6 +346,7 @@ class GlComputeBackend final : public Backend {
   std::string note_;
   GLuint fb_a_ = 0, fb_b_ = 0;
   size_t fb_pixels_ = 0;
+  int max_groups_ = 65535;
   FrameParams frame_;
   ColorParams color_;
   std::vector<Record> records_;

@@ -29,6 +29,7 @@ core::Result<GpuBatch> GpuCache::Acquire(const DrawBatch& b, FrameCounters& c) {
   auto it = map_.find(b.id);
   if (it != map_.end() && it->second.points >= b.count && it->second.flags == flags) {
     it->second.last_frame = frame_;
+    it->second.last_use = ++tick_;
     c.cache_hits++;
     return it->second;
   }
@@ -72,12 +73,13 @@ core::Result<GpuBatch> GpuCache::Acquire(const DrawBatch& b, FrameCounters& c) {
                       std::to_string(g.bytes), " bytes)");
   }
   g.last_frame = frame_;
+  g.last_use = ++tick_;
   map_[b.id] = g;
   bytes_ += g.bytes;
   c.uploads++;
   c.upload_bytes += g.bytes;
   c.upload_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  Trim();
+  Trim(false);
   return g;
 }
 
@@ -99,11 +101,11 @@ void GpuCache::EvictAll() {
   for (uint32_t id : ids) Drop(id);
 }
 
-void GpuCache::Trim() {
+void GpuCache::Trim(bool include_current_frame) {
   if (bytes_ <= budget_) return;
   std::vector<std::pair<uint64_t, uint32_t>> cand;
   for (auto& [id, g] : map_)
-    if (g.last_frame < frame_) cand.push_back({g.last_frame, id});
+    if (include_current_frame || g.last_frame < frame_) cand.push_back({g.last_use, id});
   std::sort(cand.begin(), cand.end());
   for (auto& [frame, id] : cand) {
     if (bytes_ <= budget_) break;
@@ -112,7 +114,7 @@ void GpuCache::Trim() {
 }
 
 void GpuCache::EndFrame(FrameCounters& c) {
-  Trim();
+  Trim(true);
   // Buffers evicted during the frame may still be read by queued work: GL keeps a deleted
   // buffer alive until the commands using it have run, so deleting now is safe after dispatch.
   for (unsigned g : graveyard_) glDeleteBuffers(1, &g);

@@ -21,6 +21,7 @@ struct GpuBatch {
   size_t size_pos = 0, size_rgb16 = 0, size_rgba8 = 0, size_intensity = 0, size_normal = 0;
   uint64_t bytes = 0;
   uint64_t last_frame = 0;
+  uint64_t last_use = 0;  // acquisition sequence number (LRU order)
 };
 
 unsigned BatchFlags(const DrawBatch& b);
@@ -38,7 +39,8 @@ class GpuCache {
   core::Result<GpuBatch> Acquire(const DrawBatch& b, FrameCounters& c);
   void Evict(uint32_t id);
   void EvictAll();
-  // Deletes buffers evicted during the frame and trims to the budget (LRU, never this frame's).
+  // Trims to the budget (least recently used first, this frame's buffers too) and deletes the
+  // buffers evicted during the frame.
   void EndFrame(FrameCounters& c);
   void SetBudget(uint64_t bytes) { budget_ = bytes; }
   uint64_t bytes() const { return bytes_; }
@@ -46,10 +48,10 @@ class GpuCache {
 
  private:
   void Drop(uint32_t id);
-  void Trim();
+  void Trim(bool include_current_frame);
   std::unordered_map<uint32_t, GpuBatch> map_;
   std::vector<unsigned> graveyard_;  // buffers to delete at EndFrame
-  uint64_t bytes_ = 0, budget_ = 0, frame_ = 0, evictions_ = 0;
+  uint64_t bytes_ = 0, budget_ = 0, frame_ = 0, evictions_ = 0, tick_ = 0;
 };
 
 }  // namespace pw::render::detail

@@ -313,3 +313,87 @@ TEST(CpuBackend, NeedsNoContextButCannotDisplayBeforeAFrame) {
 
 }  // namespace
 }  // namespace pw::render
+
+namespace pw::render {
+namespace {
+
+TEST(GlCompute, SplitDispatchesDrawTheSameImage) {
+  PW_MAKE_BACKEND(cpu, "cpu");
+  std::string why;
+  gfx::Context* ctx = test::SharedContext(&why);
+  if (!ctx) GTEST_SKIP() << "no GL context: " << why;
+  BackendOptions o;
+  o.max_dispatch_groups = 3;  // 384 points per dispatch: a 30000-point batch takes 79
+  auto gc = CreateBackend("gl-compute", ctx, o);
+  ASSERT_TRUE(gc.ok()) << gc.error().message;
+  Cloud c = test::RandomCloud(60000, 21, {0, 0, 0});
+  FrameParams f = test::TestFrame({0, 0, 0});
+  test::Frame a = test::Render(*cpu, f, c, 2);
+  test::Frame b = test::Render(**gc, f, c, 2);
+  EXPECT_EQ(a.color.rgba, b.color.rgba);
+  EXPECT_EQ(a.ids.ids, b.ids.ids);
+}
+
+class GpuCacheTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(GpuCacheTest, UploadsOnceEvictsOnRequestAndKeepsToTheBudget) {
+  PW_MAKE_BACKEND(b, GetParam());
+  Cloud c = test::RandomCloud(40000, 4, {0, 0, 0});
+  FrameParams f = test::TestFrame({0, 0, 0});
+  auto frame = [&](int batches, size_t count_each) {
+    EXPECT_TRUE(b->Begin(f).ok());
+    for (int k = 0; k < batches; ++k)
+      EXPECT_TRUE(b->Draw(c.Batch(uint32_t(k + 1), size_t(k) * 10000, count_each)).ok());
+    auto r = b->End();
+    EXPECT_TRUE(r.ok());
+    return r.ok() ? r.value() : FrameCounters{};
+  };
+  FrameCounters f1 = frame(4, 10000);
+  EXPECT_EQ(f1.uploads, 4u);
+  EXPECT_EQ(f1.cache_hits, 0u);
+  EXPECT_GT(f1.upload_bytes, 4u * 10000u * 12u);  // positions, colours, intensities, normals
+  EXPECT_EQ(f1.cached_bytes, b->cached_bytes());
+  image::Image first = std::move(b->ReadColor()).value();
+  FrameCounters f2 = frame(4, 10000);
+  EXPECT_EQ(f2.uploads, 0u);
+  EXPECT_EQ(f2.cache_hits, 4u);
+  EXPECT_EQ(first.rgba, b->ReadColor()->rgba);
+  // A smaller prefix of a resident batch needs no upload.
+  FrameCounters f3 = frame(4, 5000);
+  EXPECT_EQ(f3.uploads, 0u);
+  b->Evict(2);
+  EXPECT_FALSE(b->IsCached(2));
+  EXPECT_TRUE(b->IsCached(1));
+  FrameCounters f4 = frame(4, 10000);
+  EXPECT_EQ(f4.uploads, 1u);
+  EXPECT_EQ(f4.cache_hits, 3u);
+  EXPECT_EQ(first.rgba, b->ReadColor()->rgba);
+  // Budget for about two batches: after a frame of batch 1 only, older ones are evicted LRU.
+  uint64_t per_batch = b->cached_bytes() / 4;
+  b->SetCacheBudget(per_batch * 2);
+  FrameCounters f5 = frame(1, 10000);
+  EXPECT_LE(b->cached_bytes(), per_batch * 2);
+  EXPECT_EQ(f5.evictions, 2u);
+  EXPECT_TRUE(b->IsCached(1));
+  // A frame that needs more than the budget is drawn completely; the budget holds after it,
+  // keeping the batches drawn last.
+  FrameCounters f6 = frame(4, 10000);
+  EXPECT_EQ(f6.batches, 4u);
+  EXPECT_EQ(first.rgba, b->ReadColor()->rgba);
+  EXPECT_LE(b->cached_bytes(), per_batch * 2);
+  EXPECT_FALSE(b->IsCached(1));
+  EXPECT_TRUE(b->IsCached(4));
+  b->EvictAll();
+  EXPECT_EQ(b->cached_bytes(), 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(GlBackends, GpuCacheTest, ::testing::Values("gl-points", "gl-compute"),
+                         [](const auto& param_info) {
+                           std::string n = param_info.param;
+                           for (char& ch : n)
+                             if (ch == '-') ch = '_';
+                           return n;
+                         });
+
+}  // namespace
+}  // namespace pw::render
