@@ -250,6 +250,7 @@ class PlyReader final : public PointReader {
     bool big = fmt_ == Fmt::kBinBE;
     for (size_t ei = 0; ei < vertex_index_; ++ei) {
       const Element& e = elements_[ei];
+      if (e.props.empty()) continue;  // nothing stored, whatever the count
       if (ts) {
         for (uint64_t k = 0; k < e.count; ++k) {
           for (const Prop& p : e.props) {

@@ -201,6 +201,16 @@ TEST(Ply, BadHeadersAndValues) {
   }
 }
 
+TEST(Ply, HugeEmptyElementBeforeVertex) {
+  TempDir dir;
+  std::string path = dir.File("e.ply");
+  WriteBytes(path, "ply\nformat ascii 1.0\nelement nothing 1000000000000000000\nelement vertex 1\n"
+                   "property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
+  auto c = ReadAll(path);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->size(), 1u);
+}
+
 TEST(Ply, WriterRejectsNonFinite) {
   TempDir dir;
   auto w = CreatePointWriter(dir.File("n.ply"), {});
