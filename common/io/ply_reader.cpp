@@ -365,6 +365,13 @@ class PlyReader final : public PointReader {
     double v[kNumRoles];
     if (e.fixed) {
       size_t rs = e.record_size;
+      struct Active { int role; size_t offset; PType type; };
+      Active active[kNumRoles];
+      int na = 0;
+      for (int r = 0; r < kNumRoles; ++r) {
+        v[r] = 0;
+        if (role_[r] >= 0) active[na++] = {r, e.props[role_[r]].offset, types[r]};
+      }
       constexpr size_t kBlock = 1 << 16;
       size_t done = 0;
       while (done < n) {
@@ -373,8 +380,8 @@ class PlyReader final : public PointReader {
         PW_TRY(src_->ReadExact(buf_.data(), k * rs, "vertex " + std::to_string(done_)));
         for (size_t i = 0; i < k; ++i) {
           const unsigned char* rec = buf_.data() + i * rs;
-          for (int r = 0; r < kNumRoles; ++r) {
-            v[r] = role_[r] >= 0 ? LoadValue(types[r], rec + e.props[role_[r]].offset, big) : 0;
+          for (int a = 0; a < na; ++a) {
+            v[active[a].role] = LoadValue(active[a].type, rec + active[a].offset, big);
           }
           PW_TRY(Emit(out, v, types));
         }

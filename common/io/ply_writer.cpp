@@ -35,6 +35,8 @@ class PlyWriter final : public PointWriter {
   core::Status Write(const PointChunk& c) override {
     if (closed_) return core::Fail(sink_->path(), ": write after close");
     buf_.clear();
+    at_ = 0;
+    if (!ascii_) buf_.resize(c.size() * RecordSize());
     for (size_t i = 0; i < c.size(); ++i) {
       const core::Vec3d& p = c.position[i];
       if (!core::IsFinite(p)) {
@@ -97,9 +99,9 @@ class PlyWriter final : public PointWriter {
   }
   template <class T>
   void Put(T v) {
-    char b[sizeof(T)];
-    std::memcpy(b, &v, sizeof(T));  // the build targets little-endian machines
-    buf_.append(b, sizeof(T));
+    // The build targets little-endian machines; Write() sized buf_ for the whole chunk.
+    std::memcpy(buf_.data() + at_, &v, sizeof(T));
+    at_ += sizeof(T);
   }
   template <class T>
   void Num(T v) {
@@ -107,6 +109,15 @@ class PlyWriter final : public PointWriter {
     auto r = std::to_chars(b, b + sizeof b, v);
     buf_.append(b, r.ptr);
     buf_ += ' ';
+  }
+  size_t RecordSize() const {
+    size_t n = 24;
+    if (attrs_ & kIntensity) n += 4;
+    if (attrs_ & kColor) n += 6;
+    if (attrs_ & kNormal) n += 12;
+    if (attrs_ & kRowCol) n += 8;
+    if (attrs_ & kScanIndex) n += 2;
+    return n;
   }
   void Int(int64_t v) {
     buf_ += std::to_string(v);
@@ -120,6 +131,7 @@ class PlyWriter final : public PointWriter {
   uint64_t count_ = 0;
   size_t count_offset_ = 0;
   std::string buf_;
+  size_t at_ = 0;
 };
 
 static_assert(std::endian::native == std::endian::little, "writers assume a little-endian host");
