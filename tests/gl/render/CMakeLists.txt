@@ -11,7 +11,8 @@ pw_add_test(gl_gfx_context_test
   SOURCES gfx_context_test.cpp
   DEPS pw::render pw::gfx
   LABELS gl TIMEOUT 120)
-set_tests_properties(gl_gfx_context_test PROPERTIES ENVIRONMENT "LP_NUM_THREADS=2")
+set_tests_properties(gl_gfx_context_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
 # The window cases need a display: run the same binary under a virtual X server when available.
 find_program(PW_XVFB_RUN xvfb-run)
 if(PW_XVFB_RUN)
@@ -20,5 +21,13 @@ if(PW_XVFB_RUN)
                    $<TARGET_FILE:gl_gfx_context_test> --gtest_filter=GlfwContext.*
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(gl_gfx_window_test PROPERTIES LABELS gl TIMEOUT 120 SKIP_RETURN_CODE 77
-                       ENVIRONMENT "LP_NUM_THREADS=2")
+                       ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
 endif()
+
+# No GL needed (cpu backend), but it belongs with the render tests.
+pw_add_test(gl_render_node_batch_test
+  SOURCES node_batch_test.cpp
+  DEPS pw::render
+  LABELS gl TIMEOUT 60)
+set_tests_properties(gl_render_node_batch_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")

@@ -95,6 +95,33 @@ TEST_P(BackendTest, KnownSceneHitsHandComputedPixels) {
   EXPECT_EQ(d.data[size_t(191 - 60) * 256 + 60], 0.0f);
 }
 
+TEST_P(BackendTest, SplatsAcrossTheViewportEdgeKeepTheirInsidePart) {
+  PW_MAKE_BACKEND(b, GetParam());
+  // A 5-pixel splat centred at window (-0.5, 50.5): columns -3..1, rows 48..52; and a 4-pixel
+  // splat centred at (255.8, 191.9): columns 254..257, rows 190..193.
+  std::vector<core::Vec3f> p = {{float((-0.5 - 128) / 100), float((50.5 - 96) / 100), -1},
+                                {float((255.8 - 128) / 100), float((191.9 - 96) / 100), -1}};
+  std::vector<float> sizes = {5, 4};
+  ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
+  for (size_t i = 0; i < 2; ++i)
+    ASSERT_TRUE(b->Draw({.id = uint32_t(i + 1), .local = std::span(p).subspan(i, 1), .count = 1,
+                         .point_size = sizes[i]}).ok());
+  ASSERT_TRUE(b->End().ok());
+  IdImage ids = std::move(b->ReadIds()).value();
+  bool gl_points = std::string(GetParam()) == "gl-points";
+  for (int y = 0; y < 192; ++y)
+    for (int x = 0; x < 256; ++x) {
+      uint32_t want = 0;
+      if (x <= 1 && y >= 48 && y <= 52) want = 1;
+      if (x >= 254 && y >= 190) want = 2;
+      uint32_t got = IdAt(ids, x, y);
+      if (gl_points)  // GL drops a point whose centre is outside the viewport
+        EXPECT_TRUE(got == want || got == 0) << x << "," << y;
+      else
+        EXPECT_EQ(got, want) << x << "," << y;
+    }
+}
+
 TEST_P(BackendTest, ColorModesFollowTheirRules) {
   PW_MAKE_BACKEND(b, GetParam());
   std::vector<core::Vec3f> p = {OnPixel(10, 10, 2), OnPixel(20, 10, 2), OnPixel(30, 10, 2)};
