@@ -3,6 +3,7 @@
 
 #include <filesystem>
 
+#include "io/source.h"
 #include "io_test_util.h"
 
 namespace pw::io {
@@ -83,6 +84,55 @@ TEST(Open, ReadAllMatchesChunkedReading) {
   auto chunked = test::ReadChunked(path, 1);
   ASSERT_TRUE(chunked.ok());
   test::ExpectSame(src, *chunked);
+}
+
+}  // namespace
+}  // namespace pw::io
+
+namespace pw::io {
+namespace {
+
+TEST(Source, LinesSkipsAndTruncation) {
+  const std::string text = "one\r\ntwo\n\nlast";
+  auto s = Source::OpenMemory(text.data(), text.size(), "mem");
+  std::string line;
+  std::vector<std::string> got;
+  while (true) {
+    auto r = s->ReadLine(line);
+    ASSERT_TRUE(r.ok());
+    if (!*r) break;
+    got.push_back(line);
+  }
+  EXPECT_EQ(got, (std::vector<std::string>{"one", "two", "", "last"}));
+  auto b = Source::OpenMemory(text.data(), text.size(), "mem");
+  ASSERT_TRUE(b->Skip(5, "x").ok());
+  EXPECT_EQ(b->tell(), 5u);
+  char buf[32];
+  auto st = b->ReadExact(buf, 20, "record");
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.error().message, "mem: offset 5: truncated record (needs 20 bytes, 9 left)");
+  auto c = Source::OpenMemory(text.data(), text.size(), "mem");
+  EXPECT_FALSE(c->Skip(100, "x").ok());
+  auto d = Source::OpenMemory(text.data(), text.size(), "mem");
+  EXPECT_FALSE(d->ReadLine(line, 2).ok());  // longer than the limit
+}
+
+TEST(Source, FileSourceCrossesBufferBoundaries) {
+  test::TempDir dir;
+  std::string path = dir.File("big.bin");
+  std::string data;
+  for (int i = 0; i < 3 << 20; ++i) data += static_cast<char>(i * 7);
+  test::WriteBytes(path, data);
+  auto s = Source::OpenFile(path);
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ((*s)->size(), data.size());
+  std::string part(1000, '\0');
+  ASSERT_TRUE((*s)->Skip((1 << 20) - 10, "x").ok());
+  ASSERT_TRUE((*s)->ReadExact(part.data(), part.size(), "x").ok());
+  EXPECT_EQ(part, data.substr((1 << 20) - 10, 1000));
+  ASSERT_TRUE((*s)->Skip(1 << 20, "x").ok());  // seek past the buffer
+  ASSERT_TRUE((*s)->ReadExact(part.data(), part.size(), "x").ok());
+  EXPECT_EQ(part, data.substr((2 << 20) - 10 + 1000, 1000));
 }
 
 }  // namespace
