@@ -37,3 +37,7 @@ target_link_libraries(pw_prep_registration
                              nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE pw::warnings ${PCL_LIBRARIES} ${OpenCV_LIBS})
 add_library(pw::prep_registration ALIAS pw_prep_registration)
+# GCC 12 at -O3 reports false -Warray-bounds/-Wstringop-overflow inside Eigen's SSE loads when PCL's
+# templates inline them (the diagnostics point into system headers); silence them for these files.
+set_source_files_properties(pcl_icp.cpp pcl_features.cpp PROPERTIES COMPILE_OPTIONS
+                            "-Wno-array-bounds;-Wno-stringop-overflow")

@@ -1,6 +1,7 @@
 // pw-prep denoise, rtpi-register and colorize: parse options, call the library, report.
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
