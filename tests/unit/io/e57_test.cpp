@@ -541,7 +541,7 @@ TEST(E57Errors, PrototypeAndDataDisagree) {
     MutateLogical(path, [&](std::string& l) { ReplaceOnce(l, from, to); });
   };
   edit("recordCount=\"3000\"", "recordCount=\"9000\"");
-  EXPECT_ERROR(path, "data3D/0/points", "bytestream 0 (cartesianX) ends at record", "of 9000");
+  EXPECT_ERROR(path, "section at physical offset 48", "recordCount 9000 needs more data");
   // Rows go up to 3000/37 = 81: a smaller maximum with the same bit width (7 bits) is exceeded.
   edit("<rowIndex type=\"Integer\" minimum=\"0\" maximum=\"81\"",
        "<rowIndex type=\"Integer\" minimum=\"0\" maximum=\"70\"");
@@ -550,6 +550,16 @@ TEST(E57Errors, PrototypeAndDataDisagree) {
   EXPECT_ERROR(path, "rowIndex", "greater than maximum");
   edit("<intensity type=\"Integer\"", "<intensity type=\"Blobber\"");
   EXPECT_ERROR(path, "intensity", "not allowed in a CompressedVector prototype");
+}
+
+// Gives the first packet's colorBlue bytes (bytestream 6) to colorGreen (5): the packet stays well
+// formed, every bit pattern is a valid 16-bit colour, and colorBlue runs out before the end.
+void MoveBlueBytes(std::string& l) {
+  auto* b = reinterpret_cast<uint8_t*>(l.data());
+  const uint16_t green = e57::LoadU16(b + 86 + 2 * 5), blue = e57::LoadU16(b + 86 + 2 * 6);
+  ASSERT_GT(blue, 0);
+  e57::StoreU16(b + 86 + 2 * 5, uint16_t(green + blue));
+  e57::StoreU16(b + 86 + 2 * 6, 0);
 }
 
 TEST(E57Errors, BinarySectionAndPackets) {
@@ -569,6 +579,9 @@ TEST(E57Errors, BinarySectionAndPackets) {
   EXPECT_ERROR(path, "packet at physical offset 80", "4 bytestreams", "prototype has 9 fields");
   patch([](std::string& l) { l[86] = char(0xFF); l[87] = char(0x7F); });  // first buffer length
   EXPECT_ERROR(path, "packet at physical offset 80", "overflow the packet");
+  patch(MoveBlueBytes);
+  EXPECT_ERROR(path, "data3D/0/points: bytestream 6 (colorBlue) ends at record", "of 3000",
+               "section ends at physical offset");
   patch([](std::string& l) { l[82] = char(0xFF); l[83] = char(0xFF); });  // packet length 65536
   // Either the section ends first or the next "packet" is garbage: both are clear errors.
   const std::string msg = ErrorOf(path);
@@ -579,19 +592,20 @@ TEST(E57Errors, BinarySectionAndPackets) {
 
 TEST(E57Errors, ReaderStaysFailedAfterAnError) {
   const std::string path = WriteSample("sticky");
-  MutateLogical(path, [](std::string& l) { ReplaceOnce(l, "recordCount=\"3000\"", "recordCount=\"9000\""); });
+  MutateLogical(path, MoveBlueBytes);
   auto reader = OpenE57Reader(path);
   ASSERT_TRUE(reader.ok()) << reader.error().message;
   PointChunk c;
   size_t total = 0;
   core::Result<size_t> r = size_t(0);
-  for (int i = 0; i < 100; ++i) {
-    r = (*reader)->Read(c, 1000);
+  for (int i = 0; i < 1000; ++i) {
+    r = (*reader)->Read(c, 100);
     if (!r.ok()) break;
     total += *r;
   }
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(total, 3000u);
+  EXPECT_GT(total, 0u);
+  EXPECT_LT(total, 3000u);
   EXPECT_FALSE((*reader)->Read(c, 1000).ok());
   EXPECT_TRUE(c.empty());
   std::remove(path.c_str());
