@@ -11,9 +11,12 @@ namespace pw::prep {
 
 const char* ToString(BinSource s) {
   switch (s) {
-    case BinSource::kMeasured: return "measured";
-    case BinSource::kInterpolated: return "interpolated";
-    case BinSource::kExtrapolated: return "extrapolated";
+    case BinSource::kMeasured:
+      return "measured";
+    case BinSource::kInterpolated:
+      return "interpolated";
+    case BinSource::kExtrapolated:
+      return "extrapolated";
   }
   return "?";
 }
@@ -99,7 +102,8 @@ core::Result<BiasTable> CalibrateBias(const io::RtpiScan& scan, const BiasCalibr
     n = -n;
     d = -d;
   }
-  if (!(d > 0)) return core::Fail(name, ": bias-calibrate: the background plane passes through the scanner");
+  if (!(d > 0))
+    return core::Fail(name, ": bias-calibrate: the background plane passes through the scanner");
   t.plane_normal = n;
   t.plane_d = d;
   t.plane_rms = f.rms;
@@ -110,7 +114,7 @@ core::Result<BiasTable> CalibrateBias(const io::RtpiScan& scan, const BiasCalibr
     int b = bins[k];
     if (b < opt.use_lo || b > opt.use_hi) continue;
     double un = core::Dot(pts[k], n) / ranges[k];  // u . n with u = p / r
-    if (un < 1e-6) continue;  // ray parallel to or away from the board
+    if (un < 1e-6) continue;                       // ray parallel to or away from the board
     double delta = ranges[k] - d / un;
     if (!std::isfinite(delta) || std::abs(delta) > opt.max_residual) continue;
     sum[b] += delta;
@@ -122,8 +126,8 @@ core::Result<BiasTable> CalibrateBias(const io::RtpiScan& scan, const BiasCalibr
     t.bias[b] = ok ? sum[b] / double(t.count[b]) : 0.0;
   }
   if (!FillBiasBins(t))
-    return core::Fail(name, ": bias-calibrate: no intensity bin has ", std::to_string(opt.min_samples),
-                      " or more samples on the board");
+    return core::Fail(name, ": bias-calibrate: no intensity bin has ",
+                      std::to_string(opt.min_samples), " or more samples on the board");
   return t;
 }
 
@@ -179,9 +183,10 @@ std::string FormatBiasTable(const BiasTable& t) {
   o += "bins 256\n";
   o += "min_samples " + std::to_string(t.min_samples) + "\n";
   o += "use_range " + std::to_string(t.use_lo) + " " + std::to_string(t.use_hi) + "\n";
-  o += "background " + std::to_string(t.background_lo) + " " + std::to_string(t.background_hi) + "\n";
-  o += "plane " + Num(t.plane_normal.x) + " " + Num(t.plane_normal.y) + " " + Num(t.plane_normal.z) +
-       " " + Num(t.plane_d) + "\n";
+  o += "background " + std::to_string(t.background_lo) + " " + std::to_string(t.background_hi) +
+       "\n";
+  o += "plane " + Num(t.plane_normal.x) + " " + Num(t.plane_normal.y) + " " +
+       Num(t.plane_normal.z) + " " + Num(t.plane_d) + "\n";
   o += "plane_rms " + Num(t.plane_rms) + "\n";
   o += "plane_points " + std::to_string(t.plane_points) + "\n";
   o += "# bin bias_m count source\n";
@@ -221,7 +226,8 @@ core::Result<BiasTable> ParseBiasTable(const std::string& text, const std::strin
     const std::string& k = w[0];
     if (k == "bins") {
       int n = 0;
-      if (w.size() != 2 || !ParseInt(w[1], n) || n != kIntensityBins) return err("bins must be 256");
+      if (w.size() != 2 || !ParseInt(w[1], n) || n != kIntensityBins)
+        return err("bins must be 256");
       have_bins = true;
     } else if (k == "min_samples") {
       if (w.size() != 2 || !ParseInt(w[1], t.min_samples) || t.min_samples < 1)
@@ -250,12 +256,17 @@ core::Result<BiasTable> ParseBiasTable(const std::string& text, const std::strin
       if (b != next_bin)
         return err("bin " + k + " out of order (expected " + std::to_string(next_bin) + ")");
       if (w.size() != 4) return err("bin row needs: bin bias_m count source");
-      if (!ParseDouble(w[1], t.bias[b])) return err("bin " + k + ": bias '" + w[1] + "' is not a finite number");
+      if (!ParseDouble(w[1], t.bias[b]))
+        return err("bin " + k + ": bias '" + w[1] + "' is not a finite number");
       if (!ParseInt(w[2], t.count[b])) return err("bin " + k + ": bad count '" + w[2] + "'");
-      if (w[3] == "measured") t.source[b] = BinSource::kMeasured;
-      else if (w[3] == "interpolated") t.source[b] = BinSource::kInterpolated;
-      else if (w[3] == "extrapolated") t.source[b] = BinSource::kExtrapolated;
-      else return err("bin " + k + ": unknown source '" + w[3] + "'");
+      if (w[3] == "measured")
+        t.source[b] = BinSource::kMeasured;
+      else if (w[3] == "interpolated")
+        t.source[b] = BinSource::kInterpolated;
+      else if (w[3] == "extrapolated")
+        t.source[b] = BinSource::kExtrapolated;
+      else
+        return err("bin " + k + ": unknown source '" + w[3] + "'");
       ++next_bin;
     }
   }

@@ -23,8 +23,8 @@ enum class BinSource : uint8_t {
 const char* ToString(BinSource s);
 
 struct BiasTable {
-  std::array<double, kIntensityBins> bias{};       // metres; positive = measured too far
-  std::array<uint64_t, kIntensityBins> count{};    // samples that fell into the bin
+  std::array<double, kIntensityBins> bias{};     // metres; positive = measured too far
+  std::array<uint64_t, kIntensityBins> count{};  // samples that fell into the bin
   std::array<BinSource, kIntensityBins> source{};
   int min_samples = 20;
   // Calibration record (scanner frame of the calibration scan): n . x = d, n points away from
@@ -38,12 +38,12 @@ struct BiasTable {
 };
 
 struct BiasCalibrateOptions {
-  int min_samples = 20;        // m_min: bins with fewer samples are interpolated
-  int background_lo = -1;      // background (white surround) bins; -1: the mode bin +- 2
+  int min_samples = 20;    // m_min: bins with fewer samples are interpolated
+  int background_lo = -1;  // background (white surround) bins; -1: the mode bin +- 2
   int background_hi = -1;
   int use_lo = 0, use_hi = 255;  // only these bins are measured (the reliable range)
-  double max_residual = 0.10;  // |delta| above this (m) is not board: ignored
-  int trim_iterations = 3;     // 3-sigma refits of the background plane
+  double max_residual = 0.10;    // |delta| above this (m) is not board: ignored
+  int trim_iterations = 3;       // 3-sigma refits of the background plane
   double trim_sigma = 3.0;
 };
 

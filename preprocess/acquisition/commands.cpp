@@ -72,11 +72,12 @@ int RunSimulate(SimulateOpts& o) {
   for (const auto& s : r->stations) pts += s.scan.point_count();
   double rate = r->scan_seconds > 0 ? pts / r->scan_seconds : 0;
   if (o.json) {
-    std::printf("{\"scene\":\"%s\",\"out\":\"%s\",\"stations\":%zu,\"points\":%llu,\"photos\":%zu,"
-                "\"scan_seconds\":%s,\"photo_seconds\":%s}\n",
-                scene->name.c_str(), o.out.c_str(), r->stations.size(),
-                static_cast<unsigned long long>(pts), r->photos.size(), Num(r->scan_seconds).c_str(),
-                Num(r->photo_seconds).c_str());
+    std::printf(
+        "{\"scene\":\"%s\",\"out\":\"%s\",\"stations\":%zu,\"points\":%llu,\"photos\":%zu,"
+        "\"scan_seconds\":%s,\"photo_seconds\":%s}\n",
+        scene->name.c_str(), o.out.c_str(), r->stations.size(),
+        static_cast<unsigned long long>(pts), r->photos.size(), Num(r->scan_seconds).c_str(),
+        Num(r->photo_seconds).c_str());
   } else {
     std::printf("%s: %zu scans, %llu points (%.2f s, %.2f M points/s), %zu photos (%.2f s) -> %s\n",
                 scene->name.c_str(), r->stations.size(), static_cast<unsigned long long>(pts),
@@ -89,7 +90,7 @@ struct HistogramOpts {
   std::vector<std::string> inputs;
   std::string csv, png;
   int rows = 32, width = 60;
-  bool json = false, quiet = false;
+  bool json = false, quiet = false, log_scale = false;
 };
 
 int RunHistogram(HistogramOpts& o) {
@@ -104,7 +105,7 @@ int RunHistogram(HistogramOpts& o) {
     if (!st.ok()) return ReportError(st.error());
   }
   if (!o.png.empty()) {
-    auto st = image::WritePng(o.png, PlotHistogram(h));
+    auto st = image::WritePng(o.png, PlotHistogram(h, 640, 360, o.log_scale));
     if (!st.ok()) return ReportError(st.error());
   }
   if (o.json) {
@@ -187,7 +188,8 @@ int RunCalibrate(CalibrateOpts& o) {
   if (!ParseRange(o.range, bo.use_lo, bo.use_hi))
     return Usage("bias-calibrate: --range '" + o.range + "': expected LO:HI within 0..255");
   if (!o.background.empty() && !ParseRange(o.background, bo.background_lo, bo.background_hi))
-    return Usage("bias-calibrate: --background '" + o.background + "': expected LO:HI within 0..255");
+    return Usage("bias-calibrate: --background '" + o.background +
+                 "': expected LO:HI within 0..255");
   if (o.min_samples < 1) return Usage("bias-calibrate: --min-samples must be >= 1");
   if (!(o.max_residual > 0)) return Usage("bias-calibrate: --max-residual must be positive");
   auto scan = io::ReadRtpi(o.in);
@@ -205,17 +207,19 @@ int RunCalibrate(CalibrateOpts& o) {
     hi = std::max(hi, t->bias[b]);
   }
   if (o.json)
-    std::printf("{\"table\":\"%s\",\"measured_bins\":%d,\"plane_rms\":%s,\"plane_points\":%llu,"
-                "\"background\":[%d,%d],\"bias_min\":%s,\"bias_max\":%s}\n",
-                o.out.c_str(), measured, Num(t->plane_rms).c_str(),
-                static_cast<unsigned long long>(t->plane_points), t->background_lo,
-                t->background_hi, Num(lo).c_str(), Num(hi).c_str());
+    std::printf(
+        "{\"table\":\"%s\",\"measured_bins\":%d,\"plane_rms\":%s,\"plane_points\":%llu,"
+        "\"background\":[%d,%d],\"bias_min\":%s,\"bias_max\":%s}\n",
+        o.out.c_str(), measured, Num(t->plane_rms).c_str(),
+        static_cast<unsigned long long>(t->plane_points), t->background_lo, t->background_hi,
+        Num(lo).c_str(), Num(hi).c_str());
   else
-    std::printf("%s: background %d..%d, plane of %llu points (rms %.2f mm), %d bins measured, "
-                "bias %.2f..%.2f mm -> %s\n",
-                o.in.c_str(), t->background_lo, t->background_hi,
-                static_cast<unsigned long long>(t->plane_points), t->plane_rms * 1e3, measured,
-                lo * 1e3, hi * 1e3, o.out.c_str());
+    std::printf(
+        "%s: background %d..%d, plane of %llu points (rms %.2f mm), %d bins measured, "
+        "bias %.2f..%.2f mm -> %s\n",
+        o.in.c_str(), t->background_lo, t->background_hi,
+        static_cast<unsigned long long>(t->plane_points), t->plane_rms * 1e3, measured, lo * 1e3,
+        hi * 1e3, o.out.c_str());
   return 0;
 }
 
@@ -262,8 +266,10 @@ void RegisterAcquisitionCommands(CLI::App& app, RunFn& run) {
         c.add_option("scans", o.inputs, "rtpi scans (histograms are summed)")->required();
         c.add_option("--csv", o.csv, "write bin,intensity,count rows to this file");
         c.add_option("--png", o.png, "write a bar plot to this PNG file");
+        c.add_flag("--log", o.log_scale, "logarithmic bar heights in the PNG plot");
         c.add_option("--rows", o.rows, "chart rows (bins grouped)")->check(CLI::Range(1, 256));
-        c.add_option("--width", o.width, "chart bar width in characters")->check(CLI::Range(1, 1000));
+        c.add_option("--width", o.width, "chart bar width in characters")
+            ->check(CLI::Range(1, 1000));
         c.add_flag("--json", o.json, "print counts and percentiles as JSON instead of the chart");
         c.add_flag("-q,--quiet", o.quiet, "no chart on stdout");
       },

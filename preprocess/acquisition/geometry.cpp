@@ -57,7 +57,10 @@ class Rect final : public Shape {
     Vec3d p = r.dir * t - rel;  // hit point relative to o_
     double s = Dot(p, u_) / uu_, v = Dot(p, w_) / ww_;
     if (s < 0 || s > 1 || v < 0 || v > 1) return false;
-    h.t = t; h.s = s; h.v = v; h.face = 0;
+    h.t = t;
+    h.s = s;
+    h.v = v;
+    h.face = 0;
     return true;
   }
   double Distance(const Vec3d& p) const override {
@@ -80,8 +83,12 @@ class Box final : public Shape {
  public:
   Box(Vec3d lo, Vec3d hi, double yaw)
       : c_((lo + hi) * 0.5), h_((hi - lo) * 0.5), cy_(std::cos(yaw)), sy_(std::sin(yaw)) {}
-  Vec3d ToLocal(const Vec3d& v) const { return {cy_ * v.x + sy_ * v.y, -sy_ * v.x + cy_ * v.y, v.z}; }
-  Vec3d ToWorld(const Vec3d& v) const { return {cy_ * v.x - sy_ * v.y, sy_ * v.x + cy_ * v.y, v.z}; }
+  Vec3d ToLocal(const Vec3d& v) const {
+    return {cy_ * v.x + sy_ * v.y, -sy_ * v.x + cy_ * v.y, v.z};
+  }
+  Vec3d ToWorld(const Vec3d& v) const {
+    return {cy_ * v.x - sy_ * v.y, sy_ * v.x + cy_ * v.y, v.z};
+  }
   bool Intersect(const Ray& r, double tmin, double tmax, Hit& h) const override {
     Vec3d o = ToLocal(r.origin - c_), d = ToLocal(r.dir);
     double tn = -kInf, tf = kInf;
@@ -93,15 +100,26 @@ class Box final : public Shape {
       }
       double t1 = (-h_[a] - o[a]) / d[a], t2 = (h_[a] - o[a]) / d[a];
       if (t1 > t2) std::swap(t1, t2);
-      if (t1 > tn) { tn = t1; an = a; }
-      if (t2 < tf) { tf = t2; af = a; }
+      if (t1 > tn) {
+        tn = t1;
+        an = a;
+      }
+      if (t2 < tf) {
+        tf = t2;
+        af = a;
+      }
     }
     if (tn > tf) return false;
     double t;
     int axis;
-    if (tn > tmin && tn < tmax && an >= 0) { t = tn; axis = an; }
-    else if (tf > tmin && tf < tmax && af >= 0) { t = tf; axis = af; }
-    else return false;
+    if (tn > tmin && tn < tmax && an >= 0) {
+      t = tn;
+      axis = an;
+    } else if (tf > tmin && tf < tmax && af >= 0) {
+      t = tf;
+      axis = af;
+    } else
+      return false;
     Vec3d p = o + d * t;
     int sign = p[axis] > 0 ? 1 : 0;
     int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
@@ -150,7 +168,10 @@ class Sphere final : public Shape {
     double g = Dot(p, ray.dir);
     if (g != 0) {
       double tn = t - (Dot(p, p) - r_ * r_) / (2 * g);
-      if (tn > tmin && tn < tmax) { t = tn; p = oc + ray.dir * t; }
+      if (tn > tmin && tn < tmax) {
+        t = tn;
+        p = oc + ray.dir * t;
+      }
     }
     h.t = t;
     h.face = 0;
@@ -190,7 +211,8 @@ class Cylinder final : public Shape {
           double z = o.z + d.z * t;
           if (z < 0 || z > h_) continue;
           Vec3d p = o + d * t;
-          best = t; found = true;
+          best = t;
+          found = true;
           h.face = 0;
           h.s = Frac(std::atan2(p.y, p.x) / (2 * kPi));
           h.v = z / h_;
@@ -205,7 +227,8 @@ class Cylinder final : public Shape {
         if (!(t > tmin && t < best)) continue;
         double x = o.x + d.x * t, y = o.y + d.y * t;
         if (x * x + y * y > r_ * r_) continue;
-        best = t; found = true;
+        best = t;
+        found = true;
         h.face = 1 + cap;
         h.s = 0.5 + 0.5 * x / r_;
         h.v = 0.5 + 0.5 * y / r_;
@@ -216,8 +239,8 @@ class Cylinder final : public Shape {
   double Distance(const Vec3d& p) const override {
     Vec3d q = ToLocal(p - b_);
     double rad = std::hypot(q.x, q.y);
-    double dr = rad - r_;                       // > 0 outside the side
-    double dz = std::max(-q.z, q.z - h_);       // > 0 beyond a cap
+    double dr = rad - r_;                  // > 0 outside the side
+    double dz = std::max(-q.z, q.z - h_);  // > 0 beyond a cap
     if (dr <= 0 && dz <= 0) return std::min(-dr, -dz);
     return std::hypot(std::max(dr, 0.0), std::max(dz, 0.0));
   }
@@ -259,10 +282,13 @@ class Mesh final : public Shape {
           uint32_t id = order_[k];
           double t, u, v;
           if (IntersectTri(tris_[id], r, t, u, v) && t > tmin && t < best) {
-            best = t; found = true;
+            best = t;
+            found = true;
             h.face = int(id);
-            if (uv_.empty()) { h.s = u; h.v = v; }
-            else {
+            if (uv_.empty()) {
+              h.s = u;
+              h.v = v;
+            } else {
               const auto& q = uv_[id];
               double w = 1 - u - v;
               h.s = w * q[0] + u * q[2] + v * q[4];
@@ -310,11 +336,14 @@ class Mesh final : public Shape {
     core::Box3d box, cbox;
     for (uint32_t k = first; k < first + count; ++k) {
       const Triangle& t = tris_[order_[k]];
-      box.extend(t.a); box.extend(t.b); box.extend(t.c);
+      box.extend(t.a);
+      box.extend(t.b);
+      box.extend(t.c);
       cbox.extend((t.a + t.b + t.c) / 3.0);
     }
     Vec3d pad = Vec3d{1, 1, 1} * (1e-9 * std::max(box.max_extent(), 1e-3));
-    box.min -= pad; box.max += pad;
+    box.min -= pad;
+    box.max += pad;
     nodes_[id].box = box;
     if (count <= 4 || cbox.max_extent() <= 0) {
       nodes_[id].first = first;
@@ -350,9 +379,11 @@ int Luminance(Rgb8 c) {
 
 Rgb8 Material::ColorAt(const Hit& h) const {
   switch (pattern) {
-    case Pattern::kSolid: return color;
+    case Pattern::kSolid:
+      return color;
     case Pattern::kChecker: {
-      int a = std::min(int(h.s * cells_u), cells_u - 1), b = std::min(int(h.v * cells_v), cells_v - 1);
+      int a = std::min(int(h.s * cells_u), cells_u - 1),
+          b = std::min(int(h.v * cells_v), cells_v - 1);
       return ((a + b) & 1) ? color2 : color;
     }
     case Pattern::kTexture: {
@@ -372,16 +403,20 @@ Rgb8 Material::ColorAt(const Hit& h) const {
 
 int Material::IntensityAt(const Hit& h) const {
   switch (pattern) {
-    case Pattern::kSolid: return intensity >= 0 ? intensity : Luminance(color);
+    case Pattern::kSolid:
+      return intensity >= 0 ? intensity : Luminance(color);
     case Pattern::kChecker: {
-      int a = std::min(int(h.s * cells_u), cells_u - 1), b = std::min(int(h.v * cells_v), cells_v - 1);
+      int a = std::min(int(h.s * cells_u), cells_u - 1),
+          b = std::min(int(h.v * cells_v), cells_v - 1);
       bool second = (a + b) & 1;
       int i = second ? intensity2 : intensity;
       return i >= 0 ? i : Luminance(second ? color2 : color);
     }
-    case Pattern::kTexture: return intensity >= 0 ? intensity : Luminance(ColorAt(h));
+    case Pattern::kTexture:
+      return intensity >= 0 ? intensity : Luminance(ColorAt(h));
     case Pattern::kRamp: {
-      bool inside = h.s >= margin_u && h.s <= 1 - margin_u && h.v >= margin_v && h.v <= 1 - margin_v;
+      bool inside =
+          h.s >= margin_u && h.s <= 1 - margin_u && h.v >= margin_v && h.v <= 1 - margin_v;
       if (!inside) return intensity >= 0 ? intensity : 250;
       double f = (h.s - margin_u) / (1 - 2 * margin_u);
       return std::clamp(int(std::lround(ramp_lo + (ramp_hi - ramp_lo) * f)), 0, 255);

@@ -74,7 +74,8 @@ std::unique_ptr<Shape> MakeRect(core::Vec3d origin, core::Vec3d u, core::Vec3d w
 std::unique_ptr<Shape> MakeBox(core::Vec3d lo, core::Vec3d hi, double yaw);
 std::unique_ptr<Shape> MakeSphere(core::Vec3d center, double radius);
 // Capped cylinder from `base` along unit `axis` for `height`.
-std::unique_ptr<Shape> MakeCylinder(core::Vec3d base, core::Vec3d axis, double radius, double height);
+std::unique_ptr<Shape> MakeCylinder(core::Vec3d base, core::Vec3d axis, double radius,
+                                    double height);
 
 struct Triangle {
   core::Vec3d a, b, c;

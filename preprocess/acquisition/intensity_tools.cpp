@@ -104,8 +104,8 @@ std::string Num(T v) {
 std::string HistogramCsv(const Histogram& h) {
   std::string out = "bin,intensity,count\n";
   for (int b = 0; b < kIntensityBins; ++b)
-    out += std::to_string(b) + "," + Num(BinIntensity(b)) + "," +
-           std::to_string(h.counts[b]) + "\n";
+    out +=
+        std::to_string(b) + "," + Num(BinIntensity(b)) + "," + std::to_string(h.counts[b]) + "\n";
   return out;
 }
 
@@ -135,20 +135,25 @@ struct Rgb {
 };
 
 void Fill(image::Image& img, int x0, int y0, int x1, int y1, Rgb c) {
-  x0 = std::max(x0, 0); y0 = std::max(y0, 0);
-  x1 = std::min(x1, img.width - 1); y1 = std::min(y1, img.height - 1);
+  x0 = std::max(x0, 0);
+  y0 = std::max(y0, 0);
+  x1 = std::min(x1, img.width - 1);
+  y1 = std::min(y1, img.height - 1);
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) {
       uint8_t* p = img.at(x, y);
-      p[0] = c.r; p[1] = c.g; p[2] = c.b; p[3] = 255;
+      p[0] = c.r;
+      p[1] = c.g;
+      p[2] = c.b;
+      p[3] = 255;
     }
 }
 
 // 3x5 glyphs for 0-9, '-' ; each row is 3 bits, MSB left.
-constexpr uint8_t kGlyphs[11][5] = {
-    {7, 5, 5, 5, 7}, {2, 6, 2, 2, 7}, {7, 1, 7, 4, 7}, {7, 1, 7, 1, 7}, {5, 5, 7, 1, 1},
-    {7, 4, 7, 1, 7}, {7, 4, 7, 5, 7}, {7, 1, 1, 1, 1}, {7, 5, 7, 5, 7}, {7, 5, 7, 1, 7},
-    {0, 0, 7, 0, 0}};
+constexpr uint8_t kGlyphs[11][5] = {{7, 5, 5, 5, 7}, {2, 6, 2, 2, 7}, {7, 1, 7, 4, 7},
+                                    {7, 1, 7, 1, 7}, {5, 5, 7, 1, 1}, {7, 4, 7, 1, 7},
+                                    {7, 4, 7, 5, 7}, {7, 1, 1, 1, 1}, {7, 5, 7, 5, 7},
+                                    {7, 5, 7, 1, 7}, {0, 0, 7, 0, 0}};
 
 // Draws `text` (digits and '-') with its top-left at (x, y), each glyph cell scale x scale.
 int DrawText(image::Image& img, int x, int y, const std::string& text, int scale, Rgb c) {
@@ -169,7 +174,7 @@ int TextWidth(const std::string& text, int scale) { return int(text.size()) * 4 
 
 }  // namespace
 
-image::Image PlotHistogram(const Histogram& h, int width, int height) {
+image::Image PlotHistogram(const Histogram& h, int width, int height, bool log_scale) {
   width = std::max(width, 160);
   height = std::max(height, 100);
   image::Image img(width, height);
@@ -191,7 +196,9 @@ image::Image PlotHistogram(const Histogram& h, int width, int height) {
     if (!h.counts[b]) continue;
     int x0 = left + int(int64_t(b) * pw / kIntensityBins);
     int x1 = std::max(x0, left + int(int64_t(b + 1) * pw / kIntensityBins) - 1);
-    int len = std::max(1, int(std::lround(double(h.counts[b]) / double(mx) * ph)));
+    double f = log_scale ? std::log1p(double(h.counts[b])) / std::log1p(double(mx))
+                         : double(h.counts[b]) / double(mx);
+    int len = std::max(1, int(std::lround(f * ph)));
     Fill(img, x0, x_axis - len, x1, x_axis - 1, bar);
   }
   // Axes.

@@ -9,9 +9,12 @@ namespace pw::prep {
 
 const char* ToString(PlaneFitStatus s) {
   switch (s) {
-    case PlaneFitStatus::kOk: return "ok";
-    case PlaneFitStatus::kTooFewPoints: return "too few points";
-    case PlaneFitStatus::kDegenerate: return "degenerate";
+    case PlaneFitStatus::kOk:
+      return "ok";
+    case PlaneFitStatus::kTooFewPoints:
+      return "too few points";
+    case PlaneFitStatus::kDegenerate:
+      return "degenerate";
   }
   return "?";
 }
@@ -35,8 +38,12 @@ PlaneFit FitImpl(size_t n, Get get, const PlaneFitOptions& opt) {
   double c[6] = {0, 0, 0, 0, 0, 0};
   for (size_t i = 0; i < n; ++i) {
     core::Vec3d q = (get(i) - ref) - mean_rel;
-    c[0] += q.x * q.x; c[1] += q.x * q.y; c[2] += q.x * q.z;
-    c[3] += q.y * q.y; c[4] += q.y * q.z; c[5] += q.z * q.z;
+    c[0] += q.x * q.x;
+    c[1] += q.x * q.y;
+    c[2] += q.x * q.z;
+    c[3] += q.y * q.y;
+    c[4] += q.y * q.z;
+    c[5] += q.z * q.z;
   }
   Eigen::Matrix3d cov;
   cov << c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5];
@@ -67,12 +74,14 @@ PlaneFit FitImpl(size_t n, Get get, const PlaneFitOptions& opt) {
 }  // namespace
 
 PlaneFit FitPlane(std::span<const core::Vec3d> points, const PlaneFitOptions& opt) {
-  return FitImpl(points.size(), [&](size_t i) { return points[i]; }, opt);
+  return FitImpl(
+      points.size(), [&](size_t i) { return points[i]; }, opt);
 }
 
 PlaneFit FitPlane(std::span<const core::Vec3d> points, std::span<const size_t> indices,
                   const PlaneFitOptions& opt) {
-  return FitImpl(indices.size(), [&](size_t i) { return points[indices[i]]; }, opt);
+  return FitImpl(
+      indices.size(), [&](size_t i) { return points[indices[i]]; }, opt);
 }
 
 PlaneFit FitPlaneRobust(std::span<const core::Vec3d> points, const RobustPlaneOptions& opt,

@@ -21,9 +21,9 @@ const char* ToString(PlaneFitStatus s);
 
 struct PlaneFit {
   PlaneFitStatus status = PlaneFitStatus::kTooFewPoints;
-  core::Vec3d normal;    // unit; n . x = d on the plane
+  core::Vec3d normal;  // unit; n . x = d on the plane
   double d = 0;
-  core::Vec3d centroid;  // mean of the points
+  core::Vec3d centroid;          // mean of the points
   double lambda[3] = {0, 0, 0};  // covariance eigenvalues, ascending
   double rms = 0;                // sqrt(lambda0): RMS orthogonal distance to the plane
   double surface_variation = 0;  // lambda0 / (lambda0 + lambda1 + lambda2)

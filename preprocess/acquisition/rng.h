@@ -19,9 +19,12 @@ inline uint64_t SplitMix64(uint64_t& x) {
 inline uint64_t HashKeys(uint64_t a, uint64_t b, uint64_t c = 0, uint64_t d = 0) {
   uint64_t s = a;
   uint64_t h = SplitMix64(s);
-  s = h ^ b; h = SplitMix64(s);
-  s = h ^ c; h = SplitMix64(s);
-  s = h ^ d; h = SplitMix64(s);
+  s = h ^ b;
+  h = SplitMix64(s);
+  s = h ^ c;
+  h = SplitMix64(s);
+  s = h ^ d;
+  h = SplitMix64(s);
   return h;
 }
 
@@ -33,14 +36,21 @@ class Rng {
   }
   uint64_t Next() {
     uint64_t r = Rotl(s_[1] * 5, 7) * 9, t = s_[1] << 17;
-    s_[2] ^= s_[0]; s_[3] ^= s_[1]; s_[1] ^= s_[2]; s_[0] ^= s_[3];
-    s_[2] ^= t; s_[3] = Rotl(s_[3], 45);
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = Rotl(s_[3], 45);
     return r;
   }
   double Uniform() { return double(Next() >> 11) * 0x1.0p-53; }  // [0, 1)
   // Standard normal by Box-Muller (both values used).
   double Gauss() {
-    if (has_spare_) { has_spare_ = false; return spare_; }
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
     double u1 = 1.0 - Uniform(), u2 = Uniform();  // u1 in (0, 1]
     double r = std::sqrt(-2.0 * std::log(u1)), a = 6.283185307179586 * u2;
     spare_ = r * std::sin(a);

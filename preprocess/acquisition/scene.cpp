@@ -28,8 +28,8 @@ class Fields {
   core::Error Err(const std::string& key, const std::string& what) const {
     const toml::node* n = t_.get(key);
     auto src = n ? n->source() : t_.source();
-    return core::Fail(where_, " (line ", std::to_string(src.begin.line), "): ",
-                      key.empty() ? "" : "'" + key + "': ", what);
+    return core::Fail(where_, " (line ", std::to_string(src.begin.line),
+                      "): ", key.empty() ? "" : "'" + key + "': ", what);
   }
   bool Has(const std::string& key) {
     used_.insert(key);
@@ -88,7 +88,8 @@ class Fields {
     if (!Has(key)) return core::Ok();
     PW_TRY(Numbers(key, v, 3));
     for (double x : v)
-      if (x < 0 || x > 255 || x != std::floor(x)) return Err(key, "colour channels are integers 0..255");
+      if (x < 0 || x > 255 || x != std::floor(x))
+        return Err(key, "colour channels are integers 0..255");
     out = {uint8_t(v[0]), uint8_t(v[1]), uint8_t(v[2])};
     return core::Ok();
   }
@@ -147,6 +148,19 @@ core::Quat QuatFromMatrixColumns(const Vec3d& c0, const Vec3d& c1, const Vec3d& 
   return core::Normalized(q);
 }
 
+// Station and camera names become file names in the output directory.
+core::Status CheckFileName(Fields& f, const std::string& name) {
+  bool ok = !name.empty() && name.size() <= 128 && name[0] != '.';
+  for (char c : name)
+    ok &= (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+          c == '_' || c == '.';
+  if (!ok)
+    return f.Err("name", "'" + name +
+                             "' must be 1-128 of [A-Za-z0-9._-], not starting with '.' "
+                             "(it names the output files)");
+  return core::Ok();
+}
+
 // yaw about z, then pitch about y, then roll about x (intrinsic z-y-x), or an explicit quaternion.
 core::Status ReadOrientation(Fields& f, core::Quat& q) {
   double yaw = 0, pitch = 0, roll = 0;
@@ -157,11 +171,13 @@ core::Status ReadOrientation(Fields& f, core::Quat& q) {
                      core::Multiply(core::FromAxisAngle({0, 1, 0}, pitch * kDeg),
                                     core::FromAxisAngle({1, 0, 0}, roll * kDeg)));
   if (f.Has("quaternion")) {
-    if (yaw || pitch || roll) return f.Err("quaternion", "give a quaternion or yaw/pitch/roll, not both");
+    if (yaw || pitch || roll)
+      return f.Err("quaternion", "give a quaternion or yaw/pitch/roll, not both");
     std::vector<double> v;
     PW_TRY(f.Numbers("quaternion", v, 4));
     double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]);
-    if (std::abs(n - 1) > 1e-6) return f.Err("quaternion", "must be a unit quaternion [w, x, y, z]");
+    if (std::abs(n - 1) > 1e-6)
+      return f.Err("quaternion", "must be a unit quaternion [w, x, y, z]");
     q = core::Normalized(core::Quat{v[0], v[1], v[2], v[3]});
   }
   return core::Ok();
@@ -272,7 +288,8 @@ core::Status ReadObject(const toml::table& t, size_t index, const std::string& f
     PW_TRY(F.Vec("min", lo));
     PW_TRY(F.Vec("max", hi));
     PW_TRY(F.Double("yaw_deg", yaw));
-    if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z)) return F.Err("max", "must exceed min on every axis");
+    if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z))
+      return F.Err("max", "must exceed min on every axis");
     o.shape = MakeBox(lo, hi, yaw * kDeg);
   } else if (o.type == "sphere") {
     PW_TRY(F.Require("center"));
@@ -320,7 +337,8 @@ core::Status ReadObject(const toml::table& t, size_t index, const std::string& f
         PW_TRY(F.Numbers("scale", sc, 3));
         scale = {sc[0], sc[1], sc[2]};
       }
-      if (!(scale.x > 0 && scale.y > 0 && scale.z > 0) || !std::isfinite(scale.x + scale.y + scale.z))
+      if (!(scale.x > 0 && scale.y > 0 && scale.z > 0) ||
+          !std::isfinite(scale.x + scale.y + scale.z))
         return F.Err("scale", "must be positive");
     }
     double cy = std::cos(yaw * kDeg), sy = std::sin(yaw * kDeg);
@@ -346,12 +364,18 @@ core::Status ReadStation(const toml::table& t, size_t index, const std::string& 
   Fields f(t, file + ": station " + std::to_string(index));
   PW_TRY(f.String("name", s.name));
   if (s.name.empty()) s.name = "station" + std::to_string(index);
+  PW_TRY(CheckFileName(f, s.name));
   PW_TRY(f.String("preset", s.preset));
   if (s.preset == "deltasphere3000") {
     // DeltaSphere-3000 (paper 000): 360 x 150 degrees, about 12 m range, about 13 mm (0.5 in)
     // accuracy. The default step is coarser than the real scanner's to keep demos small.
-    s.hfov_deg = 360; s.vfov_deg = 150; s.min_range = 0.3; s.max_range = 12.0; s.accuracy = 0.0127;
-    s.h_step_deg = 0.5; s.v_step_deg = 0.5;
+    s.hfov_deg = 360;
+    s.vfov_deg = 150;
+    s.min_range = 0.3;
+    s.max_range = 12.0;
+    s.accuracy = 0.0127;
+    s.h_step_deg = 0.5;
+    s.v_step_deg = 0.5;
   } else if (!s.preset.empty()) {
     return f.Err("preset", "unknown preset '" + s.preset + "' (deltasphere3000)");
   }
@@ -359,7 +383,10 @@ core::Status ReadStation(const toml::table& t, size_t index, const std::string& 
   PW_TRY(f.Vec("position", s.pose.t));
   core::Quat q;
   PW_TRY(ReadOrientation(f, q));
-  s.pose.qw = q.w; s.pose.qx = q.x; s.pose.qy = q.y; s.pose.qz = q.z;
+  s.pose.qw = q.w;
+  s.pose.qx = q.x;
+  s.pose.qy = q.y;
+  s.pose.qz = q.z;
   PW_TRY(f.Double("hfov_deg", s.hfov_deg));
   PW_TRY(f.Double("vfov_deg", s.vfov_deg));
   PW_TRY(f.Double("theta_center_deg", s.theta_center_deg));
@@ -387,12 +414,14 @@ core::Status ReadCamera(const toml::table& t, size_t index, const std::string& f
   Fields f(t, file + ": camera " + std::to_string(index));
   PW_TRY(f.String("name", c.name));
   if (c.name.empty()) c.name = "camera" + std::to_string(index);
+  PW_TRY(CheckFileName(f, c.name));
   PW_TRY(f.Require("position"));
   PW_TRY(f.Vec("position", c.position));
   int64_t w = c.width, h = c.height;
   PW_TRY(f.Int("width", w));
   PW_TRY(f.Int("height", h));
-  if (w < 1 || h < 1 || w > 16384 || h > 16384) return f.Err("width", "image size must be 1..16384");
+  if (w < 1 || h < 1 || w > 16384 || h > 16384)
+    return f.Err("width", "image size must be 1..16384");
   c.width = int(w);
   c.height = int(h);
   c.cx = (c.width - 1) / 2.0;
@@ -428,7 +457,8 @@ core::Status ReadCamera(const toml::table& t, size_t index, const std::string& f
     std::vector<double> v;
     PW_TRY(f.Numbers("quaternion", v, 4));
     double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]);
-    if (std::abs(n - 1) > 1e-6) return f.Err("quaternion", "must be a unit quaternion [w, x, y, z]");
+    if (std::abs(n - 1) > 1e-6)
+      return f.Err("quaternion", "must be a unit quaternion [w, x, y, z]");
     c.orientation = core::Normalized(core::Quat{v[0], v[1], v[2], v[3]});
   } else {
     return f.Err("", "needs look_at or quaternion");
@@ -466,7 +496,10 @@ core::Status ReadEffect(const toml::table& t, size_t index, const std::string& f
       for (const auto& row : *a) {
         const toml::array* r = row.as_array();
         std::optional<double> x, y;
-        if (r && r->size() == 2) { x = (*r)[0].value<double>(); y = (*r)[1].value<double>(); }
+        if (r && r->size() == 2) {
+          x = (*r)[0].value<double>();
+          y = (*r)[1].value<double>();
+        }
         if (!x || !y || !std::isfinite(*x) || !std::isfinite(*y) || *x < 0 || *x > 255)
           return g.Err("points", "each row is [intensity 0..255, finite metres]");
         e.table.emplace_back(*x, *y);
@@ -485,7 +518,8 @@ core::Status ReadEffect(const toml::table& t, size_t index, const std::string& f
     PW_TRY(g.Double("probability", e.probability));
     PW_TRY(g.Double("min_gap", e.min_gap));
     PW_TRY(g.Double("max_weight", e.max_weight));
-    if (!(e.probability >= 0 && e.probability <= 1)) return g.Err("probability", "must be in [0, 1]");
+    if (!(e.probability >= 0 && e.probability <= 1))
+      return g.Err("probability", "must be in [0, 1]");
     if (!(e.min_gap > 0)) return g.Err("min_gap", "must be positive");
     if (!(e.max_weight > 0 && e.max_weight <= 1)) return g.Err("max_weight", "must be in (0, 1]");
   } else if (type == "dropout") {
@@ -531,14 +565,22 @@ const toml::array* ArrayOfTables(const toml::table& root, const char* key, const
 
 const char* ToString(EffectType t) {
   switch (t) {
-    case EffectType::kRangeNoise: return "range_noise";
-    case EffectType::kIntensityBias: return "intensity_bias";
-    case EffectType::kIntensityNoise: return "intensity_noise";
-    case EffectType::kMixedPixels: return "mixed_pixels";
-    case EffectType::kDropout: return "dropout";
-    case EffectType::kRangeLimits: return "range_limits";
-    case EffectType::kLensDistortion: return "lens_distortion";
-    case EffectType::kVignetting: return "vignetting";
+    case EffectType::kRangeNoise:
+      return "range_noise";
+    case EffectType::kIntensityBias:
+      return "intensity_bias";
+    case EffectType::kIntensityNoise:
+      return "intensity_noise";
+    case EffectType::kMixedPixels:
+      return "mixed_pixels";
+    case EffectType::kDropout:
+      return "dropout";
+    case EffectType::kRangeLimits:
+      return "range_limits";
+    case EffectType::kLensDistortion:
+      return "lens_distortion";
+    case EffectType::kVignetting:
+      return "vignetting";
   }
   return "?";
 }
@@ -587,8 +629,7 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
     root = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
     return core::Fail(name, " (line ", std::to_string(e.source().begin.line), ", column ",
-                      std::to_string(e.source().begin.column), "): ",
-                      std::string(e.description()));
+                      std::to_string(e.source().begin.column), "): ", std::string(e.description()));
   }
   Scene s;
   s.path = name;
@@ -618,7 +659,8 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
     for (size_t i = 0; i < a->size(); ++i) {
       Object o;
       PW_TRY(ReadObject(*(*a)[i].as_table(), i, name, base_dir, o));
-      if (!names.insert(o.name).second) return core::Fail(name, ": object name '", o.name, "' used twice");
+      if (!names.insert(o.name).second)
+        return core::Fail(name, ": object name '", o.name, "' used twice");
       o.bounds = o.shape->Bounds();
       double pad = 1e-9 * std::max(o.bounds.max_extent(), 1.0);
       o.bounds.min -= Vec3d{pad, pad, pad};
@@ -632,16 +674,18 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
     for (size_t i = 0; i < a->size(); ++i) {
       Station x;
       PW_TRY(ReadStation(*(*a)[i].as_table(), i, name, x));
-      if (!names.insert(x.name).second) return core::Fail(name, ": station name '", x.name, "' used twice");
+      if (!names.insert(x.name).second)
+        return core::Fail(name, ": station name '", x.name, "' used twice");
       s.stations.push_back(std::move(x));
     }
   PW_TRY(st);
+  names.clear();
   if (auto* a = ArrayOfTables(root, "camera", name, st); a && st.ok())
     for (size_t i = 0; i < a->size(); ++i) {
       Camera x;
       PW_TRY(ReadCamera(*(*a)[i].as_table(), i, name, x));
       if (!names.insert(x.name).second)
-        return core::Fail(name, ": camera name '", x.name, "' used twice (or equals a station's)");
+        return core::Fail(name, ": camera name '", x.name, "' used twice");
       s.cameras.push_back(std::move(x));
     }
   PW_TRY(st);
@@ -656,7 +700,8 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
   // Names in effect filters must exist (a typo would silently disable an effect).
   for (size_t i = 0; i < s.effects.size(); ++i) {
     const Effect& e = s.effects[i];
-    auto check = [&](const std::vector<std::string>& list, const char* what, auto exists) -> core::Status {
+    auto check = [&](const std::vector<std::string>& list, const char* what,
+                     auto exists) -> core::Status {
       for (const auto& n : list)
         if (!exists(n))
           return core::Fail(name, ": effect ", std::to_string(i), " (", ToString(e.type), "): no ",
@@ -664,13 +709,16 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
       return core::Ok();
     };
     PW_TRY(check(e.objects, "object", [&](const std::string& n) {
-      return std::any_of(s.objects.begin(), s.objects.end(), [&](const Object& o) { return o.name == n; });
+      return std::any_of(s.objects.begin(), s.objects.end(),
+                         [&](const Object& o) { return o.name == n; });
     }));
     PW_TRY(check(e.stations, "station", [&](const std::string& n) {
-      return std::any_of(s.stations.begin(), s.stations.end(), [&](const Station& o) { return o.name == n; });
+      return std::any_of(s.stations.begin(), s.stations.end(),
+                         [&](const Station& o) { return o.name == n; });
     }));
     PW_TRY(check(e.cameras, "camera", [&](const std::string& n) {
-      return std::any_of(s.cameras.begin(), s.cameras.end(), [&](const Camera& o) { return o.name == n; });
+      return std::any_of(s.cameras.begin(), s.cameras.end(),
+                         [&](const Camera& o) { return o.name == n; });
     }));
   }
   return s;
@@ -710,7 +758,11 @@ bool ProjectToPixel(const Camera& c, const Vec3d& world, bool distort, double& u
 
 bool Undistort(double k1, double k2, double k3, double xd, double yd, double& xu, double& yu) {
   double rd = std::hypot(xd, yd);
-  if (rd == 0) { xu = xd; yu = yd; return true; }
+  if (rd == 0) {
+    xu = xd;
+    yu = yd;
+    return true;
+  }
   double r = rd;
   for (int it = 0; it < 50; ++it) {
     double r2 = r * r;
@@ -723,7 +775,8 @@ bool Undistort(double k1, double k2, double k3, double xd, double yd, double& xu
     if (std::abs(step) <= 1e-15 * r) break;
   }
   double r2 = r * r;
-  if (std::abs(r * (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) - rd) > 1e-12 * std::max(rd, 1.0)) return false;
+  if (std::abs(r * (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) - rd) > 1e-12 * std::max(rd, 1.0))
+    return false;
   xu = xd * r / rd;
   yu = yd * r / rd;
   return true;
@@ -776,7 +829,8 @@ core::Result<std::vector<Triangle>> LoadObj(const std::string& path, const std::
         size_t sl = w.find('/');
         std::string a = w.substr(0, sl);
         auto r = std::from_chars(a.data(), a.data() + a.size(), vi);
-        if (r.ec != std::errc() || r.ptr != a.data() + a.size()) return err("bad face index '" + w + "'");
+        if (r.ec != std::errc() || r.ptr != a.data() + a.size())
+          return err("bad face index '" + w + "'");
         if (vi < 0) vi = long(v.size()) + vi + 1;
         if (vi < 1 || vi > long(v.size())) return err("face index " + a + " out of range");
         if (sl != std::string::npos) {
@@ -799,7 +853,7 @@ core::Result<std::vector<Triangle>> LoadObj(const std::string& path, const std::
         all_uv &= has;
         std::array<double, 6> q{};
         if (has)
-          q = {vt[idx[0].second].first, vt[idx[0].second].second, vt[idx[k].second].first,
+          q = {vt[idx[0].second].first,  vt[idx[0].second].second,    vt[idx[k].second].first,
                vt[idx[k].second].second, vt[idx[k + 1].second].first, vt[idx[k + 1].second].second};
         uvs.push_back(q);
       }
@@ -838,7 +892,8 @@ core::Result<std::vector<Triangle>> LoadPly(const std::string& path, const std::
     std::istringstream ls(line);
     std::string w;
     ls >> w;
-    if (w == "format") ls >> format;
+    if (w == "format")
+      ls >> format;
     else if (w == "element") {
       Elem e;
       if (!(ls >> e.name >> e.count)) return core::Fail(path, ": bad element line '", line, "'");
@@ -858,7 +913,9 @@ core::Result<std::vector<Triangle>> LoadPly(const std::string& path, const std::
   auto size_of = [](const std::string& t) -> int {
     if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
     if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" ||
+        t == "float32")
+      return 4;
     if (t == "double" || t == "float64") return 8;
     return 0;
   };
@@ -879,14 +936,35 @@ core::Result<std::vector<Triangle>> LoadPly(const std::string& path, const std::
     std::memcpy(b, data.data() + pos, n);
     pos += n;
     if (big) std::reverse(b, b + n);
-    if (t == "char" || t == "int8") out = int8_t(b[0]);
-    else if (t == "uchar" || t == "uint8") out = b[0];
-    else if (t == "short" || t == "int16") { int16_t x; std::memcpy(&x, b, 2); out = x; }
-    else if (t == "ushort" || t == "uint16") { uint16_t x; std::memcpy(&x, b, 2); out = x; }
-    else if (t == "int" || t == "int32") { int32_t x; std::memcpy(&x, b, 4); out = x; }
-    else if (t == "uint" || t == "uint32") { uint32_t x; std::memcpy(&x, b, 4); out = x; }
-    else if (t == "float" || t == "float32") { float x; std::memcpy(&x, b, 4); out = x; }
-    else { double x; std::memcpy(&x, b, 8); out = x; }
+    if (t == "char" || t == "int8")
+      out = int8_t(b[0]);
+    else if (t == "uchar" || t == "uint8")
+      out = b[0];
+    else if (t == "short" || t == "int16") {
+      int16_t x;
+      std::memcpy(&x, b, 2);
+      out = x;
+    } else if (t == "ushort" || t == "uint16") {
+      uint16_t x;
+      std::memcpy(&x, b, 2);
+      out = x;
+    } else if (t == "int" || t == "int32") {
+      int32_t x;
+      std::memcpy(&x, b, 4);
+      out = x;
+    } else if (t == "uint" || t == "uint32") {
+      uint32_t x;
+      std::memcpy(&x, b, 4);
+      out = x;
+    } else if (t == "float" || t == "float32") {
+      float x;
+      std::memcpy(&x, b, 4);
+      out = x;
+    } else {
+      double x;
+      std::memcpy(&x, b, 8);
+      out = x;
+    }
     return true;
   };
   auto read_val = [&](const std::string& t, double& out) -> bool {
@@ -899,7 +977,9 @@ core::Result<std::vector<Triangle>> LoadPly(const std::string& path, const std::
   std::vector<Vec3d> verts;
   std::vector<Triangle> tris;
   for (const auto& e : elems) {
-    if (e.count > (data.size() - body) + 1) return core::Fail(path, ": element '", e.name, "' count ", std::to_string(e.count), " exceeds the file size");
+    if (e.count > (data.size() - body) + 1)
+      return core::Fail(path, ": element '", e.name, "' count ", std::to_string(e.count),
+                        " exceeds the file size");
     for (uint64_t i = 0; i < e.count; ++i) {
       Vec3d p;
       std::vector<long> face;
@@ -920,20 +1000,26 @@ core::Result<std::vector<Triangle>> LoadPly(const std::string& path, const std::
         if (!read_val(pr.type, val))
           return core::Fail(path, ": ", e.name, " ", std::to_string(i), ": truncated");
         if (e.name == "vertex") {
-          if (pr.name == "x") p.x = val;
-          else if (pr.name == "y") p.y = val;
-          else if (pr.name == "z") p.z = val;
+          if (pr.name == "x")
+            p.x = val;
+          else if (pr.name == "y")
+            p.y = val;
+          else if (pr.name == "z")
+            p.z = val;
         }
       }
       if (e.name == "vertex") {
-        if (!core::IsFinite(p)) return core::Fail(path, ": vertex ", std::to_string(i), ": not finite");
+        if (!core::IsFinite(p))
+          return core::Fail(path, ": vertex ", std::to_string(i), ": not finite");
         verts.push_back(p);
       }
       if (e.name == "face") {
-        if (face.size() < 3) return core::Fail(path, ": face ", std::to_string(i), ": fewer than 3 vertices");
+        if (face.size() < 3)
+          return core::Fail(path, ": face ", std::to_string(i), ": fewer than 3 vertices");
         for (long x : face)
           if (x < 0 || x >= long(verts.size()))
-            return core::Fail(path, ": face ", std::to_string(i), ": vertex index ", std::to_string(x), " out of range");
+            return core::Fail(path, ": face ", std::to_string(i), ": vertex index ",
+                              std::to_string(x), " out of range");
         for (size_t k = 1; k + 1 < face.size(); ++k)
           tris.push_back({verts[face[0]], verts[face[k]], verts[face[k + 1]]});
       }

@@ -23,7 +23,7 @@ struct Station {
   double min_range = 0.3, max_range = 12.0;
   double accuracy = 0.0127;  // nominal 1-sigma range accuracy (m); used by range_noise if asked
   std::string preset;
-  int strips() const;            // azimuth steps
+  int strips() const;  // azimuth steps
   int samples_per_strip() const;
   double Theta(int strip) const;  // radians, wrapped to (-pi, pi]
   double Phi(int sample) const;   // radians
@@ -63,9 +63,9 @@ struct Effect {
   double b0 = 0, slope = 0;  // intensity_bias linear
   std::vector<std::pair<double, double>> table;  // intensity_bias table (i, metres), sorted
   double probability = 0.5, min_gap = 0.05, max_weight = 0.5;  // mixed_pixels
-  double rate = 0, below_intensity = -1;  // dropout
-  double dark_max_range = 0;              // range_limits (metres at intensity 0)
-  bool override_k = false;                // lens_distortion: k1..k3 given in the effect
+  double rate = 0, below_intensity = -1;                       // dropout
+  double dark_max_range = 0;  // range_limits (metres at intensity 0)
+  bool override_k = false;    // lens_distortion: k1..k3 given in the effect
   double k1 = 0, k2 = 0, k3 = 0;
   double strength = 0.3;  // vignetting
   bool AppliesTo(const std::vector<std::string>& names, const std::string& name) const;

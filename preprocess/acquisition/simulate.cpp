@@ -93,133 +93,155 @@ static StationResult ScanStation(const Scene& scene, size_t si, int threads,
   auto tick1 = [&](uint64_t d) {
     if (progress) progress({"scanning " + st.name, d * uint64_t(nv), out.rays, "rays"});
   };
-  ParallelFor(nh, threads, [&](int j) {
-    const double theta = st.Theta(j);
-    for (int k = 0; k < nv; ++k) {
-      io::RtpiSample unit;
-      unit.r = 1;
-      unit.theta = theta;
-      unit.phi = phis[size_t(k)];
-      Ray ray{st.pose.t, RotatePose(st.pose, io::RtpiToLocal(unit))};
-      Hit h;
-      if (!CastRay(scene.objects, ray, 0.0, std::numeric_limits<double>::infinity(), h)) continue;
-      if (h.t < st.min_range || h.t > st.max_range) continue;
-      GridCell& c = grid[size_t(j) * nv + k];
-      c.t = h.t;
-      c.object = uint16_t(h.object);
-      c.intensity = uint8_t(scene.objects[size_t(h.object)].material.IntensityAt(h));
-    }
-  }, tick1);
+  ParallelFor(
+      nh, threads,
+      [&](int j) {
+        const double theta = st.Theta(j);
+        for (int k = 0; k < nv; ++k) {
+          io::RtpiSample unit;
+          unit.r = 1;
+          unit.theta = theta;
+          unit.phi = phis[size_t(k)];
+          Ray ray{st.pose.t, RotatePose(st.pose, io::RtpiToLocal(unit))};
+          Hit h;
+          if (!CastRay(scene.objects, ray, 0.0, std::numeric_limits<double>::infinity(), h))
+            continue;
+          if (h.t < st.min_range || h.t > st.max_range) continue;
+          GridCell& c = grid[size_t(j) * nv + k];
+          c.t = h.t;
+          c.object = uint16_t(h.object);
+          c.intensity = uint8_t(scene.objects[size_t(h.object)].material.IntensityAt(h));
+        }
+      },
+      tick1);
 
   // Effects in a fixed order (docs/formats/scene.md): range_limits, dropout, mixed_pixels,
   // intensity_bias, range_noise, intensity_noise.
   const EffectType order[] = {EffectType::kRangeLimits, EffectType::kDropout,
                               EffectType::kMixedPixels, EffectType::kIntensityBias,
-                              EffectType::kRangeNoise, EffectType::kIntensityNoise};
+                              EffectType::kRangeNoise,  EffectType::kIntensityNoise};
   std::vector<size_t> active;  // effect indices in application order
   for (EffectType t : order)
     for (size_t e = 0; e < scene.effects.size(); ++e)
-      if (scene.effects[e].type == t && scene.effects[e].AppliesTo(scene.effects[e].stations, st.name))
+      if (scene.effects[e].type == t &&
+          scene.effects[e].AppliesTo(scene.effects[e].stations, st.name))
         active.push_back(e);
   const bool wrap = st.hfov_deg >= 360 - 0.5 * st.h_step_deg;
   const size_t nhs = static_cast<size_t>(nh);
   std::vector<uint64_t> dropped(nhs), beyond(nhs), mixed(nhs), nonpos(nhs);
 
-  ParallelFor(nh, threads, [&](int j) {
-    std::vector<Rng> rngs;
-    rngs.reserve(active.size());
-    for (size_t e : active) rngs.push_back(StreamFor(scene, e, si, j));
-    const double theta = st.Theta(j);
-    auto& samples = out.scan.strips[size_t(j)].samples;
-    auto& truth = out.truth[size_t(j)];
-    for (int k = 0; k < nv; ++k) {
-      const GridCell& c = grid[size_t(j) * nv + k];
-      // Every stream draws the same number of values per ray whatever happens, so that one
-      // effect's outcome never shifts another's random numbers.
-      double u_drop[16] = {}, u_mix[16] = {}, u_w[16] = {}, g[16] = {};
-      for (size_t a = 0; a < active.size() && a < 16; ++a) {
-        u_drop[a] = rngs[a].Uniform();
-        u_mix[a] = rngs[a].Uniform();
-        u_w[a] = rngs[a].Uniform();
-        g[a] = rngs[a].Gauss();
-      }
-      if (std::isnan(c.t)) continue;
-      const std::string& obj = scene.objects[c.object].name;
-      double r = c.t;
-      int inten = c.intensity;
-      uint16_t flags = 0;
-      bool keep = true;
-      for (size_t a = 0; a < active.size() && keep; ++a) {
-        const Effect& e = scene.effects[active[a]];
-        if (!e.AppliesTo(e.objects, obj)) continue;
-        switch (e.type) {
-          case EffectType::kRangeLimits: {
-            double reach = e.dark_max_range + (st.max_range - e.dark_max_range) * c.intensity / 255.0;
-            if (c.t > reach) { keep = false; ++beyond[size_t(j)]; }
-            break;
-          }
-          case EffectType::kDropout:
-            if (u_drop[a] < e.rate || (e.below_intensity >= 0 && c.intensity < e.below_intensity)) {
-              keep = false;
-              ++dropped[size_t(j)];
-            }
-            break;
-          case EffectType::kMixedPixels: {
-            // The neighbour (in the scan grid) with the largest range jump.
-            double best = 0, rn = 0;
-            auto consider = [&](int jj, int kk) {
-              if (kk < 0 || kk >= nv) return;
-              if (jj < 0 || jj >= nh) {
-                if (!wrap) return;
-                jj = (jj + nh) % nh;
-              }
-              double t2 = grid[size_t(jj) * nv + kk].t;
-              if (std::isnan(t2)) return;
-              if (std::abs(t2 - c.t) > best) { best = std::abs(t2 - c.t); rn = t2; }
-            };
-            consider(j - 1, k); consider(j + 1, k); consider(j, k - 1); consider(j, k + 1);
-            if (best > e.min_gap && u_mix[a] < e.probability) {
-              r += u_w[a] * e.max_weight * (rn - c.t);
-              flags |= kFlagMixed;
-              ++mixed[size_t(j)];
-            }
-            break;
-          }
-          case EffectType::kIntensityBias:
-            r += e.Bias(c.intensity);
-            flags |= kFlagBiased;
-            break;
-          case EffectType::kRangeNoise: {
-            double sigma = (e.sigma >= 0 ? e.sigma : st.accuracy) + e.sigma_per_m * c.t;
-            r += sigma * g[a];
-            flags |= kFlagRangeNoise;
-            break;
-          }
-          case EffectType::kIntensityNoise:
-            inten = std::clamp(int(std::lround(inten + e.sigma * g[a])), 0, 255);
-            flags |= kFlagIntensityNoise;
-            break;
-          default: break;
-        }
-      }
-      if (!keep) continue;
-      if (!(r > 0)) { ++nonpos[size_t(j)]; continue; }
-      io::RtpiSample s;
-      s.r = r;
-      s.theta = theta;
-      s.phi = phis[size_t(k)];
-      s.intensity = float(inten) / 255.0f;
-      samples.push_back(s);
-      TruthSample t;
-      t.r = c.t;
-      t.theta = theta;
-      t.phi = phis[size_t(k)];
-      t.object = c.object;
-      t.flags = flags;
-      t.intensity = c.intensity;
-      truth.push_back(t);
-    }
-  }, {});
+  ParallelFor(nh, threads,
+              [&](int j) {
+                std::vector<Rng> rngs;
+                rngs.reserve(active.size());
+                for (size_t e : active) rngs.push_back(StreamFor(scene, e, si, j));
+                const double theta = st.Theta(j);
+                auto& samples = out.scan.strips[size_t(j)].samples;
+                auto& truth = out.truth[size_t(j)];
+                for (int k = 0; k < nv; ++k) {
+                  const GridCell& c = grid[size_t(j) * nv + k];
+                  // Every stream draws the same number of values per ray whatever happens, so that
+                  // one effect's outcome never shifts another's random numbers.
+                  double u_drop[16] = {}, u_mix[16] = {}, u_w[16] = {}, g[16] = {};
+                  for (size_t a = 0; a < active.size() && a < 16; ++a) {
+                    u_drop[a] = rngs[a].Uniform();
+                    u_mix[a] = rngs[a].Uniform();
+                    u_w[a] = rngs[a].Uniform();
+                    g[a] = rngs[a].Gauss();
+                  }
+                  if (std::isnan(c.t)) continue;
+                  const std::string& obj = scene.objects[c.object].name;
+                  double r = c.t;
+                  int inten = c.intensity;
+                  uint16_t flags = 0;
+                  bool keep = true;
+                  for (size_t a = 0; a < active.size() && keep; ++a) {
+                    const Effect& e = scene.effects[active[a]];
+                    if (!e.AppliesTo(e.objects, obj)) continue;
+                    switch (e.type) {
+                      case EffectType::kRangeLimits: {
+                        double reach = e.dark_max_range +
+                                       (st.max_range - e.dark_max_range) * c.intensity / 255.0;
+                        if (c.t > reach) {
+                          keep = false;
+                          ++beyond[size_t(j)];
+                        }
+                        break;
+                      }
+                      case EffectType::kDropout:
+                        if (u_drop[a] < e.rate ||
+                            (e.below_intensity >= 0 && c.intensity < e.below_intensity)) {
+                          keep = false;
+                          ++dropped[size_t(j)];
+                        }
+                        break;
+                      case EffectType::kMixedPixels: {
+                        // The neighbour (in the scan grid) with the largest range jump.
+                        double best = 0, rn = 0;
+                        auto consider = [&](int jj, int kk) {
+                          if (kk < 0 || kk >= nv) return;
+                          if (jj < 0 || jj >= nh) {
+                            if (!wrap) return;
+                            jj = (jj + nh) % nh;
+                          }
+                          double t2 = grid[size_t(jj) * nv + kk].t;
+                          if (std::isnan(t2)) return;
+                          if (std::abs(t2 - c.t) > best) {
+                            best = std::abs(t2 - c.t);
+                            rn = t2;
+                          }
+                        };
+                        consider(j - 1, k);
+                        consider(j + 1, k);
+                        consider(j, k - 1);
+                        consider(j, k + 1);
+                        if (best > e.min_gap && u_mix[a] < e.probability) {
+                          r += u_w[a] * e.max_weight * (rn - c.t);
+                          flags |= kFlagMixed;
+                          ++mixed[size_t(j)];
+                        }
+                        break;
+                      }
+                      case EffectType::kIntensityBias:
+                        r += e.Bias(c.intensity);
+                        flags |= kFlagBiased;
+                        break;
+                      case EffectType::kRangeNoise: {
+                        double sigma = (e.sigma >= 0 ? e.sigma : st.accuracy) + e.sigma_per_m * c.t;
+                        r += sigma * g[a];
+                        flags |= kFlagRangeNoise;
+                        break;
+                      }
+                      case EffectType::kIntensityNoise:
+                        inten = std::clamp(int(std::lround(inten + e.sigma * g[a])), 0, 255);
+                        flags |= kFlagIntensityNoise;
+                        break;
+                      default:
+                        break;
+                    }
+                  }
+                  if (!keep) continue;
+                  if (!(r > 0)) {
+                    ++nonpos[size_t(j)];
+                    continue;
+                  }
+                  io::RtpiSample s;
+                  s.r = r;
+                  s.theta = theta;
+                  s.phi = phis[size_t(k)];
+                  s.intensity = float(inten) / 255.0f;
+                  samples.push_back(s);
+                  TruthSample t;
+                  t.r = c.t;
+                  t.theta = theta;
+                  t.phi = phis[size_t(k)];
+                  t.object = c.object;
+                  t.flags = flags;
+                  t.intensity = c.intensity;
+                  truth.push_back(t);
+                }
+              },
+              {});
   for (int j = 0; j < nh; ++j) {
     out.dropped += dropped[size_t(j)];
     out.beyond_reach += beyond[size_t(j)];
@@ -242,7 +264,11 @@ PhotoResult RenderPhoto(const Scene& scene, const Camera& cam, int threads) {
     if (e.type == EffectType::kVignetting && !vig) vig = &e;
   }
   if (dist) {
-    if (dist->override_k) { p.camera.k1 = dist->k1; p.camera.k2 = dist->k2; p.camera.k3 = dist->k3; }
+    if (dist->override_k) {
+      p.camera.k1 = dist->k1;
+      p.camera.k2 = dist->k2;
+      p.camera.k3 = dist->k3;
+    }
     p.distorted = p.camera.k1 != 0 || p.camera.k2 != 0 || p.camera.k3 != 0;
   }
   if (!p.distorted) p.camera.k1 = p.camera.k2 = p.camera.k3 = 0;
@@ -254,29 +280,36 @@ PhotoResult RenderPhoto(const Scene& scene, const Camera& cam, int threads) {
     for (double y : {0.0, double(c.height - 1)})
       rho2_max = std::max(rho2_max, (x - c.cx) * (x - c.cx) + (y - c.cy) * (y - c.cy));
   std::vector<uint64_t> unresolved(size_t(c.height));
-  ParallelFor(c.height, ThreadCount(threads), [&](int y) {
-    for (int x = 0; x < c.width; ++x) {
-      uint8_t* px = p.image.at(x, y);
-      double xn = (x - c.cx) / c.fx, yn = (y - c.cy) / c.fy;
-      Rgb8 col = scene.background;
-      bool ok = true;
-      if (p.distorted) ok = Undistort(c.k1, c.k2, c.k3, xn, yn, xn, yn);
-      if (ok) {
-        Ray ray{c.position, CameraToWorldDir(c, xn, yn)};
-        Hit h;
-        if (CastRay(scene.objects, ray, 0.0, std::numeric_limits<double>::infinity(), h))
-          col = scene.objects[size_t(h.object)].material.ColorAt(h);
-      } else {
-        ++unresolved[size_t(y)];
-      }
-      if (p.vignetting > 0 && rho2_max > 0) {
-        double f = 1 - p.vignetting * ((x - c.cx) * (x - c.cx) + (y - c.cy) * (y - c.cy)) / rho2_max;
-        col = {uint8_t(std::lround(col.r * f)), uint8_t(std::lround(col.g * f)),
-               uint8_t(std::lround(col.b * f))};
-      }
-      px[0] = col.r; px[1] = col.g; px[2] = col.b; px[3] = 255;
-    }
-  }, {});
+  ParallelFor(
+      c.height, ThreadCount(threads),
+      [&](int y) {
+        for (int x = 0; x < c.width; ++x) {
+          uint8_t* px = p.image.at(x, y);
+          double xn = (x - c.cx) / c.fx, yn = (y - c.cy) / c.fy;
+          Rgb8 col = scene.background;
+          bool ok = true;
+          if (p.distorted) ok = Undistort(c.k1, c.k2, c.k3, xn, yn, xn, yn);
+          if (ok) {
+            Ray ray{c.position, CameraToWorldDir(c, xn, yn)};
+            Hit h;
+            if (CastRay(scene.objects, ray, 0.0, std::numeric_limits<double>::infinity(), h))
+              col = scene.objects[size_t(h.object)].material.ColorAt(h);
+          } else {
+            ++unresolved[size_t(y)];
+          }
+          if (p.vignetting > 0 && rho2_max > 0) {
+            double f =
+                1 - p.vignetting * ((x - c.cx) * (x - c.cx) + (y - c.cy) * (y - c.cy)) / rho2_max;
+            col = {uint8_t(std::lround(col.r * f)), uint8_t(std::lround(col.g * f)),
+                   uint8_t(std::lround(col.b * f))};
+          }
+          px[0] = col.r;
+          px[1] = col.g;
+          px[2] = col.b;
+          px[3] = 255;
+        }
+      },
+      {});
   for (auto u : unresolved) p.unresolved += u;
   return p;
 }
@@ -290,8 +323,7 @@ core::Result<SimulationResult> Simulate(const Scene& scene, const SimulateOption
   auto t1 = std::chrono::steady_clock::now();
   if (opt.photos)
     for (size_t c = 0; c < scene.cameras.size(); ++c) {
-      if (opt.progress)
-        opt.progress({"photographing", c, scene.cameras.size(), "photos"});
+      if (opt.progress) opt.progress({"photographing", c, scene.cameras.size(), "photos"});
       r.photos.push_back(RenderPhoto(scene, scene.cameras[c], threads));
     }
   if (opt.progress && opt.photos && !scene.cameras.empty())
@@ -359,23 +391,34 @@ core::Result<std::vector<std::vector<TruthSample>>> ReadTruth(const std::string&
   std::ifstream f(path, std::ios::binary);
   if (!f) return core::Fail(path, ": cannot open");
   std::string b((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (b.size() < 32) return core::Fail(path, ": offset 0: truncated header (", std::to_string(b.size()), " bytes)");
-  if (std::memcmp(b.data(), kTruthMagic, 8) != 0) return core::Fail(path, ": offset 0: not a truth file (bad magic)");
+  if (b.size() < 32)
+    return core::Fail(path, ": offset 0: truncated header (", std::to_string(b.size()), " bytes)");
+  if (std::memcmp(b.data(), kTruthMagic, 8) != 0)
+    return core::Fail(path, ": offset 0: not a truth file (bad magic)");
   uint32_t ver = Get<uint32_t>(b, 8), rec = Get<uint32_t>(b, 12);
-  if (ver != kTruthVersion) return core::Fail(path, ": offset 8: unsupported version ", std::to_string(ver));
-  if (rec != kTruthRecord) return core::Fail(path, ": offset 12: record size ", std::to_string(rec), ", expected 32");
+  if (ver != kTruthVersion)
+    return core::Fail(path, ": offset 8: unsupported version ", std::to_string(ver));
+  if (rec != kTruthRecord)
+    return core::Fail(path, ": offset 12: record size ", std::to_string(rec), ", expected 32");
   uint64_t strips = Get<uint64_t>(b, 16), total = Get<uint64_t>(b, 24);
   if (strips > (b.size() - 32) / 4)
-    return core::Fail(path, ": offset 16: ", std::to_string(strips), " strips do not fit in the file");
+    return core::Fail(path, ": offset 16: ", std::to_string(strips),
+                      " strips do not fit in the file");
   size_t off = 32;
   std::vector<uint32_t> counts(strips);
   uint64_t sum = 0;
-  for (auto& c : counts) { c = Get<uint32_t>(b, off); off += 4; sum += c; }
+  for (auto& c : counts) {
+    c = Get<uint32_t>(b, off);
+    off += 4;
+    sum += c;
+  }
   if (sum != total)
-    return core::Fail(path, ": strip counts sum to ", std::to_string(sum), " but the header says ", std::to_string(total));
+    return core::Fail(path, ": strip counts sum to ", std::to_string(sum), " but the header says ",
+                      std::to_string(total));
   if (total > (b.size() - off) / kTruthRecord || off + total * kTruthRecord != b.size())
-    return core::Fail(path, ": ", std::to_string(total), " records need ", std::to_string(off + total * kTruthRecord),
-                      " bytes, the file has ", std::to_string(b.size()));
+    return core::Fail(path, ": ", std::to_string(total), " records need ",
+                      std::to_string(off + total * kTruthRecord), " bytes, the file has ",
+                      std::to_string(b.size()));
   std::vector<std::vector<TruthSample>> out(strips);
   for (size_t j = 0; j < strips; ++j) {
     out[j].resize(counts[j]);
@@ -412,21 +455,36 @@ std::string GroundTruthJson(const Scene& scene, const SimulationResult& r) {
     if (!e.stations.empty()) x["stations"] = e.stations;
     if (!e.cameras.empty()) x["cameras"] = e.cameras;
     switch (e.type) {
-      case EffectType::kRangeNoise: x["sigma"] = e.sigma; x["sigma_per_m"] = e.sigma_per_m; break;
+      case EffectType::kRangeNoise:
+        x["sigma"] = e.sigma;
+        x["sigma_per_m"] = e.sigma_per_m;
+        break;
       case EffectType::kIntensityBias: {
         json tab = json::array();
         for (int i = 0; i < 256; ++i) tab.push_back(e.Bias(i));
         x["bias_per_intensity"] = tab;
         break;
       }
-      case EffectType::kIntensityNoise: x["sigma"] = e.sigma; break;
-      case EffectType::kMixedPixels:
-        x["probability"] = e.probability; x["min_gap"] = e.min_gap; x["max_weight"] = e.max_weight;
+      case EffectType::kIntensityNoise:
+        x["sigma"] = e.sigma;
         break;
-      case EffectType::kDropout: x["rate"] = e.rate; x["below_intensity"] = e.below_intensity; break;
-      case EffectType::kRangeLimits: x["dark_max_range"] = e.dark_max_range; break;
-      case EffectType::kLensDistortion: break;
-      case EffectType::kVignetting: x["strength"] = e.strength; break;
+      case EffectType::kMixedPixels:
+        x["probability"] = e.probability;
+        x["min_gap"] = e.min_gap;
+        x["max_weight"] = e.max_weight;
+        break;
+      case EffectType::kDropout:
+        x["rate"] = e.rate;
+        x["below_intensity"] = e.below_intensity;
+        break;
+      case EffectType::kRangeLimits:
+        x["dark_max_range"] = e.dark_max_range;
+        break;
+      case EffectType::kLensDistortion:
+        break;
+      case EffectType::kVignetting:
+        x["strength"] = e.strength;
+        break;
     }
     effects.push_back(x);
   }
@@ -446,13 +504,23 @@ std::string GroundTruthJson(const Scene& scene, const SimulationResult& r) {
     x["pose"] = {{"position", {s.pose.t.x, s.pose.t.y, s.pose.t.z}},
                  {"quaternion_wxyz", {s.pose.qw, s.pose.qx, s.pose.qy, s.pose.qz}}};
     x["preset"] = s.preset;
-    x["hfov_deg"] = s.hfov_deg; x["vfov_deg"] = s.vfov_deg;
-    x["theta_center_deg"] = s.theta_center_deg; x["phi_center_deg"] = s.phi_center_deg;
-    x["h_step_deg"] = s.h_step_deg; x["v_step_deg"] = s.v_step_deg;
-    x["strips"] = s.strips(); x["samples_per_strip"] = s.samples_per_strip();
-    x["min_range"] = s.min_range; x["max_range"] = s.max_range; x["accuracy"] = s.accuracy;
-    x["rays"] = sr.rays; x["hits"] = sr.hits; x["points"] = sr.scan.point_count();
-    x["dropped"] = sr.dropped; x["beyond_reach"] = sr.beyond_reach; x["mixed"] = sr.mixed;
+    x["hfov_deg"] = s.hfov_deg;
+    x["vfov_deg"] = s.vfov_deg;
+    x["theta_center_deg"] = s.theta_center_deg;
+    x["phi_center_deg"] = s.phi_center_deg;
+    x["h_step_deg"] = s.h_step_deg;
+    x["v_step_deg"] = s.v_step_deg;
+    x["strips"] = s.strips();
+    x["samples_per_strip"] = s.samples_per_strip();
+    x["min_range"] = s.min_range;
+    x["max_range"] = s.max_range;
+    x["accuracy"] = s.accuracy;
+    x["rays"] = sr.rays;
+    x["hits"] = sr.hits;
+    x["points"] = sr.scan.point_count();
+    x["dropped"] = sr.dropped;
+    x["beyond_reach"] = sr.beyond_reach;
+    x["mixed"] = sr.mixed;
     x["nonpositive"] = sr.nonpositive;
     stations.push_back(x);
   }
@@ -463,18 +531,25 @@ std::string GroundTruthJson(const Scene& scene, const SimulationResult& r) {
     json x;
     x["name"] = c.name;
     x["image_file"] = c.name + ".png";
-    x["width"] = c.width; x["height"] = c.height;
-    x["fx"] = c.fx; x["fy"] = c.fy; x["cx"] = c.cx; x["cy"] = c.cy;
-    x["k1"] = c.k1; x["k2"] = c.k2; x["k3"] = c.k3;
+    x["width"] = c.width;
+    x["height"] = c.height;
+    x["fx"] = c.fx;
+    x["fy"] = c.fy;
+    x["cx"] = c.cx;
+    x["cy"] = c.cy;
+    x["k1"] = c.k1;
+    x["k2"] = c.k2;
+    x["k3"] = c.k3;
     x["distortion_applied"] = p.distorted;
     x["vignetting_strength"] = p.vignetting;
     x["unresolved_pixels"] = p.unresolved;
-    x["camera_to_world"] = {{"position", {c.position.x, c.position.y, c.position.z}},
-                            {"quaternion_wxyz", {c.orientation.w, c.orientation.x, c.orientation.y,
-                                                 c.orientation.z}}};
+    x["camera_to_world"] = {
+        {"position", {c.position.x, c.position.y, c.position.z}},
+        {"quaternion_wxyz", {c.orientation.w, c.orientation.x, c.orientation.y, c.orientation.z}}};
     // World -> camera (OpenCV): X_cam = R * X_world + t.
     core::Quat inv{c.orientation.w, -c.orientation.x, -c.orientation.y, -c.orientation.z};
-    Vec3d e[3] = {core::Rotate(inv, {1, 0, 0}), core::Rotate(inv, {0, 1, 0}), core::Rotate(inv, {0, 0, 1})};
+    Vec3d e[3] = {core::Rotate(inv, {1, 0, 0}), core::Rotate(inv, {0, 1, 0}),
+                  core::Rotate(inv, {0, 0, 1})};
     json R = json::array();
     for (int row = 0; row < 3; ++row) R.push_back({e[0][row], e[1][row], e[2][row]});
     Vec3d t = -core::Rotate(inv, c.position);
@@ -486,7 +561,8 @@ std::string GroundTruthJson(const Scene& scene, const SimulationResult& r) {
   return j.dump(2) + "\n";
 }
 
-core::Status WriteSimulation(const Scene& scene, const SimulationResult& r, const std::string& dir) {
+core::Status WriteSimulation(const Scene& scene, const SimulationResult& r,
+                             const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return core::Fail(dir, ": cannot create directory: ", ec.message());

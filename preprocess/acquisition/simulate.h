@@ -24,8 +24,8 @@ enum TruthFlag : uint16_t {
 
 // Ground truth of one simulated sample: the exact first hit along the sample's ray.
 struct TruthSample {
-  double r = 0;       // true range (m): true position = pose * RtpiToLocal(r, theta, phi)
-  double theta = 0;   // the sample's exact direction (identical to the rtpi sample's)
+  double r = 0;      // true range (m): true position = pose * RtpiToLocal(r, theta, phi)
+  double theta = 0;  // the sample's exact direction (identical to the rtpi sample's)
   double phi = 0;
   uint16_t object = 0;  // index into Scene::objects
   uint16_t flags = 0;
@@ -35,16 +35,16 @@ struct TruthSample {
 struct StationResult {
   io::RtpiScan scan;
   std::vector<std::vector<TruthSample>> truth;  // parallel to scan.strips[j].samples
-  uint64_t rays = 0, hits = 0;       // hits: first hit within the station's range limits
-  uint64_t dropped = 0;              // dropout effect
-  uint64_t beyond_reach = 0;         // range_limits effect
-  uint64_t mixed = 0;                // mixed_pixels effect
-  uint64_t nonpositive = 0;          // removed because effects made r <= 0
+  uint64_t rays = 0, hits = 0;                  // hits: first hit within the station's range limits
+  uint64_t dropped = 0;                         // dropout effect
+  uint64_t beyond_reach = 0;                    // range_limits effect
+  uint64_t mixed = 0;                           // mixed_pixels effect
+  uint64_t nonpositive = 0;                     // removed because effects made r <= 0
 };
 
 struct PhotoResult {
   image::Image image;
-  Camera camera;            // as used: k1..k3 zero unless lens distortion was applied
+  Camera camera;  // as used: k1..k3 zero unless lens distortion was applied
   bool distorted = false;
   double vignetting = 0;    // strength applied (0: none)
   uint64_t unresolved = 0;  // pixels beyond the distortion's fold (drawn in the background colour)

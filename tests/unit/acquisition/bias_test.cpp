@@ -102,7 +102,8 @@ TEST(Bias, BoardRadialTableAndCorrection) {
     // compared with B(250).
     if (t->count[b] < 400 || b == 250) continue;
     ++checked;
-    EXPECT_NEAR(t->bias[b], TrueBias(b), 0.001) << "bin " << b << " (" << t->count[b] << " samples)";
+    EXPECT_NEAR(t->bias[b], TrueBias(b), 0.001)
+        << "bin " << b << " (" << t->count[b] << " samples)";
   }
   EXPECT_GT(checked, 100);
   // The paper's height residual would read B cos(incidence) = 0.64 B; the radial one reads B.
@@ -125,9 +126,10 @@ TEST(Bias, BoardRadialTableAndCorrection) {
     }
   before = std::sqrt(before / m);
   after = std::sqrt(after / m);
-  std::printf("[ board ] %llu points, %llu on the ramp: ramp RMS error %.2f mm before, %.2f mm after\n",
-              static_cast<unsigned long long>(n), static_cast<unsigned long long>(m), before * 1e3,
-              after * 1e3);
+  std::printf(
+      "[ board ] %llu points, %llu on the ramp: ramp RMS error %.2f mm before, %.2f mm after\n",
+      static_cast<unsigned long long>(n), static_cast<unsigned long long>(m), before * 1e3,
+      after * 1e3);
   EXPECT_NEAR(before, 0.0128, 0.0006);
   EXPECT_LT(after, 0.0053);
   EXPECT_GT(after, 0.0047);

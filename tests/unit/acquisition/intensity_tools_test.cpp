@@ -84,14 +84,32 @@ TEST(Intensity, PlotDrawsBarsProportionally) {
     int v = bar_height(x);
     if (!v) continue;
     ++bar_columns;
-    if (x < img.width / 4) h0 = std::max(h0, v);
-    else if (x < 3 * img.width / 4) h128 = std::max(h128, v);
-    else h255 = std::max(h255, v);
+    if (x < img.width / 4)
+      h0 = std::max(h0, v);
+    else if (x < 3 * img.width / 4)
+      h128 = std::max(h128, v);
+    else
+      h255 = std::max(h255, v);
   }
   ASSERT_GT(h0, 100);
   EXPECT_NEAR(h128, h0 / 2.0, 1.0);
   EXPECT_NEAR(h255, h0 / 4.0, 1.0);
   EXPECT_LE(bar_columns, 3 * 3);  // three bars, each about 640 / 256 columns wide
+  // Log scale: heights log(1 + c) / log(1 + max).
+  image::Image lg = PlotHistogram(h, 640, 360, true);
+  int g0 = 0, g128 = 0, g255 = 0;
+  for (int x = 0; x < lg.width; ++x) {
+    int v = 0;
+    for (int y = 0; y < lg.height; ++y) {
+      const uint8_t* p = lg.at(x, y);
+      v += p[0] == 40 && p[1] == 90 && p[2] == 200;
+    }
+    int& slot = x < lg.width / 4 ? g0 : (x < 3 * lg.width / 4 ? g128 : g255);
+    slot = std::max(slot, v);
+  }
+  EXPECT_EQ(g0, h0);
+  EXPECT_NEAR(g128, g0 * std::log1p(50.0) / std::log1p(100.0), 1.0);
+  EXPECT_NEAR(g255, g0 * std::log1p(25.0) / std::log1p(100.0), 1.0);
 }
 
 TEST(Intensity, CutKeepsExactlyTheRange) {
@@ -103,7 +121,8 @@ TEST(Intensity, CutKeepsExactlyTheRange) {
   EXPECT_EQ(s.point_count(), in_range);
   EXPECT_EQ(removed, before.total() - in_range);
   Histogram after = ComputeHistogram(s);
-  for (int b = 0; b < 256; ++b) EXPECT_EQ(after.counts[b], (b >= 40 && b <= 200) ? before.counts[b] : 0u) << b;
+  for (int b = 0; b < 256; ++b)
+    EXPECT_EQ(after.counts[b], (b >= 40 && b <= 200) ? before.counts[b] : 0u) << b;
   // Order within strips is kept.
   for (const auto& st : s.strips)
     for (size_t k = 1; k < st.samples.size(); ++k) EXPECT_LT(st.samples[k - 1].r, st.samples[k].r);

@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
-#include <clocale>
 #include <algorithm>
 #include <array>
+#include <clocale>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -19,7 +19,8 @@ namespace {
 
 std::vector<std::string> ShippedScenes() {
   std::vector<std::string> out;
-  for (const auto& e : std::filesystem::directory_iterator(std::string(PW_SOURCE_DIR) + "/config/scenes"))
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(PW_SOURCE_DIR) + "/config/scenes"))
     if (e.path().extension() == ".toml") out.push_back(e.path().string());
   std::sort(out.begin(), out.end());
   return out;
@@ -41,10 +42,14 @@ TEST(Scene, EveryShippedSceneParses) { CheckShippedScenes(); }
 
 TEST(Scene, ShippedScenesParseUnderCommaDecimalLocale) {
   const char* found = nullptr;
-  for (const char* name : {"de_DE.UTF-8", "de_DE.utf8", "fr_FR.UTF-8", "fr_FR.utf8", "nl_NL.UTF-8",
-                           "ru_RU.UTF-8"})
-    if (std::setlocale(LC_ALL, name)) { found = name; break; }
-  if (!found) GTEST_SKIP() << "no comma-decimal locale installed (tried de_DE, fr_FR, nl_NL, ru_RU)";
+  for (const char* name :
+       {"de_DE.UTF-8", "de_DE.utf8", "fr_FR.UTF-8", "fr_FR.utf8", "nl_NL.UTF-8", "ru_RU.UTF-8"})
+    if (std::setlocale(LC_ALL, name)) {
+      found = name;
+      break;
+    }
+  if (!found)
+    GTEST_SKIP() << "no comma-decimal locale installed (tried de_DE, fr_FR, nl_NL, ru_RU)";
   CheckShippedScenes();
   auto s = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/office.toml");
   std::setlocale(LC_ALL, "C");
@@ -92,30 +97,40 @@ TEST(Scene, ErrorsNameTheProblem) {
   ExpectError("[[object]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\ncolour = [1, 2, 3]\n",
               "(line 5): 'colour': unknown key");
   ExpectError("[[object]]\ntype = \"sphere\"\ncenter = [0, 0]\nradius = 1\n", "'center'");
-  ExpectError("[[object]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n", "'radius': must be positive");
-  ExpectError("[[object]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\n", "missing required key 'radius'");
+  ExpectError("[[object]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n",
+              "'radius': must be positive");
+  ExpectError("[[object]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\n",
+              "missing required key 'radius'");
   ExpectError("[[object]]\ntype = \"plane\"\norigin = [0, 0, 0]\nu = [1, 0, 0]\nv = [1, 1, 0]\n",
               "perpendicular");
   ExpectError("[[object]]\ntype = \"mesh\"\nfile = \"missing.obj\"\n", "cannot open mesh");
-  ExpectError("[[object]]\ntype = \"plane\"\norigin = [0, 0, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\ntexture = \"nope.png\"\n",
-              "'texture'");
+  ExpectError(
+      "[[object]]\ntype = \"plane\"\norigin = [0, 0, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\ntexture = "
+      "\"nope.png\"\n",
+      "'texture'");
   ExpectError(st + "hfov_deg = 400\n", "'hfov_deg'");
   ExpectError(st + "preset = \"faro\"\n", "unknown preset 'faro'");
   ExpectError(st + "h_step_deg = 0\n", "'h_step_deg'");
   ExpectError(st + "min_range = 5\nmax_range = 2\n", "min_range < max_range");
   ExpectError("[[station]]\nyaw_deg = 3\n", "missing required key 'position'");
+  ExpectError("[[station]]\nname = \"../evil\"\nposition = [0, 0, 0]\n",
+              "'name': '../evil' must be");
   ExpectError("[[camera]]\nposition = [0, 0, 0]\n", "needs look_at or quaternion");
   ExpectError("[[camera]]\nposition = [0, 0, 0]\nlook_at = [0, 0, 5]\n", "parallel");
   ExpectError("[[effect]]\ntype = \"rain\"\n", "unknown effect 'rain'");
   ExpectError("[[effect]]\ntype = \"dropout\"\nrate = 1.5\n", "'rate': must be in [0, 1]");
-  ExpectError("[[effect]]\ntype = \"range_noise\"\nsigma = \"big\"\n", "'sigma': expected a finite number");
-  ExpectError("[[effect]]\ntype = \"range_noise\"\nobjects = [\"ghost\"]\n", "no object named 'ghost'");
-  ExpectError("[[effect]]\ntype = \"intensity_bias\"\nkind = \"table\"\npoints = [[300, 0.1]]\n", "'points'");
+  ExpectError("[[effect]]\ntype = \"range_noise\"\nsigma = \"big\"\n",
+              "'sigma': expected a finite number");
+  ExpectError("[[effect]]\ntype = \"range_noise\"\nobjects = [\"ghost\"]\n",
+              "no object named 'ghost'");
+  ExpectError("[[effect]]\ntype = \"intensity_bias\"\nkind = \"table\"\npoints = [[300, 0.1]]\n",
+              "'points'");
   ExpectError("planets = 3\n", "unknown top-level key 'planets'");
   ExpectError("object = 3\n", "[[object]]");
-  ExpectError("[[object]]\nname = \"a\"\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n"
-              "[[object]]\nname = \"a\"\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n",
-              "used twice");
+  ExpectError(
+      "[[object]]\nname = \"a\"\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n"
+      "[[object]]\nname = \"a\"\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n",
+      "used twice");
 }
 
 TEST(Scene, MeshLoaders) {
@@ -128,9 +143,10 @@ TEST(Scene, MeshLoaders) {
   EXPECT_EQ(ply->size(), 16u);
   // Binary PLY and a bad index.
   auto dir = std::filesystem::temp_directory_path();
-  std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                    "property float y\nproperty float z\nelement face 1\n"
-                    "property list uchar int vertex_indices\nend_header\n";
+  std::string bin =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
   float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   bin.append(reinterpret_cast<const char*>(v), sizeof v);
   unsigned char n = 3;

@@ -29,21 +29,30 @@ std::string V(Vec3d p) {
 // A room seen from inside with one object of every kind, shifted by `off`.
 std::string AllShapesScene(Vec3d off, const std::string& extra = "") {
   return "[scene]\nseed = 3\n"
-         "[[object]]\nname = \"room\"\ntype = \"box\"\nmin = " + V(off + Vec3d{-4, -4, -1}) +
-         "\nmax = " + V(off + Vec3d{5, 4, 3}) + "\ncolor = [200, 200, 200]\n"
-         "[[object]]\nname = \"ball\"\ntype = \"sphere\"\ncenter = " + V(off + Vec3d{2, 1, 0.5}) +
+         "[[object]]\nname = \"room\"\ntype = \"box\"\nmin = " +
+         V(off + Vec3d{-4, -4, -1}) + "\nmax = " + V(off + Vec3d{5, 4, 3}) +
+         "\ncolor = [200, 200, 200]\n"
+         "[[object]]\nname = \"ball\"\ntype = \"sphere\"\ncenter = " +
+         V(off + Vec3d{2, 1, 0.5}) +
          "\nradius = 0.6\ncolor = [250, 20, 20]\n"
-         "[[object]]\nname = \"drum\"\ntype = \"cylinder\"\nbase = " + V(off + Vec3d{-2, 2, -1}) +
+         "[[object]]\nname = \"drum\"\ntype = \"cylinder\"\nbase = " +
+         V(off + Vec3d{-2, 2, -1}) +
          "\naxis = [0.1, 0.0, 1.0]\nradius = 0.4\nheight = 1.5\ncolor = [20, 250, 20]\n"
-         "[[object]]\nname = \"crate\"\ntype = \"box\"\nmin = " + V(off + Vec3d{1, -3, -1}) +
-         "\nmax = " + V(off + Vec3d{2, -2, 0}) + "\nyaw_deg = 30\nintensity = 33\n"
-         "[[object]]\nname = \"panel\"\ntype = \"plane\"\norigin = " + V(off + Vec3d{-3, -2, 0}) +
+         "[[object]]\nname = \"crate\"\ntype = \"box\"\nmin = " +
+         V(off + Vec3d{1, -3, -1}) + "\nmax = " + V(off + Vec3d{2, -2, 0}) +
+         "\nyaw_deg = 30\nintensity = 33\n"
+         "[[object]]\nname = \"panel\"\ntype = \"plane\"\norigin = " +
+         V(off + Vec3d{-3, -2, 0}) +
          "\nu = [0.0, 1.5, 0.0]\nv = [0.0, 0.0, 1.2]\npattern = \"checker\"\ncells = [3, 3]\n"
-         "[[object]]\nname = \"chair\"\ntype = \"mesh\"\nfile = \"meshes/chair.obj\"\ntranslate = " +
-         V(off + Vec3d{0, 2, -1}) + "\nyaw_deg = 45\nscale = 1.5\n"
-         "[[station]]\nname = \"s\"\nposition = " + V(off + Vec3d{0.1, 0.2, 0.3}) +
+         "[[object]]\nname = \"chair\"\ntype = \"mesh\"\nfile = \"meshes/chair.obj\"\ntranslate "
+         "= " +
+         V(off + Vec3d{0, 2, -1}) +
+         "\nyaw_deg = 45\nscale = 1.5\n"
+         "[[station]]\nname = \"s\"\nposition = " +
+         V(off + Vec3d{0.1, 0.2, 0.3}) +
          "\nyaw_deg = 17\npitch_deg = 3\nh_step_deg = 1.5\nv_step_deg = 1.5\nvfov_deg = 160\n"
-         "min_range = 0.1\nmax_range = 50\n" + extra;
+         "min_range = 0.1\nmax_range = 50\n" +
+         extra;
 }
 
 void ExpectExact(Vec3d off) {
@@ -91,21 +100,24 @@ TEST(Simulate, NoEffectsIsExact) { ExpectExact({0, 0, 0}); }
 TEST(Simulate, NoEffectsIsExactAtUtm) { ExpectExact({500000, 5000000, 120}); }
 
 TEST(Simulate, DeterministicAcrossThreadsAndSeeds) {
-  std::string fx = "[[effect]]\ntype = \"range_noise\"\nsigma = 0.01\n"
-                   "[[effect]]\ntype = \"dropout\"\nrate = 0.1\n"
-                   "[[effect]]\ntype = \"mixed_pixels\"\n";
+  std::string fx =
+      "[[effect]]\ntype = \"range_noise\"\nsigma = 0.01\n"
+      "[[effect]]\ntype = \"dropout\"\nrate = 0.1\n"
+      "[[effect]]\ntype = \"mixed_pixels\"\n";
   sim::Scene a = test::SceneFromText(AllShapesScene({}, fx));
   auto r1 = test::Run(a, 1), r3 = test::Run(a, 3);
   ASSERT_EQ(r1.stations[0].scan.point_count(), r3.stations[0].scan.point_count());
   for (size_t j = 0; j < r1.stations[0].scan.strips.size(); ++j)
     for (size_t k = 0; k < r1.stations[0].scan.strips[j].samples.size(); ++k)
-      ASSERT_EQ(r1.stations[0].scan.strips[j].samples[k].r, r3.stations[0].scan.strips[j].samples[k].r);
+      ASSERT_EQ(r1.stations[0].scan.strips[j].samples[k].r,
+                r3.stations[0].scan.strips[j].samples[k].r);
   sim::Scene b = test::SceneFromText(AllShapesScene({}, fx));
   b.seed = 4;
   auto rb = test::Run(b);
-  EXPECT_NE(rb.stations[0].scan.point_count() == r1.stations[0].scan.point_count() &&
-                rb.stations[0].scan.strips[5].samples[5].r == r1.stations[0].scan.strips[5].samples[5].r,
-            true);
+  EXPECT_NE(
+      rb.stations[0].scan.point_count() == r1.stations[0].scan.point_count() &&
+          rb.stations[0].scan.strips[5].samples[5].r == r1.stations[0].scan.strips[5].samples[5].r,
+      true);
 }
 
 // A flat wall 3 m in front of the scanner, filling its field of view; `mat` gives its material.
@@ -142,7 +154,8 @@ Residuals RangeResiduals(const sim::StationResult& st) {
 }
 
 TEST(SimulateEffects, RangeNoiseSigma) {
-  auto r = test::Run(test::SceneFromText(WallScene("[[effect]]\ntype = \"range_noise\"\nsigma = 0.01\n")));
+  auto r = test::Run(
+      test::SceneFromText(WallScene("[[effect]]\ntype = \"range_noise\"\nsigma = 0.01\n")));
   Residuals e = RangeResiduals(r.stations[0]);
   ASSERT_GT(e.n, 60000u);
   // Standard error of the sd: sigma / sqrt(2n) (~0.3 %); of the mean: sigma / sqrt(n).
@@ -170,9 +183,11 @@ TEST(SimulateEffects, RangeNoiseDefaultsToStationAccuracyAndGrowsWithRange) {
 }
 
 TEST(SimulateEffects, IntensityBiasTableIsExact) {
-  auto r = test::Run(test::SceneFromText(WallScene(
-      "[[effect]]\ntype = \"intensity_bias\"\nkind = \"table\"\npoints = [[0, 0.03], [100, 0.0], [255, -0.01]]\n",
-      "pattern = \"checker\"\ncells = [16, 12]\ncolor = [10, 10, 10]\ncolor2 = [240, 240, 240]\n")));
+  auto r = test::Run(
+      test::SceneFromText(WallScene("[[effect]]\ntype = \"intensity_bias\"\nkind = "
+                                    "\"table\"\npoints = [[0, 0.03], [100, 0.0], [255, -0.01]]\n",
+                                    "pattern = \"checker\"\ncells = [16, 12]\ncolor = [10, 10, "
+                                    "10]\ncolor2 = [240, 240, 240]\n")));
   const auto& st = r.stations[0];
   std::map<int, int> seen;
   for (size_t j = 0; j < st.truth.size(); ++j)
@@ -188,13 +203,15 @@ TEST(SimulateEffects, IntensityBiasTableIsExact) {
 }
 
 TEST(SimulateEffects, IntensityNoiseSigma) {
-  auto r = test::Run(test::SceneFromText(WallScene("[[effect]]\ntype = \"intensity_noise\"\nsigma = 6\n")));
+  auto r = test::Run(
+      test::SceneFromText(WallScene("[[effect]]\ntype = \"intensity_noise\"\nsigma = 6\n")));
   const auto& st = r.stations[0];
   double s = 0, s2 = 0;
   uint64_t n = 0;
   for (size_t j = 0; j < st.truth.size(); ++j)
     for (size_t k = 0; k < st.truth[j].size(); ++k) {
-      double e = IntensityBin(st.scan.strips[j].samples[k].intensity) - double(st.truth[j][k].intensity);
+      double e =
+          IntensityBin(st.scan.strips[j].samples[k].intensity) - double(st.truth[j][k].intensity);
       ASSERT_EQ(st.scan.strips[j].samples[k].r, st.truth[j][k].r);  // range untouched
       s += e;
       s2 += e * e;
@@ -207,16 +224,18 @@ TEST(SimulateEffects, IntensityNoiseSigma) {
 }
 
 TEST(SimulateEffects, DropoutRate) {
-  auto r = test::Run(test::SceneFromText(WallScene("[[effect]]\ntype = \"dropout\"\nrate = 0.2\n")));
+  auto r =
+      test::Run(test::SceneFromText(WallScene("[[effect]]\ntype = \"dropout\"\nrate = 0.2\n")));
   const auto& st = r.stations[0];
   double kept = double(st.scan.point_count()) / double(st.hits);
   double se = std::sqrt(0.2 * 0.8 / st.hits);
   EXPECT_NEAR(kept, 0.8, 4 * se);
   EXPECT_EQ(st.dropped + st.scan.point_count(), st.hits);
   // below_intensity drops every dark return.
-  auto d = test::Run(test::SceneFromText(WallScene(
-      "[[effect]]\ntype = \"dropout\"\nrate = 0.0\nbelow_intensity = 50\n",
-      "pattern = \"checker\"\ncells = [16, 12]\ncolor = [10, 10, 10]\ncolor2 = [240, 240, 240]\n")));
+  auto d = test::Run(test::SceneFromText(
+      WallScene("[[effect]]\ntype = \"dropout\"\nrate = 0.0\nbelow_intensity = 50\n",
+                "pattern = \"checker\"\ncells = [16, 12]\ncolor = [10, 10, 10]\ncolor2 = [240, "
+                "240, 240]\n")));
   uint64_t dark = 0;
   for (const auto& s : d.stations[0].truth)
     for (const auto& t : s) dark += t.intensity < 50;
@@ -227,15 +246,19 @@ TEST(SimulateEffects, DropoutRate) {
 TEST(SimulateEffects, RangeLimitsDependOnIntensity) {
   // A long floor, dark and bright halves: dark returns end at 4 m, bright ones at 10 m.
   std::string sc =
-      "[[object]]\nname = \"dark\"\ntype = \"plane\"\norigin = [0, -10, -1]\nu = [30, 0, 0]\nv = [0, 10, 0]\nintensity = 0\n"
-      "[[object]]\nname = \"bright\"\ntype = \"plane\"\norigin = [0, 0, -1]\nu = [30, 0, 0]\nv = [0, 10, 0]\nintensity = 255\n"
+      "[[object]]\nname = \"dark\"\ntype = \"plane\"\norigin = [0, -10, -1]\nu = [30, 0, 0]\nv = "
+      "[0, 10, 0]\nintensity = 0\n"
+      "[[object]]\nname = \"bright\"\ntype = \"plane\"\norigin = [0, 0, -1]\nu = [30, 0, 0]\nv = "
+      "[0, 10, 0]\nintensity = 255\n"
       "[[station]]\nposition = [0, 0, 0]\nhfov_deg = 120\nvfov_deg = 80\nphi_center_deg = -45\n"
       "h_step_deg = 0.5\nv_step_deg = 0.25\nmin_range = 0.1\nmax_range = 10\n"
       "[[effect]]\ntype = \"range_limits\"\ndark_max_range = 4\n";
   auto r = test::Run(test::SceneFromText(sc));
   double max_dark = 0, max_bright = 0;
   for (const auto& s : r.stations[0].truth)
-    for (const auto& t : s) (t.intensity == 0 ? max_dark : max_bright) = std::max(t.intensity == 0 ? max_dark : max_bright, t.r);
+    for (const auto& t : s)
+      (t.intensity == 0 ? max_dark : max_bright) =
+          std::max(t.intensity == 0 ? max_dark : max_bright, t.r);
   EXPECT_LE(max_dark, 4.0);
   EXPECT_GT(max_dark, 3.8);
   EXPECT_LE(max_bright, 10.0);
@@ -245,10 +268,12 @@ TEST(SimulateEffects, RangeLimitsDependOnIntensity) {
 
 TEST(SimulateEffects, MixedPixelsOnlyAtDepthEdges) {
   // A box 1 m in front of the wall: its silhouette is a depth edge of about 1 m.
-  std::string box = "[[object]]\nname = \"box\"\ntype = \"box\"\nmin = [2.0, -0.5, -0.5]\nmax = [2.2, 0.5, 0.5]\n"
-                    "intensity = 100\n";
+  std::string box =
+      "[[object]]\nname = \"box\"\ntype = \"box\"\nmin = [2.0, -0.5, -0.5]\nmax = [2.2, 0.5, 0.5]\n"
+      "intensity = 100\n";
   auto sc = test::SceneFromText(WallScene(
-      box + "[[effect]]\ntype = \"mixed_pixels\"\nprobability = 0.6\nmin_gap = 0.3\nmax_weight = 0.5\n"));
+      box +
+      "[[effect]]\ntype = \"mixed_pixels\"\nprobability = 0.6\nmin_gap = 0.3\nmax_weight = 0.5\n"));
   auto r = test::Run(sc);
   const auto& st = r.stations[0];
   const auto& sta = sc.stations[0];
@@ -284,8 +309,10 @@ TEST(SimulateEffects, MixedPixelsOnlyAtDepthEdges) {
         ASSERT_TRUE(t.flags & sim::kFlagMixed);
         bool between = false;
         for (double rn : nb)
-          between |= (s.r - r0) * (rn - r0) > 0 && std::abs(s.r - r0) <= 0.5 * std::abs(rn - r0) + 1e-12;
-        ASSERT_TRUE(between) << "mixed range " << s.r << " not between " << r0 << " and a neighbour";
+          between |=
+              (s.r - r0) * (rn - r0) > 0 && std::abs(s.r - r0) <= 0.5 * std::abs(rn - r0) + 1e-12;
+        ASSERT_TRUE(between) << "mixed range " << s.r << " not between " << r0
+                             << " and a neighbour";
       }
     }
   ASSERT_GT(edges, 300u);
@@ -298,14 +325,17 @@ TEST(SimulateEffects, MixedPixelsOnlyAtDepthEdges) {
 
 std::string CheckerWallWithCamera(const std::string& effects) {
   return "[scene]\nbackground = [1, 2, 3]\n"
-         "[[object]]\nname = \"wall\"\ntype = \"plane\"\norigin = [-6.0, 5.0, -2.5]\nu = [12.0, 0.0, 0.0]\n"
+         "[[object]]\nname = \"wall\"\ntype = \"plane\"\norigin = [-6.0, 5.0, -2.5]\nu = [12.0, "
+         "0.0, 0.0]\n"
          "v = [0.0, 0.0, 9.0]\npattern = \"checker\"\ncells = [24, 18]\ncolor = [200, 40, 40]\n"
          "color2 = [30, 180, 60]\n"
-         "[[object]]\nname = \"poster\"\ntype = \"plane\"\norigin = [-1.0, 4.9, 0.5]\nu = [1.6, 0.0, 0.0]\n"
+         "[[object]]\nname = \"poster\"\ntype = \"plane\"\norigin = [-1.0, 4.9, 0.5]\nu = [1.6, "
+         "0.0, 0.0]\n"
          "v = [0.0, 0.0, 1.2]\ntexture = \"textures/poster.png\"\n"
          "[[station]]\nposition = [0, 0, 1.5]\nhfov_deg = 10\nvfov_deg = 10\n"
          "[[camera]]\nname = \"cam\"\nposition = [0.0, 0.0, 1.5]\nlook_at = [0.3, 5.0, 1.4]\n"
-         "width = 400\nheight = 300\nhfov_deg = 80\nk1 = -0.2\nk2 = 0.03\n" + effects;
+         "width = 400\nheight = 300\nhfov_deg = 80\nk1 = -0.2\nk2 = 0.03\n" +
+         effects;
 }
 
 // Checks the colour at the projections of checker-cell centres and poster-texel centres.
@@ -361,7 +391,8 @@ TEST(SimulatePhotos, NoEffectsExactProjection) {
 }
 
 TEST(SimulatePhotos, LensDistortionMovesPixelsExactly) {
-  sim::Scene s = test::SceneFromText(CheckerWallWithCamera("[[effect]]\ntype = \"lens_distortion\"\n"));
+  sim::Scene s =
+      test::SceneFromText(CheckerWallWithCamera("[[effect]]\ntype = \"lens_distortion\"\n"));
   auto p = sim::RenderPhoto(s, s.cameras[0], 2);
   ASSERT_TRUE(p.distorted);
   EXPECT_EQ(p.camera.k1, -0.2);
@@ -381,12 +412,13 @@ TEST(SimulatePhotos, LensDistortionMovesPixelsExactly) {
 }
 
 TEST(SimulatePhotos, Vignetting) {
-  std::string sc = "[[object]]\nname = \"white\"\ntype = \"plane\"\norigin = [-50, 5, -50]\nu = [100, 0, 0]\n"
-                   "v = [0, 0, 100]\ncolor = [250, 250, 250]\n"
-                   "[[station]]\nposition = [0, 0, 0]\n"
-                   "[[camera]]\nname = \"c\"\nposition = [0, 0, 0]\nlook_at = [0, 5, 0]\nwidth = 101\n"
-                   "height = 81\nhfov_deg = 60\n"
-                   "[[effect]]\ntype = \"vignetting\"\nstrength = 0.4\n";
+  std::string sc =
+      "[[object]]\nname = \"white\"\ntype = \"plane\"\norigin = [-50, 5, -50]\nu = [100, 0, 0]\n"
+      "v = [0, 0, 100]\ncolor = [250, 250, 250]\n"
+      "[[station]]\nposition = [0, 0, 0]\n"
+      "[[camera]]\nname = \"c\"\nposition = [0, 0, 0]\nlook_at = [0, 5, 0]\nwidth = 101\n"
+      "height = 81\nhfov_deg = 60\n"
+      "[[effect]]\ntype = \"vignetting\"\nstrength = 0.4\n";
   sim::Scene s = test::SceneFromText(sc);
   auto p = sim::RenderPhoto(s, s.cameras[0], 1);
   EXPECT_EQ(p.image.at(50, 40)[0], 250);
@@ -399,7 +431,8 @@ TEST(SimulatePhotos, Vignetting) {
 // ---- Files ----
 
 TEST(SimulateFiles, WriteReadBack) {
-  sim::Scene s = test::SceneFromText(CheckerWallWithCamera("[[effect]]\ntype = \"range_noise\"\nsigma = 0.002\n"));
+  sim::Scene s = test::SceneFromText(
+      CheckerWallWithCamera("[[effect]]\ntype = \"range_noise\"\nsigma = 0.002\n"));
   auto r = test::Run(s);
   auto dir = std::filesystem::temp_directory_path() / "pw_sim_files";
   std::filesystem::remove_all(dir);
