@@ -122,6 +122,24 @@ TEST_P(BackendTest, SplatsAcrossTheViewportEdgeKeepTheirInsidePart) {
     }
 }
 
+TEST_P(BackendTest, NonFinitePointsAreNotDrawn) {
+  PW_MAKE_BACKEND(b, GetParam());
+  const float inf = INFINITY, nan = NAN;
+  std::vector<core::Vec3f> p = {{nan, 0, -2}, {0, nan, -2}, {0, 0, nan}, {inf, 0, -2},
+                                {0, -inf, -2}, {0, 0, -inf}, {1e30f, 1e30f, -1e-30f},
+                                OnPixel(7, 9, 2)};
+  for (float size : {1.0f, 3.0f}) {
+    ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
+    ASSERT_TRUE(b->Draw({.id = 3, .local = p, .count = p.size(), .point_size = size}).ok());
+    ASSERT_TRUE(b->End().ok());
+    IdImage ids = std::move(b->ReadIds()).value();
+    size_t n = 0;
+    for (uint32_t id : ids.ids) n += id != 0;
+    EXPECT_EQ(n, size_t(size * size)) << "size " << size;  // only the finite point
+    EXPECT_EQ(IdAt(ids, 7, 9), 3u);
+  }
+}
+
 TEST_P(BackendTest, ColorModesFollowTheirRules) {
   PW_MAKE_BACKEND(b, GetParam());
   std::vector<core::Vec3f> p = {OnPixel(10, 10, 2), OnPixel(20, 10, 2), OnPixel(30, 10, 2)};
