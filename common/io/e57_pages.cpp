@@ -42,8 +42,8 @@ core::Status PreadAll(int fd, const std::string& path, uint64_t offset, uint8_t*
     ssize_t r = ::pread(fd, out + done, n - done, static_cast<off_t>(offset + done));
     if (r < 0) {
       if (errno == EINTR) continue;
-      return core::Fail(path, ": physical offset ", std::to_string(offset + done), ": read failed: ",
-                        std::strerror(errno));
+      return core::Fail(path, ": physical offset ", std::to_string(offset + done),
+                        ": read failed: ", std::strerror(errno));
     }
     if (r == 0)
       return core::Fail(path, ": physical offset ", std::to_string(offset + done),
@@ -115,7 +115,8 @@ core::Result<std::unique_ptr<PagedFile>> PagedFile::Open(const std::string& path
                       " (E57 version 1 uses 1024)");
   if (hd.file_physical_length % kPageSize != 0 || hd.file_physical_length == 0)
     return core::Fail(path, ": offset 16: filePhysicalLength ",
-                      std::to_string(hd.file_physical_length), " is not a positive multiple of 1024");
+                      std::to_string(hd.file_physical_length),
+                      " is not a positive multiple of 1024");
   if (hd.file_physical_length > size)
     return core::Fail(path, ": offset 16: header declares filePhysicalLength ",
                       std::to_string(hd.file_physical_length), " but the file has ",

@@ -13,8 +13,8 @@
 
 namespace pw::io::e57 {
 
-inline constexpr uint64_t kPageSize = 1024;      // physical bytes per page
-inline constexpr uint64_t kPageData = 1020;      // logical bytes per page (the rest is the CRC)
+inline constexpr uint64_t kPageSize = 1024;  // physical bytes per page
+inline constexpr uint64_t kPageData = 1020;  // logical bytes per page (the rest is the CRC)
 inline constexpr uint64_t kHeaderSize = 48;
 inline constexpr char kSignature[8] = {'A', 'S', 'T', 'M', '-', 'E', '5', '7'};
 
@@ -48,7 +48,10 @@ inline uint32_t LoadU32(const uint8_t* p) {
   return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
 }
 inline uint64_t LoadU64(const uint8_t* p) { return LoadU32(p) | uint64_t(LoadU32(p + 4)) << 32; }
-inline void StoreU16(uint8_t* p, uint16_t v) { p[0] = uint8_t(v); p[1] = uint8_t(v >> 8); }
+inline void StoreU16(uint8_t* p, uint16_t v) {
+  p[0] = uint8_t(v);
+  p[1] = uint8_t(v >> 8);
+}
 inline void StoreU32(uint8_t* p, uint32_t v) {
   for (int i = 0; i < 4; ++i) p[i] = uint8_t(v >> (8 * i));
 }
@@ -64,8 +67,10 @@ inline uint32_t LoadPageCrc(const uint8_t* page) {
 }
 inline void StorePageCrc(uint8_t* page) {
   uint32_t c = Crc32c(page, kPageData);
-  page[1020] = uint8_t(c >> 24); page[1021] = uint8_t(c >> 16);
-  page[1022] = uint8_t(c >> 8); page[1023] = uint8_t(c);
+  page[1020] = uint8_t(c >> 24);
+  page[1021] = uint8_t(c >> 16);
+  page[1022] = uint8_t(c >> 8);
+  page[1023] = uint8_t(c);
 }
 
 // Read access to the logical byte stream of an E57 file. Every page is checksummed before its

@@ -23,9 +23,11 @@ constexpr uint64_t kMaxXmlBytes = uint64_t(256) << 20;
 constexpr size_t kBatch = 1 << 16;
 
 std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\n' || s.front() == '\r'))
+  while (!s.empty() &&
+         (s.front() == ' ' || s.front() == '\t' || s.front() == '\n' || s.front() == '\r'))
     s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\n' || s.back() == '\r'))
+  while (!s.empty() &&
+         (s.back() == ' ' || s.back() == '\t' || s.back() == '\n' || s.back() == '\r'))
     s.remove_suffix(1);
   return s;
 }
@@ -46,16 +48,48 @@ bool ParseF64(std::string_view s, double* out) {
 
 // Field roles the reader understands (top-level children of the points prototype).
 enum Role : int {
-  kCartX, kCartY, kCartZ, kSphR, kSphAz, kSphEl, kCartInvalid, kSphInvalid, kInt, kRed, kGreen,
-  kBlue, kRowIdx, kColIdx, kIntInvalid, kColorInvalid, kNormX, kNormY, kNormZ, kRoleCount
+  kCartX,
+  kCartY,
+  kCartZ,
+  kSphR,
+  kSphAz,
+  kSphEl,
+  kCartInvalid,
+  kSphInvalid,
+  kInt,
+  kRed,
+  kGreen,
+  kBlue,
+  kRowIdx,
+  kColIdx,
+  kIntInvalid,
+  kColorInvalid,
+  kNormX,
+  kNormY,
+  kNormZ,
+  kRoleCount
 };
 
 int RoleOf(const XmlElement& e) {
-  static const std::array<std::string_view, kRoleCount> names = {
-      "cartesianX", "cartesianY", "cartesianZ", "sphericalRange", "sphericalAzimuth",
-      "sphericalElevation", "cartesianInvalidState", "sphericalInvalidState", "intensity",
-      "colorRed", "colorGreen", "colorBlue", "rowIndex", "columnIndex", "isIntensityInvalid",
-      "isColorInvalid", "normalX", "normalY", "normalZ"};
+  static const std::array<std::string_view, kRoleCount> names = {"cartesianX",
+                                                                 "cartesianY",
+                                                                 "cartesianZ",
+                                                                 "sphericalRange",
+                                                                 "sphericalAzimuth",
+                                                                 "sphericalElevation",
+                                                                 "cartesianInvalidState",
+                                                                 "sphericalInvalidState",
+                                                                 "intensity",
+                                                                 "colorRed",
+                                                                 "colorGreen",
+                                                                 "colorBlue",
+                                                                 "rowIndex",
+                                                                 "columnIndex",
+                                                                 "isIntensityInvalid",
+                                                                 "isColorInvalid",
+                                                                 "normalX",
+                                                                 "normalY",
+                                                                 "normalZ"};
   bool prefixed = e.name.find(':') != std::string::npos;
   std::string_view n = e.local_name();
   for (int r = 0; r < kRoleCount; ++r) {
@@ -190,7 +224,8 @@ core::Status FlattenPrototype(const XmlElement& e, const std::string& where, int
     int r = depth == 0 ? RoleOf(c) : -1;
     if (r >= 0) {
       if (role[size_t(r)] >= 0) return Fail(cw, ": field appears twice in the prototype");
-      if (f.type == FieldType::kString) return Fail(cw, ": field has type String, expected a number");
+      if (f.type == FieldType::kString)
+        return Fail(cw, ": field has type String, expected a number");
       role[size_t(r)] = int(fields.size());
     }
     fields.push_back(std::move(f));
@@ -203,7 +238,10 @@ core::Status FlattenPrototype(const XmlElement& e, const std::string& where, int
 core::Status Limits(const XmlElement* limits, const char* min_name, const char* max_name,
                     const Field& f, const std::string& where, double* lo, double* hi) {
   switch (f.type) {
-    case FieldType::kInteger: *lo = double(f.min); *hi = double(f.max); break;
+    case FieldType::kInteger:
+      *lo = double(f.min);
+      *hi = double(f.max);
+      break;
     case FieldType::kScaledInteger:
       *lo = double(f.min) * f.scale + f.offset;
       *hi = double(f.max) * f.scale + f.offset;
@@ -249,7 +287,10 @@ core::Result<ScanPlan> ParseScan(const XmlElement& vc, size_t index, PagedFile& 
         return Fail(w, "/pose/rotation: quaternion is zero or not finite");
       if (std::fabs(n - 1) > 1e-15)
         for (double& v : q) v /= n;
-      p.pose.qw = q[0]; p.pose.qx = q[1]; p.pose.qy = q[2]; p.pose.qz = q[3];
+      p.pose.qw = q[0];
+      p.pose.qx = q[1];
+      p.pose.qy = q[2];
+      p.pose.qz = q[3];
     }
     if (const XmlElement* tr = pose->child("translation")) {
       const char* names[3] = {"x", "y", "z"};
@@ -268,7 +309,10 @@ core::Result<ScanPlan> ParseScan(const XmlElement& vc, size_t index, PagedFile& 
     bool all = true;
     for (int i = 0; i < 6; ++i) {
       const XmlElement* c = cb->child(names[i]);
-      if (!c) { all = false; break; }
+      if (!c) {
+        all = false;
+        break;
+      }
       PW_TRY_ASSIGN(v[i], NumberOf(*c, w + "/cartesianBounds/" + names[i]));
       if (!std::isfinite(v[i])) all = false;
     }
@@ -344,7 +388,8 @@ core::Result<ScanPlan> ParseScan(const XmlElement& vc, size_t index, PagedFile& 
                 ", expected 1 (CompressedVector)");
   uint64_t len = e57::LoadU64(h + 8), data_phys = e57::LoadU64(h + 16);
   if (len < 32 || len > file.logical_length() - sec)
-    return Fail(at, ": sectionLogicalLength ", std::to_string(len), " runs past the end of the file");
+    return Fail(at, ": sectionLogicalLength ", std::to_string(len),
+                " runs past the end of the file");
   p.section_logical = sec;
   p.section_end = sec + len;
   // The data must be able to hold every record: this bounds the work a hostile recordCount can
@@ -352,10 +397,11 @@ core::Result<ScanPlan> ParseScan(const XmlElement& vc, size_t index, PagedFile& 
   uint64_t bits_per_record = 0;  // at most 65535 fields of 64 bits: no overflow
   for (const auto& f : p.fields) bits_per_record += f.type == FieldType::kString ? 8 : f.bits;
   if (bits_per_record > 0 && p.records > len * 8 / bits_per_record)
-    return Fail(at, " (", p.where, "/points): recordCount ", std::to_string(p.records), " needs more data than the section's ",
-                std::to_string(len), " bytes hold");
+    return Fail(at, " (", p.where, "/points): recordCount ", std::to_string(p.records),
+                " needs more data than the section's ", std::to_string(len), " bytes hold");
   if (bits_per_record == 0 && p.records > (uint64_t(1) << 32))
-    return Fail(pw, ": recordCount ", std::to_string(p.records), " of zero-width records is implausible");
+    return Fail(pw, ": recordCount ", std::to_string(p.records),
+                " of zero-width records is implausible");
   if (p.records > 0) {
     uint64_t dl = 0;
     if (!e57::PhysicalToLogical(data_phys, &dl) || dl < sec + 32 || dl >= p.section_end)
@@ -420,8 +466,7 @@ class BitStream {
                     " bytes runs past the end of its section (truncated)");
       next_ = at + len;
       if (h[0] == 0 || h[0] == 2) continue;  // index and empty packets carry no bytestream data
-      if (h[0] != 1)
-        return Fail(where(), ": unknown packet type ", std::to_string(h[0]));
+      if (h[0] != 1) return Fail(where(), ": unknown packet type ", std::to_string(h[0]));
       if (len < 6) return Fail(where(), ": data packet shorter than its header");
       PW_TRY(file_->Read(at + 4, h + 4, 2));
       const unsigned count = e57::LoadU16(h + 4);
@@ -430,8 +475,7 @@ class BitStream {
                     " bytestreams but the prototype has ", std::to_string(plan_->fields.size()),
                     " fields");
       const uint64_t head = 6 + 2 * uint64_t(count);
-      if (head > len)
-        return Fail(where(), ": bytestream length table runs past the packet's end");
+      if (head > len) return Fail(where(), ": bytestream length table runs past the packet's end");
       lengths_.resize(2 * size_t(count));
       PW_TRY(file_->Read(at + 6, lengths_.data(), lengths_.size()));
       uint64_t before = 0, total = 0;
@@ -480,7 +524,8 @@ class E57Reader final : public PointReader {
       return Fail(path, ": XML section at physical offset ", std::to_string(hd.xml_physical_offset),
                   ": ", doc.error().message);
     const XmlElement& root = *doc;
-    if (root.name != "e57Root") return Fail(path, ": XML root element is <", root.name, ">, expected <e57Root>");
+    if (root.name != "e57Root")
+      return Fail(path, ": XML root element is <", root.name, ">, expected <e57Root>");
     info_.path = path;
     info_.format = "e57";
     info_.format_version = std::to_string(hd.major) + "." + std::to_string(hd.minor);
@@ -549,9 +594,11 @@ class E57Reader final : public PointReader {
         streams_.resize(kRoleCount);
         for (int r = 0; r < kRoleCount; ++r)
           if (p.role[size_t(r)] >= 0)
-            streams_[size_t(r)] = std::make_unique<BitStream>(file_.get(), &p, unsigned(p.role[size_t(r)]));
+            streams_[size_t(r)] =
+                std::make_unique<BitStream>(file_.get(), &p, unsigned(p.role[size_t(r)]));
       }
-      const size_t n = size_t(std::min<uint64_t>({max_points - out.size(), p.records - done_, kBatch}));
+      const size_t n =
+          size_t(std::min<uint64_t>({max_points - out.size(), p.records - done_, kBatch}));
       for (int r = 0; r < kRoleCount; ++r)
         if (streams_[size_t(r)]) PW_TRY(Decode(p, r, n));
       PW_TRY(Assemble(p, n, out));
@@ -630,7 +677,10 @@ class E57Reader final : public PointReader {
     Pose rot = p.pose;
     rot.t = {};
     for (size_t i = 0; i < n; ++i) {
-      if (invalid && invalid[i] != 0) { ++skipped_; continue; }
+      if (invalid && invalid[i] != 0) {
+        ++skipped_;
+        continue;
+      }
       core::Vec3d local;
       if (p.cartesian) {
         local = {a[i], b[i], c[i]};
@@ -638,11 +688,15 @@ class E57Reader final : public PointReader {
         const double ce = std::cos(c[i]);
         local = {a[i] * ce * std::cos(b[i]), a[i] * ce * std::sin(b[i]), a[i] * std::sin(c[i])};
       }
-      if (!core::IsFinite(local)) { ++skipped_; continue; }
+      if (!core::IsFinite(local)) {
+        ++skipped_;
+        continue;
+      }
       out.position.push_back(identity ? local : PoseApply(p.pose, local));
       if (out.has(kIntensity)) {
         float v = 0;
-        if (inten && !(inten_bad && inten_bad[i] != 0)) v = float(Unit(inten[i], p.int_lo, p.int_hi));
+        if (inten && !(inten_bad && inten_bad[i] != 0))
+          v = float(Unit(inten[i], p.int_lo, p.int_hi));
         out.intensity.push_back(v);
       }
       if (out.has(kColor)) {
@@ -651,7 +705,8 @@ class E57Reader final : public PointReader {
           uint16_t* ch[3] = {&rgb16.r, &rgb16.g, &rgb16.b};
           for (int k = 0; k < 3; ++k)
             if (rgb[k])
-              *ch[k] = uint16_t(std::lround(Unit(rgb[k][i], p.col_lo[size_t(k)], p.col_hi[size_t(k)]) * 65535.0));
+              *ch[k] = uint16_t(
+                  std::lround(Unit(rgb[k][i], p.col_lo[size_t(k)], p.col_hi[size_t(k)]) * 65535.0));
         }
         out.color.push_back(rgb16);
       }

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 
@@ -31,11 +32,20 @@ std::string Escape(const std::string& s) {
   std::string o;
   for (char c : s) {
     switch (c) {
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '&': o += "&amp;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '&':
+        o += "&amp;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -44,7 +54,11 @@ std::string Escape(const std::string& s) {
 std::string Guid(uint64_t seed) {
   uint64_t h = 1469598103934665603ull ^ seed;
   auto next = [&]() {
-    h ^= h >> 33; h *= 0xff51afd7ed558ccdull; h ^= h >> 33; h *= 0xc4ceb9fe1a85ec53ull; h ^= h >> 33;
+    h ^= h >> 33;
+    h *= 0xff51afd7ed558ccdull;
+    h ^= h >> 33;
+    h *= 0xc4ceb9fe1a85ec53ull;
+    h ^= h >> 33;
     return h;
   };
   char buf[64];
@@ -71,7 +85,8 @@ struct FieldSpec {
   std::string Xml() const {
     switch (type) {
       case FType::kInteger:
-        return "<" + name + " type=\"Integer\" minimum=\"" + Num(min) + "\" maximum=\"" + Num(max) + "\"/>";
+        return "<" + name + " type=\"Integer\" minimum=\"" + Num(min) + "\" maximum=\"" + Num(max) +
+               "\"/>";
       case FType::kScaledInteger:
         return "<" + name + " type=\"ScaledInteger\" minimum=\"" + Num(min) + "\" maximum=\"" +
                Num(max) + "\" scale=\"" + Num(scale) + "\" offset=\"0\"/>";
@@ -159,7 +174,8 @@ class PagedOut {
           return Fail(path_, ": cannot read back page ", std::to_string(page));
         std::memcpy(buf.data() + in, data, take);
         e::StorePageCrc(buf.data());
-        if (::pwrite(fd_, buf.data(), buf.size(), off_t(page * e::kPageSize)) != ssize_t(buf.size()))
+        if (::pwrite(fd_, buf.data(), buf.size(), off_t(page * e::kPageSize)) !=
+            ssize_t(buf.size()))
           return Fail(path_, ": write failed: ", std::strerror(errno));
       }
       logical += take;
@@ -194,7 +210,9 @@ class PagedOut {
       ssize_t w = ::pwrite(fd_, p, left, off);
       if (w < 0 && errno == EINTR) continue;
       if (w <= 0) return Fail(path_, ": write failed: ", std::strerror(errno));
-      p += w; off += w; left -= size_t(w);
+      p += w;
+      off += w;
+      left -= size_t(w);
     }
     ++page_index_;
     fill_ = 0;
@@ -336,13 +354,15 @@ class FileWriter {
         "<e57Root type=\"Structure\" xmlns=\"http://www.astm.org/COMMIT/E57/2010-e57-v1.0\""
         " xmlns:nor=\"http://www.libe57.org/E57_NOR_surface_normals.txt\">\n"
         "  <formatName type=\"String\"><![CDATA[ASTM E57 3D Imaging Data File]]></formatName>\n"
-        "  <guid type=\"String\"><![CDATA[" + Guid(uint64_t(scans_) * 7919 + total_records_) +
+        "  <guid type=\"String\"><![CDATA[" +
+        Guid(uint64_t(scans_) * 7919 + total_records_) +
         "]]></guid>\n"
         "  <versionMajor type=\"Integer\">1</versionMajor>\n"
         "  <versionMinor type=\"Integer\">0</versionMinor>\n"
         "  <e57LibraryVersion type=\"String\"><![CDATA[pointwall]]></e57LibraryVersion>\n"
         "  <coordinateMetadata type=\"String\"/>\n"
-        "  <data3D type=\"Vector\" allowHeterogeneousChildren=\"1\">\n" + xml_ +
+        "  <data3D type=\"Vector\" allowHeterogeneousChildren=\"1\">\n" +
+        xml_ +
         "  </data3D>\n"
         "  <images2D type=\"Vector\" allowHeterogeneousChildren=\"1\"/>\n"
         "</e57Root>\n";
@@ -403,42 +423,51 @@ class FileWriter {
   std::string ScanXml() const {
     const ScanLayout& L = layout_;
     std::string s = "    <vectorChild type=\"Structure\">\n";
-    s += "      <guid type=\"String\"><![CDATA[" + Guid(uint64_t(scans_) + 1 + (records_ << 16)) + "]]></guid>\n";
+    s += "      <guid type=\"String\"><![CDATA[" + Guid(uint64_t(scans_) + 1 + (records_ << 16)) +
+         "]]></guid>\n";
     s += "      <name type=\"String\">" + Escape(L.name) + "</name>\n";
-    s += "      <pose type=\"Structure\">\n        <rotation type=\"Structure\"><w type=\"Float\">" +
-         Num(L.pose.qw) + "</w><x type=\"Float\">" + Num(L.pose.qx) + "</x><y type=\"Float\">" +
-         Num(L.pose.qy) + "</y><z type=\"Float\">" + Num(L.pose.qz) + "</z></rotation>\n";
+    s +=
+        "      <pose type=\"Structure\">\n        <rotation type=\"Structure\"><w type=\"Float\">" +
+        Num(L.pose.qw) + "</w><x type=\"Float\">" + Num(L.pose.qx) + "</x><y type=\"Float\">" +
+        Num(L.pose.qy) + "</y><z type=\"Float\">" + Num(L.pose.qz) + "</z></rotation>\n";
     s += "        <translation type=\"Structure\"><x type=\"Float\">" + Num(L.pose.t.x) +
          "</x><y type=\"Float\">" + Num(L.pose.t.y) + "</y><z type=\"Float\">" + Num(L.pose.t.z) +
          "</z></translation>\n      </pose>\n";
     if (L.has_intensity) {
       if (L.float_intensity)
-        s += "      <intensityLimits type=\"Structure\"><intensityMinimum type=\"Float\">0</intensityMinimum>"
+        s += "      <intensityLimits type=\"Structure\"><intensityMinimum "
+             "type=\"Float\">0</intensityMinimum>"
              "<intensityMaximum type=\"Float\">1</intensityMaximum></intensityLimits>\n";
       else
-        s += "      <intensityLimits type=\"Structure\"><intensityMinimum type=\"Integer\">0</intensityMinimum>"
-             "<intensityMaximum type=\"Integer\">" + Num(L.intensity_max) + "</intensityMaximum></intensityLimits>\n";
+        s += "      <intensityLimits type=\"Structure\"><intensityMinimum "
+             "type=\"Integer\">0</intensityMinimum>"
+             "<intensityMaximum type=\"Integer\">" +
+             Num(L.intensity_max) + "</intensityMaximum></intensityLimits>\n";
     }
     if (L.has_color) {
       s += "      <colorLimits type=\"Structure\">";
       for (const char* c : {"Red", "Green", "Blue"})
-        s += std::string("<color") + c + "Minimum type=\"Integer\">0</color" + c + "Minimum><color" + c +
-             "Maximum type=\"Integer\">" + Num(L.color_max) + "</color" + c + "Maximum>";
+        s += std::string("<color") + c + "Minimum type=\"Integer\">0</color" + c +
+             "Minimum><color" + c + "Maximum type=\"Integer\">" + Num(L.color_max) + "</color" + c +
+             "Maximum>";
       s += "</colorLimits>\n";
     }
     if (!bounds_.empty()) {
-      s += "      <cartesianBounds type=\"Structure\"><xMinimum type=\"Float\">" + Num(bounds_.min.x) +
-           "</xMinimum><xMaximum type=\"Float\">" + Num(bounds_.max.x) +
+      s += "      <cartesianBounds type=\"Structure\"><xMinimum type=\"Float\">" +
+           Num(bounds_.min.x) + "</xMinimum><xMaximum type=\"Float\">" + Num(bounds_.max.x) +
            "</xMaximum><yMinimum type=\"Float\">" + Num(bounds_.min.y) +
            "</yMinimum><yMaximum type=\"Float\">" + Num(bounds_.max.y) +
            "</yMaximum><zMinimum type=\"Float\">" + Num(bounds_.min.z) +
-           "</zMinimum><zMaximum type=\"Float\">" + Num(bounds_.max.z) + "</zMaximum></cartesianBounds>\n";
+           "</zMinimum><zMaximum type=\"Float\">" + Num(bounds_.max.z) +
+           "</zMaximum></cartesianBounds>\n";
     }
-    s += "      <points type=\"CompressedVector\" fileOffset=\"" + Num(int64_t(e::LogicalToPhysical(section_))) +
-         "\" recordCount=\"" + Num(int64_t(records_)) + "\">\n        <prototype type=\"Structure\">\n";
+    s += "      <points type=\"CompressedVector\" fileOffset=\"" +
+         Num(int64_t(e::LogicalToPhysical(section_))) + "\" recordCount=\"" +
+         Num(int64_t(records_)) + "\">\n        <prototype type=\"Structure\">\n";
     for (const auto& f : L.fields) s += "          " + f.Xml() + "\n";
-    s += "        </prototype>\n        <codecs type=\"Vector\" allowHeterogeneousChildren=\"1\"/>\n"
-         "      </points>\n    </vectorChild>\n";
+    s +=
+        "        </prototype>\n        <codecs type=\"Vector\" allowHeterogeneousChildren=\"1\"/>\n"
+        "      </points>\n    </vectorChild>\n";
     return s;
   }
 
@@ -466,8 +495,14 @@ int AddField(ScanLayout& L, int role, FieldSpec f) {
 FieldSpec Coord(const char* name, E57Coordinates c, double scale, double lo, double hi) {
   FieldSpec f;
   f.name = name;
-  if (c == E57Coordinates::kFloat) { f.type = FType::kFloat; return f; }
-  if (c == E57Coordinates::kDouble) { f.type = FType::kDouble; return f; }
+  if (c == E57Coordinates::kFloat) {
+    f.type = FType::kFloat;
+    return f;
+  }
+  if (c == E57Coordinates::kDouble) {
+    f.type = FType::kDouble;
+    return f;
+  }
   f.type = FType::kScaledInteger;
   f.scale = scale;
   f.min = std::llround(lo / scale);
@@ -483,12 +518,17 @@ core::Status AttributeFields(ScanLayout& L, uint32_t attrs, const E57WriteOption
     L.has_intensity = true;
     if (o.intensity_bits == 0) {
       L.float_intensity = true;
-      FieldSpec f; f.name = "intensity"; f.type = FType::kFloat;
+      FieldSpec f;
+      f.name = "intensity";
+      f.type = FType::kFloat;
       AddField(L, kI, f);
     } else {
       if (o.intensity_bits > 32) return Fail(path, ": intensity_bits must be 0..32");
       L.intensity_max = (int64_t(1) << o.intensity_bits) - 1;
-      FieldSpec f; f.name = "intensity"; f.min = 0; f.max = L.intensity_max;
+      FieldSpec f;
+      f.name = "intensity";
+      f.min = 0;
+      f.max = L.intensity_max;
       AddField(L, kI, f);
     }
   }
@@ -498,21 +538,32 @@ core::Status AttributeFields(ScanLayout& L, uint32_t attrs, const E57WriteOption
     L.color_max = (int64_t(1) << o.color_bits) - 1;
     const char* names[3] = {"colorRed", "colorGreen", "colorBlue"};
     for (int c = 0; c < 3; ++c) {
-      FieldSpec f; f.name = names[c]; f.min = 0; f.max = L.color_max;
+      FieldSpec f;
+      f.name = names[c];
+      f.min = 0;
+      f.max = L.color_max;
       AddField(L, kR + c, f);
     }
   }
   if (attrs & kRowCol) {
-    FieldSpec r; r.name = "rowIndex"; r.min = row_lo; r.max = row_hi;
+    FieldSpec r;
+    r.name = "rowIndex";
+    r.min = row_lo;
+    r.max = row_hi;
     AddField(L, kRow, r);
-    FieldSpec c; c.name = "columnIndex"; c.min = col_lo; c.max = col_hi;
+    FieldSpec c;
+    c.name = "columnIndex";
+    c.min = col_lo;
+    c.max = col_hi;
     AddField(L, kCol, c);
   }
   if (attrs & kNormal) {
     L.has_normal = true;
     const char* names[3] = {"nor:normalX", "nor:normalY", "nor:normalZ"};
     for (int c = 0; c < 3; ++c) {
-      FieldSpec f; f.name = names[c]; f.type = FType::kFloat;
+      FieldSpec f;
+      f.name = names[c];
+      f.type = FType::kFloat;
       AddField(L, kNX + c, f);
     }
   }
@@ -545,7 +596,9 @@ void AttributeValues(const ScanLayout& L, const PointChunk& ch, size_t i, double
     Pose rot = L.pose;
     rot.t = {};
     nd = PoseApplyInverse(rot, nd);
-    set(kNX, nd.x); set(kNY, nd.y); set(kNZ, nd.z);
+    set(kNX, nd.x);
+    set(kNY, nd.y);
+    set(kNZ, nd.z);
   }
 }
 
@@ -553,7 +606,10 @@ Pose UnitPose(const Pose& p) {
   Pose u = p;
   double n = std::sqrt(p.qw * p.qw + p.qx * p.qx + p.qy * p.qy + p.qz * p.qz);
   if (std::isfinite(n) && n > 0 && n != 1) {
-    u.qw /= n; u.qx /= n; u.qy /= n; u.qz /= n;
+    u.qw /= n;
+    u.qx /= n;
+    u.qy /= n;
+    u.qz /= n;
   }
   return u;
 }
@@ -566,7 +622,8 @@ core::Status WriteScan(FileWriter& w, const E57WriteScan& s, const E57WriteOptio
   const PointChunk& ch = s.points;
   auto check = [&](bool flag, size_t got, const char* what) -> core::Status {
     if (flag && got != n)
-      return Fail(where, ": ", what, " has ", std::to_string(got), " entries for ", std::to_string(n), " points");
+      return Fail(where, ": ", what, " has ", std::to_string(got), " entries for ",
+                  std::to_string(n), " points");
     return core::Ok();
   };
   PW_TRY(check(ch.has(kIntensity), ch.intensity.size(), "intensity"));
@@ -583,7 +640,8 @@ core::Status WriteScan(FileWriter& w, const E57WriteScan& s, const E57WriteOptio
   L.role.fill(-1);
   // Scan-frame coordinates and their ranges.
   std::vector<core::Vec3d> local(n);
-  for (size_t i = 0; i < n; ++i) local[i] = sph ? s.spherical[i] : PoseApplyInverse(L.pose, ch.position[i]);
+  for (size_t i = 0; i < n; ++i)
+    local[i] = sph ? s.spherical[i] : PoseApplyInverse(L.pose, ch.position[i]);
   core::Box3d range;
   for (const auto& p : local) {
     if (!core::IsFinite(p)) return Fail(where, ": non-finite coordinate");
@@ -593,10 +651,14 @@ core::Status WriteScan(FileWriter& w, const E57WriteScan& s, const E57WriteOptio
   const char* names[3] = {"cartesianX", "cartesianY", "cartesianZ"};
   const char* snames[3] = {"sphericalRange", "sphericalAzimuth", "sphericalElevation"};
   for (int k = 0; k < 3; ++k)
-    AddField(L, kX + k, Coord(sph ? snames[k] : names[k], o.coordinates,
-                              sph && k > 0 ? o.angle_scale : o.scale, range.min[k], range.max[k]));
+    AddField(L, kX + k,
+             Coord(sph ? snames[k] : names[k], o.coordinates,
+                   sph && k > 0 ? o.angle_scale : o.scale, range.min[k], range.max[k]));
   if (!s.invalid_state.empty()) {
-    FieldSpec f; f.name = sph ? "sphericalInvalidState" : "cartesianInvalidState"; f.min = 0; f.max = 2;
+    FieldSpec f;
+    f.name = sph ? "sphericalInvalidState" : "cartesianInvalidState";
+    f.min = 0;
+    f.max = 2;
     AddField(L, kState, f);
   }
   int64_t rlo = 0, rhi = 0, clo = 0, chi = 0;
@@ -612,7 +674,8 @@ core::Status WriteScan(FileWriter& w, const E57WriteScan& s, const E57WriteOptio
   for (size_t i = 0; i < n; ++i) {
     for (int k = 0; k < 3; ++k) v[size_t(L.role[size_t(kX + k)])] = local[i][k];
     if (L.role[kState] >= 0) {
-      if (s.invalid_state[i] > 2) return Fail(where, ": point ", std::to_string(i), ": invalid state > 2");
+      if (s.invalid_state[i] > 2)
+        return Fail(where, ": point ", std::to_string(i), ": invalid state > 2");
       v[size_t(L.role[kState])] = s.invalid_state[i];
     }
     AttributeValues(L, ch, i, v.data());
@@ -646,8 +709,9 @@ class E57PointWriter final : public PointWriter {
       return Fail(path, ": las_scale must be positive");
     const char* names[3] = {"cartesianX", "cartesianY", "cartesianZ"};
     for (int k = 0; k < 3; ++k) {
-      FieldSpec f = Coord(names[k], scaled ? E57Coordinates::kScaledInteger : E57Coordinates::kDouble,
-                          wo.las_scale, scaled ? wo.bounds.min[k] : 0, scaled ? wo.bounds.max[k] : 0);
+      FieldSpec f =
+          Coord(names[k], scaled ? E57Coordinates::kScaledInteger : E57Coordinates::kDouble,
+                wo.las_scale, scaled ? wo.bounds.min[k] : 0, scaled ? wo.bounds.max[k] : 0);
       if (scaled) {
         f.min = int64_t(std::floor(wo.bounds.min[k] / wo.las_scale));
         f.max = int64_t(std::ceil(wo.bounds.max[k] / wo.las_scale));

@@ -22,9 +22,9 @@ enum class E57Coordinates {
 };
 
 struct E57WriteScan {
-  ScanDesc desc;       // name and pose (scan frame -> world); desc.points is ignored
-  PointChunk points;   // world coordinates; the attributes in points.attributes are written
-                       // (kIntensity, kColor, kRowCol, kNormal; kScanIndex is implied)
+  ScanDesc desc;      // name and pose (scan frame -> world); desc.points is ignored
+  PointChunk points;  // world coordinates; the attributes in points.attributes are written
+                      // (kIntensity, kColor, kRowCol, kNormal; kScanIndex is implied)
   // Optional: (range, azimuth, elevation) in the scan frame, one per point. When non-empty they
   // are written as sphericalRange/Azimuth/Elevation and points.position is not used (it may be
   // empty); the attribute arrays must then have spherical.size() entries.
@@ -36,13 +36,14 @@ struct E57WriteScan {
 
 struct E57WriteOptions {
   E57Coordinates coordinates = E57Coordinates::kScaledInteger;
-  double scale = 1e-4;           // ScaledInteger resolution for cartesian and range (metres)
-  double angle_scale = 1e-7;     // ScaledInteger resolution for azimuth and elevation (radians)
-  unsigned intensity_bits = 16;  // Integer intensity 0 .. 2^bits-1 (1..32); 0: Float single in [0,1]
-  unsigned color_bits = 16;      // Integer colours 0 .. 2^bits-1: 8 or 16
-  size_t packet_bytes = 32768;   // largest data packet (64 .. 65536 bytes)
-  bool empty_packets = false;    // put an ignored packet (type 2) after every data packet
-  bool index_packet = true;      // end each section with an index packet (type 0)
+  double scale = 1e-4;        // ScaledInteger resolution for cartesian and range (metres)
+  double angle_scale = 1e-7;  // ScaledInteger resolution for azimuth and elevation (radians)
+  unsigned intensity_bits =
+      16;                       // Integer intensity 0 .. 2^bits-1 (1..32); 0: Float single in [0,1]
+  unsigned color_bits = 16;     // Integer colours 0 .. 2^bits-1: 8 or 16
+  size_t packet_bytes = 32768;  // largest data packet (64 .. 65536 bytes)
+  bool empty_packets = false;   // put an ignored packet (type 2) after every data packet
+  bool index_packet = true;     // end each section with an index packet (type 0)
 };
 
 // Writes all scans to `path` (through a temporary file renamed into place).

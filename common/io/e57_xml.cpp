@@ -106,32 +106,40 @@ class Parser {
           bool had_space = SkipSpace();
           if (pos_ >= s_.size()) return Err(start, "unterminated start tag <" + e.name + ">");
           char c = s_[pos_];
-          if (c == '>') { ++pos_; break; }
+          if (c == '>') {
+            ++pos_;
+            break;
+          }
           if (c == '/') {
             if (pos_ + 1 >= s_.size() || s_[pos_ + 1] != '>') return Err(pos_, "expected '/>'");
             pos_ += 2;
             self_closing = true;
             break;
           }
-          if (!had_space) return Err(pos_, "expected whitespace before attribute in <" + e.name + ">");
+          if (!had_space)
+            return Err(pos_, "expected whitespace before attribute in <" + e.name + ">");
           size_t apos = pos_;
           std::string key = Name();
           if (key.empty()) return Err(apos, "bad attribute name in <" + e.name + ">");
           SkipSpace();
-          if (pos_ >= s_.size() || s_[pos_] != '=') return Err(pos_, "expected '=' after attribute " + key);
+          if (pos_ >= s_.size() || s_[pos_] != '=')
+            return Err(pos_, "expected '=' after attribute " + key);
           ++pos_;
           SkipSpace();
           if (pos_ >= s_.size() || (s_[pos_] != '"' && s_[pos_] != '\''))
             return Err(pos_, "attribute " + key + " value is not quoted");
           char q = s_[pos_++];
           size_t vend = s_.find(q, pos_);
-          if (vend == std::string_view::npos) return Err(apos, "unterminated value of attribute " + key);
+          if (vend == std::string_view::npos)
+            return Err(apos, "unterminated value of attribute " + key);
           std::string value;
           PW_TRY(Decode(s_.substr(pos_, vend - pos_), pos_, value));
           pos_ = vend + 1;
-          if (e.attribute(key)) return Err(apos, "duplicate attribute " + key + " in <" + e.name + ">");
+          if (e.attribute(key))
+            return Err(apos, "duplicate attribute " + key + " in <" + e.name + ">");
           if (e.attributes.size() >= kMaxXmlAttributes)
-            return Err(apos, "more than " + std::to_string(kMaxXmlAttributes) + " attributes in <" + e.name + ">");
+            return Err(apos, "more than " + std::to_string(kMaxXmlAttributes) + " attributes in <" +
+                                 e.name + ">");
           e.attributes.emplace_back(std::move(key), std::move(value));
         }
         if (have_root && stack.empty()) return Err(start, "more than one root element");
@@ -179,16 +187,24 @@ class Parser {
     for (size_t i = 0; i < raw.size(); ++i) {
       char c = raw[i];
       if (c == '\0') return Err(base + i, "NUL byte in the XML text");
-      if (c != '&') { out += c; continue; }
+      if (c != '&') {
+        out += c;
+        continue;
+      }
       size_t semi = raw.find(';', i);
       if (semi == std::string_view::npos || semi - i > 12)
         return Err(base + i, "unterminated entity reference");
       std::string_view ent = raw.substr(i + 1, semi - i - 1);
-      if (ent == "lt") out += '<';
-      else if (ent == "gt") out += '>';
-      else if (ent == "amp") out += '&';
-      else if (ent == "quot") out += '"';
-      else if (ent == "apos") out += '\'';
+      if (ent == "lt")
+        out += '<';
+      else if (ent == "gt")
+        out += '>';
+      else if (ent == "amp")
+        out += '&';
+      else if (ent == "quot")
+        out += '"';
+      else if (ent == "apos")
+        out += '\'';
       else if (ent.size() >= 2 && ent[0] == '#') {
         uint32_t cp = 0;
         bool hex = ent[1] == 'x' || ent[1] == 'X';
@@ -196,10 +212,14 @@ class Parser {
         if (digits.empty()) return Err(base + i, "empty character reference");
         for (char d : digits) {
           uint32_t v;
-          if (d >= '0' && d <= '9') v = uint32_t(d - '0');
-          else if (hex && d >= 'a' && d <= 'f') v = uint32_t(d - 'a' + 10);
-          else if (hex && d >= 'A' && d <= 'F') v = uint32_t(d - 'A' + 10);
-          else return Err(base + i, "bad character reference &" + std::string(ent) + ";");
+          if (d >= '0' && d <= '9')
+            v = uint32_t(d - '0');
+          else if (hex && d >= 'a' && d <= 'f')
+            v = uint32_t(d - 'a' + 10);
+          else if (hex && d >= 'A' && d <= 'F')
+            v = uint32_t(d - 'A' + 10);
+          else
+            return Err(base + i, "bad character reference &" + std::string(ent) + ";");
           cp = cp * (hex ? 16 : 10) + v;
           if (cp > 0x10FFFF) return Err(base + i, "character reference beyond U+10FFFF");
         }

@@ -76,8 +76,8 @@ TEST(E57Pump, AgreesPointForPointWithTheDerivedPly) {
     bad_col += !(e57.color[i] == ply->color[i]);
     bad_rc += e57.row[i] != ply->row[i] || e57.col[i] != ply->col[i];
     EXPECT_EQ(e57.scan[i], 0);
-    if (bad_pos + bad_int + bad_col + bad_rc == 1 && (d > 1e-6 || e57.intensity[i] != ply->intensity[i] ||
-                                                       !(e57.color[i] == ply->color[i])))
+    if (bad_pos + bad_int + bad_col + bad_rc == 1 &&
+        (d > 1e-6 || e57.intensity[i] != ply->intensity[i] || !(e57.color[i] == ply->color[i])))
       ADD_FAILURE() << "first difference at point " << i;
   }
   std::printf("pump E57 vs PLY: largest position difference %.3g m\n", worst);

@@ -143,8 +143,8 @@ TEST(E57RoundTrip, SeveralScaledIntegerScansWithPoses) {
   std::vector<E57WriteScan> scans;
   scans.push_back(MakeScan("first", Pose{}, 1500, 1));
   scans.push_back(MakeScan("turned", MakePose(M_PI / 2, {0, 0, 1}, {5, -3, 2}), 2300, 2));
-  scans.push_back(MakeScan("utm & <far>", MakePose(0.7, {1, 2, 3}, {500000.123456, 5000000.654321, 312.5}),
-                           900, 3));
+  scans.push_back(MakeScan(
+      "utm & <far>", MakePose(0.7, {1, 2, 3}, {500000.123456, 5000000.654321, 312.5}), 900, 3));
   E57WriteOptions o;
   o.scale = 1e-4;
   ASSERT_TRUE(WriteE57(path, scans, o).ok());
@@ -182,7 +182,8 @@ TEST(E57RoundTrip, SeveralScaledIntegerScansWithPoses) {
   std::remove(path.c_str());
 }
 
-// GCC 12's SLP vectorizer at -O3 drops a pairwise double(float(x)) round trip; the volatile keeps it.
+// GCC 12's SLP vectorizer at -O3 drops a pairwise double(float(x)) round trip; the volatile keeps
+// it.
 double RoundToFloat(double v) {
   volatile float f = float(v);
   return double(f);
@@ -196,7 +197,8 @@ TEST(E57RoundTrip, DoubleCoordinatesAreExactAndFloatIsRoundedOnce) {
     o.coordinates = c;
     o.intensity_bits = 0;  // Float intensity
     o.color_bits = 8;
-    for (auto& col : scans[0].points.color) col = {uint16_t(col.r / 257 * 257), uint16_t(col.g / 257 * 257), uint16_t(col.b / 257 * 257)};
+    for (auto& col : scans[0].points.color)
+      col = {uint16_t(col.r / 257 * 257), uint16_t(col.g / 257 * 257), uint16_t(col.b / 257 * 257)};
     ASSERT_TRUE(WriteE57(path, scans, o).ok());
     auto r = ReadE57(path);
     ASSERT_TRUE(r.ok()) << r.error().message;
@@ -204,7 +206,8 @@ TEST(E57RoundTrip, DoubleCoordinatesAreExactAndFloatIsRoundedOnce) {
     for (size_t i = 0; i < 3000; ++i) {
       const core::Vec3d& p = scans[0].points.position[i];
       core::Vec3d w = p;
-      if (c == E57Coordinates::kFloat) w = {RoundToFloat(p.x), RoundToFloat(p.y), RoundToFloat(p.z)};
+      if (c == E57Coordinates::kFloat)
+        w = {RoundToFloat(p.x), RoundToFloat(p.y), RoundToFloat(p.z)};
       ASSERT_EQ(r->points.position[i], w) << i;
       ExpectAttributesEqual(scans[0].points, i, r->points, i);
     }
@@ -222,7 +225,8 @@ TEST(E57RoundTrip, SphericalCoordinatesBecomeCartesianInDouble) {
   s.desc.pose = pose;
   s.points.attributes = kIntensity;
   for (int i = 0; i < 4000; ++i) {
-    s.spherical.push_back({0.5 + 50 * r01(rng), -M_PI + 2 * M_PI * r01(rng), -M_PI / 2 + M_PI * r01(rng)});
+    s.spherical.push_back(
+        {0.5 + 50 * r01(rng), -M_PI + 2 * M_PI * r01(rng), -M_PI / 2 + M_PI * r01(rng)});
     s.points.intensity.push_back(float(double(i % 65536) / 65535.0));
   }
   for (auto c : {E57Coordinates::kDouble, E57Coordinates::kScaledInteger}) {
@@ -306,10 +310,10 @@ TEST(E57RoundTrip, OddBitWidthsCrossByteAndPacketBoundaries) {
   s.points.attributes = kIntensity | kRowCol;
   const size_t n = 5000;
   for (size_t i = 0; i < n; ++i) {
-    int64_t x = i == 0 ? 0 : (i == 1 ? 8191 : int64_t(rng() % 8192));           // 13 bits
+    int64_t x = i == 0 ? 0 : (i == 1 ? 8191 : int64_t(rng() % 8192));                  // 13 bits
     int64_t y = i == 0 ? -65536 : (i == 1 ? 65535 : int64_t(rng() % 131072) - 65536);  // 17 bits
-    s.points.position.push_back({double(x) * scale, double(y) * scale, 0.25});  // z: 0 bits
-    s.points.intensity.push_back(float(double(rng() % 8192) / 8191.0));        // 13 bits
+    s.points.position.push_back({double(x) * scale, double(y) * scale, 0.25});         // z: 0 bits
+    s.points.intensity.push_back(float(double(rng() % 8192) / 8191.0));                // 13 bits
     s.points.row.push_back(i == 0 ? 0 : (i == 1 ? 8191 : int32_t(rng() % 8192)));
     s.points.col.push_back(i == 0 ? 0 : (i == 1 ? 131071 : int32_t(rng() % 131072)));
   }
@@ -320,10 +324,14 @@ TEST(E57RoundTrip, OddBitWidthsCrossByteAndPacketBoundaries) {
   o.empty_packets = true;
   ASSERT_TRUE(WriteE57(path, {s}, o).ok());
   const std::string logical = Logical(Slurp(path));
-  EXPECT_NE(logical.find("<cartesianX type=\"ScaledInteger\" minimum=\"0\" maximum=\"8191\""), std::string::npos);
-  EXPECT_NE(logical.find("<cartesianY type=\"ScaledInteger\" minimum=\"-65536\" maximum=\"65535\""), std::string::npos);
-  EXPECT_NE(logical.find("<cartesianZ type=\"ScaledInteger\" minimum=\"250\" maximum=\"250\""), std::string::npos);
-  EXPECT_NE(logical.find("<columnIndex type=\"Integer\" minimum=\"0\" maximum=\"131071\""), std::string::npos);
+  EXPECT_NE(logical.find("<cartesianX type=\"ScaledInteger\" minimum=\"0\" maximum=\"8191\""),
+            std::string::npos);
+  EXPECT_NE(logical.find("<cartesianY type=\"ScaledInteger\" minimum=\"-65536\" maximum=\"65535\""),
+            std::string::npos);
+  EXPECT_NE(logical.find("<cartesianZ type=\"ScaledInteger\" minimum=\"250\" maximum=\"250\""),
+            std::string::npos);
+  EXPECT_NE(logical.find("<columnIndex type=\"Integer\" minimum=\"0\" maximum=\"131071\""),
+            std::string::npos);
   size_t empty = 0;
   const size_t packets = CountDataPackets(logical, &empty);
   EXPECT_GT(packets, 1000u);  // values straddle hundreds of packet boundaries
@@ -372,7 +380,8 @@ TEST(E57RoundTrip, EmptyScansAndNoScans) {
   EXPECT_EQ(r->info.declared_points, 0u);
   EXPECT_TRUE(r->info.scans.empty());
   EXPECT_EQ(r->points.size(), 0u);
-  std::vector<E57WriteScan> scans = {MakeScan("none", Pose{}, 0, 1), MakeScan("some", Pose{}, 10, 2)};
+  std::vector<E57WriteScan> scans = {MakeScan("none", Pose{}, 0, 1),
+                                     MakeScan("some", Pose{}, 10, 2)};
   ASSERT_TRUE(WriteE57(path, scans).ok());
   r = ReadE57(path);
   ASSERT_TRUE(r.ok()) << r.error().message;
@@ -439,12 +448,12 @@ std::string ErrorOf(const std::string& path) {
   return r.ok() ? std::string("(no error)") : r.error().message;
 }
 
-#define EXPECT_ERROR(path, ...)                                              \
-  do {                                                                       \
-    const std::string msg_ = ErrorOf(path);                                  \
-    EXPECT_EQ(msg_.rfind(path, 0), 0u) << msg_;                              \
-    EXPECT_EQ(msg_.find('\n'), std::string::npos) << msg_;                   \
-    for (const char* part_ : {__VA_ARGS__})                                  \
+#define EXPECT_ERROR(path, ...)                                                     \
+  do {                                                                              \
+    const std::string msg_ = ErrorOf(path);                                         \
+    EXPECT_EQ(msg_.rfind(path, 0), 0u) << msg_;                                     \
+    EXPECT_EQ(msg_.find('\n'), std::string::npos) << msg_;                          \
+    for (const char* part_ : {__VA_ARGS__})                                         \
       EXPECT_NE(msg_.find(part_), std::string::npos) << msg_ << " lacks " << part_; \
   } while (0)
 
@@ -571,18 +580,29 @@ TEST(E57Errors, BinarySectionAndPackets) {
   };
   patch([](std::string& l) { l[48] = 3; });
   EXPECT_ERROR(path, "section at physical offset 48", "sectionId is 3");
-  patch([](std::string& l) { for (int i = 0; i < 8; ++i) l[56 + size_t(i)] = char(0x7F); });
+  patch([](std::string& l) {
+    for (int i = 0; i < 8; ++i) l[56 + size_t(i)] = char(0x7F);
+  });
   EXPECT_ERROR(path, "sectionLogicalLength", "past the end");
   patch([](std::string& l) { l[80] = 9; });  // first packet's type
   EXPECT_ERROR(path, "packet at physical offset 80", "unknown packet type 9");
-  patch([](std::string& l) { l[84] = 4; l[85] = 0; });  // bytestreamCount
+  patch([](std::string& l) {
+    l[84] = 4;
+    l[85] = 0;
+  });  // bytestreamCount
   EXPECT_ERROR(path, "packet at physical offset 80", "4 bytestreams", "prototype has 9 fields");
-  patch([](std::string& l) { l[86] = char(0xFF); l[87] = char(0x7F); });  // first buffer length
+  patch([](std::string& l) {
+    l[86] = char(0xFF);
+    l[87] = char(0x7F);
+  });  // first buffer length
   EXPECT_ERROR(path, "packet at physical offset 80", "overflow the packet");
   patch(MoveBlueBytes);
   EXPECT_ERROR(path, "data3D/0/points: bytestream 6 (colorBlue) ends at record", "of 3000",
                "section ends at physical offset");
-  patch([](std::string& l) { l[82] = char(0xFF); l[83] = char(0xFF); });  // packet length 65536
+  patch([](std::string& l) {
+    l[82] = char(0xFF);
+    l[83] = char(0xFF);
+  });  // packet length 65536
   // Either the section ends first or the next "packet" is garbage: both are clear errors.
   const std::string msg = ErrorOf(path);
   EXPECT_EQ(msg.rfind(path, 0), 0u) << msg;

@@ -57,7 +57,10 @@ TEST(E57Xml, ParsesElementsAttributesTextCdataAndEntities) {
 }
 
 TEST(E57Xml, RejectsMalformedDocumentsWithTheOffset) {
-  struct Case { const char* xml; const char* what; };
+  struct Case {
+    const char* xml;
+    const char* what;
+  };
   const Case cases[] = {
       {"<a><b></a>", "does not match"},
       {"<a>", "never closed"},
