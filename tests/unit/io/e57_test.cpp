@@ -391,6 +391,53 @@ TEST(E57RoundTrip, EmptyScansAndNoScans) {
   std::remove(path.c_str());
 }
 
+TEST(E57RoundTrip, NormalisationUsesTheScanLimits) {
+  const std::string path = TempPath("limits");
+  E57WriteScan s = MakeScan("lim", Pose{}, 400, 12, kIntensity | kColor);
+  ASSERT_TRUE(WriteE57(path, {s}).ok());
+  // Halve the declared intensity and red maxima: values double and clamp at 1 / 65535.
+  MutateLogical(path, [](std::string& l) {
+    ReplaceOnce(l, "<intensityMaximum type=\"Integer\">65535<",
+                "<intensityMaximum type=\"Integer\">32767<");
+    ReplaceOnce(l, "<colorRedMaximum type=\"Integer\">65535<",
+                "<colorRedMaximum type=\"Integer\">32767<");
+  });
+  auto r = ReadE57(path);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_EQ(r->points.size(), 400u);
+  for (size_t i = 0; i < 400; ++i) {
+    const double raw_i = std::round(double(s.points.intensity[i]) * 65535);
+    EXPECT_EQ(r->points.intensity[i], float(std::min(1.0, raw_i / 32767.0))) << i;
+    const double red = std::min(65535.0, std::round(s.points.color[i].r / 32767.0 * 65535.0));
+    EXPECT_EQ(r->points.color[i].r, uint16_t(red)) << i;
+    EXPECT_EQ(r->points.color[i].g, s.points.color[i].g) << i;
+  }
+  std::remove(path.c_str());
+}
+
+TEST(E57RoundTrip, ScansWithDifferentAttributesAreZeroFilled) {
+  const std::string path = TempPath("mixed");
+  std::vector<E57WriteScan> scans = {
+      MakeScan("xyz", Pose{}, 50, 13, 0),
+      MakeScan("all", Pose{}, 60, 14, kIntensity | kColor | kRowCol)};
+  ASSERT_TRUE(WriteE57(path, scans).ok());
+  auto r = ReadE57(path);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->info.attributes, uint32_t(kIntensity | kColor | kRowCol | kScanIndex));
+  ASSERT_EQ(r->points.size(), 110u);
+  for (size_t i = 0; i < 50; ++i) {
+    EXPECT_EQ(r->points.intensity[i], 0.f);
+    EXPECT_EQ(r->points.color[i], Rgb16{});
+    EXPECT_EQ(r->points.row[i], 0);
+    EXPECT_EQ(r->points.scan[i], 0);
+  }
+  for (size_t i = 0; i < 60; ++i) {
+    ExpectAttributesEqual(scans[1].points, i, r->points, 50 + i);
+    EXPECT_EQ(r->points.scan[50 + i], 1);
+  }
+  std::remove(path.c_str());
+}
+
 TEST(E57Writer, StreamingWriterRoundTripsAndNeverLeavesPartialFiles) {
   for (bool bounded : {false, true}) {
     const std::string path = TempPath(bounded ? "stream_scaled" : "stream_double");
