@@ -1,4 +1,8 @@
 cmake_minimum_required(VERSION 3.25)
+# Release unless told otherwise (set before project(), which would create an empty entry).
+if(NOT DEFINED CMAKE_BUILD_TYPE AND NOT DEFINED CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type")
+endif()
 # C is enabled because PCL's VTK dependency asks for MPI::MPI_C.
 project(pointwall VERSION 0.1.0 LANGUAGES C CXX)
 
@@ -6,9 +10,6 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type")
-endif()
 
 option(PW_WERROR "Treat warnings as errors" OFF)
 option(PW_BUILD_TESTS "Build the tests" ON)
