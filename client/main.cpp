@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "client/interactive.h"
 #include "client/playback.h"
 #include "core/progress.h"
 #include "wall/wall_config.h"
@@ -73,7 +74,13 @@ int main(int argc, char** argv) {
   app.add_option("--record", record, "Save the views sent as a camera path");
   app.add_flag("--json", json, "Print the summary as JSON on stdout");
   app.add_flag("--curve-keygen", keygen, "Print a new [curve] section (two key pairs) and exit");
-  app.add_flag("--interactive", interactive, "GLFW window with keyboard/mouse navigation");
+  app.add_flag("--interactive", interactive,
+               "GLFW window: W/S/A/D move, Q/E down/up, arrows or left-drag look, +/- or wheel "
+               "speed, Escape quits; views are published at --rate");
+  std::string preview;
+  uint64_t window_frames = 0;
+  app.add_option("--preview", preview, "Interactive: model directory for a local preview in the window");
+  app.add_option("--window-frames", window_frames, "Interactive: close after N frames (scripts)");
   CLI11_PARSE(app, argc, argv);
 
   if (keygen) {
@@ -85,9 +92,6 @@ int main(int argc, char** argv) {
                 s->first.c_str(), s->second.c_str(), c->first.c_str(), c->second.c_str());
     return 0;
   }
-  if (interactive)
-    return Fail("--interactive: the window mode needs the graphics context library, which this "
-                "build does not include yet; use headless playback");
 
   o.view_endpoint = "tcp://127.0.0.1:5560";
   o.stats_endpoint = "tcp://127.0.0.1:5561";
@@ -108,6 +112,21 @@ int main(int argc, char** argv) {
   if (!stats_ep.empty()) o.stats_endpoint = stats_ep;
 
   const double fov = fov_deg * M_PI / 180;
+  if (interactive) {
+    pw::client::InteractiveOptions io;
+    io.view_endpoint = o.view_endpoint;
+    io.stats_endpoint = o.stats_endpoint;
+    io.curve = o.curve;
+    io.rate_hz = o.rate_hz;
+    io.start = pw::client::OrbitSource({center[0], center[1], center[2]}, radius, height, 1.0, fov,
+                                       near_plane, far_plane)(0, 0);
+    io.preview_model = preview;
+    io.max_frames = window_frames;
+    io.record = record;
+    io.quit_at_end = o.quit_at_end;
+    if (auto st = pw::client::RunInteractive(io); !st.ok()) return Fail(st.error().message);
+    return 0;
+  }
   pw::client::ViewSource source;
   if (!path_file.empty()) {
 #ifdef PW_HAVE_CAMERA_PATH
