@@ -3,6 +3,7 @@
 #include <cctype>
 
 #include "io/e57_reader.h"
+#include "io/e57_writer.h"
 #include "io/reader.h"
 #include "io/sink.h"
 #include "io/source.h"
@@ -87,11 +88,12 @@ core::Result<std::unique_ptr<PointWriter>> CreatePointWriter(const std::string& 
   if (ext == "las") return CreateLasWriter(path, options);
   if (ext == "rtpi") return CreateRtpiWriter(path, options);
   if (ext == "xyz") return CreateXyzWriter(path, options);
+  if (ext == "e57") return CreateE57Writer(path, options);
   if (ext == "laz") {
     return core::Fail(path, ": LAZ output is not supported (no LAZ encoder in Debian's packages); "
                             "write .las and compress it with las2las or PDAL");
   }
-  return core::Fail(path, ": unknown output format \"", ext, "\"; supported: ply, las, rtpi, xyz");
+  return core::Fail(path, ": unknown output format \"", ext, "\"; supported: ply, las, rtpi, xyz, e57");
 }
 
 }  // namespace pw::io

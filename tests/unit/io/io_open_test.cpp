@@ -67,6 +67,25 @@ TEST(Open, ExtensionFallbackAndErrors) {
   EXPECT_TRUE(ExpectError(w.error(), {"x.ply.tmp", "cannot create"}));
 }
 
+TEST(Open, EveryWriterExtensionReadsBack) {
+  TempDir dir;
+  WriterOptions o;
+  o.attributes = kIntensity | kColor;
+  PointChunk cloud = test::SampleCloud(50, o.attributes);
+  for (const char* ext : {"ply", "las", "xyz", "e57"}) {
+    std::string path = dir.File(std::string("cloud.") + ext);
+    auto w = CreatePointWriter(path, o);
+    ASSERT_TRUE(w.ok()) << ext << ": " << w.error().message;
+    ASSERT_TRUE((*w)->Write(cloud).ok()) << ext;
+    ASSERT_TRUE((*w)->Close().ok()) << ext;
+    auto back = ReadAll(path);
+    ASSERT_TRUE(back.ok()) << ext << ": " << back.error().message;
+    ASSERT_EQ(back->size(), cloud.size()) << ext;
+    for (size_t i = 0; i < cloud.size(); ++i)
+      EXPECT_NEAR(core::Norm(back->position[i] - cloud.position[i]), 0, 1e-3) << ext << " point " << i;
+  }
+}
+
 TEST(Open, ReadAllMatchesChunkedReading) {
   TempDir dir;
   std::string path = dir.File("c.ply");
