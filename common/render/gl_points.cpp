@@ -76,7 +76,7 @@ void main() {
 
 class GlPointsBackend final : public Backend {
  public:
-  GlPointsBackend(const BackendOptions& o) : cache_(o.gpu_cache_bytes) {}
+  explicit GlPointsBackend(const BackendOptions& o) : cache_(o.gpu_cache_bytes) {}
   ~GlPointsBackend() override {
     if (vao_) glDeleteVertexArrays(1, &vao_);
   }
