@@ -63,6 +63,7 @@ struct GridCell {
   double t = kNaN;  // true range; NaN: no sample
   uint16_t object = 0;
   uint8_t intensity = 0;
+  Rgb8 color;
 };
 
 }  // namespace
@@ -111,6 +112,7 @@ static StationResult ScanStation(const Scene& scene, size_t si, int threads,
           c.t = h.t;
           c.object = uint16_t(h.object);
           c.intensity = uint8_t(scene.objects[size_t(h.object)].material.IntensityAt(h));
+          c.color = scene.objects[size_t(h.object)].material.ColorAt(h);
         }
       },
       tick1);
@@ -238,6 +240,7 @@ static StationResult ScanStation(const Scene& scene, size_t si, int threads,
                   t.object = c.object;
                   t.flags = flags;
                   t.intensity = c.intensity;
+                  t.color = c.color;
                   truth.push_back(t);
                 }
               },
@@ -377,7 +380,9 @@ core::Status WriteTruth(const std::string& path, const StationResult& s) {
       Put<uint16_t>(b, t.object);
       Put<uint16_t>(b, t.flags);
       Put<uint8_t>(b, t.intensity);
-      b.append(3, '\0');
+      Put<uint8_t>(b, t.color.r);
+      Put<uint8_t>(b, t.color.g);
+      Put<uint8_t>(b, t.color.b);
     }
   std::ofstream f(path, std::ios::binary);
   if (!f) return core::Fail(path, ": cannot open for writing");
@@ -429,6 +434,7 @@ core::Result<std::vector<std::vector<TruthSample>>> ReadTruth(const std::string&
       t.object = Get<uint16_t>(b, off + 24);
       t.flags = Get<uint16_t>(b, off + 26);
       t.intensity = Get<uint8_t>(b, off + 28);
+      t.color = {Get<uint8_t>(b, off + 29), Get<uint8_t>(b, off + 30), Get<uint8_t>(b, off + 31)};
       if (!std::isfinite(t.r) || !std::isfinite(t.theta) || !std::isfinite(t.phi))
         return core::Fail(path, ": offset ", std::to_string(off), ": non-finite value");
       off += kTruthRecord;

@@ -30,6 +30,7 @@ struct TruthSample {
   uint16_t object = 0;  // index into Scene::objects
   uint16_t flags = 0;
   uint8_t intensity = 0;  // true 8-bit reflectance
+  Rgb8 color;             // true surface colour (what an exact photo shows there)
 };
 
 struct StationResult {

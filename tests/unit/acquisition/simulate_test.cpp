@@ -92,6 +92,7 @@ void ExpectExact(Vec3d off) {
       }
       if (scene.objects[t.object].name == "ball") {
         ASSERT_EQ(t.intensity, sim::Luminance({250, 20, 20}));
+        ASSERT_EQ(t.color, (sim::Rgb8{250, 20, 20}));
       }
     }
 }
@@ -451,6 +452,7 @@ TEST(SimulateFiles, WriteReadBack) {
       ASSERT_EQ((*truth)[j][k].r, st.truth[j][k].r);
       ASSERT_EQ((*truth)[j][k].phi, st.truth[j][k].phi);
       ASSERT_EQ((*truth)[j][k].object, st.truth[j][k].object);
+      ASSERT_EQ((*truth)[j][k].color, st.truth[j][k].color);
       ASSERT_EQ(scan->strips[j].samples[k].r, st.scan.strips[j].samples[k].r);
       ASSERT_EQ(scan->strips[j].samples[k].phi, (*truth)[j][k].phi);
     }
@@ -484,7 +486,7 @@ TEST(SimulateFiles, BadTruthFiles) {
   std::string p = (dir / "pw_bad.truth").string();
   sim::StationResult s;
   s.truth.resize(2);
-  s.truth[1].push_back({1.5, 0.1, 0.2, 3, 0, 77});
+  s.truth[1].push_back({1.5, 0.1, 0.2, 3, 0, 77, {10, 20, 30}});
   ASSERT_TRUE(sim::WriteTruth(p, s).ok());
   std::string good;
   {
@@ -495,6 +497,7 @@ TEST(SimulateFiles, BadTruthFiles) {
   auto ok = sim::ReadTruth(p);
   ASSERT_TRUE(ok.ok());
   EXPECT_EQ((*ok)[1][0].intensity, 77);
+  EXPECT_EQ((*ok)[1][0].color, (sim::Rgb8{10, 20, 30}));
   rewrite(good.substr(0, good.size() - 1));
   EXPECT_FALSE(sim::ReadTruth(p).ok());
   std::string bad = good;
