@@ -128,16 +128,36 @@ void DrawBoxIds(const Projector& proj, std::span<const core::Box3d> boxes, int m
       for (int y = ty * T; y < std::min(h, (ty + 1) * T); ++y)
         std::fill_n(ids.at(tx * T, y), size_t(std::min(w, (tx + 1) * T) - tx * T) * 4, uint8_t(0));
     }
-  for (size_t j = 0; j < boxes.size() && j < kMaxId; ++j) {
-    Projector::Rect r = proj.BoxRect(boxes[j], margin);
+  // Farthest depth per 8x8 block: a box nearer than nothing in a block cannot pass there.
+  constexpr int B = 8;
+  const int bw = (w + B - 1) / B, bh = (h + B - 1) / B;
+  std::vector<float> block_max(size_t(bw) * size_t(bh), 0.0f);
+  for (int y = 0; y < h; ++y) {
+    const float* drow = &depth.depth[size_t(y) * size_t(w)];
+    float* brow = &block_max[size_t(y / B) * size_t(bw)];
+    for (int x = 0; x < w; ++x) brow[x / B] = std::max(brow[x / B], drow[x]);
+  }
+  // Farthest boxes first, so the nearest box at a pixel keeps its ID (no depth writes).
+  const size_t n = std::min<size_t>(boxes.size(), kMaxId);
+  std::vector<Projector::Rect> rects(n);
+  std::vector<uint32_t> order(n);
+  for (size_t j = 0; j < n; ++j) {
+    rects[j] = proj.BoxRect(boxes[j], margin);
+    order[j] = uint32_t(j);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return rects[a].depth > rects[b].depth; });
+  for (uint32_t j : order) {
+    const Projector::Rect& r = rects[j];
     if (!r.valid()) continue;
     uint8_t code[4];
-    EncodeId(uint32_t(j + 1), code);
-    for (int ty = r.y0 / T; ty <= r.y1 / T; ++ty)
-      for (int tx = r.x0 / T; tx <= r.x1 / T; ++tx) {
-        if (!tiles.active[size_t(ty) * size_t(tiles.tiles_x) + size_t(tx)]) continue;
-        int y0 = std::max(r.y0, ty * T), y1 = std::min(r.y1, (ty + 1) * T - 1);
-        int x0 = std::max(r.x0, tx * T), x1 = std::min(r.x1, (tx + 1) * T - 1);
+    EncodeId(j + 1, code);
+    for (int by = r.y0 / B; by <= r.y1 / B; ++by)
+      for (int bx = r.x0 / B; bx <= r.x1 / B; ++bx) {
+        if (!tiles.active[size_t(by * B / T) * size_t(tiles.tiles_x) + size_t(bx * B / T)]) continue;
+        if (r.depth > block_max[size_t(by) * size_t(bw) + size_t(bx)]) continue;
+        int y0 = std::max(r.y0, by * B), y1 = std::min(r.y1, by * B + B - 1);
+        int x0 = std::max(r.x0, bx * B), x1 = std::min(r.x1, bx * B + B - 1);
         for (int y = y0; y <= y1; ++y) {
           const float* drow = &depth.depth[size_t(y) * size_t(w)];
           for (int x = x0; x <= x1; ++x)
@@ -145,6 +165,7 @@ void DrawBoxIds(const Projector& proj, std::span<const core::Box3d> boxes, int m
         }
       }
   }
+  (void)bh;
 }
 
 std::vector<uint32_t> ReadBackIds(const image::Image& ids, TileMask& tiles) {

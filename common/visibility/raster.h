@@ -98,7 +98,8 @@ struct TileMask {
   int active_count() const;
 };
 
-// cPLP ID pass: draws box j with ID j + 1 as a solid rectangle where the box's depth is at most
+// cPLP ID pass: draws box j with ID j + 1 (farthest boxes first, so the nearest box at a pixel
+// keeps its ID) as a solid rectangle where the box's depth is at most
 // the depth buffer (depth test on, depth writes off), only inside active tiles, into `ids`
 // (cleared to background on the active tiles first). Boxes must number at most kMaxId.
 void DrawBoxIds(const Projector& proj, std::span<const core::Box3d> boxes, int margin,
