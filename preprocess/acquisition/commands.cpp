@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "acquisition/bias.h"
 #include "acquisition/intensity_tools.h"
 #include "acquisition/scene.h"
@@ -43,6 +45,8 @@ core::Status WriteText(const std::string& path, const std::string& text) {
   return core::Ok();
 }
 
+std::string Quote(const std::string& s) { return nlohmann::json(s).dump(); }
+
 std::string Num(double v) {
   char buf[32];
   auto r = std::to_chars(buf, buf + sizeof buf, v);
@@ -73,9 +77,9 @@ int RunSimulate(SimulateOpts& o) {
   double rate = r->scan_seconds > 0 ? pts / r->scan_seconds : 0;
   if (o.json) {
     std::printf(
-        "{\"scene\":\"%s\",\"out\":\"%s\",\"stations\":%zu,\"points\":%llu,\"photos\":%zu,"
+        "{\"scene\":%s,\"out\":%s,\"stations\":%zu,\"points\":%llu,\"photos\":%zu,"
         "\"scan_seconds\":%s,\"photo_seconds\":%s}\n",
-        scene->name.c_str(), o.out.c_str(), r->stations.size(),
+        Quote(scene->name).c_str(), Quote(o.out).c_str(), r->stations.size(),
         static_cast<unsigned long long>(pts), r->photos.size(), Num(r->scan_seconds).c_str(),
         Num(r->photo_seconds).c_str());
   } else {
@@ -208,9 +212,9 @@ int RunCalibrate(CalibrateOpts& o) {
   }
   if (o.json)
     std::printf(
-        "{\"table\":\"%s\",\"measured_bins\":%d,\"plane_rms\":%s,\"plane_points\":%llu,"
+        "{\"table\":%s,\"measured_bins\":%d,\"plane_rms\":%s,\"plane_points\":%llu,"
         "\"background\":[%d,%d],\"bias_min\":%s,\"bias_max\":%s}\n",
-        o.out.c_str(), measured, Num(t->plane_rms).c_str(),
+        Quote(o.out).c_str(), measured, Num(t->plane_rms).c_str(),
         static_cast<unsigned long long>(t->plane_points), t->background_lo, t->background_hi,
         Num(lo).c_str(), Num(hi).c_str());
   else
