@@ -2,8 +2,12 @@
 // file, the element and the line.
 #include "acquisition/scene.h"
 
+#include "acquisition/bias.h"
+#include "acquisition/intensity_tools.h"
+
 #include <gtest/gtest.h>
 
+#include <locale.h>
 #include <algorithm>
 #include <array>
 #include <clocale>
@@ -49,8 +53,21 @@ TEST(Scene, ShippedScenesParseUnderCommaDecimalLocale) {
       break;
     }
   if (!found)
-    GTEST_SKIP() << "no comma-decimal locale installed (tried de_DE, fr_FR, nl_NL, ru_RU)";
+    GTEST_SKIP() << "no comma-decimal locale installed (tried de_DE, fr_FR, nl_NL, ru_RU; e.g. "
+                    "localedef -i de_DE -f UTF-8 DIR/de_DE.UTF-8 and run with LOCPATH=DIR)";
+  ASSERT_EQ(std::localeconv()->decimal_point[0], ',') << found;
   CheckShippedScenes();
+  // The bias table and the histogram CSV are locale-free too.
+  BiasTable t;
+  t.bias[3] = 0.0125;
+  t.plane_rms = 1.5e-3;
+  auto back = ParseBiasTable(FormatBiasTable(t), "t.table");
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back->bias[3], 0.0125);
+  EXPECT_EQ(back->plane_rms, 1.5e-3);
+  Histogram h;
+  h.counts[128] = 3;
+  EXPECT_NE(HistogramCsv(h).find("\n128,0.5019608,3\n"), std::string::npos);
   auto s = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/office.toml");
   std::setlocale(LC_ALL, "C");
   ASSERT_TRUE(s.ok());
