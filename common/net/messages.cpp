@@ -39,7 +39,7 @@ class Writer {
 
 class Reader {
  public:
-  Reader(const uint8_t* p, size_t n) : p_(p), n_(n) {}
+  explicit Reader(const uint8_t* p) : p_(p) {}
   template <class T>
   T Get() {  // callers check sizes first
     T v;
@@ -51,7 +51,6 @@ class Reader {
 
  private:
   const uint8_t* p_;
-  size_t n_;
   size_t pos_ = 0;
 };
 
@@ -143,7 +142,7 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
     return bad(0, "truncated header: " + std::to_string(size) + " of " +
                       std::to_string(kHeaderBytes) + " bytes");
   if (std::memcmp(p, kMagic, 4) != 0) return bad(0, "bad magic (not a pointwall message)");
-  Reader r(p + 4, size - 4);
+  Reader r(p + 4);
   uint16_t version = r.Get<uint16_t>();
   uint16_t type = r.Get<uint16_t>();
   uint32_t payload = r.Get<uint32_t>();
@@ -153,7 +152,7 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
   if (size_t(payload) != size - kHeaderBytes)
     return bad(8, "payload size field says " + std::to_string(payload) + " bytes but " +
                       std::to_string(size - kHeaderBytes) + " follow");
-  Reader b(p + kHeaderBytes, payload);
+  Reader b(p + kHeaderBytes);
   switch (MessageType(type)) {
     case MessageType::kView: {
       if (payload != kViewPayload)
