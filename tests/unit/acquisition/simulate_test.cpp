@@ -535,3 +535,47 @@ TEST(SimulateScenes, CalibrationBoardRecoversItsBias) {
 
 }  // namespace
 }  // namespace pw::prep
+
+namespace pw::prep {
+namespace {
+
+// The shipped scenes fit together: the table calibrated on the board scene removes the office
+// scene's bias, leaving its 12.7 mm noise.
+TEST(SimulateScenes, BoardTableCorrectsTheOffice) {
+  auto board = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/calibration-board.toml");
+  auto office = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/office.toml");
+  ASSERT_TRUE(board.ok() && office.ok());
+  sim::SimulateOptions o;
+  o.threads = 2;
+  o.photos = false;
+  auto rb = sim::Simulate(*board, o);
+  auto ro = sim::Simulate(*office, o);
+  ASSERT_TRUE(rb.ok() && ro.ok());
+  auto t = CalibrateBias(rb->stations[0].scan, {});
+  ASSERT_TRUE(t.ok()) << t.error().message;
+  double before = 0, after = 0;
+  uint64_t n = 0;
+  for (const auto& st : ro->stations) {
+    io::RtpiScan c = st.scan;
+    ApplyBias(c, *t);
+    for (size_t j = 0; j < st.truth.size(); ++j)
+      for (size_t k = 0; k < st.truth[j].size(); ++k) {
+        const auto& tr = st.truth[j][k];
+        if (tr.flags & sim::kFlagMixed) continue;
+        double e0 = st.scan.strips[j].samples[k].r - tr.r, e1 = c.strips[j].samples[k].r - tr.r;
+        before += e0 * e0;
+        after += e1 * e1;
+        ++n;
+      }
+  }
+  before = std::sqrt(before / n);
+  after = std::sqrt(after / n);
+  std::printf(
+      "[ office ] %llu samples: RMS range error %.2f mm before, %.2f mm after bias-correct\n",
+      static_cast<unsigned long long>(n), before * 1e3, after * 1e3);
+  EXPECT_LT(after, before - 0.001);
+  EXPECT_NEAR(after, 0.0127, 0.0127 * 0.03);
+}
+
+}  // namespace
+}  // namespace pw::prep
