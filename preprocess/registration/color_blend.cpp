@@ -40,8 +40,8 @@ BlendResult BlendColors(const std::vector<ColorSample>& samples, const BlendOpti
       ++r.rejected;
       continue;
     }
-    double cs = c->cos_theta;
-    if (o.clamp_negative_cos) cs = std::max(cs, 0.0);
+    const double cs = o.negative_cos == BlendOptions::NegativeCos::kClamp ? std::max(c->cos_theta, 0.0)
+                                                                          : std::abs(c->cos_theta);
     const double w = cs / c->distance;
     if (!(w > 0)) continue;
     ++r.used;

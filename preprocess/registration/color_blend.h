@@ -17,9 +17,10 @@ struct ColorSample {
 
 struct BlendOptions {
   double reject_threshold = 50;  // d_T on the 0-255 scale
-  // Negative cosines (normal facing away) count as 0 (PCA normals carry a random sign: orient
-  // them towards the camera before, or rely on this clamp).
-  bool clamp_negative_cos = true;
+  // A negative cosine means the normal faces away from the camera. kClamp: max(cos, 0), for
+  // normals with a meaningful sign (e.g. MLS normals towards the scanner). kOrient: |cos|, i.e.
+  // the normal is oriented towards each camera (PCA normals carry a random sign).
+  enum class NegativeCos { kClamp, kOrient } negative_cos = NegativeCos::kClamp;
 };
 
 struct BlendResult {

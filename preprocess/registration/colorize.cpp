@@ -144,7 +144,10 @@ core::Result<ColorizeResult> ColorizePoints(const std::vector<core::Vec3d>& poin
       if (u < 0 || v < 0 || u >= depth.width || v >= depth.height) continue;
       ++st.in_image;
       const double z = xc.z();
-      const double tol = std::max(o.depth_tolerance * z, o.spacing_tolerance * spacing[i]);
+      // Relative tolerance plus a few point spacings (neighbours' splats on a slanted surface lie
+      // nearer), the latter capped so that an isolated point cannot see through a wall.
+      const double tol = o.depth_tolerance * z +
+                         std::min(o.spacing_tolerance * spacing[i], o.max_spacing_tolerance * z);
       if (!(z <= double(depth.at(int(u), int(v))) + tol)) continue;
       ColorSample s;
       if (!SampleBilinear(*ph.image, px->x(), px->y(), s.rgb)) continue;
@@ -154,7 +157,6 @@ core::Result<ColorizeResult> ColorizePoints(const std::vector<core::Vec3d>& poin
       const Eigen::Vector3d nrm(normals[i].x, normals[i].y, normals[i].z);
       if (nrm.squaredNorm() > 0 && s.distance > 0) {
         s.cos_theta = nrm.normalized().dot(to_cam / s.distance);
-        if (pca) s.cos_theta = std::abs(s.cos_theta);  // PCA normals: orient towards the camera
       } else {
         s.cos_theta = 1;  // unknown normal: distance weighting only
       }
@@ -165,7 +167,9 @@ core::Result<ColorizeResult> ColorizePoints(const std::vector<core::Vec3d>& poin
   res.colored.assign(n, 0);
   for (size_t i = 0; i < n; ++i) {
     if (samples[i].empty()) continue;
-    const BlendResult b = BlendColors(samples[i], o.blend);
+    BlendOptions bo = o.blend;
+    if (pca) bo.negative_cos = BlendOptions::NegativeCos::kOrient;  // PCA normals have no sign
+    const BlendResult b = BlendColors(samples[i], bo);
     if (!b.valid) continue;
     for (int c = 0; c < 3; ++c)
       res.rgb[3 * i + c] = uint8_t(std::clamp(std::lround(b.rgb[c]), 0L, 255L));

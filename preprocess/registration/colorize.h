@@ -26,7 +26,8 @@ struct Photo {
 
 struct ColorizeOptions {
   double depth_tolerance = 0.01;  // relative to depth (1%)
-  double spacing_tolerance = 2.0; // ... or this many point spacings, whichever is larger
+  double spacing_tolerance = 2.0; // ... plus this many point spacings,
+  double max_spacing_tolerance = 0.05;  // ... at most this fraction of the depth
   double splat_scale = 0.75;      // splat radius in pixels = scale * f * spacing / z
   int max_splat_radius = 8;       // pixels
   int spacing_k = 6;              // point spacing = distance to the k-th nearest neighbour

@@ -50,6 +50,8 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
     if (E.i >= n || E.j >= n || E.i == E.j)
       return core::Fail("pose graph: edge ", std::to_string(e), " joins bad scans ",
                         std::to_string(E.i), "-", std::to_string(E.j));
+    if (!E.nq.empty() && E.nq.size() != E.q.size())
+      return core::Fail("pose graph: edge ", std::to_string(e), ": normals differ in count from pairs");
     if (E.p.size() != E.q.size())
       return core::Fail("pose graph: edge ", std::to_string(e), ": pair lists differ in size");
     if (!(E.weight >= 0) || !std::isfinite(E.weight))
@@ -105,17 +107,28 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
         const Eigen::Vector3d yi = x[E.i].Apply(E.p[k]) - c;
         const Eigen::Vector3d yj = x[E.j].Apply(E.q[k]) - c;
         const Eigen::Vector3d r = yi - yj;
-        // r(d) ~ r + Ji d_i - Jj d_j, with J = [-[y]x, I] (rotation first, then translation).
+        // r(d) ~ r + Ji d_i + Jj d_j, with Ji = [-[y_i]x, I], Jj = [[y_j]x, -I].
         Eigen::Matrix<double, 3, 6> Ji, Jj;
         Ji << -Skew(yi), Eigen::Matrix3d::Identity();
         Jj << Skew(yj), -Eigen::Matrix3d::Identity();
         const size_t a = 6 * E.i, b = 6 * E.j;
-        H.block<6, 6>(a, a) += E.weight * Ji.transpose() * Ji;
-        H.block<6, 6>(b, b) += E.weight * Jj.transpose() * Jj;
-        H.block<6, 6>(a, b) += E.weight * Ji.transpose() * Jj;
-        H.block<6, 6>(b, a) += E.weight * Jj.transpose() * Ji;
-        g.segment<6>(a) += E.weight * Ji.transpose() * r;
-        g.segment<6>(b) += E.weight * Jj.transpose() * r;
+        auto add = [&](const Eigen::Matrix<double, 1, 6>& ai, const Eigen::Matrix<double, 1, 6>& bj,
+                       double rv, double w) {
+          H.block<6, 6>(a, a) += w * ai.transpose() * ai;
+          H.block<6, 6>(b, b) += w * bj.transpose() * bj;
+          H.block<6, 6>(a, b) += w * ai.transpose() * bj;
+          H.block<6, 6>(b, a) += w * bj.transpose() * ai;
+          g.segment<6>(a) += w * ai.transpose() * rv;
+          g.segment<6>(b) += w * bj.transpose() * rv;
+        };
+        const bool plane = !E.nq.empty();
+        const double pw = plane ? E.point_weight : 1.0;
+        if (pw > 0)
+          for (int m = 0; m < 3; ++m) add(Ji.row(m), Jj.row(m), r(m), E.weight * pw);
+        if (plane) {
+          const Eigen::Vector3d nw = x[E.j].R * E.nq[k];
+          add(nw.transpose() * Ji, nw.transpose() * Jj, nw.dot(r), E.weight);
+        }
       }
     }
     // Hold the fixed scan: identity rows, zero gradient.

@@ -3,7 +3,8 @@
 // (p in scan i's frame, q in scan j's frame) that the pairwise ICP found to coincide (Pulli's
 // "multiview registration" idea). All poses X_k (scan frame -> world) are then solved at once by
 // Gauss-Newton on the tangent space:
-//   minimise  sum_edges w_e sum_pairs | X_i p - X_j q |^2
+//   minimise  sum_edges w_e sum_pairs (n.(X_i p - X_j q))^2 + lambda | X_i p - X_j q |^2
+// (point-to-plane where the edge carries normals, else point-to-point only)
 // with X_k <- (Exp(omega_k), v_k) applied about a common centre c (so large coordinates stay
 // well conditioned), one scan held fixed, and the dense 6N x 6N normal equations solved with
 // Eigen's LDLT. See docs/tools/rtpi-register.md.
@@ -27,6 +28,11 @@ struct PoseGraphEdge {
   size_t i = 0, j = 0;
   std::vector<Eigen::Vector3d> p;  // in scan i's frame
   std::vector<Eigen::Vector3d> q;  // in scan j's frame, pair by pair
+  // Optional unit normals at q (scan j's frame). With them each pair adds the point-to-plane
+  // residual n.(X_i p - X_j q) plus point_weight times the point-to-point residual (which keeps
+  // sliding along planes determined); without them only the point-to-point residual.
+  std::vector<Eigen::Vector3d> nq;
+  double point_weight = 0.05;
   double weight = 1;               // multiplies every pair of the edge
 };
 

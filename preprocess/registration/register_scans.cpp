@@ -8,9 +8,12 @@
 #include <mutex>
 #include <thread>
 
+#include "colorize.h"
 #include "kdtree.h"
 
 namespace pw::reg {
+
+using core::Vec3d;
 
 Eigen::Matrix4d ToMatrix(const RigidPose& p) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
@@ -148,6 +151,10 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
   GlobalReport rep;
   rep.poses = initial;
   double dist = o.icp.max_correspondence_distance;
+  // Unsigned PCA normals per scan (local frames) for the point-to-plane residuals.
+  std::vector<std::vector<Vec3d>> normals(n);
+  if (o.point_to_plane_graph)
+    for (size_t k = 0; k < n; ++k) normals[k] = PcaNormals(scans[k], 10);
   std::vector<std::pair<size_t, size_t>> pairs;
   for (size_t i = 0; i < n; ++i)
     for (size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
@@ -195,6 +202,11 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
               const core::Vec3d& pl = scans[i][pi];
               const core::Vec3d& ql = scans[j][nb.index];
               // p is the local point of scan i that pairwise ICP moved onto q.
+              if (o.point_to_plane_graph) {
+                const Vec3d& nn = normals[j][nb.index];
+                if (core::Dot(nn, nn) == 0) continue;
+                E.nq.emplace_back(nn.x, nn.y, nn.z);
+              }
               E.p.emplace_back(pl.x, pl.y, pl.z);
               E.q.emplace_back(ql.x, ql.y, ql.z);
             }

@@ -69,6 +69,7 @@ struct GlobalOptions {
   size_t icp_source_points = 8000; // source subsample for pairwise ICP
   size_t edge_pairs = 1500;        // point pairs kept per edge
   size_t fixed = 0;
+  bool point_to_plane_graph = true;  // pose-graph pairs carry PCA normals of the target scan
   PoseGraphOptions graph;
 };
 

@@ -70,12 +70,13 @@ TEST(Blend, CosOverDistanceWeights) {
   EXPECT_NEAR(r.rgb[2], (140 + 0.25 * 120) / 1.25, 1e-12);
 }
 
-TEST(Blend, NegativeCosineCountsZero) {
+TEST(Blend, NegativeCosine) {
   const std::vector<ColorSample> s = {S(100, 100, 100, 1.0, 1.0), S(120, 120, 120, -0.9, 1.0)};
+  // Clamped: the back-facing sample weighs nothing (a negative weight would give -80 here).
   EXPECT_NEAR(BlendColors(s).rgb[0], 100, 1e-12);
   BlendOptions o;
-  o.clamp_negative_cos = false;  // the corrupt blend the notes warn about
-  EXPECT_GT(std::abs(BlendColors(s, o).rgb[0] - 100), 50);
+  o.negative_cos = BlendOptions::NegativeCos::kOrient;  // unsigned (PCA) normals
+  EXPECT_NEAR(BlendColors(s, o).rgb[0], (100 + 0.9 * 120) / 1.9, 1e-12);
 }
 
 TEST(Blend, EmptyAndBadSamples) {

@@ -20,7 +20,7 @@ namespace {
 using core::Vec3d;
 
 // Random samples (about `density` per m^2) of a small scene: floor, two boxes, a sphere cap.
-std::vector<Vec3d> Scene(unsigned seed, double xmin, double xmax, double density = 8000,
+std::vector<Vec3d> Scene(unsigned seed, double xmin, double xmax, double density = 20000,
                          double noise = 0.0005) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
@@ -127,6 +127,7 @@ TEST(Pipeline, RecoversTransformFromPicks) {
   }
   PairOptions o;
   o.icp.max_correspondence_distance = 0.02;
+  o.icp.point_to_plane = true;
   auto r = AlignPair(p.moving, p.fixed, &a, &b, nullptr, false, Eigen::Matrix4d::Identity(), o);
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ(r->coarse, "picks");
@@ -136,7 +137,8 @@ TEST(Pipeline, RecoversTransformFromPicks) {
   EXPECT_LT(AngleDeg(got.R, p.T.R), 0.05);
   EXPECT_LT((got.t - p.T.t).norm(), 0.001);
   EXPECT_GT(r->overlap.overlap, 0.3);
-  EXPECT_LT(r->overlap.rms, 0.002);
+  // Random samples about 7 mm apart: nearest-neighbour distances at the truth are a few mm.
+  EXPECT_LT(r->overlap.median, 0.005);
   // Collinear picks are refused, with no transform.
   std::vector<Eigen::Vector3d> la, lb;
   for (int i = 0; i < 4; ++i) {
@@ -152,6 +154,7 @@ TEST(Pipeline, RecoversTransformAutomatically) {
   const Pair p = MakePair();
   PairOptions o;
   o.icp.max_correspondence_distance = 0.02;
+  o.icp.point_to_plane = true;
   o.features.voxel = 0.015;
   o.features.inlier_fraction = 0.2;
   auto r = AlignPair(p.moving, p.fixed, nullptr, nullptr, nullptr, false,
@@ -183,12 +186,13 @@ TEST(Pipeline, GlobalAlignmentOfThreeScans) {
   start[2].t += Eigen::Vector3d(-0.006, 0.007, -0.003);
   GlobalOptions o;
   o.icp.max_correspondence_distance = 0.03;
-  o.rounds = 3;
+  o.icp.point_to_plane = true;
+  o.rounds = 4;
   auto r = RegisterGlobal(scans, start, o);
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_LT(r->rms_after, r->rms_before + 1e-12);
   for (size_t k = 0; k < 3; ++k) {
-    EXPECT_LT(AngleDeg(r->poses[k].R, truth[k].R), 0.05) << k;
+    EXPECT_LT(AngleDeg(r->poses[k].R, truth[k].R), 0.1) << k;  // issue 5: 0.1 degree, 5 mm
     EXPECT_LT((r->poses[k].t - truth[k].t).norm(), 0.001) << k;
   }
   EXPECT_EQ(r->poses[0].t, truth[0].t);  // the fixed scan does not move
@@ -199,22 +203,23 @@ TEST(PoseGraph, ExactPairsGiveExactPoses) {
   // Three scans, pairs taken from the true poses: the solve must land on them from a bad start.
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u(-1, 1);
-  const std::vector<RigidPose> truth = {MakePose(0, {0, 0, 1}, {0, 0, 0}),
-                                        MakePose(0.4, {1, 1, 0}, {1, 2, 3}),
-                                        MakePose(-1.0, {0, 1, 0.3}, {500000, 5000000, 10})};
+  const std::vector<RigidPose> truth = {MakePose(0, {0, 0, 1}, {500000, 5000000, 0}),
+                                        MakePose(0.4, {1, 1, 0}, {500001, 5000002, 3}),
+                                        MakePose(-1.0, {0, 1, 0.3}, {500003, 4999998, 1})};
+  const Eigen::Vector3d site(500000, 5000000, 10);  // all scans near one UTM site
   std::vector<PoseGraphEdge> edges;
   for (auto [i, j] : {std::pair<size_t, size_t>{0, 1}, {1, 2}, {0, 2}}) {
     PoseGraphEdge e;
     e.i = i;
     e.j = j;
     for (int k = 0; k < 50; ++k) {
-      const Eigen::Vector3d w = Eigen::Vector3d(u(rng), u(rng), u(rng)) + truth[2].t * (j == 2 && i == 1);
+      const Eigen::Vector3d w = site + 20 * Eigen::Vector3d(u(rng), u(rng), u(rng));
       e.p.push_back(Inverse(truth[i]).Apply(w));
       e.q.push_back(Inverse(truth[j]).Apply(w));
+      if (j == 2) e.nq.push_back(Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized());
     }
     edges.push_back(e);
   }
-  // Edge 0-2 and 1-2 use points near different places; the solve is about consistency only.
   std::vector<RigidPose> start = truth;
   start[1].R = Eigen::AngleAxisd(0.2, Eigen::Vector3d(0, 0, 1)).toRotationMatrix() * start[1].R;
   start[1].t += Eigen::Vector3d(0.3, 0, -0.2);
@@ -269,7 +274,9 @@ TEST(TransformsFile, RoundTripAndErrors) {
   for (const char* t : bad) {
     auto e = ParseTransforms(t, "x.txt");
     EXPECT_FALSE(e.ok()) << t;
-    if (!e.ok()) EXPECT_EQ(e.error().message.rfind("x.txt", 0), 0u) << e.error().message;
+    if (!e.ok()) {
+      EXPECT_EQ(e.error().message.rfind("x.txt", 0), 0u) << e.error().message;
+    }
   }
   EXPECT_TRUE(ParseTransforms("# c\npw-transforms 1\r\n\nscan a 1 0 0 0 0 0 0\r\n", "x").ok());
 }

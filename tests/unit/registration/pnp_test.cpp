@@ -8,6 +8,7 @@
 #include <random>
 
 #include "registration/camera_cv.h"
+#include "image/image.h"
 #include "registration/camera_model.h"
 
 namespace pw::reg {
@@ -211,6 +212,61 @@ TEST(Calibration, FromSyntheticCorners) {
   EXPECT_NEAR(k->cy, 240, 0.5);
   EXPECT_NEAR(k->k1, -0.12, 5e-3);
   EXPECT_LT(k->rms, 1e-3);
+}
+
+// Rendered checkerboard photos (3x3 supersampled) through the whole chain: corner detection,
+// sub-pixel refinement, calibrateCamera.
+image::Image RenderBoard(const Intrinsics& k, const CameraPose& pose, double sq) {
+  image::Image img(k.width, k.height);
+  const Eigen::Vector3d n = pose.R.col(2);
+  for (int y = 0; y < k.height; ++y)
+    for (int x = 0; x < k.width; ++x) {
+      double acc = 0;
+      for (int sy = 0; sy < 3; ++sy)
+        for (int sx = 0; sx < 3; ++sx) {
+          const Eigen::Vector3d d((x + (sx - 1) / 3.0 - k.cx) / k.fx, (y + (sy - 1) / 3.0 - k.cy) / k.fy, 1);
+          const double s = n.dot(pose.t) / n.dot(d);
+          const Eigen::Vector3d b = pose.R.transpose() * (s * d - pose.t);
+          const int i = int(std::floor(b.x() / sq)), j = int(std::floor(b.y() / sq));
+          double v = 180;  // background
+          if (i >= -2 && i <= 10 && j >= -2 && j <= 7) v = 255;  // white margin
+          if (i >= -1 && i <= 8 && j >= -1 && j <= 5) v = ((i + j) & 1) ? 20 : 235;
+          acc += v;
+        }
+      uint8_t* p = img.at(x, y);
+      p[0] = p[1] = p[2] = uint8_t(acc / 9);
+      p[3] = 255;
+    }
+  return img;
+}
+
+TEST(Calibration, FromRenderedCheckerboards) {
+  const Intrinsics truth = K800();
+  std::vector<image::Image> photos;
+  for (int v = 0; v < 5; ++v) {
+    CameraPose p;
+    const Eigen::Vector3d axis = Eigen::Vector3d(std::cos(1.3 * v), std::sin(1.3 * v), 0.2).normalized();
+    p.R = Eigen::AngleAxisd(0.45, axis).toRotationMatrix();
+    // Board centre (4 sq, 2.5 sq) in front of the camera at ~0.55 m.
+    const Eigen::Vector3d centre(4 * 0.025, 2.5 * 0.025, 0);
+    p.t = Eigen::Vector3d(0.01 * v - 0.02, 0.005 * v, 0.55) - p.R * centre;
+    photos.push_back(RenderBoard(truth, p, 0.025));
+  }
+  photos.push_back(image::Image(640, 480));  // a black photo: board not found
+  CheckerboardOptions co;
+  co.zero_tangent = true;
+  auto r = CalibrateFromCheckerboards(photos, co);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->views_used, 5u);
+  EXPECT_FALSE(r->board_found.back());
+  EXPECT_NEAR(r->intrinsics.fx, 800, 8);
+  EXPECT_NEAR(r->intrinsics.fy, 800, 8);
+  EXPECT_NEAR(r->intrinsics.cx, 320, 8);
+  EXPECT_NEAR(r->intrinsics.cy, 240, 8);
+  EXPECT_LT(std::abs(r->intrinsics.k1), 0.05);
+  EXPECT_LT(r->intrinsics.rms, 0.5);
+  // Too few usable photos is an error, not a guess.
+  EXPECT_FALSE(CalibrateFromCheckerboards({photos[0], photos[5]}, co).ok());
 }
 
 TEST(CameraFiles, RoundTrip) {
