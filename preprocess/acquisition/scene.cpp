@@ -645,6 +645,11 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
     if (!st) return core::Fail(name, ": 'scene' must be a table");
     Fields f(*st, name + ": [scene]");
     PW_TRY(f.String("name", s.name));
+    int64_t version = 1;
+    PW_TRY(f.Int("version", version));
+    if (version != 1)
+      return f.Err("version", "scene format version " + std::to_string(version) +
+                                  " is not supported (this build reads version 1)");
     int64_t seed = 1;
     PW_TRY(f.Int("seed", seed));
     if (seed < 0) return f.Err("seed", "must be >= 0");

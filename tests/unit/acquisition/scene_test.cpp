@@ -143,6 +143,7 @@ TEST(Scene, ErrorsNameTheProblem) {
   ExpectError("[[effect]]\ntype = \"intensity_bias\"\nkind = \"table\"\npoints = [[300, 0.1]]\n",
               "'points'");
   ExpectError("planets = 3\n", "unknown top-level key 'planets'");
+  ExpectError("[scene]\nversion = 2\n", "'version': scene format version 2 is not supported");
   ExpectError("object = 3\n", "[[object]]");
   ExpectError(
       "[[object]]\nname = \"a\"\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n"
