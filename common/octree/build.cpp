@@ -353,7 +353,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   PW_TRY_ASSIGN(PackWriter pack, PackWriter::Open(tmp_dir, 0, 0));
   NodeSink sink(g, layout, pack);
   const size_t S = layout.bytes + 4;
-  const uint64_t per_point = 2 * layout.bytes + 16;
+  const uint64_t per_point = 3 * layout.bytes + 12;  // spill record, shuffled copy, scratch, index
   const uint64_t chunk_limit = std::max<uint64_t>(opt.capacity + 1, uint64_t(double(memory) * 0.55 / threads / per_point));
   const bool in_memory = double(total) * (S + 8) <= double(memory) * 0.3;
   int depth = TopDepth(total, chunk_limit, opt.capacity, S, memory, g.log2);

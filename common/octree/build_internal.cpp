@@ -9,6 +9,7 @@
 #include <deque>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -76,38 +77,74 @@ core::Status NodeSink::Emit(const NodeKey& key, const uint8_t* base, size_t stri
   return core::Ok();
 }
 
+core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t n) {
+  const size_t R = layout_.bytes;
+  IVec3 lo{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max(),
+           std::numeric_limits<int64_t>::max()};
+  IVec3 hi{std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min(),
+           std::numeric_limits<int64_t>::min()};
+  for (size_t k = 0; k < n; ++k) {
+    IVec3 q = RecordLayout::Q(recs + k * R);
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], q[a]);
+      hi[a] = std::max(hi[a], q[a]);
+    }
+  }
+  Node node;
+  node.key = key;
+  node.point_count = n;
+  node.bytes = n * R;
+  node.file = pack_.index();
+  node.checksum = Crc32c(recs, n * R);
+  if (n > 0) {
+    node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
+    PW_TRY_ASSIGN(node.offset, pack_.Append(recs, n * R));
+  }
+  double side = double(grid_.Side(key.level)) * grid_.resolution;
+  node.spacing = side / std::sqrt(double(std::max<size_t>(n, 1)));
+  bytes_ += n * R;
+  points_ += n;
+  std::lock_guard<std::mutex> lock(mu_);
+  nodes_.push_back(node);
+  return core::Ok();
+}
+
 std::vector<Node> NodeSink::Take() {
   std::lock_guard<std::mutex> lock(mu_);
   return std::move(nodes_);
 }
 
 namespace {
-core::Status BuildRange(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
-                        uint32_t* idx, size_t n, uint32_t capacity, const Grid& g, NodeSink& sink,
-                        std::vector<uint32_t>& tmp, std::vector<uint8_t>& oct) {
-  if (n <= capacity || key.level >= g.log2)
-    return sink.Emit(key, base, stride, rec_offset, idx, n);
-  PW_TRY(sink.Emit(key, base, stride, rec_offset, idx, capacity));
-  uint32_t* rest = idx + capacity;
+// Records [0, n) of `a` (dense, R bytes each) are in random order. The node keeps the first
+// `capacity`; the rest are split by octant (stable, so each child's run stays random) through
+// the scratch buffer `b`, and each run becomes a child subtree.
+core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, size_t R, uint32_t capacity,
+                        const Grid& g, NodeSink& sink) {
+  if (n <= capacity || key.level >= g.log2) return sink.EmitDense(key, a, n);
+  PW_TRY(sink.EmitDense(key, a, capacity));
+  uint8_t* rest = a + size_t(capacity) * R;
+  uint8_t* out = b + size_t(capacity) * R;
   size_t m = n - capacity;
+  size_t count[8] = {};
+  const int bit = g.log2 - key.level - 1;
+  auto octant = [&](const uint8_t* r) {
+    IVec3 q = RecordLayout::Q(r);
+    return int(((g.Local(q, 0) >> bit) & 1) | (((g.Local(q, 1) >> bit) & 1) << 1) |
+               (((g.Local(q, 2) >> bit) & 1) << 2));
+  };
+  for (size_t k = 0; k < m; ++k) ++count[octant(rest + k * R)];
   size_t start[9] = {};
-  if (oct.size() < m) oct.resize(m);
-  if (tmp.size() < m) tmp.resize(m);
-  for (size_t k = 0; k < m; ++k) {
-    IVec3 q = RecordLayout::Q(base + size_t(rest[k]) * stride + rec_offset);
-    oct[k] = static_cast<uint8_t>(g.Octant(key, q));
-    ++start[oct[k] + 1];
-  }
-  for (int o = 0; o < 8; ++o) start[o + 1] += start[o];
+  for (int o = 0; o < 8; ++o) start[o + 1] = start[o] + count[o];
   size_t fill[8];
   std::copy(start, start + 8, fill);
-  for (size_t k = 0; k < m; ++k) tmp[fill[oct[k]]++] = rest[k];  // stable: order stays random
-  std::copy(tmp.begin(), tmp.begin() + static_cast<ptrdiff_t>(m), rest);
+  for (size_t k = 0; k < m; ++k) {
+    const uint8_t* r = rest + k * R;
+    std::memcpy(out + (fill[octant(r)]++) * R, r, R);
+  }
+  std::memcpy(rest, out, m * R);
   for (int o = 0; o < 8; ++o) {
-    size_t cnt = start[o + 1] - start[o];
-    if (cnt == 0) continue;
-    PW_TRY(BuildRange(ChildKey(key, o), base, stride, rec_offset, rest + start[o], cnt, capacity, g, sink,
-                      tmp, oct));
+    if (count[o] == 0) continue;
+    PW_TRY(BuildDense(ChildKey(key, o), rest + start[o] * R, out + start[o] * R, count[o], R, capacity, g, sink));
   }
   return core::Ok();
 }
@@ -121,9 +158,12 @@ core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride
   std::vector<uint32_t> idx(n);
   for (size_t k = 0; k < n; ++k) idx[k] = static_cast<uint32_t>(k);
   Shuffle(idx.data(), n, KeySeed(seed, key));
-  std::vector<uint32_t> tmp;
-  std::vector<uint8_t> oct;
-  return BuildRange(key, base, stride, rec_offset, idx.data(), n, capacity, g, sink, tmp, oct);
+  const size_t R = sink.record_bytes();
+  // One random-access pass into shuffled dense order; everything after it reads sequentially.
+  std::unique_ptr<uint8_t[]> a(new uint8_t[n * R]), b(new uint8_t[n * R]);
+  for (size_t k = 0; k < n; ++k) std::memcpy(a.get() + k * R, base + size_t(idx[k]) * stride + rec_offset, R);
+  idx = {};
+  return BuildDense(key, a.get(), b.get(), n, R, capacity, g, sink);
 }
 
 core::Status ParallelFor(size_t n, int threads, const std::function<core::Status(size_t)>& fn) {

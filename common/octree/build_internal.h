@@ -34,7 +34,10 @@ class NodeSink {
   // `rec_offset`) in that order as node `key`.
   core::Status Emit(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
                     const uint32_t* idx, size_t n);
+  // Writes n dense records (record_bytes() each) as node `key`, in their order.
+  core::Status EmitDense(const NodeKey& key, const uint8_t* recs, size_t n);
   std::vector<Node> Take();
+  size_t record_bytes() const { return layout_.bytes; }
   uint64_t bytes() const { return bytes_.load(); }
   uint64_t points() const { return points_.load(); }
 

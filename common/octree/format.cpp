@@ -40,7 +40,10 @@ constexpr AttrName kAttrNames[] = {{io::kIntensity, "intensity"}, {io::kColor, "
 std::string AttributeNames(uint32_t attributes) {
   std::string s;
   for (const auto& a : kAttrNames)
-    if (attributes & a.bit) s += (s.empty() ? "" : ",") + std::string(a.name);
+    if (attributes & a.bit) {
+      if (!s.empty()) s.push_back(',');
+      s.append(a.name);
+    }
   return s.empty() ? "none" : s;
 }
 
@@ -337,7 +340,9 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
         if (n == k.name) { m.attributes |= k.bit; known = true; }
       if (!known) return Fail(where, ": unknown attribute \"", n, "\"");
     }
-    m.record_bytes = static_cast<uint32_t>(U64(Field(j, "record_bytes"), "record_bytes"));
+    uint64_t rb = U64(Field(j, "record_bytes"), "record_bytes");
+    if (rb > 1024) return Fail(where, ": record_bytes ", std::to_string(rb), " is out of range");
+    m.record_bytes = static_cast<uint32_t>(rb);
     if (m.record_bytes != RecordLayout::For(m.attributes).bytes)
       return Fail(where, ": record_bytes ", std::to_string(m.record_bytes),
                   " does not match the attributes (expected ",

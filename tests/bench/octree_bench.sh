@@ -23,10 +23,13 @@ run() {
   shift 4
   echo "bench octree: $name" >&2
   /usr/bin/time -v "$@" > "$WORK/$name.out" 2> "$WORK/$name.time"
-  local wall rss
+  local wall rss user sys load
   wall=$(grep "Elapsed (wall clock)" "$WORK/$name.time" | awk '{print $NF}')
   rss=$(grep "Maximum resident set size" "$WORK/$name.time" | awk '{print $NF}')
-  echo "{\"name\":\"$name\",\"kind\":\"$kind\",\"points\":$points,\"wall\":\"$wall\",\"rss_kb\":$rss}" >> "$RESULTS"
+  user=$(grep "User time (seconds)" "$WORK/$name.time" | awk '{print $NF}')
+  sys=$(grep "System time (seconds)" "$WORK/$name.time" | awk '{print $NF}')
+  load=$(cut -d' ' -f1 /proc/loadavg)
+  echo "{\"name\":\"$name\",\"kind\":\"$kind\",\"points\":$points,\"wall\":\"$wall\",\"rss_kb\":$rss,\"user\":$user,\"sys\":$sys,\"load\":$load}" >> "$RESULTS"
 }
 
 for n in $SIZES; do

@@ -38,6 +38,8 @@ def main(work, md_path, png_path):
         r["s"] = seconds(r["wall"])
         r["rate"] = r["points"] / r["s"] if r["s"] > 0 else 0
         r["rss_mib"] = r["rss_kb"] / 1024
+        r["cpu"] = r.get("user", 0) + r.get("sys", 0)
+        r["cpu_rate"] = r["points"] / r["cpu"] if r["cpu"] > 0 else 0
     lines = []
     lines.append(f"Measured {datetime.date.today().isoformat()} on {machine()}, by `deploy/bench.sh`")
     lines.append("(tests/bench/octree_bench.sh). Wall time and peak RSS from `/usr/bin/time -v`, whole process")
@@ -45,28 +47,31 @@ def main(work, md_path, png_path):
     lines.append("memory budget 1/4 of RAM up to 1 GiB, all cores. Inputs are synthetic aerial-like LAS 1.4 files")
     lines.append("(`octree_gen_las`: 2 km x 2 km terrain with roofs, intensity, RGB) and the real autzen_trim.las.")
     lines.append("")
-    lines.append("| input | points | `info` (read only) | oct-gen wall | oct-gen points/s | oct-gen peak RSS |")
-    lines.append("|---|---:|---:|---:|---:|---:|")
+    lines.append("CPU time is user + system of the whole process (all threads); the load average at the end of each")
+    lines.append("run is given because the machine's 2 cores are shared and wall time grows with the load.")
+    lines.append("")
+    lines.append("| input | points | `info` (read only) wall | oct-gen wall | oct-gen points/s (wall) | oct-gen CPU | points per CPU-s | peak RSS | load |")
+    lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     gens = [r for r in rows if r["kind"] == "gen"]
     for g in gens:
         key = g["name"][4:]
         rd = by.get("read-" + key)
         read = f"{rd['s']:.2f} s ({rd['rate']/1e6:.2f} M/s)" if rd else "-"
         label = "autzen_trim.las (real)" if key == "autzen" else f"generated LAS"
-        lines.append(f"| {label} | {g['points']:,} | {read} | {g['s']:.2f} s | {g['rate']/1e6:.2f} M | {g['rss_mib']:.0f} MiB |")
+        lines.append(f"| {label} | {g['points']:,} | {read} | {g['s']:.2f} s | {g['rate']/1e6:.2f} M | {g['cpu']:.2f} s | {g['cpu_rate']/1e6:.2f} M | {g['rss_mib']:.0f} MiB | {g.get('load', 0):.1f} |")
     lines.append("")
     adds = [("tile", "a new adjacent tile (outside the old bounds)"),
             ("over", "an overlapping scan spread over the whole area")]
     if any(("add-" + k) in by for k, _ in adds):
         lines.append("oct-add of 10% more points to the model of the generated base file, against oct-gen of the union:")
         lines.append("")
-        lines.append("| added | points | oct-add wall | peak RSS | rebuild wall | oct-add / rebuild |")
-        lines.append("|---|---:|---:|---:|---:|---:|")
+        lines.append("| added | points | oct-add wall | oct-add CPU | peak RSS | rebuild wall | rebuild CPU | oct-add / rebuild (wall, CPU) |")
+        lines.append("|---|---:|---:|---:|---:|---:|---:|---:|")
         for k, text in adds:
             a, rb = by.get("add-" + k), by.get("rebuild-" + k)
             if not a or not rb:
                 continue
-            lines.append(f"| {text} | {a['points']:,} | {a['s']:.2f} s | {a['rss_mib']:.0f} MiB | {rb['s']:.2f} s | {100*a['s']/rb['s']:.0f}% |")
+            lines.append(f"| {text} | {a['points']:,} | {a['s']:.2f} s | {a['cpu']:.2f} s | {a['rss_mib']:.0f} MiB | {rb['s']:.2f} s | {rb['cpu']:.2f} s | {100*a['s']/rb['s']:.0f}%, {100*a['cpu']/max(rb['cpu'],1e-9):.0f}% |")
         lines.append("")
     lines.append("![oct-gen throughput and memory](benchmarks-octree.png)")
     section = "\n".join(lines)

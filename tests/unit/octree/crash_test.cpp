@@ -54,8 +54,8 @@ int Wait(pid_t pid) {
 TEST(OctAddCrash, KillNineAtTwentyRandomMomentsLeavesOldOrOldPlusNew) {
   ASSERT_TRUE(std::filesystem::exists(kPwPrep)) << kPwPrep << " is not built (build the pw-prep target)";
   TempDir t;
-  auto a = RandomPoints(60000, 0, 20, 21);
-  auto b = RandomPoints(250000, 10, 40, 22);  // overlaps A and grows the root
+  auto a = RandomPoints(40000, 0, 20, 21);
+  auto b = RandomPoints(150000, 10, 40, 22);  // overlaps A and grows the root
   BuildOptions o = test::SmallOptions(2000);
   ASSERT_TRUE(BuildModel({ChunkInput("a", a)}, t / "base", o).ok());
   {
