@@ -4,7 +4,8 @@
 # (a new adjacent tile, and an overlapping scan) against a full rebuild. Writes the "octree"
 # section of docs/benchmarks.md and docs/benchmarks-octree.png.
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (scratch, default /tmp/pw-bench-octree),
-# PW_BENCH_SIZES (default "1000000 10000000 50000000"), PW_BENCH_ADD_BASE (default 10000000).
+# PW_BENCH_SIZES (default "1000000 10000000 50000000"), PW_BENCH_ADD_BASE (default 10000000),
+# PW_BENCH_APPEND=1 (keep earlier results), PW_BENCH_SKIP_ADD=1 (only the oct-gen runs).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -15,7 +16,7 @@ SIZES=${PW_BENCH_SIZES:-"1000000 10000000 50000000"}
 BASE=${PW_BENCH_ADD_BASE:-10000000}
 mkdir -p "$WORK"
 RESULTS=$WORK/results.jsonl
-: > "$RESULTS"
+[ -n "${PW_BENCH_APPEND:-}" ] || : > "$RESULTS"
 
 # run NAME KIND POINTS -- command...: records wall seconds and peak RSS.
 run() {
@@ -46,6 +47,7 @@ if [ -f "$AUTZEN" ]; then
 fi
 
 # oct-add of 10% more points against a full rebuild of the union.
+if [ -z "${PW_BENCH_SKIP_ADD:-}" ]; then
 tenth=$((BASE / 10))
 base=$WORK/gen-$BASE.las
 [ -s "$base" ] || "$GEN" "$base" "$BASE" --seed 1
@@ -63,5 +65,6 @@ for kind in tile over; do
   run "rebuild-$kind" "rebuild-$kind" $((BASE + tenth)) -- "$PREP" oct-gen "$base" "$f" -o "$WORK/rebuild-$kind" --force --json
   "$PREP" oct-verify "$WORK/add-$kind" > "$WORK/verify-$kind.out"
 done
+fi
 
 /usr/bin/python3 tests/bench/octree_report.py "$WORK" docs/benchmarks.md docs/benchmarks-octree.png

@@ -33,7 +33,8 @@ def machine():
 
 def main(work, md_path, png_path):
     rows = [json.loads(l) for l in open(os.path.join(work, "results.jsonl")) if l.strip()]
-    by = {r["name"]: r for r in rows}
+    by = {r["name"]: r for r in rows}  # a later run of the same name replaces an earlier one
+    rows = list(by.values())
     for r in rows:
         r["s"] = seconds(r["wall"])
         r["rate"] = r["points"] / r["s"] if r["s"] > 0 else 0
@@ -52,7 +53,7 @@ def main(work, md_path, png_path):
     lines.append("")
     lines.append("| input | points | `info` (read only) wall | oct-gen wall | oct-gen points/s (wall) | oct-gen CPU | points per CPU-s | peak RSS | load |")
     lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-    gens = [r for r in rows if r["kind"] == "gen"]
+    gens = sorted([r for r in rows if r["kind"] == "gen"], key=lambda r: (r["name"].endswith("autzen"), r["points"]))
     for g in gens:
         key = g["name"][4:]
         rd = by.get("read-" + key)
@@ -73,6 +74,11 @@ def main(work, md_path, png_path):
                 continue
             lines.append(f"| {text} | {a['points']:,} | {a['s']:.2f} s | {a['cpu']:.2f} s | {a['rss_mib']:.0f} MiB | {rb['s']:.2f} s | {rb['cpu']:.2f} s | {100*a['s']/rb['s']:.0f}%, {100*a['cpu']/max(rb['cpu'],1e-9):.0f}% |")
         lines.append("")
+    lines.append("Notes: every run includes the start of `pw-prep`, which links PCL, VTK and OpenCV and spends about")
+    lines.append("0.4 s of CPU (1-2 s wall under load) resolving shared-library symbols before main: that dominates the")
+    lines.append("small inputs (see the `info` column). The adjacent tile lies inside the root cube's slack, so the root")
+    lines.append("does not grow; the overlapping scan reaches every leaf, which are rewritten (no coarse node changes).")
+    lines.append("")
     lines.append("![oct-gen throughput and memory](benchmarks-octree.png)")
     section = "\n".join(lines)
 
