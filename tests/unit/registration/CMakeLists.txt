@@ -5,3 +5,5 @@ pw_add_test(registration_blend_test SOURCES blend_test.cpp DEPS pw::prep_registr
 pw_add_test(registration_pnp_test SOURCES pnp_test.cpp DEPS pw::prep_registration LABELS unit)
 pw_add_test(registration_pipeline_test SOURCES pipeline_test.cpp DEPS pw::prep_registration
             LABELS unit)
+# See tests/realdata/registration/CMakeLists.txt: FLANN's per-query OpenMP regions.
+set_tests_properties(registration_pipeline_test PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
