@@ -1,0 +1,9 @@
+# End-to-end acquisition test (issue 5, "End to end"; docs/pipeline.md): drives the real
+# build/bin/pw-prep through simulate -> bias -> denoise -> register -> colorize -> oct-gen ->
+# oct-verify and checks the result against the simulation's ground truth. Label: e2e.
+pw_add_test(e2e_acquisition_test SOURCES acquisition_e2e_test.cpp
+            DEPS pw::prep_acquisition pw::prep_transforms pw::octree pw::io nlohmann_json::nlohmann_json
+            LABELS e2e TIMEOUT 900)
+if(TARGET pw-prep)
+  add_dependencies(e2e_acquisition_test pw-prep)
+endif()
