@@ -38,6 +38,8 @@ struct ContextOptions {
   int monitor = 0;      // index into the connected monitors for fullscreen
   bool visible = true;  // false: hidden window (tests)
   bool vsync = false;
+  bool set_position = false;  // windowed: place the window at (x, y) screen pixels
+  int x = 0, y = 0;
 };
 
 // What was actually created, for logs and --json output.

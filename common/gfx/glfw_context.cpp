@@ -164,6 +164,7 @@ core::Result<std::unique_ptr<Context>> CreateGlfwContext(const ContextOptions& o
                       " window with an OpenGL ", std::to_string(o.gl_major), ".",
                       std::to_string(o.gl_minor), " core context: ", e);
   }
+  if (o.set_position && !monitor) glfwSetWindowPos(win, o.x, o.y);
   lock.unlock();
   auto c = std::make_unique<GlfwContext>(win, info);
   PW_TRY(c->MakeCurrent());

@@ -75,6 +75,14 @@ struct FrameParams {
   core::Mat4d projection = core::Identity();    // camera -> clip (any glFrustum-like matrix)
   int width = 0, height = 0;                    // framebuffer (viewport) size in pixels
   DrawSettings settings;
+  // Wall tiles (cpu backend): when canvas_width > 0, points are projected with
+  // canvas_projection onto the whole canvas (canvas_width x canvas_height window pixels) and the
+  // framebuffer is the part of it from window pixel (canvas_x, canvas_y) (bottom-left, y up), so
+  // that each pixel's arithmetic is that of one render of the whole canvas, bit for bit (a
+  // tile's own off-axis projection rounds differently in float). `projection` stays the tile's;
+  // the GL backends use it and ignore these fields.
+  core::Mat4d canvas_projection = core::Identity();
+  int canvas_width = 0, canvas_height = 0, canvas_x = 0, canvas_y = 0;
 };
 // Frame parameters of a view seen through `frustum` (the whole view or one wall tile).
 FrameParams MakeFrameParams(const core::View& view, const core::Frustum& frustum, int width,

@@ -45,10 +45,12 @@ struct Record {
 
 static_assert(sizeof(core::Vec3f) == 3 * sizeof(float), "Vec3f must be three packed floats");
 
-void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, uint64_t* buf) {
+// (px0, py0): the framebuffer's window pixel offset in the canvas (0, 0 without a canvas).
+void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, int py0,
+                 uint64_t* buf) {
   const detail::BatchTransform& t = r.transform;
   const core::Vec3f* p = r.batch.local.data();
-  const float fw = float(w), fh = float(h);
+  const float fx0 = float(px0), fy0 = float(py0), fw = float(px0 + w), fh = float(py0 + h);
   const uint64_t start = r.start;
   if (r.splat == 1) {
     // Blocks of kBlock points: a branch-free projection loop the compiler vectorises, then the
@@ -76,10 +78,10 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, uint64_t* 
         const float cw = m3 * x + m7 * y + m11 * z + m15;
         const float inv = 1.0f / cw;
         const float xw = cx * inv, yw = cy * inv;
-        const int keep = (cw > 0.0f) & (cz >= -cw) & (cz <= cw) & (xw >= 0.0f) & (xw < fw) &
-                         (yw >= 0.0f) & (yw < fh);
-        ox[j] = keep ? int32_t(xw) : -1;
-        oy[j] = int32_t(keep ? yw : 0.0f);
+        const int keep = (cw > 0.0f) & (cz >= -cw) & (cz <= cw) & (xw >= fx0) & (xw < fw) &
+                         (yw >= fy0) & (yw < fh);
+        ox[j] = int32_t(keep ? xw : fx0 - 1.0f) - px0;  // -1: not kept
+        oy[j] = int32_t(keep ? yw : fy0) - py0;
         depth[j] = std::bit_cast<uint32_t>(cw);
       }
       const uint64_t first = start + b0;
@@ -100,8 +102,8 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, uint64_t* 
   for (size_t i = i0; i < i1; ++i) {
     detail::Projected q = detail::Project(t, p[i]);
     if (!q.keep) continue;
-    if (!(q.xw > -fn && q.xw < fw + fn && q.yw > -fn && q.yw < fh + fn)) continue;
-    int x0 = detail::SplatStart(q.xw, n), y0 = detail::SplatStart(q.yw, n);
+    if (!(q.xw > fx0 - fn && q.xw < fw + fn && q.yw > fy0 - fn && q.yw < fh + fn)) continue;
+    int x0 = detail::SplatStart(q.xw, n) - px0, y0 = detail::SplatStart(q.yw, n) - py0;
     int xa = std::max(x0, 0), xb = std::min(x0 + n, w);
     int ya = std::max(y0, 0), yb = std::min(y0 + n, h);
     uint64_t key = (uint64_t(q.depth_bits) << 32) | (start + i);
@@ -168,6 +170,8 @@ class CpuBackend final : public Backend {
     if (!in_frame_) return core::Fail("cpu: End() without Begin()");
     in_frame_ = false;
     const int w = frame_.width, h = frame_.height;
+    const bool canvas = frame_.canvas_width > 0 && frame_.canvas_height > 0;
+    const int cvx = canvas ? frame_.canvas_x : 0, cvy = canvas ? frame_.canvas_y : 0;
     const size_t px = size_t(w) * size_t(h);
     const int nt = threads_;
     // 1. Each thread clears its buffer and draws its share of the draw indices.
@@ -178,7 +182,7 @@ class CpuBackend final : public Backend {
       for (const Record& r : records_) {
         uint64_t a = std::max(lo, r.start), b = std::min(hi, r.start + r.batch.count);
         if (a >= b) continue;
-        RasterRange(r, size_t(a - r.start), size_t(b - r.start), w, h, buf);
+        RasterRange(r, size_t(a - r.start), size_t(b - r.start), w, h, cvx, cvy, buf);
       }
     });
     // 2. Merge by minimum and resolve colour, id and depth per pixel (split by rows).

@@ -39,11 +39,13 @@ FrameParams MakeFrameParams(const core::View& view, const core::Frustum& frustum
 namespace detail {
 
 BatchTransform MakeBatchTransform(const FrameParams& f, const core::Vec3d& origin) {
+  const bool canvas = f.canvas_width > 0 && f.canvas_height > 0;
+  const double vw = canvas ? f.canvas_width : f.width, vh = canvas ? f.canvas_height : f.height;
   core::Mat4d vp{};
-  vp[0] = f.width * 0.5;
-  vp[12] = f.width * 0.5;
-  vp[5] = f.height * 0.5;
-  vp[13] = f.height * 0.5;
+  vp[0] = vw * 0.5;
+  vp[12] = vw * 0.5;
+  vp[5] = vh * 0.5;
+  vp[13] = vh * 0.5;
   vp[10] = 1;
   vp[15] = 1;
   core::Mat4d r = f.view_rotation;
@@ -55,7 +57,8 @@ BatchTransform MakeBatchTransform(const FrameParams& f, const core::Vec3d& origi
   tr[12] = d.x;
   tr[13] = d.y;
   tr[14] = d.z;
-  core::Mat4d m = core::Mul(vp, core::Mul(f.projection, core::Mul(r, tr)));
+  core::Mat4d m =
+      core::Mul(vp, core::Mul(canvas ? f.canvas_projection : f.projection, core::Mul(r, tr)));
   BatchTransform t;
   for (int i = 0; i < 16; ++i) t.m[size_t(i)] = float(m[size_t(i)]);
   return t;

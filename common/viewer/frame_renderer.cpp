@@ -223,6 +223,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
   core::Box3d model_bounds() const override { return model_->metadata().bounds; }
   RenderSettings* mutable_settings() override { return &settings_; }
+  void SetCanvas(const CanvasPlacement& canvas) override { canvas_ = canvas; }
 
  private:
   explicit OutOfCoreRenderer(const RenderSettings& s) : settings_(s) {}
@@ -263,7 +264,15 @@ class OutOfCoreRenderer final : public FrameRenderer {
       ds.elevation_min = b.min.z;
       ds.elevation_max = b.max.z > b.min.z ? b.max.z : b.min.z + 1;
     }
-    PW_TRY(backend_->Begin(render::MakeFrameParams(view, tile, s.width, s.height, ds)));
+    render::FrameParams fp = render::MakeFrameParams(view, tile, s.width, s.height, ds);
+    if (canvas_.width > 0 && canvas_.height > 0) {
+      fp.canvas_projection = core::ProjectionMatrix(canvas_.global);
+      fp.canvas_width = canvas_.width;
+      fp.canvas_height = canvas_.height;
+      fp.canvas_x = canvas_.x;
+      fp.canvas_y = canvas_.y;
+    }
+    PW_TRY(backend_->Begin(fp));
     Drawn d;
     for (int32_t n : nodes) {
       const octree::Node& node = model_->nodes()[size_t(n)];
@@ -301,6 +310,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
 
   RenderSettings settings_;
+  CanvasPlacement canvas_;
   std::unique_ptr<octree::Model> model_;
   std::unique_ptr<visibility::Cells> cells_;
   std::unique_ptr<visibility::Plp> plp_, plp_la_;

@@ -58,6 +58,14 @@ struct FrameStats {
   double visibility_ms = 0, draw_ms = 0;
 };
 
+// Where a wall tile's framebuffer lies in the whole canvas: the canvas's (global) frustum and
+// size, and the tile's lower-left window pixel (x right, y up, bezels included).
+struct CanvasPlacement {
+  core::Frustum global;
+  int width = 0, height = 0;  // 0: no canvas (the frame is the whole view)
+  int x = 0, y = 0;
+};
+
 class FrameRenderer {
  public:
   virtual ~FrameRenderer() = default;
@@ -76,6 +84,10 @@ class FrameRenderer {
   // The time of the next Render, in seconds (path time; speed for adaptive LOD and the
   // look-ahead come from it). Without it the wall clock is used.
   virtual void SetTime(double seconds) {}
+  // Wall tiles: the next Renders' `tile` frustum is this part of the canvas; backends that can
+  // (cpu) then project onto the whole canvas and keep their part, so that stitched tiles equal
+  // one render of the canvas bit for bit. Culling still uses the tile frustum. Default: ignored.
+  virtual void SetCanvas(const CanvasPlacement& canvas) {}
   virtual core::Box3d model_bounds() const { return {}; }  // tight bounds of the model's points
   // Settings that may be changed between frames (lod, adaptive_lod, point_budget, visibility,
   // priority, color_mode, point_size, eye_dome_lighting, complete, measure_accuracy); null
