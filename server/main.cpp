@@ -60,6 +60,11 @@ int main(int argc, char** argv) {
   uint64_t cache_mb = o.render.cache_bytes >> 20;
   app.add_option("--cache-mb", cache_mb, "Node cache per rank in MiB")->capture_default_str();
   app.add_option("--visibility", o.render.visibility, "frustum, plp or cplp")->capture_default_str();
+  app.add_flag("--complete", o.render.complete,
+               "Wait for every visible node each frame (reference renders, stitching tests)");
+  app.add_option("--point-size", o.render.point_size,
+                 "Splat size in pixels (0: from the level of detail)")
+      ->capture_default_str();
   app.add_option("--test-points", o.test_scene.points, "Points of the synthetic scene")
       ->capture_default_str();
   app.add_option("--test-seed", o.test_scene.seed, "Seed of the synthetic scene")->capture_default_str();
@@ -83,6 +88,13 @@ int main(int argc, char** argv) {
   bool no_model_check = false;
   app.add_flag("--no-model-check", no_model_check,
                "Skip the start-up check that every rank's model path exists");
+  app.add_option("--present", o.present,
+                 "Where tiles go: window (a GLFW window per rank on the tile's display, "
+                 "fullscreen on its monitor when the config says fullscreen, else windowed at "
+                 "window_x/y), offscreen (no window: tests, --write-*), auto (window when the "
+                 "config says fullscreen and a display is reachable)")
+      ->check(CLI::IsMember({"auto", "window", "offscreen"}))
+      ->capture_default_str();
   app.add_option("--status-dir", o.status_dir, "Each rank writes rank<r>.pid into this directory");
   app.add_flag("--json", o.json, "Print a one-line JSON summary on rank 0 at the end");
   bool list_tiles = false;

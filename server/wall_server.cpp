@@ -17,6 +17,9 @@
 
 #include "image/image.h"
 #include "net/messages.h"
+#ifdef PW_HAVE_GFX
+#include "gfx/context.h"
+#endif
 #include "net/transport.h"
 #include "wall/wall_config.h"
 
@@ -104,6 +107,9 @@ std::string Trunc(std::string s, size_t n) {
 
 struct RankSetup {
   wall::WallConfig cfg;
+#ifdef PW_HAVE_GFX
+  std::unique_ptr<gfx::Context> window;  // declared before the renderer: destroyed after it
+#endif
   std::unique_ptr<viewer::FrameRenderer> renderer;
   std::unique_ptr<net::ServerLink> link;
 };
@@ -139,11 +145,47 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
   viewer::RenderSettings s = o.render;
   s.width = rs.cfg.geometry.tile_width;
   s.height = rs.cfg.geometry.tile_height;
+  bool windows = o.present == "window";
+  if (o.present == "auto") {
+#ifdef PW_HAVE_GFX
+    windows = rs.cfg.fullscreen && gfx::WindowSystemAvailable();
+#endif
+  } else if (o.present != "window" && o.present != "offscreen") {
+    return "unknown --present '" + o.present + "' (auto, window or offscreen)";
+  }
+  if (windows) {
+#ifdef PW_HAVE_GFX
+    if (o.renderer != "model") return "tiles in windows need --renderer model";
+    gfx::ContextOptions co;
+    co.backend = "glfw";
+    co.width = s.width;
+    co.height = s.height;
+    co.title = "pointwall rank " + std::to_string(rank) + " (column " +
+               std::to_string(tile.column) + ", row " + std::to_string(tile.row) + ")";
+    co.fullscreen = rs.cfg.fullscreen;
+    co.monitor = tile.monitor;
+    co.set_position = !rs.cfg.fullscreen;
+    co.x = tile.window_x;
+    co.y = tile.window_y;
+    auto c = gfx::CreateContext(co);
+    if (!c.ok())
+      return "host " + host + ": display '" + (tile.display.empty() ? std::string("(inherited)") : tile.display) +
+             "': " + c.error().message;
+    rs.window = std::move(*c);
+#else
+    return "this pw-server was built without window support (common/gfx)";
+#endif
+  }
   if (o.renderer == "test") {
     rs.renderer = CreateTestSceneRenderer(s, o.test_scene);
   } else if (o.renderer == "model") {
 #ifdef PW_HAVE_VIEWER
+#ifdef PW_HAVE_GFX
+    auto r = rs.window ? viewer::CreateFrameRenderer(model, s, rs.window.get())
+                       : viewer::CreateFrameRenderer(model, s);
+#else
     auto r = viewer::CreateFrameRenderer(model, s);
+#endif
     if (!r.ok()) return "host " + host + ": " + r.error().message;
     rs.renderer = std::move(*r);
 #else
@@ -272,6 +314,16 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     if (!tv.ok()) {
       render_error = tv.error().message;
     } else {
+      const wall::WallGeometry& geo = cfg.geometry;
+      const wall::TileConfig& t = cfg.tiles[size_t(rank)];
+      const wall::TileOrigin org = wall::TileOriginBottomUp(geo, t.i(), t.j(geo.rows));
+      viewer::CanvasPlacement cp;
+      cp.global = tv->global;
+      cp.width = geo.total_width();
+      cp.height = geo.total_height();
+      cp.x = org.x0;
+      cp.y = org.y0;
+      rs.renderer->SetCanvas(cp);
       auto t0 = Clock::now();
       auto st = rs.renderer->Render(tv->view, tv->tile);
       rep.render_ms = Ms(Clock::now() - t0);
@@ -282,6 +334,15 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         render_error = st.error().message;
       }
     }
+#ifdef PW_HAVE_GFX
+    // A window gets the finished image now; it is swapped only after the barrier.
+    if (rs.window && rep.ok) {
+      if (auto ds = rs.renderer->Display(*rs.window); !ds.ok()) {
+        rep.ok = 0;
+        render_error = ds.error().message;
+      }
+    }
+#endif
     if (!render_error.empty() && render_errors_printed++ < 5)
       std::fprintf(stderr, "pw-server: rank %d: frame %llu: %s\n", rank,
                    (unsigned long long)cmd.frame, render_error.c_str());
@@ -344,7 +405,15 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     }
     ++frames;
 
-    // Present / write, after the barrier (outside the timed frame).
+    // Present / write, after the barrier (outside the timed frame): every tile swaps after
+    // every tile has finished drawing.
+#ifdef PW_HAVE_GFX
+    if (rs.window) {
+      if (auto ps = rs.window->Present(); !ps.ok() && render_errors_printed++ < 5)
+        std::fprintf(stderr, "pw-server: rank %d: %s\n", rank, ps.error().message.c_str());
+      (void)rs.window->PollEvents();
+    }
+#endif
     if (!o.write_tiles.empty() || !o.write_wall.empty()) {
       auto img = rs.renderer->ReadColor();
       image::Image tile_img = img.ok() ? std::move(*img)
@@ -396,6 +465,11 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
 
   if (rank == 0 && o.json) {
     nlohmann::json j;
+#ifdef PW_HAVE_GFX
+    j["present"] = rs.window ? rs.window->info().platform : std::string("offscreen");
+#else
+    j["present"] = "offscreen";
+#endif
     j["frames"] = frames;
     j["ranks"] = size;
     j["coherence_violations"] = violations;

@@ -26,6 +26,10 @@ struct WallServerOptions {
   bool check_model = true;
   std::string status_dir;                // each rank writes rank<r>.pid there (tests)
   bool json = false;                     // summary as one JSON line on rank 0
+  // Tiles in windows (GLFW on the tile's display): "auto" = windows when the config says
+  // fullscreen and a window system is reachable, else offscreen; "window" (windowed at the
+  // tile's window_x/y, or fullscreen per the config); "offscreen" (EGL/cpu, the default for tests).
+  std::string present = "auto";
 };
 
 // Runs the whole MPI job for this process (MPI_Init .. MPI_Finalize); returns the exit code.
