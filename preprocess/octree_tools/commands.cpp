@@ -9,6 +9,8 @@
 #include "octree/builder.h"
 #include "octree/format.h"
 #include "octree/verify.h"
+#include "io/rtpi.h"
+#include "registration/transforms_file.h"
 
 namespace pw::prep {
 
@@ -47,6 +49,7 @@ struct GenOpts {
   bool json = false;
   bool progress = false;
   std::string tmp;
+  std::string transforms;
 };
 
 struct AddOpts {
@@ -58,6 +61,7 @@ struct AddOpts {
   bool compact = false;
   bool json = false;
   bool progress = false;
+  std::string transforms;
 };
 
 struct VerifyOpts {
@@ -90,6 +94,85 @@ void PrintSummary(const char* what, const std::string& model, const octree::Buil
   std::printf("\n");
 }
 
+
+// --transforms FILE (docs/formats/transforms.md): a reader that applies the scan's registered
+// pose to the positions (and normals) of the reader it wraps. Header bounds are dropped (they
+// describe the untransformed points), so the builder reads the input once for its bounds.
+class PosedReader : public io::PointReader {
+ public:
+  PosedReader(std::unique_ptr<io::PointReader> inner, const io::Pose& pose)
+      : inner_(std::move(inner)), pose_(pose), info_(inner_->info()) {
+    info_.declared_bounds = core::Box3d{};
+    for (auto& s : info_.scans) {
+      io::Pose c;
+      const double aw = pose.qw, ax = pose.qx, ay = pose.qy, az = pose.qz;
+      const double bw = s.pose.qw, bx = s.pose.qx, by = s.pose.qy, bz = s.pose.qz;
+      c.qw = aw * bw - ax * bx - ay * by - az * bz;
+      c.qx = aw * bx + ax * bw + ay * bz - az * by;
+      c.qy = aw * by - ax * bz + ay * bw + az * bx;
+      c.qz = aw * bz + ax * by - ay * bx + az * bw;
+      c.t = io::PoseApply(pose, s.pose.t);
+      s.pose = c;
+    }
+  }
+  const io::ScanInfo& info() const override { return info_; }
+  core::Result<size_t> Read(io::PointChunk& out, size_t max_points) override {
+    auto r = inner_->Read(out, max_points);
+    if (!r.ok()) return r;
+    for (auto& p : out.position) p = io::PoseApply(pose_, p);
+    if (out.has(io::kNormal)) {
+      const io::Pose rot{pose_.qw, pose_.qx, pose_.qy, pose_.qz, core::Vec3d{0, 0, 0}};
+      for (auto& n : out.normal) {
+        const core::Vec3d m = io::PoseApply(rot, core::Vec3d{n.x, n.y, n.z});
+        n = {float(m.x), float(m.y), float(m.z)};
+      }
+    }
+    return r;
+  }
+  uint64_t skipped() const override { return inner_->skipped(); }
+
+ private:
+  std::unique_ptr<io::PointReader> inner_;
+  io::Pose pose_;
+  io::ScanInfo info_;
+};
+
+std::string FileName(const std::string& path) {
+  const size_t k = path.find_last_of('/');
+  return k == std::string::npos ? path : path.substr(k + 1);
+}
+
+// The inputs as InputSpecs; with a transforms file every input must have exactly one entry
+// (matched by file name without directories) and every entry an input.
+core::Result<std::vector<octree::InputSpec>> MakeInputs(const std::vector<std::string>& paths,
+                                                        const std::string& transforms) {
+  std::vector<octree::InputSpec> in;
+  if (transforms.empty()) {
+    for (const auto& p : paths) in.push_back(octree::FileInput(p));
+    return in;
+  }
+  PW_TRY_ASSIGN(reg::TransformsFile tf, reg::ReadTransforms(transforms));
+  for (const auto& p : paths) {
+    const reg::ScanTransform* t = tf.Find(FileName(p));
+    if (!t)
+      return core::Fail(transforms, ": no entry for input ", p, " (scan ", FileName(p), ")");
+    octree::InputSpec spec = octree::FileInput(p);
+    auto open = spec.open;
+    const io::Pose pose = t->pose;
+    spec.open = [open, pose]() -> core::Result<std::unique_ptr<io::PointReader>> {
+      PW_TRY_ASSIGN(std::unique_ptr<io::PointReader> r, open());
+      return std::unique_ptr<io::PointReader>(std::make_unique<PosedReader>(std::move(r), pose));
+    };
+    in.push_back(std::move(spec));
+  }
+  for (const auto& s : tf.scans) {
+    bool used = false;
+    for (const auto& p : paths) used = used || FileName(p) == s.name;
+    if (!used) return core::Fail(transforms, ": entry for scan ", s.name, " matches no input");
+  }
+  return in;
+}
+
 }  // namespace
 
 void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
@@ -112,6 +195,8 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         c.add_flag("--force", o.force, "Replace MODEL if it exists");
         c.add_flag("--json", o.json, "Print the summary as JSON");
         c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
+        c.add_option("--transforms", o.transforms,
+                     "Apply each input's pose from this transforms file (docs/formats/transforms.md)");
       },
       [](GenOpts& o) {
         octree::BuildOptions b;
@@ -126,8 +211,9 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         b.temp_dir = o.tmp;
         core::ProgressLine line(o.progress);
         b.progress = line.fn();
-        std::vector<octree::InputSpec> in;
-        for (const auto& p : o.inputs) in.push_back(octree::FileInput(p));
+        auto inputs = MakeInputs(o.inputs, o.transforms);
+        if (!inputs.ok()) return ReportError(inputs.error());
+        std::vector<octree::InputSpec> in = std::move(inputs).value();
         auto r = octree::BuildModel(in, o.output, b);
         line.Finish();
         if (!r.ok()) return ReportError(r.error());
@@ -147,6 +233,8 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         c.add_flag("--compact", o.compact, "Also rewrite all node data into one new pack file");
         c.add_flag("--json", o.json, "Print the summary as JSON");
         c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
+        c.add_option("--transforms", o.transforms,
+                     "Apply each input's pose from this transforms file (docs/formats/transforms.md)");
       },
       [](AddOpts& o) {
         octree::BuildOptions b;
@@ -157,8 +245,9 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         b.compact = o.compact;
         core::ProgressLine line(o.progress);
         b.progress = line.fn();
-        std::vector<octree::InputSpec> in;
-        for (const auto& p : o.inputs) in.push_back(octree::FileInput(p));
+        auto inputs = MakeInputs(o.inputs, o.transforms);
+        if (!inputs.ok()) return ReportError(inputs.error());
+        std::vector<octree::InputSpec> in = std::move(inputs).value();
         auto r = octree::AddToModel(o.model, in, b);
         line.Finish();
         if (!r.ok()) return ReportError(r.error());
