@@ -4,3 +4,7 @@ pw_add_test(octree_crash_test SOURCES crash_test.cpp test_util.h DEPS pw::octree
 if(TARGET pw-prep)
   add_dependencies(octree_crash_test pw-prep)
 endif()
+pw_add_test(octree_transforms_test SOURCES transforms_test.cpp DEPS pw::octree pw::prep_transforms LABELS unit)
+if(TARGET pw-prep)
+  add_dependencies(octree_transforms_test pw-prep)
+endif()
