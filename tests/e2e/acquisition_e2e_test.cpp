@@ -40,7 +40,12 @@ std::string PwPrep() {
   return std::string(PW_BINARY_DIR) + "/bin/pw-prep";
 }
 
-std::string Quote(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string Quote(const fs::path& p) {
+  std::string s(1, '\'');  // appended, not "'" + s: GCC 12 -O3 warns falsely (-Wrestrict) there
+  s += p.string();
+  s += '\'';
+  return s;
+}
 
 class Log {
  public:

@@ -109,7 +109,12 @@ class OctTransforms : public ::testing::Test {
       EXPECT_NEAR(got[i].z, want[i].z, 5.1e-5) << i;
     }
   }
-  std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+  std::string Q(const fs::path& p) {
+    std::string s(1, '\'');  // appended, not "'" + s: GCC 12 -O3 warns falsely (-Wrestrict) there
+    s += p.string();
+    s += '\'';
+    return s;
+  }
   fs::path dir_;
   io::Pose pa_, pb_;
 };
