@@ -6,3 +6,13 @@ cd "$(dirname "$0")/.."
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "${PW_JOBS:-$(nproc)}"
 tests/bench/octree_bench.sh
+
+# Reading/writing throughput of the scan formats, and the draw backends (printed; copy the medians
+# into docs/benchmarks.md together with the date and the machine).
+echo "== io"
+build/bench/io_bench --points 2000000
+echo "== render backends (1024x768, 5M points, median of 5 frames)"
+EGL_PLATFORM=surfaceless build/tests/bench/render_bench
+echo "== display wall (synthetic scene; then the real-model renderer)"
+tests/bench/wall_bench.sh
+tests/bench/wall_model_bench.sh
