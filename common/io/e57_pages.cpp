@@ -12,24 +12,6 @@
 namespace pw::io::e57 {
 namespace {
 
-struct CrcTables {
-  uint32_t t[8][256];
-  CrcTables() {
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? (c >> 1) ^ 0x82F63B78u : c >> 1;
-      t[0][i] = c;
-    }
-    for (uint32_t i = 0; i < 256; ++i)
-      for (int s = 1; s < 8; ++s) t[s][i] = (t[s - 1][i] >> 8) ^ t[0][t[s - 1][i] & 0xFF];
-  }
-};
-
-const CrcTables& Tables() {
-  static const CrcTables tables;
-  return tables;
-}
-
 std::string Hex(uint64_t v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "0x%08llx", static_cast<unsigned long long>(v));
@@ -54,21 +36,6 @@ core::Status PreadAll(int fd, const std::string& path, uint64_t offset, uint8_t*
 }
 
 }  // namespace
-
-uint32_t Crc32c(const uint8_t* p, size_t n) {
-  const auto& t = Tables().t;
-  uint32_t c = 0xFFFFFFFFu;
-  while (n >= 8) {
-    uint32_t lo = c ^ LoadU32(p);
-    uint32_t hi = LoadU32(p + 4);
-    c = t[7][lo & 0xFF] ^ t[6][(lo >> 8) & 0xFF] ^ t[5][(lo >> 16) & 0xFF] ^ t[4][lo >> 24] ^
-        t[3][hi & 0xFF] ^ t[2][(hi >> 8) & 0xFF] ^ t[1][(hi >> 16) & 0xFF] ^ t[0][hi >> 24];
-    p += 8;
-    n -= 8;
-  }
-  while (n--) c = (c >> 8) ^ t[0][(c ^ *p++) & 0xFF];
-  return c ^ 0xFFFFFFFFu;
-}
 
 void EncodeHeader(const FileHeader& h, uint8_t out[kHeaderSize]) {
   std::memcpy(out, kSignature, 8);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/crc32c.h"
 #include "core/result.h"
 
 namespace pw::io::e57 {
@@ -19,7 +20,7 @@ inline constexpr uint64_t kHeaderSize = 48;
 inline constexpr char kSignature[8] = {'A', 'S', 'T', 'M', '-', 'E', '5', '7'};
 
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78, init and xor-out 0xFFFFFFFF).
-uint32_t Crc32c(const uint8_t* data, size_t n);
+using core::Crc32c;  // E57 pages use the standard CRC-32C (Castagnoli)
 
 inline uint64_t LogicalToPhysical(uint64_t logical) {
   return logical / kPageData * kPageSize + logical % kPageData;

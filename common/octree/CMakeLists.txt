@@ -1,7 +1,7 @@
 # pw::octree: the model format v1 (docs/formats/model.md), its reader, builder (oct-gen),
 # incremental update (oct-add) and verifier (oct-verify).
 pw_add_library(octree
-  SOURCES model.h model.cpp format.h format.cpp crc32c.h crc32c.cpp store.h store.cpp
+  SOURCES model.h model.cpp format.h format.cpp store.h store.cpp
           input.h input.cpp builder.h build_internal.h build_internal.cpp build.cpp add.cpp
           verify.h verify.cpp
   DEPS pw::io pw::core

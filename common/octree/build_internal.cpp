@@ -13,7 +13,7 @@
 #include <optional>
 #include <thread>
 
-#include "octree/crc32c.h"
+#include "core/crc32c.h"
 
 namespace pw::octree {
 
@@ -63,7 +63,7 @@ core::Status NodeSink::Emit(const NodeKey& key, const uint8_t* base, size_t stri
   node.point_count = n;
   node.bytes = buf.size();
   node.file = pack_.index();
-  node.checksum = Crc32c(buf.data(), buf.size());
+  node.checksum = core::Crc32c(buf.data(), buf.size());
   if (n > 0) {
     node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
     PW_TRY_ASSIGN(node.offset, pack_.Append(buf.data(), buf.size()));
@@ -95,7 +95,7 @@ core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t
   node.point_count = n;
   node.bytes = n * R;
   node.file = pack_.index();
-  node.checksum = Crc32c(recs, n * R);
+  node.checksum = core::Crc32c(recs, n * R);
   if (n > 0) {
     node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
     PW_TRY_ASSIGN(node.offset, pack_.Append(recs, n * R));

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "octree/crc32c.h"
+#include "core/crc32c.h"
 
 static_assert(std::endian::native == std::endian::little,
               "the model format is little-endian; this code copies records directly");
@@ -450,8 +450,8 @@ std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t ge
   Put<uint32_t>(h, 16, static_cast<uint32_t>(kNodeRecordBytes));
   Put<uint64_t>(h, 24, static_cast<uint64_t>(nodes.size()));
   Put<uint64_t>(h, 32, generation);
-  Put<uint32_t>(h, 40, Crc32c(out.data() + kHierarchyHeaderBytes, out.size() - kHierarchyHeaderBytes));
-  Put<uint32_t>(h, 44, Crc32c(h, 44));
+  Put<uint32_t>(h, 40, core::Crc32c(out.data() + kHierarchyHeaderBytes, out.size() - kHierarchyHeaderBytes));
+  Put<uint32_t>(h, 44, core::Crc32c(h, 44));
   return out;
 }
 
@@ -464,7 +464,7 @@ core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
   uint32_t version = Get<uint32_t>(data, 8);
   if (version != kFormatVersion)
     return Fail(where, ": offset 8: unsupported hierarchy version ", std::to_string(version));
-  if (Get<uint32_t>(data, 44) != Crc32c(data, 44))
+  if (Get<uint32_t>(data, 44) != core::Crc32c(data, 44))
     return Fail(where, ": offset 44: header checksum mismatch");
   if (Get<uint32_t>(data, 12) != kHierarchyHeaderBytes || Get<uint32_t>(data, 16) != kNodeRecordBytes)
     return Fail(where, ": offset 12: unexpected header or record size");
@@ -474,7 +474,7 @@ core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
     return Fail(where, ": header claims ", std::to_string(count), " nodes (",
                 std::to_string(kHierarchyHeaderBytes + count * kNodeRecordBytes),
                 " bytes) but the file holds ", std::to_string(size), " bytes");
-  uint32_t crc = Crc32c(data + kHierarchyHeaderBytes, size - kHierarchyHeaderBytes);
+  uint32_t crc = core::Crc32c(data + kHierarchyHeaderBytes, size - kHierarchyHeaderBytes);
   if (Get<uint32_t>(data, 40) != crc) return Fail(where, ": node records checksum mismatch");
   if (generation) *generation = Get<uint64_t>(data, 32);
   std::vector<Node> nodes(count);

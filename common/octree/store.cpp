@@ -9,7 +9,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "octree/crc32c.h"
+#include "core/crc32c.h"
 #include "octree/format.h"
 
 namespace pw::octree {
@@ -92,7 +92,7 @@ core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const st
     done += static_cast<uint64_t>(r);
   }
   if (check && want == n.bytes) {
-    uint32_t crc = Crc32c(buf.data(), buf.size());
+    uint32_t crc = core::Crc32c(buf.data(), buf.size());
     if (crc != n.checksum) {
       char b[64];
       std::snprintf(b, sizeof b, " (stored %08x, data %08x)", n.checksum, crc);
@@ -171,7 +171,7 @@ core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::ve
   std::vector<uint8_t> h = EncodeHierarchy(nodes, m.generation);
   m.hierarchy_file = HierarchyName(m.generation);
   m.hierarchy_bytes = h.size();
-  m.hierarchy_crc = Crc32c(h.data(), h.size());
+  m.hierarchy_crc = core::Crc32c(h.data(), h.size());
   m.node_count = nodes.size();
   PW_TRY(WriteFileDurable(dir + "/" + m.hierarchy_file, h.data(), h.size()));
   std::string text = EncodeMetadata(m);

@@ -9,7 +9,7 @@
 #include <cstring>
 #include <map>
 
-#include "octree/crc32c.h"
+#include "core/crc32c.h"
 #include "octree/format.h"
 #include "octree/store.h"
 
@@ -43,7 +43,7 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
   if (hbytes->size() != m.hierarchy_bytes)
     problem(hpath + ": holds " + std::to_string(hbytes->size()) + " bytes but " + kMetadataFile + " says " +
             std::to_string(m.hierarchy_bytes));
-  uint32_t hcrc = Crc32c(hbytes->data(), hbytes->size());
+  uint32_t hcrc = core::Crc32c(hbytes->data(), hbytes->size());
   if (hcrc != m.hierarchy_crc) problem(hpath + ": checksum differs from the one in " + kMetadataFile);
   uint64_t gen = 0;
   auto parsed = ParseHierarchy(reinterpret_cast<const uint8_t*>(hbytes->data()), hbytes->size(), hpath, &gen);

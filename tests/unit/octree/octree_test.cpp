@@ -11,7 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "octree/builder.h"
-#include "octree/crc32c.h"
+#include "core/crc32c.h"
 #include "octree/format.h"
 #include "octree/input.h"
 #include "octree/model.h"
@@ -39,11 +39,11 @@ void ExpectVerifies(const std::string& dir) {
 }
 
 TEST(Crc32c, KnownVectorsAndContinuation) {
-  EXPECT_EQ(Crc32c("123456789", 9), 0xE3069283u);
-  EXPECT_EQ(Crc32c("", 0), 0u);
+  EXPECT_EQ(core::Crc32c("123456789", 9), 0xE3069283u);
+  EXPECT_EQ(core::Crc32c("", 0), 0u);
   std::string s(1000, 'x');
   for (size_t i = 0; i < s.size(); ++i) s[i] = char(i * 7);
-  EXPECT_EQ(Crc32c(s.data() + 300, 700, Crc32c(s.data(), 300)), Crc32c(s.data(), s.size()));
+  EXPECT_EQ(core::Crc32c(s.data() + 300, 700, core::Crc32c(s.data(), 300)), core::Crc32c(s.data(), s.size()));
 }
 
 TEST(OctGen, OneSplitAtCapacityPlusOne) {
@@ -465,7 +465,7 @@ TEST(OctVerify, DetectsCorruption) {
     n3[2].point_count += 1;
     auto bytes = EncodeHierarchy(n3, meta.generation);
     Metadata m3 = meta;
-    m3.hierarchy_crc = Crc32c(bytes.data(), bytes.size());
+    m3.hierarchy_crc = core::Crc32c(bytes.data(), bytes.size());
     ASSERT_TRUE(WriteFileDurable(d3 + "/" + meta.hierarchy_file, bytes.data(), bytes.size()).ok());
     std::string text = EncodeMetadata(m3);
     ASSERT_TRUE(WriteFileDurable(d3 + "/model.json", text.data(), text.size()).ok());
@@ -495,14 +495,14 @@ TEST(OctVerify, DetectsCorruption) {
     x += int32_t(Grid::Of(meta).Side(nodes[leaf].key.level));
     std::memcpy(raw.data(), &x, 4);
     std::vector<Node> n5 = nodes;
-    n5[leaf].checksum = Crc32c(raw.data(), raw.size());
+    n5[leaf].checksum = core::Crc32c(raw.data(), raw.size());
     int fd = ::open((d5 + "/" + PackName(nodes[leaf].file)).c_str(), O_WRONLY);
     ASSERT_GE(fd, 0);
     ASSERT_EQ(::pwrite(fd, raw.data(), raw.size(), off_t(nodes[leaf].offset)), ssize_t(raw.size()));
     ::close(fd);
     auto bytes = EncodeHierarchy(n5, meta.generation);
     Metadata mm = meta;
-    mm.hierarchy_crc = Crc32c(bytes.data(), bytes.size());
+    mm.hierarchy_crc = core::Crc32c(bytes.data(), bytes.size());
     ASSERT_TRUE(WriteFileDurable(d5 + "/" + meta.hierarchy_file, bytes.data(), bytes.size()).ok());
     std::string text = EncodeMetadata(mm);
     ASSERT_TRUE(WriteFileDurable(d5 + "/model.json", text.data(), text.size()).ok());

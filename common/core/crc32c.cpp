@@ -1,9 +1,9 @@
-#include "octree/crc32c.h"
+#include "core/crc32c.h"
 
 #include <array>
 #include <cstring>
 
-namespace pw::octree {
+namespace pw::core {
 namespace {
 
 constexpr uint32_t kPoly = 0x82F63B78u;
@@ -68,4 +68,4 @@ uint32_t Crc32c(const void* data, size_t n, uint32_t crc) {
   return ~c;
 }
 
-}  // namespace pw::octree
+}  // namespace pw::core

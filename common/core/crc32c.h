@@ -5,9 +5,9 @@
 #include <cstddef>
 #include <cstdint>
 
-namespace pw::octree {
+namespace pw::core {
 
 // Continues a CRC: Crc32c(data, n) == Crc32c(second, n2, Crc32c(first, n1)) for split input.
 uint32_t Crc32c(const void* data, size_t n, uint32_t crc = 0);
 
-}  // namespace pw::octree
+}  // namespace pw::core
