@@ -54,6 +54,11 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
       return core::Fail("pose graph: edge ", std::to_string(e), ": normals differ in count from pairs");
     if (E.p.size() != E.q.size())
       return core::Fail("pose graph: edge ", std::to_string(e), ": pair lists differ in size");
+    if (!E.w.empty() && E.w.size() != E.p.size())
+      return core::Fail("pose graph: edge ", std::to_string(e), ": weights differ in count from pairs");
+    for (double wk : E.w)
+      if (!(wk >= 0) || !std::isfinite(wk))
+        return core::Fail("pose graph: edge ", std::to_string(e), ": bad pair weight");
     if (!(E.weight >= 0) || !std::isfinite(E.weight))
       return core::Fail("pose graph: edge ", std::to_string(e), ": bad weight");
   }
@@ -123,11 +128,13 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
         };
         const bool plane = !E.nq.empty();
         const double pw = plane ? E.point_weight : 1.0;
+        const double we = E.weight * (E.w.empty() ? 1.0 : E.w[k]);
+        if (we <= 0) continue;
         if (pw > 0)
-          for (int m = 0; m < 3; ++m) add(Ji.row(m), Jj.row(m), r(m), E.weight * pw);
+          for (int m = 0; m < 3; ++m) add(Ji.row(m), Jj.row(m), r(m), we * pw);
         if (plane) {
           const Eigen::Vector3d nw = x[E.j].R * E.nq[k];
-          add(nw.transpose() * Ji, nw.transpose() * Jj, nw.dot(r), E.weight);
+          add(nw.transpose() * Ji, nw.transpose() * Jj, nw.dot(r), we);
         }
       }
     }

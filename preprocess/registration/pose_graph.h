@@ -32,6 +32,8 @@ struct PoseGraphEdge {
   // residual n.(X_i p - X_j q) plus point_weight times the point-to-point residual (which keeps
   // sliding along planes determined); without them only the point-to-point residual.
   std::vector<Eigen::Vector3d> nq;
+  // Optional per-pair weights (robust weights from the caller), same count as p; empty: all 1.
+  std::vector<double> w;
   double point_weight = 0.05;
   double weight = 1;               // multiplies every pair of the edge
 };

@@ -136,6 +136,30 @@ core::Result<PairReport> AlignPair(const std::vector<core::Vec3d>& moving,
   return r;
 }
 
+namespace {
+
+// Median distance from a point to its nearest other point of the same scan (from a sample).
+double PointSpacing(const std::vector<core::Vec3d>& p, const KdTree& tree) {
+  std::vector<double> d;
+  std::vector<Neighbor> nb;
+  for (size_t i : SubsampleIndices(p.size(), 500)) {
+    tree.KnnSearch(p[i], 2, nb);
+    if (nb.size() == 2 && nb[1].sqr_distance > 0) d.push_back(std::sqrt(nb[1].sqr_distance));
+  }
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
+Eigen::Vector3d E3(const core::Vec3d& v) { return {v.x, v.y, v.z}; }
+
+struct PairMatches {
+  PoseGraphEdge edge;
+  size_t samples = 0;
+};
+
+}  // namespace
+
 core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Vec3d>>& scans,
                                           const std::vector<RigidPose>& initial,
                                           const GlobalOptions& o,
@@ -144,118 +168,168 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
   if (n < 2) return core::Fail("global registration: need at least 2 scans");
   if (initial.size() != n) return core::Fail("global registration: one initial pose per scan needed");
   if (o.rounds < 1) return core::Fail("global registration: rounds must be >= 1");
+  if (!(o.icp.max_correspondence_distance > 0))
+    return core::Fail("global registration: the correspondence distance must be positive");
   for (size_t k = 0; k < n; ++k)
     if (scans[k].size() < 10)
       return core::Fail("global registration: scan ", std::to_string(k), " has fewer than 10 points");
   const auto t0 = std::chrono::steady_clock::now();
   GlobalReport rep;
   rep.poses = initial;
-  double dist = o.icp.max_correspondence_distance;
-  // Unsigned PCA normals per scan (local frames) for the point-to-plane residuals.
+  // Everything per scan is built once, in the scan's own frame: kd-tree, PCA normals, spacing,
+  // the sample of source points. Queries are mapped into the target scan's frame instead.
+  std::vector<KdTree> trees(n);
   std::vector<std::vector<Vec3d>> normals(n);
-  if (o.point_to_plane_graph)
-    for (size_t k = 0; k < n; ++k) normals[k] = PcaNormals(scans[k], 10);
-  std::vector<std::pair<size_t, size_t>> pairs;
+  std::vector<std::vector<size_t>> sample(n);
+  std::vector<double> spacings;
+  for (size_t k = 0; k < n; ++k) {
+    trees[k] = KdTree(scans[k]);
+    normals[k] = PcaNormals(scans[k], 10);
+    sample[k] = SubsampleIndices(scans[k].size(), o.icp_source_points);
+    spacings.push_back(PointSpacing(scans[k], trees[k]));
+  }
+  std::nth_element(spacings.begin(), spacings.begin() + long(n / 2), spacings.end());
+  const double spacing = spacings[n / 2];
+  // Coarse to fine: the distance halves each round, and rounds go on until it is within three
+  // point spacings, never below two.
+  std::vector<double> schedule;
+  const double floor_d = spacing > 0 ? 2 * spacing : 0;
+  for (double d = o.icp.max_correspondence_distance;; d *= 0.5) {
+    schedule.push_back(std::max(d, floor_d));
+    if (int(schedule.size()) >= o.rounds && (spacing <= 0 || schedule.back() <= 3 * spacing)) break;
+    if (schedule.size() >= 64) break;
+  }
+  const double kCosNormal = std::cos(30.0 * M_PI / 180);
+  std::vector<std::pair<size_t, size_t>> pairs;  // ordered: samples of i against scan j
   for (size_t i = 0; i < n; ++i)
-    for (size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
-  for (int round = 0; round < o.rounds; ++round, dist *= 0.5) {
-    std::vector<std::vector<core::Vec3d>> world(n), sub(n);
-    std::vector<std::vector<size_t>> sub_idx(n);
-    std::vector<KdTree> trees(n);
-    for (size_t k = 0; k < n; ++k) {
-      world[k] = TransformPoints(scans[k], rep.poses[k]);
-      sub_idx[k] = SubsampleIndices(world[k].size(), o.icp_source_points);
-      for (size_t i : sub_idx[k]) sub[k].push_back(world[k][i]);
-      trees[k] = KdTree(world[k]);
-    }
-    std::vector<PoseGraphEdge> edges(pairs.size());
-    std::vector<char> used(pairs.size(), 0);
-    std::atomic<size_t> next{0}, done{0};
-    std::mutex err_mutex, progress_mutex;
-    std::string error;
-    IcpOptions icp = o.icp;
-    icp.max_correspondence_distance = dist;
+    for (size_t j = 0; j < n; ++j)
+      if (i != j) pairs.emplace_back(i, j);
+  const unsigned threads = std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
+  // Correspondences of every ordered pair at distance d under the current poses. A pair is an
+  // edge only where the matches form a real surface overlap: at least min_overlap of the samples
+  // have a partner within d whose normal agrees within 30 degrees and whose point-to-plane
+  // distance is within d. Robust (Huber) weights on the point-to-plane residual, scale `huber`.
+  auto match = [&](double d, double huber) {
+    std::vector<PairMatches> out(pairs.size());
+    std::atomic<size_t> next{0};
     auto worker = [&]() {
       for (;;) {
         const size_t e = next.fetch_add(1);
         if (e >= pairs.size()) break;
         const auto [i, j] = pairs[e];
-        const OverlapStats ov = Overlap(sub[i], trees[j], dist, 2000);
-        if (ov.overlap >= o.min_overlap && ov.close >= 10) {
-          auto res = IcpAlign(sub[i], world[j], Eigen::Matrix4d::Identity(), icp);
-          if (!res.ok()) {
-            std::lock_guard<std::mutex> lock(err_mutex);
-            error = res.error().message;
-          } else {
-            // Pairs from the pairwise result: p (scan i frame) ~ q (scan j frame).
-            const RigidPose delta = FromMatrix(res->transform);
-            const auto keep = SubsampleIndices(sub_idx[i].size(), o.edge_pairs);
-            PoseGraphEdge& E = edges[e];
-            E.i = i;
-            E.j = j;
-            for (size_t s : keep) {
-              const size_t pi = sub_idx[i][s];
-              const core::Vec3d& w = world[i][pi];
-              const Eigen::Vector3d moved = delta.Apply(Eigen::Vector3d(w.x, w.y, w.z));
-              Neighbor nb;
-              if (!trees[j].Nearest({moved.x(), moved.y(), moved.z()}, dist, nb)) continue;
-              const core::Vec3d& pl = scans[i][pi];
-              const core::Vec3d& ql = scans[j][nb.index];
-              // p is the local point of scan i that pairwise ICP moved onto q.
-              if (o.point_to_plane_graph) {
-                const Vec3d& nn = normals[j][nb.index];
-                if (core::Dot(nn, nn) == 0) continue;
-                E.nq.emplace_back(nn.x, nn.y, nn.z);
-              }
-              E.p.emplace_back(pl.x, pl.y, pl.z);
-              E.q.emplace_back(ql.x, ql.y, ql.z);
-            }
-            if (E.p.size() >= 10) used[e] = 1;
-          }
-        }
-        const size_t d = ++done;
-        if (progress) {
-          std::lock_guard<std::mutex> lock(progress_mutex);
-          progress({"pairwise ICP, round " + std::to_string(round + 1), d, pairs.size(), "pairs"});
+        // Scan i's frame -> scan j's frame.
+        RigidPose rel;
+        rel.R = rep.poses[j].R.transpose() * rep.poses[i].R;
+        rel.t = rep.poses[j].R.transpose() * (rep.poses[i].t - rep.poses[j].t);
+        PairMatches& M = out[e];
+        M.edge.i = i;
+        M.edge.j = j;
+        M.samples = sample[i].size();
+        for (size_t s : sample[i]) {
+          const Eigen::Vector3d pl = E3(scans[i][s]);
+          const Eigen::Vector3d y = rel.Apply(pl);
+          Neighbor nb;
+          if (!trees[j].Nearest({y.x(), y.y(), y.z()}, d, nb)) continue;
+          const Eigen::Vector3d nj = E3(normals[j][nb.index]);
+          const Eigen::Vector3d ni = rel.R * E3(normals[i][s]);
+          if (nj.squaredNorm() == 0 || ni.squaredNorm() == 0) continue;
+          if (std::abs(ni.dot(nj)) < kCosNormal) continue;
+          const Eigen::Vector3d ql = E3(scans[j][nb.index]);
+          const double r = std::abs(nj.dot(y - ql));
+          if (r > d) continue;
+          M.edge.p.push_back(pl);
+          M.edge.q.push_back(ql);
+          if (o.point_to_plane_graph) M.edge.nq.push_back(nj);
+          M.edge.w.push_back(huber > 0 && r > huber ? huber / r : 1.0);
         }
       }
     };
-    const unsigned threads = std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
     worker();
     for (auto& th : pool) th.join();
-    if (!error.empty()) return core::Fail("global registration: ", error);
-    std::vector<PoseGraphEdge> graph;
-    std::vector<std::pair<size_t, size_t>> graph_pairs;
-    for (size_t e = 0; e < edges.size(); ++e)
-      if (used[e]) {
-        graph.push_back(std::move(edges[e]));
-        graph_pairs.push_back(pairs[e]);
+    return out;
+  };
+  auto is_edge = [&](const PairMatches& M) {
+    return M.samples > 0 && M.edge.p.size() >= 10 &&
+           double(M.edge.p.size()) / double(M.samples) >= o.min_overlap;
+  };
+  // Keep at most edge_pairs pairs per edge (evenly spread).
+  auto thin = [&](PoseGraphEdge& E) {
+    if (o.edge_pairs == 0 || E.p.size() <= o.edge_pairs) return;
+    const auto keep = SubsampleIndices(E.p.size(), o.edge_pairs);
+    PoseGraphEdge T;
+    T.i = E.i;
+    T.j = E.j;
+    for (size_t k : keep) {
+      T.p.push_back(E.p[k]);
+      T.q.push_back(E.q[k]);
+      if (!E.nq.empty()) T.nq.push_back(E.nq[k]);
+      T.w.push_back(E.w[k]);
+    }
+    E = std::move(T);
+  };
+  const int kIterations = 8;  // match + solve steps per distance at most
+  size_t step = 0;
+  const size_t steps = schedule.size() * size_t(kIterations);
+  bool first_solve = true;
+  for (size_t round = 0; round < schedule.size(); ++round) {
+    const double d = schedule[round];
+    const double huber = std::max(spacing, d / 4);
+    for (int it = 0; it < kIterations; ++it, ++step) {
+      auto matches = match(d, huber);
+      std::vector<PoseGraphEdge> graph;
+      for (auto& M : matches)
+        if (is_edge(M)) {
+          thin(M.edge);
+          graph.push_back(std::move(M.edge));
+        }
+      PoseGraphOptions go = o.graph;
+      go.fixed = o.fixed;
+      // The correspondences change after each solve: a few Gauss-Newton steps are enough.
+      go.max_iterations = std::min(go.max_iterations, 3);
+      PW_TRY_ASSIGN(PoseGraphResult pg, SolvePoseGraph(rep.poses, graph, go));
+      if (first_solve) rep.rms_before = pg.rms_before;
+      first_solve = false;
+      rep.rms_after = pg.rms_after;
+      // Largest pose change, in metres at the scans' extent (rotation) plus translation.
+      double moved = 0;
+      for (size_t k = 0; k < n; ++k) {
+        const Eigen::AngleAxisd a(pg.poses[k].R * rep.poses[k].R.transpose());
+        moved = std::max(moved, std::abs(a.angle()) * 0.1 + (pg.poses[k].t - rep.poses[k].t).norm());
       }
-    PoseGraphOptions go = o.graph;
-    go.fixed = o.fixed;
-    PW_TRY_ASSIGN(PoseGraphResult pg, SolvePoseGraph(rep.poses, graph, go));
-    rep.poses = pg.poses;
-    rep.rms_before = pg.rms_before;
-    rep.rms_after = pg.rms_after;
-    if (round == o.rounds - 1) {
-      rep.edges.clear();
-      for (size_t e = 0; e < graph.size(); ++e) {
-        GlobalEdgeReport er;
-        er.i = graph[e].i;
-        er.j = graph[e].j;
-        er.pairs = graph[e].p.size();
-        const auto a = TransformPoints(scans[er.i], rep.poses[er.i]);
-        const auto b = TransformPoints(scans[er.j], rep.poses[er.j]);
-        const OverlapStats s = EstimateOverlap(Subsample(a, 3000), b, dist);
-        er.overlap = s.overlap;
-        er.rms = s.rms;
-        er.median = s.median;
-        rep.edges.push_back(er);
+      rep.poses = pg.poses;
+      if (progress)
+        progress({"global ICP at " + std::to_string(d) + " m", step + 1, steps, "steps"});
+      ++rep.iterations;
+      if (moved < 0.05 * std::max(spacing, 1e-9)) {
+        step += size_t(kIterations - 1 - it);
+        break;
       }
     }
   }
+  // Report the unordered pairs that are edges at the last distance, after the final solve.
+  const double d_last = schedule.back();
+  const auto matches = match(d_last, 0);
+  for (size_t e = 0; e < pairs.size(); ++e) {
+    const auto [i, j] = pairs[e];
+    if (i > j) continue;
+    const size_t back = j * (n - 1) + (i < j ? i : i - 1);  // index of (j, i)
+    if (!is_edge(matches[e]) && !is_edge(matches[back])) continue;
+    GlobalEdgeReport er;
+    er.i = i;
+    er.j = j;
+    er.pairs = matches[e].edge.p.size() + matches[back].edge.p.size();
+    const auto a = TransformPoints(scans[i], rep.poses[i]);
+    const auto b = TransformPoints(scans[j], rep.poses[j]);
+    const OverlapStats s = EstimateOverlap(Subsample(a, 3000), b, d_last);
+    er.overlap = s.overlap;
+    er.rms = s.rms;
+    er.median = s.median;
+    rep.edges.push_back(er);
+  }
+  rep.rounds = schedule.size();
+  rep.spacing = spacing;
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }

@@ -1,7 +1,8 @@
 // The registration pipeline behind rtpi-register: pairwise alignment (picked pairs with Horn,
 // or FPFH + RANSAC when nothing is picked, refined by ICP) and the global alignment of many
-// scans (pairwise ICP on every overlapping pair, then one pose-graph solve; a few rounds with a
-// shrinking correspondence distance).
+// scans (multiview ICP: matches of every scan against every other whose normals agree, edges only
+// for real surface overlaps, Huber-weighted point-to-plane pose-graph solves, correspondence
+// distance coarse to fine down to about the point spacing).
 #pragma once
 
 #include <Eigen/Core>
@@ -64,10 +65,10 @@ core::Result<PairReport> AlignPair(const std::vector<core::Vec3d>& moving,
 
 struct GlobalOptions {
   IcpOptions icp;                  // its max_correspondence_distance is the first round's
-  int rounds = 3;                  // each round halves the correspondence distance
-  double min_overlap = 0.05;       // pairs below this are not edges
-  size_t icp_source_points = 8000; // source subsample for pairwise ICP
-  size_t edge_pairs = 1500;        // point pairs kept per edge
+  int rounds = 3;                  // each round halves the distance (more until ~3 spacings)
+  double min_overlap = 0.05;       // fraction of samples with a compatible match; below: no edge
+  size_t icp_source_points = 8000; // sample points per scan matched against every other scan
+  size_t edge_pairs = 1500;        // point pairs kept per (ordered) edge
   size_t fixed = 0;
   bool point_to_plane_graph = true;  // pose-graph pairs carry PCA normals of the target scan
   PoseGraphOptions graph;
@@ -84,6 +85,9 @@ struct GlobalReport {
   std::vector<GlobalEdgeReport> edges;  // of the last round, measured after the final solve
   double rms_before = 0, rms_after = 0;  // pose-graph RMS of the last round
   double seconds = 0;
+  double spacing = 0;      // median point spacing of the scans
+  size_t rounds = 0;       // correspondence distances used (coarse to fine)
+  size_t iterations = 0;   // match + solve steps over all rounds
 };
 
 core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Vec3d>>& scans,

@@ -138,8 +138,9 @@ TEST(RealData, BunnyScansAlignFromPerturbedStart) {
   std::vector<double> per_scan;
   const double after = median_error(r->poses, &per_scan);
   std::printf("bunny: median point distance to the published alignment %.3f mm -> %.3f mm "
-              "(%zu edges, pose-graph RMS %.3f mm, %.1f s)\n",
-              before * 1e3, after * 1e3, r->edges.size(), r->rms_after * 1e3, r->seconds);
+              "(%zu edges, pose-graph RMS %.3f mm, spacing %.3f mm, %zu rounds, %zu steps, %.1f s)\n",
+              before * 1e3, after * 1e3, r->edges.size(), r->rms_after * 1e3, r->spacing * 1e3,
+              r->rounds, r->iterations, r->seconds);
   for (size_t k = 0; k < conf.size(); ++k)
     std::printf("  %-12s median %.3f mm\n", conf[k].file.c_str(), per_scan[k] * 1e3);
   EXPECT_GT(before, 0.002);
