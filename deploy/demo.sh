@@ -37,8 +37,10 @@ for scan in "$OUT"/acquisition/*.rtpi; do
   SCANS+=("$OUT/denoised/$s.ply")
 done
 
-step "register the stations (FPFH + RANSAC coarse alignment, ICP, global pose graph)"
-$P rtpi-register "${SCANS[@]}" -o "$OUT/office.transforms" --json > "$OUT/register.json"
+step "register the stations (starting from the recorded station poses: ICP and the global pose graph)"
+# The scans carry their station poses (as a surveyed scanner setup gives them); rtpi-register
+# refines them. Without poses, drop --no-auto to start from FPFH features (docs/pipeline.md).
+$P rtpi-register "${SCANS[@]}" --no-auto -o "$OUT/office.transforms" --json > "$OUT/register.json"
 cat "$OUT/register.json"
 
 step "colour the points from the photographs (visibility + median/cos-d blending)"
