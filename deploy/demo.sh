@@ -66,8 +66,9 @@ $P oct-verify "$OUT/model"
 $P info "$OUT/model" > "$OUT/model-info.txt"
 cat "$OUT/model-info.txt"
 
-step "2x2 display wall: four local MPI ranks with offscreen tiles and a client playing an orbit"
-deploy/launch-local.sh --wall config/walls/local-2x2.toml --out "$OUT/wall" --frames 24
+step "2x2 display wall: four local MPI ranks with offscreen tiles and a client walking through the office"
+deploy/launch-local.sh --wall config/walls/local-2x2.toml --out "$OUT/wall" --frames 24 \
+  --path config/paths/office-walk.path
 /usr/bin/python3 deploy/wall_report.py "$OUT/wall/frames" "$OUT/wall/stats.json" "$OUT"
 
 step "done: results in $OUT/"

@@ -150,3 +150,26 @@ TEST(CameraPath, PlaybackRecordAndOrbit) {
 
 }  // namespace
 }  // namespace pw::viewer
+
+namespace pw::viewer {
+namespace {
+
+// Every shipped camera path parses (config/paths), also under a decimal-comma locale.
+TEST(CameraPath, EveryShippedPathParses) {
+  int n = 0;
+  for (const char* locale : {"C", "de_DE.UTF-8"}) {
+    std::setlocale(LC_ALL, locale);
+    for (const auto& e : std::filesystem::directory_iterator(std::string(PW_SOURCE_DIR) + "/config/paths")) {
+      if (e.path().extension() != ".path") continue;
+      auto p = ReadCameraPath(e.path().string());
+      ASSERT_TRUE(p.ok()) << p.error().message;
+      EXPECT_GE(p->keys.size(), 2u) << e.path();
+      ++n;
+    }
+  }
+  std::setlocale(LC_ALL, "C");
+  EXPECT_GE(n, 2);  // at least one path, read under both locales
+}
+
+}  // namespace
+}  // namespace pw::viewer
