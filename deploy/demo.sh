@@ -68,7 +68,7 @@ cat "$OUT/model-info.txt"
 
 step "2x2 display wall: four local MPI ranks with offscreen tiles and a client walking through the office"
 deploy/launch-local.sh --wall config/walls/local-2x2.toml --out "$OUT/wall" --frames 24 \
-  --path config/paths/office-walk.path
+  --path config/paths/office-walk.path -- --point-size 2
 /usr/bin/python3 deploy/wall_report.py "$OUT/wall/frames" "$OUT/wall/stats.json" "$OUT"
 
 step "done: results in $OUT/"
