@@ -19,6 +19,7 @@
 #include <sstream>
 #include <thread>
 
+#include "child_process.h"
 #include "image/image.h"
 #include "io/point_chunk.h"
 #include "io/writer.h"
@@ -35,62 +36,8 @@ using Clock = std::chrono::steady_clock;
 
 std::string Bin(const std::string& name) { return std::string(PW_BINARY_DIR) + "/bin/" + name; }
 
-// Runs a command to completion with its output in `log`; returns the exit status (-1 on timeout).
-class Child {
- public:
-  Child(const std::vector<std::string>& args, const std::string& log) : log_(log) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      setpgid(0, 0);
-      int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      dup2(fd, 1);
-      dup2(fd, 2);
-      setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
-      setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-      std::vector<char*> argv;
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    setpgid(pid_, pid_);
-  }
-  ~Child() {
-    if (pid_ > 0 && !done_) {
-      kill(-pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  int Wait(double seconds) {
-    auto end = Clock::now() + std::chrono::milliseconds(int(seconds * 1000));
-    while (Clock::now() < end) {
-      if (Poll()) return rc_;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-  bool Poll() {
-    if (done_) return true;
-    int st = 0;
-    if (waitpid(pid_, &st, WNOHANG) == pid_) {
-      done_ = true;
-      rc_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    }
-    return done_;
-  }
-  std::string Output() const {
-    std::ifstream f(log_);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-  }
+using test::Child;
 
- private:
-  std::string log_;
-  pid_t pid_ = -1;
-  bool done_ = false;
-  int rc_ = -1;
-};
 
 // A coloured scene: a ground plane, a sphere and two boxes' faces, ~40k points in [-2, 2]^3.
 io::PointChunk Scene() {
