@@ -266,19 +266,7 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
       return core::Ok();
     }));
     if (!streamed.ok()) return streamed.error();
-    if (seen != stats[f].count)
-      return Fail(in.name, ": read ", std::to_string(seen), " points but ",
-                  stats[f].from_header ? "its header declares " : "the first pass counted ",
-                  std::to_string(stats[f].count));
-    if (stats[f].scans.empty()) {
-      io::ScanDesc d;
-      d.name = BaseName(in.name);
-      d.points = seen;
-      m.scans.push_back(d);
-    } else {
-      for (const auto& d : stats[f].scans) m.scans.push_back(d);
-    }
-    if (m.scans.size() > 65536) return Fail(dir, ": more than 65536 scans");
+    PW_TRY(RecordInputScans(in, stats[f], seen, m, dir));
     scan_base = static_cast<uint16_t>(m.scans.size());
   }
   PW_TRY(apply_batch());

@@ -391,20 +391,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
       return core::Ok();
     }));
     if (!streamed.ok()) return streamed.error();
-    if (seen != stats[f].count)
-      return Fail(in.name, ": read ", std::to_string(seen), " points but ",
-                  stats[f].from_header ? "its header declares " : "the first pass counted ",
-                  std::to_string(stats[f].count));
-    // Scans: those the input declares (E57, models), else the input itself.
-    if (stats[f].scans.empty()) {
-      io::ScanDesc d;
-      d.name = BaseName(in.name);
-      d.points = seen;
-      m.scans.push_back(d);
-    } else {
-      for (const auto& d : stats[f].scans) m.scans.push_back(d);
-    }
-    if (m.scans.size() > 65536) return Fail("oct-gen: more than 65536 scans");
+    PW_TRY(RecordInputScans(in, stats[f], seen, m, "oct-gen"));
     scan_base = static_cast<uint16_t>(m.scans.size());
   }
   PW_TRY_ASSIGN(std::vector<Spill> spills, dist.Finish(sink, opt.seed));

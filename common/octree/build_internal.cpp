@@ -301,6 +301,24 @@ core::Status StreamInput(const InputSpec& in,
   return core::Ok();
 }
 
+core::Status RecordInputScans(const InputSpec& in, const InputStats& st, uint64_t seen,
+                              Metadata& m, const std::string& where) {
+  if (seen != st.count)
+    return core::Fail(in.name, ": read ", std::to_string(seen), " points but ",
+                      st.from_header ? "its header declares " : "the first pass counted ",
+                      std::to_string(st.count));
+  if (st.scans.empty()) {
+    io::ScanDesc d;
+    d.name = BaseName(in.name);
+    d.points = seen;
+    m.scans.push_back(d);
+  } else {
+    for (const auto& d : st.scans) m.scans.push_back(d);
+  }
+  if (m.scans.size() > 65536) return core::Fail(where, ": more than 65536 scans");
+  return core::Ok();
+}
+
 std::string BaseName(const std::string& path) {
   std::string s = std::filesystem::path(path).filename().string();
   if (s.empty()) s = std::filesystem::path(path).parent_path().filename().string();

@@ -75,6 +75,12 @@ core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const
 core::Status StreamInput(const InputSpec& in,
                          const std::function<core::Status(const io::PointChunk&, uint64_t)>& fn);
 
+// After streaming an input: checks that `seen` points arrived (as its header declared or the
+// first pass counted) and appends its scans to the metadata (those it declares, else the input
+// itself). `where` names the model in the too-many-scans error.
+core::Status RecordInputScans(const InputSpec& in, const InputStats& st, uint64_t seen,
+                              Metadata& m, const std::string& where);
+
 std::string BaseName(const std::string& path);
 int ThreadCount(int requested);
 
