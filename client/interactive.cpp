@@ -32,7 +32,8 @@ core::Status RunInteractive(const InteractiveOptions& o) {
   co.height = o.height;
   co.title = "pw-client";
   PW_TRY_ASSIGN(auto ctx, gfx::CreateContext(co));
-  PW_TRY_ASSIGN(auto link, net::ClientLink::Create(o.view_endpoint, o.stats_endpoint, o.curve));
+  PW_TRY_ASSIGN(auto link, net::ClientLink::Create(o.view_endpoint, o.stats_endpoint, o.curve,
+                                                          o.connect_timeout_s));
 #ifdef PW_HAVE_VIEWER
   std::unique_ptr<viewer::FrameRenderer> preview;
   if (!o.preview_model.empty()) {

@@ -20,6 +20,7 @@ struct InteractiveOptions {
   uint64_t max_frames = 0;   // close after this many frames (scripts, tests); 0 = until Escape
   std::string record;        // write the flown path here at the end
   bool quit_at_end = false;
+  double connect_timeout_s = 30;  // also how long a busy endpoint is waited for
 };
 
 // Returns an error when no window system is reachable or the build lacks pw::gfx.

@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--wait-servers", o.wait_subscribers, "Wait for this many subscribed walls (0: none)")
       ->capture_default_str();
-  app.add_option("--connect-timeout", o.connect_timeout_s, "Seconds to wait for the wall")
+  app.add_option("--connect-timeout", o.connect_timeout_s, "Seconds to wait for the wall (and for a busy endpoint to be released)")
       ->capture_default_str();
   app.add_flag("--quit", o.quit_at_end, "Tell the wall to quit at the end");
   app.add_option("--stats-json", stats_json, "Save the summary and per-frame statistics as JSON");
@@ -123,6 +123,7 @@ int main(int argc, char** argv) {
     io.preview_model = preview;
     io.max_frames = window_frames;
     io.record = record;
+    io.connect_timeout_s = o.connect_timeout_s;
     io.quit_at_end = o.quit_at_end;
     if (auto st = pw::client::RunInteractive(io); !st.ok()) return Fail(st.error().message);
     return 0;

@@ -53,7 +53,8 @@ double Percentile(std::vector<double> v, double p) {
 
 core::Result<PlaybackResult> Play(const PlaybackOptions& o, const ViewSource& source,
                                   const std::function<void(uint64_t, uint64_t)>& progress) {
-  PW_TRY_ASSIGN(auto link, net::ClientLink::Create(o.view_endpoint, o.stats_endpoint, o.curve));
+  PW_TRY_ASSIGN(auto link, net::ClientLink::Create(o.view_endpoint, o.stats_endpoint, o.curve,
+                                                          o.connect_timeout_s));
   if (o.wait_subscribers > 0 &&
       !link->WaitForSubscribers(o.wait_subscribers, int(o.connect_timeout_s * 1000)))
     return Fail(link->view_endpoint(), ": no render server subscribed within ",

@@ -1,6 +1,8 @@
 #include "net/transport.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <thread>
@@ -280,12 +282,23 @@ core::Result<std::pair<std::string, std::string>> CurveKeyPair() {
 
 core::Result<std::unique_ptr<ClientLink>> ClientLink::Create(const std::string& ve,
                                                              const std::string& se,
-                                                             const CurveKeys& curve) {
+                                                             const CurveKeys& curve,
+                                                             double bind_wait_s) {
   PW_TRY(CheckCurve(curve));
-  try {
-    return std::unique_ptr<ClientLink>(new ClientLinkImpl(ve, se, curve));
-  } catch (const zmq::error_t& e) {
-    return Fail(ve, " / ", se, ": cannot bind: ", e.what());
+  const auto end = std::chrono::steady_clock::now() +
+                   std::chrono::milliseconds(int64_t(std::max(0.0, bind_wait_s) * 1000));
+  for (;;) {
+    try {
+      return std::unique_ptr<ClientLink>(new ClientLinkImpl(ve, se, curve));
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EADDRINUSE || std::chrono::steady_clock::now() >= end) {
+        std::string waited = e.num() == EADDRINUSE && bind_wait_s > 0
+                                 ? " (still after " + std::to_string(int(bind_wait_s)) + " s)"
+                                 : "";
+        return Fail(ve, " / ", se, ": cannot bind: ", e.what(), waited);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
 }
 

@@ -33,9 +33,12 @@ struct LinkCounters {
 
 class ClientLink {
  public:
+  // Binds both endpoints. An address still in use (a client restarted right after the old one
+  // died, its port not yet released) is retried for up to bind_wait_s seconds.
   static core::Result<std::unique_ptr<ClientLink>> Create(const std::string& view_endpoint,
                                                           const std::string& stats_endpoint,
-                                                          const CurveKeys& curve = {});
+                                                          const CurveKeys& curve = {},
+                                                          double bind_wait_s = 0);
   virtual ~ClientLink() = default;
   virtual core::Status Send(const Message& m) = 0;
   // Sends raw bytes as one message (fault-injection tests).

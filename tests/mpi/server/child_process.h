@@ -2,12 +2,16 @@
 // process group, with its output in a log file.
 #pragma once
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <random>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -75,5 +79,28 @@ class Child {
   bool done_ = false;
   int rc_ = -1;
 };
+
+// A free TCP port on 127.0.0.1 below the kernel's ephemeral range. A test that lets go of a
+// port and binds it again later (a client restarted on the same endpoints) must not use an
+// ephemeral one: in between, mpirun's own listeners or any connect() may be handed that port.
+inline int UnusedLoopbackPort() {
+  int low = 32768;
+  if (std::ifstream r("/proc/sys/net/ipv4/ip_local_port_range"); r) r >> low;
+  std::mt19937 rng(std::random_device{}());
+  std::uniform_int_distribution<int> pick(std::min(20000, low - 1000), low - 1);
+  for (int attempt = 0; attempt < 200; ++attempt) {
+    int port = pick(rng);
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0) break;
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(uint16_t(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    close(fd);
+    if (ok) return port;
+  }
+  return -1;
+}
 
 }  // namespace pw::test

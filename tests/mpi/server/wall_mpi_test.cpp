@@ -217,15 +217,22 @@ TEST_F(WallMpi, HundredFramesWithoutCoherenceViolations) {
 }
 
 TEST_F(WallMpi, ClientKilledAndRestartedMidRun) {
-  std::string ve = client_->view_endpoint(), se = client_->stats_endpoint();
+  // The client goes away and comes back on the same endpoints, so they are fixed ports outside
+  // the ephemeral range (see UnusedLoopbackPort).
+  int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
+  ASSERT_GT(vp, 0);
+  ASSERT_GT(sp, 0);
+  ASSERT_NE(vp, sp);
+  std::string ve = "tcp://127.0.0.1:" + std::to_string(vp);
+  std::string se = "tcp://127.0.0.1:" + std::to_string(sp);
   fs::path tiles = dir_ / "tiles";
-  client_.reset();  // pw-client binds these endpoints first
   auto make_client = [&] {
-    auto c = net::ClientLink::Create(ve, se);
+    auto c = net::ClientLink::Create(ve, se, {}, 10);
     EXPECT_TRUE(c.ok()) << c.error().message;
     return c.ok() ? std::move(*c) : nullptr;
   };
   client_ = make_client();  // only to fill the server's endpoint arguments
+  ASSERT_TRUE(client_);
   auto server = StartServer(4, Config("local-2x2.toml"), {"--write-tiles", tiles.string()});
   client_.reset();
   auto count_frames = [&] {
@@ -238,7 +245,7 @@ TEST_F(WallMpi, ClientKilledAndRestartedMidRun) {
                "--duration", "300", "--connect-timeout", "120"},
               (dir_ / "client1.log").string());
   auto end = Clock::now() + std::chrono::seconds(120);
-  while (count_frames() < 5 && Clock::now() < end && !server->Poll())
+  while (count_frames() < 5 && Clock::now() < end && !server->Poll() && !first.Poll())
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ASSERT_GE(count_frames(), 5) << server->Output() << first.Output();
   first.Kill(SIGKILL);

@@ -117,10 +117,28 @@ TEST(Transport, ARestartedClientIsPickedUp) {
   EXPECT_EQ(ReceiveUpTo(**s, **c, 3, 5000), 3u);
   c->reset();  // the client goes away
   EXPECT_FALSE((*s)->Receive(300).has_value());
-  auto c2 = ClientLink::Create(ve, se);  // and comes back on the same endpoints
+  auto c2 = ClientLink::Create(ve, se, {}, 5);  // and comes back on the same endpoints
   ASSERT_TRUE(c2.ok()) << c2.error().message;
   ASSERT_TRUE((*c2)->WaitForSubscribers(1, 5000));
   EXPECT_EQ(ReceiveUpTo(**s, **c2, 7, 5000), 7u);
+}
+
+TEST(Transport, ABusyEndpointIsWaitedForThenReported) {
+  auto holder = ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*");
+  ASSERT_TRUE(holder.ok()) << holder.error().message;
+  std::string ve = (*holder)->view_endpoint(), se = (*holder)->stats_endpoint();
+  auto busy = ClientLink::Create(ve, se);  // no wait: refused at once, naming the endpoints
+  ASSERT_FALSE(busy.ok());
+  EXPECT_NE(busy.error().message.find(ve), std::string::npos) << busy.error().message;
+  EXPECT_NE(busy.error().message.find("cannot bind"), std::string::npos);
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    holder->reset();
+  });
+  auto waited = ClientLink::Create(ve, se, {}, 10);  // bound once the holder lets go
+  release.join();
+  ASSERT_TRUE(waited.ok()) << waited.error().message;
+  EXPECT_EQ((*waited)->view_endpoint(), ve);
 }
 
 TEST(Transport, CurveAdmitsOnlyTheServersKey) {
