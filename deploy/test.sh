@@ -17,7 +17,7 @@ export EGL_PLATFORM=surfaceless LP_NUM_THREADS=${LP_NUM_THREADS:-2}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl=self,vader OMPI_MCA_oob_tcp_if_include=lo
 
-echo "== unit, gl, mpi, realdata tests"
-ctest --test-dir build --output-on-failure -j 2 -L 'unit|gl|mpi|realdata'
+echo "== unit, gl, mpi, realdata, e2e tests"
+ctest --test-dir build --output-on-failure -j 2 -L 'unit|gl|mpi|realdata|e2e'
 echo "== fuzz (short run)"
 ctest --test-dir build/fuzz --output-on-failure -L fuzz

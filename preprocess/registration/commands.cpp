@@ -114,13 +114,26 @@ int RunDenoise(DenoiseOpts& o) {
   line.Finish();
   if (!res.ok()) return Report(o.input + ": " + res.error().message);
   const reg::MlsResult& m = *res;
+  uint64_t along_ray_grazing = 0;
   if (is_rtpi && EndsWith(o.output, ".rtpi")) {
-    // Same strips and samples, each moved along to its projected position.
+    // Same strips and samples: each sample keeps its ray (theta, phi) and moves along it to where
+    // the ray meets the MLS surface (the tangent plane at its projection). A grazing ray (the
+    // plane within about 6 degrees of the ray) or a point without a normal takes its
+    // projection's distance along the ray instead.
     size_t k = 0;
     for (auto& strip : rtpi.strips)
       for (auto& s : strip.samples) {
-        const Vec3d local = io::PoseApplyInverse(rtpi.pose, m.position[k++]);
-        s = io::LocalToRtpi(local, s.intensity);
+        const Vec3d q = io::PoseApplyInverse(rtpi.pose, m.position[k]);
+        const Vec3d n = io::PoseApplyInverse(rtpi.pose, m.position[k] + m.normal[k]) - q;
+        ++k;
+        io::RtpiSample unit = s;
+        unit.r = 1;
+        const Vec3d d = io::RtpiToLocal(unit);
+        const double nn = core::Norm(n), dn = core::Dot(d, n);
+        double r = core::Dot(q, d);
+        if (nn > 0 && std::abs(dn) > 0.1 * nn) r = core::Dot(q, n) / dn;
+        else if (nn > 0) ++along_ray_grazing;
+        if (std::isfinite(r) && r > 0) s.r = r;
       }
     if (auto st = io::WriteRtpi(o.output, rtpi); !st.ok()) return ReportError(st.error());
   } else {
@@ -143,6 +156,7 @@ int RunDenoise(DenoiseOpts& o) {
     for (int s = 0; s < 5; ++s) j["status"][reg::ToString(reg::MlsStatus(s))] = m.count[s];
     j["seconds"] = m.seconds;
     j["points_per_second"] = pps;
+    if (EndsWith(o.output, ".rtpi")) j["along_ray_grazing"] = along_ray_grazing;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("denoise: %zu points in %.2f s (%.0f points/s); degree2 %llu, degree1 %llu, plane %llu, "
@@ -159,7 +173,8 @@ struct RegisterOpts {
   std::vector<std::string> scans;
   std::string output, picks, initial;
   bool no_icp = false, no_auto = false, point_to_plane = false, global = false, json = false;
-  bool svd = false;
+  bool svd = false, levelled = false;
+  std::vector<double> up = {0, 0, 1};
   double max_distance = 0.05, epsilon = 1e-8, voxel = 0, min_overlap = 0.05;
   int iterations = 50, rounds = 3;
 };
@@ -168,13 +183,18 @@ int RunRegister(RegisterOpts& o) {
   if (o.scans.size() < 2) return Report("rtpi-register: give at least two scans (the first is fixed)");
   if (!o.picks.empty() && o.scans.size() != 2)
     return Report("rtpi-register: --picks needs exactly two scans (moving pairs first, fixed second)");
-  std::vector<std::vector<Vec3d>> pts;
+  std::vector<std::vector<Vec3d>> pts, nrm;  // nrm[k] empty where scan k has no normals
   for (const auto& s : o.scans) {
     auto r = io::ReadAll(s);
     if (!r.ok()) return ReportError(r.error());
     if (r->size() < 10) return Report(s + ": fewer than 10 points, nothing to register");
     pts.push_back(std::move(r->position));
+    nrm.emplace_back();
+    if (r->has(io::kNormal))
+      for (const auto& n : r->normal) nrm.back().push_back({n.x, n.y, n.z});
   }
+  if (o.up.size() != 3 || !(std::hypot(o.up[0], o.up[1], o.up[2]) > 0))
+    return Report("rtpi-register: --up needs three numbers, not all zero");
   std::vector<reg::RigidPose> initial(pts.size());
   bool have_initial = false;
   if (!o.initial.empty()) {
@@ -196,6 +216,8 @@ int RunRegister(RegisterOpts& o) {
   po.use_icp = !o.no_icp;
   po.icp = icp;
   po.features.voxel = o.voxel;
+  po.features.levelled = o.levelled;
+  po.features.up = {o.up[0], o.up[1], o.up[2]};
   nlohmann::json js;
   js["scans"] = o.scans;
   core::ProgressLine line;
@@ -220,9 +242,21 @@ int RunRegister(RegisterOpts& o) {
       const Eigen::Matrix4d start = ToMatrix(poses[k]);
       // Without picks the coarse step runs on points in the pose they already have.
       auto moving = reg::TransformPoints(pts[k], poses[k]);
+      auto rotated = [&](size_t s) {
+        std::vector<Vec3d> n(nrm[s].size());
+        for (size_t i = 0; i < n.size(); ++i) {
+          const Eigen::Vector3d v = poses[s].R * Eigen::Vector3d(nrm[s][i].x, nrm[s][i].y, nrm[s][i].z);
+          n[i] = {v.x(), v.y(), v.z()};
+        }
+        return n;
+      };
+      const auto moving_n = rotated(k), fixed_n = rotated(k - 1);
+      po.features.source_normals = moving_n.empty() ? nullptr : &moving_n;
+      po.features.target_normals = fixed_n.empty() ? nullptr : &fixed_n;
       auto r = reg::AlignPair(use_picks ? pts[k] : moving, fixed, use_picks ? &pp.a : nullptr,
                               use_picks ? &pp.b : nullptr, use_picks ? &pp.w : nullptr,
                               !use_picks && o.no_auto, Eigen::Matrix4d::Identity(), po);
+      po.features.source_normals = po.features.target_normals = nullptr;  // they die here
       if (!r.ok()) return Report(o.scans[k] + " -> " + o.scans[k - 1] + ": " + r.error().message);
       const Eigen::Matrix4d T = use_picks ? r->transform : Eigen::Matrix4d(r->transform * start);
       poses[k] = reg::FromMatrix(T);
@@ -235,7 +269,9 @@ int RunRegister(RegisterOpts& o) {
                        {"pairs", r->picks.used_pairs}};
       if (r->coarse == "features")
         pj["features"] = {{"inliers", r->features.inliers}, {"fitness", r->features.fitness},
-                          {"seconds", r->features.seconds}};
+                          {"seconds", r->features.seconds}, {"levelled", o.levelled},
+                          {"hypotheses", r->features.hypotheses},
+                          {"tilt_deg", r->features.tilt_deg}};
       if (r->icp_ran)
         pj["icp"] = {{"converged", r->icp.converged}, {"fitness", r->icp.fitness},
                      {"seconds", r->icp.seconds}};
@@ -291,6 +327,7 @@ struct ColorizeOpts {
   std::string calibrate, board = "9x6";
   double square = 0.025;
   bool undistort = false, json = false;
+  std::string unseen = "intensity";
   double reject = 50, depth_tolerance = 0.01, splat_scale = 0.75, ransac_px = 3, max_rms = 2;
 };
 
@@ -390,17 +427,37 @@ int RunColorize(ColorizeOpts& o) {
   auto res = reg::ColorizePoints(chunk.position, normals, photos, co, line.fn());
   line.Finish();
   if (!res.ok()) return Report(o.inputs[0] + ": " + res.error().message);
+  // Points no photo saw keep the colour they came with; without one they get a grey from their
+  // intensity (scaled by the file's largest intensity) with --unseen intensity, else black.
+  const bool had_color = chunk.has(io::kColor);
+  const bool grey = o.unseen == "intensity" && chunk.has(io::kIntensity);
+  float imax = 0;
+  if (grey)
+    for (float v : chunk.intensity)
+      if (std::isfinite(v)) imax = std::max(imax, v);
   chunk.attributes |= io::kColor;
   chunk.color.resize(chunk.size());
-  for (size_t i = 0; i < chunk.size(); ++i)
-    if (res->colored[i] || !chunk.has(io::kColor))
+  size_t filled = 0;
+  for (size_t i = 0; i < chunk.size(); ++i) {
+    if (res->colored[i]) {
       chunk.color[i] = {uint16_t(res->rgb[3 * i] * 257), uint16_t(res->rgb[3 * i + 1] * 257),
                         uint16_t(res->rgb[3 * i + 2] * 257)};
+    } else if (!had_color) {
+      uint16_t g = 0;
+      if (grey && imax > 0 && std::isfinite(chunk.intensity[i])) {
+        g = uint16_t(std::clamp(double(chunk.intensity[i]) / double(imax), 0.0, 1.0) * 65535.0 + 0.5);
+        ++filled;
+      }
+      chunk.color[i] = {g, g, g};
+    }
+  }
   if (auto st = WriteChunk(o.output, chunk); !st.ok()) return ReportError(st.error());
   if (o.json) {
     js["points"] = chunk.size();
     js["colored"] = res->colored_count;
     js["fallback"] = res->fallback_count;
+    js["unseen"] = chunk.size() - res->colored_count;
+    js["unseen_from_intensity"] = filled;
     js["seconds"] = res->seconds;
     for (size_t p = 0; p < np; ++p)
       js["photos"][p]["stats"] = {{"in_front", res->photos[p].in_front},
@@ -450,6 +507,8 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
         s.add_option("--iterations", o.iterations, "ICP iterations")->capture_default_str();
         s.add_option("--epsilon", o.epsilon, "ICP transformation epsilon")->capture_default_str();
         s.add_option("--voxel", o.voxel, "FPFH downsampling leaf (m; 0: 1/100 of the extent)");
+        s.add_flag("--levelled", o.levelled, "scans share the vertical (levelled scanner): the automatic start searches heading + translation only");
+        s.add_option("--up", o.up, "the vertical of --levelled, x y z")->expected(3)->capture_default_str();
         s.add_option("--rounds", o.rounds, "global rounds (distance halves each round)")->capture_default_str();
         s.add_option("--min-overlap", o.min_overlap, "pairs below this overlap are not edges")->capture_default_str();
         s.add_flag("--json", o.json, "print a JSON report");
@@ -466,6 +525,9 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
         s.add_option("--picks", o.picks, "2-D/3-D picks per photo (PnP)");
         s.add_option("--pose", o.poses, "camera pose JSON per photo (instead of picks)");
         s.add_option("--pose-out", o.pose_out, "write the PnP pose of each photo here");
+        s.add_option("--unseen", o.unseen, "points no photo sees and without an input colour: intensity (grey) or black")
+            ->check(CLI::IsMember({"intensity", "black"}))
+            ->capture_default_str();
         s.add_flag("--undistort", o.undistort, "undistort the photos first (new K, no distortion)");
         s.add_option("--reject", o.reject, "median rejection threshold d_T (0-255)")->capture_default_str();
         s.add_option("--depth-tolerance", o.depth_tolerance, "visibility tolerance, fraction of depth")->capture_default_str();

@@ -44,7 +44,18 @@ struct FeatureAlignOptions {
   double max_correspondence_distance = 0;  // inlier distance; 0: 1.5 * voxel
   double inlier_fraction = 0.25;
   core::Vec3d source_viewpoint, target_viewpoint;  // normals are flipped towards these
+  // Or, where the scans carry oriented normals (pw-prep denoise writes them, facing the scanner),
+  // each keypoint's normal takes the side of its nearest input point's normal. One per point.
+  const std::vector<core::Vec3d>* source_normals = nullptr;
+  const std::vector<core::Vec3d>* target_normals = nullptr;
   unsigned seed = 1;
+  // Levelled scans (a terrestrial scanner on a levelled tripod, or one with a tilt compensator):
+  // both clouds share the vertical `up`, so the search is over the heading about `up` and a
+  // translation only (4 degrees of freedom). A symmetric room can then no longer be matched
+  // upside down. Hypotheses come from pairs of FPFH matches (our own RANSAC, not PCL's).
+  bool levelled = false;
+  core::Vec3d up{0, 0, 1};
+  double max_tilt_deg = 0;  // 6-DOF mode: reject results tipping `up` more than this (0: off)
 };
 
 struct FeatureAlignResult {
@@ -54,10 +65,13 @@ struct FeatureAlignResult {
   size_t source_keypoints = 0, target_keypoints = 0;
   double fitness = 0;
   double seconds = 0;
+  size_t hypotheses = 0;  // levelled mode: hypotheses that passed the pair test
+  double tilt_deg = 0;    // angle between `up` and the transform's image of it
 };
 
 // Coarse alignment from FPFH features with PCL's SampleConsensusPrerejective (RANSAC that
-// rejects poor samples by edge-length similarity before scoring them).
+// rejects poor samples by edge-length similarity before scoring them), or, with `levelled`, the
+// 4-DOF search described above.
 core::Result<FeatureAlignResult> FeatureAlign(const std::vector<core::Vec3d>& source,
                                               const std::vector<core::Vec3d>& target,
                                               const FeatureAlignOptions& options);

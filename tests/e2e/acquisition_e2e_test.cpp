@@ -272,31 +272,46 @@ TEST(E2E, OfficeAcquisitionToModel) {
     }
   }
 
-  // 5. Registration from rough starts: the automatic FPFH + RANSAC alignment of rtpi-register
-  // puts office-2 and office-3 upside down in this nearly symmetric box room (docs/pipeline.md,
-  // "Known problems"), so the starts are rough placements as from a floor plan: each true pose
-  // turned by 2 degrees (about a tilted axis) and shifted by 5.4 cm, 7 to 12 cm at the scan
-  // points, more than the 5 cm ICP default reaches (hence --max-distance 0.15, 4 rounds).
+  // The .rtpi output of denoise keeps the scan's structure: every sample keeps its ray (theta,
+  // phi) and moves along it onto the MLS surface. It must remove noise as the PLY output does.
   {
-    const std::array<Vec3d, 3> shift = {Vec3d{0, 0, 0}, Vec3d{0.03, -0.04, 0.02}, Vec3d{-0.04, 0.03, -0.02}};
-    const std::array<Vec3d, 3> axis = {Vec3d{0, 0, 1}, Vec3d{0.2, 0.1, 1}, Vec3d{-0.1, 0.2, 1}};
-    const std::array<double, 3> deg = {0, 2.0, -2.0};
-    reg::TransformsFile init;
-    for (size_t k = 0; k < 3; ++k) {
-      io::Pose start;  // identity for the reference
-      if (k > 0) {
-        const io::Pose tru = PoseFromJson(gt["stations"][k].at("pose"));
-        const core::Quat d = core::FromAxisAngle(Normalized(axis[k]), deg[k] * kPi / 180.0);
-        const core::Quat q = core::Normalized(core::Multiply(d, Q(tru)));
-        start = {q.w, q.x, q.y, q.z, tru.t + shift[k]};
+    ASSERT_EQ(RunStep(log, work, P + " denoise reg/office-1.rtpi -o office-1.denoised.rtpi --threads 2 --json",
+                      &out, &secs), 0);
+    auto dr = io::ReadRtpi((work / "office-1.denoised.rtpi").string());
+    ASSERT_TRUE(dr.ok()) << dr.error().message;
+    ASSERT_EQ(dr->strips.size(), corrected[0].strips.size());
+    double sum2 = 0, n = 0;
+    for (size_t j = 0; j < truth[0].size(); ++j) {
+      ASSERT_EQ(dr->strips[j].samples.size(), truth[0][j].size());
+      for (size_t i = 0; i < truth[0][j].size(); ++i) {
+        const io::RtpiSample& c = corrected[0].strips[j].samples[i];
+        const io::RtpiSample& d = dr->strips[j].samples[i];
+        ASSERT_EQ(d.theta, c.theta);
+        ASSERT_EQ(d.phi, c.phi);
+        if (truth[0][j][i].flags & 1) continue;
+        io::RtpiSample ts = c;
+        ts.r = truth[0][j][i].r;
+        const Vec3d e = io::PoseApply(dr->pose, io::RtpiToLocal(d)) - io::PoseApply(file_pose[0], io::RtpiToLocal(ts));
+        sum2 += Dot(e, e);
+        n += 1;
       }
-      init.scans.push_back({kStations[k] + ".denoised.ply", start});
     }
-    ASSERT_TRUE(reg::WriteTransforms((work / "initial.transforms").string(), init).ok());
+    const double rms = std::sqrt(sum2 / std::max(1.0, n));
+    const double before = results["position_rms_mm"]["office-1"]["corrected"].get<double>() * 1e-3;
+    results["position_rms_mm"]["office-1"]["denoised_rtpi_along_ray"] = rms * 1e3;
+    log.Line(Fmt("e2e: office-1 denoised to .rtpi (along the rays): position RMS vs truth %.2f mm", rms * 1e3));
+    EXPECT_LT(rms, 0.9 * before);
   }
+
+  // 5. Registration without any start: office-2 and office-3 are in their scanner frames
+  // (identity poses), and rtpi-register finds them from FPFH features alone. The scanner is
+  // levelled (the DeltaSphere stands on a levelled tripod), so the automatic start searches the
+  // heading and the translation only (--levelled); a 6-DOF search matches this nearly symmetric
+  // box room upside down (docs/pipeline.md). The chain's ICP and the pose graph then solve the
+  // three scans together, from 15 cm down (--max-distance 0.15, 4 rounds).
   ASSERT_EQ(RunStep(log, work, P + " rtpi-register office-1.denoised.ply office-2.denoised.ply office-3.denoised.ply"
-                               " --initial initial.transforms --max-distance 0.15 --rounds 4"
-                               " -o office.transforms --json", &out, &secs), 0);
+                               " --levelled --max-distance 0.15 --rounds 4 -o office.transforms --json", &out, &secs), 0);
+  results["rtpi_register"] = nlohmann::json::parse(out);
   results["seconds"]["register"] = secs;
   auto tf = reg::ReadTransforms((work / "office.transforms").string());
   ASSERT_TRUE(tf.ok()) << tf.error().message;
@@ -359,7 +374,7 @@ TEST(E2E, OfficeAcquisitionToModel) {
     photo_args += " --photo office/" + std::string(cam.at("image_file")) + " --intrinsics " + name +
                   ".intrinsics.json --pose " + name + ".pose.json";
   }
-  ASSERT_EQ(RunStep(log, work, P + " colorize registered.ply -o colored.ply" + photo_args + " --json", &out, &secs), 0);
+  ASSERT_EQ(RunStep(log, work, P + " colorize registered.ply -o colored.ply --unseen black" + photo_args + " --json", &out, &secs), 0);
   results["seconds"]["colorize"] = secs;
   const nlohmann::json cj = nlohmann::json::parse(out);
   const io::PointChunk colored = ReadOrDie(work / "colored.ply");
@@ -404,6 +419,22 @@ TEST(E2E, OfficeAcquisitionToModel) {
   // sample within 0.25 x 255 / 2 = 32 levels, while a wrong pose or a visibility failure
   // (wall colour on furniture, checker cells swapped) gives errors of 50-150 levels.
   EXPECT_LT(med, 32.0);
+
+  // The default for points no photo sees: a grey from their intensity (the denoised scans carry
+  // the scanner's intensity), so nothing is left black that has an intensity.
+  {
+    ASSERT_EQ(RunStep(log, work, P + " colorize office-1.denoised.ply -o office-1.grey.ply" + photo_args + " --json",
+                      &out, &secs), 0);
+    const nlohmann::json gj = nlohmann::json::parse(out);
+    const io::PointChunk grey = ReadOrDie(work / "office-1.grey.ply");
+    ASSERT_TRUE(grey.has(io::kColor));
+    const uint64_t unseen = gj.at("unseen");
+    EXPECT_GT(unseen, 0u);
+    EXPECT_EQ(gj.at("unseen_from_intensity").get<uint64_t>(), unseen);
+    size_t black = 0;
+    for (const auto& c : grey.color) black += c.r == 0 && c.g == 0 && c.b == 0;
+    EXPECT_LT(double(black), 0.01 * double(grey.size()));
+  }
 
   // 6. The model: one scan per station, in the registered frame, with the colours.
   std::string oct_inputs;

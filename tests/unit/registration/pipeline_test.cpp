@@ -169,6 +169,86 @@ TEST(Pipeline, RecoversTransformAutomatically) {
   EXPECT_LT((got.t - p.T.t).norm(), 0.001);
 }
 
+// A closed box room (floor, ceiling, four walls) whose only asymmetry is a cabinet and a desk:
+// random samples of every surface (about `density` per m^2), in the room's frame, z up.
+std::vector<Vec3d> Room(unsigned seed, double density = 800) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> nd(0, 0.002);
+  std::vector<Vec3d> p;
+  auto rect = [&](Vec3d o, Vec3d e1, Vec3d e2) {
+    const int n = int(core::Norm(core::Cross(e1, e2)) * density);
+    for (int i = 0; i < n; ++i) p.push_back(o + e1 * u(rng) + e2 * u(rng) + Vec3d{nd(rng), nd(rng), nd(rng)});
+  };
+  auto box = [&](Vec3d lo, Vec3d hi) {
+    const Vec3d d = hi - lo;
+    rect({lo.x, lo.y, hi.z}, {d.x, 0, 0}, {0, d.y, 0});
+    rect(lo, {d.x, 0, 0}, {0, 0, d.z});
+    rect({lo.x, hi.y, lo.z}, {d.x, 0, 0}, {0, 0, d.z});
+    rect(lo, {0, d.y, 0}, {0, 0, d.z});
+    rect({hi.x, lo.y, lo.z}, {0, d.y, 0}, {0, 0, d.z});
+  };
+  const double X = 4, Y = 3, Z = 2.5;
+  rect({0, 0, 0}, {X, 0, 0}, {0, Y, 0});  // floor
+  rect({0, 0, Z}, {X, 0, 0}, {0, Y, 0});  // ceiling
+  rect({0, 0, 0}, {X, 0, 0}, {0, 0, Z});
+  rect({0, Y, 0}, {X, 0, 0}, {0, 0, Z});
+  rect({0, 0, 0}, {0, Y, 0}, {0, 0, Z});
+  rect({X, 0, 0}, {0, Y, 0}, {0, 0, Z});
+  box({0.2, 0.2, 0}, {0.8, 0.6, 1.8});   // cabinet in one corner
+  box({2.5, 2.2, 0}, {3.7, 2.9, 0.75});  // desk against the far wall
+  return p;
+}
+
+TEST(Pipeline, LevelledSearchFindsHeadingInANearlySymmetricRoom) {
+  // The moving scan is the room seen from a station turned by 160 degrees about the vertical
+  // and moved: 4 degrees of freedom, as for a levelled scanner.
+  const RigidPose T = MakePose(160 * M_PI / 180, {0, 0, 1}, {1.3, -0.7, 0.2});
+  const auto fixed = Room(21);
+  const auto moving = TransformPoints(Room(22), Inverse(T));
+  PairOptions o;
+  o.use_icp = true;
+  o.icp.max_correspondence_distance = 0.15;
+  o.icp.point_to_plane = true;
+  o.features.voxel = 0.08;
+  o.features.levelled = true;
+  auto r = AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_TRUE(r->features.converged);
+  EXPECT_GT(r->features.hypotheses, 0u);
+  EXPECT_LT(r->features.tilt_deg, 1e-9);  // the search never leaves the vertical
+  const RigidPose coarse = FromMatrix(r->features.transform);
+  EXPECT_LT(AngleDeg(coarse.R, T.R), 3.0);
+  EXPECT_LT((coarse.t - T.t).norm(), 0.1);
+  const RigidPose got = FromMatrix(r->transform);
+  EXPECT_LT(AngleDeg(got.R, T.R), 0.1);
+  EXPECT_LT((got.t - T.t).norm(), 0.005);
+}
+
+TEST(Pipeline, LevelledSearchUsesTheGivenVertical) {
+  // The same room with y as the vertical (a y-up scan convention): the heading is about y.
+  auto to_y_up = [](std::vector<Vec3d> p) {
+    for (auto& q : p) q = {q.x, q.z, -q.y};
+    return p;
+  };
+  const RigidPose T = MakePose(-75 * M_PI / 180, {0, 1, 0}, {0.4, 0.1, 0.9});
+  const auto fixed = to_y_up(Room(31));
+  const auto moving = TransformPoints(to_y_up(Room(32)), Inverse(T));
+  PairOptions o;
+  o.use_icp = false;
+  o.features.voxel = 0.08;
+  o.features.levelled = true;
+  o.features.up = {0, 1, 0};
+  auto r = AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const RigidPose coarse = FromMatrix(r->transform);
+  EXPECT_LT(AngleDeg(coarse.R, T.R), 3.0);
+  EXPECT_LT((coarse.t - T.t).norm(), 0.1);
+  // The other verticals are refused: a zero vector is an error, not a silent z.
+  o.features.up = {0, 0, 0};
+  EXPECT_FALSE(AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o).ok());
+}
+
 TEST(Pipeline, GlobalAlignmentOfThreeScans) {
   // Three overlapping scans in their own frames; start from perturbed poses.
   const std::vector<RigidPose> truth = {MakePose(0.0, {0, 0, 1}, {0, 0, 0}),
