@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "${PW_JOBS:-$(nproc)}"
 tests/bench/octree_bench.sh
+tests/bench/acquisition_bench.sh
 
 # Reading/writing throughput of the scan formats, and the draw backends (printed; copy the medians
 # into docs/benchmarks.md together with the date and the machine).
