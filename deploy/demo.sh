@@ -39,7 +39,8 @@ done
 
 step "register the stations (starting from the recorded station poses: ICP and the global pose graph)"
 # The scans carry their station poses (as a surveyed scanner setup gives them); rtpi-register
-# refines them. Without poses, drop --no-auto to start from FPFH features (docs/pipeline.md).
+# refines them. Without poses, replace --no-auto by --levelled to start from FPFH features
+# (docs/pipeline.md, where the test registers the office that way).
 $P rtpi-register "${SCANS[@]}" --no-auto -o "$OUT/office.transforms" --json > "$OUT/register.json"
 cat "$OUT/register.json"
 

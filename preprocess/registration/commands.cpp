@@ -175,7 +175,7 @@ struct RegisterOpts {
   bool no_icp = false, no_auto = false, point_to_plane = false, global = false, json = false;
   bool svd = false, levelled = false;
   std::vector<double> up = {0, 0, 1};
-  double max_distance = 0.05, epsilon = 1e-8, voxel = 0, min_overlap = 0.05;
+  double max_distance = 0.05, epsilon = 1e-8, voxel = 0, min_overlap = 0.05, max_tilt = 0;
   int iterations = 50, rounds = 3;
 };
 
@@ -218,6 +218,7 @@ int RunRegister(RegisterOpts& o) {
   po.features.voxel = o.voxel;
   po.features.levelled = o.levelled;
   po.features.up = {o.up[0], o.up[1], o.up[2]};
+  po.features.max_tilt_deg = o.max_tilt;
   nlohmann::json js;
   js["scans"] = o.scans;
   core::ProgressLine line;
@@ -508,6 +509,7 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
         s.add_option("--epsilon", o.epsilon, "ICP transformation epsilon")->capture_default_str();
         s.add_option("--voxel", o.voxel, "FPFH downsampling leaf (m; 0: 1/100 of the extent)");
         s.add_flag("--levelled", o.levelled, "scans share the vertical (levelled scanner): the automatic start searches heading + translation only");
+        s.add_option("--max-tilt", o.max_tilt, "6-DOF automatic start: refuse results that tip --up by more degrees (0: off)");
         s.add_option("--up", o.up, "the vertical of --levelled, x y z")->expected(3)->capture_default_str();
         s.add_option("--rounds", o.rounds, "global rounds (distance halves each round)")->capture_default_str();
         s.add_option("--min-overlap", o.min_overlap, "pairs below this overlap are not edges")->capture_default_str();

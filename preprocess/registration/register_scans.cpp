@@ -115,6 +115,12 @@ core::Result<PairReport> AlignPair(const std::vector<core::Vec3d>& moving,
   } else if (!initial_only) {
     r.coarse = "features";
     PW_TRY_ASSIGN(r.features, FeatureAlign(moving, fixed, o.features));
+    if (!o.features.levelled && o.features.max_tilt_deg > 0 &&
+        r.features.tilt_deg > o.features.max_tilt_deg)
+      return core::Fail("automatic coarse alignment (FPFH + RANSAC) tips the vertical by ",
+                        std::to_string(r.features.tilt_deg), " degrees (more than the ",
+                        std::to_string(o.features.max_tilt_deg),
+                        " allowed); pick pairs, or use --levelled for levelled scans");
     if (!r.features.converged)
       return core::Fail("automatic coarse alignment (FPFH + RANSAC) found no transform with ",
                         std::to_string(o.features.inlier_fraction), " inlier fraction; pick pairs");
