@@ -346,6 +346,8 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
   app.add_option("--budget", r.point_budget, "Point budget per frame (points x lod)")->capture_default_str();
   app.add_option("--visibility", r.visibility, "frustum (exact), plp (budgeted) or cplp (conservative)")
       ->check(CLI::IsMember({"frustum", "plp", "cplp"}))->capture_default_str();
+  app.add_option("--cplp-method", r.cplp_method, "cPLP: queries (occlusion queries) or ids (ID buffer passes)")
+      ->check(CLI::IsMember({"queries", "ids"}))->capture_default_str();
   app.add_option("--priority", r.priority, "PLP order: solidity or layer")
       ->check(CLI::IsMember({"solidity", "layer"}))->capture_default_str();
   app.add_option("--cache-mb", o.cache_mb, "Node cache in MiB")->check(CLI::Range(1, 1 << 24))->capture_default_str();

@@ -29,6 +29,8 @@ core::Status CheckSettings(const RenderSettings& s) {
                       std::to_string(s.height), " is out of range (1..16384)");
   if (s.visibility != "frustum" && s.visibility != "plp" && s.visibility != "cplp")
     return core::Fail("viewer: visibility \"", s.visibility, "\" is not one of frustum, plp, cplp");
+  if (s.cplp_method != "queries" && s.cplp_method != "ids")
+    return core::Fail("viewer: cplp method \"", s.cplp_method, "\" is not one of queries, ids");
   if (s.priority != "solidity" && s.priority != "layer")
     return core::Fail("viewer: priority \"", s.priority, "\" is not one of solidity, layer");
   if (!(s.lod > 0 && s.lod <= 1)) return core::Fail("viewer: level of detail must be in (0, 1]");
@@ -149,7 +151,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
         auto st = plp_->Conservative(proj, margin, depth_, [&](int32_t n, visibility::DepthIdBuffer& d) {
           auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
           if (pts) visibility::SplatPoints(proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod), uint32_t(n + 1), d);
-        });
+        }, s.cplp_method == "ids" ? visibility::CplpMethod::kIdBuffer : visibility::CplpMethod::kQueries);
         fs.cplp_passes = st.passes;
       }
       nodes = plp_->draw_nodes();

@@ -34,6 +34,7 @@ struct RenderSettings {
   // Added by the viewer (docs/architecture-viewer.md):
   bool measure_accuracy = false;      // also render the exact frame and compare ID buffers
   std::string priority = "solidity";  // PLP order: "solidity" or "layer"
+  std::string cplp_method = "queries";  // cPLP: "queries" (occlusion queries) or "ids" (ID buffer)
   uint64_t prefetch_bytes_per_frame = 32ull << 20;
   int look_ahead_frames = 8;          // predicted views per frame (0: no look-ahead thread)
   double frame_dt = 1.0 / 30;         // seconds between predicted views

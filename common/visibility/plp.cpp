@@ -161,7 +161,7 @@ std::vector<int32_t> Plp::front() const {
 }
 
 CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
-                            const DrawNodeFn& draw_node) {
+                            const DrawNodeFn& draw_node, CplpMethod method) {
   CplpStats st;
   depth.Resize(proj.width(), proj.height());  // cleared: starts from this frame's visible set
   auto draw_new_depth = [&] {
@@ -170,6 +170,37 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
   draw_new_depth();
   std::vector<int32_t> front_cells = front();
   heap_ = {};
+  if (method == CplpMethod::kQueries) {
+    DepthMax dmax;
+    std::vector<int32_t> next, newly;
+    while (!front_cells.empty()) {
+      dmax.Build(depth);
+      next.clear();
+      newly.clear();
+      for (int32_t c : front_cells) {
+        if (dmax.RectVisible(proj.BoxRect(cells_.cells()[size_t(c)].box, margin))) newly.push_back(c);
+        else next.push_back(c);
+      }
+      ++st.passes;
+      st.boxes_drawn += front_cells.size();
+      if (newly.empty()) break;
+      for (int32_t c : newly) {
+        Project(c);
+        ++st.added;
+      }
+      for (int32_t c : newly) {
+        PushNeighbours(c);
+        while (!heap_.empty()) {
+          next.push_back(heap_.top().cell);
+          heap_.pop();
+        }
+      }
+      draw_new_depth();
+      front_cells.swap(next);
+    }
+    for (int32_t c : front_cells) heap_.push({acc_[size_t(c)], stamp_++, c});
+    return st;
+  }
   TileMask tiles(proj.width(), proj.height());
   image::Image ids(proj.width(), proj.height());
   std::vector<core::Box3d> boxes;

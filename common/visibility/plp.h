@@ -28,8 +28,15 @@ struct PlpOptions {
   Priority priority = Priority::kSolidity;
 };
 
+// How cPLP finds the front cells that show. kQueries: an occlusion query per front cell (does
+// any pixel of its rectangle pass the depth test of the visible set's depth?), answered from a
+// depth-maximum pyramid; every unoccluded cell is added in the same pass. kIdBuffer: the cells'
+// rectangles drawn in ID colours (nearest wins at each pixel) and read back, as with the item
+// buffer of the paper; only cells that are the nearest somewhere are added per pass.
+enum class CplpMethod { kQueries, kIdBuffer };
+
 struct CplpStats {
-  int passes = 0;          // ID passes run
+  int passes = 0;          // query or ID passes run
   uint64_t added = 0;      // cells projected by cPLP
   uint64_t boxes_drawn = 0;
 };
@@ -48,7 +55,7 @@ class Plp {
   // cPLP after Run: draws the depth of the visible set, then ID passes over the front until
   // no front cell shows. `depth` is cleared first. `margin` grows box rectangles (>= the splat radius in pixels + 1).
   CplpStats Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
-                         const DrawNodeFn& draw_node);
+                         const DrawNodeFn& draw_node, CplpMethod method = CplpMethod::kQueries);
 
   const std::vector<int32_t>& projected() const { return projected_; }   // all, in order
   const std::vector<int32_t>& visible() const { return visible_; }       // non-empty ones

@@ -168,6 +168,58 @@ void DrawBoxIds(const Projector& proj, std::span<const core::Box3d> boxes, int m
   (void)bh;
 }
 
+void DepthMax::Build(const DepthIdBuffer& depth) {
+  depth_ = &depth;
+  const int w = depth.width, h = depth.height;
+  bw_ = (w + kBlock - 1) / kBlock;
+  bh_ = (h + kBlock - 1) / kBlock;
+  tw_ = (w + kTile - 1) / kTile;
+  th_ = (h + kTile - 1) / kTile;
+  block_.assign(size_t(bw_) * size_t(bh_), 0.0f);
+  tile_.assign(size_t(tw_) * size_t(th_), 0.0f);
+  for (int y = 0; y < h; ++y) {
+    const float* row = &depth.depth[size_t(y) * size_t(w)];
+    float* brow = &block_[size_t(y / kBlock) * size_t(bw_)];
+    for (int x = 0; x < w; ++x) brow[x / kBlock] = std::max(brow[x / kBlock], row[x]);
+  }
+  constexpr int k = kTile / kBlock;
+  for (int by = 0; by < bh_; ++by)
+    for (int bx = 0; bx < bw_; ++bx) {
+      float& t = tile_[size_t(by / k) * size_t(tw_) + size_t(bx / k)];
+      t = std::max(t, block_[size_t(by) * size_t(bw_) + size_t(bx)]);
+    }
+}
+
+bool DepthMax::RectVisible(const Projector::Rect& r) const {
+  if (!r.valid() || !depth_) return false;
+  const int w = depth_->width;
+  constexpr int k = kTile / kBlock;
+  for (int ty = r.y0 / kTile; ty <= r.y1 / kTile; ++ty)
+    for (int tx = r.x0 / kTile; tx <= r.x1 / kTile; ++tx) {
+      if (r.depth > tile_[size_t(ty) * size_t(tw_) + size_t(tx)]) continue;
+      const int by0 = std::max(r.y0 / kBlock, ty * k), by1 = std::min(r.y1 / kBlock, ty * k + k - 1);
+      const int bx0 = std::max(r.x0 / kBlock, tx * k), bx1 = std::min(r.x1 / kBlock, tx * k + k - 1);
+      for (int by = by0; by <= by1; ++by)
+        for (int bx = bx0; bx <= bx1; ++bx) {
+          if (r.depth > block_[size_t(by) * size_t(bw_) + size_t(bx)]) continue;
+          const int y0 = std::max(r.y0, by * kBlock), y1 = std::min(r.y1, by * kBlock + kBlock - 1);
+          const int x0 = std::max(r.x0, bx * kBlock), x1 = std::min(r.x1, bx * kBlock + kBlock - 1);
+          // Inside the rectangle and clipped by the image only: the block's maximum is a pixel
+          // of the rectangle.
+          const bool whole = y0 == by * kBlock && x0 == bx * kBlock &&
+                             (y1 == by * kBlock + kBlock - 1 || y1 == depth_->height - 1) &&
+                             (x1 == bx * kBlock + kBlock - 1 || x1 == w - 1);
+          if (whole) return true;
+          for (int y = y0; y <= y1; ++y) {
+            const float* row = &depth_->depth[size_t(y) * size_t(w)];
+            for (int x = x0; x <= x1; ++x)
+              if (r.depth <= row[x]) return true;
+          }
+        }
+    }
+  return false;
+}
+
 std::vector<uint32_t> ReadBackIds(const image::Image& ids, TileMask& tiles) {
   std::vector<uint32_t> seen;
   const int T = TileMask::kTile;

@@ -108,6 +108,23 @@ void DrawBoxIds(const Projector& proj, std::span<const core::Box3d> boxes, int m
 // deactivated.
 std::vector<uint32_t> ReadBackIds(const image::Image& ids, TileMask& tiles);
 
+// cPLP occlusion queries: the farthest depth of the depth buffer per 8x8 block and per 64x64
+// tile, so that "does any pixel of this rectangle lie at or behind the box's nearest depth?"
+// (the answer of an occlusion query for the rectangle drawn at that depth) is usually answered
+// without touching pixels: a block entirely inside the rectangle answers yes as soon as its
+// farthest depth is behind the box; only blocks on the rectangle's border look at pixels.
+class DepthMax {
+ public:
+  static constexpr int kBlock = 8, kTile = 64;
+  void Build(const DepthIdBuffer& depth);
+  bool RectVisible(const Projector::Rect& r) const;
+
+ private:
+  const DepthIdBuffer* depth_ = nullptr;
+  int bw_ = 0, bh_ = 0, tw_ = 0, th_ = 0;
+  std::vector<float> block_, tile_;
+};
+
 struct Accuracy {
   double all = 1;          // matching pixels / all pixels
   double foreground = 1;   // matching / pixels where either buffer is not background

@@ -345,22 +345,24 @@ TEST(Plp, WallHidesCellsBehindIt) {
   for (int32_t c : all)
     if (cells.cells()[size_t(c)].box.min.x < 3) budget += m.nodes[size_t(cells.cells()[size_t(c)].node)].point_count;
   ASSERT_LT(budget, wall_points);
-  Plp plp(cells);
-  plp.Run(v, v.frustum(), {budget, 1.0, Priority::kSolidity});
-  ASSERT_FALSE(plp.front().empty());
-  std::set<int32_t> before(plp.projected().begin(), plp.projected().end());
-  DepthIdBuffer depth;
-  CplpStats st = plp.Conservative(proj, 1, depth, DepthDrawer(m, proj));
-  for (int32_t c : plp.projected())
-    if (!before.count(c)) {
-      EXPECT_FALSE(behind(c) && !cells.cells()[size_t(c)].empty()) << c;
-    }
-  EXPECT_GE(st.passes, 1);
-  auto exact = RenderNodes(m, NodesOfCells(cells, all), proj);
-  auto mine = RenderNodes(m, plp.draw_nodes(), proj);
-  EXPECT_EQ(mine.id, exact.id);
-  // And the wall really covers the view: no background pixel.
-  EXPECT_EQ(std::count(exact.id.begin(), exact.id.end(), 0u), 0);
+  for (CplpMethod method : {CplpMethod::kQueries, CplpMethod::kIdBuffer}) {
+    Plp plp(cells);
+    plp.Run(v, v.frustum(), {budget, 1.0, Priority::kSolidity});
+    ASSERT_FALSE(plp.front().empty());
+    std::set<int32_t> before(plp.projected().begin(), plp.projected().end());
+    DepthIdBuffer depth;
+    CplpStats st = plp.Conservative(proj, 1, depth, DepthDrawer(m, proj), method);
+    for (int32_t c : plp.projected())
+      if (!before.count(c)) {
+        EXPECT_FALSE(behind(c) && !cells.cells()[size_t(c)].empty()) << c;
+      }
+    EXPECT_GE(st.passes, 1);
+    auto exact = RenderNodes(m, NodesOfCells(cells, all), proj);
+    auto mine = RenderNodes(m, plp.draw_nodes(), proj);
+    EXPECT_EQ(mine.id, exact.id);
+    // And the wall really covers the view: no background pixel.
+    EXPECT_EQ(std::count(exact.id.begin(), exact.id.end(), 0u), 0);
+  }
 }
 
 // Case 5: more than 256 front cells decode uniquely.
@@ -389,18 +391,54 @@ TEST(Plp, ManyFrontCellsDecodeUniquely) {
   // And through cPLP with no geometry: a front of hundreds of cells ends fully projected.
   auto m = Grid(4, 1);
   auto cells = Cells::Build(m.nodes).value();
-  Plp plp(cells);
-  auto w = MakeView({0.5, 0.5, 0.5}, {16, 16, 16}, 100, 1.0);
-  plp.Run(w, w.frustum(), {0, 1.0, Priority::kSolidity});
-  DepthIdBuffer empty_depth;
-  Projector p2(w, w.frustum(), 256, 256);
-  plp.Conservative(p2, 1, empty_depth, [](int32_t, DepthIdBuffer&) {});
-  FrustumCuller cul(w, w.frustum());
-  auto want = FrustumCells(cells, cul);
-  auto got = plp.visible();
-  std::sort(got.begin(), got.end());
-  EXPECT_GT(want.size(), 256u);
-  EXPECT_EQ(got, want);
+  for (CplpMethod method : {CplpMethod::kQueries, CplpMethod::kIdBuffer}) {
+    Plp plp(cells);
+    auto w = MakeView({0.5, 0.5, 0.5}, {16, 16, 16}, 100, 1.0);
+    plp.Run(w, w.frustum(), {0, 1.0, Priority::kSolidity});
+    DepthIdBuffer empty_depth;
+    Projector p2(w, w.frustum(), 256, 256);
+    plp.Conservative(p2, 1, empty_depth, [](int32_t, DepthIdBuffer&) {}, method);
+    FrustumCuller cul(w, w.frustum());
+    auto want = FrustumCells(cells, cul);
+    auto got = plp.visible();
+    std::sort(got.begin(), got.end());
+    EXPECT_GT(want.size(), 256u);
+    EXPECT_EQ(got, want);
+  }
+}
+
+// The occlusion query of a rectangle against the depth pyramid equals brute force over its
+// pixels, whatever the rectangle (inside, on block and tile borders, clipped by the image).
+TEST(Plp, DepthMaxQueriesEqualBruteForce) {
+  std::mt19937_64 rng(17);
+  const int w = 203, h = 141;  // not multiples of 8 or 64
+  DepthIdBuffer d(w, h);
+  std::uniform_real_distribution<float> u(1, 10);
+  std::uniform_int_distribution<int> px(0, w - 1), py(0, h - 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if ((x / 13 + y / 7) % 11 != 0) d.Put(x, y, u(rng), 1);  // inf (empty) stripes elsewhere
+  DepthMax dm;
+  dm.Build(d);
+  int yes = 0, no = 0;
+  for (int t = 0; t < 20000; ++t) {
+    Projector::Rect r;
+    r.x0 = px(rng);
+    r.y0 = py(rng);
+    r.x1 = std::min(w - 1, r.x0 + int(rng() % 40));
+    r.y1 = std::min(h - 1, r.y0 + int(rng() % 40));
+    r.depth = t % 3 == 0 ? 9.9f : u(rng);
+    bool want = false;
+    for (int y = r.y0; y <= r.y1 && !want; ++y)
+      for (int x = r.x0; x <= r.x1; ++x)
+        if (r.depth <= d.depth[size_t(y) * size_t(w) + size_t(x)]) want = true;
+    ASSERT_EQ(dm.RectVisible(r), want) << r.x0 << "," << r.y0 << " " << r.x1 << "," << r.y1 << " at " << r.depth;
+    (want ? yes : no)++;
+  }
+  EXPECT_GT(yes, 1000);  // both answers are exercised
+  EXPECT_GT(no, 1000);
+  Projector::Rect empty;
+  EXPECT_FALSE(dm.RectVisible(empty));
 }
 
 // Case 6: one wrong pixel in 1024x768.
@@ -476,25 +514,28 @@ TEST(Plp, ConservativeEqualsBruteForceOnRandomViews) {
   auto cells = Cells::Build(m.nodes).value();
   Plp plp(cells);
   std::uniform_real_distribution<double> ux(0.5, 15.5), uz(0.5, 3.0), ua(0, 2 * std::numbers::pi);
+  for (CplpMethod method : {CplpMethod::kQueries, CplpMethod::kIdBuffer}) {
   int saved = 0;
   DepthIdBuffer depth;  // reused across frames, as a renderer does
+  std::mt19937_64 vrng(22);
   for (int t = 0; t < 12; ++t) {
-    Vec3d eye{ux(rng), ux(rng), uz(rng)};
+    Vec3d eye{ux(vrng), ux(vrng), uz(vrng)};
     if (t % 4 == 3) eye = {-6.0 + t, -4.0, 2.0};  // outside the root
-    double a = ua(rng);
+    double a = ua(vrng);
     auto v = MakeView(eye, eye + Vec3d{std::cos(a), std::sin(a), -0.15}, 70);
     if (t % 4 == 3) v = MakeView(eye, {8, 8, 1}, 70);
     Projector proj(v, v.frustum(), 128, 96);
     plp.Run(v, v.frustum(), {2000, 1.0, Priority::kSolidity});
-    plp.Conservative(proj, 1, depth, DepthDrawer(m, proj));
+    plp.Conservative(proj, 1, depth, DepthDrawer(m, proj), method);
     FrustumCuller cul(v, v.frustum());
     auto all = FrustumCells(cells, cul);
     auto exact = RenderNodes(m, NodesOfCells(cells, all), proj);
     auto mine = RenderNodes(m, plp.draw_nodes(), proj);
-    ASSERT_EQ(mine.id, exact.id) << "view " << t;
+    ASSERT_EQ(mine.id, exact.id) << "view " << t << " method " << int(method);
     saved += int(all.size()) - int(plp.visible().size());
   }
-  EXPECT_GT(saved, 0);  // cPLP did skip hidden cells somewhere
+  EXPECT_GT(saved, 0) << int(method);  // cPLP did skip hidden cells somewhere
+  }
 }
 
 }  // namespace

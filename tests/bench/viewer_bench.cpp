@@ -1,0 +1,255 @@
+// Visibility against time: the frame renderer (cpu backend, --complete, warm cache) on the
+// occluded indoor scene of tests/gl/viewer/scene.h, from random interior viewpoints. For each
+// mode: median frame time over the views (each view rendered `reps` times, best kept), points and
+// nodes drawn, cPLP passes, and the correct-pixel fraction against the exact frame (ID buffers).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "scene.h"
+#include "viewer/frame_renderer.h"
+#include "visibility/raster.h"
+
+namespace {
+
+using namespace pw;
+
+// A floor of rooms: nx x ny rooms of 5 x 4 m, 3 m high, walls between them with one door each
+// (1 m wide, 2.1 m high), a box in every room. Seen from inside a room, most of the floor is
+// hidden: the case cPLP is for. Points spread by area, coloured by room.
+io::PointChunk RoomsScene(size_t points, int nx, int ny, uint32_t seed = 9) {
+  io::PointChunk c;
+  c.attributes = io::kColor;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double W = 5, D = 4, H = 3, X = nx * W, Y = ny * D;
+  struct Quad {
+    core::Vec3d o, e1, e2;
+    double area;
+  };
+  std::vector<Quad> quads;
+  auto quad = [&](core::Vec3d o, core::Vec3d e1, core::Vec3d e2) {
+    quads.push_back({o, e1, e2, core::Norm(core::Cross(e1, e2))});
+  };
+  quad({0, 0, 0}, {X, 0, 0}, {0, Y, 0});  // floor
+  // Walls at x = i W (i = 0..nx) and y = j D, each segment of a room with a door in the middle
+  // (the outer walls without).
+  for (int i = 0; i <= nx; ++i)
+    for (int j = 0; j < ny; ++j) {
+      const double x = i * W, y0 = j * D;
+      if (i == 0 || i == nx) {
+        quad({x, y0, 0}, {0, D, 0}, {0, 0, H});
+      } else {
+        quad({x, y0, 0}, {0, 1.5, 0}, {0, 0, H});
+        quad({x, y0 + 2.5, 0}, {0, 1.5, 0}, {0, 0, H});
+        quad({x, y0 + 1.5, 2.1}, {0, 1.0, 0}, {0, 0, H - 2.1});
+      }
+    }
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const double y = j * D, x0 = i * W;
+      if (j == 0 || j == ny) {
+        quad({x0, y, 0}, {W, 0, 0}, {0, 0, H});
+      } else {
+        quad({x0, y, 0}, {2.0, 0, 0}, {0, 0, H});
+        quad({x0 + 3.0, y, 0}, {2.0, 0, 0}, {0, 0, H});
+        quad({x0 + 2.0, y, 2.1}, {1.0, 0, 0}, {0, 0, H - 2.1});
+      }
+    }
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j) {  // a 1.2 x 0.8 x 1 m box in each room
+      const core::Vec3d b{i * W + 1.0 + (i + j) % 3, j * D + 1.0, 0};
+      quad(b + core::Vec3d{0, 0, 1}, {1.2, 0, 0}, {0, 0.8, 0});
+      quad(b, {1.2, 0, 0}, {0, 0, 1});
+      quad(b + core::Vec3d{0, 0.8, 0}, {1.2, 0, 0}, {0, 0, 1});
+      quad(b, {0, 0.8, 0}, {0, 0, 1});
+      quad(b + core::Vec3d{1.2, 0, 0}, {0, 0.8, 0}, {0, 0, 1});
+    }
+  double total = 0;
+  for (const auto& q : quads) total += q.area;
+  for (const auto& q : quads) {
+    const size_t n = size_t(double(points) * q.area / total);
+    for (size_t k = 0; k < n; ++k) {
+      const core::Vec3d p = q.o + q.e1 * u(rng) + q.e2 * u(rng);
+      const int room = int(std::min(p.x / W, nx - 1.0)) + nx * int(std::min(p.y / D, ny - 1.0));
+      c.position.push_back(p);
+      c.color.push_back({uint16_t(9000 * (room % 7)), uint16_t(20000 + 4000 * (room % 9)),
+                         uint16_t(60000 - 5000 * (room % 11))});
+    }
+  }
+  return c;
+}
+
+struct Mode {
+  std::string name, visibility, cplp_method;
+  uint64_t budget;
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+int Run(int argc, char** argv) {
+  size_t points = 3000000;
+  int views = 12, reps = 3, width = 640, height = 480;
+  std::string json_out, scene = "indoor";
+  for (int i = 1; i < argc; ++i) {
+    auto next = [&]() -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "viewer_bench: %s needs a value\n", argv[i]);
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (!std::strcmp(argv[i], "--points")) points = size_t(std::atoll(next()));
+    else if (!std::strcmp(argv[i], "--views")) views = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--reps")) reps = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--width")) width = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--height")) height = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--json")) json_out = next();
+    else if (!std::strcmp(argv[i], "--scene")) scene = next();
+    else {
+      std::printf("usage: viewer_bench [--scene indoor|rooms] [--points N] [--views V] [--reps R] [--width W] [--height H] [--json FILE]\n");
+      return std::strcmp(argv[i], "--help") ? 2 : 0;
+    }
+  }
+  if (points < 1000 || views < 1 || reps < 1 || width < 16 || height < 16 ||
+      (scene != "indoor" && scene != "rooms")) {
+    std::fprintf(stderr, "viewer_bench: bad arguments\n");
+    return 2;
+  }
+  const std::string dir = test::TempDir("bench");
+  const int nx = 6, ny = 4;  // rooms of the "rooms" scene: 30 x 16 m
+  std::fprintf(stderr, "viewer_bench: building the %s scene (%zu points, node capacity 4000)\n",
+               scene.c_str(), points);
+  auto built = test::BuildScene(dir + "/model",
+                                scene == "indoor" ? test::IndoorScene(points) : RoomsScene(points, nx, ny),
+                                4000, 4096ull << 20);
+  if (!built.ok()) {
+    std::fprintf(stderr, "viewer_bench: %s\n", built.error().message.c_str());
+    return 1;
+  }
+  std::mt19937_64 rng(5);
+  const double sx = scene == "indoor" ? 20 : nx * 5.0, sy = scene == "indoor" ? 12 : ny * 4.0;
+  std::uniform_real_distribution<double> x(0.5, sx - 0.5), y(0.5, sy - 0.5), z(0.5, 2.5),
+      a(0, 2 * std::numbers::pi);
+  std::vector<core::View> vs;
+  for (int k = 0; k < views; ++k) {
+    core::View v;
+    v.position = {x(rng), y(rng), z(rng)};
+    const double yaw = a(rng);
+    v.orientation = core::LookRotation({std::cos(yaw), std::sin(yaw), -0.2}, {0, 0, 1});
+    v.fov_y = 1.0;
+    v.aspect = double(width) / height;
+    v.near_plane = 0.05;
+    v.far_plane = 100;
+    vs.push_back(v);
+  }
+  const std::vector<Mode> modes = {
+      {"frustum (exact)", "frustum", "queries", 0},  {"plp", "plp", "queries", 10000},
+      {"plp", "plp", "queries", 100000},             {"plp", "plp", "queries", 1000000},
+      {"cplp (occlusion queries)", "cplp", "queries", 10000},
+      {"cplp (occlusion queries)", "cplp", "queries", 100000},
+      {"cplp (ID buffer)", "cplp", "ids", 10000},    {"cplp (ID buffer)", "cplp", "ids", 100000}};
+  // The exact ID buffers, once per view.
+  viewer::RenderSettings base;
+  base.backend = "cpu";
+  base.width = width;
+  base.height = height;
+  base.complete = true;
+  base.cache_bytes = 2048ull << 20;
+  base.look_ahead_frames = 0;
+  base.prefetch_threads = 0;
+  std::vector<std::vector<uint8_t>> exact_ids;
+  {
+    viewer::RenderSettings s = base;
+    s.visibility = "frustum";
+    auto r = viewer::CreateFrameRenderer(dir + "/model", s);
+    if (!r.ok()) {
+      std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
+      return 1;
+    }
+    for (const auto& v : vs) {
+      if (auto f = (*r)->Render(v, v.frustum()); !f.ok()) {
+        std::fprintf(stderr, "viewer_bench: %s\n", f.error().message.c_str());
+        return 1;
+      }
+      exact_ids.push_back((*r)->ReadIds()->rgba);
+    }
+  }
+  nlohmann::json rows = nlohmann::json::array();
+  std::printf("| visibility | budget | frame ms (median) | points drawn | nodes drawn | cPLP passes | accuracy | accuracy (foreground) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (const Mode& m : modes) {
+    viewer::RenderSettings s = base;
+    s.visibility = m.visibility;
+    s.cplp_method = m.cplp_method;
+    s.point_budget = m.budget ? m.budget : ~0ull;
+    auto r = viewer::CreateFrameRenderer(dir + "/model", s);
+    if (!r.ok()) {
+      std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
+      return 1;
+    }
+    std::vector<double> ms, pts, nodes, passes, acc, accf;
+    for (size_t k = 0; k < vs.size(); ++k) {
+      std::fprintf(stderr, "\rviewer_bench: %s %llu, view %zu/%zu   ", m.name.c_str(),
+                   (unsigned long long)m.budget, k + 1, vs.size());
+      double best = 1e300;
+      viewer::FrameStats last;
+      for (int rep = 0; rep < reps; ++rep) {
+        auto f = (*r)->Render(vs[k], vs[k].frustum());
+        if (!f.ok()) {
+          std::fprintf(stderr, "\nviewer_bench: %s\n", f.error().message.c_str());
+          return 1;
+        }
+        best = std::min(best, f->frame_ms);
+        last = *f;
+      }
+      ms.push_back(best);
+      pts.push_back(double(last.points_drawn));
+      nodes.push_back(double(last.nodes_drawn));
+      passes.push_back(last.cplp_passes);
+      image::Image mine(width, height), exact(width, height);
+      mine.rgba = (*r)->ReadIds()->rgba;
+      exact.rgba = exact_ids[k];
+      auto cmp = visibility::CompareIdImages(mine, exact);
+      acc.push_back(cmp.ok() ? cmp->all : -1);
+      accf.push_back(cmp.ok() ? cmp->foreground : -1);
+    }
+    std::fprintf(stderr, "\n");
+    const std::string budget = m.visibility == "frustum" ? "-" : std::to_string(m.budget);
+    std::printf("| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f |\n", m.name.c_str(), budget.c_str(),
+                Median(ms), Median(pts), Median(nodes), Median(passes), Median(acc), Median(accf));
+    std::fflush(stdout);
+    rows.push_back({{"mode", m.name}, {"visibility", m.visibility}, {"cplp_method", m.cplp_method},
+                    {"budget", m.budget}, {"frame_ms_median", Median(ms)}, {"frame_ms", ms},
+                    {"points_drawn_median", Median(pts)}, {"nodes_drawn_median", Median(nodes)},
+                    {"cplp_passes_median", Median(passes)}, {"accuracy_median", Median(acc)},
+                    {"accuracy_foreground_median", Median(accf)}});
+  }
+  if (!json_out.empty()) {
+    nlohmann::json j = {{"scene", scene}, {"points", points}, {"views", views}, {"reps", reps}, {"width", width},
+                        {"height", height}, {"rows", rows}};
+    std::ofstream(json_out) << j.dump(2) << "\n";
+  }
+  std::filesystem::remove_all(dir);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) { return Run(argc, argv); }
