@@ -17,3 +17,6 @@ EGL_PLATFORM=surfaceless build/tests/bench/render_bench
 echo "== display wall (synthetic scene; then the real-model renderer)"
 tests/bench/wall_bench.sh
 tests/bench/wall_model_bench.sh
+echo "== visibility against time (exact, PLP, cPLP; docs/architecture-viewer.md)"
+build/tests/bench/viewer_bench --scene indoor
+build/tests/bench/viewer_bench --scene rooms
