@@ -50,12 +50,18 @@ class Distributor {
 
   core::Status Put(uint32_t u, const uint8_t* rec) {
     std::memcpy(cur_.data(), &u, 4);
-    return Descend(rec, u, 0);
+    CopyRecord(cur_.data() + 4, rec, R_);
+    return Descend(cur_.data());
   }
+  // The same for a spill-layout record [uint32 priority][model record].
+  core::Status PutSpilled(const uint8_t* srec) { return Descend(srec); }
 
   // Flushes the chunks, writes the coarse nodes, and returns the chunks.
   core::Result<std::vector<Spill>> Finish(NodeSink& sink, uint64_t seed) {
-    for (auto& s : spills_) PW_TRY(Flush(s));
+    for (auto& s : spills_) {
+      PW_TRY(Flush(s));
+      if (!in_memory_) s.buf = {};
+    }
     for (auto& up : uppers_) {
       std::vector<uint32_t> idx(up.heap.size());
       for (size_t k = 0; k < idx.size(); ++k) idx[k] = up.heap[k].second;
@@ -106,11 +112,13 @@ class Distributor {
     return slot;
   }
 
-  core::Status Descend(const uint8_t* rec, uint32_t u, int from_level) {
-    // cur_ holds [u][rec] of the record travelling down.
-    std::memcpy(cur_.data() + 4, rec, R_);
+  // `rec` is the [u][record] travelling down: the caller's, or cur_ once it evicted one.
+  core::Status Descend(const uint8_t* rec) {
+    uint32_t u;
+    std::memcpy(&u, rec, 4);
+    int from_level = 0;
     for (;;) {
-      IVec3 q = RecordLayout::Q(cur_.data() + 4);
+      IVec3 q = RecordLayout::Q(rec + 4);
       if (!g_.InRoot(q) || !g_.Contains(base_, q))
         return Fail("octree: a point fell outside its chunk ", ToString(base_), " (internal error)");
       const Path& p = paths_[PathOf(q)];
@@ -119,7 +127,9 @@ class Distributor {
         Upper& up = uppers_[p.upper[l]];
         if (up.heap.size() < cap_) {
           uint32_t slot = static_cast<uint32_t>(up.heap.size());
-          up.recs.insert(up.recs.end(), cur_.begin(), cur_.end());
+          size_t at = up.recs.size();
+          up.recs.resize(at + S_);
+          CopyRecord(up.recs.data() + at, rec, S_);
           up.heap.emplace_back(u, slot);
           std::push_heap(up.heap.begin(), up.heap.end());
           return core::Ok();
@@ -129,12 +139,13 @@ class Distributor {
           std::pop_heap(up.heap.begin(), up.heap.end());
           uint32_t slot = up.heap.back().second;
           uint8_t* dst = up.recs.data() + size_t(slot) * S_;
-          std::memcpy(tmp_.data(), dst, S_);
-          std::memcpy(dst, cur_.data(), S_);
+          CopyRecord(tmp_.data(), dst, S_);
+          CopyRecord(dst, rec, S_);
           up.heap.back() = {u, slot};
           std::push_heap(up.heap.begin(), up.heap.end());
           std::swap(cur_, tmp_);
-          std::memcpy(&u, cur_.data(), 4);
+          rec = cur_.data();
+          std::memcpy(&u, rec, 4);
           from_level = l + 1;
           moved = true;
           break;
@@ -142,7 +153,10 @@ class Distributor {
       }
       if (moved) continue;  // the evicted record may lie in another cell: recompute its path
       Spill& s = spills_[p.spill];
-      s.buf.insert(s.buf.end(), cur_.begin(), cur_.end());
+      size_t at = s.buf.size();
+      if (!in_memory_ && s.buf.capacity() < flush_ + S_) s.buf.reserve(flush_ + S_);
+      s.buf.resize(at + S_);
+      CopyRecord(s.buf.data() + at, rec, S_);
       ++s.count;
       if (!in_memory_ && s.buf.size() >= flush_) PW_TRY(Flush(s));
       return core::Ok();
@@ -165,8 +179,7 @@ class Distributor {
       done += size_t(w);
     }
     ::close(fd);
-    s.buf.clear();
-    s.buf.shrink_to_fit();
+    s.buf.clear();  // keeps its capacity (flush_ bytes, within the budget) for the next records
     return core::Ok();
   }
 
@@ -194,6 +207,7 @@ struct GenContext {
   uint64_t seed;
   uint64_t chunk_limit;  // points a worker may hold in memory
   uint64_t memory;
+  int threads;
   std::string spill_dir;
   NodeSink& sink;
   std::atomic<uint64_t>& built;
@@ -211,23 +225,48 @@ int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t 
   return d;
 }
 
-core::Status LoadSpill(Spill& s, size_t S) {
-  if (s.path.empty()) return core::Ok();
-  PW_TRY_ASSIGN(std::string bytes, ReadWholeFile(s.path));
-  if (bytes.size() != s.count * S)
-    return Fail(s.path, ": spill file holds ", std::to_string(bytes.size()), " bytes, expected ",
-                std::to_string(s.count * S));
-  s.buf.assign(bytes.begin(), bytes.end());
-  return core::Ok();
+// A worker's buffers, kept from chunk to chunk (the largest chunks come first).
+struct WorkerScratch {
+  ScratchBuffer spill;
+  BuildScratch build;
+};
+
+// The chunk's records: in memory already, or read from its spill file into `into`.
+core::Result<const uint8_t*> LoadSpill(const Spill& s, size_t S, ScratchBuffer& into) {
+  if (s.path.empty()) return s.buf.data();
+  const size_t want = size_t(s.count) * S;
+  uint8_t* dst = into.Get(want);
+  int fd = ::open(s.path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Fail(s.path, ": cannot open a spill file: ", std::strerror(errno));
+  size_t got = 0;
+  for (;;) {
+    // One byte more than expected, so a longer file is noticed.
+    uint8_t extra;
+    ssize_t r = got < want ? ::read(fd, dst + got, want - got) : ::read(fd, &extra, 1);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) {
+      std::string e = std::strerror(errno);
+      ::close(fd);
+      return Fail(s.path, ": read failed: ", e);
+    }
+    if (r == 0) break;
+    got += size_t(r);
+    if (got > want) break;
+  }
+  ::close(fd);
+  if (got != want)
+    return Fail(s.path, ": spill file holds ", got > want ? "more than " : "", std::to_string(got),
+                " bytes, expected ", std::to_string(want));
+  return static_cast<const uint8_t*>(dst);
 }
 
-core::Status ProcessSpill(Spill& s, GenContext& cx) {
+core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
   size_t S = cx.layout.bytes + 4;
   if (s.count == 0) return core::Ok();  // every point reaching the cell stayed in a coarse node
   if (s.count <= cx.chunk_limit || s.key.level >= cx.g.log2) {
-    PW_TRY(LoadSpill(s, S));
+    PW_TRY_ASSIGN(const uint8_t* recs, LoadSpill(s, S, ws.spill));
     if (!s.path.empty()) std::filesystem::remove(s.path);
-    PW_TRY(BuildSubtree(s.key, s.buf.data(), S, 4, s.count, cx.capacity, cx.seed, cx.g, cx.sink));
+    PW_TRY(BuildSubtree(s.key, recs, S, 4, s.count, cx.capacity, cx.seed, cx.g, cx.sink, ws.build));
     s.buf = {};
     uint64_t done = cx.built += s.count;
     if (cx.progress) {
@@ -241,7 +280,10 @@ core::Status ProcessSpill(Spill& s, GenContext& cx) {
   int depth = std::max(1, TopDepth(s.count, cx.chunk_limit, cx.capacity, S, cx.memory,
                                    cx.g.log2 - s.key.level));
   std::string prefix = "r" + ToString(s.key);
-  Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, 1 << 20, &prefix);
+  size_t cells = size_t{1} << (3 * depth);
+  size_t flush = std::clamp<size_t>(size_t(cx.memory / 4 / cx.threads) / std::min<size_t>(cells, 4096), 16 << 10,
+                                    1 << 20);
+  Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, flush, &prefix);
   {
     int fd = ::open(s.path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return Fail(s.path, ": cannot open a spill file: ", std::strerror(errno));
@@ -257,11 +299,7 @@ core::Status ProcessSpill(Spill& s, GenContext& cx) {
         }
         got += size_t(r);
       }
-      for (size_t k = 0; k < want / S; ++k) {
-        uint32_t u;
-        std::memcpy(&u, block.data() + k * S, 4);
-        PW_TRY(d.Put(u, block.data() + k * S + 4));
-      }
+      for (size_t k = 0; k < want / S; ++k) PW_TRY(d.PutSpilled(block.data() + k * S));
       left -= want / S;
     }
     ::close(fd);
@@ -270,7 +308,7 @@ core::Status ProcessSpill(Spill& s, GenContext& cx) {
   uint64_t before = cx.sink.points();
   PW_TRY_ASSIGN(std::vector<Spill> subs, d.Finish(cx.sink, cx.seed));
   cx.built += cx.sink.points() - before;
-  for (auto& sub : subs) PW_TRY(ProcessSpill(sub, cx));
+  for (auto& sub : subs) PW_TRY(ProcessSpill(sub, cx, ws));
   return core::Ok();
 }
 
@@ -362,15 +400,20 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush, nullptr);
 
   // 4. Distribution pass.
+  //    The reading thread quantises and encodes each chunk into [priority][record]s (and
+  //    checks it); this thread only sends the records down the coarse levels.
   BuildSummary sum;
-  core::Box3d tight;
+  IVec3 tight_lo{}, tight_hi{};
+  bool tight_any = false;
   uint64_t index = 0;
-  std::vector<uint8_t> rec(layout.bytes);
   uint16_t scan_base = 0;
   for (size_t f = 0; f < inputs.size(); ++f) {
     const InputSpec& in = inputs[f];
     uint64_t seen = 0;
-    core::Status streamed = (StreamInput(in, [&](const io::PointChunk& c, uint64_t first) -> core::Status {
+    const uint64_t index_base = index;
+    auto prepare = [&, f, index_base](const io::PointChunk& c, uint64_t first, PreparedChunk& out) -> core::Status {
+      out.records.resize(c.size() * S);
+      out.any = false;
       for (size_t i = 0; i < c.size(); ++i) {
         IVec3 q = g.Quantize(c.position[i]);
         if (!g.InRoot(q)) {
@@ -380,16 +423,33 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
                       stats[f].from_header ? " lies outside the bounds its header declares"
                                            : " lies outside the model's cube");
         }
-        layout.Encode(c, i, q, scan_base, rec.data());
-        tight.extend(g.World(q));
-        uint32_t u = static_cast<uint32_t>(SplitMix(opt.seed ^ (index * 0x9E3779B97F4A7C15ull)) >> 32);
-        ++index;
-        PW_TRY(dist.Put(u, rec.data()));
+        uint8_t* r = out.records.data() + i * S;
+        const uint64_t at = index_base + first + i;
+        uint32_t u = static_cast<uint32_t>(SplitMix(opt.seed ^ (at * 0x9E3779B97F4A7C15ull)) >> 32);
+        std::memcpy(r, &u, 4);
+        layout.Encode(c, i, q, scan_base, r + 4);
+        for (int a = 0; a < 3; ++a) {
+          out.lo[a] = out.any ? std::min(out.lo[a], q[a]) : q[a];
+          out.hi[a] = out.any ? std::max(out.hi[a], q[a]) : q[a];
+        }
+        out.any = true;
       }
+      return core::Ok();
+    };
+    auto consume = [&](const io::PointChunk& c, uint64_t, const PreparedChunk& p) -> core::Status {
+      for (size_t i = 0; i < c.size(); ++i) PW_TRY(dist.PutSpilled(p.records.data() + i * S));
+      if (p.any)
+        for (int a = 0; a < 3; ++a) {
+          tight_lo[a] = tight_any ? std::min(tight_lo[a], p.lo[a]) : p.lo[a];
+          tight_hi[a] = tight_any ? std::max(tight_hi[a], p.hi[a]) : p.hi[a];
+        }
+      tight_any = tight_any || p.any;
+      index += c.size();
       seen += c.size();
       if (opt.progress) opt.progress({"distributing", index, total, "points"});
       return core::Ok();
-    }));
+    };
+    core::Status streamed = StreamInput(in, prepare, consume);
     if (!streamed.ok()) return streamed.error();
     PW_TRY(RecordInputScans(in, stats[f], seen, m, "oct-gen"));
     scan_base = static_cast<uint16_t>(m.scans.size());
@@ -400,9 +460,13 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   // 5. Chunks in parallel.
   std::atomic<uint64_t> built{sink.points()}, respilled{0};
   std::mutex progress_mu;
-  GenContext cx{g, layout, opt.capacity, opt.seed, chunk_limit, memory, spill_dir, sink, built, respilled,
-                total, opt.progress, progress_mu};
-  core::Status parallel = (ParallelFor(spills.size(), threads, [&](size_t i) { return ProcessSpill(spills[i], cx); }));
+  GenContext cx{g, layout, opt.capacity, opt.seed, chunk_limit, memory, threads, spill_dir, sink, built,
+                respilled, total, opt.progress, progress_mu};
+  std::vector<WorkerScratch> scratch(size_t(std::max(1, threads)));
+  core::Status parallel = (ParallelForWorkers(spills.size(), threads, [&](size_t i, int w) {
+    return ProcessSpill(spills[i], cx, scratch[size_t(w)]);
+  }));
+  scratch.clear();  // the workers' buffers are not needed any more
   if (!parallel.ok()) return parallel.error();
   PW_TRY(pack.Sync());
 
@@ -414,7 +478,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
     nodes.push_back(root);
   }
   PW_TRY(FinalizeHierarchy(nodes, g));
-  m.bounds = tight;
+  // World() is monotonic in q, so the world bounds of the integer bounds are the tight bounds.
+  if (tight_any) m.bounds = core::Box3d(g.World(tight_lo), g.World(tight_hi));
   m.origin = g.origin;
   m.resolution = g.resolution;
   m.cube_min = g.cube_min;

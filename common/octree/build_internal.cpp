@@ -116,8 +116,9 @@ std::vector<Node> NodeSink::Take() {
 
 namespace {
 // Records [0, n) of `a` (dense, R bytes each) are in random order. The node keeps the first
-// `capacity`; the rest are split by octant (stable, so each child's run stays random) through
-// the scratch buffer `b`, and each run becomes a child subtree.
+// `capacity`; the rest are split by octant (stable, so each child's run stays random) into the
+// scratch buffer `b`, and each run becomes a child subtree (with the used part of `a` as its
+// scratch).
 core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, size_t R, uint32_t capacity,
                         const Grid& g, NodeSink& sink) {
   if (n <= capacity || key.level >= g.log2) return sink.EmitDense(key, a, n);
@@ -127,10 +128,15 @@ core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, si
   size_t m = n - capacity;
   size_t count[8] = {};
   const int bit = g.log2 - key.level - 1;
+  const int64_t last = (int64_t{1} << g.log2) - 1;
+  const int64_t c0 = g.cube_min[0], c1 = g.cube_min[1], c2 = g.cube_min[2];
+  // Grid::Local, inline: the root's max face folds into the last cell.
   auto octant = [&](const uint8_t* r) {
-    IVec3 q = RecordLayout::Q(r);
-    return int(((g.Local(q, 0) >> bit) & 1) | (((g.Local(q, 1) >> bit) & 1) << 1) |
-               (((g.Local(q, 2) >> bit) & 1) << 2));
+    int32_t q[3];
+    std::memcpy(q, r, 12);
+    int64_t x = std::min<int64_t>(q[0] - c0, last), y = std::min<int64_t>(q[1] - c1, last),
+            z = std::min<int64_t>(q[2] - c2, last);
+    return int(((x >> bit) & 1) | (((y >> bit) & 1) << 1) | (((z >> bit) & 1) << 2));
   };
   for (size_t k = 0; k < m; ++k) ++count[octant(rest + k * R)];
   size_t start[9] = {};
@@ -139,12 +145,11 @@ core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, si
   std::copy(start, start + 8, fill);
   for (size_t k = 0; k < m; ++k) {
     const uint8_t* r = rest + k * R;
-    std::memcpy(out + (fill[octant(r)]++) * R, r, R);
+    CopyRecord(out + (fill[octant(r)]++) * R, r, R);
   }
-  std::memcpy(rest, out, m * R);
   for (int o = 0; o < 8; ++o) {
     if (count[o] == 0) continue;
-    PW_TRY(BuildDense(ChildKey(key, o), rest + start[o] * R, out + start[o] * R, count[o], R, capacity, g, sink));
+    PW_TRY(BuildDense(ChildKey(key, o), out + start[o] * R, rest + start[o] * R, count[o], R, capacity, g, sink));
   }
   return core::Ok();
 }
@@ -152,31 +157,49 @@ core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, si
 
 core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
                           size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink) {
+  BuildScratch scratch;
+  return BuildSubtree(key, base, stride, rec_offset, n, capacity, seed, g, sink, scratch);
+}
+
+core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
+                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink,
+                          BuildScratch& scratch) {
   if (n == 0) return core::Ok();
   if (n > std::numeric_limits<uint32_t>::max())
     return Fail("octree: node ", ToString(key), ": more than 2^32 points in one in-memory chunk");
-  std::vector<uint32_t> idx(n);
+  auto* idx = reinterpret_cast<uint32_t*>(scratch.idx.Get(n * sizeof(uint32_t)));
   for (size_t k = 0; k < n; ++k) idx[k] = static_cast<uint32_t>(k);
-  Shuffle(idx.data(), n, KeySeed(seed, key));
+  Shuffle(idx, n, KeySeed(seed, key));
   const size_t R = sink.record_bytes();
-  // One random-access pass into shuffled dense order; everything after it reads sequentially.
-  std::unique_ptr<uint8_t[]> a(new uint8_t[n * R]), b(new uint8_t[n * R]);
-  for (size_t k = 0; k < n; ++k) std::memcpy(a.get() + k * R, base + size_t(idx[k]) * stride + rec_offset, R);
-  idx = {};
-  return BuildDense(key, a.get(), b.get(), n, R, capacity, g, sink);
+  // One random-access pass into shuffled dense order (prefetched a few records ahead);
+  // everything after it reads sequentially.
+  uint8_t* a = scratch.a.Get(n * R);
+  uint8_t* b = scratch.b.Get(n * R);
+  const uint8_t* src = base + rec_offset;
+  constexpr size_t kAhead = 16;
+  for (size_t k = 0; k < n; ++k) {
+    if (k + kAhead < n) __builtin_prefetch(src + size_t(idx[k + kAhead]) * stride);
+    CopyRecord(a + k * R, src + size_t(idx[k]) * stride, R);
+  }
+  return BuildDense(key, a, b, n, R, capacity, g, sink);
 }
 
 core::Status ParallelFor(size_t n, int threads, const std::function<core::Status(size_t)>& fn) {
+  return ParallelForWorkers(n, threads, [&](size_t i, int) { return fn(i); });
+}
+
+core::Status ParallelForWorkers(size_t n, int threads,
+                                const std::function<core::Status(size_t, int)>& fn) {
   std::atomic<size_t> next{0};
   std::atomic<bool> failed{false};
   std::mutex mu;
   std::optional<core::Error> first;
-  auto work = [&] {
+  auto work = [&](int worker) {
     for (;;) {
       if (failed.load()) return;
       size_t i = next.fetch_add(1);
       if (i >= n) return;
-      core::Status s = fn(i);
+      core::Status s = fn(i, worker);
       if (!s.ok()) {
         std::lock_guard<std::mutex> lock(mu);
         if (!first) first = s.error();
@@ -187,8 +210,8 @@ core::Status ParallelFor(size_t n, int threads, const std::function<core::Status
   };
   int t = std::max(1, std::min<int>(threads, static_cast<int>(std::min<size_t>(n, 1024))));
   std::vector<std::thread> pool;
-  for (int k = 1; k < t; ++k) pool.emplace_back(work);
-  work();
+  for (int k = 1; k < t; ++k) pool.emplace_back(work, k);
+  work(0);
   for (auto& th : pool) th.join();
   if (first) return *first;
   return core::Ok();
@@ -236,55 +259,73 @@ core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const
 
 core::Status StreamInput(const InputSpec& in,
                          const std::function<core::Status(const io::PointChunk&, uint64_t)>& fn) {
+  return StreamInput(in, nullptr,
+                     [&](const io::PointChunk& c, uint64_t first, const PreparedChunk&) { return fn(c, first); });
+}
+
+core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn) {
   PW_TRY_ASSIGN(auto reader, in.open());
-  // One reader thread fills at most two chunks ahead of the consumer.
+  // One reader thread reads, checks and prepares at most two chunks ahead of the consumer.
+  struct Batch {
+    io::PointChunk chunk;
+    PreparedChunk prepared;
+    uint64_t first = 0;
+  };
   std::mutex mu;
   std::condition_variable cv;
-  std::deque<io::PointChunk> full;
-  std::vector<io::PointChunk> empty(3);
+  std::deque<Batch> full;
+  std::vector<Batch> empty(3);
   bool done = false, stop = false;
   std::optional<core::Error> read_error;
   std::thread producer([&] {
+    uint64_t index = 0;
     for (;;) {
-      io::PointChunk c;
+      Batch b;
       {
         std::unique_lock<std::mutex> lock(mu);
         cv.wait(lock, [&] { return stop || !empty.empty(); });
         if (stop) break;
-        c = std::move(empty.back());
+        b = std::move(empty.back());
         empty.pop_back();
       }
-      auto got = reader->Read(c, kReadChunk);
+      auto got = reader->Read(b.chunk, kReadChunk);
+      core::Status checked = core::Ok();
+      if (got.ok() && *got > 0) {
+        b.first = index;
+        checked = CheckFinite(in, b.chunk, index);
+        if (checked.ok() && prepare) checked = prepare(b.chunk, index, b.prepared);
+        index += b.chunk.size();
+      }
       std::lock_guard<std::mutex> lock(mu);
       if (!got.ok()) {
         read_error = got.error();
         done = true;
+      } else if (!checked.ok()) {
+        read_error = checked.error();  // after the chunks before it, as if the consumer had found it
+        done = true;
       } else if (*got == 0) {
         done = true;
       } else {
-        full.push_back(std::move(c));
+        full.push_back(std::move(b));
       }
       cv.notify_all();
       if (done) break;
     }
   });
-  uint64_t index = 0;
   core::Status result = core::Ok();
   for (;;) {
-    io::PointChunk c;
+    Batch b;
     {
       std::unique_lock<std::mutex> lock(mu);
       cv.wait(lock, [&] { return done || !full.empty(); });
       if (full.empty()) break;
-      c = std::move(full.front());
+      b = std::move(full.front());
       full.pop_front();
     }
-    result = CheckFinite(in, c, index);
-    if (result.ok()) result = fn(c, index);
-    index += c.size();
+    result = fn(b.chunk, b.first, b.prepared);
     {
       std::lock_guard<std::mutex> lock(mu);
-      empty.push_back(std::move(c));
+      empty.push_back(std::move(b));
       if (!result.ok()) stop = true;
     }
     cv.notify_all();

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <atomic>
+#include <cstring>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -25,6 +27,47 @@ inline uint64_t SplitMix(uint64_t x) {
 uint64_t KeySeed(uint64_t seed, const NodeKey& k);
 // Fisher-Yates with a splitmix64 stream seeded by `seed`.
 void Shuffle(uint32_t* idx, size_t n, uint64_t seed);
+
+// Copies one record of n bytes (n >= 8, e.g. a model record of 12 to 44 bytes) with two
+// fixed-size, possibly overlapping moves instead of a library call per record.
+inline void CopyRecord(uint8_t* dst, const uint8_t* src, size_t n) {
+  if (n <= 16) {
+    std::memcpy(dst, src, 8);
+    std::memcpy(dst + n - 8, src + n - 8, 8);
+  } else if (n <= 32) {
+    std::memcpy(dst, src, 16);
+    std::memcpy(dst + n - 16, src + n - 16, 16);
+  } else if (n <= 64) {
+    std::memcpy(dst, src, 32);
+    std::memcpy(dst + n - 32, src + n - 32, 32);
+  } else {
+    std::memcpy(dst, src, n);
+  }
+}
+
+// A byte buffer that keeps its memory between uses (no zero fill, no shrinking), so a worker
+// touches its pages once instead of once per chunk.
+class ScratchBuffer {
+ public:
+  uint8_t* Get(size_t n) {
+    if (n > cap_) {
+      p_.reset();
+      p_.reset(new uint8_t[n]);
+      cap_ = n;
+    }
+    return p_.get();
+  }
+  size_t capacity() const { return cap_; }
+
+ private:
+  std::unique_ptr<uint8_t[]> p_;
+  size_t cap_ = 0;
+};
+
+// What BuildSubtree needs besides its input; one per worker, reused from chunk to chunk.
+struct BuildScratch {
+  ScratchBuffer a, b, idx;
+};
 
 // Writes nodes into a pack file (thread-safe) and collects their hierarchy records.
 class NodeSink {
@@ -55,9 +98,15 @@ class NodeSink {
 // keeps everything (the depth cap).
 core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
                           size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink);
+core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
+                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink,
+                          BuildScratch& scratch);
 
 // Runs fn(i) for i in [0, n) on `threads` threads; returns the first error.
 core::Status ParallelFor(size_t n, int threads, const std::function<core::Status(size_t)>& fn);
+// The same, with the index of the worker running it: fn(i, worker), worker in [0, threads).
+core::Status ParallelForWorkers(size_t n, int threads,
+                                const std::function<core::Status(size_t, int)>& fn);
 
 struct InputStats {
   core::Box3d bounds;
@@ -74,6 +123,21 @@ core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const
 // positions. fn(chunk, index of its first point).
 core::Status StreamInput(const InputSpec& in,
                          const std::function<core::Status(const io::PointChunk&, uint64_t)>& fn);
+
+// What a prepare step computes from a chunk on the reading thread: encoded records and the
+// integer bounds of their positions.
+struct PreparedChunk {
+  std::vector<uint8_t> records;
+  IVec3 lo{}, hi{};
+  bool any = false;
+};
+using PrepareFn = std::function<core::Status(const io::PointChunk&, uint64_t, PreparedChunk&)>;
+using ConsumeFn =
+    std::function<core::Status(const io::PointChunk&, uint64_t, const PreparedChunk&)>;
+// The same pipeline with a second stage: prepare(chunk, first, out) runs on the reading thread
+// (so that decoding, checks and encoding overlap with the consumer), fn on the caller's. Errors
+// of either stage are returned in input order.
+core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn);
 
 // After streaming an input: checks that `seen` points arrived (as its header declared or the
 // first pass counted) and appends its scans to the metadata (those it declares, else the input
