@@ -2,7 +2,7 @@
 // origin and float local positions, frame parameters, settings, counters and the ID image.
 //
 // Pixel rules, the same in every backend (cpu and gl-compute bit for bit, gl-points as the GPU
-// rasterises points, i.e. up to ties on pixel edges):
+// rasterises points, i.e. up to ties of GL's window depth):
 //   - Transform (camera-relative): d = batch.origin - eye in double; the batch matrix
 //     T = Viewport * projection * view_rotation * Translate(d) is composed in double and then
 //     rounded to float; a point's window position is (T*p).xy / (T*p).w in float, with the
@@ -11,8 +11,8 @@
 //   - Splat of N px (N = round(point size), 1..64): columns [x0, x0 + N) with
 //     x0 = floor(xw) - (N-1)/2 for odd N and x0 = floor(xw + 0.5) - N/2 for even N, rows alike:
 //     a one-pixel point covers pixel (floor(xw), floor(yw)) (window coordinates, y up). Splat
-//     pixels outside the viewport are dropped; the rest of the splat is drawn (gl-points follows
-//     GL instead, which drops a point whose centre is outside the viewport).
+//     pixels outside the framebuffer are dropped; the rest of the splat is drawn, also when its
+//     centre is outside (gl-points: its GL viewport extends past the framebuffer by the splat).
 //   - Depth = the clip w (distance along the view axis). Nearest wins; equal depth: the point
 //     drawn first in the frame wins (batches in Draw order, points in index order).
 //   - Colour of the winning point per ColorMode, in integer or exactly specified float
@@ -75,12 +75,14 @@ struct FrameParams {
   core::Mat4d projection = core::Identity();    // camera -> clip (any glFrustum-like matrix)
   int width = 0, height = 0;                    // framebuffer (viewport) size in pixels
   DrawSettings settings;
-  // Wall tiles (cpu backend): when canvas_width > 0, points are projected with
-  // canvas_projection onto the whole canvas (canvas_width x canvas_height window pixels) and the
-  // framebuffer is the part of it from window pixel (canvas_x, canvas_y) (bottom-left, y up), so
-  // that each pixel's arithmetic is that of one render of the whole canvas, bit for bit (a
-  // tile's own off-axis projection rounds differently in float). `projection` stays the tile's;
-  // the GL backends use it and ignore these fields.
+  // Wall tiles (every backend): when canvas_width > 0 and canvas_height > 0, points are
+  // projected with canvas_projection onto the whole canvas (canvas_width x canvas_height window
+  // pixels) and the framebuffer is the part of it from window pixel (canvas_x, canvas_y)
+  // (bottom-left, y up), so that each pixel's arithmetic is that of one render of the whole
+  // canvas (a tile's own off-axis projection rounds differently in float): stitched cpu and
+  // gl-compute tiles equal the canvas render bit for bit, gl-points tiles its own canvas render
+  // (the same window positions and GL depths). `projection` stays the tile's (callers cull with
+  // it); the backends draw with these fields.
   core::Mat4d canvas_projection = core::Identity();
   int canvas_width = 0, canvas_height = 0, canvas_x = 0, canvas_y = 0;
 };

@@ -8,7 +8,9 @@
 //     pass 1: atomicMin(depth[pixel], depth bits)
 //     pass 2: where depth[pixel] equals the point's depth: atomicMin(index[pixel], draw index)
 //     pass 3: the point whose draw index is in index[pixel] writes colour, id and depth
-// Dispatches are split at 65535 work groups.
+// Dispatches are split at 65535 work groups. On a wall tile (FrameParams::canvas_*) the points
+// are projected onto the whole canvas and the framebuffer keeps its part, with the cpu backend's
+// arithmetic, so that stitched tiles equal one render of the canvas bit for bit.
 #include <algorithm>
 #include <chrono>
 #include <string>
@@ -56,6 +58,7 @@ uniform uint u_count;
 uniform uint u_base;
 uniform int u_splat;
 uniform ivec2 u_size;
+uniform ivec2 u_origin;
 uniform uint u_id;
 )";
   s += kGlslColor;
@@ -98,15 +101,20 @@ void main() {
   PwProj q = pw_project(p);
   if (!q.keep) return;
   uint gidx = u_base + i;
-  float fw = float(u_size.x), fh = float(u_size.y);
+  // u_origin: the framebuffer's window pixel offset in the canvas ((0, 0) without a canvas); the
+  // window coordinates are the canvas's, as in the cpu backend's RasterRange.
+  float fx0 = float(u_origin.x), fy0 = float(u_origin.y);
+  float fw = float(u_origin.x + u_size.x), fh = float(u_origin.y + u_size.y);
   if (u_splat == 1) {
-    if (!(q.xw >= 0.0 && q.xw < fw && q.yw >= 0.0 && q.yw < fh)) return;
-    visit(i, gidx, ivec2(int(q.xw), int(q.yw)), q.depth);
+    if (!(q.xw >= fx0 && q.xw < fw && q.yw >= fy0 && q.yw < fh)) return;
+    visit(i, gidx, ivec2(int(q.xw) - u_origin.x, int(q.yw) - u_origin.y), q.depth);
     return;
   }
   float fn = float(u_splat);
-  if (!(q.xw > -fn && q.xw < fw + fn && q.yw > -fn && q.yw < fh + fn)) return;
-  int x0 = pw_splat_start(q.xw, u_splat), y0 = pw_splat_start(q.yw, u_splat);
+  precise float xlo = fx0 - fn, xhi = fw + fn, ylo = fy0 - fn, yhi = fh + fn;
+  if (!(q.xw > xlo && q.xw < xhi && q.yw > ylo && q.yw < yhi)) return;
+  int x0 = pw_splat_start(q.xw, u_splat) - u_origin.x;
+  int y0 = pw_splat_start(q.yw, u_splat) - u_origin.y;
   int xa = max(x0, 0), xb = min(x0 + u_splat, u_size.x);
   int ya = max(y0, 0), yb = min(y0 + u_splat, u_size.y);
   for (int y = ya; y < yb; ++y)
@@ -128,7 +136,8 @@ struct Record {
 
 struct PassProgram {
   Program prog;
-  int u_first = -1, u_count = -1, u_base = -1, u_splat = -1, u_size = -1, u_id = -1, u_T = -1;
+  int u_first = -1, u_count = -1, u_base = -1, u_splat = -1, u_size = -1, u_origin = -1, u_id = -1,
+      u_T = -1;
   int u_flags = -1, u_elev_a = -1, u_elev_b = -1;
 };
 
@@ -240,6 +249,9 @@ class GlComputeBackend final : public Backend {
       GLuint p = pp.prog.id();
       glUseProgram(p);
       glProgramUniform2i(p, pp.u_size, frame_.width, frame_.height);
+      const bool canvas = HasCanvas(frame_);
+      glProgramUniform2i(p, pp.u_origin, canvas ? frame_.canvas_x : 0,
+                         canvas ? frame_.canvas_y : 0);
       bool colour_pass = k + 1 == passes_.size();
       if (colour_pass) SetFrameColorUniforms(p, color_);
       glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
@@ -325,6 +337,7 @@ class GlComputeBackend final : public Backend {
     pp.u_base = pp.prog.uniform("u_base");
     pp.u_splat = pp.prog.uniform("u_splat");
     pp.u_size = pp.prog.uniform("u_size");
+    pp.u_origin = pp.prog.uniform("u_origin");
     pp.u_id = pp.prog.uniform("u_id");
     pp.u_T = pp.prog.uniform("u_T");
     pp.u_flags = pp.prog.uniform("u_flags");

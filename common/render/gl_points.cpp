@@ -2,9 +2,17 @@
 // computed in the vertex shader by the rules of raster.h, glPointSize for splats, GL_LESS depth
 // test on GL's window depth (the first point drawn wins ties), rendering into GlTargets (colour,
 // id, linear depth). It differs from cpu/gl-compute only where GL's depth values tie or order
-// differently from the linear depth, and for splats whose centre lies outside the viewport
-// (GL clips those points).
+// differently from the linear depth.
+//
+// Viewport: GL drops a point whose centre is outside the viewport, so the viewport is the
+// framebuffer grown by a margin of N/2 + 1 pixels for N-pixel splats (N > 1), with a scissor on
+// the framebuffer: a splat whose centre lies just outside draws its inside part, as in cpu and
+// gl-compute. On a wall tile (FrameParams::canvas_*) the points are projected onto the whole
+// canvas (MakeBatchTransform) and the vertex shader subtracts the tile's canvas offset, so the
+// viewport never spans more than the tile plus the margin (GL_MAX_VIEWPORT_DIMS limits the tile,
+// not the canvas).
 #include <chrono>
+#include <cstdlib>
 #include <string>
 
 #include "gfx/context.h"
@@ -39,7 +47,8 @@ layout(location = 1) in uvec3 a_rgb16;
 layout(location = 2) in uint a_rgba8;
 layout(location = 3) in float a_intensity;
 layout(location = 4) in vec3 a_normal;
-uniform vec2 u_size;
+uniform vec2 u_size;  // viewport size in pixels
+uniform vec2 u_vp;    // the viewport's lower-left corner in (canvas) window coordinates
 uniform int u_splat;
 flat out uint v_color;
 flat out float v_depth;
@@ -47,6 +56,7 @@ flat out float v_depth;
 // The point is placed on the pixel grid by the rule of batch.h (the same window position as the
 // cpu and gl-compute backends), so that GL's own rounding and sub-pixel snapping cannot move it
 // to a neighbouring pixel: the centre of an odd splat is a pixel centre, of an even one a corner.
+// Both are exact in float, and so is their offset from the viewport corner.
 const char* const kVertexMain = R"(
 void main() {
   PwProj q = pw_project(a_pos);
@@ -54,7 +64,8 @@ void main() {
   float cy = (u_splat & 1) != 0 ? floor(q.yw) + 0.5 : floor(q.yw + 0.5);
   float cz = u_T[0][2] * a_pos.x + u_T[1][2] * a_pos.y + u_T[2][2] * a_pos.z + u_T[3][2];
   float w = uintBitsToFloat(q.depth);
-  gl_Position = q.keep ? vec4(cx / u_size.x * 2.0 - 1.0, cy / u_size.y * 2.0 - 1.0, cz / w, 1.0)
+  float vx = cx - u_vp.x, vy = cy - u_vp.y;
+  gl_Position = q.keep ? vec4(vx / u_size.x * 2.0 - 1.0, vy / u_size.y * 2.0 - 1.0, cz / w, 1.0)
                        : vec4(0.0, 0.0, 2.0, 1.0);
   v_depth = w;
   v_color = pw_color(a_pos, a_rgb16, a_rgba8, a_intensity, a_normal);
@@ -89,6 +100,7 @@ class GlPointsBackend final : public Backend {
     program_ = Program(p);
     u_T_ = program_.uniform("u_T");
     u_size_ = program_.uniform("u_size");
+    u_vp_ = program_.uniform("u_vp");
     u_splat_ = program_.uniform("u_splat");
     u_id_ = program_.uniform("u_id");
     glCreateVertexArrays(1, &vao_);
@@ -106,6 +118,14 @@ class GlPointsBackend final : public Backend {
   std::string description() const override { return "gl-points (GL_POINTS, glPointSize)"; }
 
   core::Status Begin(const FrameParams& f) override {
+    // Canvas window coordinates must keep half a pixel in float (the vertex shader's snapping).
+    constexpr int kMaxCanvas = 1 << 22;
+    if (HasCanvas(f) && (f.canvas_width > kMaxCanvas || f.canvas_height > kMaxCanvas ||
+                         std::abs(f.canvas_x) > kMaxCanvas || std::abs(f.canvas_y) > kMaxCanvas))
+      return core::Fail("gl-points: canvas ", std::to_string(f.canvas_width), "x",
+                        std::to_string(f.canvas_height), " at tile offset ",
+                        std::to_string(f.canvas_x), ",", std::to_string(f.canvas_y), " is beyond ",
+                        std::to_string(kMaxCanvas), " pixels");
     PW_TRY(targets_.Resize(f.width, f.height));
     frame_ = f;
     in_frame_ = true;
@@ -115,19 +135,24 @@ class GlPointsBackend final : public Backend {
     color_ = MakeColorParams(f);
     targets_.Clear(f.settings);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, targets_.fbo());
-    glViewport(0, 0, f.width, f.height);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);
     glDisable(GL_FRAMEBUFFER_SRGB);
     glDisable(GL_PROGRAM_POINT_SIZE);
-    glDisable(GL_SCISSOR_TEST);
+    glScissor(0, 0, f.width, f.height);  // the viewport may be larger (SetViewport)
+    glEnable(GL_SCISSOR_TEST);
     glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     glUseProgram(program_.id());
     glBindVertexArray(vao_);
     SetFrameColorUniforms(program_.id(), color_);
-    glProgramUniform2f(program_.id(), u_size_, float(f.width), float(f.height));
+    margin_ = -1;
+    if (auto st = SetViewport(0); !st.ok()) {
+      in_frame_ = false;
+      glDisable(GL_SCISSOR_TEST);
+      return st;
+    }
     return CheckGl("gl-points: starting a frame");
   }
 
@@ -140,6 +165,7 @@ class GlPointsBackend final : public Backend {
     PW_TRY_ASSIGN(GpuBatch g, cache_.Acquire(b, counters_));
     BatchTransform t = MakeBatchTransform(frame_, b.origin);
     int splat = SplatSize(b.point_size, frame_.settings.point_size);
+    PW_TRY(SetViewport(splat == 1 ? 0 : splat / 2 + 1));
     GLuint p = program_.id();
     glProgramUniformMatrix4fv(p, u_T_, 1, GL_FALSE, t.m.data());
     glProgramUniform1i(p, u_splat_, splat);
@@ -166,6 +192,7 @@ class GlPointsBackend final : public Backend {
   core::Result<FrameCounters> End() override {
     if (!in_frame_) return core::Fail("gl-points: End() without Begin()");
     in_frame_ = false;
+    glDisable(GL_SCISSOR_TEST);
     PW_TRY(CheckGl("gl-points: drawing"));
     PW_TRY(targets_.Finish(frame_.settings));
     cache_.EndFrame(counters_);
@@ -198,6 +225,28 @@ class GlPointsBackend final : public Backend {
   bool IsCached(uint32_t id) const override { return cache_.contains(id); }
 
  private:
+  // Viewport of the framebuffer grown by `margin` pixels on every side, and the shader's mapping
+  // from (canvas) window coordinates to it.
+  core::Status SetViewport(int margin) {
+    if (margin == margin_) return core::Ok();
+    const int vw = frame_.width + 2 * margin, vh = frame_.height + 2 * margin;
+    GLint max_dims[2] = {0, 0};
+    glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_dims);
+    if (vw > max_dims[0] || vh > max_dims[1])
+      return core::Fail("gl-points: viewport ", std::to_string(vw), "x", std::to_string(vh),
+                        " (the ", std::to_string(frame_.width), "x", std::to_string(frame_.height),
+                        " framebuffer and a ", std::to_string(margin),
+                        "-pixel splat margin) exceeds GL_MAX_VIEWPORT_DIMS ",
+                        std::to_string(max_dims[0]), "x", std::to_string(max_dims[1]));
+    const bool canvas = HasCanvas(frame_);
+    const int x0 = (canvas ? frame_.canvas_x : 0) - margin;
+    const int y0 = (canvas ? frame_.canvas_y : 0) - margin;
+    glViewport(-margin, -margin, vw, vh);
+    glProgramUniform2f(program_.id(), u_vp_, float(x0), float(y0));
+    glProgramUniform2f(program_.id(), u_size_, float(vw), float(vh));
+    margin_ = margin;
+    return core::Ok();
+  }
   core::Status CheckFrame() const {
     if (!has_frame_) return core::Fail("gl-points: no frame has been rendered yet");
     if (in_frame_) return core::Fail("gl-points: the frame is not finished (call End() first)");
@@ -207,7 +256,8 @@ class GlPointsBackend final : public Backend {
   GpuCache cache_;
   GlTargets targets_;
   Program program_;
-  int u_T_ = -1, u_size_ = -1, u_splat_ = -1, u_id_ = -1;
+  int u_T_ = -1, u_size_ = -1, u_vp_ = -1, u_splat_ = -1, u_id_ = -1;
+  int margin_ = -1;  // of the current viewport (SetViewport)
   GLuint vao_ = 0;
   FrameParams frame_;
   ColorParams color_;

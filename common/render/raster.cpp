@@ -39,7 +39,7 @@ FrameParams MakeFrameParams(const core::View& view, const core::Frustum& frustum
 namespace detail {
 
 BatchTransform MakeBatchTransform(const FrameParams& f, const core::Vec3d& origin) {
-  const bool canvas = f.canvas_width > 0 && f.canvas_height > 0;
+  const bool canvas = HasCanvas(f);
   const double vw = canvas ? f.canvas_width : f.width, vh = canvas ? f.canvas_height : f.height;
   core::Mat4d vp{};
   vp[0] = vw * 0.5;

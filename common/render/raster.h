@@ -17,8 +17,11 @@ namespace pw::render::detail {
 struct BatchTransform {
   std::array<float, 16> m{};
 };
-// T = Viewport * P * R * Translate(origin - eye), composed in double.
+// T = Viewport * P * R * Translate(origin - eye), composed in double; on a canvas (wall tile)
+// P is the canvas projection and Viewport the canvas's, so that (T*p).xy are canvas pixels.
 BatchTransform MakeBatchTransform(const FrameParams& f, const core::Vec3d& origin);
+// Whether the frame is a tile of a canvas (FrameParams::canvas_*), as MakeBatchTransform decides.
+inline bool HasCanvas(const FrameParams& f) { return f.canvas_width > 0 && f.canvas_height > 0; }
 
 inline int SplatSize(float batch_size, float default_size) {
   float s = batch_size > 0 ? batch_size : default_size;

@@ -85,9 +85,10 @@ class FrameRenderer {
   // The time of the next Render, in seconds (path time; speed for adaptive LOD and the
   // look-ahead come from it). Without it the wall clock is used.
   virtual void SetTime(double seconds) {}
-  // Wall tiles: the next Renders' `tile` frustum is this part of the canvas; backends that can
-  // (cpu) then project onto the whole canvas and keep their part, so that stitched tiles equal
-  // one render of the canvas bit for bit. Culling still uses the tile frustum. Default: ignored.
+  // Wall tiles: the next Renders' `tile` frustum is this part of the canvas; every backend then
+  // projects onto the whole canvas and keeps its part (render::FrameParams::canvas_*), so that
+  // stitched cpu and gl-compute tiles equal one render of the canvas bit for bit (gl-points: its
+  // own canvas render). Culling still uses the tile frustum. Default: ignored.
   virtual void SetCanvas(const CanvasPlacement& canvas) {}
   virtual core::Box3d model_bounds() const { return {}; }  // tight bounds of the model's points
   // Settings that may be changed between frames (lod, adaptive_lod, point_budget, visibility,

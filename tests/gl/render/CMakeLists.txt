@@ -31,3 +31,11 @@ pw_add_test(gl_render_node_batch_test
   LABELS gl TIMEOUT 60)
 set_tests_properties(gl_render_node_batch_test PROPERTIES
   ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
+
+# Wall tiles (FrameParams canvas fields) through every backend against one canvas render.
+pw_add_test(gl_render_tiles_test
+  SOURCES wall_tiles_test.cpp render_test_util.cpp render_test_util.h
+  DEPS pw::render pw::gfx pw::wall
+  LABELS gl TIMEOUT 300)
+set_tests_properties(gl_render_tiles_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")

@@ -108,17 +108,14 @@ TEST_P(BackendTest, SplatsAcrossTheViewportEdgeKeepTheirInsidePart) {
                          .point_size = sizes[i]}).ok());
   ASSERT_TRUE(b->End().ok());
   IdImage ids = std::move(b->ReadIds()).value();
-  bool gl_points = std::string(GetParam()) == "gl-points";
+  // gl-points too: its viewport extends past the framebuffer by the splat margin, so that GL,
+  // which drops a point whose centre is outside the viewport, keeps this one.
   for (int y = 0; y < 192; ++y)
     for (int x = 0; x < 256; ++x) {
       uint32_t want = 0;
       if (x <= 1 && y >= 48 && y <= 52) want = 1;
       if (x >= 254 && y >= 190) want = 2;
-      uint32_t got = IdAt(ids, x, y);
-      if (gl_points)  // GL drops a point whose centre is outside the viewport
-        EXPECT_TRUE(got == want || got == 0) << x << "," << y;
-      else
-        EXPECT_EQ(got, want) << x << "," << y;
+      EXPECT_EQ(IdAt(ids, x, y), want) << x << "," << y;
     }
 }
 

@@ -6,6 +6,11 @@ if(TARGET pw_server_standalone)
               DEPS pw::viewer pw::octree pw_server_standalone nlohmann_json::nlohmann_json
               LABELS gl TIMEOUT 300)
 endif()
+# The GL backends through the frame renderer (whole views and wall tiles) against cpu.
+pw_add_test(gl_viewer_backends_test SOURCES gl_backends_test.cpp scene.h
+            DEPS pw::viewer pw::octree pw::gfx pw::wall LABELS gl TIMEOUT 300)
+set_tests_properties(gl_viewer_backends_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
 pw_add_test(gl_viewer_memory_test SOURCES memory_test.cpp scene.h DEPS pw::viewer pw::octree
             LABELS gl TIMEOUT 600)
 if(TARGET pw_server_standalone)
