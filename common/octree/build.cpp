@@ -399,6 +399,11 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   size_t flush = std::clamp<size_t>(size_t(memory / 4) / std::min<size_t>(max_cells, 4096), 16 << 10, 4 << 20);
   Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush, nullptr);
 
+  // Three chunks in flight, each a PointChunk (positions in double, attributes) and its
+  // prepared records: about 1/16 of the budget at most.
+  const size_t read_points =
+      std::clamp<size_t>(size_t(memory / 16 / (3 * (sizeof(core::Vec3d) + 32 + S))), 4096, size_t{1} << 18);
+
   // 4. Distribution pass.
   //    The reading thread quantises and encodes each chunk into [priority][record]s (and
   //    checks it); this thread only sends the records down the coarse levels.
@@ -449,7 +454,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
       if (opt.progress) opt.progress({"distributing", index, total, "points"});
       return core::Ok();
     };
-    core::Status streamed = StreamInput(in, prepare, consume);
+    core::Status streamed = StreamInput(in, prepare, consume, read_points);
     if (!streamed.ok()) return streamed.error();
     PW_TRY(RecordInputScans(in, stats[f], seen, m, "oct-gen"));
     scan_base = static_cast<uint16_t>(m.scans.size());

@@ -174,7 +174,8 @@ core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride
   // One random-access pass into shuffled dense order (prefetched a few records ahead);
   // everything after it reads sequentially.
   uint8_t* a = scratch.a.Get(n * R);
-  uint8_t* b = scratch.b.Get(n * R);
+  // The split buffer only when the root of the chunk splits.
+  uint8_t* b = (n > capacity && key.level < g.log2) ? scratch.b.Get(n * R) : nullptr;
   const uint8_t* src = base + rec_offset;
   constexpr size_t kAhead = 16;
   for (size_t k = 0; k < n; ++k) {
@@ -263,7 +264,9 @@ core::Status StreamInput(const InputSpec& in,
                      [&](const io::PointChunk& c, uint64_t first, const PreparedChunk&) { return fn(c, first); });
 }
 
-core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn) {
+core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn,
+                         size_t chunk_points) {
+  if (chunk_points == 0) chunk_points = kReadChunk;
   PW_TRY_ASSIGN(auto reader, in.open());
   // One reader thread reads, checks and prepares at most two chunks ahead of the consumer.
   struct Batch {
@@ -288,7 +291,7 @@ core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const Co
         b = std::move(empty.back());
         empty.pop_back();
       }
-      auto got = reader->Read(b.chunk, kReadChunk);
+      auto got = reader->Read(b.chunk, chunk_points);
       core::Status checked = core::Ok();
       if (got.ok() && *got > 0) {
         b.first = index;

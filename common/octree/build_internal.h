@@ -136,8 +136,10 @@ using ConsumeFn =
     std::function<core::Status(const io::PointChunk&, uint64_t, const PreparedChunk&)>;
 // The same pipeline with a second stage: prepare(chunk, first, out) runs on the reading thread
 // (so that decoding, checks and encoding overlap with the consumer), fn on the caller's. Errors
-// of either stage are returned in input order.
-core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn);
+// of either stage are returned in input order. chunk_points: points per chunk (0: the default,
+// 262144); at most three chunks are in flight.
+core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn,
+                         size_t chunk_points = 0);
 
 // After streaming an input: checks that `seen` points arrived (as its header declared or the
 // first pass counted) and appends its scans to the metadata (those it declares, else the input

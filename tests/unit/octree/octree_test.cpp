@@ -1,5 +1,6 @@
 // Model format, builder, update and verifier: the hard cases of ALGORITHMS.md section 5.
 #include <fcntl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -603,6 +604,123 @@ TEST(OctAdd, RefusesAConcurrentWriter) {
   auto r = AddToModel(t / "m", {ChunkInput("b", RandomPoints(10, 0, 1, 18))}, SmallOptions(10));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("another process"), std::string::npos);
+}
+
+// Same input, seed and options: the same nodes with the same records in the same order
+// (checksums), however the worker threads interleave; in memory, whatever the thread count.
+TEST(OctGen, SameInputAndSeedGiveTheSameModel) {
+  TempDir t;
+  auto all = test::Concat(RandomPoints(60000, 0, 200, 21), RandomPoints(30000, 10, 11, 22));
+  auto build = [&](const std::string& name, int threads, uint64_t memory) {
+    BuildOptions o = SmallOptions(500);
+    o.threads = threads;
+    o.memory = memory;
+    auto r = BuildModel({ChunkInput("a", all)}, t / name, o);
+    EXPECT_TRUE(r.ok()) << r.error().message;
+    return r.ok() ? *r : BuildSummary{};
+  };
+  build("one", 1, 64ull << 20);
+  build("two", 2, 64ull << 20);
+  BuildSummary spilled = build("spilled", 2, 1500ull << 10);
+  EXPECT_GE(spilled.respilled, 1u);
+  build("spilled-again", 2, 1500ull << 10);
+  auto nodes = [&](const std::string& name) {
+    std::vector<std::tuple<int, uint32_t, uint32_t, uint32_t, uint64_t, uint32_t>> out;
+    Model m = test::OpenOrDie(t / name);
+    for (const auto& n : m.nodes()) out.emplace_back(n.key.level, n.key.x, n.key.y, n.key.z, n.point_count, n.checksum);
+    return out;
+  };
+  auto one = nodes("one");
+  EXPECT_GT(one.size(), 10u);
+  EXPECT_EQ(one, nodes("two"));
+  // A small budget samples the coarse levels another way (by priority instead of a shuffle,
+  // in chunks sized by the budget per thread), just as reproducibly.
+  auto spilled_nodes = nodes("spilled");
+  EXPECT_GT(spilled_nodes.size(), 10u);
+  EXPECT_EQ(spilled_nodes, nodes("spilled-again"));
+}
+
+// A streamed input of n points on a 2 km x 2 km x 10 m slab, generated as it is read.
+class SlabReader : public io::PointReader {
+ public:
+  explicit SlabReader(uint64_t n) : n_(n) {
+    info_.path = "slab";
+    info_.format = "memory";
+    info_.declared_points = n;
+    info_.count_known = true;
+    info_.declared_bounds = core::Box3d({0, 0, 0}, {2000, 2000, 10});
+    info_.attributes = io::kIntensity;
+  }
+  const io::ScanInfo& info() const override { return info_; }
+  core::Result<size_t> Read(io::PointChunk& out, size_t max_points) override {
+    out.clear();
+    out.attributes = info_.attributes;
+    size_t take = static_cast<size_t>(std::min<uint64_t>(max_points, n_ - done_));
+    for (size_t k = 0; k < take; ++k) {
+      auto next = [&] {
+        state_ = state_ * 6364136223846793005ull + 1442695040888963407ull;
+        return double(state_ >> 11) / 9007199254740992.0;
+      };
+      double x = next() * 2000, y = next() * 2000, z = next() * 10;
+      out.position.push_back({x, y, z});
+      out.intensity.push_back(float(next()));
+    }
+    done_ += take;
+    return take;
+  }
+
+ private:
+  uint64_t n_, done_ = 0, state_ = 5;
+  io::ScanInfo info_;
+};
+
+uint64_t StatusKiB(const char* field) {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind(field, 0) == 0) return std::stoull(line.substr(std::strlen(field)));
+  return 0;
+}
+
+// What oct-gen allocates (reading, spill buffers, coarse samples, chunks, scratch) stays within
+// --memory: peak resident memory of a child process while it builds, minus what it held before.
+TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
+  TempDir t;
+  const uint64_t points = 3000000;  // 66 MB of spill records: 2 to 4 times each budget
+  for (uint64_t budget : {16ull << 20, 32ull << 20}) {
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::close(fds[0]);
+      BuildOptions o;
+      o.threads = 2;
+      o.memory = budget;
+      InputSpec in{"slab", [points]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                     return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points));
+                   }};
+      uint64_t before = StatusKiB("VmRSS:");
+      auto r = BuildModel({in}, t / ("m" + std::to_string(budget)), o);
+      uint64_t peak = StatusKiB("VmHWM:");
+      uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0, r.ok() ? r->spill_chunks : 0};
+      (void)!::write(fds[1], msg, sizeof msg);
+      ::_exit(0);
+    }
+    ::close(fds[1]);
+    uint64_t msg[3] = {};
+    ASSERT_EQ(::read(fds[0], msg, sizeof msg), ssize_t(sizeof msg));
+    ::close(fds[0]);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_EQ(msg[0], 1u) << "the build failed";
+    EXPECT_GT(msg[2], 1u);
+    EXPECT_LE(msg[1], budget) << "budget " << (budget >> 20) << " MiB: the build added " << (msg[1] >> 20)
+                              << " MiB";
+    std::printf("budget %llu MiB: peak growth %.1f MiB, %llu chunks\n", (unsigned long long)(budget >> 20),
+                double(msg[1]) / 1048576.0, (unsigned long long)msg[2]);
+    ExpectVerifies(t / ("m" + std::to_string(budget)));
+  }
 }
 
 }  // namespace
