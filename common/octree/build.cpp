@@ -22,6 +22,7 @@ using namespace detail;
 namespace {
 
 constexpr int kMaxTopDepth = 6;
+constexpr size_t kMinFlush = 4 << 10;  // smallest spill buffer of a cell, bytes
 
 // A spill chunk: the points of one cell that the coarse levels did not keep. Records are
 // [uint32 priority][model record]; in a file or in memory.
@@ -31,6 +32,59 @@ struct Spill {
   std::vector<uint8_t> buf;  // memory mode: everything; file mode: unflushed tail
   std::string path;          // file mode
 };
+
+// Appends the buffered records of a file-mode spill to its file; the buffer keeps its capacity
+// (the flush size, within the budget) for the next records.
+core::Status FlushSpill(Spill& s) {
+  if (s.buf.empty()) return core::Ok();
+  int fd = ::open(s.path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return Fail(s.path, ": cannot create a spill file: ", std::strerror(errno));
+  size_t done = 0;
+  while (done < s.buf.size()) {
+    ssize_t w = ::write(fd, s.buf.data() + done, s.buf.size() - done);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      std::string e = std::strerror(errno);
+      ::close(fd);
+      return Fail(s.path, ": write failed: ", e);
+    }
+    done += size_t(w);
+  }
+  ::close(fd);
+  s.buf.clear();
+  return core::Ok();
+}
+
+// Reads a spill chunk block by block (65536 records of S bytes; in memory: all at once):
+// fn(records, count).
+core::Status ForSpillBlocks(const Spill& s, size_t S,
+                            const std::function<core::Status(const uint8_t*, size_t)>& fn) {
+  if (s.path.empty()) return fn(s.buf.data(), s.count);  // in memory
+  int fd = ::open(s.path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Fail(s.path, ": cannot open a spill file: ", std::strerror(errno));
+  std::vector<uint8_t> block(S * 65536);
+  uint64_t left = s.count;
+  while (left > 0) {
+    size_t want = static_cast<size_t>(std::min<uint64_t>(left, 65536)) * S, got = 0;
+    while (got < want) {
+      ssize_t r = ::read(fd, block.data() + got, want - got);
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) {
+        ::close(fd);
+        return Fail(s.path, ": spill file ended early");
+      }
+      got += size_t(r);
+    }
+    core::Status st = fn(block.data(), want / S);
+    if (!st.ok()) {
+      ::close(fd);
+      return st;
+    }
+    left -= want / S;
+  }
+  ::close(fd);
+  return core::Ok();
+}
 
 // Sends records of one cell down through its coarse levels: each coarse node keeps the
 // `capacity` records of smallest priority among those reaching it (a uniform sample of its
@@ -164,23 +218,8 @@ class Distributor {
   }
 
   core::Status Flush(Spill& s) {
-    if (in_memory_ || s.buf.empty()) return core::Ok();
-    int fd = ::open(s.path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd < 0) return Fail(s.path, ": cannot create a spill file: ", std::strerror(errno));
-    size_t done = 0;
-    while (done < s.buf.size()) {
-      ssize_t w = ::write(fd, s.buf.data() + done, s.buf.size() - done);
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        std::string e = std::strerror(errno);
-        ::close(fd);
-        return Fail(s.path, ": write failed: ", e);
-      }
-      done += size_t(w);
-    }
-    ::close(fd);
-    s.buf.clear();  // keeps its capacity (flush_ bytes, within the budget) for the next records
-    return core::Ok();
+    if (in_memory_) return core::Ok();
+    return FlushSpill(s);
   }
 
   const Grid& g_;
@@ -220,8 +259,10 @@ struct GenContext {
 int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t memory, int max_depth) {
   int d = 0;
   while (d < max_depth && d < kMaxTopDepth && double(n) / std::pow(4.0, d) > double(chunk_limit) / 2) ++d;
-  // Keep the coarse nodes' samples within a quarter of the budget.
+  // Keep the coarse nodes' samples within a quarter of the budget, and the cells' spill
+  // buffers (at least kMinFlush bytes each) within another.
   while (d > 1 && (std::pow(8.0, d) - 1) / 7 * cap * (S + 8) > double(memory) / 4) --d;
+  while (d > 1 && std::pow(8.0, d) * kMinFlush > double(memory) / 4) --d;
   return d;
 }
 
@@ -260,9 +301,109 @@ core::Result<const uint8_t*> LoadSpill(const Spill& s, size_t S, ScratchBuffer& 
   return static_cast<const uint8_t*>(dst);
 }
 
+// A chunk at the depth cap (a cell one quantisation step wide) is one node that keeps all its
+// points, however many. When they exceed a worker's share of the budget, the node is written
+// in pieces: from memory in the order BuildSubtree gives (a Fisher-Yates shuffle of indices);
+// from a spill file in a random order made out of core: every record draws one of B buckets
+// uniformly at random, the buckets go to files, and each is shuffled in memory and appended in
+// turn (random labels, then a uniform shuffle within each label: a uniform permutation).
+core::Status BuildDeepLeaf(Spill& s, GenContext& cx, WorkerScratch& ws) {
+  const size_t S = cx.layout.bytes + 4, R = cx.layout.bytes;
+  constexpr size_t kPiece = 65536;
+  const uint64_t seed = KeySeed(cx.seed, s.key);
+  if (s.path.empty()) {
+    if (s.count > std::numeric_limits<uint32_t>::max())
+      return Fail("octree: node ", ToString(s.key), ": more than 2^32 points in one in-memory chunk");
+    auto* idx = reinterpret_cast<uint32_t*>(ws.build.idx.Get(size_t(s.count) * sizeof(uint32_t)));
+    for (size_t k = 0; k < s.count; ++k) idx[k] = static_cast<uint32_t>(k);
+    Shuffle(idx, size_t(s.count), seed);
+    const uint8_t* src = s.buf.data() + 4;
+    PW_TRY(cx.sink.EmitStream(s.key, s.count, kPiece, [&](uint8_t* out, uint64_t first, size_t count) {
+      for (size_t k = 0; k < count; ++k) CopyRecord(out + k * R, src + size_t(idx[first + k]) * S, R);
+      return core::Ok();
+    }));
+    s.buf = {};
+    return core::Ok();
+  }
+  const uint64_t per_bucket = std::max<uint64_t>(1, cx.chunk_limit / 2);
+  const size_t buckets = static_cast<size_t>((s.count + per_bucket - 1) / per_bucket);
+  const size_t flush = std::clamp<size_t>(size_t(cx.memory / 4 / cx.threads) / buckets, kMinFlush, 1 << 20);
+  std::vector<Spill> parts(buckets);
+  for (size_t j = 0; j < buckets; ++j) {
+    parts[j].key = s.key;
+    parts[j].path = s.path + "." + std::to_string(j);
+  }
+  uint64_t state = SplitMix(seed ^ 0xB0C4E7ull);
+  core::Status scattered = ForSpillBlocks(s, S, [&](const uint8_t* recs, size_t n) -> core::Status {
+    for (size_t k = 0; k < n; ++k) {
+      state = SplitMix(state);
+      Spill& p = parts[static_cast<size_t>(((state >> 32) * uint64_t(buckets)) >> 32)];
+      if (p.buf.capacity() < flush + S) p.buf.reserve(flush + S);
+      size_t at = p.buf.size();
+      p.buf.resize(at + S);
+      CopyRecord(p.buf.data() + at, recs + k * S, S);
+      ++p.count;
+      if (p.buf.size() >= flush) PW_TRY(FlushSpill(p));
+    }
+    return core::Ok();
+  });
+  if (!scattered.ok()) return scattered;
+  for (auto& p : parts) {
+    PW_TRY(FlushSpill(p));
+    p.buf = {};
+  }
+  std::filesystem::remove(s.path);
+  // Bucket `cur` (records [cur_start, cur_start + cur_n) of the node) is loaded and shuffled.
+  size_t cur = 0;
+  bool loaded = false;
+  uint64_t cur_start = 0, cur_n = 0;
+  const uint8_t* recs = nullptr;
+  uint32_t* idx = nullptr;
+  auto load = [&](size_t j) -> core::Status {
+    Spill& p = parts[j];
+    cur_n = p.count;
+    if (p.count == 0) return core::Ok();
+    if (p.count > std::numeric_limits<uint32_t>::max())
+      return Fail("octree: node ", ToString(s.key), ": more than 2^32 points in one bucket");
+    PW_TRY_ASSIGN(recs, LoadSpill(p, S, ws.spill));
+    std::filesystem::remove(p.path);
+    idx = reinterpret_cast<uint32_t*>(ws.build.idx.Get(size_t(p.count) * sizeof(uint32_t)));
+    for (size_t k = 0; k < p.count; ++k) idx[k] = static_cast<uint32_t>(k);
+    Shuffle(idx, size_t(p.count), SplitMix(seed ^ (uint64_t(j) + 1)));
+    return core::Ok();
+  };
+  return cx.sink.EmitStream(s.key, s.count, kPiece, [&](uint8_t* out, uint64_t first, size_t count) -> core::Status {
+    for (size_t k = 0; k < count;) {
+      while (!loaded || first + k >= cur_start + cur_n) {
+        if (loaded) {
+          cur_start += cur_n;
+          ++cur;
+        }
+        if (cur >= parts.size()) return Fail("octree: node ", ToString(s.key), ": buckets hold too few points (internal error)");
+        PW_TRY(load(cur));
+        loaded = true;
+      }
+      size_t take = static_cast<size_t>(std::min<uint64_t>(count - k, cur_start + cur_n - (first + k)));
+      for (size_t t = 0; t < take; ++t)
+        CopyRecord(out + (k + t) * R, recs + 4 + size_t(idx[first + k + t - cur_start]) * S, R);
+      k += take;
+    }
+    return core::Ok();
+  });
+}
+
 core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
   size_t S = cx.layout.bytes + 4;
   if (s.count == 0) return core::Ok();  // every point reaching the cell stayed in a coarse node
+  if (s.key.level >= cx.g.log2 && s.count > cx.chunk_limit) {
+    PW_TRY(BuildDeepLeaf(s, cx, ws));
+    uint64_t done = cx.built += s.count;
+    if (cx.progress) {
+      std::lock_guard<std::mutex> lock(cx.progress_mu);
+      cx.progress({"building", done, cx.total, "points"});
+    }
+    return core::Ok();
+  }
   if (s.count <= cx.chunk_limit || s.key.level >= cx.g.log2) {
     PW_TRY_ASSIGN(const uint8_t* recs, LoadSpill(s, S, ws.spill));
     if (!s.path.empty()) std::filesystem::remove(s.path);
@@ -275,36 +416,23 @@ core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
     }
     return core::Ok();
   }
-  // Too large for memory: split this cell once more through its own coarse levels (files).
+  // Too large for memory: split this cell once more through its own coarse levels (files),
+  // within the worker's share of the budget (its buffers are not needed meanwhile).
   ++cx.respilled;
-  int depth = std::max(1, TopDepth(s.count, cx.chunk_limit, cx.capacity, S, cx.memory,
-                                   cx.g.log2 - s.key.level));
+  ws = WorkerScratch{};
+  const uint64_t share = cx.memory / uint64_t(cx.threads);
+  int depth = std::max(1, TopDepth(s.count, cx.chunk_limit, cx.capacity, S, share, cx.g.log2 - s.key.level));
   std::string prefix = "r" + ToString(s.key);
   size_t cells = size_t{1} << (3 * depth);
-  size_t flush = std::clamp<size_t>(size_t(cx.memory / 4 / cx.threads) / std::min<size_t>(cells, 4096), 16 << 10,
-                                    1 << 20);
+  size_t flush = std::clamp<size_t>(size_t(share / 4) / cells, kMinFlush, 1 << 20);
   Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, flush, &prefix);
-  {
-    int fd = ::open(s.path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return Fail(s.path, ": cannot open a spill file: ", std::strerror(errno));
-    std::vector<uint8_t> block(S * 65536);
-    uint64_t left = s.count;
-    while (left > 0) {
-      size_t want = static_cast<size_t>(std::min<uint64_t>(left, 65536)) * S, got = 0;
-      while (got < want) {
-        ssize_t r = ::read(fd, block.data() + got, want - got);
-        if (r <= 0) {
-          ::close(fd);
-          return Fail(s.path, ": spill file ended early");
-        }
-        got += size_t(r);
-      }
-      for (size_t k = 0; k < want / S; ++k) PW_TRY(d.PutSpilled(block.data() + k * S));
-      left -= want / S;
-    }
-    ::close(fd);
-  }
-  std::filesystem::remove(s.path);
+  core::Status distributed = ForSpillBlocks(s, S, [&](const uint8_t* recs, size_t n) -> core::Status {
+    for (size_t k = 0; k < n; ++k) PW_TRY(d.PutSpilled(recs + k * S));
+    return core::Ok();
+  });
+  if (!distributed.ok()) return distributed;
+  if (!s.path.empty()) std::filesystem::remove(s.path);
+  s.buf = {};
   uint64_t before = cx.sink.points();
   PW_TRY_ASSIGN(std::vector<Spill> subs, d.Finish(cx.sink, cx.seed));
   cx.built += cx.sink.points() - before;
@@ -392,11 +520,21 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   NodeSink sink(g, layout, pack);
   const size_t S = layout.bytes + 4;
   const uint64_t per_point = 3 * layout.bytes + 12;  // spill record, shuffled copy, scratch, index
-  const uint64_t chunk_limit = std::max<uint64_t>(opt.capacity + 1, uint64_t(double(memory) * 0.55 / threads / per_point));
+  // Each worker's share of the budget must hold a chunk of a node's capacity, and (to split a
+  // chunk again) a root and its eight children within a quarter; with less per worker, fewer
+  // workers share it.
+  const double need = std::max(double(opt.capacity + 1) * double(per_point) / 0.55,
+                               36.0 * opt.capacity * double(S + 8));
+  if (double(memory) < need)
+    return Fail("oct-gen: --memory ", std::to_string(memory >> 10), " KiB is too small for --capacity ",
+                std::to_string(opt.capacity), ": it needs at least ", std::to_string(uint64_t(need) / 1024 + 1),
+                " KiB");
+  const int workers = std::max(1, std::min<int>(threads, int(double(memory) / need)));
+  const uint64_t chunk_limit = std::max<uint64_t>(opt.capacity + 1, uint64_t(double(memory) * 0.55 / workers / per_point));
   const bool in_memory = double(total) * (S + 8) <= double(memory) * 0.3;
   int depth = TopDepth(total, chunk_limit, opt.capacity, S, memory, g.log2);
   size_t max_cells = size_t{1} << (3 * depth);
-  size_t flush = std::clamp<size_t>(size_t(memory / 4) / std::min<size_t>(max_cells, 4096), 16 << 10, 4 << 20);
+  size_t flush = std::clamp<size_t>(size_t(memory / 4) / max_cells, kMinFlush, 4 << 20);
   Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush, nullptr);
 
   // Three chunks in flight, each a PointChunk (positions in double, attributes) and its
@@ -465,10 +603,10 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   // 5. Chunks in parallel.
   std::atomic<uint64_t> built{sink.points()}, respilled{0};
   std::mutex progress_mu;
-  GenContext cx{g, layout, opt.capacity, opt.seed, chunk_limit, memory, threads, spill_dir, sink, built,
+  GenContext cx{g, layout, opt.capacity, opt.seed, chunk_limit, memory, workers, spill_dir, sink, built,
                 respilled, total, opt.progress, progress_mu};
-  std::vector<WorkerScratch> scratch(size_t(std::max(1, threads)));
-  core::Status parallel = (ParallelForWorkers(spills.size(), threads, [&](size_t i, int w) {
+  std::vector<WorkerScratch> scratch(static_cast<size_t>(workers));
+  core::Status parallel = (ParallelForWorkers(spills.size(), workers, [&](size_t i, int w) {
     return ProcessSpill(spills[i], cx, scratch[size_t(w)]);
   }));
   scratch.clear();  // the workers' buffers are not needed any more

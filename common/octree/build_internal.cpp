@@ -109,6 +109,46 @@ core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t
   return core::Ok();
 }
 
+core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece, const FillFn& fill) {
+  const size_t R = layout_.bytes;
+  piece = std::max<size_t>(piece, 1);
+  std::vector<uint8_t> buf(static_cast<size_t>(std::min<uint64_t>(n, piece)) * R);
+  IVec3 lo{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max(),
+           std::numeric_limits<int64_t>::max()};
+  IVec3 hi{std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min(),
+           std::numeric_limits<int64_t>::min()};
+  Node node;
+  node.key = key;
+  node.point_count = n;
+  node.bytes = n * R;
+  node.file = pack_.index();
+  node.offset = n > 0 ? pack_.Reserve(n * R) : 0;
+  uint32_t crc = 0;
+  for (uint64_t first = 0; first < n;) {
+    size_t count = static_cast<size_t>(std::min<uint64_t>(n - first, piece));
+    PW_TRY(fill(buf.data(), first, count));
+    for (size_t k = 0; k < count; ++k) {
+      IVec3 q = RecordLayout::Q(buf.data() + k * R);
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], q[a]);
+        hi[a] = std::max(hi[a], q[a]);
+      }
+    }
+    crc = core::Crc32c(buf.data(), count * R, crc);
+    PW_TRY(pack_.WriteAt(node.offset + first * R, buf.data(), count * R));
+    first += count;
+  }
+  node.checksum = crc;
+  if (n > 0) node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
+  double side = double(grid_.Side(key.level)) * grid_.resolution;
+  node.spacing = side / std::sqrt(double(std::max<uint64_t>(n, 1)));
+  bytes_ += n * R;
+  points_ += n;
+  std::lock_guard<std::mutex> lock(mu_);
+  nodes_.push_back(node);
+  return core::Ok();
+}
+
 std::vector<Node> NodeSink::Take() {
   std::lock_guard<std::mutex> lock(mu_);
   return std::move(nodes_);

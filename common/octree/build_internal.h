@@ -79,6 +79,11 @@ class NodeSink {
                     const uint32_t* idx, size_t n);
   // Writes n dense records (record_bytes() each) as node `key`, in their order.
   core::Status EmitDense(const NodeKey& key, const uint8_t* recs, size_t n);
+  // Writes node `key` of n records in pieces, for nodes larger than memory: fill(out, first,
+  // count) puts records [first, first + count) of the node, in order, densely into `out`;
+  // it is called with increasing `first`, for at most `piece` records at a time.
+  using FillFn = std::function<core::Status(uint8_t* out, uint64_t first, size_t count)>;
+  core::Status EmitStream(const NodeKey& key, uint64_t n, size_t piece, const FillFn& fill);
   std::vector<Node> Take();
   size_t record_bytes() const { return layout_.bytes; }
   uint64_t bytes() const { return bytes_.load(); }

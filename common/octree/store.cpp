@@ -148,7 +148,12 @@ PackWriter::~PackWriter() {
 }
 
 core::Result<uint64_t> PackWriter::Append(const void* data, size_t n) {
-  uint64_t off = end_.fetch_add(n);
+  uint64_t off = Reserve(n);
+  PW_TRY(WriteAt(off, data, n));
+  return off;
+}
+
+core::Status PackWriter::WriteAt(uint64_t off, const void* data, size_t n) {
   auto p = static_cast<const char*>(data);
   size_t done = 0;
   while (done < n) {
@@ -159,7 +164,7 @@ core::Result<uint64_t> PackWriter::Append(const void* data, size_t n) {
     }
     done += static_cast<size_t>(w);
   }
-  return off;
+  return core::Ok();
 }
 
 core::Status PackWriter::Sync() {

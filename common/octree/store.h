@@ -44,6 +44,9 @@ class PackWriter {
   ~PackWriter();
   // Returns the offset the bytes were written at.
   core::Result<uint64_t> Append(const void* data, size_t n);
+  // For data written in pieces: reserves n bytes at the end, then WriteAt fills them.
+  uint64_t Reserve(uint64_t n) { return end_.fetch_add(n); }
+  core::Status WriteAt(uint64_t offset, const void* data, size_t n);
   core::Status Sync();
   uint32_t index() const { return index_; }
   uint64_t size() const { return end_.load(); }

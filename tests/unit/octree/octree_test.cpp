@@ -640,10 +640,11 @@ TEST(OctGen, SameInputAndSeedGiveTheSameModel) {
   EXPECT_EQ(spilled_nodes, nodes("spilled-again"));
 }
 
-// A streamed input of n points on a 2 km x 2 km x 10 m slab, generated as it is read.
+// A streamed input of n points on a 2 km x 2 km x 10 m slab, generated as it is read; the first
+// `same` of them all at one position.
 class SlabReader : public io::PointReader {
  public:
-  explicit SlabReader(uint64_t n) : n_(n) {
+  explicit SlabReader(uint64_t n, uint64_t same = 0) : n_(n), same_(same) {
     info_.path = "slab";
     info_.format = "memory";
     info_.declared_points = n;
@@ -662,6 +663,7 @@ class SlabReader : public io::PointReader {
         return double(state_ >> 11) / 9007199254740992.0;
       };
       double x = next() * 2000, y = next() * 2000, z = next() * 10;
+      if (done_ + k < same_) x = 1000.5, y = 1000.5, z = 5.5;
       out.position.push_back({x, y, z});
       out.intensity.push_back(float(next()));
     }
@@ -670,7 +672,7 @@ class SlabReader : public io::PointReader {
   }
 
  private:
-  uint64_t n_, done_ = 0, state_ = 5;
+  uint64_t n_, same_, done_ = 0, state_ = 5;
   io::ScanInfo info_;
 };
 
@@ -687,7 +689,9 @@ uint64_t StatusKiB(const char* field) {
 TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
   TempDir t;
   const uint64_t points = 3000000;  // 66 MB of spill records: 2 to 4 times each budget
-  for (uint64_t budget : {16ull << 20, 32ull << 20}) {
+  // Then with a million identical points: one leaf at the depth cap far larger than memory.
+  for (auto [budget, same] : {std::pair{16ull << 20, uint64_t{0}}, std::pair{32ull << 20, uint64_t{0}},
+                              std::pair{16ull << 20, uint64_t{1000000}}}) {
     int fds[2];
     ASSERT_EQ(::pipe(fds), 0);
     pid_t pid = ::fork();
@@ -697,11 +701,11 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
       BuildOptions o;
       o.threads = 2;
       o.memory = budget;
-      InputSpec in{"slab", [points]() -> core::Result<std::unique_ptr<io::PointReader>> {
-                     return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points));
+      InputSpec in{"slab", [points, same]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                     return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points, same));
                    }};
       uint64_t before = StatusKiB("VmRSS:");
-      auto r = BuildModel({in}, t / ("m" + std::to_string(budget)), o);
+      auto r = BuildModel({in}, t / ("m" + std::to_string(budget) + "-" + std::to_string(same)), o);
       uint64_t peak = StatusKiB("VmHWM:");
       uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0, r.ok() ? r->spill_chunks : 0};
       (void)!::write(fds[1], msg, sizeof msg);
@@ -717,10 +721,82 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
     EXPECT_GT(msg[2], 1u);
     EXPECT_LE(msg[1], budget) << "budget " << (budget >> 20) << " MiB: the build added " << (msg[1] >> 20)
                               << " MiB";
-    std::printf("budget %llu MiB: peak growth %.1f MiB, %llu chunks\n", (unsigned long long)(budget >> 20),
-                double(msg[1]) / 1048576.0, (unsigned long long)msg[2]);
-    ExpectVerifies(t / ("m" + std::to_string(budget)));
+    std::printf("budget %llu MiB, %llu identical points: peak growth %.1f MiB, %llu chunks\n",
+                (unsigned long long)(budget >> 20), (unsigned long long)same, double(msg[1]) / 1048576.0,
+                (unsigned long long)msg[2]);
+    std::string dir = t / ("m" + std::to_string(budget) + "-" + std::to_string(same));
+    ExpectVerifies(dir);
+    if (same > 0) {
+      Model m = test::OpenOrDie(dir);
+      uint64_t biggest = 0;
+      for (const auto& n : m.nodes()) biggest = std::max(biggest, n.point_count);
+      // Its ancestors keep their samples of it; the leaf at the depth cap keeps the rest.
+      EXPECT_GT(biggest, same / 2);
+      EXPECT_EQ(m.metadata().total_points, points);
+    }
   }
+}
+
+// A leaf at the depth cap holding more points than a worker's share of the budget: built out
+// of core (from spill files) or in pieces (in memory), all points kept, in random order.
+TEST(OctGen, DepthCapLeafLargerThanTheBudget) {
+  TempDir t;
+  const size_t same = 150000;
+  io::PointChunk c;
+  c.attributes = io::kIntensity;
+  for (size_t i = 0; i < same; ++i) {
+    c.position.push_back({5.0002, 5.0002, 5.0002});
+    c.intensity.push_back(float(i) / float(same));  // input order, to see that it is shuffled
+  }
+  c = test::Concat(c, RandomPoints(20000, 0, 10, 31));
+  // 2 MiB: spilled to files; 24 MiB: in memory, but still above the chunk limit.
+  for (uint64_t memory : {2ull << 20, 24ull << 20}) {
+    BuildOptions o = SmallOptions(500);
+    o.memory = memory;
+    std::string dir = t / ("m" + std::to_string(memory));
+    auto r = BuildModel({ChunkInput("a", c)}, dir, o);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    ExpectVerifies(dir);
+    Model m = test::OpenOrDie(dir);
+    EXPECT_EQ(Contents(m), Contents(c));
+    size_t leaf = m.nodes().size();
+    for (size_t i = 0; i < m.nodes().size(); ++i)
+      if (m.nodes()[i].key.level == m.metadata().cube_log2 && m.nodes()[i].point_count > 100000) leaf = i;
+    ASSERT_LT(leaf, m.nodes().size()) << "memory " << memory;
+    auto e = m.ReadNodeExact(leaf);
+    ASSERT_TRUE(e.ok());
+    // Intensity was the input position: every tenth of the node has a mean near 0.5.
+    size_t n = e->size(), tenth = n / 10;
+    for (size_t part = 0; part < 10; ++part) {
+      double mean = 0;
+      for (size_t k = part * tenth; k < (part + 1) * tenth; ++k) mean += e->intensity[k];
+      mean /= double(tenth);
+      EXPECT_NEAR(mean, 0.5, 0.01) << "memory " << memory << " part " << part;
+    }
+  }
+}
+
+// Most points in one small cluster while everything fits in memory: the cluster's chunk is
+// larger than a worker's share and is split again from memory.
+TEST(OctGen, ClusterLargerThanAChunkInMemory) {
+  TempDir t;
+  auto all = test::Concat(RandomPoints(200000, 10, 11, 41), RandomPoints(20000, 0, 200, 42));
+  BuildOptions o = SmallOptions(500);
+  o.memory = 24ull << 20;
+  auto r = BuildModel({ChunkInput("a", all)}, t / "m", o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_GE(r->respilled, 1u);
+  ExpectVerifies(t / "m");
+  EXPECT_EQ(Contents(test::OpenOrDie(t / "m")), Contents(all));
+}
+
+TEST(OctGen, RefusesABudgetTooSmallForTheCapacity) {
+  TempDir t;
+  BuildOptions o = SmallOptions(100000);
+  o.memory = 1ull << 20;
+  auto r = BuildModel({ChunkInput("a", RandomPoints(1000, 0, 1, 51))}, t / "m", o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("too small for --capacity 100000"), std::string::npos) << r.error().message;
 }
 
 }  // namespace
