@@ -18,5 +18,4 @@ echo "== display wall (synthetic scene; then the real-model renderer)"
 tests/bench/wall_bench.sh
 tests/bench/wall_model_bench.sh
 echo "== visibility against time (exact, PLP, cPLP; docs/architecture-viewer.md)"
-build/tests/bench/viewer_bench --scene indoor
-build/tests/bench/viewer_bench --scene rooms
+tests/bench/viewer_bench.sh

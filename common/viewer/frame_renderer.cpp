@@ -123,9 +123,10 @@ class OutOfCoreRenderer final : public FrameRenderer {
       lod = visibility::AdaptiveLod(s.lod, speed, ao);
     }
     fs.lod = lod;
+    const core::Frustum cull = CullFrustum(tile, lod);
     {
       std::lock_guard<std::mutex> lk(la_mu_);
-      la_frustum_ = tile;
+      la_frustum_ = cull;
       la_budget_ = s.point_budget;
       la_lod_ = lod;
     }
@@ -136,7 +137,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
     std::vector<int32_t> nodes;
     visibility::Projector proj(view, tile, s.width, s.height);
     if (s.visibility == "frustum") {
-      visibility::FrustumCuller cul(view, tile);
+      visibility::FrustumCuller cul(view, cull);
       auto cells = visibility::FrustumCells(*cells_, cul);
       nodes = visibility::NodesOfCells(*cells_, cells);
       fs.cells_projected = cells.size();
@@ -145,7 +146,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       po.budget = s.point_budget;
       po.lod = lod;
       po.priority = s.priority == "layer" ? visibility::Priority::kLayer : visibility::Priority::kSolidity;
-      plp_->Run(view, tile, po);
+      plp_->Run(view, cull, po);
       if (s.visibility == "cplp") {
         const int margin = int(std::ceil(PointSize(lod) / 2)) + 1;
         auto st = plp_->Conservative(proj, margin, depth_, [&](int32_t n, visibility::DepthIdBuffer& d) {
@@ -185,7 +186,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       PW_TRY_ASSIGN(render::IdImage mine, backend_->ReadIds());
       ids_ = mine;
       color_valid_ = true;
-      visibility::FrustumCuller cul(view, tile);
+      visibility::FrustumCuller cul(view, cull);
       auto all = visibility::NodesOfCells(*cells_, visibility::FrustumCells(*cells_, cul));
       std::sort(all.begin(), all.end());
       uint64_t ignore = 0;
@@ -234,6 +235,25 @@ class OutOfCoreRenderer final : public FrameRenderer {
     auto m = render::ParseColorMode(s.color_mode);
     if (!m.ok()) return m.error();
     return core::Ok();
+  }
+
+  // The frustum that culls. On a wall tile: the tile's, grown by the splat radius plus one pixel
+  // of rounding towards the tile's neighbours, so that a splat crossing a tile border is drawn on
+  // both sides as in one render of the whole canvas, and never beyond the canvas (whose render
+  // culls there too). Elsewhere the frame's own frustum.
+  core::Frustum CullFrustum(const core::Frustum& tile, double lod) const {
+    if (canvas_.width <= 0 || canvas_.height <= 0 || settings_.width <= 0 || settings_.height <= 0)
+      return tile;
+    const double m = std::ceil(PointSize(lod) / 2) + 1;
+    const double px = (tile.r - tile.l) / settings_.width, py = (tile.t - tile.b) / settings_.height;
+    const core::Frustum& g = canvas_.global;
+    const double k = g.n > 0 ? tile.n / g.n : 1.0;  // the canvas's extent at the tile's near plane
+    core::Frustum f = tile;
+    f.l = std::max(tile.l - m * px, std::min(tile.l, g.l * k));
+    f.r = std::min(tile.r + m * px, std::max(tile.r, g.r * k));
+    f.b = std::max(tile.b - m * py, std::min(tile.b, g.b * k));
+    f.t = std::min(tile.t + m * py, std::max(tile.t, g.t * k));
+    return f;
   }
 
   double PointSize(double lod) const {

@@ -1,4 +1,4 @@
-// Visibility against time: the frame renderer (cpu backend, --complete, warm cache) on the
+// Visibility against time: the frame renderer (--backend, default cpu; --complete, warm cache) on the
 // occluded indoor scene of tests/gl/viewer/scene.h, from random interior viewpoints. For each
 // mode: median frame time over the views (each view rendered `reps` times, best kept), points and
 // nodes drawn, cPLP passes, and the correct-pixel fraction against the exact frame (ID buffers).
@@ -106,7 +106,7 @@ double Median(std::vector<double> v) {
 int Run(int argc, char** argv) {
   size_t points = 3000000;
   int views = 12, reps = 3, width = 640, height = 480;
-  std::string json_out, scene = "indoor";
+  std::string json_out, scene = "indoor", backend = "cpu";
   for (int i = 1; i < argc; ++i) {
     auto next = [&]() -> const char* {
       if (i + 1 >= argc) {
@@ -122,8 +122,9 @@ int Run(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--height")) height = std::atoi(next());
     else if (!std::strcmp(argv[i], "--json")) json_out = next();
     else if (!std::strcmp(argv[i], "--scene")) scene = next();
+    else if (!std::strcmp(argv[i], "--backend")) backend = next();
     else {
-      std::printf("usage: viewer_bench [--scene indoor|rooms] [--points N] [--views V] [--reps R] [--width W] [--height H] [--json FILE]\n");
+      std::printf("usage: viewer_bench [--scene indoor|rooms] [--backend cpu|gl-points|gl-compute] [--points N] [--views V] [--reps R] [--width W] [--height H] [--json FILE]\n");
       return std::strcmp(argv[i], "--help") ? 2 : 0;
     }
   }
@@ -167,7 +168,7 @@ int Run(int argc, char** argv) {
       {"cplp (ID buffer)", "cplp", "ids", 10000},    {"cplp (ID buffer)", "cplp", "ids", 100000}};
   // The exact ID buffers, once per view.
   viewer::RenderSettings base;
-  base.backend = "cpu";
+  base.backend = backend;
   base.width = width;
   base.height = height;
   base.complete = true;
@@ -242,7 +243,7 @@ int Run(int argc, char** argv) {
                     {"accuracy_foreground_median", Median(accf)}});
   }
   if (!json_out.empty()) {
-    nlohmann::json j = {{"scene", scene}, {"points", points}, {"views", views}, {"reps", reps}, {"width", width},
+    nlohmann::json j = {{"scene", scene}, {"backend", backend}, {"points", points}, {"views", views}, {"reps", reps}, {"width", width},
                         {"height", height}, {"rows", rows}};
     std::ofstream(json_out) << j.dump(2) << "\n";
   }

@@ -26,3 +26,6 @@ if(TARGET pw_server_standalone)
                          SKIP_RETURN_CODE 77 ENVIRONMENT "LP_NUM_THREADS=2")
   endif()
 endif()
+# Wall tiles with splats wider than a pixel: the grown culling frustum (cpu backend).
+pw_add_test(viewer_tile_cull_test SOURCES tile_cull_test.cpp scene.h DEPS pw::viewer pw::octree
+            LABELS gl TIMEOUT 120)

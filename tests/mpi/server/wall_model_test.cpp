@@ -114,13 +114,15 @@ const Built& Model() {
   return b;
 }
 
-TEST(WallModel, FourRanksStitchedEqualStandaloneWholeCanvasRender) {
+// Four ranks render the tiles of a 2x2 wall; the stitched frames must equal one standalone
+// render of the whole canvas, pixel for pixel. `extra` adds render options to both.
+void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::string>& extra) {
   for (const char* b : {"pw-prep", "pw-server"})
     if (!fs::exists(Bin(b))) GTEST_SKIP() << Bin(b) << " is not built";
   const Built& built = Model();
   ASSERT_TRUE(built.error.empty()) << built.error;
   const std::string& model = built.model;
-  const fs::path dir = built.dir / "stitch";
+  const fs::path dir = built.dir / name;
   fs::create_directories(dir);
 
   // The wall: 2x2 tiles of 160x120, no bezels; canvas 320x240. No fov/near/far in the config:
@@ -143,9 +145,9 @@ TEST(WallModel, FourRanksStitchedEqualStandaloneWholeCanvasRender) {
   auto path = viewer::ReadCameraPath(path_file);
   ASSERT_TRUE(path.ok()) << path.error().message;
   fs::path ref_dir = dir / "standalone";
-  const std::vector<std::string> render_opts = {"--backend", "cpu", "--visibility", "frustum",
-                                                "--complete", "--lod", "1", "--budget",
-                                                "100000000"};
+  std::vector<std::string> render_opts = {"--backend", "cpu", "--visibility", "frustum",
+                                          "--complete", "--lod", "1", "--budget", "100000000"};
+  render_opts.insert(render_opts.end(), extra.begin(), extra.end());
   {
     std::vector<std::string> a = {Bin("pw-server"), "--standalone", "--model", model, "--path",
                                   path_file, "--fps", "1", "--width", std::to_string(W),
@@ -241,6 +243,16 @@ TEST(WallModel, FourRanksStitchedEqualStandaloneWholeCanvasRender) {
     // overlap makes it more: a node crossing a tile border is drawn by both tiles).
     EXPECT_GT(points[i], 0u);
   }
+}
+
+TEST(WallModel, FourRanksStitchedEqualStandaloneWholeCanvasRender) {
+  StitchedEqualsWholeCanvas("stitch", {});
+}
+
+// Splats wider than a pixel cross tile borders: each tile culls with its frustum grown by the
+// splat radius, so the border splats of a neighbour's points are drawn on both sides.
+TEST(WallModel, ThreePixelSplatsStitchEqualTheWholeCanvas) {
+  StitchedEqualsWholeCanvas("stitch3", {"--point-size", "3"});
 }
 
 // Tiles in windows: two ranks under xvfb-run, each with a GLFW window at its tile's position;
