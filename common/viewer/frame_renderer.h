@@ -88,7 +88,8 @@ class FrameRenderer {
   // Wall tiles: the next Renders' `tile` frustum is this part of the canvas; every backend then
   // projects onto the whole canvas and keeps its part (render::FrameParams::canvas_*), so that
   // stitched cpu and gl-compute tiles equal one render of the canvas bit for bit (gl-points: its
-  // own canvas render). Culling still uses the tile frustum. Default: ignored.
+  // own canvas render). Culling uses the tile frustum grown by the splat radius (never beyond
+  // the canvas), so that splats across tile borders are drawn on both sides. Default: ignored.
   virtual void SetCanvas(const CanvasPlacement& canvas) {}
   virtual core::Box3d model_bounds() const { return {}; }  // tight bounds of the model's points
   // Settings that may be changed between frames (lod, adaptive_lod, point_budget, visibility,
