@@ -73,7 +73,7 @@ FrameParams WholeFrame(const wall::WallGeometry& g, const DrawSettings& s) {
 }
 
 // Tile (i, j), j from the bottom, as wall_server.cpp sets it up; `canvas` false gives the tile's
-// own projection only (what the GL backends did before they honoured the canvas fields).
+// own projection only (what a backend ignoring the canvas fields would draw).
 FrameParams TileFrame(const wall::WallGeometry& g, int i, int j, const DrawSettings& s,
                       bool canvas) {
   const core::Frustum global = GlobalFrustum(g);
