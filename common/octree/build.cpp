@@ -256,8 +256,10 @@ struct GenContext {
   std::mutex& progress_mu;
 };
 
-int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t memory, int max_depth) {
-  int d = 0;
+// min_depth: coarse levels wanted anyway (so that several workers get chunks).
+int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t memory, int max_depth,
+             int min_depth = 0) {
+  int d = std::min(min_depth, max_depth);
   while (d < max_depth && d < kMaxTopDepth && double(n) / std::pow(4.0, d) > double(chunk_limit) / 2) ++d;
   // Keep the coarse nodes' samples within a quarter of the budget, and the cells' spill
   // buffers (at least kMinFlush bytes each) within another.
@@ -313,21 +315,25 @@ core::Status BuildDeepLeaf(Spill& s, GenContext& cx, WorkerScratch& ws) {
   const uint64_t seed = KeySeed(cx.seed, s.key);
   if (s.path.empty()) {
     if (s.count > std::numeric_limits<uint32_t>::max())
-      return Fail("octree: node ", ToString(s.key), ": more than 2^32 points in one in-memory chunk");
+      return Fail("octree: node ", ToString(s.key),
+                  ": more than 2^32 points in one in-memory chunk");
     auto* idx = reinterpret_cast<uint32_t*>(ws.build.idx.Get(size_t(s.count) * sizeof(uint32_t)));
     for (size_t k = 0; k < s.count; ++k) idx[k] = static_cast<uint32_t>(k);
     Shuffle(idx, size_t(s.count), seed);
     const uint8_t* src = s.buf.data() + 4;
-    PW_TRY(cx.sink.EmitStream(s.key, s.count, kPiece, [&](uint8_t* out, uint64_t first, size_t count) {
-      for (size_t k = 0; k < count; ++k) CopyRecord(out + k * R, src + size_t(idx[first + k]) * S, R);
-      return core::Ok();
-    }));
+    PW_TRY(
+        cx.sink.EmitStream(s.key, s.count, kPiece, [&](uint8_t* out, uint64_t first, size_t count) {
+          for (size_t k = 0; k < count; ++k)
+            CopyRecord(out + k * R, src + size_t(idx[first + k]) * S, R);
+          return core::Ok();
+        }));
     s.buf = {};
     return core::Ok();
   }
   const uint64_t per_bucket = std::max<uint64_t>(1, cx.chunk_limit / 2);
   const size_t buckets = static_cast<size_t>((s.count + per_bucket - 1) / per_bucket);
-  const size_t flush = std::clamp<size_t>(size_t(cx.memory / 4 / cx.threads) / buckets, kMinFlush, 1 << 20);
+  const size_t flush =
+      std::clamp<size_t>(size_t(cx.memory / 4 / cx.threads) / buckets, kMinFlush, 1 << 20);
   std::vector<Spill> parts(buckets);
   for (size_t j = 0; j < buckets; ++j) {
     parts[j].key = s.key;
@@ -372,24 +378,28 @@ core::Status BuildDeepLeaf(Spill& s, GenContext& cx, WorkerScratch& ws) {
     Shuffle(idx, size_t(p.count), SplitMix(seed ^ (uint64_t(j) + 1)));
     return core::Ok();
   };
-  return cx.sink.EmitStream(s.key, s.count, kPiece, [&](uint8_t* out, uint64_t first, size_t count) -> core::Status {
-    for (size_t k = 0; k < count;) {
-      while (!loaded || first + k >= cur_start + cur_n) {
-        if (loaded) {
-          cur_start += cur_n;
-          ++cur;
+  return cx.sink.EmitStream(
+      s.key, s.count, kPiece, [&](uint8_t* out, uint64_t first, size_t count) -> core::Status {
+        for (size_t k = 0; k < count;) {
+          while (!loaded || first + k >= cur_start + cur_n) {
+            if (loaded) {
+              cur_start += cur_n;
+              ++cur;
+            }
+            if (cur >= parts.size())
+              return Fail("octree: node ", ToString(s.key),
+                          ": buckets hold too few points (internal error)");
+            PW_TRY(load(cur));
+            loaded = true;
+          }
+          size_t take =
+              static_cast<size_t>(std::min<uint64_t>(count - k, cur_start + cur_n - (first + k)));
+          for (size_t t = 0; t < take; ++t)
+            CopyRecord(out + (k + t) * R, recs + 4 + size_t(idx[first + k + t - cur_start]) * S, R);
+          k += take;
         }
-        if (cur >= parts.size()) return Fail("octree: node ", ToString(s.key), ": buckets hold too few points (internal error)");
-        PW_TRY(load(cur));
-        loaded = true;
-      }
-      size_t take = static_cast<size_t>(std::min<uint64_t>(count - k, cur_start + cur_n - (first + k)));
-      for (size_t t = 0; t < take; ++t)
-        CopyRecord(out + (k + t) * R, recs + 4 + size_t(idx[first + k + t - cur_start]) * S, R);
-      k += take;
-    }
-    return core::Ok();
-  });
+        return core::Ok();
+      });
 }
 
 core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
@@ -421,15 +431,18 @@ core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
   ++cx.respilled;
   ws = WorkerScratch{};
   const uint64_t share = cx.memory / uint64_t(cx.threads);
-  int depth = std::max(1, TopDepth(s.count, cx.chunk_limit, cx.capacity, S, share, cx.g.log2 - s.key.level));
+  int depth = std::max(
+      1, TopDepth(s.count, cx.chunk_limit, cx.capacity, S, share, cx.g.log2 - s.key.level));
   std::string prefix = "r" + ToString(s.key);
   size_t cells = size_t{1} << (3 * depth);
   size_t flush = std::clamp<size_t>(size_t(share / 4) / cells, kMinFlush, 1 << 20);
-  Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, flush, &prefix);
-  core::Status distributed = ForSpillBlocks(s, S, [&](const uint8_t* recs, size_t n) -> core::Status {
-    for (size_t k = 0; k < n; ++k) PW_TRY(d.PutSpilled(recs + k * S));
-    return core::Ok();
-  });
+  Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, flush,
+                &prefix);
+  core::Status distributed =
+      ForSpillBlocks(s, S, [&](const uint8_t* recs, size_t n) -> core::Status {
+        for (size_t k = 0; k < n; ++k) PW_TRY(d.PutSpilled(recs + k * S));
+        return core::Ok();
+      });
   if (!distributed.ok()) return distributed;
   if (!s.path.empty()) std::filesystem::remove(s.path);
   s.buf = {};
@@ -526,21 +539,25 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   const double need = std::max(double(opt.capacity + 1) * double(per_point) / 0.55,
                                36.0 * opt.capacity * double(S + 8));
   if (double(memory) < need)
-    return Fail("oct-gen: --memory ", std::to_string(memory >> 10), " KiB is too small for --capacity ",
-                std::to_string(opt.capacity), ": it needs at least ", std::to_string(uint64_t(need) / 1024 + 1),
-                " KiB");
+    return Fail("oct-gen: --memory ", std::to_string(memory >> 10),
+                " KiB is too small for --capacity ", std::to_string(opt.capacity),
+                ": it needs at least ", std::to_string(uint64_t(need) / 1024 + 1), " KiB");
   const int workers = std::max(1, std::min<int>(threads, int(double(memory) / need)));
-  const uint64_t chunk_limit = std::max<uint64_t>(opt.capacity + 1, uint64_t(double(memory) * 0.55 / workers / per_point));
+  const uint64_t chunk_limit =
+      std::max<uint64_t>(opt.capacity + 1, uint64_t(double(memory) * 0.55 / workers / per_point));
   const bool in_memory = double(total) * (S + 8) <= double(memory) * 0.3;
-  int depth = TopDepth(total, chunk_limit, opt.capacity, S, memory, g.log2);
+  // An input that fits one chunk still gets one coarse level when it is large enough to keep
+  // several workers busy (whatever their number, so that it does not change the model).
+  const int min_depth = total >= 64ull * opt.capacity ? 1 : 0;
+  int depth = TopDepth(total, chunk_limit, opt.capacity, S, memory, g.log2, min_depth);
   size_t max_cells = size_t{1} << (3 * depth);
   size_t flush = std::clamp<size_t>(size_t(memory / 4) / max_cells, kMinFlush, 4 << 20);
   Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush, nullptr);
 
   // Three chunks in flight, each a PointChunk (positions in double, attributes) and its
   // prepared records: about 1/16 of the budget at most.
-  const size_t read_points =
-      std::clamp<size_t>(size_t(memory / 16 / (3 * (sizeof(core::Vec3d) + 32 + S))), 4096, size_t{1} << 18);
+  const size_t read_points = std::clamp<size_t>(
+      size_t(memory / 16 / (3 * (sizeof(core::Vec3d) + 32 + S))), 4096, size_t{1} << 18);
 
   // 4. Distribution pass.
   //    The reading thread quantises and encodes each chunk into [priority][record]s (and
@@ -554,7 +571,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
     const InputSpec& in = inputs[f];
     uint64_t seen = 0;
     const uint64_t index_base = index;
-    auto prepare = [&, f, index_base](const io::PointChunk& c, uint64_t first, PreparedChunk& out) -> core::Status {
+    auto prepare = [&, f, index_base](const io::PointChunk& c, uint64_t first,
+                                      PreparedChunk& out) -> core::Status {
       out.records.resize(c.size() * S);
       out.any = false;
       for (size_t i = 0; i < c.size(); ++i) {
@@ -603,8 +621,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   // 5. Chunks in parallel.
   std::atomic<uint64_t> built{sink.points()}, respilled{0};
   std::mutex progress_mu;
-  GenContext cx{g, layout, opt.capacity, opt.seed, chunk_limit, memory, workers, spill_dir, sink, built,
-                respilled, total, opt.progress, progress_mu};
+  GenContext cx{g,         layout, opt.capacity, opt.seed,  chunk_limit, memory,       workers,
+                spill_dir, sink,   built,        respilled, total,       opt.progress, progress_mu};
   std::vector<WorkerScratch> scratch(static_cast<size_t>(workers));
   core::Status parallel = (ParallelForWorkers(spills.size(), workers, [&](size_t i, int w) {
     return ProcessSpill(spills[i], cx, scratch[size_t(w)]);

@@ -1,15 +1,18 @@
 #include "octree/build_internal.h"
 
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <new>
 #include <optional>
 #include <thread>
 
@@ -26,6 +29,41 @@ uint64_t DefaultMemoryBudget() {
 namespace detail {
 
 using core::Fail;
+
+ScratchBuffer& ScratchBuffer::operator=(ScratchBuffer&& o) noexcept {
+  if (this != &o) {
+    std::free(p_);
+    p_ = o.p_;
+    cap_ = o.cap_;
+    o.p_ = nullptr;
+    o.cap_ = 0;
+  }
+  return *this;
+}
+
+ScratchBuffer::~ScratchBuffer() { std::free(p_); }
+
+uint8_t* ScratchBuffer::Get(size_t n) {
+  if (n <= cap_) return p_;
+  std::free(p_);
+  p_ = nullptr;
+  cap_ = 0;
+  constexpr size_t kHuge = size_t{2} << 20;
+  if (n >= 2 * kHuge) {
+    size_t bytes = (n + kHuge - 1) / kHuge * kHuge;
+    p_ = static_cast<uint8_t*>(std::aligned_alloc(kHuge, bytes));
+    if (p_) {
+      ::madvise(p_, bytes, MADV_HUGEPAGE);  // advice only: without it, ordinary pages
+      cap_ = bytes;
+    }
+  }
+  if (!p_) {
+    p_ = static_cast<uint8_t*>(std::malloc(std::max<size_t>(n, 1)));
+    if (!p_) throw std::bad_alloc();
+    cap_ = n;
+  }
+  return p_;
+}
 
 uint64_t KeySeed(uint64_t seed, const NodeKey& k) {
   return SplitMix(seed ^ SplitMix(NodeKeyHash{}(k) + k.level));
@@ -109,7 +147,8 @@ core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t
   return core::Ok();
 }
 
-core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece, const FillFn& fill) {
+core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece,
+                                  const FillFn& fill) {
   const size_t R = layout_.bytes;
   piece = std::max<size_t>(piece, 1);
   std::vector<uint8_t> buf(static_cast<size_t>(std::min<uint64_t>(n, piece)) * R);
@@ -189,7 +228,8 @@ core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, si
   }
   for (int o = 0; o < 8; ++o) {
     if (count[o] == 0) continue;
-    PW_TRY(BuildDense(ChildKey(key, o), out + start[o] * R, rest + start[o] * R, count[o], R, capacity, g, sink));
+    PW_TRY(BuildDense(ChildKey(key, o), out + start[o] * R, rest + start[o] * R, count[o], R,
+                      capacity, g, sink));
   }
   return core::Ok();
 }
@@ -300,8 +340,9 @@ core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const
 
 core::Status StreamInput(const InputSpec& in,
                          const std::function<core::Status(const io::PointChunk&, uint64_t)>& fn) {
-  return StreamInput(in, nullptr,
-                     [&](const io::PointChunk& c, uint64_t first, const PreparedChunk&) { return fn(c, first); });
+  return StreamInput(
+      in, nullptr,
+      [&](const io::PointChunk& c, uint64_t first, const PreparedChunk&) { return fn(c, first); });
 }
 
 core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const ConsumeFn& fn,
@@ -344,7 +385,8 @@ core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const Co
         read_error = got.error();
         done = true;
       } else if (!checked.ok()) {
-        read_error = checked.error();  // after the chunks before it, as if the consumer had found it
+        read_error =
+            checked.error();  // after the chunks before it, as if the consumer had found it
         done = true;
       } else if (*got == 0) {
         done = true;

@@ -46,21 +46,19 @@ inline void CopyRecord(uint8_t* dst, const uint8_t* src, size_t n) {
 }
 
 // A byte buffer that keeps its memory between uses (no zero fill, no shrinking), so a worker
-// touches its pages once instead of once per chunk.
+// touches its pages once instead of once per chunk; large ones ask for transparent huge pages
+// (far fewer page faults).
 class ScratchBuffer {
  public:
-  uint8_t* Get(size_t n) {
-    if (n > cap_) {
-      p_.reset();
-      p_.reset(new uint8_t[n]);
-      cap_ = n;
-    }
-    return p_.get();
-  }
+  ScratchBuffer() = default;
+  ScratchBuffer(ScratchBuffer&& o) noexcept : p_(o.p_), cap_(o.cap_) { o.p_ = nullptr, o.cap_ = 0; }
+  ScratchBuffer& operator=(ScratchBuffer&& o) noexcept;
+  ~ScratchBuffer();
+  uint8_t* Get(size_t n);
   size_t capacity() const { return cap_; }
 
  private:
-  std::unique_ptr<uint8_t[]> p_;
+  uint8_t* p_ = nullptr;
   size_t cap_ = 0;
 };
 

@@ -186,9 +186,10 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
             ->capture_default_str()->check(CLI::Range(1u, 1u << 30));
         c.add_option("--resolution", o.resolution, "Position step in metres (exact to half of it)")
             ->capture_default_str()->check(CLI::PositiveNumber);
-        c.add_option("--memory", o.memory,
-                     "Memory budget of the build, e.g. 512M or 2G (default: 1/4 of RAM, at most 1G; "
-                     "fewer workers when a worker's share would be too small for --capacity)");
+        c.add_option(
+            "--memory", o.memory,
+            "Memory budget of the build, e.g. 512M or 2G (default: 1/4 of RAM, at most 1G; "
+            "fewer workers when a worker's share would be too small for --capacity)");
         c.add_option("--threads", o.threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
         c.add_option("--seed", o.seed, "Random seed of the sampling")->capture_default_str();
         c.add_flag("--no-trust-header", o.no_trust_header,

@@ -627,7 +627,8 @@ TEST(OctGen, SameInputAndSeedGiveTheSameModel) {
   auto nodes = [&](const std::string& name) {
     std::vector<std::tuple<int, uint32_t, uint32_t, uint32_t, uint64_t, uint32_t>> out;
     Model m = test::OpenOrDie(t / name);
-    for (const auto& n : m.nodes()) out.emplace_back(n.key.level, n.key.x, n.key.y, n.key.z, n.point_count, n.checksum);
+    for (const auto& n : m.nodes())
+      out.emplace_back(n.key.level, n.key.x, n.key.y, n.key.z, n.point_count, n.checksum);
     return out;
   };
   auto one = nodes("one");
@@ -690,8 +691,9 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
   TempDir t;
   const uint64_t points = 3000000;  // 66 MB of spill records: 2 to 4 times each budget
   // Then with a million identical points: one leaf at the depth cap far larger than memory.
-  for (auto [budget, same] : {std::pair{16ull << 20, uint64_t{0}}, std::pair{32ull << 20, uint64_t{0}},
-                              std::pair{16ull << 20, uint64_t{1000000}}}) {
+  for (auto [budget, same] :
+       {std::pair{16ull << 20, uint64_t{0}}, std::pair{32ull << 20, uint64_t{0}},
+        std::pair{16ull << 20, uint64_t{1000000}}}) {
     int fds[2];
     ASSERT_EQ(::pipe(fds), 0);
     pid_t pid = ::fork();
@@ -701,13 +703,15 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
       BuildOptions o;
       o.threads = 2;
       o.memory = budget;
-      InputSpec in{"slab", [points, same]() -> core::Result<std::unique_ptr<io::PointReader>> {
-                     return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points, same));
-                   }};
+      InputSpec in{
+          "slab", [points, same]() -> core::Result<std::unique_ptr<io::PointReader>> {
+            return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points, same));
+          }};
       uint64_t before = StatusKiB("VmRSS:");
       auto r = BuildModel({in}, t / ("m" + std::to_string(budget) + "-" + std::to_string(same)), o);
       uint64_t peak = StatusKiB("VmHWM:");
-      uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0, r.ok() ? r->spill_chunks : 0};
+      uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0,
+                         r.ok() ? r->spill_chunks : 0};
       (void)!::write(fds[1], msg, sizeof msg);
       ::_exit(0);
     }
@@ -719,11 +723,11 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
     ::waitpid(pid, &status, 0);
     ASSERT_EQ(msg[0], 1u) << "the build failed";
     EXPECT_GT(msg[2], 1u);
-    EXPECT_LE(msg[1], budget) << "budget " << (budget >> 20) << " MiB: the build added " << (msg[1] >> 20)
-                              << " MiB";
+    EXPECT_LE(msg[1], budget) << "budget " << (budget >> 20) << " MiB: the build added "
+                              << (msg[1] >> 20) << " MiB";
     std::printf("budget %llu MiB, %llu identical points: peak growth %.1f MiB, %llu chunks\n",
-                (unsigned long long)(budget >> 20), (unsigned long long)same, double(msg[1]) / 1048576.0,
-                (unsigned long long)msg[2]);
+                (unsigned long long)(budget >> 20), (unsigned long long)same,
+                double(msg[1]) / 1048576.0, (unsigned long long)msg[2]);
     std::string dir = t / ("m" + std::to_string(budget) + "-" + std::to_string(same));
     ExpectVerifies(dir);
     if (same > 0) {
@@ -761,7 +765,8 @@ TEST(OctGen, DepthCapLeafLargerThanTheBudget) {
     EXPECT_EQ(Contents(m), Contents(c));
     size_t leaf = m.nodes().size();
     for (size_t i = 0; i < m.nodes().size(); ++i)
-      if (m.nodes()[i].key.level == m.metadata().cube_log2 && m.nodes()[i].point_count > 100000) leaf = i;
+      if (m.nodes()[i].key.level == m.metadata().cube_log2 && m.nodes()[i].point_count > 100000)
+        leaf = i;
     ASSERT_LT(leaf, m.nodes().size()) << "memory " << memory;
     auto e = m.ReadNodeExact(leaf);
     ASSERT_TRUE(e.ok());
@@ -796,7 +801,8 @@ TEST(OctGen, RefusesABudgetTooSmallForTheCapacity) {
   o.memory = 1ull << 20;
   auto r = BuildModel({ChunkInput("a", RandomPoints(1000, 0, 1, 51))}, t / "m", o);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().message.find("too small for --capacity 100000"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("too small for --capacity 100000"), std::string::npos)
+      << r.error().message;
 }
 
 }  // namespace
