@@ -170,47 +170,23 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
   draw_new_depth();
   std::vector<int32_t> front_cells = front();
   heap_ = {};
-  if (method == CplpMethod::kQueries) {
-    DepthMax dmax;
-    std::vector<int32_t> next, newly;
-    while (!front_cells.empty()) {
-      dmax.Build(depth);
-      next.clear();
-      newly.clear();
-      for (int32_t c : front_cells) {
-        if (dmax.RectVisible(proj.BoxRect(cells_.cells()[size_t(c)].box, margin))) newly.push_back(c);
-        else next.push_back(c);
-      }
-      ++st.passes;
-      st.boxes_drawn += front_cells.size();
-      if (newly.empty()) break;
-      for (int32_t c : newly) {
-        Project(c);
-        ++st.added;
-      }
-      for (int32_t c : newly) {
-        PushNeighbours(c);
-        while (!heap_.empty()) {
-          next.push_back(heap_.top().cell);
-          heap_.pop();
-        }
-      }
-      draw_new_depth();
-      front_cells.swap(next);
-    }
-    for (int32_t c : front_cells) heap_.push({acc_[size_t(c)], stamp_++, c});
-    return st;
-  }
+  // One pass over the front: the cells that show go to `shown`, the others to `rest`, both in
+  // front order.
+  DepthMax dmax;
+  auto query_pass = [&](std::vector<int32_t>& shown, std::vector<int32_t>& rest) {
+    dmax.Build(depth);
+    for (int32_t c : front_cells)
+      (dmax.RectVisible(proj.BoxRect(cells_.cells()[size_t(c)].box, margin)) ? shown : rest).push_back(c);
+  };
   TileMask tiles(proj.width(), proj.height());
   image::Image ids(proj.width(), proj.height());
   std::vector<core::Box3d> boxes;
-  std::vector<int32_t> next;
-  while (!front_cells.empty() && tiles.active_count() > 0) {
+  auto id_pass = [&](std::vector<int32_t>& shown, std::vector<int32_t>& rest) {
     boxes.clear();
     for (int32_t c : front_cells) boxes.push_back(cells_.cells()[size_t(c)].box);
     // More front cells than IDs: draw in slices (each slice is a complete ID pass); a tile
     // stays active when any slice shows an ID in it.
-    std::vector<uint32_t> seen_all;
+    std::vector<uint8_t> hit(front_cells.size(), 0);
     const TileMask before = tiles;
     std::fill(tiles.active.begin(), tiles.active.end(), uint8_t(0));
     for (size_t base = 0; base < boxes.size(); base += kMaxId) {
@@ -218,26 +194,25 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
       TileMask slice = before;
       DrawBoxIds(proj, std::span<const core::Box3d>(boxes.data() + base, cnt), margin, depth,
                  slice, ids);
-      for (uint32_t id : ReadBackIds(ids, slice)) seen_all.push_back(uint32_t(base) + id);
+      for (uint32_t id : ReadBackIds(ids, slice)) hit[base + id - 1] = 1;
       for (size_t t = 0; t < tiles.active.size(); ++t) tiles.active[t] |= slice.active[t];
     }
-    ++st.passes;
-    st.boxes_drawn += boxes.size();
-    if (seen_all.empty()) break;
-    std::vector<uint8_t> hit(front_cells.size(), 0);
-    for (uint32_t id : seen_all) hit[id - 1] = 1;
+    for (size_t j = 0; j < front_cells.size(); ++j) (hit[j] ? shown : rest).push_back(front_cells[j]);
+  };
+  std::vector<int32_t> shown, next;
+  while (!front_cells.empty() && (method == CplpMethod::kQueries || tiles.active_count() > 0)) {
+    shown.clear();
     next.clear();
-    std::vector<int32_t> newly;
-    for (size_t j = 0; j < front_cells.size(); ++j) {
-      if (hit[j]) {
-        Project(front_cells[j]);
-        newly.push_back(front_cells[j]);
-        ++st.added;
-      } else {
-        next.push_back(front_cells[j]);
-      }
+    if (method == CplpMethod::kQueries) query_pass(shown, next);
+    else id_pass(shown, next);
+    ++st.passes;
+    st.boxes_drawn += front_cells.size();
+    if (shown.empty()) break;
+    for (int32_t c : shown) {
+      Project(c);
+      ++st.added;
     }
-    for (int32_t c : newly) {
+    for (int32_t c : shown) {
       PushNeighbours(c);
       while (!heap_.empty()) {
         next.push_back(heap_.top().cell);

@@ -27,12 +27,14 @@ def main(out, paths):
                 filled = row["visibility"] != "cplp" or row["cplp_method"] == "queries"
                 ax.plot(row["frame_ms_median"], row["accuracy_median"], m, color=colour,
                         markerfacecolor=colour if filled else "none", markersize=8)
+                if k > 0:  # labels on the first backend only (the others repeat its modes)
+                    continue
                 label = "exact" if row["visibility"] == "frustum" else (
                     f'{row["visibility"]} {row["budget"] // 1000}k'
                     + ("" if row["visibility"] == "plp" else
                        (" q" if row["cplp_method"] == "queries" else " id")))
                 ax.annotate(label, (row["frame_ms_median"], row["accuracy_median"]), fontsize=7,
-                            xytext=(4, -10 if row["visibility"] == "cplp" else 4),
+                            xytext=(4, -12 if row["visibility"] == "cplp" else 4), rotation=30,
                             textcoords="offset points")
             ax.plot([], [], "-", color=colour, label=f'{r["backend"]} ({r["width"]}x{r["height"]})')
         ax.set_xscale("log")
