@@ -17,8 +17,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "octree/model.h"
+#include "render/backend.h"
+#include "render/node_batch.h"
 #include "scene.h"
 #include "viewer/frame_renderer.h"
+#include "visibility/cells.h"
+#include "visibility/culling.h"
+#include "visibility/plp.h"
 #include "visibility/raster.h"
 
 namespace {
@@ -192,6 +198,60 @@ int Run(int argc, char** argv) {
       exact_ids.push_back((*r)->ReadIds()->rgba);
     }
   }
+  // The bare backend on the same nodes: every frustum node of each view read beforehand, then
+  // only Begin, Draw per node and End timed, against the whole pipeline's exact frame below.
+  std::vector<double> bare_ms;
+  uint64_t bare_points = 0;
+  if (backend == "cpu") {
+    auto model = octree::Model::Open(dir + "/model");
+    auto cells = model.ok() ? visibility::Cells::Build(model->nodes(), dir + "/model")
+                            : core::Result<visibility::Cells>(model.error());
+    auto be = render::CreateCpuBackend({});
+    if (!model.ok() || !cells.ok() || !be.ok()) {
+      std::fprintf(stderr, "viewer_bench: bare backend: %s\n",
+                   !model.ok() ? model.error().message.c_str()
+                               : !cells.ok() ? cells.error().message.c_str() : be.error().message.c_str());
+      return 1;
+    }
+    for (const auto& v : vs) {
+      visibility::FrustumCuller cul(v, v.frustum());
+      auto nodes = visibility::NodesOfCells(*cells, visibility::FrustumCells(*cells, cul));
+      std::sort(nodes.begin(), nodes.end());
+      std::vector<octree::NodePoints> pts;
+      std::vector<uint32_t> ids;
+      for (int32_t n : nodes) {
+        auto r = model->ReadNode(size_t(n));
+        if (!r.ok()) {
+          std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
+          return 1;
+        }
+        if (r->size() == 0) continue;
+        pts.push_back(std::move(r).value());
+        ids.push_back(uint32_t(n + 1));
+      }
+      render::DrawSettings ds;
+      ds.point_size = 1;
+      const render::FrameParams fp = render::MakeFrameParams(v, v.frustum(), width, height, ds);
+      double best = 1e300;
+      for (int rep = 0; rep < reps; ++rep) {
+        const auto t0 = std::chrono::steady_clock::now();
+        uint64_t drawn = 0;
+        bool ok = (*be)->Begin(fp).ok();
+        for (size_t k = 0; k < pts.size() && ok; ++k) {
+          ok = (*be)->Draw(render::BatchFromNode(pts[k], ids[k], pts[k].size())).ok();
+          drawn += pts[k].size();
+        }
+        ok = ok && (*be)->End().ok();
+        if (!ok) {
+          std::fprintf(stderr, "viewer_bench: the bare backend failed\n");
+          return 1;
+        }
+        best = std::min(best, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        if (rep == 0) bare_points += drawn;
+      }
+      bare_ms.push_back(best);
+    }
+  }
   nlohmann::json rows = nlohmann::json::array();
   std::printf("| visibility | budget | frame ms (median) | points drawn | nodes drawn | cPLP passes | accuracy | accuracy (foreground) |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
@@ -242,9 +302,18 @@ int Run(int argc, char** argv) {
                     {"cplp_passes_median", Median(passes)}, {"accuracy_median", Median(acc)},
                     {"accuracy_foreground_median", Median(accf)}});
   }
+  if (!bare_ms.empty()) {
+    double sum = 0;
+    for (double m : bare_ms) sum += m;
+    const double pipe = rows[0]["frame_ms_median"].get<double>();
+    std::printf("\nbare cpu backend on the exact frame's nodes: %.1f ms (median), %.1f M points/s (mean);"
+                " the pipeline's exact frame: %.1f ms, %.0f%% of bare\n",
+                Median(bare_ms), double(bare_points) / (sum * 1e3), pipe, 100.0 * Median(bare_ms) / pipe);
+  }
   if (!json_out.empty()) {
     nlohmann::json j = {{"scene", scene}, {"backend", backend}, {"points", points}, {"views", views}, {"reps", reps}, {"width", width},
-                        {"height", height}, {"rows", rows}};
+                        {"height", height}, {"rows", rows}, {"bare_ms", bare_ms},
+                        {"bare_ms_median", Median(bare_ms)}, {"bare_points", bare_points}};
     std::ofstream(json_out) << j.dump(2) << "\n";
   }
   std::filesystem::remove_all(dir);
