@@ -1,2 +1,12 @@
 find_package(OpenImageIO REQUIRED)
-pw_add_library(image SOURCES image.cpp image.h DEPS pw::core PRIVATE_DEPS OpenImageIO::OpenImageIO)
+# OpenImageIO is loaded on first use (oiio_codec.cpp as a module, opened by image.cpp), so that
+# tools that never touch an image do not pay for loading its ~260 shared libraries at start-up.
+add_library(pw_image_oiio MODULE oiio_codec.cpp oiio_codec.h)
+target_include_directories(pw_image_oiio PRIVATE ${PROJECT_SOURCE_DIR}/common)
+target_link_libraries(pw_image_oiio PRIVATE OpenImageIO::OpenImageIO pw::warnings)
+set_target_properties(pw_image_oiio PROPERTIES PREFIX "lib" OUTPUT_NAME pw_image_oiio
+                      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+pw_add_library(image SOURCES image.cpp image.h oiio_codec.h DEPS pw::core PRIVATE_DEPS ${CMAKE_DL_LIBS})
+target_compile_definitions(pw_image PRIVATE
+  PW_IMAGE_CODEC_PATH="${PROJECT_BINARY_DIR}/lib/libpw_image_oiio.so")
+add_dependencies(pw_image pw_image_oiio)

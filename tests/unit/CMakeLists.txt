@@ -1,4 +1,5 @@
 add_subdirectory(core)
+add_subdirectory(image)
 add_subdirectory(io)
 add_subdirectory(octree)
 add_subdirectory(visibility)
