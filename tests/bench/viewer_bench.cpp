@@ -13,6 +13,7 @@
 #include <numbers>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -97,6 +98,92 @@ io::PointChunk RoomsScene(size_t points, int nx, int ny, uint32_t seed = 9) {
   return c;
 }
 
+double Median(std::vector<double> v);
+
+// Prefetching on a walk: the eye walks through the scene at 1.5 m/s, 30 frames per second in
+// real time (each frame waits for its time), PLP with a budget, the cache at `cache_fraction`
+// of the model, not --complete (a node not yet loaded is skipped). With and without the
+// prefetch thread: frames that missed a visible node, node misses, median and p99 frame time.
+int RunPrefetch(const std::string& model, const std::string& scene, const std::string& backend,
+                double sx, double sy, int width, int height, double cache_fraction,
+                nlohmann::json& out) {
+  uint64_t model_bytes = 0;
+  for (const auto& e : std::filesystem::directory_iterator(model))
+    if (e.path().filename().string().rfind("data-", 0) == 0) model_bytes += e.file_size();
+  const uint64_t cache = std::max<uint64_t>(1 << 20, uint64_t(double(model_bytes) * cache_fraction));
+  // A walk along the long axis and back across, at eye height, looking ahead.
+  auto eye_at = [&](double t) {
+    const double L = sx - 2, W = sy - 2, d = std::fmod(1.5 * t, 2 * (L + W));
+    if (d < L) return core::Vec3d{1 + d, 1 + 0.3 * W, 1.6};
+    if (d < L + W) return core::Vec3d{sx - 1, 1 + 0.3 * W + 0.7 * (d - L), 1.6};
+    if (d < 2 * L + W) return core::Vec3d{sx - 1 - (d - L - W), sy - 1, 1.6};
+    return core::Vec3d{1, sy - 1 - (d - 2 * L - W), 1.6};
+  };
+  const int frames = 150;
+  const double dt = 1.0 / 30;
+  std::printf("\nprefetching, %s scene, %s, %dx%d: model %.1f MiB, cache %.1f MiB, %d frames at 30 fps, "
+              "walking at 1.5 m/s, PLP budget 100k\n",
+              scene.c_str(), backend.c_str(), width, height, double(model_bytes) / 1048576.0,
+              double(cache) / 1048576.0, frames);
+  std::printf("| prefetch | frames missing a node | node misses | prefetch hits | frame ms median | frame ms p99 |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  for (int prefetch : {1, 0}) {
+    viewer::RenderSettings s;
+    s.backend = backend;
+    s.width = width;
+    s.height = height;
+    s.visibility = "plp";
+    s.point_budget = 100000;  // a frame's nodes fit in the cache (about 4 MB)
+    s.cache_bytes = cache;
+    s.prefetch_threads = prefetch;
+    s.look_ahead_frames = prefetch ? 8 : 0;
+    s.frame_dt = dt;
+    auto r = viewer::CreateFrameRenderer(model, s);
+    if (!r.ok()) {
+      std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
+      return 1;
+    }
+    std::vector<double> ms;
+    int missing_frames = 0;
+    uint64_t misses = 0, hits = 0;
+    const auto start = std::chrono::steady_clock::now();
+    for (int k = 0; k < frames; ++k) {
+      const double t = k * dt;
+      std::this_thread::sleep_until(start + std::chrono::microseconds(int64_t(t * 1e6)));
+      core::View v;
+      v.position = eye_at(t);
+      const core::Vec3d ahead = eye_at(t + 0.5);
+      v.orientation = core::LookRotation(ahead - v.position + core::Vec3d{0, 0, -0.1}, {0, 0, 1});
+      v.fov_y = 1.0;
+      v.aspect = double(width) / height;
+      v.near_plane = 0.05;
+      v.far_plane = 100;
+      (*r)->SetTime(t);
+      auto f = (*r)->Render(v, v.frustum());
+      if (!f.ok()) {
+        std::fprintf(stderr, "viewer_bench: %s\n", f.error().message.c_str());
+        return 1;
+      }
+      if (k < 2) continue;  // the first frames only start the cache
+      ms.push_back(f->frame_ms);
+      missing_frames += f->nodes_missing > 0;
+      misses += f->nodes_missing;
+      hits += f->prefetch_hits;
+    }
+    std::vector<double> sorted = ms;
+    std::sort(sorted.begin(), sorted.end());
+    const double p99 = sorted[std::min(sorted.size() - 1, size_t(0.99 * double(sorted.size() - 1) + 0.5))];
+    std::printf("| %s | %d of %zu (%.1f%%) | %llu | %llu | %.1f | %.1f |\n", prefetch ? "on" : "off",
+                missing_frames, ms.size(), 100.0 * missing_frames / double(ms.size()),
+                (unsigned long long)misses, (unsigned long long)hits, Median(ms), p99);
+    std::fflush(stdout);
+    out.push_back({{"prefetch", prefetch != 0}, {"frames", ms.size()}, {"frames_missing", missing_frames},
+                   {"node_misses", misses}, {"prefetch_hits", hits}, {"frame_ms_median", Median(ms)},
+                   {"frame_ms_p99", p99}, {"model_bytes", model_bytes}, {"cache_bytes", cache}});
+  }
+  return 0;
+}
+
 struct Mode {
   std::string name, visibility, cplp_method;
   uint64_t budget;
@@ -113,6 +200,8 @@ int Run(int argc, char** argv) {
   size_t points = 3000000;
   int views = 12, reps = 3, width = 640, height = 480;
   std::string json_out, scene = "indoor", backend = "cpu";
+  bool prefetch_test = false;
+  double cache_fraction = 0.1;
   for (int i = 1; i < argc; ++i) {
     auto next = [&]() -> const char* {
       if (i + 1 >= argc) {
@@ -129,8 +218,10 @@ int Run(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--json")) json_out = next();
     else if (!std::strcmp(argv[i], "--scene")) scene = next();
     else if (!std::strcmp(argv[i], "--backend")) backend = next();
+    else if (!std::strcmp(argv[i], "--prefetch")) prefetch_test = true;
+    else if (!std::strcmp(argv[i], "--cache-fraction")) cache_fraction = std::atof(next());
     else {
-      std::printf("usage: viewer_bench [--scene indoor|rooms] [--backend cpu|gl-points|gl-compute] [--points N] [--views V] [--reps R] [--width W] [--height H] [--json FILE]\n");
+      std::printf("usage: viewer_bench [--scene indoor|rooms] [--backend cpu|gl-points|gl-compute] [--prefetch [--cache-fraction F]] [--points N] [--views V] [--reps R] [--width W] [--height H] [--json FILE]\n");
       return std::strcmp(argv[i], "--help") ? 2 : 0;
     }
   }
@@ -149,6 +240,15 @@ int Run(int argc, char** argv) {
   if (!built.ok()) {
     std::fprintf(stderr, "viewer_bench: %s\n", built.error().message.c_str());
     return 1;
+  }
+  if (prefetch_test) {
+    const double px = scene == "indoor" ? 20 : nx * 5.0, py = scene == "indoor" ? 12 : ny * 4.0;
+    nlohmann::json runs = nlohmann::json::array();
+    const int rc = RunPrefetch(dir + "/model", scene, backend, px, py, width, height, cache_fraction, runs);
+    if (rc == 0 && !json_out.empty())
+      std::ofstream(json_out) << nlohmann::json({{"scene", scene}, {"backend", backend}, {"prefetch", runs}}).dump(2) << "\n";
+    std::filesystem::remove_all(dir);
+    return rc;
   }
   std::mt19937_64 rng(5);
   const double sx = scene == "indoor" ? 20 : nx * 5.0, sy = scene == "indoor" ? 12 : ny * 4.0;

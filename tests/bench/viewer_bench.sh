@@ -16,4 +16,8 @@ for scene in indoor rooms; do
     JSONS+=("$W/$scene-$backend.json")
   done
 done
+for scene in indoor rooms; do
+  echo "== prefetching on a walk, $scene (load: $(cut -d' ' -f1-3 /proc/loadavg))"
+  $B --scene "$scene" --prefetch --json "$W/prefetch-$scene.json" 2>/dev/null
+done
 /usr/bin/python3 tests/bench/viewer_report.py docs/benchmarks-visibility.png "${JSONS[@]}"
