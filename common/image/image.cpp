@@ -1,13 +1,14 @@
 #include "image/image.h"
 
 #include <dlfcn.h>
-#include <unistd.h>
 
 #include <array>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <vector>
 
 #include "image/oiio_codec.h"
 
@@ -55,6 +56,7 @@ const Codec& LoadCodec() {
       if (codec.write && codec.read && codec.free) return;
       why = path + ": not a pointwall image module";
       codec = {};
+      dlclose(h);
     }
     std::string list;
     for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
