@@ -79,55 +79,40 @@ void Shuffle(uint32_t* idx, size_t n, uint64_t seed) {
   }
 }
 
+namespace {
+
+// Integer bounds of the positions of dense records (R bytes each).
+struct QBounds {
+  IVec3 lo{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max(),
+           std::numeric_limits<int64_t>::max()};
+  IVec3 hi{std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min(),
+           std::numeric_limits<int64_t>::min()};
+  void Add(const uint8_t* recs, size_t n, size_t R) {
+    for (size_t k = 0; k < n; ++k) {
+      const IVec3 q = RecordLayout::Q(recs + k * R);
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], q[a]);
+        hi[a] = std::max(hi[a], q[a]);
+      }
+    }
+  }
+};
+
+}  // namespace
+
 core::Status NodeSink::Emit(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
                             const uint32_t* idx, size_t n) {
   const size_t R = layout_.bytes;
   std::vector<uint8_t> buf(n * R);
-  IVec3 lo{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max(),
-           std::numeric_limits<int64_t>::max()};
-  IVec3 hi{std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min(),
-           std::numeric_limits<int64_t>::min()};
-  for (size_t k = 0; k < n; ++k) {
-    const uint8_t* r = base + size_t(idx[k]) * stride + rec_offset;
-    std::memcpy(buf.data() + k * R, r, R);
-    IVec3 q = RecordLayout::Q(r);
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], q[a]);
-      hi[a] = std::max(hi[a], q[a]);
-    }
-  }
-  Node node;
-  node.key = key;
-  node.point_count = n;
-  node.bytes = buf.size();
-  node.file = pack_.index();
-  node.checksum = core::Crc32c(buf.data(), buf.size());
-  if (n > 0) {
-    node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
-    PW_TRY_ASSIGN(node.offset, pack_.Append(buf.data(), buf.size()));
-  }
-  double side = double(grid_.Side(key.level)) * grid_.resolution;
-  node.spacing = side / std::sqrt(double(std::max<size_t>(n, 1)));
-  bytes_ += buf.size();
-  points_ += n;
-  std::lock_guard<std::mutex> lock(mu_);
-  nodes_.push_back(node);
-  return core::Ok();
+  for (size_t k = 0; k < n; ++k)
+    std::memcpy(buf.data() + k * R, base + size_t(idx[k]) * stride + rec_offset, R);
+  return EmitDense(key, buf.data(), n);
 }
 
 core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t n) {
   const size_t R = layout_.bytes;
-  IVec3 lo{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max(),
-           std::numeric_limits<int64_t>::max()};
-  IVec3 hi{std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min(),
-           std::numeric_limits<int64_t>::min()};
-  for (size_t k = 0; k < n; ++k) {
-    IVec3 q = RecordLayout::Q(recs + k * R);
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], q[a]);
-      hi[a] = std::max(hi[a], q[a]);
-    }
-  }
+  QBounds b;
+  b.Add(recs, n, R);
   Node node;
   node.key = key;
   node.point_count = n;
@@ -135,15 +120,9 @@ core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t
   node.file = pack_.index();
   node.checksum = core::Crc32c(recs, n * R);
   if (n > 0) {
-    node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
     PW_TRY_ASSIGN(node.offset, pack_.Append(recs, n * R));
   }
-  double side = double(grid_.Side(key.level)) * grid_.resolution;
-  node.spacing = side / std::sqrt(double(std::max<size_t>(n, 1)));
-  bytes_ += n * R;
-  points_ += n;
-  std::lock_guard<std::mutex> lock(mu_);
-  nodes_.push_back(node);
+  Finish(node, b.lo, b.hi);
   return core::Ok();
 }
 
@@ -152,10 +131,7 @@ core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece,
   const size_t R = layout_.bytes;
   piece = std::max<size_t>(piece, 1);
   std::vector<uint8_t> buf(static_cast<size_t>(std::min<uint64_t>(n, piece)) * R);
-  IVec3 lo{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::max(),
-           std::numeric_limits<int64_t>::max()};
-  IVec3 hi{std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min(),
-           std::numeric_limits<int64_t>::min()};
+  QBounds b;
   Node node;
   node.key = key;
   node.point_count = n;
@@ -166,26 +142,25 @@ core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece,
   for (uint64_t first = 0; first < n;) {
     size_t count = static_cast<size_t>(std::min<uint64_t>(n - first, piece));
     PW_TRY(fill(buf.data(), first, count));
-    for (size_t k = 0; k < count; ++k) {
-      IVec3 q = RecordLayout::Q(buf.data() + k * R);
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min(lo[a], q[a]);
-        hi[a] = std::max(hi[a], q[a]);
-      }
-    }
+    b.Add(buf.data(), count, R);
     crc = core::Crc32c(buf.data(), count * R, crc);
     PW_TRY(pack_.WriteAt(node.offset + first * R, buf.data(), count * R));
     first += count;
   }
   node.checksum = crc;
+  Finish(node, b.lo, b.hi);
+  return core::Ok();
+}
+
+void NodeSink::Finish(Node& node, const IVec3& lo, const IVec3& hi) {
+  const uint64_t n = node.point_count;
   if (n > 0) node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
-  double side = double(grid_.Side(key.level)) * grid_.resolution;
+  const double side = double(grid_.Side(node.key.level)) * grid_.resolution;
   node.spacing = side / std::sqrt(double(std::max<uint64_t>(n, 1)));
-  bytes_ += n * R;
+  bytes_ += node.bytes;
   points_ += n;
   std::lock_guard<std::mutex> lock(mu_);
   nodes_.push_back(node);
-  return core::Ok();
 }
 
 std::vector<Node> NodeSink::Take() {

@@ -88,6 +88,9 @@ class NodeSink {
   uint64_t points() const { return points_.load(); }
 
  private:
+  // Tight bounds and spacing of a written node, the counters, and the node into the list.
+  void Finish(Node& node, const IVec3& lo, const IVec3& hi);
+
   const Grid& grid_;
   const RecordLayout& layout_;
   PackWriter& pack_;
