@@ -19,42 +19,53 @@ namespace {
 
 using core::Vec3d;
 
-// Random samples (about `density` per m^2) of a small scene: floor, two boxes, a sphere cap.
-std::vector<Vec3d> Scene(unsigned seed, double xmin, double xmax, double density = 20000,
-                         double noise = 0.0005) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::normal_distribution<double> nd(0, noise);
-  std::vector<Vec3d> p;
-  auto keep = [&](Vec3d q) {
+// Random samples of rectangles and boxes, about `density` per m^2, with Gaussian noise of
+// `noise` per axis; samples outside [xmin, xmax] in x are dropped.
+struct SurfaceSampler {
+  SurfaceSampler(unsigned seed, double density_, double noise, double xmin_ = -1e300, double xmax_ = 1e300)
+      : rng(seed), nd(0, noise), density(density_), xmin(xmin_), xmax(xmax_) {}
+  void Keep(Vec3d q) {
     if (q.x < xmin || q.x > xmax) return;
     p.push_back(q + Vec3d{nd(rng), nd(rng), nd(rng)});
-  };
-  auto rect = [&](Vec3d o, Vec3d e1, Vec3d e2) {
-    const double area = core::Norm(core::Cross(e1, e2));
-    const int n = int(area * density);
-    for (int i = 0; i < n; ++i) keep(o + e1 * u(rng) + e2 * u(rng));
-  };
-  auto box = [&](Vec3d lo, Vec3d hi) {
+  }
+  void Rect(Vec3d o, Vec3d e1, Vec3d e2) {
+    const int n = int(core::Norm(core::Cross(e1, e2)) * density);
+    for (int i = 0; i < n; ++i) {
+      const double s = u(rng), t = u(rng);
+      Keep(o + e1 * s + e2 * t);
+    }
+  }
+  void Box(Vec3d lo, Vec3d hi) {  // the top and four sides
     const Vec3d d = hi - lo;
-    rect({lo.x, lo.y, hi.z}, {d.x, 0, 0}, {0, d.y, 0});
-    rect(lo, {d.x, 0, 0}, {0, 0, d.z});
-    rect({lo.x, hi.y, lo.z}, {d.x, 0, 0}, {0, 0, d.z});
-    rect(lo, {0, d.y, 0}, {0, 0, d.z});
-    rect({hi.x, lo.y, lo.z}, {0, d.y, 0}, {0, 0, d.z});
-  };
-  rect({0, 0, 0}, {1, 0, 0}, {0, 1, 0});
-  box({0.1, 0.2, 0}, {0.3, 0.35, 0.15});
-  box({0.4, 0.6, 0}, {0.5, 0.9, 0.25});
-  box({0.75, 0.1, 0}, {0.9, 0.2, 0.1});
+    Rect({lo.x, lo.y, hi.z}, {d.x, 0, 0}, {0, d.y, 0});
+    Rect(lo, {d.x, 0, 0}, {0, 0, d.z});
+    Rect({lo.x, hi.y, lo.z}, {d.x, 0, 0}, {0, 0, d.z});
+    Rect(lo, {0, d.y, 0}, {0, 0, d.z});
+    Rect({hi.x, lo.y, lo.z}, {0, d.y, 0}, {0, 0, d.z});
+  }
+  std::mt19937 rng;
+  std::uniform_real_distribution<double> u{0, 1};
+  std::normal_distribution<double> nd;
+  double density, xmin, xmax;
+  std::vector<Vec3d> p;
+};
+
+// Random samples (about `density` per m^2) of a small scene: floor, three boxes, a sphere cap.
+std::vector<Vec3d> Scene(unsigned seed, double xmin, double xmax, double density = 20000,
+                         double noise = 0.0005) {
+  SurfaceSampler s(seed, density, noise, xmin, xmax);
+  s.Rect({0, 0, 0}, {1, 0, 0}, {0, 1, 0});
+  s.Box({0.1, 0.2, 0}, {0.3, 0.35, 0.15});
+  s.Box({0.4, 0.6, 0}, {0.5, 0.9, 0.25});
+  s.Box({0.75, 0.1, 0}, {0.9, 0.2, 0.1});
   const Vec3d c{0.5, 0.3, 0.03};
   const double r = 0.08;
   const int n = int(2 * M_PI * r * r * density);
   for (int i = 0; i < n; ++i) {
-    const double z = u(rng), phi = 2 * M_PI * u(rng), s = std::sqrt(1 - z * z);
-    keep(c + Vec3d{r * s * std::cos(phi), r * s * std::sin(phi), r * z});
+    const double z = s.u(s.rng), phi = 2 * M_PI * s.u(s.rng), h = std::sqrt(1 - z * z);
+    s.Keep(c + Vec3d{r * h * std::cos(phi), r * h * std::sin(phi), r * z});
   }
-  return p;
+  return s.p;
 }
 
 RigidPose MakePose(double angle, Eigen::Vector3d axis, Eigen::Vector3d t) {
@@ -172,32 +183,17 @@ TEST(Pipeline, RecoversTransformAutomatically) {
 // A closed box room (floor, ceiling, four walls) whose only asymmetry is a cabinet and a desk:
 // random samples of every surface (about `density` per m^2), in the room's frame, z up.
 std::vector<Vec3d> Room(unsigned seed, double density = 800) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::normal_distribution<double> nd(0, 0.002);
-  std::vector<Vec3d> p;
-  auto rect = [&](Vec3d o, Vec3d e1, Vec3d e2) {
-    const int n = int(core::Norm(core::Cross(e1, e2)) * density);
-    for (int i = 0; i < n; ++i) p.push_back(o + e1 * u(rng) + e2 * u(rng) + Vec3d{nd(rng), nd(rng), nd(rng)});
-  };
-  auto box = [&](Vec3d lo, Vec3d hi) {
-    const Vec3d d = hi - lo;
-    rect({lo.x, lo.y, hi.z}, {d.x, 0, 0}, {0, d.y, 0});
-    rect(lo, {d.x, 0, 0}, {0, 0, d.z});
-    rect({lo.x, hi.y, lo.z}, {d.x, 0, 0}, {0, 0, d.z});
-    rect(lo, {0, d.y, 0}, {0, 0, d.z});
-    rect({hi.x, lo.y, lo.z}, {0, d.y, 0}, {0, 0, d.z});
-  };
+  SurfaceSampler s(seed, density, 0.002);
   const double X = 4, Y = 3, Z = 2.5;
-  rect({0, 0, 0}, {X, 0, 0}, {0, Y, 0});  // floor
-  rect({0, 0, Z}, {X, 0, 0}, {0, Y, 0});  // ceiling
-  rect({0, 0, 0}, {X, 0, 0}, {0, 0, Z});
-  rect({0, Y, 0}, {X, 0, 0}, {0, 0, Z});
-  rect({0, 0, 0}, {0, Y, 0}, {0, 0, Z});
-  rect({X, 0, 0}, {0, Y, 0}, {0, 0, Z});
-  box({0.2, 0.2, 0}, {0.8, 0.6, 1.8});   // cabinet in one corner
-  box({2.5, 2.2, 0}, {3.7, 2.9, 0.75});  // desk against the far wall
-  return p;
+  s.Rect({0, 0, 0}, {X, 0, 0}, {0, Y, 0});  // floor
+  s.Rect({0, 0, Z}, {X, 0, 0}, {0, Y, 0});  // ceiling
+  s.Rect({0, 0, 0}, {X, 0, 0}, {0, 0, Z});
+  s.Rect({0, Y, 0}, {X, 0, 0}, {0, 0, Z});
+  s.Rect({0, 0, 0}, {0, Y, 0}, {0, 0, Z});
+  s.Rect({X, 0, 0}, {0, Y, 0}, {0, 0, Z});
+  s.Box({0.2, 0.2, 0}, {0.8, 0.6, 1.8});   // cabinet in one corner
+  s.Box({2.5, 2.2, 0}, {3.7, 2.9, 0.75});  // desk against the far wall
+  return s.p;
 }
 
 TEST(Pipeline, LevelledSearchFindsHeadingInANearlySymmetricRoom) {
