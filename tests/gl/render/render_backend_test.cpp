@@ -284,12 +284,7 @@ TEST_P(BackendTest, RejectsBadBatches) {
 
 INSTANTIATE_TEST_SUITE_P(Backends, BackendTest,
                          ::testing::Values("cpu", "gl-points", "gl-compute"),
-                         [](const auto& param_info) {
-                           std::string n = param_info.param;
-                           for (char& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+                         test::BackendTestName);
 
 TEST(BackendAgreement, CpuAndGlComputeMatchExactlyOnRandomClouds) {
   PW_MAKE_BACKEND(cpu, "cpu");
@@ -430,12 +425,7 @@ TEST_P(GpuCacheTest, UploadsOnceEvictsOnRequestAndKeepsToTheBudget) {
 }
 
 INSTANTIATE_TEST_SUITE_P(GlBackends, GpuCacheTest, ::testing::Values("gl-points", "gl-compute"),
-                         [](const auto& param_info) {
-                           std::string n = param_info.param;
-                           for (char& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+                         test::BackendTestName);
 
 }  // namespace
 }  // namespace pw::render

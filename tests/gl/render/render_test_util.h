@@ -61,4 +61,12 @@ Frame Render(Backend& b, const FrameParams& f, const Cloud& cloud, int batches);
 // Fraction of pixels whose RGBA bytes are equal.
 double ColorAgreement(const image::Image& a, const image::Image& b);
 
+// Test names of backend-parameterised suites: "gl-points" -> "gl_points".
+inline std::string BackendTestName(const ::testing::TestParamInfo<const char*>& info) {
+  std::string n = info.param;
+  for (char& ch : n)
+    if (ch == '-') ch = '_';
+  return n;
+}
+
 }  // namespace pw::render::test

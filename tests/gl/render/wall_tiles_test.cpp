@@ -194,12 +194,7 @@ TEST_P(WallTilesTest, EyeDomeLightingOnTilesDiffersOnlyAtTileEdges) {
 
 INSTANTIATE_TEST_SUITE_P(Backends, WallTilesTest,
                          ::testing::Values("cpu", "gl-points", "gl-compute"),
-                         [](const auto& param_info) {
-                           std::string n = param_info.param;
-                           for (char& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+                         test::BackendTestName);
 
 // The stitched gl-points and gl-compute tiles against the cpu backend's whole canvas.
 TEST(WallTilesAgreement, GlTilesAgainstTheCpuCanvas) {
