@@ -192,25 +192,30 @@ core::Result<Eigen::Matrix4d> LevelledSearch(const Prepared& src, const Prepared
   pcl::KdTreeFLANN<PointT> gtree;
   gtree.setInputCloud(tgt.cloud);
   const size_t step = std::max<size_t>(1, ps.size() / 3000);
-  auto overlap = [&](const Hyp& h, double* sum2) {
-    size_t close = 0, n = 0;
+  struct Overlap {
+    size_t samples = 0, close = 0;
+    double sum2 = 0;  // squared distances of the close ones
+    double fraction() const { return samples ? double(close) / double(samples) : 0.0; }
+  };
+  auto overlap = [&](const Hyp& h) {
+    Overlap ov;
     std::vector<int> i1(1);
     std::vector<float> e1(1);
-    *sum2 = 0;
-    for (size_t i = 0; i < ps.size(); i += step, ++n) {
+    for (size_t i = 0; i < ps.size(); i += step, ++ov.samples) {
       const Eigen::Vector3d q = U.transpose() * apply(h, ps[i]);
       PointT p;
       p.x = float(q.x());
       p.y = float(q.y());
       p.z = float(q.z());
       if (gtree.nearestKSearch(p, 1, i1, e1) == 1 && double(e1[0]) < md2) {
-        ++close;
-        *sum2 += double(e1[0]);
+        ++ov.close;
+        ov.sum2 += double(e1[0]);
       }
     }
-    return n ? double(close) / double(n) : 0.0;
+    return ov;
   };
-  double best_overlap = -1, best_sum2 = 0;
+  Overlap best_ov;
+  bool any = false;
   Hyp best;
   size_t best_inliers = 0;
   for (Hyp h : top) {
@@ -236,20 +241,17 @@ core::Result<Eigen::Matrix4d> LevelledSearch(const Prepared& src, const Prepared
       h.t = cq - apply(Hyp{h.c, h.s, Eigen::Vector3d::Zero(), 0}, cp);
       inl = in.size();
     }
-    double sum2 = 0;
-    const double ov = overlap(h, &sum2);
-    if (ov > best_overlap) {
-      best_overlap = ov;
-      best_sum2 = sum2;
+    const Overlap ov = overlap(h);
+    if (!any || ov.fraction() > best_ov.fraction()) {
+      any = true;
+      best_ov = ov;
       best = h;
       best_inliers = inl;
     }
   }
   r.inliers = best_inliers;
-  const size_t sampled = (ps.size() + step - 1) / step;
-  const size_t close = size_t(best_overlap * double(sampled) + 0.5);
-  r.fitness = close ? best_sum2 / double(close) : 0;
-  r.converged = best_overlap >= o.inlier_fraction;
+  r.fitness = best_ov.close ? best_ov.sum2 / double(best_ov.close) : 0;
+  r.converged = best_ov.fraction() >= o.inlier_fraction;
   Eigen::Matrix3d Rz;
   Rz << best.c, -best.s, 0, best.s, best.c, 0, 0, 0, 1;
   Eigen::Matrix4d local = Eigen::Matrix4d::Identity();

@@ -137,6 +137,12 @@ double Percentile(std::vector<double> v, double p) {
   return v[k];
 }
 
+// The true point of a sample: its ray (theta, phi) at the true range, through `pose`.
+Vec3d TruePoint(io::RtpiSample s, const prep::sim::TruthSample& t, const io::Pose& pose) {
+  s.r = t.r;
+  return io::PoseApply(pose, io::RtpiToLocal(s));
+}
+
 io::PointChunk ReadOrDie(const fs::path& p) {
   auto r = io::ReadAll(p.string());
   EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error().message);
@@ -254,9 +260,7 @@ TEST(E2E, OfficeAcquisitionToModel) {
         ASSERT_EQ(corrected[k].strips[j].samples.size(), truth[k][j].size());
         for (size_t i = 0; i < truth[k][j].size(); ++i, ++idx) {
           if (truth[k][j][i].flags & 1) continue;
-          io::RtpiSample ts = corrected[k].strips[j].samples[i];
-          ts.r = truth[k][j][i].r;
-          const Vec3d q = io::PoseApply(file_pose[k], io::RtpiToLocal(ts));
+          const Vec3d q = TruePoint(corrected[k].strips[j].samples[i], truth[k][j][i], file_pose[k]);
           Vec3d p;
           if (std::string(stage) == "raw") p = io::PoseApply(file_pose[k], io::RtpiToLocal(raw[k].strips[j].samples[i]));
           else if (std::string(stage) == "corrected") p = io::PoseApply(file_pose[k], io::RtpiToLocal(corrected[k].strips[j].samples[i]));
@@ -289,9 +293,7 @@ TEST(E2E, OfficeAcquisitionToModel) {
         ASSERT_EQ(d.theta, c.theta);
         ASSERT_EQ(d.phi, c.phi);
         if (truth[0][j][i].flags & 1) continue;
-        io::RtpiSample ts = c;
-        ts.r = truth[0][j][i].r;
-        const Vec3d e = io::PoseApply(dr->pose, io::RtpiToLocal(d)) - io::PoseApply(file_pose[0], io::RtpiToLocal(ts));
+        const Vec3d e = io::PoseApply(dr->pose, io::RtpiToLocal(d)) - TruePoint(c, truth[0][j][i], file_pose[0]);
         sum2 += Dot(e, e);
         n += 1;
       }

@@ -249,8 +249,9 @@ TEST(WallModel, FourRanksStitchedEqualStandaloneWholeCanvasRender) {
   StitchedEqualsWholeCanvas("stitch", {});
 }
 
-// Splats wider than a pixel cross tile borders: each tile culls with its frustum grown by the
-// splat radius, so the border splats of a neighbour's points are drawn on both sides.
+// 3-pixel splats on the real model stitch exactly too. (On this model every border splat's node
+// also reaches into the neighbouring tile; the case where it does not, which needs the grown
+// culling frustum, is pinned by tests/gl/viewer/tile_cull_test.cpp.)
 TEST(WallModel, ThreePixelSplatsStitchEqualTheWholeCanvas) {
   StitchedEqualsWholeCanvas("stitch3", {"--point-size", "3"});
 }
