@@ -8,7 +8,7 @@ PACKAGES=(
   clang libclang-rt-14-dev                       # libFuzzer targets and sanitizers
   libopenmpi-dev openmpi-bin                     # render cluster
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri libglx-mesa0 mesa-utils-bin
-  libglfw3-dev xvfb xauth                        # windows (GLFW under Xvfb in tests)
+  libglfw3-dev xvfb xauth x11-utils              # windows (GLFW under Xvfb, xwininfo in tests)
   libglm-dev libeigen3-dev
   libzmq3-dev cppzmq-dev                         # client <-> server messages
   libopenimageio-dev openimageio-tools libopencv-dev

@@ -160,7 +160,7 @@ bool WriteOrFail(const fs::path& p, const io::PointChunk& c) {
 
 TEST(E2E, OfficeAcquisitionToModel) {
   const std::string prep = PwPrep();
-  if (!fs::exists(prep)) GTEST_SKIP() << "pw-prep not built at " << prep << " (set PW_PREP)";
+  ASSERT_TRUE(fs::exists(prep)) << "pw-prep not built at " << prep << " (set PW_PREP)";
   const fs::path src = PW_SOURCE_DIR;
   const fs::path work = fs::path(PW_BINARY_DIR) / "tests" / "e2e" / "work";
   fs::remove_all(work);

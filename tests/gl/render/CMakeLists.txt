@@ -21,7 +21,7 @@ if(PW_XVFB_RUN)
                    $<TARGET_FILE:gl_gfx_context_test> --gtest_filter=GlfwContext.*
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(gl_gfx_window_test PROPERTIES LABELS gl TIMEOUT 120 SKIP_RETURN_CODE 77
-                       ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
+                       ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2;PW_REQUIRE_DISPLAY=1")
 endif()
 
 # No GL needed (cpu backend), but it belongs with the render tests.

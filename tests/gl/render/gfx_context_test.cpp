@@ -7,6 +7,7 @@
 
 #include "gfx/context.h"
 #include "render/backend.h"
+#include "require.h"
 
 namespace pw::gfx {
 namespace {
@@ -15,7 +16,7 @@ TEST(EglContext, SurfacelessGivesGl45Core) {
   ContextOptions o;
   o.backend = "egl";
   auto c = CreateContext(o);
-  if (!c.ok()) GTEST_SKIP() << "no EGL context here: " << c.error().message;
+  if (!c.ok()) PW_SKIP_UNLESS_REQUIRED("GL", "no EGL context here: " << c.error().message);
   EXPECT_FALSE((*c)->has_window());
   EXPECT_EQ((*c)->info().backend, "egl");
   EXPECT_FALSE((*c)->info().gl_version.empty());
@@ -31,7 +32,7 @@ TEST(EglContext, DeviceIndexPicksADeviceOrFallsBackWithAReason) {
   ContextOptions o;
   o.device = 0;
   auto c = CreateEglContext(o);
-  if (!c.ok()) GTEST_SKIP() << "no EGL context here: " << c.error().message;
+  if (!c.ok()) PW_SKIP_UNLESS_REQUIRED("GL", "no EGL context here: " << c.error().message);
   if (n > 0) {
     EXPECT_EQ((*c)->info().platform, "device 0");
     EXPECT_TRUE((*c)->info().notes.empty()) << (*c)->info().notes;
@@ -46,7 +47,7 @@ TEST(EglContext, DeviceIndexPicksADeviceOrFallsBackWithAReason) {
 
 TEST(EglContext, TwoContextsCoexist) {
   auto a = CreateEglContext({});
-  if (!a.ok()) GTEST_SKIP() << a.error().message;
+  if (!a.ok()) PW_SKIP_UNLESS_REQUIRED("GL", a.error().message);
   auto b = CreateEglContext({});
   ASSERT_TRUE(b.ok()) << b.error().message;
   EXPECT_TRUE((*a)->MakeCurrent().ok());
@@ -72,7 +73,8 @@ TEST(GlfwContext, WindowShowsTheRenderedFrame) {
     auto c = CreateContext(o);
     ASSERT_FALSE(c.ok());
     EXPECT_NE(c.error().message.find("DISPLAY"), std::string::npos) << c.error().message;
-    GTEST_SKIP() << "no DISPLAY (the test runs under xvfb-run where it is installed)";
+    PW_SKIP_UNLESS_REQUIRED(
+        "DISPLAY", "no DISPLAY (the test runs under xvfb-run where it is installed)");
   }
   ContextOptions o;
   o.backend = "glfw";
@@ -113,7 +115,7 @@ TEST(GlfwContext, WindowShowsTheRenderedFrame) {
 }
 
 TEST(GlfwContext, FullscreenOnAMonitorThatDoesNotExistFails) {
-  if (!WindowSystemAvailable()) GTEST_SKIP() << "no DISPLAY";
+  if (!WindowSystemAvailable()) PW_SKIP_UNLESS_REQUIRED("DISPLAY", "no DISPLAY");
   ContextOptions o;
   o.backend = "glfw";
   o.fullscreen = true;

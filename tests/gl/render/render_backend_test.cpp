@@ -10,6 +10,7 @@
 
 #include "render/backend.h"
 #include "render_test_util.h"
+#include "require.h"
 
 namespace pw::render {
 namespace {
@@ -358,7 +359,7 @@ TEST(GlCompute, SplitDispatchesDrawTheSameImage) {
   PW_MAKE_BACKEND(cpu, "cpu");
   std::string why;
   gfx::Context* ctx = test::SharedContext(&why);
-  if (!ctx) GTEST_SKIP() << "no GL context: " << why;
+  if (!ctx) PW_SKIP_UNLESS_REQUIRED("GL", "no GL context: " << why);
   BackendOptions o;
   o.max_dispatch_groups = 3;  // 384 points per dispatch: a 30000-point batch takes 79
   auto gc = CreateBackend("gl-compute", ctx, o);

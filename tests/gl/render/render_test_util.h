@@ -12,13 +12,15 @@
 #include "core/camera.h"
 #include "gfx/context.h"
 #include "render/backend.h"
+#include "require.h"
 
 namespace pw::render::test {
 
 // The process's EGL context (created on first use); nullptr with the reason when unavailable.
 gfx::Context* SharedContext(std::string* why);
 
-// Creates a backend; GL backends skip the test (GTEST_SKIP in the caller) without a context.
+// Creates a backend; without a context GL backends skip the test, or fail it where a context is
+// required (require.h).
 #define PW_MAKE_BACKEND(var, name)                                           \
   std::unique_ptr<::pw::render::Backend> var;                                \
   {                                                                          \
@@ -26,7 +28,7 @@ gfx::Context* SharedContext(std::string* why);
     ::pw::gfx::Context* ctx_ = nullptr;                                      \
     if (std::string(name) != "cpu") {                                        \
       ctx_ = ::pw::render::test::SharedContext(&why_);                       \
-      if (!ctx_) GTEST_SKIP() << "no GL context: " << why_;                  \
+      if (!ctx_) PW_SKIP_UNLESS_REQUIRED("GL", "no GL context: " << why_); \
     }                                                                        \
     auto r_ = ::pw::render::CreateBackend(name, ctx_);                       \
     ASSERT_TRUE(r_.ok()) << r_.error().message;                              \

@@ -23,7 +23,7 @@ if(TARGET pw_server_standalone)
              COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24" $<TARGET_FILE:gl_viewer_window_test>
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(gl_viewer_window_xvfb_test PROPERTIES LABELS gl TIMEOUT 120
-                         SKIP_RETURN_CODE 77 ENVIRONMENT "LP_NUM_THREADS=2")
+                         SKIP_RETURN_CODE 77 ENVIRONMENT "LP_NUM_THREADS=2;PW_REQUIRE_DISPLAY=1")
   endif()
 endif()
 # Wall tiles with splats wider than a pixel: the grown culling frustum (cpu backend).

@@ -20,6 +20,7 @@
 #include "scene.h"
 #include "viewer/frame_renderer.h"
 #include "wall/geometry.h"
+#include "require.h"
 
 namespace pw::viewer {
 namespace {
@@ -49,7 +50,8 @@ class ViewerGlTest : public ::testing::Test {
     why_ = nullptr;
   }
   void SetUp() override {
-    if (!context_) GTEST_SKIP() << "no GL context: " << (why_ ? *why_ : std::string("?"));
+    if (!context_)
+      PW_SKIP_UNLESS_REQUIRED("GL", "no GL context: " << (why_ ? *why_ : std::string("?")));
   }
   static std::string model() { return *dir_ + "/model"; }
   // One renderer per backend; the GL ones draw through the suite's context.

@@ -9,12 +9,14 @@
 #include "scene.h"
 #include "server/standalone.h"
 #include "viewer/camera_path.h"
+#include "require.h"
 
 namespace pw::viewer {
 namespace {
 
 TEST(ViewerWindow, WalkthroughRendersAndRecords) {
-  if (!gfx::WindowSystemAvailable()) GTEST_SKIP() << "no DISPLAY: the walkthrough needs a window system";
+  if (!gfx::WindowSystemAvailable())
+    PW_SKIP_UNLESS_REQUIRED("DISPLAY", "no DISPLAY: the walkthrough needs a window system");
   std::string dir = test::TempDir("window");
   ASSERT_TRUE(test::BuildScene(dir + "/model", test::IndoorScene(50000)).ok());
   server::StandaloneOptions o;

@@ -1,21 +1,15 @@
 # MPI tests of the display wall: pw-server under mpirun on loopback with a ZeroMQ client.
-find_package(MPI COMPONENTS CXX)
-if(MPIEXEC_EXECUTABLE AND TARGET pw-server AND TARGET pw-client)
-  pw_add_test(wall_mpi_test SOURCES wall_mpi_test.cpp DEPS pw::wall pw::net pw::image
-              LABELS mpi TIMEOUT 900)
-  target_compile_definitions(wall_mpi_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}"
-                             PW_SERVER_BIN="$<TARGET_FILE:pw-server>"
-                             PW_CLIENT_BIN="$<TARGET_FILE:pw-client>")
-  add_dependencies(wall_mpi_test pw-server pw-client)
-endif()
+# MPI is required (pw-server needs it): without mpirun these tests fail, they never vanish.
+find_package(MPI REQUIRED COMPONENTS CXX)
+pw_add_test(wall_mpi_test SOURCES wall_mpi_test.cpp DEPS pw::wall pw::net pw::image
+            LABELS mpi TIMEOUT 900)
+target_compile_definitions(wall_mpi_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+                           PW_SERVER_BIN="$<TARGET_FILE:pw-server>"
+                           PW_CLIENT_BIN="$<TARGET_FILE:pw-client>")
+add_dependencies(wall_mpi_test pw-server pw-client)
 
 # The wall with the real renderer on a generated model (needs the viewer and pw-prep).
-if(MPIEXEC_EXECUTABLE AND TARGET pw-server AND TARGET pw-prep AND TARGET pw::viewer)
-  pw_add_test(wall_model_test SOURCES wall_model_test.cpp
-              DEPS pw::wall pw::net pw::image pw::io pw::viewer LABELS mpi TIMEOUT 900)
-  target_compile_definitions(wall_model_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
-  add_dependencies(wall_model_test pw-server pw-prep)
-  if(TARGET pw-client)
-    add_dependencies(wall_model_test pw-client)
-  endif()
-endif()
+pw_add_test(wall_model_test SOURCES wall_model_test.cpp
+            DEPS pw::wall pw::net pw::image pw::io pw::viewer LABELS mpi TIMEOUT 900)
+target_compile_definitions(wall_model_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+add_dependencies(wall_model_test pw-server pw-prep pw-client)

@@ -27,6 +27,7 @@
 #include "viewer/camera_path.h"
 #include "viewer/frame_renderer.h"
 #include "wall/wall_config.h"
+#include "require.h"
 
 namespace pw {
 namespace {
@@ -118,7 +119,7 @@ const Built& Model() {
 // render of the whole canvas, pixel for pixel. `extra` adds render options to both.
 void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::string>& extra) {
   for (const char* b : {"pw-prep", "pw-server"})
-    if (!fs::exists(Bin(b))) GTEST_SKIP() << Bin(b) << " is not built";
+    ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
   const Built& built = Model();
   ASSERT_TRUE(built.error.empty()) << built.error;
   const std::string& model = built.model;
@@ -262,9 +263,10 @@ TEST(WallModel, ThreePixelSplatsStitchEqualTheWholeCanvas) {
 // interface has no window read-back; the tiles written alongside are the same frames.)
 TEST(WallModel, TwoRanksInWindowsUnderXvfb) {
   for (const char* b : {"pw-prep", "pw-server", "pw-client"})
-    if (!fs::exists(Bin(b))) GTEST_SKIP() << Bin(b) << " is not built";
+    ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
   if (std::system("command -v xvfb-run > /dev/null 2>&1 && command -v xwininfo > /dev/null 2>&1") != 0)
-    GTEST_SKIP() << "xvfb-run or xwininfo is not installed (apt-get install xvfb x11-utils)";
+    PW_SKIP_UNLESS_REQUIRED(
+        "TOOLS", "xvfb-run or xwininfo is not installed (apt-get install xvfb x11-utils)");
   const Built& built = Model();
   ASSERT_TRUE(built.error.empty()) << built.error;
   const fs::path dir = built.dir / "windows";

@@ -73,7 +73,7 @@ std::vector<core::Vec3d> ModelPoints(const fs::path& dir) {
 class OctTransforms : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!fs::exists(Prep())) GTEST_SKIP() << "pw-prep not built";
+    ASSERT_TRUE(fs::exists(Prep())) << Prep() << " is not built";
     dir_ = fs::temp_directory_path() / ("pw_oct_tf_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "in");
