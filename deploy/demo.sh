@@ -12,7 +12,7 @@ step() { printf '\n== demo [%3ds] %s\n' $(( $(date +%s) - T0 )) "$*"; }
 
 step "install packages and build"
 deploy/setup.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DPW_WERROR=ON >/dev/null
 cmake --build build -j "$(nproc)" --target pw-prep pw-server pw-client
 
 rm -rf "$OUT"
