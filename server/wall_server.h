@@ -1,4 +1,5 @@
-// pw-server's display-wall mode: one MPI rank per tile (paper 000 section 7, DESIGN.md).
+// pw-server's display-wall mode: one MPI rank per tile (paper 000 section 7;
+// docs/algorithms.md section 6).
 // Rank 0 takes the newest view from the client and broadcasts it; every rank renders its tile
 // with its own off-axis frustum; a barrier after the draw ends the frame; then tiles are
 // presented or written; statistics go to rank 0 and back to the client.

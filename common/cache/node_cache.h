@@ -1,8 +1,8 @@
-// The node cache of paper 000 section 6 (DESIGN.md decision 6, ALGORITHMS.md section 5
-// "Runtime"): an LRU cache bounded in bytes, fetch threads that load the nodes the render thread
-// asks for, and prefetch threads that load what the look-ahead thread predicts, but only while no
-// fetch is pending and within a per-frame byte budget. The render thread never blocks on disk
-// unless it calls Wait (the `--complete` mode for reference renders).
+// The node cache of paper 000 section 6 (docs/architecture.md design decision 6, docs/algorithms.md
+// section 5 "Runtime"): an LRU cache bounded in bytes, fetch threads that load the nodes the render
+// thread asks for, and prefetch threads that load what the look-ahead thread predicts, but only
+// while no fetch is pending and within a per-frame byte budget. The render thread never blocks on
+// disk unless it calls Wait (the `--complete` mode for reference renders).
 //
 // Memory: resident bytes never exceed the capacity. Data handed out by Get/Wait is shared: an
 // entry evicted while the renderer still holds it lives until the renderer lets go, so the peak

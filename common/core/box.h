@@ -1,4 +1,4 @@
-// Axis-aligned boxes in double. Octree rule (ALGORITHMS.md section 5): boxes are half-open
+// Axis-aligned boxes in double. Octree rule (docs/algorithms.md section 5): boxes are half-open
 // [min, max) except that the root's max faces are inclusive.
 #pragma once
 

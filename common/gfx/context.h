@@ -1,5 +1,5 @@
-// The small graphics context interface (DESIGN.md decision 7). A Context owns one OpenGL 4.5
-// core context and, for windows, the window. Two backends:
+// The small graphics context interface (docs/architecture.md design decision 7). A Context owns one
+// OpenGL 4.5 core context and, for windows, the window. Two backends:
 //   - "egl":  offscreen, no window system. EGL device platform when a GPU index is asked for
 //             (EGL_EXT_platform_device, the way to pick one of several NVIDIA GPUs), otherwise the
 //             Mesa surfaceless platform; when the asked platform is unavailable it falls back

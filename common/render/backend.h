@@ -1,4 +1,5 @@
-// The draw backends behind one interface (DESIGN.md decision 7, docs/architecture-render.md):
+// The draw backends behind one interface (docs/architecture.md design decision 7,
+// docs/architecture-render.md):
 //   "cpu"        multi-threaded software rasteriser (no GL needed to render; a context is used
 //                only by Display()); each thread draws a share of the points into its own
 //                64-bit (depth << 32 | draw index) buffer, the buffers are merged by minimum, and

@@ -1,5 +1,5 @@
 # pw::visibility: frustum culling, level of detail, PLP and cPLP, ID-buffer accuracy
-# (ALGORITHMS.md section 4; docs/architecture-viewer.md). Uses only the hierarchy types of
+# (docs/algorithms.md section 4; docs/architecture-viewer.md). Uses only the hierarchy types of
 # octree/model.h, never the model reader.
 pw_add_library(visibility
   SOURCES culling.cpp lod.cpp cells.cpp raster.cpp plp.cpp

@@ -1,6 +1,7 @@
 // View-frustum culling of node boxes, in double. The near plane is replaced by the plane through
-// the eye (ALGORITHMS.md section 4, "near plane"): a box cut by the near plane, or containing the
-// eye, counts as visible, so the PLP front can start in and pass through the cell around the eye.
+// the eye (docs/algorithms.md section 4, "near plane"): a box cut by the near plane, or containing
+// the eye, counts as visible, so the PLP front can start in and pass through the cell around the
+// eye.
 #pragma once
 
 #include <array>

@@ -1,7 +1,8 @@
-// Level of detail (DESIGN.md decision 4, ALGORITHMS.md section 5 "prefix LOD"): a node is drawn as
-// the prefix of ceil(lod * n) of its shuffled points, with the splat grown by 1/sqrt(lod). The
-// level is user-set (1, 1/2, 1/4, ...) and, when adaptive, made coarser while the viewer moves
-// fast (paper 000 section 6). The point budget per frame is enforced by PLP (plp.h).
+// Level of detail (docs/architecture.md design decision 4, docs/algorithms.md section 5 "prefix
+// LOD"): a node is drawn as the prefix of ceil(lod * n) of its shuffled points, with the splat
+// grown by 1/sqrt(lod). The level is user-set (1, 1/2, 1/4, ...) and, when adaptive, made coarser
+// while the viewer moves fast (paper 000 section 6). The point budget per frame is enforced by PLP
+// (plp.h).
 #pragma once
 
 #include <cstdint>

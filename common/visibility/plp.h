@@ -1,7 +1,7 @@
 // PLP (prioritized-layered projection) and cPLP over the cells of an octree hierarchy
-// (ALGORITHMS.md section 4). PLP reads no geometry: solidity comes from the cells' expected point
-// counts. The budget counts points x level of detail of the nodes that the projected cells need
-// (a cell's whole chain root..leaf, each node once per frame), and is checked after a cell's
+// (docs/algorithms.md section 4). PLP reads no geometry: solidity comes from the cells' expected
+// point counts. The budget counts points x level of detail of the nodes that the projected cells
+// need (a cell's whole chain root..leaf, each node once per frame), and is checked after a cell's
 // neighbours have been pushed, so the front is complete when PLP stops and cPLP can finish it.
 #pragma once
 

@@ -1,5 +1,5 @@
 // A small CPU rasterizer for visibility work: node-ID and depth buffers of points, node boxes
-// drawn in ID colours for cPLP, and accuracy of two ID buffers (ALGORITHMS.md section 4).
+// drawn in ID colours for cPLP, and accuracy of two ID buffers (docs/algorithms.md section 4).
 // Pixel convention: row 0 is the top of the image; pixel (x, y) covers NDC
 // [2x/W - 1, 2(x+1)/W - 1) horizontally. Depth is the distance along the view axis (-z camera).
 #pragma once

@@ -1,4 +1,4 @@
-# pw::wall: wall configuration (TOML) and per-tile off-axis frustums (ALGORITHMS.md section 6),
+# pw::wall: wall configuration (TOML) and per-tile off-axis frustums (docs/algorithms.md section 6),
 # plus the deterministic point renderer used as the stitching reference.
 pw_add_library(wall SOURCES geometry.cpp wall_config.cpp point_renderer.cpp geometry.h
                wall_config.h point_renderer.h

@@ -1,4 +1,4 @@
-// Sort-first tile geometry of a display wall (ALGORITHMS.md section 6): the canvas size with
+// Sort-first tile geometry of a display wall (docs/algorithms.md section 6): the canvas size with
 // bezels, each tile's pixel origin and its off-axis part of the global frustum.
 #pragma once
 

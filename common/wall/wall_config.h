@@ -25,7 +25,7 @@ struct TileConfig {
   int window_x = 0, window_y = 0;  // window position in windowed mode
   std::string model_path;    // per-tile override of the model location (empty = none)
   int line = 0;              // line in the config file, for messages
-  // Column and row in the ALGORITHMS.md convention (j counted from the bottom).
+  // Column and row in the docs/algorithms.md section 6 convention (j counted from the bottom).
   int i() const { return column; }
   int j(int rows) const { return rows - 1 - row; }
 };

@@ -1,6 +1,6 @@
-// Intensity-dependent range bias (paper 000 section 3, ALGORITHMS.md section 2, robust version):
-// calibrate a per-intensity table of radial residuals from a scan of the calibration board,
-// store it (docs/formats/bias-table.md) and correct scans with r' = r - H(i).
+// Intensity-dependent range bias (paper 000 section 3, docs/algorithms.md section 2, robust
+// version): calibrate a per-intensity table of radial residuals from a scan of the calibration
+// board, store it (docs/formats/bias-table.md) and correct scans with r' = r - H(i).
 #pragma once
 
 #include <array>

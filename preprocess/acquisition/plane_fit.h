@@ -1,5 +1,5 @@
 // Orthogonal least-squares plane fit (PCA) in double, centred two-pass covariance and an
-// iterative symmetric eigen solver (ALGORITHMS.md section 2). Usable by any preprocess step.
+// iterative symmetric eigen solver (docs/algorithms.md section 2). Usable by any preprocess step.
 #pragma once
 
 #include <cstddef>

@@ -1,5 +1,6 @@
-// Simulated acquisition (DESIGN.md decision 10): ray-cast rtpi scans per station and photos per
-// camera from a Scene, applying only the effects the scene lists, with exact ground truth.
+// Simulated acquisition (docs/architecture.md design decision 10): ray-cast rtpi scans per station
+// and photos per camera from a Scene, applying only the effects the scene lists, with exact ground
+// truth.
 #pragma once
 
 #include <cstdint>

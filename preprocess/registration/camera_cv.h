@@ -1,4 +1,4 @@
-// Camera calibration, PnP and undistortion (ALGORITHMS.md section 10), backed by OpenCV's
+// Camera calibration, PnP and undistortion (docs/algorithms.md section 10), backed by OpenCV's
 // calib3d in camera_cv.cpp only. Plain and Eigen types here; OpenCV exceptions never escape.
 #pragma once
 

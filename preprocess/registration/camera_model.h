@@ -1,5 +1,5 @@
 // Pinhole camera with OpenCV's distortion model (k1, k2, p1, p2, k3), and Tsai's radial model
-// (ALGORITHMS.md section 10). Camera frame: x right, y down, z forward (OpenCV); pixel centres
+// (docs/algorithms.md section 10). Camera frame: x right, y down, z forward (OpenCV); pixel centres
 // at integer coordinates.
 #pragma once
 

@@ -1,6 +1,6 @@
-// Colour blending of several photo samples of one surface point (paper 003, ALGORITHMS.md
-// section 9): per-channel median baseline, rejection of samples with d_C > d_T (Chebyshev
-// distance on the 0-255 scale), then a cos(theta)/d weighted mean of the survivors.
+// Colour blending of several photo samples of one surface point (paper 003,
+// docs/algorithms.md section 9): per-channel median baseline, rejection of samples with d_C > d_T
+// (Chebyshev distance on the 0-255 scale), then a cos(theta)/d weighted mean of the survivors.
 // Reusable: point colouring uses it now, the mesh-colour pipeline later.
 #pragma once
 

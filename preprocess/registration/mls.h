@@ -1,5 +1,5 @@
-// MLS projection (Levin; ALGORITHMS.md section 3): theta(d) = exp(-d^2/h^2), h = 4a for scanner
-// accuracy a, support radius R_s ~ 3h, an iterated weighted reference plane, a bivariate
+// MLS projection (Levin; docs/algorithms.md section 3): theta(d) = exp(-d^2/h^2), h = 4a for
+// scanner accuracy a, support radius R_s ~ 3h, an iterated weighted reference plane, a bivariate
 // polynomial of degree m (2 -> 1 -> plane on ill conditioning), normals towards the scanner.
 // Every input point keeps its output slot; points that cannot be smoothed are counted.
 #pragma once

@@ -1,4 +1,4 @@
-// Absolute orientation (ALGORITHMS.md section 1): Horn's unit-quaternion method and the
+// Absolute orientation (docs/algorithms.md section 1): Horn's unit-quaternion method and the
 // Kabsch/Umeyama SVD alternative, in double, centred first, with degenerate and mirrored input
 // reported instead of returned as transforms.
 #pragma once

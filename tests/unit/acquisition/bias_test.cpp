@@ -1,4 +1,4 @@
-// Bias table (ALGORITHMS.md section 2 test cases 3, 4, 5) and its file format.
+// Bias table (docs/algorithms.md section 2 test cases 3, 4, 5) and its file format.
 #include "acquisition/bias.h"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// ALGORITHMS.md section 2, plane-fit test cases 1 (UTM offset) and 2 (collinear).
+// docs/algorithms.md section 2, plane-fit test cases 1 (UTM offset) and 2 (collinear).
 #include "acquisition/plane_fit.h"
 
 #include <gtest/gtest.h>

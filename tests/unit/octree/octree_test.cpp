@@ -1,4 +1,4 @@
-// Model format, builder, update and verifier: the hard cases of ALGORITHMS.md section 5.
+// Model format, builder, update and verifier: the hard cases of docs/algorithms.md section 5.
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>

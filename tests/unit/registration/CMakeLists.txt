@@ -1,4 +1,4 @@
-# Unit tests of preprocess/registration (ALGORITHMS.md sections 1, 3, 9 and 10).
+# Unit tests of preprocess/registration (docs/algorithms.md sections 1, 3, 9 and 10).
 pw_add_test(registration_rigid_test SOURCES rigid_test.cpp DEPS pw::prep_registration LABELS unit)
 pw_add_test(registration_mls_test SOURCES mls_test.cpp DEPS pw::prep_registration LABELS unit)
 pw_add_test(registration_blend_test SOURCES blend_test.cpp DEPS pw::prep_registration LABELS unit)

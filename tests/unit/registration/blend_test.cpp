@@ -1,4 +1,4 @@
-// ALGORITHMS.md section 9, colour cases 5-7, and the visibility/splat helpers of colorize.
+// docs/algorithms.md section 9, colour cases 5-7, and the visibility/splat helpers of colorize.
 #include "registration/color_blend.h"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// ALGORITHMS.md section 3: the six MLS cases.
+// docs/algorithms.md section 3: the six MLS cases.
 #include "registration/mls.h"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// ALGORITHMS.md section 10: the six PnP / distortion cases (OpenCV 4.6), plus calibration from
+// docs/algorithms.md section 10: the six PnP / distortion cases (OpenCV 4.6), plus calibration from
 // synthetic corners and the intrinsics/pose files.
 #include <gtest/gtest.h>
 

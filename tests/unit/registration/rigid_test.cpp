@@ -1,4 +1,4 @@
-// ALGORITHMS.md section 1: the nine Horn / SVD cases.
+// docs/algorithms.md section 1: the nine Horn / SVD cases.
 #include "registration/rigid.h"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
-// Visibility: culling, level of detail, cells and adjacency, PLP and cPLP (ALGORITHMS.md
-// section 4 test cases), ID encoding and accuracy.
+// Visibility: culling, level of detail, cells and adjacency, PLP and cPLP
+// (docs/algorithms.md section 4 test cases), ID encoding and accuracy.
 #include <gtest/gtest.h>
 
 #include <algorithm>

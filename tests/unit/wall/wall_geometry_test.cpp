@@ -107,7 +107,7 @@ TEST(TileFrustum, ClipTransformEqualsTileProjection) {
   }
 }
 
-// ALGORITHMS.md section 6, check 1: project random points both ways; the tile pixel is the
+// docs/algorithms.md section 6, check 1: project random points both ways; the tile pixel is the
 // global pixel minus (x0, y0).
 TEST(TileFrustum, AnalyticProjectionBothWays) {
   for (WallGeometry g : {WallGeometry{4, 4, 1024, 768, 40, 30}, WallGeometry{4, 4, 1024, 768, 0, 0},
