@@ -63,7 +63,7 @@ struct Metadata {
   std::vector<io::ScanDesc> scans;
   std::string generator;       // "pw-prep 0.1.0"
 
-  // Added by the octree module (docs/formats/model.md):
+  // Versioning, grid and layout of the stored model (docs/formats/model.md):
   uint64_t generation = 0;               // increases by one with every committed update
   std::array<int64_t, 3> cube_min{};     // root cube in quantisation units, relative to origin
   int cube_log2 = 0;                     // root side = 2^cube_log2 units

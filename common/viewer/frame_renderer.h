@@ -31,7 +31,7 @@ struct RenderSettings {
   double point_size = 0;              // pixels; 0 = adaptive to level of detail
   bool eye_dome_lighting = false;
   int fetch_threads = 2, prefetch_threads = 1;
-  // Added by the viewer (docs/architecture-viewer.md):
+  // Visibility settings (docs/architecture-viewer.md):
   bool measure_accuracy = false;      // also render the exact frame and compare ID buffers
   std::string priority = "solidity";  // PLP order: "solidity" or "layer"
   std::string cplp_method = "queries";  // cPLP: "queries" (occlusion queries) or "ids" (ID buffer)
@@ -50,7 +50,7 @@ struct FrameStats {
   uint64_t nodes_visible = 0, nodes_drawn = 0, nodes_missing = 0;
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
-  // Added by the viewer:
+  // Visibility and level of detail of the frame:
   double lod = 1;                  // level of detail used this frame
   uint64_t cells_projected = 0;    // PLP/cPLP cells projected (empty ones included)
   uint64_t front_cells = 0;        // cells left in the front
@@ -75,8 +75,7 @@ class FrameRenderer {
   virtual core::Result<FrameStats> Render(const core::View& view, const core::Frustum& tile) = 0;
   virtual core::Result<image::Image> ReadColor() = 0;
 
-  // Added by the viewer, with defaults so that other implementations (test renderers) need not
-  // provide them:
+  // With defaults, so that other implementations (test renderers) need not provide them:
   // The ID buffer of the last frame (node index + 1 per pixel, encoded as in
   // visibility/raster.h; 0 = background).
   virtual core::Result<image::Image> ReadIds() { return core::Fail("viewer: this renderer has no ID buffer"); }

@@ -1,4 +1,4 @@
-// What accuracy costs in time in the acquisition pipeline (issue 5, "Benchmarks"), measured on
+// What accuracy costs in time in the acquisition pipeline, measured on
 // the simulated office (config/scenes/office.toml) against the simulator's ground truth:
 //   mls     MLS support radius (2h, 3h, 4h; h = 4a) x polynomial degree (0, 1, 2), and no MLS:
 //           distance to the true surface (mixed pixels excluded) and points/s;

@@ -1,4 +1,4 @@
-# What accuracy costs in time in the acquisition pipeline (issue 5, "Benchmarks"): MLS support
+# What accuracy costs in time in the acquisition pipeline: MLS support
 # radius and degree, ICP iterations and subsampling, number of photos, on the simulated office.
 # Not run by ctest; tests/bench/acquisition_bench.sh runs it and writes docs/benchmarks.md.
 # Run: build/tests/bench/acquisition_bench [--step DEG] [--reps N] --out DIR

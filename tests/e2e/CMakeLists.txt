@@ -1,4 +1,4 @@
-# End-to-end acquisition test (issue 5, "End to end"; docs/pipeline.md): drives the real
+# End-to-end acquisition test (docs/pipeline.md): drives the real
 # build/bin/pw-prep through simulate -> bias -> denoise -> register -> colorize -> oct-gen ->
 # oct-verify and checks the result against the simulation's ground truth. Label: e2e.
 pw_add_test(e2e_acquisition_test SOURCES acquisition_e2e_test.cpp

@@ -1,4 +1,4 @@
-// End-to-end acquisition test (issue 5 "End to end", docs/pipeline.md): the real pw-prep runs
+// End-to-end acquisition test (docs/pipeline.md): the real pw-prep runs
 // simulate -> bias-calibrate -> bias-correct -> denoise -> rtpi-register (from starts without the
 // true poses) -> colorize -> oct-gen -> oct-verify on the office scene, and the result is checked
 // against the simulation's ground truth. Every command and its output, and the measured numbers,

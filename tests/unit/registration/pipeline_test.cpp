@@ -268,7 +268,7 @@ TEST(Pipeline, GlobalAlignmentOfThreeScans) {
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_LT(r->rms_after, r->rms_before + 1e-12);
   for (size_t k = 0; k < 3; ++k) {
-    EXPECT_LT(AngleDeg(r->poses[k].R, truth[k].R), 0.1) << k;  // issue 5: 0.1 degree, 5 mm
+    EXPECT_LT(AngleDeg(r->poses[k].R, truth[k].R), 0.1) << k;  // target: 0.1 degree, 5 mm
     EXPECT_LT((r->poses[k].t - truth[k].t).norm(), 0.001) << k;
   }
   EXPECT_EQ(r->poses[0].t, truth[0].t);  // the fixed scan does not move
