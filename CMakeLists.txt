@@ -31,6 +31,12 @@ find_package(nlohmann_json REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 
+set(PW_SANITIZE "" CACHE STRING "Build everything with -fsanitize=<list> (address,undefined or thread)")
+if(PW_SANITIZE)
+  add_compile_options(-fsanitize=${PW_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${PW_SANITIZE})
+endif()
+
 if(PW_FUZZ)
   # Instrument every library for coverage-guided fuzzing; only fuzz targets are built then.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)

@@ -11,6 +11,7 @@
 #include "client/interactive.h"
 #include "client/playback.h"
 #include "core/progress.h"
+#include "core/version.h"
 #include "wall/wall_config.h"
 #ifdef PW_HAVE_CAMERA_PATH
 #include "viewer/camera_path.h"
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
       "pw-client: sends views to the display wall (pw-server) over ZeroMQ and collects its frame "
       "statistics. Headless: plays a camera path or an orbit at real time (--rate) or as fast as "
       "the wall renders (--paced)."};
+  app.set_version_flag("--version", std::string("pw-client ") + pw::core::Version());
   app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   std::string config, view_ep, stats_ep, path_file, record, stats_json, stats_csv;
   pw::client::PlaybackOptions o;

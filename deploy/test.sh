@@ -23,3 +23,21 @@ echo "== unit, gl, mpi, realdata, e2e tests"
 ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e'
 echo "== fuzz (short run)"
 ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
+
+# Sanitizers: the unit tests of the shared library under AddressSanitizer and
+# UndefinedBehaviorSanitizer, and the cache's fetch/prefetch/look-ahead threads under
+# ThreadSanitizer, each in a small build of its own.
+SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_test io_open_test
+           e57_test net_messages_test net_transport_test wall_geometry_test wall_config_test
+           octree_test visibility_test cache_test image_test)
+echo "== unit tests under ASan+UBSan"
+cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
+cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build/asan --output-on-failure --no-tests=error -j 2 \
+        -R "^($(IFS='|'; echo "${SAN_TESTS[*]}"))\$"
+echo "== cache threads under TSan"
+cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=thread >/dev/null
+cmake --build build/tsan -j "$JOBS" --target cache_test
+TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+  ctest --test-dir build/tsan --output-on-failure --no-tests=error -R '^cache_test$'

@@ -1,10 +1,13 @@
 // pw-prep: everything before rendering (acquisition, scan tools, registration, octree building).
 #include <exception>
+#include <string>
 
 #include "command.h"
+#include "core/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"pw-prep: pointwall preprocessing (scans, registration, colour, octree models)"};
+  app.set_version_flag("--version", std::string("pw-prep ") + pw::core::Version());
   app.require_subcommand(1);
   pw::prep::RunFn run;
   pw::prep::RegisterScanCommands(app, run);

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/version.h"
 #include "server/wall_server.h"
 #include "wall/wall_config.h"
 #ifdef PW_HAVE_STANDALONE
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   if (HasFlag(argc, argv, "--standalone")) {
 #ifdef PW_HAVE_STANDALONE
     CLI::App app{"pw-server --standalone: one process renders a model (no MPI, no wall)"};
+    app.set_version_flag("--version", std::string("pw-server ") + pw::core::Version());
     bool standalone = true;
     app.add_flag("--standalone", standalone, "Run the standalone renderer");
     pw::server::StandaloneOptions so;
@@ -42,6 +44,7 @@ int main(int argc, char** argv) {
       "pw-server: display-wall render server, one MPI rank per tile (mpirun -n <tiles> pw-server "
       "--wall WALL.toml). Rank 0 takes views from pw-client over ZeroMQ and broadcasts them; each "
       "rank renders its tile; a barrier ends each frame. Also: pw-server --standalone --help."};
+  app.set_version_flag("--version", std::string("pw-server ") + pw::core::Version());
   app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   pw::server::WallServerOptions o;
   app.add_option("--wall", o.wall_config, "Wall configuration (config/walls/*.toml)")

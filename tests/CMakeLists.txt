@@ -12,3 +12,10 @@ add_subdirectory(mpi)
 add_subdirectory(realdata)
 add_subdirectory(bench)
 add_subdirectory(e2e)
+
+# Every tool prints its name and the project version.
+foreach(tool pw-prep pw-server pw-client)
+  add_test(NAME ${tool}_version COMMAND ${tool} --version)
+  set_tests_properties(${tool}_version PROPERTIES LABELS unit
+                       PASS_REGULAR_EXPRESSION "^${tool} ${PROJECT_VERSION}\n")
+endforeach()

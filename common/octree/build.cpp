@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <unordered_map>
 
+#include "core/version.h"
 #include "octree/build_internal.h"
 #include "octree/builder.h"
 
@@ -650,7 +651,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   m.record_bytes = layout.bytes;
   m.total_points = index;
   m.node_capacity = opt.capacity;
-  m.generator = "pw-prep 0.1.0";
+  m.generator = std::string("pw-prep ") + core::Version();
   m.generation = 1;
   m.packs = {PackFile{0, pack.size()}};
   m.seed = opt.seed;

@@ -61,7 +61,7 @@ struct Metadata {
   uint64_t total_points = 0;
   uint32_t node_capacity = 0;  // build parameter: max points kept in a node before it splits
   std::vector<io::ScanDesc> scans;
-  std::string generator;       // "pw-prep 0.1.0"
+  std::string generator;       // "pw-prep <version>"
 
   // Versioning, grid and layout of the stored model (docs/formats/model.md):
   uint64_t generation = 0;               // increases by one with every committed update

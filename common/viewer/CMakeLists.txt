@@ -1,11 +1,6 @@
 # pw::viewer: the sequential out-of-core frame renderer (paper 000 section 6): visibility + node
 # cache + draw backend, and camera paths (docs/architecture-viewer.md).
-if(TARGET pw_octree AND TARGET pw_render AND TARGET pw_gfx)
-  pw_add_library(viewer
-    SOURCES frame_renderer.cpp camera_path.cpp frame_renderer.h camera_path.h
-    DEPS pw::core pw::image
-    PRIVATE_DEPS pw::visibility pw::cache pw::octree pw::render pw::gfx)
-else()
-  message(STATUS "pw::viewer: octree, render or gfx missing: camera paths only")
-  pw_add_library(viewer SOURCES camera_path.cpp frame_renderer.h camera_path.h DEPS pw::core pw::image)
-endif()
+pw_add_library(viewer
+  SOURCES frame_renderer.cpp camera_path.cpp frame_renderer.h camera_path.h
+  DEPS pw::core pw::image
+  PRIVATE_DEPS pw::visibility pw::cache pw::octree pw::render pw::gfx)

@@ -4,6 +4,4 @@
 pw_add_test(e2e_acquisition_test SOURCES acquisition_e2e_test.cpp
             DEPS pw::prep_acquisition pw::prep_transforms pw::octree pw::io nlohmann_json::nlohmann_json
             LABELS e2e TIMEOUT 900)
-if(TARGET pw-prep)
-  add_dependencies(e2e_acquisition_test pw-prep)
-endif()
+add_dependencies(e2e_acquisition_test pw-prep)

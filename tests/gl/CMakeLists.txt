@@ -1,4 +1,2 @@
 add_subdirectory(render)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)
-  add_subdirectory(viewer)
-endif()
+add_subdirectory(viewer)

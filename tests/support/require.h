@@ -20,10 +20,9 @@ inline bool Required(const char* what) {
 
 // Use as a statement: `if (!ctx) PW_SKIP_UNLESS_REQUIRED("GL", "no GL context: " << why);`
 #define PW_SKIP_UNLESS_REQUIRED(what, reason)                  \
-  switch (0)                                                   \
-  case 0:                                                      \
-  default:                                                     \
-    if (::pw::test::Required(what))                            \
+  do {                                                         \
+    if (::pw::test::Required(what)) {                          \
       GTEST_FAIL() << "PW_REQUIRE_" what "=1, but " << reason; \
-    else                                                       \
-      GTEST_SKIP() << reason
+    }                                                          \
+    GTEST_SKIP() << reason;                                    \
+  } while (0)
