@@ -1,6 +1,7 @@
 # Fuzz targets of the text parsers: wall config, scene, camera path, bias table, transforms,
 # correspondences, camera intrinsics and poses. Corpora: tests/fuzz/corpus/fuzz_text_<name>,
 # seeded from config/ and the examples in docs/formats.
+find_package(Eigen3 REQUIRED NO_MODULE)
 set(dir ${CMAKE_CURRENT_SOURCE_DIR}/text)
 pw_add_fuzzer(fuzz_text_wall_config SOURCES ${dir}/wall_config_fuzzer.cpp DEPS pw::wall)
 pw_add_fuzzer(fuzz_text_scene SOURCES ${dir}/scene_fuzzer.cpp DEPS pw::prep_acquisition)
