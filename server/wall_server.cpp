@@ -76,8 +76,8 @@ void CheckMpi(int rc, const char* what) {
 // Polls requests until all are done or the timeout passes, sleeping between tests so that
 // waiting ranks leave the cores to the ones still drawing. Returns the indices still pending.
 std::vector<int> WaitEach(std::vector<MPI_Request>& reqs, double timeout_s, const char* what) {
-  auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                std::chrono::duration<double>(timeout_s));
+  auto end = Clock::now() +
+             std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
   int spins = 0;
   while (true) {
     bool all = true;
@@ -169,7 +169,8 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
     co.y = tile.window_y;
     auto c = gfx::CreateContext(co);
     if (!c.ok())
-      return "host " + host + ": display '" + (tile.display.empty() ? std::string("(inherited)") : tile.display) +
+      return "host " + host + ": display '" +
+             (tile.display.empty() ? std::string("(inherited)") : tile.display) +
              "': " + c.error().message;
     rs.window = std::move(*c);
 #else
@@ -207,8 +208,9 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
   if (rank == 0) {
     net::CurveKeys ck{rs.cfg.curve.server_public, rs.cfg.curve.server_secret,
                       rs.cfg.curve.client_public, rs.cfg.curve.client_secret};
-    auto link = net::ServerLink::Create(o.view_endpoint.empty() ? rs.cfg.view_endpoint : o.view_endpoint,
-                                        o.stats_endpoint.empty() ? rs.cfg.stats_endpoint : o.stats_endpoint, ck);
+    auto link = net::ServerLink::Create(
+        o.view_endpoint.empty() ? rs.cfg.view_endpoint : o.view_endpoint,
+        o.stats_endpoint.empty() ? rs.cfg.stats_endpoint : o.stats_endpoint, ck);
     if (!link.ok()) return link.error().message;
     rs.link = std::move(*link);
   }
@@ -256,7 +258,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   }
   const wall::WallConfig& cfg = rs.cfg;
 
-  uint64_t frames = 0, violations = 0, failures = 0, reported_drops = 0;
+  uint64_t frames = 0, violations = 0, failures = 0;
   double sum_wall = 0, sum_slowest = 0;
   int render_errors_printed = 0;
   bool stop_next = false;
@@ -270,13 +272,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         cmd.kind = uint32_t(Kind::kQuit);
       else
         m = rs.link->Receive(o.poll_ms);
-      const net::LinkCounters& lc = rs.link->counters();
-      if (lc.dropped > reported_drops) {
-        if (reported_drops < 10 || lc.dropped % 100 == 0)
-          std::fprintf(stderr, "pw-server: rank 0: dropped message %llu: %s\n",
-                       (unsigned long long)lc.dropped, lc.last_drop.c_str());
-        reported_drops = lc.dropped;
-      }
+      for (const std::string& line : rs.link->TakeLog())
+        std::fprintf(stderr, "pw-server: rank 0: %s\n", line.c_str());
       if (m && std::holds_alternative<net::ControlMessage>(*m)) {
         cmd.kind = uint32_t(Kind::kQuit);
       } else if (m) {
@@ -293,8 +290,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       CheckMpi(MPI_Ibcast(&cmd, int(sizeof cmd), MPI_BYTE, 0, MPI_COMM_WORLD, &req[0]),
                "broadcast");
       if (!WaitEach(req, o.hang_timeout_s, "broadcast").empty())
-        Abort("no broadcast from rank 0 (host " + hosts[0] +
-              ") for " + std::to_string(int(o.hang_timeout_s)) + " s: it hangs or died");
+        Abort("no broadcast from rank 0 (host " + hosts[0] + ") for " +
+              std::to_string(int(o.hang_timeout_s)) + " s: it hangs or died");
     }
     if (cmd.kind == uint32_t(Kind::kQuit)) break;
     if (cmd.kind != uint32_t(Kind::kFrame)) continue;
@@ -364,7 +361,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     MPI_Request barrier;
     CheckMpi(MPI_Ibarrier(MPI_COMM_WORLD, &barrier), "barrier");
     req.push_back(barrier);
-    // Non-root ranks wait a little longer, so that rank 0, which knows who is missing, speaks first.
+    // Non-root ranks wait a little longer, so that rank 0, which knows who is missing, speaks
+    // first.
     auto pending = WaitEach(req, o.hang_timeout_s + (rank == 0 ? 0.0 : 2.0), "end of frame");
     if (!pending.empty()) {
       std::string who;
@@ -416,8 +414,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
 #endif
     if (!o.write_tiles.empty() || !o.write_wall.empty()) {
       auto img = rs.renderer->ReadColor();
-      image::Image tile_img = img.ok() ? std::move(*img)
-                                       : image::Image(cfg.geometry.tile_width, cfg.geometry.tile_height);
+      image::Image tile_img = img.ok()
+                                  ? std::move(*img)
+                                  : image::Image(cfg.geometry.tile_width, cfg.geometry.tile_height);
       if (tile_img.width != cfg.geometry.tile_width || tile_img.height != cfg.geometry.tile_height)
         Abort("renderer returned a " + std::to_string(tile_img.width) + "x" +
               std::to_string(tile_img.height) + " image for a " +
@@ -434,10 +433,10 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         std::vector<uint8_t> gathered;
         if (rank == 0) gathered.resize(tile_img.rgba.size() * size_t(size));
         std::vector<MPI_Request> g(1);
-        CheckMpi(MPI_Igather(tile_img.rgba.data(), int(tile_img.rgba.size()), MPI_BYTE,
-                             gathered.data(), int(tile_img.rgba.size()), MPI_BYTE, 0,
-                             MPI_COMM_WORLD, &g[0]),
-                 "gather tiles");
+        CheckMpi(
+            MPI_Igather(tile_img.rgba.data(), int(tile_img.rgba.size()), MPI_BYTE, gathered.data(),
+                        int(tile_img.rgba.size()), MPI_BYTE, 0, MPI_COMM_WORLD, &g[0]),
+            "gather tiles");
         if (!WaitEach(g, o.hang_timeout_s, "gather tiles").empty())
           Abort("frame " + std::to_string(cmd.frame) + ": tile gather did not complete within " +
                 std::to_string(int(o.hang_timeout_s)) + " s");
@@ -450,7 +449,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
             wall::CropRect c = wall::TileCropTopDown(geo, t.i(), t.j(geo.rows));
             const uint8_t* src = gathered.data() + tile_img.rgba.size() * size_t(r);
             for (int y = 0; y < c.height; ++y)
-              std::memcpy(canvas.at(c.x, c.y + y), src + size_t(y) * c.width * 4, size_t(c.width) * 4);
+              std::memcpy(canvas.at(c.x, c.y + y), src + size_t(y) * c.width * 4,
+                          size_t(c.width) * 4);
           }
           char name[64];
           std::snprintf(name, sizeof name, "/frame_%06llu.png", (unsigned long long)vm.seq);
@@ -476,6 +476,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     j["render_failures"] = failures;
     j["dropped_messages"] = rs.link->counters().dropped;
     j["received_messages"] = rs.link->counters().received;
+    j["reconnects"] = rs.link->counters().reconnects;
     j["mean_wall_ms"] = frames ? sum_wall / double(frames) : 0.0;
     j["mean_slowest_tile_ms"] = frames ? sum_slowest / double(frames) : 0.0;
     std::printf("%s\n", j.dump().c_str());

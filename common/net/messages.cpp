@@ -22,9 +22,10 @@ bool ViewMessage::operator==(const ViewMessage& o) const {
 namespace {
 
 constexpr size_t kViewPayload = 8 + 8 + 3 * 8 + 4 * 8 + 4 * 8;  // 104
-constexpr size_t kControlPayload = 8 + 4;                        // 12
-constexpr size_t kStatsFixed = 8 * 4 + 8 + 4 + 8 * 3 + 4;        // 72
-constexpr size_t kTileBytes = 4 + 4 + 8 + 8 + 8;                 // 32
+constexpr size_t kControlPayload = 8 + 4;                       // 12
+constexpr size_t kStatsFixed = 8 * 4 + 8 + 4 + 8 * 3 + 4;       // 72
+constexpr size_t kTileBytes = 4 + 4 + 8 + 8 + 8;                // 32
+constexpr size_t kViewFieldsOffset = kHeaderBytes + 16;         // position.x, then 10 doubles
 
 class Writer {
  public:
@@ -67,28 +68,51 @@ std::string D(double v) {
   return std::string(buf, r.ptr);
 }
 
+// Checks a view; on failure `field` is the index of the offending double in wire order
+// (position x y z, orientation w x y z, fov_y, aspect, near, far).
+core::Status CheckView(const core::View& v, int& field) {
+  const double nums[] = {v.position.x,    v.position.y,    v.position.z,    v.orientation.w,
+                         v.orientation.x, v.orientation.y, v.orientation.z, v.fov_y,
+                         v.aspect,        v.near_plane,    v.far_plane};
+  const char* names[] = {"position.x",
+                         "position.y",
+                         "position.z",
+                         "orientation.w",
+                         "orientation.x",
+                         "orientation.y",
+                         "orientation.z",
+                         "fov_y",
+                         "aspect",
+                         "near",
+                         "far"};
+  for (field = 0; field < 11; ++field)
+    if (!std::isfinite(nums[field])) return Fail("view ", names[field], " is not finite");
+  const core::Quat& q = v.orientation;
+  double qn = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  field = 3;
+  if (std::abs(qn - 1) > 1e-3)
+    return Fail("view orientation is not a unit quaternion (norm ", D(qn), ")");
+  field = 7;
+  if (!(v.fov_y > 0 && v.fov_y < M_PI))
+    return Fail("view fov_y ", D(v.fov_y), " is outside (0, pi)");
+  field = 8;
+  if (!(v.aspect > 0 && v.aspect <= 1000))
+    return Fail("view aspect ", D(v.aspect), " is outside (0, 1000]");
+  field = v.near_plane > 0 ? 10 : 9;
+  if (!(v.near_plane > 0 && v.far_plane > v.near_plane))
+    return Fail("view near ", D(v.near_plane), " / far ", D(v.far_plane),
+                " are not 0 < near < far");
+  for (field = 0; field < 3; ++field)
+    if (std::abs(nums[field]) > 1e12) return Fail("view ", names[field], " is beyond 1e12");
+  field = -1;
+  return core::Ok();
+}
+
 }  // namespace
 
 core::Status ValidateView(const core::View& v) {
-  const double nums[] = {v.position.x, v.position.y, v.position.z, v.orientation.w,
-                         v.orientation.x, v.orientation.y, v.orientation.z, v.fov_y,
-                         v.aspect, v.near_plane, v.far_plane};
-  const char* names[] = {"position.x", "position.y", "position.z", "orientation.w",
-                         "orientation.x", "orientation.y", "orientation.z", "fov_y",
-                         "aspect", "near", "far"};
-  for (int k = 0; k < 11; ++k)
-    if (!std::isfinite(nums[k])) return Fail("view ", names[k], " is not finite");
-  const core::Quat& q = v.orientation;
-  double qn = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-  if (std::abs(qn - 1) > 1e-3) return Fail("view orientation is not a unit quaternion (norm ", D(qn), ")");
-  if (!(v.fov_y > 0 && v.fov_y < M_PI)) return Fail("view fov_y ", D(v.fov_y), " is outside (0, pi)");
-  if (!(v.aspect > 0 && v.aspect <= 1000)) return Fail("view aspect ", D(v.aspect), " is outside (0, 1000]");
-  if (!(v.near_plane > 0 && v.far_plane > v.near_plane))
-    return Fail("view near ", D(v.near_plane), " / far ", D(v.far_plane), " are not 0 < near < far");
-  if (std::abs(v.position.x) > 1e12 || std::abs(v.position.y) > 1e12 ||
-      std::abs(v.position.z) > 1e12)
-    return Fail("view position is beyond 1e12");
-  return core::Ok();
+  int field = -1;
+  return CheckView(v, field);
 }
 
 std::vector<uint8_t> Encode(const Message& m) {
@@ -98,9 +122,9 @@ std::vector<uint8_t> Encode(const Message& m) {
     w.Put(v->seq);
     w.Put(v->send_time_us);
     const core::View& x = v->view;
-    for (double d : {x.position.x, x.position.y, x.position.z, x.orientation.w, x.orientation.x,
-                     x.orientation.y, x.orientation.z, x.fov_y, x.aspect, x.near_plane,
-                     x.far_plane})
+    for (double d :
+         {x.position.x, x.position.y, x.position.z, x.orientation.w, x.orientation.x,
+          x.orientation.y, x.orientation.z, x.fov_y, x.aspect, x.near_plane, x.far_plane})
       w.Put(d);
   } else if (auto* c = std::get_if<ControlMessage>(&m)) {
     PutHeader(w, MessageType::kControl, kControlPayload);
@@ -173,7 +197,9 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
       x.aspect = b.Get<double>();
       x.near_plane = b.Get<double>();
       x.far_plane = b.Get<double>();
-      if (auto st = ValidateView(x); !st.ok()) return bad(kHeaderBytes + 16, st.error().message);
+      int field = -1;
+      if (auto st = CheckView(x, field); !st.ok())
+        return bad(kViewFieldsOffset + 8 * size_t(field), st.error().message);
       x.orientation = core::Normalized(x.orientation);
       return Message(v);
     }
@@ -211,9 +237,11 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
         return bad(8, "stats payload of " + std::to_string(payload) + " bytes does not hold " +
                           std::to_string(n) + " tiles (" +
                           std::to_string(kStatsFixed + size_t(n) * kTileBytes) + " bytes)");
-      if (!std::isfinite(s.wall_ms) || s.wall_ms < 0 || !std::isfinite(s.slowest_tile_ms) ||
-          s.slowest_tile_ms < 0)
-        return bad(kHeaderBytes + 24, "frame times must be finite and non-negative");
+      if (!std::isfinite(s.wall_ms) || s.wall_ms < 0)
+        return bad(kHeaderBytes + 24, "frame times must be finite and non-negative (wall_ms)");
+      if (!std::isfinite(s.slowest_tile_ms) || s.slowest_tile_ms < 0)
+        return bad(kHeaderBytes + 32,
+                   "frame times must be finite and non-negative (slowest_tile_ms)");
       if (n > 0 && s.slowest_rank >= n)
         return bad(kHeaderBytes + 40, "slowest rank " + std::to_string(s.slowest_rank) +
                                           " is not among the " + std::to_string(n) + " tiles");
@@ -228,7 +256,8 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
         t.points_drawn = b.Get<uint64_t>();
         if (t.ok > 1) return bad(off + 4, "tile " + std::to_string(k) + ": ok flag must be 0 or 1");
         if (!std::isfinite(t.render_ms) || t.render_ms < 0)
-          return bad(off + 16, "tile " + std::to_string(k) + ": render time must be finite and non-negative");
+          return bad(off + 16,
+                     "tile " + std::to_string(k) + ": render time must be finite and non-negative");
       }
       return Message(std::move(s));
     }

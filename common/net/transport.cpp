@@ -5,7 +5,10 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <functional>
+#include <optional>
 #include <thread>
+#include <utility>
 
 #include <zmq.hpp>
 
@@ -107,7 +110,8 @@ class ClientLinkImpl final : public ClientLink {
   ClientLinkImpl(const std::string& ve, const std::string& se, const CurveKeys& curve)
       : views_(ctx_, zmq::socket_type::xpub), stats_(ctx_, zmq::socket_type::sub) {
     if (curve.enabled()) {
-      zap_ = std::make_unique<ZapHandler>(ctx_, Z85Key(curve.server_public, "server_public").value());
+      zap_ =
+          std::make_unique<ZapHandler>(ctx_, Z85Key(curve.server_public, "server_public").value());
       SetCurveServer(views_, curve);
       SetCurveServer(stats_, curve);
     }
@@ -134,6 +138,19 @@ class ClientLinkImpl final : public ClientLink {
     try {
       PollSubscriptions(0);
       views_.send(zmq::buffer(bytes), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t& e) {
+      return Fail(view_ep_, ": send failed: ", e.what());
+    }
+    return core::Ok();
+  }
+
+  core::Status SendRawParts(const std::vector<std::vector<uint8_t>>& parts) override {
+    try {
+      PollSubscriptions(0);
+      for (size_t k = 0; k < parts.size(); ++k)
+        views_.send(zmq::buffer(parts[k]),
+                    k + 1 < parts.size() ? zmq::send_flags::dontwait | zmq::send_flags::sndmore
+                                         : zmq::send_flags::dontwait);
     } catch (const zmq::error_t& e) {
       return Fail(view_ep_, ": send failed: ", e.what());
     }
@@ -206,56 +223,143 @@ class ClientLinkImpl final : public ClientLink {
   LinkCounters counters_;
 };
 
+// A socket of rank 0 with a monitor: libzmq ends a connection for good after a protocol error
+// (a message over ZMQ_MAXMSGSIZE, a failed CURVE handshake) and never reconnects it, so every
+// disconnection or failed handshake re-creates the socket and connects it again.
+class MonitoredSocket {
+ public:
+  using Configure = std::function<void(zmq::socket_t&)>;
+  MonitoredSocket(zmq::context_t& ctx, zmq::socket_type type, std::string endpoint,
+                  Configure configure)
+      : ctx_(ctx), type_(type), endpoint_(std::move(endpoint)), configure_(std::move(configure)) {
+    Open();
+  }
+  ~MonitoredSocket() { Close(); }
+
+  zmq::socket_t& socket() { return *sock_; }
+  void* monitor_handle() { return mon_->handle(); }
+
+  // Reads the monitor; a lost connection is reported in `why` (one line) and true returned.
+  bool Lost(std::string& why) {
+    bool lost = false;
+    while (true) {
+      zmq::message_t ev, addr;
+      if (!mon_->recv(ev, zmq::recv_flags::dontwait)) break;
+      if (ev.more()) (void)mon_->recv(addr, zmq::recv_flags::dontwait);
+      if (ev.size() < 6) continue;
+      uint16_t id = 0;
+      uint32_t value = 0;
+      std::memcpy(&id, ev.data(), 2);
+      std::memcpy(&value, static_cast<const uint8_t*>(ev.data()) + 2, 4);
+      std::string what;
+      if (id == ZMQ_EVENT_DISCONNECTED)
+        what = "disconnected";
+      else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL)
+        what = "handshake failed (protocol error " + std::to_string(value) +
+               ": a peer without the same security, CURVE or plain?)";
+      else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH)
+        what = "handshake refused (authentication status " + std::to_string(value) + ")";
+      else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL)
+        what = std::string("handshake failed (") + zmq_strerror(int(value)) + ")";
+      else
+        continue;
+      // The first reason is the telling one (a failed handshake precedes its disconnection).
+      if (!lost) why = endpoint_ + ": " + what;
+      lost = true;
+    }
+    return lost;
+  }
+
+  void Reopen() {
+    Close();
+    Open();
+  }
+
+ private:
+  void Open() {
+    static std::atomic<uint64_t> counter{0};
+    sock_.emplace(ctx_, type_);
+    configure_(*sock_);
+    std::string mon_ep = "inproc://pw-monitor-" + std::to_string(++counter);
+    if (zmq_socket_monitor(sock_->handle(), mon_ep.c_str(),
+                           ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+                               ZMQ_EVENT_HANDSHAKE_FAILED_AUTH |
+                               ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL) != 0)
+      throw zmq::error_t();
+    mon_.emplace(ctx_, zmq::socket_type::pair);
+    mon_->set(zmq::sockopt::linger, 0);
+    mon_->connect(mon_ep);
+    sock_->connect(endpoint_);
+  }
+  void Close() {
+    if (sock_) {
+      zmq_socket_monitor(sock_->handle(), nullptr, 0);
+      sock_->close();
+      sock_.reset();
+    }
+    if (mon_) {
+      mon_->close();
+      mon_.reset();
+    }
+  }
+
+  zmq::context_t& ctx_;
+  zmq::socket_type type_;
+  std::string endpoint_;
+  Configure configure_;
+  std::optional<zmq::socket_t> sock_, mon_;
+};
+
+// At most this many messages (parts included) are read per Receive; the rest waits for the next.
+constexpr int kMaxReadsPerReceive = 4096;
+constexpr int kViewHighWaterMark = 1000;
+// Log throttle: every one of the first kLogFirst events, then one in kLogEvery.
+constexpr uint64_t kLogFirst = 10, kLogEvery = 100;
+
 class ServerLinkImpl final : public ServerLink {
  public:
-  ServerLinkImpl(const std::string& ve, const std::string& se, const CurveKeys& curve)
-      : views_(ctx_, zmq::socket_type::sub), stats_(ctx_, zmq::socket_type::pub), peer_(ve) {
-    if (curve.enabled()) {
-      SetCurveClient(views_, curve);
-      SetCurveClient(stats_, curve);
-    }
-    views_.set(zmq::sockopt::conflate, 1);  // only the newest view; set before connect
-    views_.set(zmq::sockopt::linger, 0);
-    views_.set(zmq::sockopt::maxmsgsize, kTransportMaxBytes);
-    views_.set(zmq::sockopt::reconnect_ivl, 100);
-    views_.set(zmq::sockopt::reconnect_ivl_max, 500);
-    views_.set(zmq::sockopt::subscribe, "");
-    stats_.set(zmq::sockopt::linger, 200);
-    stats_.set(zmq::sockopt::sndhwm, 64);
-    stats_.set(zmq::sockopt::reconnect_ivl, 100);
-    stats_.set(zmq::sockopt::reconnect_ivl_max, 500);
-    views_.connect(ve);
-    stats_.connect(se);
+  ServerLinkImpl(const std::string& ve, const std::string& se, const CurveKeys& curve) : peer_(ve) {
+    views_.emplace(ctx_, zmq::socket_type::sub, ve, [curve](zmq::socket_t& s) {
+      if (curve.enabled()) SetCurveClient(s, curve);
+      s.set(zmq::sockopt::linger, 0);
+      s.set(zmq::sockopt::maxmsgsize, kTransportMaxBytes);
+      s.set(zmq::sockopt::rcvhwm, kViewHighWaterMark);
+      s.set(zmq::sockopt::reconnect_ivl, 100);
+      s.set(zmq::sockopt::reconnect_ivl_max, 500);
+      s.set(zmq::sockopt::subscribe, "");  // topic: every message
+    });
+    stats_.emplace(ctx_, zmq::socket_type::pub, se, [curve](zmq::socket_t& s) {
+      if (curve.enabled()) SetCurveClient(s, curve);
+      s.set(zmq::sockopt::linger, 200);
+      s.set(zmq::sockopt::sndhwm, 64);
+      s.set(zmq::sockopt::reconnect_ivl, 100);
+      s.set(zmq::sockopt::reconnect_ivl_max, 500);
+    });
+  }
+  ~ServerLinkImpl() override {
+    views_.reset();
+    stats_.reset();
   }
 
   std::optional<Message> Receive(int timeout_ms) override {
     std::optional<Message> newest;
     try {
-      zmq::pollitem_t item{views_.handle(), 0, ZMQ_POLLIN, 0};
-      zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms));
-      while (true) {
-        zmq::message_t m;
-        if (!views_.recv(m, zmq::recv_flags::dontwait)) break;
-        auto d = Decode(m.data(), m.size(), peer_);
-        if (!d.ok() || std::holds_alternative<StatsMessage>(*d)) {
-          ++counters_.dropped;
-          counters_.last_drop = d.ok() ? peer_ + ": stats message on the view socket" : d.error().message;
-          continue;
-        }
-        ++counters_.received;
-        if (newest && std::holds_alternative<ControlMessage>(*newest)) continue;  // quit wins
-        newest = std::move(*d);
-      }
+      zmq::pollitem_t items[] = {{views_->socket().handle(), 0, ZMQ_POLLIN, 0},
+                                 {views_->monitor_handle(), 0, ZMQ_POLLIN, 0},
+                                 {stats_->monitor_handle(), 0, ZMQ_POLLIN, 0}};
+      zmq::poll(items, 3, std::chrono::milliseconds(timeout_ms));
+      ReadAll(newest);
+      CheckLinks(&newest);
     } catch (const zmq::error_t& e) {
-      ++counters_.dropped;
-      counters_.last_drop = peer_ + ": receive failed: " + e.what();
+      Drop(peer_ + ": receive failed: " + e.what());
     }
     return newest;
   }
 
   core::Status SendStats(const StatsMessage& s) override {
     try {
-      stats_.send(zmq::buffer(Encode(s)), zmq::send_flags::dontwait);
+      CheckLinks(nullptr);
+      stats_->socket().send(zmq::buffer(Encode(s)), zmq::send_flags::dontwait);
     } catch (const zmq::error_t& e) {
       return Fail("stats: send failed: ", e.what());
     }
@@ -264,11 +368,82 @@ class ServerLinkImpl final : public ServerLink {
 
   const LinkCounters& counters() const override { return counters_; }
 
+  std::vector<std::string> TakeLog() override { return std::exchange(log_, {}); }
+
  private:
+  static bool Loggable(uint64_t n) { return n <= kLogFirst || n % kLogEvery == 0; }
+
+  void Drop(std::string why) {
+    ++counters_.dropped;
+    counters_.last_drop = why;
+    if (Loggable(counters_.dropped))
+      log_.push_back("dropped message " + std::to_string(counters_.dropped) + ": " + why +
+                     (counters_.dropped == kLogFirst
+                          ? " (further drops are logged one in " + std::to_string(kLogEvery) +
+                                "; all are counted)"
+                          : ""));
+  }
+
+  // Reads everything that is there: every bad message is counted, the newest view kept (in
+  // order of arrival), a quit never lost.
+  void ReadAll(std::optional<Message>& newest) {
+    for (int reads = 0; reads < kMaxReadsPerReceive;) {
+      zmq::message_t m;
+      if (!views_->socket().recv(m, zmq::recv_flags::dontwait)) break;
+      ++reads;
+      if (m.more()) {
+        size_t parts = 1;
+        while (m.more()) {  // a multi-part message arrives whole
+          zmq::message_t part;
+          if (!views_->socket().recv(part, zmq::recv_flags::dontwait)) break;
+          ++parts;
+          ++reads;
+          m = std::move(part);
+        }
+        Drop(peer_ + ": multi-part message of " + std::to_string(parts) +
+             " parts (only single-part messages are valid)");
+        continue;
+      }
+      auto d = Decode(m.data(), m.size(), peer_);
+      if (!d.ok()) {
+        Drop(d.error().message);
+        continue;
+      }
+      if (std::holds_alternative<StatsMessage>(*d)) {
+        Drop(peer_ + ": offset 6: a statistics message on the view socket");
+        continue;
+      }
+      ++counters_.received;
+      if (newest && std::holds_alternative<ControlMessage>(*newest)) continue;  // quit wins
+      newest = std::move(*d);
+    }
+  }
+
+  // A lost connection re-creates its socket, so that the wall never goes deaf. `newest` (null
+  // for the statistics side only) takes what the old view socket still holds.
+  void CheckLinks(std::optional<Message>* newest) {
+    for (std::optional<MonitoredSocket>* s : {&views_, &stats_}) {
+      if (s == &views_ && !newest) continue;
+      std::string why;
+      if (!(*s)->Lost(why)) continue;
+      if (s == &views_) ReadAll(*newest);
+      (*s)->Reopen();
+      ++counters_.reconnects;
+      counters_.last_reconnect = why;
+      if (Loggable(counters_.reconnects))
+        log_.push_back("connection loss " + std::to_string(counters_.reconnects) + ": " + why +
+                       "; connecting again" +
+                       (counters_.reconnects == kLogFirst ? " (further losses are logged one in " +
+                                                                std::to_string(kLogEvery) + ")"
+                                                          : ""));
+    }
+  }
+
   zmq::context_t ctx_;
-  zmq::socket_t views_, stats_;
+  std::optional<MonitoredSocket> views_, stats_;
   std::string peer_;
   LinkCounters counters_;
+  std::vector<std::string> log_;
 };
 
 }  // namespace

@@ -1,9 +1,11 @@
 // ZeroMQ transport between pw-client and rank 0 of pw-server (the only place that uses zmq).
 // The client binds both sockets: an XPUB for views (it sees the servers' subscriptions, which
-// avoids the slow-joiner loss) and a SUB for statistics. Rank 0 connects: a SUB with CONFLATE
-// (only the newest view is kept) and a PUB for statistics. Either side can restart; ZeroMQ
-// reconnects. Optional CURVE: the client is the CURVE server and admits only the key of the
-// render servers (a ZAP handler checks it).
+// avoids the slow-joiner loss) and a SUB for statistics. Rank 0 connects: a SUB, drained on
+// every receive (every message is validated and counted; the newest view is kept, a quit always
+// wins), and a PUB for statistics. Either side can restart: rank 0 watches both sockets with a
+// monitor and re-creates one whose connection was lost, also after the protocol errors that
+// libzmq never reconnects (an oversized message, a failed CURVE handshake). Optional CURVE: the
+// client is the CURVE server and admits only the key of the render servers (a ZAP handler).
 #pragma once
 
 #include <cstdint>
@@ -17,7 +19,8 @@
 
 namespace pw::net {
 
-struct CurveKeys {  // Z85 text (40 characters), as made by zmq_curve_keypair / pw-client --curve-keygen
+struct CurveKeys {  // Z85 text (40 characters), as made by zmq_curve_keypair / pw-client
+                    // --curve-keygen
   std::string server_public, server_secret, client_public, client_secret;
   bool enabled() const { return !server_public.empty(); }
 };
@@ -26,9 +29,11 @@ struct CurveKeys {  // Z85 text (40 characters), as made by zmq_curve_keypair / 
 core::Result<std::pair<std::string, std::string>> CurveKeyPair();
 
 struct LinkCounters {
-  uint64_t received = 0;   // valid messages
-  uint64_t dropped = 0;    // malformed or oversized, never used
-  std::string last_drop;   // reason of the last drop (one line)
+  uint64_t received = 0;       // valid messages
+  uint64_t dropped = 0;        // malformed, oversized, empty or multi-part: never used
+  std::string last_drop;       // reason of the last drop (one line)
+  uint64_t reconnects = 0;     // rank 0: sockets re-created after a lost connection
+  std::string last_reconnect;  // why the last one was lost (one line)
 };
 
 class ClientLink {
@@ -43,6 +48,8 @@ class ClientLink {
   virtual core::Status Send(const Message& m) = 0;
   // Sends raw bytes as one message (fault-injection tests).
   virtual core::Status SendRaw(const std::vector<uint8_t>& bytes) = 0;
+  // Sends raw parts as one multi-part message (fault-injection tests).
+  virtual core::Status SendRawParts(const std::vector<std::vector<uint8_t>>& parts) = 0;
   // Subscribers currently connected to the view socket (updated by the calls below).
   virtual int subscribers() = 0;
   // Waits until at least `n` subscribers are connected; false on timeout.
@@ -61,11 +68,15 @@ class ServerLink {
                                                           const std::string& stats_endpoint,
                                                           const CurveKeys& curve = {});
   virtual ~ServerLink() = default;
-  // Waits up to timeout_ms for a message and returns the newest valid one (a quit wins);
-  // std::nullopt when none arrived. Malformed ones are dropped and counted.
+  // Waits up to timeout_ms for a message, then reads all that arrived and returns the newest
+  // valid one (a quit wins); std::nullopt when none arrived. Bad ones are dropped and counted.
+  // A lost connection is re-established here.
   virtual std::optional<Message> Receive(int timeout_ms) = 0;
   virtual core::Status SendStats(const StatsMessage& s) = 0;
   virtual const LinkCounters& counters() const = 0;
+  // Log lines (drops, lost connections) since the last call, throttled: each of the first 10 of
+  // a kind, then one in 100 (the line that starts throttling says so). Counters count them all.
+  virtual std::vector<std::string> TakeLog() = 0;
 };
 
 }  // namespace pw::net

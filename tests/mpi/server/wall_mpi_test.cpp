@@ -33,7 +33,6 @@ constexpr uint64_t kSeed = 4;
 
 using test::Child;
 
-
 class WallMpi : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -54,13 +53,33 @@ class WallMpi : public ::testing::Test {
   std::unique_ptr<Child> StartServer(int ranks, const std::string& config,
                                      std::vector<std::string> extra, bool model_check = false,
                                      size_t points = kPoints) {
-    std::vector<std::string> a = {PW_MPIEXEC, "-n", std::to_string(ranks), "--oversubscribe",
-                                  "--bind-to", "none", "--mca", "btl", "self,vader", "--mca",
-                                  "oob_tcp_if_include", "lo", PW_SERVER_BIN, "--wall", config,
-                                  "--renderer", "test", "--test-points", std::to_string(points),
-                                  "--test-seed", std::to_string(kSeed), "--view-endpoint",
-                                  client_->view_endpoint(), "--stats-endpoint",
-                                  client_->stats_endpoint(), "--status-dir", dir_.string(),
+    std::vector<std::string> a = {PW_MPIEXEC,
+                                  "-n",
+                                  std::to_string(ranks),
+                                  "--oversubscribe",
+                                  "--bind-to",
+                                  "none",
+                                  "--mca",
+                                  "btl",
+                                  "self,vader",
+                                  "--mca",
+                                  "oob_tcp_if_include",
+                                  "lo",
+                                  PW_SERVER_BIN,
+                                  "--wall",
+                                  config,
+                                  "--renderer",
+                                  "test",
+                                  "--test-points",
+                                  std::to_string(points),
+                                  "--test-seed",
+                                  std::to_string(kSeed),
+                                  "--view-endpoint",
+                                  client_->view_endpoint(),
+                                  "--stats-endpoint",
+                                  client_->stats_endpoint(),
+                                  "--status-dir",
+                                  dir_.string(),
                                   "--json"};
     if (!model_check) a.push_back("--no-model-check");
     for (auto& e : extra) a.push_back(e);
@@ -155,7 +174,8 @@ TEST_F(WallMpi, FourRanksStitchedFramesEqualSingleRenders) {
     fs::path tiles = dir_ / "tiles", whole = dir_ / "wall";
     fs::remove_all(tiles);
     fs::remove_all(whole);
-    auto server = StartServer(4, cfg_path, {"--write-tiles", tiles.string(), "--write-wall", whole.string()});
+    auto server =
+        StartServer(4, cfg_path, {"--write-tiles", tiles.string(), "--write-wall", whole.string()});
     ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
     for (uint64_t seq = 1; seq <= 4; ++seq) ASSERT_TRUE(Frame(seq).has_value()) << server->Output();
     Quit();
@@ -281,26 +301,46 @@ TEST_F(WallMpi, GarbageAndTruncatedMessagesAreDroppedAndCounted) {
   auto old_version = net::Encode(net::ViewMessage{4, 0, ViewFor(4)});
   old_version[4] = 0;
   const std::vector<std::vector<uint8_t>> bad = {
-      std::vector<uint8_t>(64, 0x5A), truncated, nan_view, old_version,
+      std::vector<uint8_t>(64, 0x5A),       truncated, nan_view, old_version, {},
       std::vector<uint8_t>(200 * 1024, 'P')};
   uint64_t seq = 10;
   for (const auto& b : bad) {
-    ASSERT_TRUE(client_->SendRaw(b).ok());
-    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // read before the next view
+    ASSERT_TRUE(client_->SendRaw(b).ok());  // and a good view right behind it, no pause
     auto s = Frame(++seq);
-    ASSERT_TRUE(s.has_value()) << "the wall stopped answering after a bad message\n" << server->Output();
+    ASSERT_TRUE(s.has_value()) << "the wall stopped answering after a bad message\n"
+                               << server->Output();
   }
+  ASSERT_TRUE(
+      client_->SendRawParts({net::Encode(net::ViewMessage{1, 0, ViewFor(1)}), {1, 2}}).ok());
   auto s = Frame(++seq);
   ASSERT_TRUE(s.has_value());
-  EXPECT_EQ(s->dropped_messages, bad.size()) << server->Output();
+  EXPECT_EQ(s->dropped_messages, bad.size() + 1) << server->Output();
   EXPECT_EQ(s->coherence_violations, 0u);
+
+  // A message over libzmq's limit ends the connection; the wall subscribes again at once.
+  ASSERT_TRUE(client_->SendRaw(std::vector<uint8_t>(64u << 20, 'P')).ok());
+  const uint64_t first_after = seq + 1;
+  std::optional<net::StatsMessage> back;
+  auto t0 = Clock::now();
+  while (!back && Clock::now() - t0 < std::chrono::seconds(2)) {
+    ASSERT_TRUE(client_->Send(net::ViewMessage{++seq, 0, ViewFor(seq)}).ok());
+    auto r = client_->ReceiveStats(50);
+    ASSERT_TRUE(r.ok());
+    if (*r && (*r)->view_seq >= first_after) back = **r;
+  }
+  ASSERT_TRUE(back.has_value()) << "the wall went deaf after a 64 MiB message\n"
+                                << server->Output();
   Quit();
   ASSERT_EQ(server->Wait(60), 0) << server->Output();
   std::string out = server->Output();
-  EXPECT_NE(out.find("bad magic"), std::string::npos) << out;
-  EXPECT_NE(out.find("is not finite"), std::string::npos) << out;
-  EXPECT_NE(out.find("protocol version 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 0: bad magic"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 28: view position.x is not finite"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 4: protocol version 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 0: truncated header: 0 of 12 bytes"), std::string::npos) << out;
   EXPECT_NE(out.find("exceeds the limit"), std::string::npos) << out;
+  EXPECT_NE(out.find("multi-part message of 2 parts"), std::string::npos) << out;
+  EXPECT_NE(out.find("pw-server: rank 0: connection loss 1: "), std::string::npos) << out;
+  EXPECT_EQ(out.find("\"reconnects\":0"), std::string::npos) << out;
 }
 
 TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
@@ -351,10 +391,13 @@ TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
 TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
   fs::create_directories(dir_ / "model");
   std::string cfg = (dir_ / "wall.toml").string();
-  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
-                        "[model]\npath = \"" << (dir_ / "model").string() << "\"\n"
-                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
-                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nmodel_path = \"/nonexistent/pw-model\"\n";
+  std::ofstream(cfg)
+      << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
+         "[model]\npath = \""
+      << (dir_ / "model").string()
+      << "\"\n"
+         "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
+         "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nmodel_path = \"/nonexistent/pw-model\"\n";
   auto server = StartServer(2, cfg, {}, /*model_check=*/true);
   int rc = server->Wait(60);
   ASSERT_NE(rc, -1) << server->Output();

@@ -38,7 +38,9 @@ StatsMessage SampleStats() {
   return s;
 }
 
-core::Result<Message> Dec(const std::vector<uint8_t>& b) { return Decode(b.data(), b.size(), "peer"); }
+core::Result<Message> Dec(const std::vector<uint8_t>& b) {
+  return Decode(b.data(), b.size(), "peer");
+}
 
 TEST(Messages, RoundTrip) {
   ViewMessage v = SampleView();
@@ -66,7 +68,8 @@ TEST(Messages, RoundTrip) {
 TEST(Messages, HeaderLayoutIsPinned) {
   auto b = Encode(ControlMessage{1, Command::kQuit});
   ASSERT_EQ(b.size(), 24u);
-  const uint8_t expect[] = {'P', 'W', 'M', 'S', 1, 0, 2, 0, 12, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
+  const uint8_t expect[] = {'P', 'W', 'M', 'S', 1, 0, 2, 0, 12, 0, 0, 0,
+                            1,   0,   0,   0,   0, 0, 0, 0, 1,  0, 0, 0};
   EXPECT_EQ(std::memcmp(b.data(), expect, 24), 0);
 }
 
@@ -86,7 +89,8 @@ TEST(Messages, RejectsGarbageTruncatedAndOversized) {
     std::vector<uint8_t> t(v.begin(), v.begin() + long(n));
     EXPECT_FALSE(Dec(t).ok()) << n;
   }
-  ExpectRejected(std::vector<uint8_t>(v.begin(), v.end() - 1), "payload size field says 104 bytes but 103 follow");
+  ExpectRejected(std::vector<uint8_t>(v.begin(), v.end() - 1),
+                 "payload size field says 104 bytes but 103 follow");
   auto longer = v;
   longer.push_back(0);
   ExpectRejected(longer, "but 105 follow");
@@ -136,6 +140,71 @@ TEST(Messages, RejectsNonFiniteAndOutOfRangeViews) {
   auto d = Dec(Encode(v));
   ASSERT_TRUE(d.ok()) << d.error().message;
   EXPECT_DOUBLE_EQ(std::get<ViewMessage>(*d).view.orientation.w, 1.0);
+}
+
+// The drop log names the byte offset of the field that is wrong, for every field of a view
+// and of the statistics header (the wire layout of docs/formats/protocol.md).
+TEST(Messages, RejectionsNameTheTrueFieldOffset) {
+  auto at = [](const std::vector<uint8_t>& b) {
+    auto d = Dec(b);
+    EXPECT_FALSE(d.ok());
+    return d.ok() ? std::string() : d.error().message;
+  };
+  const char* names[] = {"position.x",
+                         "position.y",
+                         "position.z",
+                         "orientation.w",
+                         "orientation.x",
+                         "orientation.y",
+                         "orientation.z",
+                         "fov_y",
+                         "aspect",
+                         "near",
+                         "far"};
+  const size_t offsets[] = {28, 36, 44, 52, 60, 68, 76, 84, 92, 100, 108};
+  for (int field = 0; field < 11; ++field) {
+    auto b = Encode(SampleView());
+    double nan = std::numeric_limits<double>::quiet_NaN();
+    std::memcpy(b.data() + offsets[field], &nan, 8);
+    std::string msg = at(b);
+    EXPECT_EQ(msg.rfind("peer: offset " + std::to_string(offsets[field]) + ": view " +
+                            names[field] + " is not finite",
+                        0),
+              0u)
+        << msg;
+  }
+  auto mod = [](auto f) {
+    ViewMessage v = SampleView();
+    f(v.view);
+    return Encode(v);
+  };
+  EXPECT_EQ(at(mod([](core::View& x) {
+              x.orientation = {2, 0, 0, 0};
+            })).rfind("peer: offset 52: ", 0),
+            0u);
+  EXPECT_EQ(at(mod([](core::View& x) { x.fov_y = 0; })).rfind("peer: offset 84: ", 0), 0u);
+  EXPECT_EQ(at(mod([](core::View& x) { x.aspect = 0; })).rfind("peer: offset 92: ", 0), 0u);
+  EXPECT_EQ(at(mod([](core::View& x) { x.near_plane = -1; })).rfind("peer: offset 100: ", 0), 0u);
+  EXPECT_EQ(at(mod([](core::View& x) { x.far_plane = 0.01; })).rfind("peer: offset 108: ", 0), 0u);
+  EXPECT_EQ(at(mod([](core::View& x) {
+              x.position.z = -1e13;
+            })).rfind("peer: offset 44: view position.z is beyond 1e12", 0),
+            0u);
+  StatsMessage s = SampleStats();
+  s.wall_ms = -1;
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 36: ", 0), 0u);
+  s = SampleStats();
+  s.slowest_tile_ms = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 44: ", 0), 0u);
+  s = SampleStats();
+  s.slowest_rank = 9;
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 52: ", 0), 0u);
+  s = SampleStats();
+  s.tiles[2].ok = 3;  // tile 2 starts at 12 + 72 + 2 * 32 = 148; ok at +4
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 152: tile 2: ok flag", 0), 0u);
+  s = SampleStats();
+  s.tiles[3].render_ms = -2;  // tile 3 at 180, render_ms at +16
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 196: tile 3: render time", 0), 0u);
 }
 
 TEST(Messages, RejectsBadStats) {

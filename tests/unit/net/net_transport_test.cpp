@@ -50,7 +50,7 @@ TEST(Transport, ViewsArriveNewestFirstAndStatsComeBack) {
   Pair p = Connect();
   ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
   EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 1, 5000), 1u);
-  // A burst: CONFLATE keeps only the newest.
+  // A burst: one receive reads it all and returns the newest.
   for (uint64_t k = 2; k <= 200; ++k) ASSERT_TRUE(p.client->Send(View(k)).ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   auto m = p.server->Receive(500);
@@ -90,10 +90,128 @@ TEST(Transport, MalformedAndOversizedMessagesAreDroppedAndCounted) {
   std::this_thread::sleep_for(std::chrono::milliseconds(30));
   EXPECT_FALSE(p.server->Receive(200).has_value());
   EXPECT_EQ(p.server->counters().dropped, bad.size() + 1);
-  EXPECT_NE(p.server->counters().last_drop.find("payload size field says 104 bytes but 18 follow"), std::string::npos)
+  EXPECT_NE(p.server->counters().last_drop.find("payload size field says 104 bytes but 18 follow"),
+            std::string::npos)
       << p.server->counters().last_drop;
   // Still alive afterwards.
   EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 10, 5000), 10u);
+}
+
+// Receives until a quit arrives or the deadline passes; returns the views seen, in order.
+std::vector<uint64_t> ReceiveUntilQuit(ServerLink& s, int ms, bool& quit) {
+  std::vector<uint64_t> seen;
+  quit = false;
+  auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+  while (!quit && std::chrono::steady_clock::now() < end) {
+    auto m = s.Receive(20);
+    if (!m) continue;
+    if (std::holds_alternative<ControlMessage>(*m))
+      quit = true;
+    else
+      seen.push_back(std::get<ViewMessage>(*m).seq);
+  }
+  return seen;
+}
+
+TEST(Transport, BadMessagesBetweenViewsAreAllCountedWithoutPauses) {
+  Pair p = Connect();
+  ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
+  EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 1, 5000), 1u);
+  auto truncated = Encode(View(3));
+  truncated.resize(20);
+  // Back to back, no sleeps: each bad message is followed at once by a good view.
+  ASSERT_TRUE(p.client->Send(View(2)).ok());
+  ASSERT_TRUE(p.client->SendRaw({}).ok());  // empty
+  ASSERT_TRUE(p.client->Send(View(3)).ok());
+  ASSERT_TRUE(p.client->SendRawParts({Encode(View(4)), Encode(View(4))}).ok());  // multi-part
+  ASSERT_TRUE(p.client->Send(View(5)).ok());
+  ASSERT_TRUE(p.client->SendRaw(truncated).ok());
+  ASSERT_TRUE(p.client->Send(View(6)).ok());
+  ASSERT_TRUE(p.client->SendRaw(std::vector<uint8_t>(300 * 1024, 'P')).ok());  // over 64 KiB
+  ASSERT_TRUE(p.client->Send(View(7)).ok());
+  ASSERT_TRUE(p.client->Send(ControlMessage{8, Command::kQuit}).ok());
+  ASSERT_TRUE(p.client->SendRaw(std::vector<uint8_t>(50, 0x11)).ok());  // after the quit
+  ASSERT_TRUE(p.client->Send(View(9)).ok());                            // the quit still wins
+  bool quit = false;
+  ReceiveUntilQuit(*p.server, 5000, quit);
+  EXPECT_TRUE(quit) << "the quit was lost";
+  // Drain what may still be in flight, then count: 5 bad messages, none lost, none overwritten.
+  for (int k = 0; k < 10; ++k) (void)p.server->Receive(20);
+  EXPECT_EQ(p.server->counters().dropped, 5u) << p.server->counters().last_drop;
+  auto log = p.server->TakeLog();
+  ASSERT_EQ(log.size(), 5u);
+  EXPECT_NE(log[0].find("dropped message 1: " + p.client->view_endpoint() +
+                        ": offset 0: truncated header: 0 of 12 bytes"),
+            std::string::npos)
+      << log[0];
+  EXPECT_NE(log[1].find("dropped message 2: " + p.client->view_endpoint() +
+                        ": multi-part message of 2 parts"),
+            std::string::npos)
+      << log[1];
+  EXPECT_NE(log[2].find("offset 8: payload size field says 104 bytes but 8 follow"),
+            std::string::npos)
+      << log[2];
+  EXPECT_NE(log[3].find("exceeds the limit"), std::string::npos) << log[3];
+  EXPECT_NE(log[4].find("offset 0: bad magic"), std::string::npos) << log[4];
+}
+
+TEST(Transport, AGoodViewRightBeforeGarbageIsKept) {
+  Pair p = Connect();
+  ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
+  EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 1, 5000), 1u);
+  ASSERT_TRUE(p.client->Send(View(42)).ok());
+  ASSERT_TRUE(p.client->SendRaw(std::vector<uint8_t>(64, 0x5A)).ok());
+  uint64_t got = 0;
+  for (int k = 0; k < 100 && (got != 42 || p.server->counters().dropped < 1); ++k) {
+    auto m = p.server->Receive(20);
+    if (m) got = std::get<ViewMessage>(*m).seq;
+  }
+  EXPECT_EQ(got, 42u) << "a bad message replaced the view before it";
+  EXPECT_EQ(p.server->counters().dropped, 1u);
+}
+
+TEST(Transport, TheDropLogSaysWhenItThrottles) {
+  Pair p = Connect();
+  ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
+  EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 1, 5000), 1u);
+  for (int k = 0; k < 250; ++k) ASSERT_TRUE(p.client->SendRaw({'P', 'W', uint8_t(k)}).ok());
+  std::vector<std::string> log;
+  for (int k = 0; k < 250 && p.server->counters().dropped < 250; ++k) {
+    (void)p.server->Receive(20);
+    for (auto& l : p.server->TakeLog()) log.push_back(l);
+  }
+  ASSERT_EQ(p.server->counters().dropped, 250u);
+  ASSERT_EQ(log.size(), 12u);  // drops 1..10, 100, 200
+  EXPECT_NE(log[9].find("dropped message 10: "), std::string::npos) << log[9];
+  EXPECT_NE(log[9].find("further drops are logged one in 100; all are counted"), std::string::npos)
+      << log[9];
+  EXPECT_EQ(log[8].find("further"), std::string::npos) << log[8];
+  EXPECT_NE(log[10].find("dropped message 100: "), std::string::npos) << log[10];
+  EXPECT_NE(log[11].find("dropped message 200: "), std::string::npos) << log[11];
+}
+
+TEST(Transport, AMessageOverTheTransportLimitDoesNotDeafenTheServer) {
+  Pair p = Connect();
+  ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
+  EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 1, 5000), 1u);
+  // libzmq ends the connection on a message over ZMQ_MAXMSGSIZE and never reconnects it.
+  ASSERT_TRUE(p.client->SendRaw(std::vector<uint8_t>(64u << 20, 'P')).ok());
+  auto t0 = std::chrono::steady_clock::now();
+  uint64_t got = 0;
+  while (got < 2 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(2)) {
+    (void)p.client->Send(View(2));
+    auto m = p.server->Receive(20);
+    if (m && std::holds_alternative<ViewMessage>(*m)) got = std::get<ViewMessage>(*m).seq;
+  }
+  EXPECT_EQ(got, 2u) << "no view within 2 s after the oversized message";
+  EXPECT_GE(p.server->counters().reconnects, 1u);
+  bool logged = false;
+  for (auto& l : p.server->TakeLog()) logged |= l.find("connection loss 1: ") != std::string::npos;
+  EXPECT_TRUE(logged);
+  ASSERT_TRUE(p.client->Send(ControlMessage{3, Command::kQuit}).ok());
+  bool quit = false;
+  ReceiveUntilQuit(*p.server, 2000, quit);
+  EXPECT_TRUE(quit);
 }
 
 TEST(Transport, QuitWinsOverViewsInTheSameRead) {
@@ -161,6 +279,45 @@ TEST(Transport, CurveAdmitsOnlyTheServersKey) {
   Pair p = Connect(k, intruder);
   EXPECT_FALSE(p.client->WaitForSubscribers(1, 800));
   EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 4, 800), 0u);
+  // A client without CURVE on the wall's endpoints fails the handshake; libzmq would never try
+  // again, so the restarted, authorised client would not be heard.
+  {
+    auto plain = ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*");
+    ASSERT_TRUE(plain.ok()) << plain.error().message;
+    std::string ve = (*plain)->view_endpoint(), se = (*plain)->stats_endpoint();
+    auto wall = ServerLink::Create(ve, se, k);
+    ASSERT_TRUE(wall.ok()) << wall.error().message;
+    for (int n = 0; n < 20; ++n) (void)(*wall)->Receive(20);  // handshakes fail meanwhile
+    EXPECT_FALSE((*plain)->WaitForSubscribers(1, 100));
+    plain->reset();
+    auto good = ClientLink::Create(ve, se, k, 5);
+    ASSERT_TRUE(good.ok()) << good.error().message;
+    auto t0 = std::chrono::steady_clock::now();
+    uint64_t got = 0;
+    while (got < 5 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(2)) {
+      (void)(*good)->Send(View(5));
+      auto m = (*wall)->Receive(20);
+      if (m && std::holds_alternative<ViewMessage>(*m)) got = std::get<ViewMessage>(*m).seq;
+    }
+    EXPECT_EQ(got, 5u) << "no view within 2 s after a client without CURVE";
+    EXPECT_GE((*wall)->counters().reconnects, 1u);
+    // Statistics reach the good client too (the statistics socket was re-created as well).
+    std::optional<StatsMessage> st;
+    for (int n = 0; n < 100 && !st; ++n) {
+      StatsMessage sm;
+      sm.view_seq = 5;
+      ASSERT_TRUE((*wall)->SendStats(sm).ok());
+      (void)(*wall)->Receive(0);
+      auto r = (*good)->ReceiveStats(20);
+      ASSERT_TRUE(r.ok());
+      st = *r;
+    }
+    EXPECT_TRUE(st.has_value()) << "no statistics after a client without CURVE";
+    ASSERT_TRUE((*good)->Send(ControlMessage{6, Command::kQuit}).ok());
+    bool quit = false;
+    ReceiveUntilQuit(**wall, 2000, quit);
+    EXPECT_TRUE(quit);
+  }
   // Bad key text is an error, not a silent plain-text link.
   CurveKeys broken = k;
   broken.client_secret = std::string(40, '~');
