@@ -1,6 +1,7 @@
 #include "wall/wall_config.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -58,8 +59,7 @@ class Parser {
                                            int64_t hi) const {
     const toml::node* n = t.get(key);
     if (!n) return std::optional<int64_t>{};
-    if (!n->is_integer())
-      return At(n, section + "." + key + " must be an integer");
+    if (!n->is_integer()) return At(n, section + "." + key + " must be an integer");
     int64_t v = n->as_integer()->get();
     if (v < lo || v > hi)
       return At(n, section + "." + key + " = " + std::to_string(v) + " is outside " +
@@ -75,8 +75,7 @@ class Parser {
   }
 
   core::Result<std::optional<double>> Real(const toml::table& t, const char* key,
-                                           const std::string& section, double lo,
-                                           double hi) const {
+                                           const std::string& section, double lo, double hi) const {
     const toml::node* n = t.get(key);
     if (!n) return std::optional<double>{};
     double v;
@@ -88,8 +87,8 @@ class Parser {
       return At(n, section + "." + key + " must be a number");
     if (!std::isfinite(v)) return At(n, section + "." + key + " must be finite");
     if (v < lo || v > hi)
-      return At(n, section + "." + key + " = " + Num(v) + " is outside " + Num(lo) + ".." +
-                       Num(hi));
+      return At(n,
+                section + "." + key + " = " + Num(v) + " is outside " + Num(lo) + ".." + Num(hi));
     return std::optional<double>{v};
   }
 
@@ -149,9 +148,9 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
 
   // [wall]
   PW_TRY_ASSIGN(const toml::table* w, Table(root, "wall", true, ""));
-  PW_TRY(CheckKeys(*w, "[wall]", {"name", "columns", "rows", "tile_width", "tile_height",
-                                   "bezel_x", "bezel_y", "bezel_x_mm", "bezel_y_mm",
-                                   "pixels_per_mm", "fullscreen"}));
+  PW_TRY(CheckKeys(*w, "[wall]",
+                   {"name", "columns", "rows", "tile_width", "tile_height", "bezel_x", "bezel_y",
+                    "bezel_x_mm", "bezel_y_mm", "pixels_per_mm", "fullscreen"}));
   PW_TRY_ASSIGN(auto name, Str(*w, "name", "wall"));
   c.name = name.value_or("");
   WallGeometry& g = c.geometry;
@@ -169,8 +168,9 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
   PW_TRY_ASSIGN(auto bymm, Real(*w, "bezel_y_mm", "wall", -1e4, 1e4));
   PW_TRY_ASSIGN(auto ppmm, Real(*w, "pixels_per_mm", "wall", 1e-3, 1e3));
   if ((bx || by) && (bxmm || bymm))
-    return At(w, "give the bezels either in pixels (bezel_x/bezel_y) or in millimetres "
-                 "(bezel_x_mm/bezel_y_mm), not both");
+    return At(w,
+              "give the bezels either in pixels (bezel_x/bezel_y) or in millimetres "
+              "(bezel_x_mm/bezel_y_mm), not both");
   if (bxmm || bymm) {
     if (!ppmm) return At(w, "bezel_x_mm/bezel_y_mm need wall.pixels_per_mm");
     c.bezel_x_mm = bxmm.value_or(0);
@@ -191,8 +191,9 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
   // [view]
   PW_TRY_ASSIGN(const toml::table* v, Table(root, "view", false, ""));
   if (v) {
-    PW_TRY(CheckKeys(*v, "[view]", {"mode", "fov_y_deg", "near", "far", "lower_left",
-                                     "lower_right", "upper_left", "eye"}));
+    PW_TRY(CheckKeys(
+        *v, "[view]",
+        {"mode", "fov_y_deg", "near", "far", "lower_left", "lower_right", "upper_left", "eye"}));
     PW_TRY_ASSIGN(auto mode, Str(*v, "mode", "view"));
     std::string m = mode.value_or("fov");
     if (m == "fov")
@@ -208,8 +209,8 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
     c.view.near_plane = n;
     c.view.far_plane = f;
     if (n && f && !(*f > *n))
-      return At(v->get("far"), "view.far = " + Num(*f) + " must be larger than view.near = " +
-                                   Num(*n));
+      return At(v->get("far"),
+                "view.far = " + Num(*f) + " must be larger than view.near = " + Num(*n));
     if (c.view.mode == ViewConfig::Mode::kScreen) {
       if (fov) return At(v->get("fov_y_deg"), "view.fov_y_deg is not used with mode = 'screen'");
       PW_TRY_ASSIGN(c.view.lower_left, Vec(*v, "lower_left", "view"));
@@ -240,8 +241,8 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
     PW_TRY_ASSIGN(const toml::table* loc, Table(*m, "local", false, ""));
     if (loc)
       for (auto&& [k, val] : *loc) {
-        if (!val.is_string()) return At(&val, "model.local." + std::string(k.str()) +
-                                                  " must be a path string");
+        if (!val.is_string())
+          return At(&val, "model.local." + std::string(k.str()) + " must be a path string");
         c.local_paths[std::string(k.str())] = val.as_string()->get();
       }
   }
@@ -266,8 +267,8 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
   if (cu) {
     PW_TRY(CheckKeys(*cu, "[curve]",
                      {"server_public", "server_secret", "client_public", "client_secret"}));
-    std::string* dst[] = {&c.curve.server_public, &c.curve.server_secret,
-                          &c.curve.client_public, &c.curve.client_secret};
+    std::string* dst[] = {&c.curve.server_public, &c.curve.server_secret, &c.curve.client_public,
+                          &c.curve.client_secret};
     const char* keys[] = {"server_public", "server_secret", "client_public", "client_secret"};
     for (int k = 0; k < 4; ++k) {
       PW_TRY_ASSIGN(auto s, Str(*cu, keys[k], "curve"));
@@ -292,7 +293,8 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
     }
   } else {
     const toml::array* arr = tn->as_array();
-    if (!arr || !arr->is_array_of_tables()) return At(tn, "'tile' must be an array of tables [[tile]]");
+    if (!arr || !arr->is_array_of_tables())
+      return At(tn, "'tile' must be an array of tables [[tile]]");
     if (int(arr->size()) > cells)
       return At(tn, std::to_string(arr->size()) + " tiles (ranks) listed but the " +
                         std::to_string(g.columns) + "x" + std::to_string(g.rows) +
@@ -301,8 +303,9 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
     std::map<std::pair<int, int>, int> by_cell;
     for (const toml::node& e : *arr) {
       const toml::table& t = *e.as_table();
-      PW_TRY(CheckKeys(t, "[[tile]]", {"rank", "column", "row", "host", "display", "monitor",
-                                        "window_x", "window_y", "model_path"}));
+      PW_TRY(CheckKeys(t, "[[tile]]",
+                       {"rank", "column", "row", "host", "display", "monitor", "window_x",
+                        "window_y", "model_path"}));
       TileConfig tc;
       tc.line = int(t.source().begin.line);
       PW_TRY_ASSIGN(int64_t rank, IntRequired(t, "rank", "tile", 0, 65535));
@@ -339,8 +342,8 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
     for (int r = 0; r < n; ++r)
       if (!by_rank.count(r))
         return At(tn, "rank " + std::to_string(r) + " is missing: " + std::to_string(n) +
-                          " tiles need ranks 0.." + std::to_string(n - 1) + " (highest given: " +
-                          std::to_string(by_rank.rbegin()->first) + ")");
+                          " tiles need ranks 0.." + std::to_string(n - 1) +
+                          " (highest given: " + std::to_string(by_rank.rbegin()->first) + ")");
     for (auto& [r, t] : by_rank) c.tiles.push_back(t);
   }
   if (c.tiles.empty()) return At(tn, "the wall has no tiles");
@@ -370,7 +373,20 @@ core::Result<WallConfig> LoadWallConfig(const std::string& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   if (in.bad()) return Fail(path, ": read error");
-  return ParseWallConfig(ss.str(), path);
+  PW_TRY_ASSIGN(WallConfig c, ParseWallConfig(ss.str(), path));
+  // Relative paths in the file are relative to the file, not to the working directory.
+  std::error_code ec;
+  std::filesystem::path base = std::filesystem::absolute(path, ec).parent_path();
+  if (ec)
+    return Fail(path, ": cannot resolve the directory of the wall configuration: ", ec.message());
+  auto resolve = [&](std::string& p) {
+    if (!p.empty() && std::filesystem::path(p).is_relative())
+      p = (base / p).lexically_normal().string();
+  };
+  resolve(c.model_path);
+  for (auto& [host, p] : c.local_paths) resolve(p);
+  for (TileConfig& t : c.tiles) resolve(t.model_path);
+  return c;
 }
 
 WallConfig SingleTileWall(int width, int height) {
@@ -382,8 +398,7 @@ WallConfig SingleTileWall(int width, int height) {
   return c;
 }
 
-core::Result<TileView> ResolveTileView(const WallConfig& cfg, const core::View& client,
-                                       int rank) {
+core::Result<TileView> ResolveTileView(const WallConfig& cfg, const core::View& client, int rank) {
   if (rank < 0 || rank >= cfg.ranks())
     return Fail(cfg.source, ": rank ", std::to_string(rank), " has no tile (the wall has ",
                 std::to_string(cfg.ranks()), ")");
@@ -394,7 +409,8 @@ core::Result<TileView> ResolveTileView(const WallConfig& cfg, const core::View& 
   double n = cfg.view.near_plane.value_or(client.near_plane);
   double f = cfg.view.far_plane.value_or(client.far_plane);
   if (!(n > 0) || !(f > n))
-    return Fail(cfg.source, ": near ", Num(n), " and far ", Num(f), " planes are not 0 < near < far");
+    return Fail(cfg.source, ": near ", Num(n), " and far ", Num(f),
+                " planes are not 0 < near < far");
   tv.view.near_plane = n;
   tv.view.far_plane = f;
   tv.view.aspect = g.aspect();  // bezels included, whatever the client thought

@@ -2,6 +2,7 @@
 
 #include <clocale>
 #include <filesystem>
+#include <fstream>
 #include <locale>
 
 #include "wall/wall_config.h"
@@ -105,7 +106,8 @@ TEST(WallConfig, ParsesUnderACommaDecimalCppLocale) {
   EXPECT_EQ(c->bezel_x_mm, 12.5);
   EXPECT_EQ(c->pixels_per_mm, 3.2);
   EXPECT_EQ(c->geometry.bezel_x, 40);
-  auto bad = ParseWallConfig("[wall]\ncolumns = 0\nrows = 1\ntile_width = 2\ntile_height = 2\n", "x");
+  auto bad =
+      ParseWallConfig("[wall]\ncolumns = 0\nrows = 1\ntile_width = 2\ntile_height = 2\n", "x");
   ASSERT_FALSE(bad.ok());
 }
 
@@ -179,15 +181,19 @@ TEST(WallConfig, BadConfigsGiveOneClearErrorEach) {
                      "wall.tile_width = -5 is outside");
   ExpectOneLineError("[wall]\ncolumns = 1\nrows = 1\ntile_width = 1.5\ntile_height = 2\n",
                      "wall.tile_width must be an integer");
-  ExpectOneLineError("[wall]\ncolumns = 2\nrows = 1\ntile_width = 10\ntile_height = 2\nbezel_x = -10\n",
-                     "overlap 10/0 px must be smaller than the tile size");
+  ExpectOneLineError(
+      "[wall]\ncolumns = 2\nrows = 1\ntile_width = 10\ntile_height = 2\nbezel_x = -10\n",
+      "overlap 10/0 px must be smaller than the tile size");
   ExpectOneLineError(g + "bezel_x_mm = 3.0\n", "need wall.pixels_per_mm");
   ExpectOneLineError(g + "bezel_x = 3\nbezel_x_mm = 3.0\npixels_per_mm = 2.0\n", "not both");
-  ExpectOneLineError(g + "bezel_x_mm = nan\npixels_per_mm = 2.0\n", "wall.bezel_x_mm must be finite");
+  ExpectOneLineError(g + "bezel_x_mm = nan\npixels_per_mm = 2.0\n",
+                     "wall.bezel_x_mm must be finite");
   ExpectOneLineError(g + "colums = 3\n", "unknown key 'colums' in [wall]");
   ExpectOneLineError(g + "[view]\nfov_y_deg = 200.0\n", "view.fov_y_deg = 200 is outside");
-  ExpectOneLineError(g + "[view]\nnear = 10.0\nfar = 1.0\n", "view.far = 1 must be larger than view.near = 10");
-  ExpectOneLineError(g + "[view]\nmode = \"dome\"\n", "view.mode = 'dome' must be 'fov' or 'screen'");
+  ExpectOneLineError(g + "[view]\nnear = 10.0\nfar = 1.0\n",
+                     "view.far = 1 must be larger than view.near = 10");
+  ExpectOneLineError(g + "[view]\nmode = \"dome\"\n",
+                     "view.mode = 'dome' must be 'fov' or 'screen'");
   ExpectOneLineError(g + "[view]\nmode = \"screen\"\nlower_left = [0,0,0]\nlower_right = [4,0,0]\n"
                          "upper_left = [0,2,0]\neye = [2,1,2]\n",
                      "screen aspect 2 differs from the wall's 128x96 pixel aspect 1.33333");
@@ -204,7 +210,8 @@ TEST(WallConfig, BadConfigsGiveOneClearErrorEach) {
 
 TEST(WallConfig, ScreenAspectCheckUsesTheWholeCanvas) {
   // 2x2 of 64x48 with 8 px bezels: 136 x 104 pixels; a 1.36 m x 1.04 m screen matches.
-  std::string t = std::string(kGood) + "bezel_x = 8\nbezel_y = 8\n[view]\nmode = \"screen\"\n"
+  std::string t = std::string(kGood) +
+                  "bezel_x = 8\nbezel_y = 8\n[view]\nmode = \"screen\"\n"
                   "lower_left = [0,0,0]\nlower_right = [1.36,0,0]\nupper_left = [0,1.04,0]\n"
                   "eye = [0.68,0.52,1.5]\n";
   auto c = ParseWallConfig(t, "x");
@@ -212,16 +219,57 @@ TEST(WallConfig, ScreenAspectCheckUsesTheWholeCanvas) {
 }
 
 TEST(WallConfig, ModelPathPrecedence) {
-  std::string t = std::string(kGood) +
-                  "[model]\npath = \"/shared/m\"\n[model.local]\nnodeB = \"/local/m\"\n" +
-                  "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\nhost = \"nodeA\"\n"
-                  "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nhost = \"nodeB\"\n"
-                  "[[tile]]\nrank = 2\ncolumn = 0\nrow = 1\nhost = \"nodeB\"\nmodel_path = \"/own\"\n";
+  std::string t =
+      std::string(kGood) + "[model]\npath = \"/shared/m\"\n[model.local]\nnodeB = \"/local/m\"\n" +
+      "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\nhost = \"nodeA\"\n"
+      "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nhost = \"nodeB\"\n"
+      "[[tile]]\nrank = 2\ncolumn = 0\nrow = 1\nhost = \"nodeB\"\nmodel_path = \"/own\"\n";
   auto c = ParseWallConfig(t, "x");
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_EQ(c->ModelPathFor(0), "/shared/m");
   EXPECT_EQ(c->ModelPathFor(1), "/local/m");
   EXPECT_EQ(c->ModelPathFor(2), "/own");
+}
+
+// Relative model paths are relative to the config file, whatever the working directory.
+TEST(WallConfig, RelativeModelPathsResolveAgainstTheConfigFile) {
+  fs::path dir = fs::path(PW_BINARY_DIR) / "tests" / "wall_config_paths";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "walls" / "sub");
+  const fs::path cfg = dir / "walls" / "w.toml";
+  std::ofstream(cfg) << kGood
+                     << "[model]\npath = \"../models/shared\"\n[model.local]\nnodeB = \"local/m\"\n"
+                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\nhost = \"nodeA\"\n"
+                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nhost = \"nodeB\"\n"
+                        "[[tile]]\nrank = 2\ncolumn = 0\nrow = 1\nmodel_path = \"./sub/own\"\n"
+                        "[[tile]]\nrank = 3\ncolumn = 1\nrow = 1\nmodel_path = \"/abs/own\"\n";
+  const fs::path old_cwd = fs::current_path();
+  const fs::path walls = fs::canonical(dir / "walls");
+  for (const fs::path& cwd : {fs::path("/"), dir, dir / "walls" / "sub"}) {
+    fs::current_path(cwd);
+    // Given relative to the working directory where possible, absolute otherwise.
+    std::string given = cwd == "/" ? cfg.string() : fs::relative(cfg, cwd).string();
+    auto c = LoadWallConfig(given);
+    fs::current_path(old_cwd);
+    ASSERT_TRUE(c.ok()) << c.error().message;
+    EXPECT_EQ(fs::path(c->ModelPathFor(0)), (walls.parent_path() / "models" / "shared")) << cwd;
+    EXPECT_EQ(fs::path(c->ModelPathFor(1)), walls / "local" / "m") << cwd;
+    EXPECT_EQ(fs::path(c->ModelPathFor(2)), walls / "sub" / "own") << cwd;
+    EXPECT_EQ(c->ModelPathFor(3), "/abs/own") << cwd;
+  }
+}
+
+// The shipped local wall finds the demo's model at the repository's out/demo/model from anywhere.
+TEST(WallConfig, TheShippedLocalWallNamesTheDemoModelFromAnyDirectory) {
+  const fs::path src = fs::canonical(PW_SOURCE_DIR);
+  const fs::path old_cwd = fs::current_path();
+  for (const fs::path& cwd : {fs::path("/"), src, src / "config"}) {
+    fs::current_path(cwd);
+    auto c = LoadWallConfig((src / "config" / "walls" / "local-2x2.toml").string());
+    fs::current_path(old_cwd);
+    ASSERT_TRUE(c.ok()) << c.error().message;
+    EXPECT_EQ(fs::path(c->ModelPathFor(0)), src / "out" / "demo" / "model") << cwd;
+  }
 }
 
 }  // namespace
