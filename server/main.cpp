@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
     CLI11_PARSE(app, argc, argv);
     return pw::server::RunStandalone(so);
 #else
-    std::fprintf(stderr, "pw-server: --standalone is not part of this build yet (server/standalone.h)\n");
+    std::fprintf(stderr,
+                 "pw-server: --standalone is not part of this build yet (server/standalone.h)\n");
     return 2;
 #endif
   }
@@ -59,7 +60,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   uint64_t cache_mb = o.render.cache_bytes >> 20;
   app.add_option("--cache-mb", cache_mb, "Node cache per rank in MiB")->capture_default_str();
-  app.add_option("--visibility", o.render.visibility, "frustum, plp or cplp")->capture_default_str();
+  app.add_option("--visibility", o.render.visibility, "frustum, plp or cplp")
+      ->capture_default_str();
   app.add_flag("--complete", o.render.complete,
                "Wait for every visible node each frame (reference renders, stitching tests)");
   app.add_option("--point-size", o.render.point_size,
@@ -67,12 +69,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--test-points", o.test_scene.points, "Points of the synthetic scene")
       ->capture_default_str();
-  app.add_option("--test-seed", o.test_scene.seed, "Seed of the synthetic scene")->capture_default_str();
+  app.add_option("--test-seed", o.test_scene.seed, "Seed of the synthetic scene")
+      ->capture_default_str();
   app.add_option("--test-splat", o.test_scene.splat_radius, "Splat radius of the synthetic scene")
       ->capture_default_str();
   app.add_option("--view-endpoint", o.view_endpoint, "Override [client] view_endpoint");
   app.add_option("--stats-endpoint", o.stats_endpoint, "Override [client] stats_endpoint");
-  app.add_option("--write-tiles", o.write_tiles, "Each rank writes DIR/frame_<seq>_r<rank>.png per frame");
+  app.add_option("--write-tiles", o.write_tiles,
+                 "Each rank writes DIR/frame_<seq>_r<rank>.png per frame");
   app.add_option("--write-wall", o.write_wall,
                  "Rank 0 gathers the tiles and writes the stitched canvas DIR/frame_<seq>.png");
   app.add_option("--frames", o.max_frames, "End after this many frames (0: at a quit message)")
@@ -81,9 +85,14 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
   app.add_option("--hang-timeout", o.hang_timeout_s,
-                 "Seconds a rank may wait in a broadcast or end-of-frame barrier before the job "
-                 "is ended with the missing rank named")
+                 "Least seconds a rank may wait in a broadcast or end-of-frame barrier before the "
+                 "job is ended with the missing rank and host named (see --hang-factor)")
       ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  app.add_option("--hang-factor", o.hang_factor,
+                 "The wait allowed is also at least this many times the median slowest tile "
+                 "time of the last 31 frames: a wall that is slow by nature is not a dead one")
+      ->check(CLI::Range(1.0, 1000.0))
       ->capture_default_str();
   bool no_model_check = false;
   app.add_flag("--no-model-check", no_model_check,

@@ -4,11 +4,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <thread>
 #include <type_traits>
 #include <vector>
@@ -21,6 +23,7 @@
 #include "gfx/context.h"
 #endif
 #include "net/transport.h"
+#include "wall/hang_timeout.h"
 #include "wall/wall_config.h"
 
 namespace pw::server {
@@ -38,15 +41,17 @@ struct Command {
   uint32_t view_bytes = 0;
   uint64_t frame = 0;
   uint8_t view[128] = {};
+  double timeout_s = 0;  // the hang timeout every rank applies until the next command
 };
 static_assert(std::is_trivially_copyable_v<Command>);
 
 // What every rank reports to rank 0 after its draw finished.
 struct TileReport {
   uint32_t rank = 0, ok = 0;
-  uint64_t frame = 0, view_seq = 0;
+  uint64_t frame = 0, view_seq = 0;  // the frame and the view this rank rendered
   double render_ms = 0;
   uint64_t points = 0;
+  uint64_t view_fingerprint = 0;  // net::ViewFingerprint of the decoded view it rendered
 };
 static_assert(std::is_trivially_copyable_v<TileReport>);
 
@@ -98,6 +103,41 @@ std::vector<int> WaitEach(std::vector<MPI_Request>& reqs, double timeout_s, cons
   for (size_t k = 0; k < reqs.size(); ++k)
     if (reqs[k] != MPI_REQUEST_NULL) pending.push_back(int(k));
   return pending;
+}
+
+std::string Seconds(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f s", s);
+  return b;
+}
+
+// Test hooks (docs/tools/pw-server.md "Fault switches"): unset in normal runs.
+struct Faults {
+  int stale_view_rank = -1;  // PW_FAULT_STALE_VIEW_RANK=N: rank N renders the previous view
+  int slow_rank = -1;        // PW_FAULT_SLOW_RANK=N:FILE: rank N sleeps FILE's milliseconds
+  std::string slow_file;     //   before each render (read every frame; no file: no sleep)
+};
+
+Faults ReadFaults() {
+  Faults f;
+  if (const char* e = std::getenv("PW_FAULT_STALE_VIEW_RANK"); e && *e)
+    f.stale_view_rank = std::atoi(e);
+  if (const char* e = std::getenv("PW_FAULT_SLOW_RANK"); e && *e) {
+    std::string v = e;
+    size_t colon = v.find(':');
+    if (colon != std::string::npos) {
+      f.slow_rank = std::atoi(v.substr(0, colon).c_str());
+      f.slow_file = v.substr(colon + 1);
+    }
+  }
+  return f;
+}
+
+double SlowFaultMs(const Faults& f) {
+  std::ifstream in(f.slow_file);
+  double ms = 0;
+  if (!(in >> ms) || !(ms > 0) || ms > 600000) return 0;
+  return ms;
 }
 
 std::string Trunc(std::string s, size_t n) {
@@ -258,9 +298,13 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   }
   const wall::WallConfig& cfg = rs.cfg;
 
-  uint64_t frames = 0, violations = 0, failures = 0;
+  uint64_t frames = 0, violations = 0, incoherent_frames = 0, failures = 0;
   double sum_wall = 0, sum_slowest = 0;
-  int render_errors_printed = 0;
+  int render_errors_printed = 0, incoherence_printed = 0;
+  const Faults faults = ReadFaults();
+  std::optional<net::ViewMessage> previous_view;  // for the stale-view fault switch
+  wall::HangTimeout hang(o.hang_timeout_s, o.hang_factor);
+  double timeout_s = hang.seconds();  // as broadcast by rank 0
   bool stop_next = false;
   std::vector<TileReport> reports(static_cast<size_t>(size));
 
@@ -283,16 +327,18 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         cmd.view_bytes = uint32_t(bytes.size());
         std::memcpy(cmd.view, bytes.data(), bytes.size());
       }
+      cmd.timeout_s = hang.seconds();
     }
     const Clock::time_point t_start = Clock::now();
     {
       std::vector<MPI_Request> req(1);
       CheckMpi(MPI_Ibcast(&cmd, int(sizeof cmd), MPI_BYTE, 0, MPI_COMM_WORLD, &req[0]),
                "broadcast");
-      if (!WaitEach(req, o.hang_timeout_s, "broadcast").empty())
-        Abort("no broadcast from rank 0 (host " + hosts[0] + ") for " +
-              std::to_string(int(o.hang_timeout_s)) + " s: it hangs or died");
+      if (!WaitEach(req, timeout_s + (rank == 0 ? 0.0 : 2.0), "broadcast").empty())
+        Abort("no broadcast from rank 0 (host " + hosts[0] + ") for " + Seconds(timeout_s) +
+              ": it hangs or died");
     }
+    if (std::isfinite(cmd.timeout_s) && cmd.timeout_s > 0) timeout_s = cmd.timeout_s;
     if (cmd.kind == uint32_t(Kind::kQuit)) break;
     if (cmd.kind != uint32_t(Kind::kFrame)) continue;
 
@@ -301,12 +347,17 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       Abort("frame " + std::to_string(cmd.frame) + ": bad broadcast view: " +
             (decoded.ok() ? std::string("not a view") : decoded.error().message));
     const net::ViewMessage vm = std::get<net::ViewMessage>(*decoded);
+    // What this rank draws: the broadcast view, unless the stale-view fault switch says otherwise.
+    net::ViewMessage drawn = vm;
+    if (faults.stale_view_rank == rank && previous_view) drawn = *previous_view;
+    previous_view = vm;
 
     TileReport rep;
     rep.rank = uint32_t(rank);
     rep.frame = cmd.frame;
-    rep.view_seq = vm.seq;
-    auto tv = wall::ResolveTileView(cfg, vm.view, rank);
+    rep.view_seq = drawn.seq;
+    rep.view_fingerprint = net::ViewFingerprint(drawn);
+    auto tv = wall::ResolveTileView(cfg, drawn.view, rank);
     std::string render_error;
     if (!tv.ok()) {
       render_error = tv.error().message;
@@ -322,6 +373,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       cp.y = org.y0;
       rs.renderer->SetCanvas(cp);
       auto t0 = Clock::now();
+      if (faults.slow_rank == rank)
+        if (double ms = SlowFaultMs(faults); ms > 0)
+          std::this_thread::sleep_for(std::chrono::microseconds(int64_t(ms * 1000)));
       auto st = rs.renderer->Render(tv->view, tv->tile);
       rep.render_ms = Ms(Clock::now() - t0);
       if (st.ok()) {
@@ -363,7 +417,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     req.push_back(barrier);
     // Non-root ranks wait a little longer, so that rank 0, which knows who is missing, speaks
     // first.
-    auto pending = WaitEach(req, o.hang_timeout_s + (rank == 0 ? 0.0 : 2.0), "end of frame");
+    auto pending = WaitEach(req, timeout_s + (rank == 0 ? 0.0 : 2.0), "end of frame");
     if (!pending.empty()) {
       std::string who;
       if (rank == 0)
@@ -374,7 +428,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       Abort("frame " + std::to_string(cmd.frame) + ": " +
             (who.empty() ? std::string("the end-of-frame barrier did not complete")
                          : "no report from " + who) +
-            " within " + std::to_string(int(o.hang_timeout_s)) + " s: a rank hangs or died");
+            " within " + Seconds(timeout_s) + ": a rank hangs or died");
     }
     const double wall_ms = Ms(Clock::now() - t_start);
 
@@ -384,9 +438,23 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       s.view_seq = vm.seq;
       s.send_time_us = vm.send_time_us;
       s.wall_ms = wall_ms;
+      const uint64_t fingerprint = net::ViewFingerprint(vm);
+      bool incoherent = false;
       for (int r = 0; r < size; ++r) {
         const TileReport& t = reports[size_t(r)];
-        if (t.frame != cmd.frame || t.view_seq != vm.seq || t.rank != uint32_t(r)) ++violations;
+        if (t.frame != cmd.frame || t.view_seq != vm.seq || t.view_fingerprint != fingerprint ||
+            t.rank != uint32_t(r)) {
+          ++violations;
+          incoherent = true;
+          if (incoherence_printed++ < 5)
+            std::fprintf(stderr,
+                         "pw-server: rank 0: frame %llu: rank %d (host %s) rendered frame %llu, "
+                         "view %llu (fingerprint %016llx) instead of view %llu (%016llx)\n",
+                         (unsigned long long)cmd.frame, r, hosts[size_t(r)].c_str(),
+                         (unsigned long long)t.frame, (unsigned long long)t.view_seq,
+                         (unsigned long long)t.view_fingerprint, (unsigned long long)vm.seq,
+                         (unsigned long long)fingerprint);
+        }
         if (!t.ok) ++failures;
         s.tiles.push_back({t.rank, t.ok, t.view_seq, t.render_ms, t.points});
         s.points_drawn += t.points;
@@ -395,11 +463,13 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
           s.slowest_rank = uint32_t(r);
         }
       }
+      if (incoherent) ++incoherent_frames;
       s.coherence_violations = violations;
       s.dropped_messages = rs.link->counters().dropped;
       (void)rs.link->SendStats(s);  // best effort: a client that is gone does not stop the wall
       sum_wall += wall_ms;
       sum_slowest += s.slowest_tile_ms;
+      hang.AddFrame(s.slowest_tile_ms);
     }
     ++frames;
 
@@ -437,9 +507,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
             MPI_Igather(tile_img.rgba.data(), int(tile_img.rgba.size()), MPI_BYTE, gathered.data(),
                         int(tile_img.rgba.size()), MPI_BYTE, 0, MPI_COMM_WORLD, &g[0]),
             "gather tiles");
-        if (!WaitEach(g, o.hang_timeout_s, "gather tiles").empty())
+        if (!WaitEach(g, timeout_s + (rank == 0 ? 0.0 : 2.0), "gather tiles").empty())
           Abort("frame " + std::to_string(cmd.frame) + ": tile gather did not complete within " +
-                std::to_string(int(o.hang_timeout_s)) + " s");
+                Seconds(timeout_s));
         if (rank == 0) {
           const wall::WallGeometry& geo = cfg.geometry;
           image::Image canvas(geo.total_width(), geo.total_height());
@@ -473,12 +543,15 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     j["frames"] = frames;
     j["ranks"] = size;
     j["coherence_violations"] = violations;
+    j["incoherent_frames"] = incoherent_frames;
     j["render_failures"] = failures;
     j["dropped_messages"] = rs.link->counters().dropped;
     j["received_messages"] = rs.link->counters().received;
     j["reconnects"] = rs.link->counters().reconnects;
     j["mean_wall_ms"] = frames ? sum_wall / double(frames) : 0.0;
     j["mean_slowest_tile_ms"] = frames ? sum_slowest / double(frames) : 0.0;
+    j["median_slowest_tile_ms"] = hang.median_ms();
+    j["hang_timeout_s"] = hang.seconds();
     std::printf("%s\n", j.dump().c_str());
     std::fflush(stdout);
   }

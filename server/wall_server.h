@@ -14,18 +14,21 @@ namespace pw::server {
 
 struct WallServerOptions {
   std::string wall_config;
-  std::string renderer = "model";        // "model" (viewer::CreateFrameRenderer) or "test"
-  viewer::RenderSettings render;         // width/height come from the wall config
+  std::string renderer = "model";  // "model" (viewer::CreateFrameRenderer) or "test"
+  viewer::RenderSettings render;   // width/height come from the wall config
   TestSceneOptions test_scene;
   std::string view_endpoint, stats_endpoint;  // override the config when set
-  std::string write_tiles;               // directory: each rank writes its tile per frame
-  std::string write_wall;                // directory: rank 0 writes the stitched canvas
-  uint64_t max_frames = 0;               // 0: until a quit message
-  int poll_ms = 50;                      // idle heartbeat between broadcasts
-  double hang_timeout_s = 20;            // a collective waiting longer ends the job
+  std::string write_tiles;                    // directory: each rank writes its tile per frame
+  std::string write_wall;                     // directory: rank 0 writes the stitched canvas
+  uint64_t max_frames = 0;                    // 0: until a quit message
+  int poll_ms = 50;                           // idle heartbeat between broadcasts
+  // A collective waiting longer than max(hang_timeout_s, hang_factor x the median slowest tile
+  // time of recent frames) ends the job, naming the rank that is missing.
+  double hang_timeout_s = 20;
+  double hang_factor = 10;
   bool check_model = true;
-  std::string status_dir;                // each rank writes rank<r>.pid there (tests)
-  bool json = false;                     // summary as one JSON line on rank 0
+  std::string status_dir;  // each rank writes rank<r>.pid there (tests)
+  bool json = false;       // summary as one JSON line on rank 0
   // Tiles in windows (GLFW on the tile's display): "auto" = windows when the config says
   // fullscreen and a window system is reachable, else offscreen; "window" (windowed at the
   // tile's window_x/y, or fullscreen per the config); "offscreen" (EGL/cpu, the default for tests).

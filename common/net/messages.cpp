@@ -154,6 +154,12 @@ std::vector<uint8_t> Encode(const Message& m) {
   return std::move(w.out);
 }
 
+uint64_t ViewFingerprint(const ViewMessage& m) {
+  uint64_t h = 14695981039346656037ull;
+  for (uint8_t b : Encode(m)) h = (h ^ b) * 1099511628211ull;
+  return h;
+}
+
 core::Result<Message> Decode(const void* data, size_t size, const std::string& peer) {
   const auto* p = static_cast<const uint8_t*>(data);
   auto bad = [&](size_t offset, const std::string& what) {

@@ -41,21 +41,21 @@ struct ControlMessage {
 
 struct TileStats {
   uint32_t rank = 0;
-  uint32_t ok = 1;         // 0: the render failed (the tile kept its previous image)
-  uint64_t view_seq = 0;   // the view this tile rendered
-  double render_ms = 0;    // the rank's own render time, draw finished
+  uint32_t ok = 1;        // 0: the render failed (the tile kept its previous image)
+  uint64_t view_seq = 0;  // the view this tile rendered
+  double render_ms = 0;   // the rank's own render time, draw finished
   uint64_t points_drawn = 0;
   bool operator==(const TileStats&) const = default;
 };
 
 struct StatsMessage {
-  uint64_t frame = 0;          // server frame counter
-  uint64_t view_seq = 0;       // the view broadcast for this frame
-  int64_t send_time_us = 0;    // echoed from the view
-  double wall_ms = 0;          // broadcast to the end of the barrier, on rank 0
+  uint64_t frame = 0;        // server frame counter
+  uint64_t view_seq = 0;     // the view broadcast for this frame
+  int64_t send_time_us = 0;  // echoed from the view
+  double wall_ms = 0;        // broadcast to the end of the barrier, on rank 0
   double slowest_tile_ms = 0;
   uint32_t slowest_rank = 0;
-  uint64_t points_drawn = 0;   // all tiles together
+  uint64_t points_drawn = 0;          // all tiles together
   uint64_t coherence_violations = 0;  // since start: tiles that rendered another view
   uint64_t dropped_messages = 0;      // since start: malformed or oversized messages
   std::vector<TileStats> tiles;
@@ -67,6 +67,10 @@ using Message = std::variant<ViewMessage, ControlMessage, StatsMessage>;
 std::vector<uint8_t> Encode(const Message& m);
 // `peer` names the sender in error messages ("tcp://127.0.0.1:5560").
 core::Result<Message> Decode(const void* data, size_t size, const std::string& peer);
+
+// FNV-1a (64 bit) of the view's encoding: what a rank reports it rendered, so that rank 0 can
+// tell a tile that drew another view even under the same sequence number.
+uint64_t ViewFingerprint(const ViewMessage& m);
 
 // Checks a view's numbers: finite, unit quaternion (within 1e-3; normalised on decode),
 // 0 < fov_y < pi, 0 < aspect <= 1000, 0 < near < far.

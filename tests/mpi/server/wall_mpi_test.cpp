@@ -52,35 +52,21 @@ class WallMpi : public ::testing::Test {
 
   std::unique_ptr<Child> StartServer(int ranks, const std::string& config,
                                      std::vector<std::string> extra, bool model_check = false,
-                                     size_t points = kPoints) {
-    std::vector<std::string> a = {PW_MPIEXEC,
-                                  "-n",
-                                  std::to_string(ranks),
-                                  "--oversubscribe",
-                                  "--bind-to",
-                                  "none",
-                                  "--mca",
-                                  "btl",
-                                  "self,vader",
-                                  "--mca",
-                                  "oob_tcp_if_include",
-                                  "lo",
-                                  PW_SERVER_BIN,
-                                  "--wall",
-                                  config,
-                                  "--renderer",
-                                  "test",
-                                  "--test-points",
-                                  std::to_string(points),
-                                  "--test-seed",
-                                  std::to_string(kSeed),
-                                  "--view-endpoint",
-                                  client_->view_endpoint(),
-                                  "--stats-endpoint",
-                                  client_->stats_endpoint(),
-                                  "--status-dir",
-                                  dir_.string(),
-                                  "--json"};
+                                     size_t points = kPoints,
+                                     const std::vector<std::string>& mpirun_args = {}) {
+    std::vector<std::string> a = {
+        PW_MPIEXEC, "-n",  std::to_string(ranks), "--oversubscribe", "--bind-to",          "none",
+        "--mca",    "btl", "self,vader",          "--mca",           "oob_tcp_if_include", "lo"};
+    a.insert(a.end(), mpirun_args.begin(), mpirun_args.end());
+    for (std::string x : {std::string(PW_SERVER_BIN), std::string("--wall"), config})
+      a.push_back(x);
+    for (std::string x :
+         {std::string("--renderer"), std::string("test"), std::string("--test-points"),
+          std::to_string(points), std::string("--test-seed"), std::to_string(kSeed),
+          std::string("--view-endpoint"), client_->view_endpoint(), std::string("--stats-endpoint"),
+          client_->stats_endpoint(), std::string("--status-dir"), dir_.string(),
+          std::string("--json")})
+      a.push_back(x);
     if (!model_check) a.push_back("--no-model-check");
     for (auto& e : extra) a.push_back(e);
     return std::make_unique<Child>(a, (dir_ / "server.log").string());
@@ -388,6 +374,75 @@ TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
   EXPECT_NE(out.find("no report from rank 1"), std::string::npos) << out;
 }
 
+std::string HostName() {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return host;
+}
+
+// The coherence check can fail: a rank made to draw the previous view is caught every frame.
+TEST_F(WallMpi, ARankRenderingTheStaleViewIsCaughtAndCounted) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000,
+                            {"-x", "PW_FAULT_STALE_VIEW_RANK=2"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  for (uint64_t seq = 1; seq <= 6; ++seq) {
+    auto s = Frame(seq);
+    ASSERT_TRUE(s.has_value()) << "view " << seq << "\n" << server->Output();
+    ASSERT_EQ(s->tiles.size(), 4u);
+    // The first frame has no previous view: every rank draws it.
+    const uint64_t stale = seq == 1 ? 1 : seq - 1;
+    EXPECT_EQ(s->tiles[2].view_seq, stale) << "view " << seq;
+    for (uint32_t r : {0u, 1u, 3u}) EXPECT_EQ(s->tiles[r].view_seq, seq) << "rank " << r;
+    EXPECT_EQ(s->coherence_violations, seq - 1) << "view " << seq;
+  }
+  Quit();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  std::string out = server->Output();
+  EXPECT_NE(out.find("\"incoherent_frames\":5"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"coherence_violations\":5"), std::string::npos) << out;
+  EXPECT_NE(out.find("pw-server: rank 0: frame 2: rank 2 (host " + HostName() +
+                     ") rendered frame 2, view 1 "),
+            std::string::npos)
+      << out;
+}
+
+// The hang timeout follows the frame times: frames slower than its minimum go on, a stopped
+// rank still ends the job within the relative timeout, named by pw-server itself.
+TEST_F(WallMpi, ASlowWallIsNotADeadOneButAStoppedRankEndsTheJob) {
+  const fs::path slow = dir_ / "slow_ms";
+  std::ofstream(slow) << 300;
+  auto server =
+      StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "1", "--hang-factor", "10"},
+                  false, 5000, {"-x", "PW_FAULT_SLOW_RANK=3:" + slow.string()});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  for (uint64_t seq = 1; seq <= 5; ++seq) ASSERT_TRUE(Frame(seq).has_value()) << server->Output();
+  std::ofstream(slow) << 1600;  // longer than the 1 s minimum; 10 x the 300 ms median allows it
+  for (uint64_t seq = 6; seq <= 7; ++seq) {
+    auto s = Frame(seq);
+    ASSERT_TRUE(s.has_value()) << "a slow frame was taken for a dead rank\n" << server->Output();
+    EXPECT_GE(s->slowest_tile_ms, 1600.0);
+    EXPECT_EQ(s->slowest_rank, 3u);
+  }
+  std::ofstream(slow) << 0;
+  int victim = ReadPid(1);
+  ASSERT_GT(victim, 0);
+  kill(victim, SIGSTOP);
+  auto t0 = Clock::now();
+  (void)client_->Send(net::ViewMessage{8, 0, ViewFor(8)});
+  int rc = server->Wait(40);
+  double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  kill(victim, SIGCONT);
+  ASSERT_NE(rc, -1) << "the job hung with rank 1 stopped\n" << server->Output();
+  EXPECT_NE(rc, 0);
+  EXPECT_LT(took, 15.0) << "the timeout should be about 3 s (10 x 300 ms)";
+  std::string out = server->Output();
+  const size_t line = out.find("pw-server: rank 0: frame ");
+  ASSERT_NE(line, std::string::npos) << out;
+  EXPECT_NE(out.find(": no report from rank 1 (host " + HostName() + ") within 3.", line),
+            std::string::npos)
+      << out;
+}
+
 TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
   fs::create_directories(dir_ / "model");
   std::string cfg = (dir_ / "wall.toml").string();
@@ -402,11 +457,9 @@ TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
   int rc = server->Wait(60);
   ASSERT_NE(rc, -1) << server->Output();
   EXPECT_NE(rc, 0);
-  char host[256] = {};
-  gethostname(host, sizeof host - 1);
   std::string out = server->Output();
   std::string want = "pw-server: rank 1: host ";
-  want += host;
+  want += HostName();
   want += ": model '/nonexistent/pw-model' not found (rank 1";
   EXPECT_NE(out.find(want), std::string::npos) << out;
   EXPECT_EQ(out.find("pw-server: rank 0:"), std::string::npos) << "rank 0's model exists\n" << out;

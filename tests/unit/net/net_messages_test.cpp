@@ -228,6 +228,34 @@ TEST(Messages, RejectsBadStats) {
   ExpectRejected(Encode(s), "slowest rank 4 is not among the 4 tiles");
 }
 
+// What a rank reports it rendered: equal views give equal fingerprints, any field differs.
+TEST(Messages, ViewFingerprintTellsEveryFieldApart) {
+  const ViewMessage v = SampleView();
+  EXPECT_EQ(ViewFingerprint(v), ViewFingerprint(v));
+  auto d = Dec(Encode(v));  // what a rank decodes from the broadcast
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(ViewFingerprint(std::get<ViewMessage>(*d)), ViewFingerprint(v));
+  std::vector<ViewMessage> others(13, v);
+  others[0].seq += 1;
+  others[1].send_time_us += 1;
+  others[2].view.position.x = std::nextafter(v.view.position.x, 1e9);
+  others[3].view.position.y += 1;
+  others[4].view.position.z += 1;
+  others[5].view.orientation.w += 1e-9;
+  others[6].view.orientation.x += 1e-9;
+  others[7].view.orientation.y += 1e-9;
+  others[8].view.orientation.z += 1e-9;
+  others[9].view.fov_y += 1e-9;
+  others[10].view.aspect += 1e-9;
+  others[11].view.near_plane += 1e-9;
+  others[12].view.far_plane += 1e-9;
+  for (size_t k = 0; k < others.size(); ++k) {
+    EXPECT_NE(ViewFingerprint(others[k]), ViewFingerprint(v)) << "field " << k;
+    for (size_t m = 0; m < k; ++m)
+      EXPECT_NE(ViewFingerprint(others[k]), ViewFingerprint(others[m]));
+  }
+}
+
 TEST(Messages, RandomBytesNeverCrash) {
   std::mt19937_64 rng(5);
   auto good = Encode(SampleStats());
