@@ -1,10 +1,10 @@
 // pw-client: drives the display wall. Headless playback of a camera path or an orbit, at real
 // time or paced by the wall, with per-frame statistics saved as JSON/CSV.
+#include <unistd.h>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 
@@ -41,11 +41,14 @@ int main(int argc, char** argv) {
   pw::client::PlaybackOptions o;
   std::vector<double> center{0, 0, 0};
   double radius = 3, height = 0.5, period = 0, fov_deg = 60, near_plane = 0.05, far_plane = 1000;
-  bool json = false, keygen = false, interactive = false;
+  bool json = false, interactive = false;
+  std::string keygen_dir, curve_secret;
   app.add_option("--config", config, "Wall configuration: endpoints and CURVE keys")
       ->check(CLI::ExistingFile);
-  app.add_option("--view-endpoint", view_ep, "Bind views here (default: config or tcp://127.0.0.1:5560)");
-  app.add_option("--stats-endpoint", stats_ep, "Bind statistics here (default: config or tcp://127.0.0.1:5561)");
+  app.add_option("--view-endpoint", view_ep,
+                 "Bind views here (default: config or tcp://127.0.0.1:5560)");
+  app.add_option("--stats-endpoint", stats_ep,
+                 "Bind statistics here (default: config or tcp://127.0.0.1:5561)");
   app.add_option("--path", path_file, "Camera path file to play (docs/formats/camera-path.md)");
   app.add_option("--orbit-center", center, "Orbit centre x y z")->expected(3);
   app.add_option("--orbit-radius", radius, "Orbit radius")->capture_default_str();
@@ -62,34 +65,54 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--frames", o.frames, "Views to send")->capture_default_str();
   app.add_option("--duration", o.duration_s, "Real time: seconds to play (overrides --frames)");
-  app.add_option("--stats-timeout", o.stats_timeout_s, "Paced: resend a view after this many seconds")
+  app.add_option("--stats-timeout", o.stats_timeout_s,
+                 "Paced: resend a view after this many seconds")
       ->capture_default_str();
-  app.add_option("--wait-servers", o.wait_subscribers, "Wait for this many subscribed walls (0: none)")
+  app.add_option("--wait-servers", o.wait_subscribers,
+                 "Wait for this many subscribed walls (0: none)")
       ->capture_default_str();
-  app.add_option("--connect-timeout", o.connect_timeout_s, "Seconds to wait for the wall (and for a busy endpoint to be released)")
+  app.add_option("--connect-timeout", o.connect_timeout_s,
+                 "Seconds to wait for the wall (and for a busy endpoint to be released)")
       ->capture_default_str();
   app.add_flag("--quit", o.quit_at_end, "Tell the wall to quit at the end");
   app.add_option("--stats-json", stats_json, "Save the summary and per-frame statistics as JSON");
   app.add_option("--stats-csv", stats_csv, "Save per-frame statistics as CSV");
   app.add_option("--record", record, "Save the views sent as a camera path");
   app.add_flag("--json", json, "Print the summary as JSON on stdout");
-  app.add_flag("--curve-keygen", keygen, "Print a new [curve] section (two key pairs) and exit");
+  app.add_option("--curve-keygen", keygen_dir,
+                 "Make two key pairs: write DIR/server.secret (for the wall's rank 0 host) and "
+                 "DIR/client.secret (for this client only), print the [curve] section for the "
+                 "wall config and exit");
+  app.add_option("--curve-secret", curve_secret,
+                 "The client's CURVE secret key file (needed when the config has [curve]; "
+                 "never on the render hosts)");
   app.add_flag("--interactive", interactive,
                "GLFW window: W/S/A/D move, Q/E down/up, arrows or left-drag look, +/- or wheel "
                "speed, Escape quits; views are published at --rate");
   std::string preview;
   uint64_t window_frames = 0;
-  app.add_option("--preview", preview, "Interactive: model directory for a local preview in the window");
+  app.add_option("--preview", preview,
+                 "Interactive: model directory for a local preview in the window");
   app.add_option("--window-frames", window_frames, "Interactive: close after N frames (scripts)");
   CLI11_PARSE(app, argc, argv);
 
-  if (keygen) {
+  if (!keygen_dir.empty()) {
     auto s = pw::net::CurveKeyPair();
-    auto c = pw::net::CurveKeyPair();
     if (!s.ok()) return Fail(s.error().message);
-    std::printf("[curve]\nserver_public = \"%s\"\nserver_secret = \"%s\"\nclient_public = \"%s\"\n"
-                "client_secret = \"%s\"\n",
-                s->first.c_str(), s->second.c_str(), c->first.c_str(), c->second.c_str());
+    auto c = pw::net::CurveKeyPair();
+    if (!c.ok()) return Fail(c.error().message);
+    const std::string server_file = keygen_dir + "/server.secret";
+    const std::string client_file = keygen_dir + "/client.secret";
+    if (auto st = pw::net::WriteCurveSecret(server_file, s->second); !st.ok())
+      return Fail(st.error().message);
+    if (auto st = pw::net::WriteCurveSecret(client_file, c->second); !st.ok())
+      return Fail(st.error().message);
+    std::printf(
+        "# %s: copy to rank 0's host only; %s: keep with pw-client (--curve-secret)\n"
+        "[curve]\nserver_public = \"%s\"\nclient_public = \"%s\"\n"
+        "server_secret_file = \"%s\"\n",
+        server_file.c_str(), client_file.c_str(), s->first.c_str(), c->first.c_str(),
+        server_file.c_str());
     return 0;
   }
 
@@ -100,14 +123,24 @@ int main(int argc, char** argv) {
     if (!c.ok()) return Fail(c.error().message);
     o.view_endpoint = c->view_endpoint;
     o.stats_endpoint = c->stats_endpoint;
-    o.curve = {c->curve.server_public, c->curve.server_secret, c->curve.client_public,
-               c->curve.client_secret};
+    if (c->curve.enabled()) {
+      if (curve_secret.empty())
+        return Fail(config +
+                    ": the wall uses CURVE keys: give the client's secret key file with "
+                    "--curve-secret FILE");
+      auto secret = pw::net::ReadCurveSecret(curve_secret);
+      if (!secret.ok()) return Fail(secret.error().message);
+      // The client holds its own secret and the wall's public key, never the wall's secret.
+      o.curve = {c->curve.server_public, "", c->curve.client_public, *secret};
+    }
     // The client binds: a host name in the config is where the servers find us; bind all.
     for (std::string* e : {&o.view_endpoint, &o.stats_endpoint})
       if (e->rfind("tcp://", 0) == 0 && e->find("127.0.0.1") == std::string::npos &&
           e->find("localhost") == std::string::npos)
         *e = "tcp://*" + e->substr(e->rfind(':'));
   }
+  if (!curve_secret.empty() && !o.curve.enabled())
+    return Fail("--curve-secret needs --config with a wall config that has a [curve] section");
   if (!view_ep.empty()) o.view_endpoint = view_ep;
   if (!stats_ep.empty()) o.stats_endpoint = stats_ep;
 
@@ -138,10 +171,10 @@ int main(int argc, char** argv) {
     source = [path, t0, near_plane, far_plane](double t, uint64_t) {
       return path->ViewAt(t0 + t, 4.0 / 3.0, near_plane, far_plane);
     };
-    if (o.duration_s <= 0 && !app.count("--frames"))
-      o.frames = path->FrameTimes(o.rate_hz).size();
+    if (o.duration_s <= 0 && !app.count("--frames")) o.frames = path->FrameTimes(o.rate_hz).size();
 #else
-    return Fail(path_file + ": camera paths need the viewer library, which this build lacks; use the orbit");
+    return Fail(path_file +
+                ": camera paths need the viewer library, which this build lacks; use the orbit");
 #endif
   } else {
     if (period <= 0) period = o.duration_s > 0 ? o.duration_s : double(o.frames) / o.rate_hz;
@@ -169,7 +202,8 @@ int main(int argc, char** argv) {
     if (!WriteFile(record, pw::client::ViewsCsv(*r))) return Fail(record + ": cannot write");
 #endif
   }
-  if (json) std::printf("%s\n", pw::client::SummaryJson(*r, false).c_str());
+  if (json)
+    std::printf("%s\n", pw::client::SummaryJson(*r, false).c_str());
   else {
     uint64_t answered = 0;
     for (const auto& f : r->frames) answered += f.answered;

@@ -246,8 +246,13 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
     std::ofstream(o.status_dir + "/rank" + std::to_string(rank) + ".pid") << getpid() << "\n";
   }
   if (rank == 0) {
-    net::CurveKeys ck{rs.cfg.curve.server_public, rs.cfg.curve.server_secret,
-                      rs.cfg.curve.client_public, rs.cfg.curve.client_secret};
+    // Rank 0 holds the wall's own key pair and the client's public key, never the client's secret.
+    net::CurveKeys ck;
+    if (rs.cfg.curve.enabled()) {
+      auto secret = net::ReadCurveSecret(rs.cfg.curve.server_secret_file);
+      if (!secret.ok()) return "host " + host + ": " + secret.error().message;
+      ck = {rs.cfg.curve.server_public, *secret, rs.cfg.curve.client_public, ""};
+    }
     auto link = net::ServerLink::Create(
         o.view_endpoint.empty() ? rs.cfg.view_endpoint : o.view_endpoint,
         o.stats_endpoint.empty() ? rs.cfg.stats_endpoint : o.stats_endpoint, ck);

@@ -1,10 +1,14 @@
 #include "net/transport.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <fstream>
 #include <functional>
 #include <optional>
 #include <thread>
@@ -30,15 +34,41 @@ core::Result<std::vector<uint8_t>> Z85Key(const std::string& z85, const char* wh
   return key;
 }
 
-core::Status CheckCurve(const CurveKeys& k) {
-  if (!k.enabled()) return core::Ok();
+core::Status CheckCurveSupport() {
   if (!zmq_has("curve")) return Fail("curve: this libzmq was built without CURVE support");
+  return core::Ok();
+}
+
+// Rank 0: its own key pair (which must belong together) and the client's public key.
+core::Status CheckServerCurve(const CurveKeys& k) {
+  if (!k.enabled()) return core::Ok();
+  PW_TRY(CheckCurveSupport());
   PW_TRY(Z85Key(k.server_public, "server_public"));
   PW_TRY(Z85Key(k.server_secret, "server_secret"));
   PW_TRY(Z85Key(k.client_public, "client_public"));
-  PW_TRY(Z85Key(k.client_secret, "client_secret"));
+  PW_TRY_ASSIGN(std::string pub, CurvePublicOf(k.server_secret));
+  if (pub != k.server_public)
+    return Fail("curve: the server secret key does not belong to server_public");
   return core::Ok();
 }
+
+// pw-client: its own secret key and the public key of the servers it admits.
+core::Status CheckClientCurve(const CurveKeys& k) {
+  if (!k.enabled()) return core::Ok();
+  PW_TRY(CheckCurveSupport());
+  PW_TRY(Z85Key(k.server_public, "server_public"));
+  if (k.client_secret.empty()) return Fail("curve: the client's secret key is missing");
+  PW_TRY(Z85Key(k.client_secret, "client_secret"));
+  if (!k.client_public.empty()) {
+    PW_TRY(Z85Key(k.client_public, "client_public"));
+    PW_TRY_ASSIGN(std::string pub, CurvePublicOf(k.client_secret));
+    if (pub != k.client_public)
+      return Fail("curve: the client secret key does not belong to client_public");
+  }
+  return core::Ok();
+}
+
+constexpr std::string_view kSecretHeader = "pointwall-curve-secret 1";
 
 // ZAP handler: admits CURVE clients whose public key is `allowed` (32 bytes), nobody else.
 class ZapHandler {
@@ -455,11 +485,73 @@ core::Result<std::pair<std::string, std::string>> CurveKeyPair() {
   return std::make_pair(std::string(pub), std::string(sec));
 }
 
+core::Result<std::string> CurvePublicOf(const std::string& z85_secret) {
+  PW_TRY(CheckCurveSupport());
+  PW_TRY(Z85Key(z85_secret, "secret key"));
+  char pub[41] = {};
+  if (zmq_curve_public(pub, z85_secret.c_str()) != 0) return Fail("curve: zmq_curve_public failed");
+  return std::string(pub);
+}
+
+core::Result<std::string> ParseCurveSecret(std::string_view text, const std::string& source) {
+  auto line_end = text.find('\n');
+  std::string_view header = text.substr(0, line_end);
+  if (!header.empty() && header.back() == '\r') header.remove_suffix(1);
+  if (header.rfind("pointwall-curve-secret ", 0) != 0)
+    return Fail(source, ": line 1: not a pointwall CURVE secret key file (expected '",
+                std::string(kSecretHeader), "')");
+  if (header != kSecretHeader)
+    return Fail(source, ": line 1: unsupported version '", std::string(header.substr(23)),
+                "' (this build reads version 1)");
+  if (line_end == std::string_view::npos) return Fail(source, ": line 2: the key is missing");
+  std::string_view rest = text.substr(line_end + 1);
+  auto key_end = rest.find('\n');
+  std::string_view key = rest.substr(0, key_end);
+  if (!key.empty() && key.back() == '\r') key.remove_suffix(1);
+  if (key_end != std::string_view::npos && key_end + 1 != rest.size())
+    return Fail(source, ": line 3: nothing may follow the key");
+  if (key.size() != 40)
+    return Fail(source, ": line 2: the key has ", std::to_string(key.size()),
+                " characters, expected 40 (Z85)");
+  std::string k(key);
+  uint8_t raw[32];
+  if (!zmq_z85_decode(raw, k.c_str())) return Fail(source, ": line 2: the key is not valid Z85");
+  return k;
+}
+
+std::string FormatCurveSecret(const std::string& z85_secret) {
+  return std::string(kSecretHeader) + "\n" + z85_secret + "\n";
+}
+
+core::Result<std::string> ReadCurveSecret(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Fail(path, ": cannot open the CURVE secret key file");
+  std::string text(4096, '\0');
+  in.read(text.data(), std::streamsize(text.size()));
+  text.resize(size_t(in.gcount()));
+  if (in.bad()) return Fail(path, ": read error");
+  if (!in.eof() || text.size() > 256) return Fail(path, ": too large for a CURVE secret key file");
+  return ParseCurveSecret(text, path);
+}
+
+core::Status WriteCurveSecret(const std::string& path, const std::string& z85_secret) {
+  PW_TRY(Z85Key(z85_secret, "secret key"));
+  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0)
+    return Fail(path, errno == EEXIST ? ": exists already (a key file is never replaced)"
+                                      : ": cannot create: " + std::string(std::strerror(errno)));
+  const std::string text = FormatCurveSecret(z85_secret);
+  bool ok = ::write(fd, text.data(), text.size()) == ssize_t(text.size());
+  ok = ::close(fd) == 0 && ok;
+  if (!ok) return Fail(path, ": write error");
+  return core::Ok();
+}
+
 core::Result<std::unique_ptr<ClientLink>> ClientLink::Create(const std::string& ve,
                                                              const std::string& se,
                                                              const CurveKeys& curve,
                                                              double bind_wait_s) {
-  PW_TRY(CheckCurve(curve));
+  PW_TRY(CheckClientCurve(curve));
   const auto end = std::chrono::steady_clock::now() +
                    std::chrono::milliseconds(int64_t(std::max(0.0, bind_wait_s) * 1000));
   for (;;) {
@@ -480,7 +572,7 @@ core::Result<std::unique_ptr<ClientLink>> ClientLink::Create(const std::string& 
 core::Result<std::unique_ptr<ServerLink>> ServerLink::Create(const std::string& ve,
                                                              const std::string& se,
                                                              const CurveKeys& curve) {
-  PW_TRY(CheckCurve(curve));
+  PW_TRY(CheckServerCurve(curve));
   try {
     return std::unique_ptr<ServerLink>(new ServerLinkImpl(ve, se, curve));
   } catch (const zmq::error_t& e) {

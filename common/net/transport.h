@@ -12,6 +12,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/result.h"
@@ -19,14 +21,26 @@
 
 namespace pw::net {
 
-struct CurveKeys {  // Z85 text (40 characters), as made by zmq_curve_keypair / pw-client
-                    // --curve-keygen
+// CURVE keys in Z85 text (40 characters), as made by zmq_curve_keypair / pw-client
+// --curve-keygen. Each side holds only its own secret: rank 0 of the wall needs server_public,
+// server_secret and client_public; pw-client needs client_secret and server_public (and
+// client_public, when given, is checked against its secret).
+struct CurveKeys {
   std::string server_public, server_secret, client_public, client_secret;
   bool enabled() const { return !server_public.empty(); }
 };
 
 // A fresh key pair (public, secret) in Z85, or an error when libzmq has no CURVE.
 core::Result<std::pair<std::string, std::string>> CurveKeyPair();
+// The public key of a Z85 secret key.
+core::Result<std::string> CurvePublicOf(const std::string& z85_secret);
+
+// Secret key files (docs/formats/curve-secret.md): a version line and one Z85 secret key.
+core::Result<std::string> ParseCurveSecret(std::string_view text, const std::string& source);
+std::string FormatCurveSecret(const std::string& z85_secret);
+core::Result<std::string> ReadCurveSecret(const std::string& path);
+// Writes a new file readable only by its owner (mode 0600); an existing file is never replaced.
+core::Status WriteCurveSecret(const std::string& path, const std::string& z85_secret);
 
 struct LinkCounters {
   uint64_t received = 0;       // valid messages

@@ -262,15 +262,22 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
       return At(cl, "client.view_endpoint and client.stats_endpoint must differ");
   }
 
-  // [curve]
+  // [curve]: public keys and where rank 0 finds its secret; never a secret itself (every render
+  // host reads this file, and the client's secret would let any of them impersonate the client).
   PW_TRY_ASSIGN(const toml::table* cu, Table(root, "curve", false, ""));
   if (cu) {
-    PW_TRY(CheckKeys(*cu, "[curve]",
-                     {"server_public", "server_secret", "client_public", "client_secret"}));
-    std::string* dst[] = {&c.curve.server_public, &c.curve.server_secret, &c.curve.client_public,
-                          &c.curve.client_secret};
-    const char* keys[] = {"server_public", "server_secret", "client_public", "client_secret"};
-    for (int k = 0; k < 4; ++k) {
+    if (cu->get("client_secret"))
+      return At(cu->get("client_secret"),
+                "curve.client_secret must not be in the wall config (every render host reads "
+                "it): keep it in the client's key file, pw-client --curve-secret FILE");
+    if (cu->get("server_secret"))
+      return At(cu->get("server_secret"),
+                "curve.server_secret must not be in the wall config (the client reads it too): "
+                "put it in a key file named by curve.server_secret_file");
+    PW_TRY(CheckKeys(*cu, "[curve]", {"server_public", "client_public", "server_secret_file"}));
+    std::string* dst[] = {&c.curve.server_public, &c.curve.client_public};
+    const char* keys[] = {"server_public", "client_public"};
+    for (int k = 0; k < 2; ++k) {
       PW_TRY_ASSIGN(auto s, Str(*cu, keys[k], "curve"));
       if (!s) return At(cu, std::string("missing curve.") + keys[k]);
       if (s->size() != 40)
@@ -278,6 +285,10 @@ core::Result<WallConfig> Parser::Parse(std::string_view text) {
                                         " must be a 40-character Z85 key (zmq_curve_keypair)");
       *dst[k] = *s;
     }
+    PW_TRY_ASSIGN(auto f, Str(*cu, "server_secret_file", "curve"));
+    if (!f || f->empty())
+      return At(cu, "missing curve.server_secret_file (rank 0's secret key file)");
+    c.curve.server_secret_file = *f;
   }
 
   // [[tile]]
@@ -386,6 +397,7 @@ core::Result<WallConfig> LoadWallConfig(const std::string& path) {
   resolve(c.model_path);
   for (auto& [host, p] : c.local_paths) resolve(p);
   for (TileConfig& t : c.tiles) resolve(t.model_path);
+  resolve(c.curve.server_secret_file);
   return c;
 }
 

@@ -443,6 +443,54 @@ TEST_F(WallMpi, ASlowWallIsNotADeadOneButAStoppedRankEndsTheJob) {
       << out;
 }
 
+// CURVE end to end with split keys: pw-client --curve-keygen writes one secret per side; the
+// wall config holds only public keys and rank 0's key file; the client brings its own secret.
+TEST_F(WallMpi, CurveWallWithSplitKeys) {
+  const fs::path keys = dir_ / "keys";
+  fs::create_directories(keys);
+  Child keygen({PW_CLIENT_BIN, "--curve-keygen", keys.string()}, (dir_ / "keygen.log").string());
+  ASSERT_EQ(keygen.Wait(30), 0) << keygen.Output();
+  const std::string section = keygen.Output();
+  if (section.find("without CURVE") != std::string::npos) GTEST_SKIP() << section;
+  ASSERT_NE(section.find("[curve]"), std::string::npos) << section;
+  EXPECT_EQ(section.find("secret ="), std::string::npos) << "a secret in the printed section\n"
+                                                         << section;
+  int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
+  ASSERT_GT(vp, 0);
+  ASSERT_GT(sp, 0);
+  ASSERT_NE(vp, sp);
+  const std::string ve = "tcp://127.0.0.1:" + std::to_string(vp);
+  const std::string se = "tcp://127.0.0.1:" + std::to_string(sp);
+  const std::string cfg = (dir_ / "curve.toml").string();
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
+                        "[client]\nview_endpoint = \""
+                     << ve << "\"\nstats_endpoint = \"" << se << "\"\n"
+                     << section;
+  client_.reset();
+  auto c = net::ClientLink::Create(ve, se, {}, 10);  // only to fill StartServer's endpoints
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  client_ = std::move(*c);
+  auto server = StartServer(2, cfg, {});
+  client_.reset();
+  // Without its secret, or with the wall's, pw-client refuses to start.
+  Child no_secret({PW_CLIENT_BIN, "--config", cfg, "--frames", "1"}, (dir_ / "c0.log").string());
+  EXPECT_EQ(no_secret.Wait(30), 1) << no_secret.Output();
+  EXPECT_NE(no_secret.Output().find("--curve-secret"), std::string::npos) << no_secret.Output();
+  Child wrong({PW_CLIENT_BIN, "--config", cfg, "--curve-secret", (keys / "server.secret").string(),
+               "--frames", "1"},
+              (dir_ / "c1.log").string());
+  EXPECT_EQ(wrong.Wait(30), 1) << wrong.Output();
+  EXPECT_NE(wrong.Output().find("does not belong to client_public"), std::string::npos)
+      << wrong.Output();
+  Child good({PW_CLIENT_BIN, "--config", cfg, "--curve-secret", (keys / "client.secret").string(),
+              "--paced", "--frames", "5", "--quit", "--json", "--connect-timeout", "90"},
+             (dir_ / "c2.log").string());
+  EXPECT_EQ(good.Wait(120), 0) << good.Output() << server->Output();
+  EXPECT_NE(good.Output().find("\"frames_answered\": 5"), std::string::npos) << good.Output();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  EXPECT_NE(server->Output().find("\"frames\":5"), std::string::npos) << server->Output();
+}
+
 TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
   fs::create_directories(dir_ / "model");
   std::string cfg = (dir_ / "wall.toml").string();

@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include "net/transport.h"
@@ -322,6 +326,146 @@ TEST(Transport, CurveAdmitsOnlyTheServersKey) {
   CurveKeys broken = k;
   broken.client_secret = std::string(40, '~');
   EXPECT_FALSE(ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*", broken).ok());
+}
+
+// Receives views for up to `ms`; returns the highest sequence number seen (0: none).
+uint64_t ViewsFor(ServerLink& s, ClientLink& c, uint64_t seq, int ms) {
+  auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+  uint64_t got = 0;
+  while (got < seq && std::chrono::steady_clock::now() < end) {
+    (void)c.Send(View(seq));
+    auto m = s.Receive(20);
+    if (m && std::holds_alternative<ViewMessage>(*m)) got = std::get<ViewMessage>(*m).seq;
+  }
+  return got;
+}
+
+struct WallKeys {
+  std::pair<std::string, std::string> server, client;  // (public, secret)
+  CurveKeys RankZero() const { return {server.first, server.second, client.first, ""}; }
+  CurveKeys Client() const { return {server.first, "", client.first, client.second}; }
+};
+
+std::optional<WallKeys> MakeKeys() {
+  auto s = CurveKeyPair();
+  auto c = CurveKeyPair();
+  if (!s.ok() || !c.ok()) return std::nullopt;
+  return WallKeys{*s, *c};
+}
+
+TEST(Transport, EachSideNeedsOnlyItsOwnSecret) {
+  auto k = MakeKeys();
+  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  Pair p = Connect(k->Client(), k->RankZero());
+  ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
+  EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 3, 5000), 3u);
+  // A secret that does not belong to the public key next to it is refused on either side.
+  CurveKeys bad_client = k->Client();
+  bad_client.client_secret = k->server.second;
+  auto c = ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*", bad_client);
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.error().message.find("the client secret key does not belong to client_public"),
+            std::string::npos)
+      << c.error().message;
+  CurveKeys bad_server = k->RankZero();
+  bad_server.server_secret = k->client.second;
+  auto s = ServerLink::Create("tcp://127.0.0.1:5999", "tcp://127.0.0.1:5998", bad_server);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("the server secret key does not belong to server_public"),
+            std::string::npos)
+      << s.error().message;
+  CurveKeys no_secret = k->Client();
+  no_secret.client_secret.clear();
+  EXPECT_FALSE(ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*", no_secret).ok());
+}
+
+// A client whose key is not the one the wall knows is never heard; the right one is, at once.
+TEST(Transport, AClientWithAWrongKeyIsRejected) {
+  auto k = MakeKeys();
+  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  auto other = CurveKeyPair();
+  ASSERT_TRUE(other.ok());
+  CurveKeys wrong = k->Client();
+  wrong.client_public = other->first;
+  wrong.client_secret = other->second;
+  auto impostor = ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*", wrong);
+  ASSERT_TRUE(impostor.ok()) << impostor.error().message;
+  std::string ve = (*impostor)->view_endpoint(), se = (*impostor)->stats_endpoint();
+  auto wall = ServerLink::Create(ve, se, k->RankZero());
+  ASSERT_TRUE(wall.ok()) << wall.error().message;
+  EXPECT_EQ(ViewsFor(**wall, **impostor, 4, 1000), 0u) << "the wall took views from a wrong key";
+  EXPECT_FALSE((*impostor)->WaitForSubscribers(1, 100));
+  impostor->reset();
+  auto good = ClientLink::Create(ve, se, k->Client(), 5);
+  ASSERT_TRUE(good.ok()) << good.error().message;
+  EXPECT_EQ(ViewsFor(**wall, **good, 5, 2000), 5u) << "the right client was not heard within 2 s";
+}
+
+// Everything a render node holds (the wall's key pair, the client's public key) is not enough
+// to act as the client: the wall refuses a client made from it.
+TEST(Transport, ARenderNodesKeysCannotImpersonateTheClient) {
+  auto k = MakeKeys();
+  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  const CurveKeys node = k->RankZero();
+  EXPECT_TRUE(node.client_secret.empty());
+  CurveKeys forged{node.server_public, "", node.server_public, node.server_secret};
+  auto impostor = ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*", forged);
+  ASSERT_TRUE(impostor.ok()) << impostor.error().message;
+  auto wall = ServerLink::Create((*impostor)->view_endpoint(), (*impostor)->stats_endpoint(), node);
+  ASSERT_TRUE(wall.ok()) << wall.error().message;
+  EXPECT_EQ(ViewsFor(**wall, **impostor, 4, 1000), 0u);
+  // Claiming the client's public key with the node's secret is refused before any connection.
+  forged.client_public = node.client_public;
+  EXPECT_FALSE(ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*", forged).ok());
+}
+
+TEST(Transport, CurveSecretFilesRoundTripAndBadOnesAreRefused) {
+  auto k = MakeKeys();
+  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  const std::string secret = k->client.second;
+  const std::string text = FormatCurveSecret(secret);
+  EXPECT_EQ(text, "pointwall-curve-secret 1\n" + secret + "\n");
+  auto back = ParseCurveSecret(text, "f");
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(*back, secret);
+  auto crlf = ParseCurveSecret("pointwall-curve-secret 1\r\n" + secret + "\r\n", "f");
+  ASSERT_TRUE(crlf.ok()) << crlf.error().message;
+  EXPECT_EQ(*crlf, secret);
+  auto no_newline = ParseCurveSecret("pointwall-curve-secret 1\n" + secret, "f");
+  ASSERT_TRUE(no_newline.ok());
+  auto refused = [](const std::string& t, const std::string& needle) {
+    auto r = ParseCurveSecret(t, "key.secret");
+    ASSERT_FALSE(r.ok()) << t;
+    EXPECT_EQ(r.error().message.rfind("key.secret: line ", 0), 0u) << r.error().message;
+    EXPECT_NE(r.error().message.find(needle), std::string::npos) << r.error().message;
+  };
+  refused("", "not a pointwall CURVE secret key file");
+  refused(secret + "\n", "not a pointwall CURVE secret key file");
+  refused("pointwall-curve-secret 2\n" + secret + "\n", "unsupported version '2'");
+  refused("pointwall-curve-secret 1\n", "has 0 characters, expected 40");
+  refused("pointwall-curve-secret 1", "the key is missing");
+  refused("pointwall-curve-secret 1\n" + secret.substr(1) + "\n", "has 39 characters");
+  refused("pointwall-curve-secret 1\n" + std::string(40, '~') + "\n", "not valid Z85");
+  refused("pointwall-curve-secret 1\n" + secret + "\n\n", "line 3: nothing may follow");
+  refused("pointwall-curve-secret 1\n" + secret + "\nmore", "line 3: nothing may follow");
+  // Files: written for the owner only, never replaced, read back the same.
+  const std::string path =
+      std::string(PW_BINARY_DIR) + "/tests/net_curve_" + std::to_string(getpid()) + ".secret";
+  std::remove(path.c_str());
+  ASSERT_TRUE(WriteCurveSecret(path, secret).ok());
+  struct stat st {};
+  ASSERT_EQ(stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  auto again = WriteCurveSecret(path, k->server.second);
+  ASSERT_FALSE(again.ok());
+  EXPECT_NE(again.error().message.find("exists already"), std::string::npos);
+  auto read = ReadCurveSecret(path);
+  ASSERT_TRUE(read.ok()) << read.error().message;
+  EXPECT_EQ(*read, secret);
+  std::remove(path.c_str());
+  auto missing = ReadCurveSecret(path);
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error().message.find(path + ": cannot open"), std::string::npos);
 }
 
 }  // namespace

@@ -272,5 +272,30 @@ TEST(WallConfig, TheShippedLocalWallNamesTheDemoModelFromAnyDirectory) {
   }
 }
 
+// [curve] holds public keys and the path of rank 0's secret key file; secrets are refused.
+TEST(WallConfig, CurveSectionHoldsNoSecrets) {
+  const std::string pub(40, 'a'), pub2(40, 'b');
+  const std::string curve =
+      "[curve]\nserver_public = \"" + pub + "\"\nclient_public = \"" + pub2 + "\"\n";
+  fs::path dir = fs::path(PW_BINARY_DIR) / "tests" / "wall_config_curve";
+  fs::create_directories(dir);
+  std::ofstream(dir / "w.toml") << kGood << curve
+                                << "server_secret_file = \"keys/server.secret\"\n";
+  auto c = LoadWallConfig((dir / "w.toml").string());
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_TRUE(c->curve.enabled());
+  EXPECT_EQ(c->curve.server_public, pub);
+  EXPECT_EQ(c->curve.client_public, pub2);
+  EXPECT_EQ(fs::path(c->curve.server_secret_file), fs::absolute(dir) / "keys" / "server.secret");
+  std::string g = kGood;
+  ExpectOneLineError(g + curve + "server_secret_file = \"s\"\nclient_secret = \"" + pub + "\"\n",
+                     "curve.client_secret must not be in the wall config");
+  ExpectOneLineError(g + curve + "server_secret = \"" + pub + "\"\n",
+                     "curve.server_secret must not be in the wall config");
+  ExpectOneLineError(g + curve, "missing curve.server_secret_file");
+  ExpectOneLineError(g + "[curve]\nserver_public = \"" + pub + "\"\nserver_secret_file = \"s\"\n",
+                     "missing curve.client_public");
+}
+
 }  // namespace
 }  // namespace pw::wall
