@@ -134,6 +134,12 @@ image::Image WholeCanvas(const wall::WallConfig& cfg, const core::View& v) {
                             cfg.geometry.total_height(), 1);
 }
 
+std::string HostName() {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return host;
+}
+
 // Output names of pw-server: DIR/frame_<seq>.png (stitched), DIR/frame_<seq>_r<rank>.png (tiles).
 std::string Name(const fs::path& dir, uint64_t seq, int rank) {
   char b[64];
@@ -355,6 +361,39 @@ TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
   EXPECT_NE(out.find("rank 2"), std::string::npos) << out;
 }
 
+// With mpirun --enable-recovery mpirun does not end the job itself when a rank dies, so pw-server's
+// hang timeout must: its own line names the dead rank and its host (mpirun's text never says
+// "no report from").
+TEST_F(WallMpi, AKilledRankIsNamedByPwServerItself) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "3"}, false, 5000,
+                            {"--enable-recovery"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  ASSERT_TRUE(Frame(1).has_value()) << server->Output();
+  int victim = ReadPid(2);
+  ASSERT_GT(victim, 0);
+  std::atomic<bool> stop{false};
+  std::thread feeder([&] {
+    for (uint64_t k = 2; !stop; ++k) {
+      (void)client_->Send(net::ViewMessage{k, 0, ViewFor(k)});
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    }
+  });
+  auto t0 = Clock::now();
+  kill(victim, SIGKILL);
+  int rc = server->Wait(40);
+  double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  stop = true;
+  feeder.join();
+  ASSERT_NE(rc, -1) << "the job hung after rank 2 died\n" << server->Output();
+  EXPECT_LT(took, 15.0);
+  std::string out = server->Output();
+  const size_t line = out.find("pw-server: rank 0: frame ");
+  ASSERT_NE(line, std::string::npos) << out;
+  EXPECT_NE(out.find(": no report from rank 2 (host " + HostName() + ") within 3.0 s", line),
+            std::string::npos)
+      << out;
+}
+
 TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
   auto server = StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "3"}, false, 5000);
   ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
@@ -372,12 +411,6 @@ TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
   EXPECT_LT(took, 20.0);
   std::string out = server->Output();
   EXPECT_NE(out.find("no report from rank 1"), std::string::npos) << out;
-}
-
-std::string HostName() {
-  char host[256] = {};
-  gethostname(host, sizeof host - 1);
-  return host;
 }
 
 // The coherence check can fail: a rank made to draw the previous view is caught every frame.
