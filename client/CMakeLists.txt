@@ -4,7 +4,8 @@ pw_add_library(client_playback SOURCES playback.cpp playback.h
 target_include_directories(pw_client_playback PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 
 # Window mode: needs pw::gfx (GLFW); the local preview also needs pw::viewer.
-pw_add_library(client_interactive SOURCES interactive.cpp interactive.h DEPS pw::core pw::net)
+pw_add_library(client_interactive SOURCES interactive.cpp interactive.h
+               DEPS pw::core pw::net pw::client_playback)
 target_include_directories(pw_client_interactive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 if(TARGET pw::gfx)
   target_link_libraries(pw_client_interactive PRIVATE pw::gfx)

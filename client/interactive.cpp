@@ -1,5 +1,9 @@
 #include "client/interactive.h"
 
+#include <vector>
+
+#include "client/playback.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,7 +37,7 @@ core::Status RunInteractive(const InteractiveOptions& o) {
   co.title = "pw-client";
   PW_TRY_ASSIGN(auto ctx, gfx::CreateContext(co));
   PW_TRY_ASSIGN(auto link, net::ClientLink::Create(o.view_endpoint, o.stats_endpoint, o.curve,
-                                                          o.connect_timeout_s));
+                                                   o.connect_timeout_s));
 #ifdef PW_HAVE_VIEWER
   std::unique_ptr<viewer::FrameRenderer> preview;
   if (!o.preview_model.empty()) {
@@ -45,8 +49,8 @@ core::Status RunInteractive(const InteractiveOptions& o) {
   }
   viewer::PathRecorder recorder;
 #endif
-  auto clear_color = reinterpret_cast<void (*)(float, float, float, float)>(
-      ctx->GetProcAddress("glClearColor"));
+  auto clear_color =
+      reinterpret_cast<void (*)(float, float, float, float)>(ctx->GetProcAddress("glClearColor"));
   auto clear = reinterpret_cast<void (*)(unsigned)>(ctx->GetProcAddress("glClear"));
 
   core::View view = o.start;
@@ -59,6 +63,9 @@ core::Status RunInteractive(const InteractiveOptions& o) {
   double mx = 0, my = 0;
   uint64_t seq = 0, frames = 0, answered = 0;
   double last_wall_ms = 0;
+  // Latency of each answered view: its statistics' arrival minus the send time stamped into it
+  // (both on this client's wall clock; the wall echoes the stamp).
+  std::vector<double> latency_ms;
   const auto start = std::chrono::steady_clock::now();
   auto last_print = start;
   const double dt = 1.0 / o.rate_hz;
@@ -90,7 +97,8 @@ core::Status RunInteractive(const InteractiveOptions& o) {
     if (held.count(gfx::kKeyRight)) yaw -= 1.5 * dt;
     if (held.count(gfx::kKeyUp)) pitch = std::min(1.5, pitch + 1.0 * dt);
     if (held.count(gfx::kKeyDown)) pitch = std::max(-1.5, pitch - 1.0 * dt);
-    core::Vec3d f{-std::sin(yaw) * std::cos(pitch), std::sin(pitch), -std::cos(yaw) * std::cos(pitch)};
+    core::Vec3d f{-std::sin(yaw) * std::cos(pitch), std::sin(pitch),
+                  -std::cos(yaw) * std::cos(pitch)};
     core::Vec3d right = core::Normalized(core::Cross(f, {0, 1, 0}));
     core::Vec3d move;
     if (held.count('W')) move += f;
@@ -103,7 +111,7 @@ core::Status RunInteractive(const InteractiveOptions& o) {
     view.orientation = core::LookRotation(f, {0, 1, 0});
 
     double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    PW_TRY(link->Send(net::ViewMessage{++seq, 0, view}));
+    PW_TRY(link->Send(net::ViewMessage{++seq, WallClockUs(), view}));
 #ifdef PW_HAVE_VIEWER
     recorder.Add(t, view);
     if (preview) {
@@ -119,24 +127,40 @@ core::Status RunInteractive(const InteractiveOptions& o) {
       }
     }
     (void)ctx->Present();
-    while (true) {  // statistics that arrived meanwhile
-      auto s = link->ReceiveStats(0);
-      if (!s.ok() || !s->has_value()) break;
-      ++answered;
-      last_wall_ms = (*s)->wall_ms;
-    }
     ++frames;
     auto now = std::chrono::steady_clock::now();
     if (now - last_print > std::chrono::seconds(1)) {
-      std::fprintf(stderr, "\rpw-client: %llu views sent, %llu frames answered, wall %.1f ms, speed %.2f   ",
-                   (unsigned long long)seq, (unsigned long long)answered, last_wall_ms, speed);
+      std::fprintf(stderr,
+                   "\rpw-client: %llu views sent, %llu frames answered, wall %.1f ms, latency "
+                   "median %.1f ms p95 %.1f ms, speed %.2f   ",
+                   (unsigned long long)seq, (unsigned long long)answered, last_wall_ms,
+                   Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.95), speed);
       last_print = now;
     }
     if (o.max_frames && frames >= o.max_frames) run = false;
-    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(dt));
-    std::this_thread::sleep_until(next);
+    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(dt));
+    // Until the next view is due, take statistics as they arrive (so that their latency is
+    // measured on arrival, not at the next frame).
+    while (true) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          next - std::chrono::steady_clock::now());
+      auto s = link->ReceiveStats(int(std::max<int64_t>(left.count(), 0)));
+      if (!s.ok()) return s.error();
+      if (s->has_value()) {
+        ++answered;
+        last_wall_ms = (*s)->wall_ms;
+        if ((*s)->send_time_us > 0)
+          latency_ms.push_back(double(WallClockUs() - (*s)->send_time_us) / 1000);
+      }
+      if (std::chrono::steady_clock::now() >= next) break;
+    }
   }
-  std::fprintf(stderr, "\n");
+  std::fprintf(stderr,
+               "\npw-client: %llu views sent, %llu frames answered; latency (publish to "
+               "statistics received) median %.2f ms, p95 %.2f ms over %zu frames\n",
+               (unsigned long long)seq, (unsigned long long)answered, Percentile(latency_ms, 0.5),
+               Percentile(latency_ms, 0.95), latency_ms.size());
   if (o.quit_at_end) PW_TRY(link->Send(net::ControlMessage{++seq, net::Command::kQuit}));
 #ifdef PW_HAVE_VIEWER
   if (!o.record.empty()) PW_TRY(viewer::WriteCameraPath(o.record, recorder.path()));

@@ -14,11 +14,11 @@ struct InteractiveOptions {
   std::string view_endpoint, stats_endpoint;
   net::CurveKeys curve;
   double rate_hz = 30;
-  core::View start;          // initial view
-  std::string preview_model; // empty: no preview (the window shows the frame rate only)
+  core::View start;           // initial view
+  std::string preview_model;  // empty: no preview (the window shows the frame rate only)
   int width = 640, height = 480;
-  uint64_t max_frames = 0;   // close after this many frames (scripts, tests); 0 = until Escape
-  std::string record;        // write the flown path here at the end
+  uint64_t max_frames = 0;  // close after this many frames (scripts, tests); 0 = until Escape
+  std::string record;       // write the flown path here at the end
   bool quit_at_end = false;
   double connect_timeout_s = 30;  // also how long a busy endpoint is waited for
 };

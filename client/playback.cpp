@@ -30,16 +30,18 @@ ViewSource OrbitSource(const core::Vec3d& center, double radius, double height, 
 
 namespace {
 
-int64_t NowUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 std::string D(double v) {
   char b[64];
   auto r = std::to_chars(b, b + sizeof b, v);
   return std::string(b, r.ptr);
+}
+
+}  // namespace
+
+int64_t WallClockUs() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 double Percentile(std::vector<double> v, double p) {
@@ -49,12 +51,10 @@ double Percentile(std::vector<double> v, double p) {
   return v[k];
 }
 
-}  // namespace
-
 core::Result<PlaybackResult> Play(const PlaybackOptions& o, const ViewSource& source,
                                   const std::function<void(uint64_t, uint64_t)>& progress) {
   PW_TRY_ASSIGN(auto link, net::ClientLink::Create(o.view_endpoint, o.stats_endpoint, o.curve,
-                                                          o.connect_timeout_s));
+                                                   o.connect_timeout_s));
   if (o.wait_subscribers > 0 &&
       !link->WaitForSubscribers(o.wait_subscribers, int(o.connect_timeout_s * 1000)))
     return Fail(link->view_endpoint(), ": no render server subscribed within ",
@@ -71,7 +71,7 @@ core::Result<PlaybackResult> Play(const PlaybackOptions& o, const ViewSource& so
     fr.t_path = t_path;
     fr.view = source(t_path, k);
     fr.send_s = since();
-    net::ViewMessage vm{fr.seq, NowUs(), fr.view};
+    net::ViewMessage vm{fr.seq, WallClockUs(), fr.view};
     PW_TRY(link->Send(vm));
     by_seq[fr.seq] = res.frames.size();
     res.frames.push_back(fr);
@@ -160,11 +160,15 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
   j["resends"] = r.resends;
   j["elapsed_s"] = r.elapsed_s;
   j["frames_per_s"] = r.elapsed_s > 0 ? double(answered) / r.elapsed_s : 0.0;
-  j["wall_ms"] = {{"mean", mean(wall)}, {"p50", Percentile(wall, 0.5)}, {"p95", Percentile(wall, 0.95)}};
-  j["slowest_tile_ms"] = {{"mean", mean(slow)}, {"p50", Percentile(slow, 0.5)}, {"p95", Percentile(slow, 0.95)}};
-  j["sync_overhead_ms"] = {{"mean", mean(sync)}, {"p50", Percentile(sync, 0.5)}, {"p95", Percentile(sync, 0.95)}};
+  j["wall_ms"] = {
+      {"mean", mean(wall)}, {"p50", Percentile(wall, 0.5)}, {"p95", Percentile(wall, 0.95)}};
+  j["slowest_tile_ms"] = {
+      {"mean", mean(slow)}, {"p50", Percentile(slow, 0.5)}, {"p95", Percentile(slow, 0.95)}};
+  j["sync_overhead_ms"] = {
+      {"mean", mean(sync)}, {"p50", Percentile(sync, 0.5)}, {"p95", Percentile(sync, 0.95)}};
   j["sync_overhead_fraction"] = mean(wall) > 0 ? (mean(wall) - mean(slow)) / mean(wall) : 0.0;
-  j["latency_ms"] = {{"mean", mean(lat)}, {"p50", Percentile(lat, 0.5)}, {"p95", Percentile(lat, 0.95)}};
+  j["latency_ms"] = {
+      {"mean", mean(lat)}, {"p50", Percentile(lat, 0.5)}, {"p95", Percentile(lat, 0.95)}};
   j["points_drawn_mean"] = answered ? double(points) / double(answered) : 0.0;
   j["coherence_violations"] = violations;
   j["server_dropped_messages"] = dropped;
@@ -183,8 +187,11 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
         fj["coherence_violations"] = f.stats.coherence_violations;
         nlohmann::json tiles = nlohmann::json::array();
         for (const auto& t : f.stats.tiles)
-          tiles.push_back({{"rank", t.rank}, {"ok", t.ok == 1}, {"view_seq", t.view_seq},
-                           {"render_ms", t.render_ms}, {"points_drawn", t.points_drawn}});
+          tiles.push_back({{"rank", t.rank},
+                           {"ok", t.ok == 1},
+                           {"view_seq", t.view_seq},
+                           {"render_ms", t.render_ms},
+                           {"points_drawn", t.points_drawn}});
         fj["tiles"] = tiles;
       }
       j["frames"].push_back(fj);

@@ -32,28 +32,35 @@ struct PlaybackOptions {
   int wait_subscribers = 1;    // servers (rank 0s) to wait for before sending
   double connect_timeout_s = 30;
   bool quit_at_end = false;
-  double settle_s = 1.0;       // real time: keep collecting statistics this long at the end
+  double settle_s = 1.0;  // real time: keep collecting statistics this long at the end
 };
 
 struct FrameRecord {
   uint64_t seq = 0;
-  double send_s = 0;        // since the start of playback
-  double t_path = 0;        // path time of the view
+  double send_s = 0;  // since the start of playback
+  double t_path = 0;  // path time of the view
   core::View view;
-  bool answered = false;    // statistics arrived
-  double latency_ms = 0;    // send -> statistics received (frame end + the way back)
+  bool answered = false;  // statistics arrived
+  double latency_ms = 0;  // send -> statistics received (frame end + the way back)
   net::StatsMessage stats;
 };
 
 struct PlaybackResult {
   std::vector<FrameRecord> frames;
-  uint64_t resends = 0;           // paced: views sent again after a stats timeout
-  uint64_t stats_dropped = 0;     // malformed statistics messages
+  uint64_t resends = 0;        // paced: views sent again after a stats timeout
+  uint64_t stats_dropped = 0;  // malformed statistics messages
   double elapsed_s = 0;
 };
 
-core::Result<PlaybackResult> Play(const PlaybackOptions& o, const ViewSource& source,
-                                  const std::function<void(uint64_t done, uint64_t total)>& progress = {});
+core::Result<PlaybackResult> Play(
+    const PlaybackOptions& o, const ViewSource& source,
+    const std::function<void(uint64_t done, uint64_t total)>& progress = {});
+
+// The client's wall clock in microseconds: the send time stamped into each view, echoed back in
+// its statistics (latency = arrival of the statistics - send time, on the client's clock).
+int64_t WallClockUs();
+// The p-quantile (0..1) of v, nearest rank; 0 for an empty v.
+double Percentile(std::vector<double> v, double p);
 
 // Statistics files: one JSON document (summary + frames) or CSV (one line per frame).
 std::string SummaryJson(const PlaybackResult& r, bool with_frames);

@@ -524,6 +524,49 @@ TEST_F(WallMpi, CurveWallWithSplitKeys) {
   EXPECT_NE(server->Output().find("\"frames\":5"), std::string::npos) << server->Output();
 }
 
+// pw-client --interactive stamps each view's send time; the wall echoes it, and the client
+// prints the latency (publish to statistics received) median and p95 at the end.
+TEST_F(WallMpi, InteractiveClientReportsLatency) {
+  const char* xvfb = "/usr/bin/xvfb-run";
+  if (access(xvfb, X_OK) != 0)
+    GTEST_SKIP() << "no xvfb-run: the interactive client needs a display";
+  int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
+  ASSERT_GT(vp, 0);
+  ASSERT_GT(sp, 0);
+  ASSERT_NE(vp, sp);
+  const std::string ve = "tcp://127.0.0.1:" + std::to_string(vp);
+  const std::string se = "tcp://127.0.0.1:" + std::to_string(sp);
+  client_.reset();
+  auto c = net::ClientLink::Create(ve, se, {}, 10);  // only to fill StartServer's endpoints
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  client_ = std::move(*c);
+  auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000);
+  client_.reset();
+  Child ui({xvfb, "-a", PW_CLIENT_BIN, "--interactive", "--view-endpoint", ve, "--stats-endpoint",
+            se, "--rate", "30", "--window-frames", "90", "--quit"},
+           (dir_ / "interactive.log").string());
+  int rc = ui.Wait(120);
+  std::string out = ui.Output();
+  if (rc != 0 && (out.find("no window system") != std::string::npos ||
+                  out.find("no graphics context library") != std::string::npos))
+    GTEST_SKIP() << out;
+  ASSERT_EQ(rc, 0) << out << server->Output();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  const std::string key = "latency (publish to statistics received) median ";
+  size_t at = out.rfind(key);
+  ASSERT_NE(at, std::string::npos) << out;
+  double median = -1, p95 = -1;
+  size_t frames = 0;
+  ASSERT_EQ(std::sscanf(out.c_str() + at + key.size(), "%lf ms, p95 %lf ms over %zu frames",
+                        &median, &p95, &frames),
+            3)
+      << out.substr(at);
+  EXPECT_GT(frames, 10u) << out.substr(at);
+  EXPECT_GT(median, 0.0);
+  EXPECT_LE(median, p95);
+  EXPECT_LT(p95, 5000.0) << "a latency of seconds: the send times are not this client's clock";
+}
+
 TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
   fs::create_directories(dir_ / "model");
   std::string cfg = (dir_ / "wall.toml").string();
