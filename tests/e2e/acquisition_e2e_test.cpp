@@ -1,4 +1,4 @@
-// End-to-end acquisition test (issue 5 "End to end", docs/pipeline.md): the real pw-prep runs
+// End-to-end acquisition test (docs/pipeline.md): the real pw-prep runs
 // simulate -> bias-calibrate -> bias-correct -> denoise -> rtpi-register (from starts without the
 // true poses) -> colorize -> oct-gen -> oct-verify on the office scene, and the result is checked
 // against the simulation's ground truth. Every command and its output, and the measured numbers,
@@ -160,7 +160,7 @@ bool WriteOrFail(const fs::path& p, const io::PointChunk& c) {
 
 TEST(E2E, OfficeAcquisitionToModel) {
   const std::string prep = PwPrep();
-  if (!fs::exists(prep)) GTEST_SKIP() << "pw-prep not built at " << prep << " (set PW_PREP)";
+  ASSERT_TRUE(fs::exists(prep)) << "pw-prep not built at " << prep << " (set PW_PREP)";
   const fs::path src = PW_SOURCE_DIR;
   const fs::path work = fs::path(PW_BINARY_DIR) / "tests" / "e2e" / "work";
   fs::remove_all(work);

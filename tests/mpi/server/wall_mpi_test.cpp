@@ -19,6 +19,7 @@
 #include "child_process.h"
 #include "image/image.h"
 #include "net/transport.h"
+#include "require.h"
 #include "wall/point_renderer.h"
 #include "wall/wall_config.h"
 
@@ -529,7 +530,9 @@ TEST_F(WallMpi, CurveWallWithSplitKeys) {
 TEST_F(WallMpi, InteractiveClientReportsLatency) {
   const char* xvfb = "/usr/bin/xvfb-run";
   if (access(xvfb, X_OK) != 0)
-    GTEST_SKIP() << "no xvfb-run: the interactive client needs a display";
+    PW_SKIP_UNLESS_REQUIRED("TOOLS",
+                            "xvfb-run is not installed (apt-get install xvfb): the "
+                            "interactive client needs a display");
   int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
   ASSERT_GT(vp, 0);
   ASSERT_GT(sp, 0);
@@ -549,7 +552,7 @@ TEST_F(WallMpi, InteractiveClientReportsLatency) {
   std::string out = ui.Output();
   if (rc != 0 && (out.find("no window system") != std::string::npos ||
                   out.find("no graphics context library") != std::string::npos))
-    GTEST_SKIP() << out;
+    PW_SKIP_UNLESS_REQUIRED("DISPLAY", out);
   ASSERT_EQ(rc, 0) << out << server->Output();
   ASSERT_EQ(server->Wait(60), 0) << server->Output();
   const std::string key = "latency (publish to statistics received) median ";
