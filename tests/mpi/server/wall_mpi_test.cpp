@@ -19,6 +19,7 @@
 #include "child_process.h"
 #include "image/image.h"
 #include "net/transport.h"
+#include "require.h"
 #include "wall/point_renderer.h"
 #include "wall/wall_config.h"
 
@@ -32,7 +33,6 @@ constexpr size_t kPoints = 30000;
 constexpr uint64_t kSeed = 4;
 
 using test::Child;
-
 
 class WallMpi : public ::testing::Test {
  protected:
@@ -53,15 +53,21 @@ class WallMpi : public ::testing::Test {
 
   std::unique_ptr<Child> StartServer(int ranks, const std::string& config,
                                      std::vector<std::string> extra, bool model_check = false,
-                                     size_t points = kPoints) {
-    std::vector<std::string> a = {PW_MPIEXEC, "-n", std::to_string(ranks), "--oversubscribe",
-                                  "--bind-to", "none", "--mca", "btl", "self,vader", "--mca",
-                                  "oob_tcp_if_include", "lo", PW_SERVER_BIN, "--wall", config,
-                                  "--renderer", "test", "--test-points", std::to_string(points),
-                                  "--test-seed", std::to_string(kSeed), "--view-endpoint",
-                                  client_->view_endpoint(), "--stats-endpoint",
-                                  client_->stats_endpoint(), "--status-dir", dir_.string(),
-                                  "--json"};
+                                     size_t points = kPoints,
+                                     const std::vector<std::string>& mpirun_args = {}) {
+    std::vector<std::string> a = {
+        PW_MPIEXEC, "-n",  std::to_string(ranks), "--oversubscribe", "--bind-to",          "none",
+        "--mca",    "btl", "self,vader",          "--mca",           "oob_tcp_if_include", "lo"};
+    a.insert(a.end(), mpirun_args.begin(), mpirun_args.end());
+    for (std::string x : {std::string(PW_SERVER_BIN), std::string("--wall"), config})
+      a.push_back(x);
+    for (std::string x :
+         {std::string("--renderer"), std::string("test"), std::string("--test-points"),
+          std::to_string(points), std::string("--test-seed"), std::to_string(kSeed),
+          std::string("--view-endpoint"), client_->view_endpoint(), std::string("--stats-endpoint"),
+          client_->stats_endpoint(), std::string("--status-dir"), dir_.string(),
+          std::string("--json")})
+      a.push_back(x);
     if (!model_check) a.push_back("--no-model-check");
     for (auto& e : extra) a.push_back(e);
     return std::make_unique<Child>(a, (dir_ / "server.log").string());
@@ -129,6 +135,12 @@ image::Image WholeCanvas(const wall::WallConfig& cfg, const core::View& v) {
                             cfg.geometry.total_height(), 1);
 }
 
+std::string HostName() {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return host;
+}
+
 // Output names of pw-server: DIR/frame_<seq>.png (stitched), DIR/frame_<seq>_r<rank>.png (tiles).
 std::string Name(const fs::path& dir, uint64_t seq, int rank) {
   char b[64];
@@ -155,7 +167,8 @@ TEST_F(WallMpi, FourRanksStitchedFramesEqualSingleRenders) {
     fs::path tiles = dir_ / "tiles", whole = dir_ / "wall";
     fs::remove_all(tiles);
     fs::remove_all(whole);
-    auto server = StartServer(4, cfg_path, {"--write-tiles", tiles.string(), "--write-wall", whole.string()});
+    auto server =
+        StartServer(4, cfg_path, {"--write-tiles", tiles.string(), "--write-wall", whole.string()});
     ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
     for (uint64_t seq = 1; seq <= 4; ++seq) ASSERT_TRUE(Frame(seq).has_value()) << server->Output();
     Quit();
@@ -281,26 +294,46 @@ TEST_F(WallMpi, GarbageAndTruncatedMessagesAreDroppedAndCounted) {
   auto old_version = net::Encode(net::ViewMessage{4, 0, ViewFor(4)});
   old_version[4] = 0;
   const std::vector<std::vector<uint8_t>> bad = {
-      std::vector<uint8_t>(64, 0x5A), truncated, nan_view, old_version,
+      std::vector<uint8_t>(64, 0x5A),       truncated, nan_view, old_version, {},
       std::vector<uint8_t>(200 * 1024, 'P')};
   uint64_t seq = 10;
   for (const auto& b : bad) {
-    ASSERT_TRUE(client_->SendRaw(b).ok());
-    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // read before the next view
+    ASSERT_TRUE(client_->SendRaw(b).ok());  // and a good view right behind it, no pause
     auto s = Frame(++seq);
-    ASSERT_TRUE(s.has_value()) << "the wall stopped answering after a bad message\n" << server->Output();
+    ASSERT_TRUE(s.has_value()) << "the wall stopped answering after a bad message\n"
+                               << server->Output();
   }
+  ASSERT_TRUE(
+      client_->SendRawParts({net::Encode(net::ViewMessage{1, 0, ViewFor(1)}), {1, 2}}).ok());
   auto s = Frame(++seq);
   ASSERT_TRUE(s.has_value());
-  EXPECT_EQ(s->dropped_messages, bad.size()) << server->Output();
+  EXPECT_EQ(s->dropped_messages, bad.size() + 1) << server->Output();
   EXPECT_EQ(s->coherence_violations, 0u);
+
+  // A message over libzmq's limit ends the connection; the wall subscribes again at once.
+  ASSERT_TRUE(client_->SendRaw(std::vector<uint8_t>(64u << 20, 'P')).ok());
+  const uint64_t first_after = seq + 1;
+  std::optional<net::StatsMessage> back;
+  auto t0 = Clock::now();
+  while (!back && Clock::now() - t0 < std::chrono::seconds(2)) {
+    ASSERT_TRUE(client_->Send(net::ViewMessage{++seq, 0, ViewFor(seq)}).ok());
+    auto r = client_->ReceiveStats(50);
+    ASSERT_TRUE(r.ok());
+    if (*r && (*r)->view_seq >= first_after) back = **r;
+  }
+  ASSERT_TRUE(back.has_value()) << "the wall went deaf after a 64 MiB message\n"
+                                << server->Output();
   Quit();
   ASSERT_EQ(server->Wait(60), 0) << server->Output();
   std::string out = server->Output();
-  EXPECT_NE(out.find("bad magic"), std::string::npos) << out;
-  EXPECT_NE(out.find("is not finite"), std::string::npos) << out;
-  EXPECT_NE(out.find("protocol version 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 0: bad magic"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 28: view position.x is not finite"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 4: protocol version 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("offset 0: truncated header: 0 of 12 bytes"), std::string::npos) << out;
   EXPECT_NE(out.find("exceeds the limit"), std::string::npos) << out;
+  EXPECT_NE(out.find("multi-part message of 2 parts"), std::string::npos) << out;
+  EXPECT_NE(out.find("pw-server: rank 0: connection loss 1: "), std::string::npos) << out;
+  EXPECT_EQ(out.find("\"reconnects\":0"), std::string::npos) << out;
 }
 
 TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
@@ -329,6 +362,39 @@ TEST_F(WallMpi, AKilledRankEndsTheJobNamingIt) {
   EXPECT_NE(out.find("rank 2"), std::string::npos) << out;
 }
 
+// With mpirun --enable-recovery mpirun does not end the job itself when a rank dies, so pw-server's
+// hang timeout must: its own line names the dead rank and its host (mpirun's text never says
+// "no report from").
+TEST_F(WallMpi, AKilledRankIsNamedByPwServerItself) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "3"}, false, 5000,
+                            {"--enable-recovery"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  ASSERT_TRUE(Frame(1).has_value()) << server->Output();
+  int victim = ReadPid(2);
+  ASSERT_GT(victim, 0);
+  std::atomic<bool> stop{false};
+  std::thread feeder([&] {
+    for (uint64_t k = 2; !stop; ++k) {
+      (void)client_->Send(net::ViewMessage{k, 0, ViewFor(k)});
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    }
+  });
+  auto t0 = Clock::now();
+  kill(victim, SIGKILL);
+  int rc = server->Wait(40);
+  double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  stop = true;
+  feeder.join();
+  ASSERT_NE(rc, -1) << "the job hung after rank 2 died\n" << server->Output();
+  EXPECT_LT(took, 15.0);
+  std::string out = server->Output();
+  const size_t line = out.find("pw-server: rank 0: frame ");
+  ASSERT_NE(line, std::string::npos) << out;
+  EXPECT_NE(out.find(": no report from rank 2 (host " + HostName() + ") within 3.0 s", line),
+            std::string::npos)
+      << out;
+}
+
 TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
   auto server = StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "3"}, false, 5000);
   ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
@@ -348,22 +414,179 @@ TEST_F(WallMpi, AHangingRankEndsTheJobNamingIt) {
   EXPECT_NE(out.find("no report from rank 1"), std::string::npos) << out;
 }
 
+// The coherence check can fail: a rank made to draw the previous view is caught every frame.
+TEST_F(WallMpi, ARankRenderingTheStaleViewIsCaughtAndCounted) {
+  auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000,
+                            {"-x", "PW_FAULT_STALE_VIEW_RANK=2"});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  for (uint64_t seq = 1; seq <= 6; ++seq) {
+    auto s = Frame(seq);
+    ASSERT_TRUE(s.has_value()) << "view " << seq << "\n" << server->Output();
+    ASSERT_EQ(s->tiles.size(), 4u);
+    // The first frame has no previous view: every rank draws it.
+    const uint64_t stale = seq == 1 ? 1 : seq - 1;
+    EXPECT_EQ(s->tiles[2].view_seq, stale) << "view " << seq;
+    for (uint32_t r : {0u, 1u, 3u}) EXPECT_EQ(s->tiles[r].view_seq, seq) << "rank " << r;
+    EXPECT_EQ(s->coherence_violations, seq - 1) << "view " << seq;
+  }
+  Quit();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  std::string out = server->Output();
+  EXPECT_NE(out.find("\"incoherent_frames\":5"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"coherence_violations\":5"), std::string::npos) << out;
+  EXPECT_NE(out.find("pw-server: rank 0: frame 2: rank 2 (host " + HostName() +
+                     ") rendered frame 2, view 1 "),
+            std::string::npos)
+      << out;
+}
+
+// The hang timeout follows the frame times: frames slower than its minimum go on, a stopped
+// rank still ends the job within the relative timeout, named by pw-server itself.
+TEST_F(WallMpi, ASlowWallIsNotADeadOneButAStoppedRankEndsTheJob) {
+  const fs::path slow = dir_ / "slow_ms";
+  std::ofstream(slow) << 300;
+  auto server =
+      StartServer(4, Config("local-2x2.toml"), {"--hang-timeout", "1", "--hang-factor", "10"},
+                  false, 5000, {"-x", "PW_FAULT_SLOW_RANK=3:" + slow.string()});
+  ASSERT_TRUE(WaitSubscribed(*server)) << server->Output();
+  for (uint64_t seq = 1; seq <= 5; ++seq) ASSERT_TRUE(Frame(seq).has_value()) << server->Output();
+  std::ofstream(slow) << 1600;  // longer than the 1 s minimum; 10 x the 300 ms median allows it
+  for (uint64_t seq = 6; seq <= 7; ++seq) {
+    auto s = Frame(seq);
+    ASSERT_TRUE(s.has_value()) << "a slow frame was taken for a dead rank\n" << server->Output();
+    EXPECT_GE(s->slowest_tile_ms, 1600.0);
+    EXPECT_EQ(s->slowest_rank, 3u);
+  }
+  std::ofstream(slow) << 0;
+  int victim = ReadPid(1);
+  ASSERT_GT(victim, 0);
+  kill(victim, SIGSTOP);
+  auto t0 = Clock::now();
+  (void)client_->Send(net::ViewMessage{8, 0, ViewFor(8)});
+  int rc = server->Wait(40);
+  double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  kill(victim, SIGCONT);
+  ASSERT_NE(rc, -1) << "the job hung with rank 1 stopped\n" << server->Output();
+  EXPECT_NE(rc, 0);
+  EXPECT_LT(took, 15.0) << "the timeout should be about 3 s (10 x 300 ms)";
+  std::string out = server->Output();
+  const size_t line = out.find("pw-server: rank 0: frame ");
+  ASSERT_NE(line, std::string::npos) << out;
+  EXPECT_NE(out.find(": no report from rank 1 (host " + HostName() + ") within 3.", line),
+            std::string::npos)
+      << out;
+}
+
+// CURVE end to end with split keys: pw-client --curve-keygen writes one secret per side; the
+// wall config holds only public keys and rank 0's key file; the client brings its own secret.
+TEST_F(WallMpi, CurveWallWithSplitKeys) {
+  const fs::path keys = dir_ / "keys";
+  fs::create_directories(keys);
+  Child keygen({PW_CLIENT_BIN, "--curve-keygen", keys.string()}, (dir_ / "keygen.log").string());
+  ASSERT_EQ(keygen.Wait(30), 0) << keygen.Output();
+  const std::string section = keygen.Output();
+  if (section.find("without CURVE") != std::string::npos) GTEST_SKIP() << section;
+  ASSERT_NE(section.find("[curve]"), std::string::npos) << section;
+  EXPECT_EQ(section.find("secret ="), std::string::npos) << "a secret in the printed section\n"
+                                                         << section;
+  int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
+  ASSERT_GT(vp, 0);
+  ASSERT_GT(sp, 0);
+  ASSERT_NE(vp, sp);
+  const std::string ve = "tcp://127.0.0.1:" + std::to_string(vp);
+  const std::string se = "tcp://127.0.0.1:" + std::to_string(sp);
+  const std::string cfg = (dir_ / "curve.toml").string();
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
+                        "[client]\nview_endpoint = \""
+                     << ve << "\"\nstats_endpoint = \"" << se << "\"\n"
+                     << section;
+  client_.reset();
+  auto c = net::ClientLink::Create(ve, se, {}, 10);  // only to fill StartServer's endpoints
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  client_ = std::move(*c);
+  auto server = StartServer(2, cfg, {});
+  client_.reset();
+  // Without its secret, or with the wall's, pw-client refuses to start.
+  Child no_secret({PW_CLIENT_BIN, "--config", cfg, "--frames", "1"}, (dir_ / "c0.log").string());
+  EXPECT_EQ(no_secret.Wait(30), 1) << no_secret.Output();
+  EXPECT_NE(no_secret.Output().find("--curve-secret"), std::string::npos) << no_secret.Output();
+  Child wrong({PW_CLIENT_BIN, "--config", cfg, "--curve-secret", (keys / "server.secret").string(),
+               "--frames", "1"},
+              (dir_ / "c1.log").string());
+  EXPECT_EQ(wrong.Wait(30), 1) << wrong.Output();
+  EXPECT_NE(wrong.Output().find("does not belong to client_public"), std::string::npos)
+      << wrong.Output();
+  Child good({PW_CLIENT_BIN, "--config", cfg, "--curve-secret", (keys / "client.secret").string(),
+              "--paced", "--frames", "5", "--quit", "--json", "--connect-timeout", "90"},
+             (dir_ / "c2.log").string());
+  EXPECT_EQ(good.Wait(120), 0) << good.Output() << server->Output();
+  EXPECT_NE(good.Output().find("\"frames_answered\": 5"), std::string::npos) << good.Output();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  EXPECT_NE(server->Output().find("\"frames\":5"), std::string::npos) << server->Output();
+}
+
+// pw-client --interactive stamps each view's send time; the wall echoes it, and the client
+// prints the latency (publish to statistics received) median and p95 at the end.
+TEST_F(WallMpi, InteractiveClientReportsLatency) {
+  const char* xvfb = "/usr/bin/xvfb-run";
+  if (access(xvfb, X_OK) != 0)
+    PW_SKIP_UNLESS_REQUIRED("TOOLS",
+                            "xvfb-run is not installed (apt-get install xvfb): the "
+                            "interactive client needs a display");
+  int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
+  ASSERT_GT(vp, 0);
+  ASSERT_GT(sp, 0);
+  ASSERT_NE(vp, sp);
+  const std::string ve = "tcp://127.0.0.1:" + std::to_string(vp);
+  const std::string se = "tcp://127.0.0.1:" + std::to_string(sp);
+  client_.reset();
+  auto c = net::ClientLink::Create(ve, se, {}, 10);  // only to fill StartServer's endpoints
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  client_ = std::move(*c);
+  auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000);
+  client_.reset();
+  Child ui({xvfb, "-a", PW_CLIENT_BIN, "--interactive", "--view-endpoint", ve, "--stats-endpoint",
+            se, "--rate", "30", "--window-frames", "90", "--quit"},
+           (dir_ / "interactive.log").string());
+  int rc = ui.Wait(120);
+  std::string out = ui.Output();
+  if (rc != 0 && (out.find("no window system") != std::string::npos ||
+                  out.find("no graphics context library") != std::string::npos))
+    PW_SKIP_UNLESS_REQUIRED("DISPLAY", out);
+  ASSERT_EQ(rc, 0) << out << server->Output();
+  ASSERT_EQ(server->Wait(60), 0) << server->Output();
+  const std::string key = "latency (publish to statistics received) median ";
+  size_t at = out.rfind(key);
+  ASSERT_NE(at, std::string::npos) << out;
+  double median = -1, p95 = -1;
+  size_t frames = 0;
+  ASSERT_EQ(std::sscanf(out.c_str() + at + key.size(), "%lf ms, p95 %lf ms over %zu frames",
+                        &median, &p95, &frames),
+            3)
+      << out.substr(at);
+  EXPECT_GT(frames, 10u) << out.substr(at);
+  EXPECT_GT(median, 0.0);
+  EXPECT_LE(median, p95);
+  EXPECT_LT(p95, 5000.0) << "a latency of seconds: the send times are not this client's clock";
+}
+
 TEST_F(WallMpi, MissingModelIsReportedByHostAndPathAtStartUp) {
   fs::create_directories(dir_ / "model");
   std::string cfg = (dir_ / "wall.toml").string();
-  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
-                        "[model]\npath = \"" << (dir_ / "model").string() << "\"\n"
-                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
-                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nmodel_path = \"/nonexistent/pw-model\"\n";
+  std::ofstream(cfg)
+      << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 64\ntile_height = 48\n"
+         "[model]\npath = \""
+      << (dir_ / "model").string()
+      << "\"\n"
+         "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
+         "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\nmodel_path = \"/nonexistent/pw-model\"\n";
   auto server = StartServer(2, cfg, {}, /*model_check=*/true);
   int rc = server->Wait(60);
   ASSERT_NE(rc, -1) << server->Output();
   EXPECT_NE(rc, 0);
-  char host[256] = {};
-  gethostname(host, sizeof host - 1);
   std::string out = server->Output();
   std::string want = "pw-server: rank 1: host ";
-  want += host;
+  want += HostName();
   want += ": model '/nonexistent/pw-model' not found (rank 1";
   EXPECT_NE(out.find(want), std::string::npos) << out;
   EXPECT_EQ(out.find("pw-server: rank 0:"), std::string::npos) << "rank 0's model exists\n" << out;
