@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   pw::prep::RegisterOctreeCommands(app, run);
   pw::prep::RegisterAcquisitionCommands(app, run);
   pw::prep::RegisterRegistrationCommands(app, run);
+  pw::prep::RegisterPlanesCommands(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
