@@ -7,8 +7,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <filesystem>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <random>
@@ -629,7 +629,9 @@ TEST(Planes, CommandPrintsJsonAndFailsCleanly) {
   ASSERT_TRUE(octree::BuildModel(in, model, bo).ok());
   const std::string prep = std::string(PW_BINARY_DIR) + "/bin/pw-prep";
   const std::string out = dir.path() + "/out.json", err = dir.path() + "/err.txt";
-  ASSERT_EQ(std::system((prep + " planes " + model + " --res 32 --json > " + out + " 2> " + err).c_str()), 0);
+  ASSERT_EQ(
+      std::system((prep + " planes " + model + " --res 32 --json > " + out + " 2> " + err).c_str()),
+      0);
   std::ifstream f(out);
   const std::string json((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   for (const char* key : {"\"levels\"", "\"simplified_points\"", "\"quads\"", "\"texels\"",
