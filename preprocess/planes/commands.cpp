@@ -108,7 +108,7 @@ void RegisterPlanesCommands(CLI::App& app, RunFn& run) {
             ->check(CLI::Range(1, 100000000));
         c.add_option("--failure-prob", o.failure_prob, "Chance p_f of missing a plane in a round")
             ->capture_default_str()
-            ->check(CLI::Range(1e-300, 0.999999));
+            ->check(CLI::Range(0.0, 1.0));
         c.add_option("--seed", o.seed, "Random seed of the candidate draws")->capture_default_str();
         c.add_flag("--json", o.json, "Print the summary as JSON");
         c.add_flag("--progress", o.progress,
