@@ -251,6 +251,27 @@ core::Result<Layer> ReadLayer(const std::string& dir) {
   return ParseLayer(reinterpret_cast<const uint8_t*>(s.data()), s.size(), path);
 }
 
+core::Status CheckLayerMatchesModel(const Layer& l, const octree::Model& m,
+                                    const std::string& where) {
+  if (l.header.model_generation != m.metadata().generation)
+    return Fail(where, ": built from model generation ", std::to_string(l.header.model_generation),
+                ", the model is at generation ", std::to_string(m.metadata().generation),
+                " (rerun pw-prep planes)");
+  if (l.nodes.size() != m.nodes().size())
+    return Fail(where, ": ", std::to_string(l.nodes.size()), " node records, the model has ",
+                std::to_string(m.nodes().size()), " nodes");
+  for (size_t i = 0; i < l.nodes.size(); ++i) {
+    const octree::Node& n = m.nodes()[i];
+    const double side = n.box.max.x - n.box.min.x;
+    const double lside = l.nodes[i].cube.max.x - l.nodes[i].cube.min.x;
+    if (!(l.nodes[i].key == n.key) || !(l.nodes[i].cube.min == n.box.min) ||
+        std::fabs(lside - side) > 1e-9 * side)
+      return Fail(where, ": node ", std::to_string(i), " is ", octree::ToString(l.nodes[i].key),
+                  ", the model's is ", octree::ToString(n.key));
+  }
+  return core::Ok();
+}
+
 core::Status VerifyAtlasFile(const std::string& dir, const Layer& l, size_t i) {
   const std::string path = dir + "/" + l.AtlasFile(i);
   PW_TRY_ASSIGN(std::string s, octree::ReadWholeFile(path));

@@ -70,6 +70,10 @@ core::Result<Layer> ParseLayer(const uint8_t* data, size_t size, const std::stri
 // hybrid.bin: written to a temporary file, fsynced, renamed into place, directory fsynced.
 core::Status WriteLayerFile(const std::string& layer_dir, const Layer& l);
 core::Result<Layer> ReadLayer(const std::string& layer_dir);
+// For readers of a layer beside a model: the layer was built from this model generation and
+// has one record per model node with the same key and cube. `where` names the layer file.
+core::Status CheckLayerMatchesModel(const Layer& l, const octree::Model& m,
+                                    const std::string& where);
 // Reads atlas i's PNG file and checks its size and CRC against the table.
 core::Status VerifyAtlasFile(const std::string& layer_dir, const Layer& l, size_t i);
 

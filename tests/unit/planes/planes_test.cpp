@@ -604,6 +604,18 @@ TEST(Planes, WholeModelRunWritesAReadableLayer) {
   auto l2 = ReadLayer(ldir);
   ASSERT_TRUE(l2.ok());
   EXPECT_EQ(l2->data, l->data);  // deterministic
+  EXPECT_TRUE(CheckLayerMatchesModel(*l2, *m, ldir).ok());
+  // After oct-add the layer is stale.
+  io::PointChunk more = Scene();
+  for (auto& p : more.position) p.x += 0.5;
+  std::vector<octree::InputSpec> in2 = {octree::ChunkInput("more", more)};
+  ASSERT_TRUE(octree::AddToModel(model, in2, bo).ok());
+  auto m2 = octree::Model::Open(model);
+  ASSERT_TRUE(m2.ok());
+  const auto stale = CheckLayerMatchesModel(*l2, *m2, ldir + "/hybrid.bin");
+  ASSERT_FALSE(stale.ok());
+  EXPECT_NE(stale.error().message.find("model generation"), std::string::npos)
+      << stale.error().message;
   // A corrupt atlas is found.
   {
     std::fstream f(ldir + "/" + l2->AtlasFile(0), std::ios::in | std::ios::out | std::ios::binary);
