@@ -88,6 +88,8 @@ class Builder {
       layer_.data.insert(layer_.data.end(), bytes.begin(), bytes.end());
     }
     layer_.header.candidates = uint32_t(s_.candidates);
+    // The atlases' renames are durable before the commit names them.
+    PW_TRY(octree::FsyncDir(dir_));
     PW_TRY(WriteLayerFile(dir_, layer_));
     s_.layer_bytes = fs::file_size(dir_ + "/" + kLayerFile);
     RemoveStale();
