@@ -77,22 +77,38 @@ Quad FitQuad(const std::vector<Vec3d>& points, const std::vector<uint32_t>& idx,
     cxy += x * y;
   }
   const double theta = 0.5 * std::atan2(2 * cxy, cxx - cyy);  // major axis angle
-  q.a = e1 * std::cos(theta) + e2 * std::sin(theta);
-  q.b = core::Cross(normal, q.a);
-  double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
-  for (uint32_t i : idx) {
-    const double u = core::Dot(points[i], q.a), v = core::Dot(points[i], q.b);
-    amin = std::min(amin, u);
-    amax = std::max(amax, u);
-    bmin = std::min(bmin, v);
-    bmax = std::max(bmax, v);
+  // Candidate axes: the PCA axes, and the in-plane directions of the cube's axes. For nearly
+  // isotropic projections (a square patch) the PCA angle is set by noise and its rectangle can
+  // be rotated by up to 45 degrees against the patch, holding twice the texels; the rectangle
+  // with the fewest texels is kept (PCA on ties).
+  std::vector<Vec3d> axes = {e1 * std::cos(theta) + e2 * std::sin(theta)};
+  for (const Vec3d& c : {Vec3d{1, 0, 0}, Vec3d{0, 1, 0}, Vec3d{0, 0, 1}}) {
+    const Vec3d in_plane = c - normal * core::Dot(c, normal);
+    if (core::Norm(in_plane) > 0.1) axes.push_back(core::Normalized(in_plane));
   }
-  if (idx.empty()) amin = amax = bmin = bmax = 0;
-  q.width = Texels(amax - amin, eps);
-  q.height = Texels(bmax - bmin, eps);
-  const double a0 = amin - (double(q.width) * eps - (amax - amin)) / 2;
-  const double b0 = bmin - (double(q.height) * eps - (bmax - bmin)) / 2;
-  q.origin = normal * d + q.a * a0 + q.b * b0;
+  uint64_t best = std::numeric_limits<uint64_t>::max();
+  for (const Vec3d& a : axes) {
+    const Vec3d b = core::Cross(normal, a);
+    double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
+    for (uint32_t i : idx) {
+      const double u = core::Dot(points[i], a), v = core::Dot(points[i], b);
+      amin = std::min(amin, u);
+      amax = std::max(amax, u);
+      bmin = std::min(bmin, v);
+      bmax = std::max(bmax, v);
+    }
+    if (idx.empty()) amin = amax = bmin = bmax = 0;
+    const uint32_t w = Texels(amax - amin, eps), h = Texels(bmax - bmin, eps);
+    if (uint64_t(w) * h >= best) continue;
+    best = uint64_t(w) * h;
+    q.a = a;
+    q.b = b;
+    q.width = w;
+    q.height = h;
+    const double a0 = amin - (double(w) * eps - (amax - amin)) / 2;
+    const double b0 = bmin - (double(h) * eps - (bmax - bmin)) / 2;
+    q.origin = normal * d + a * a0 + b * b0;
+  }
   return q;
 }
 

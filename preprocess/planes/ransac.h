@@ -31,7 +31,8 @@ bool IsCompact(uint64_t texels, uint64_t inliers, double phi);
 uint64_t Score(uint64_t texels, uint64_t inliers, double phi);
 
 // The quad of a plane: the rectangle bounding the inliers' projections on their 2-D PCA axes
-// a and b (a x b = normal), grown symmetrically to whole texels of pitch eps:
+// a and b (a x b = normal), or on the in-plane directions of the cube's axes when that needs
+// fewer texels (nearly isotropic inliers), grown symmetrically to whole texels of pitch eps:
 // corner[0] = origin, corner[1] = origin + a W eps, corner[2] = corner[1] + b H eps,
 // corner[3] = origin + b H eps.
 struct Quad {

@@ -184,6 +184,19 @@ TEST(Planes, OneTiltedPlaneIsOneQuadHoldingEveryPoint) {
   EXPECT_GT(opaque, size_t(0.9 * double(q.texels())));
 }
 
+TEST(Planes, ASquarePatchGetsAnUnrotatedQuad) {
+  // A square patch aligned with the cube: its PCA axes are undetermined, but the quad must not
+  // be the rectangle of a rotated square (which would hold up to twice the texels).
+  const double eps = 1.0 / 64;
+  const PointSet s = Cluster(
+      MakeSet(Rectangle({0.5, 0.5, 0.5}, {1, 0, 0}, {0, 1, 0}, 0.5, 0.5, eps / 3, eps / 5, 4)),
+      kUnit, 64);
+  const Detection d = DetectPlanes(s.position, eps, 1, RansacOptions{});
+  ASSERT_EQ(d.planes.size(), 1u);
+  EXPECT_LE(d.planes[0].quad.texels(), 33u * 33u);
+  EXPECT_TRUE(d.remaining.empty());
+}
+
 TEST(Planes, RandomVolumePointsGiveNoQuad) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(0, 1);
