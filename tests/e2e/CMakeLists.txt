@@ -5,3 +5,7 @@ pw_add_test(e2e_acquisition_test SOURCES acquisition_e2e_test.cpp
             DEPS pw::prep_acquisition pw::prep_transforms pw::octree pw::io nlohmann_json::nlohmann_json
             LABELS e2e TIMEOUT 900)
 add_dependencies(e2e_acquisition_test pw-prep)
+# End-to-end pw-prep planes: simulate -> oct-gen -> planes --json on the facade scene.
+pw_add_test(e2e_planes_test SOURCES planes_e2e_test.cpp
+            DEPS pw::prep_planes_layer pw::octree nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 300)
+add_dependencies(e2e_planes_test pw-prep)

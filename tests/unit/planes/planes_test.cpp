@@ -7,10 +7,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <random>
 
 #include "image/image.h"
@@ -640,38 +638,6 @@ TEST(Planes, WholeModelRunWritesAReadableLayer) {
   auto bad = VerifyAtlasFile(ldir, *l2, 0);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.error().message.find(l2->AtlasFile(0)), std::string::npos);
-}
-
-// The command: a JSON summary with the per-level table, and a one-line error for a bad model.
-TEST(Planes, CommandPrintsJsonAndFailsCleanly) {
-  TempDir dir;
-  const std::string model = dir.path() + "/model";
-  octree::BuildOptions bo;
-  bo.capacity = 20000;
-  bo.threads = 1;
-  bo.memory = 64ull << 20;
-  std::vector<octree::InputSpec> in = {octree::ChunkInput("scene", Scene())};
-  ASSERT_TRUE(octree::BuildModel(in, model, bo).ok());
-  const std::string prep = std::string(PW_BINARY_DIR) + "/bin/pw-prep";
-  const std::string out = dir.path() + "/out.json", err = dir.path() + "/err.txt";
-  ASSERT_EQ(
-      std::system((prep + " planes " + model + " --res 32 --json > " + out + " 2> " + err).c_str()),
-      0);
-  std::ifstream f(out);
-  const std::string json((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  for (const char* key : {"\"levels\"", "\"simplified_points\"", "\"quads\"", "\"texels\"",
-                          "\"remaining_points\"", "\"clustering\"", "\"writing\""})
-    EXPECT_NE(json.find(key), std::string::npos) << key;
-  auto l = ReadLayer(model + "/hybrid");
-  ASSERT_TRUE(l.ok()) << l.error().message;
-  EXPECT_EQ(l->header.res, 32u);
-  const std::string missing = dir.path() + "/no-such-model";
-  EXPECT_NE(std::system((prep + " planes " + missing + " 2> " + err).c_str()), 0);
-  std::ifstream e(err);
-  const std::string msg((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
-  EXPECT_NE(msg.find(missing), std::string::npos) << msg;
-  EXPECT_EQ(std::count(msg.begin(), msg.end(), '\n'), 1) << msg;
-  EXPECT_FALSE(fs::exists(missing));
 }
 
 }  // namespace

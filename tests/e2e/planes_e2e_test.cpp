@@ -1,0 +1,91 @@
+// End-to-end `pw-prep planes` (docs/tools/planes.md): the real build/bin/pw-prep simulates the
+// building-facade scene, builds its model with oct-gen and its hybrid layer with planes --json;
+// the summary agrees with the layer it wrote, and a missing model is a one-line error.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "octree/model.h"
+#include "planes/layer.h"
+
+namespace pw::planes {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream f(path);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+TEST(PlanesE2E, SimulatedFacadeModelGetsAHybridLayer) {
+  const std::string dir =
+      (fs::temp_directory_path() / ("pw-planes-e2e-" + std::to_string(::getpid()))).string();
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string prep = std::string(PW_BINARY_DIR) + "/bin/pw-prep";
+  const std::string scene = std::string(PW_SOURCE_DIR) + "/config/scenes/utm-site.toml";
+  const std::string model = dir + "/model", err = dir + "/err.txt", out = dir + "/planes.json";
+  auto run = [&](const std::string& cmd) { return std::system((cmd + " 2> " + err).c_str()); };
+  ASSERT_EQ(run(prep + " simulate " + scene + " -o " + dir + "/sim --no-photos > /dev/null"), 0)
+      << Slurp(err);
+  ASSERT_EQ(
+      run(prep + " oct-gen " + dir + "/sim/*.rtpi -o " + model + " --capacity 5000 > /dev/null"), 0)
+      << Slurp(err);
+  ASSERT_EQ(run(prep + " planes " + model + " --json > " + out), 0) << Slurp(err);
+  const auto j = nlohmann::json::parse(Slurp(out));
+  auto m = octree::Model::Open(model);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  EXPECT_EQ(j["input_points"].get<uint64_t>(), m->metadata().total_points);
+  EXPECT_EQ(j["nodes"].get<uint64_t>(), m->nodes().size());
+  auto l = ReadLayer(model + "/hybrid");
+  ASSERT_TRUE(l.ok()) << l.error().message;
+  EXPECT_TRUE(CheckLayerMatchesModel(*l, *m, model + "/hybrid/hybrid.bin").ok());
+  // The per-level table sums to the layer's records.
+  uint64_t quads = 0, remaining = 0, simplified = 0, texels = 0;
+  for (const auto& n : l->nodes) {
+    quads += n.quads;
+    remaining += n.remaining;
+    simplified += n.simplified;
+    texels += n.texels;
+  }
+  uint64_t lq = 0, lr = 0, ls = 0, lt = 0;
+  for (const auto& lv : j["levels"]) {
+    lq += lv["quads"].get<uint64_t>();
+    lr += lv["remaining_points"].get<uint64_t>();
+    ls += lv["simplified_points"].get<uint64_t>();
+    lt += lv["texels"].get<uint64_t>();
+  }
+  EXPECT_EQ(lq, quads);
+  EXPECT_EQ(lr, remaining);
+  EXPECT_EQ(ls, simplified);
+  EXPECT_EQ(lt, texels);
+  EXPECT_EQ(j["quads"].get<uint64_t>(), quads);
+  // Walls, roof and ground are planes: most simplified points are replaced by quads.
+  EXPECT_GT(quads, 0u);
+  EXPECT_LT(remaining, simplified / 2);
+  for (size_t a = 0; a < l->atlases.size(); ++a)
+    EXPECT_TRUE(VerifyAtlasFile(model + "/hybrid", *l, a).ok());
+  for (const char* k : {"clustering", "planes", "textures", "writing"})
+    EXPECT_GE(j["seconds"][k].get<double>(), 0.0) << k;
+
+  const std::string missing = dir + "/no-such-model";
+  EXPECT_NE(run(prep + " planes " + missing), 0);
+  const std::string msg = Slurp(err);
+  EXPECT_NE(msg.find(missing), std::string::npos) << msg;
+  EXPECT_EQ(std::count(msg.begin(), msg.end(), '\n'), 1) << msg;
+  EXPECT_FALSE(fs::exists(missing));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace pw::planes
