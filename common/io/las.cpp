@@ -1,8 +1,11 @@
-// LAS 1.0-1.4 reader (point formats 0-10, uncompressed) and LAS 1.4 writer: docs/formats/las.md.
+// LAS 1.0-1.4 reader (point formats 0-10, uncompressed or LAZ) and LAS 1.4 writer:
+// docs/formats/las.md, docs/formats/laz.md.
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <limits>
 
+#include "io/laz.h"
 #include "io/sink.h"
 #include "io/source.h"
 
@@ -13,7 +16,7 @@ namespace {
 constexpr uint16_t kMinLength[11] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
 constexpr uint16_t kRgbOffset[11] = {0, 0, 20, 28, 0, 28, 0, 30, 30, 0, 30};
 
-class LasReader final : public PointReader {
+class LasReader final : public PointReader, public LasRecordReader {
  public:
   explicit LasReader(std::unique_ptr<Source> src) : src_(std::move(src)) {}
 
@@ -23,7 +26,8 @@ class LasReader final : public PointReader {
     size_t got = src_->ReadSome(h, 227);
     if (got < 4 || std::memcmp(h, "LASF", 4) != 0)
       return src_->Fail(0, "not a LAS file (no \"LASF\" signature)");
-    if (got < 227) return src_->Fail(got, "truncated LAS header (" + std::to_string(got) + " of 227 bytes)");
+    if (got < 227)
+      return src_->Fail(got, "truncated LAS header (" + std::to_string(got) + " of 227 bytes)");
     int major = h[24], minor = h[25];
     if (major != 1 || minor > 4) {
       return src_->Fail(24, "unknown LAS version " + std::to_string(major) + "." +
@@ -36,17 +40,14 @@ class LasReader final : public PointReader {
     uint64_t count = LoadLE<uint32_t>(h + 107);
     size_t need = minor >= 4 ? 375 : (minor == 3 ? 235 : 227);
     if (header_size < need || header_size > src_->size()) {
-      return src_->Fail(94, "header size " + std::to_string(header_size) + " is invalid for LAS 1." +
-                                std::to_string(minor) + " (needs " + std::to_string(need) +
-                                " bytes, file has " + std::to_string(src_->size()) + ")");
+      return src_->Fail(94, "header size " + std::to_string(header_size) +
+                                " is invalid for LAS 1." + std::to_string(minor) + " (needs " +
+                                std::to_string(need) + " bytes, file has " +
+                                std::to_string(src_->size()) + ")");
     }
     if (need > 227) PW_TRY(src_->ReadExact(h + 227, need - 227, "LAS header"));
-    if (fmt_id & 0xC0) {
-      return core::Fail(name, ": offset 104: LAZ (compressed LAS, point format byte ",
-                        std::to_string(fmt_id),
-                        ") cannot be decoded: no LAZ decoder is available in Debian's packages; "
-                        "convert it first with `las2las in.laz out.las` or `pdal translate in.laz out.las`");
-    }
+    compressed_ = (fmt_id & 0xC0) != 0;
+    if (compressed_) fmt_id &= 0x3F;
     fmt_ = fmt_id;
     if (fmt_ > 10) return src_->Fail(104, "unknown point data format " + std::to_string(fmt_));
     if (record_length_ < kMinLength[fmt_]) {
@@ -70,7 +71,7 @@ class LasReader final : public PointReader {
                                 ", file size " + std::to_string(src_->size()) + "]");
     }
     uint64_t avail = src_->size() - offset_;
-    if (count > avail / record_length_) {
+    if (!compressed_ && count > avail / record_length_) {
       return src_->Fail(offset_, "header declares " + std::to_string(count) + " points of " +
                                      std::to_string(record_length_) + " bytes but only " +
                                      std::to_string(avail) + " bytes follow (file truncated?)");
@@ -84,6 +85,15 @@ class LasReader final : public PointReader {
         return src_->Fail(131 + 8 * a, "scale/offset must be finite and the scale non-zero");
     }
     count_ = count;
+    rec_.point_format = fmt_;
+    rec_.record_length = record_length_;
+    rec_.points = count;
+    rec_.version_minor = minor;
+    rec_.compressed = compressed_;
+    for (int a = 0; a < 3; ++a) {
+      rec_.scale[a] = scale_[a];
+      rec_.offset[a] = offs_[a];
+    }
     info_.path = name;
     info_.format = "las";
     info_.format_version = std::to_string(major) + "." + std::to_string(minor);
@@ -93,11 +103,74 @@ class LasReader final : public PointReader {
     core::Vec3d mn{LoadLE<double>(h + 187), LoadLE<double>(h + 203), LoadLE<double>(h + 219)};
     info_.declared_bounds = core::Box3d(mn, mx);
     info_.attributes = kIntensity | (kRgbOffset[fmt_] ? kColor : 0u);
+    if (!compressed_) {
+      PW_TRY(src_->SeekForward(offset_, "point data"));
+      return core::Ok();
+    }
+    PW_TRY(src_->SeekForward(header_size, "VLRs"));
+    PW_TRY_ASSIGN(LazVlr vlr, FindLazVlr(LoadLE<uint32_t>(h + 100)));
     PW_TRY(src_->SeekForward(offset_, "point data"));
+    LazLayout layout;
+    layout.point_offset = offset_;
+    layout.points = count;
+    layout.record_length = record_length_;
+    layout.point_format = fmt_;
+    PW_TRY_ASSIGN(laz_, LazDecoder::Open(*src_, vlr, layout));
+    info_.format = "laz";
+    info_.format_version += " (LAZ compressor " + std::to_string(vlr.compressor) + ")";
+    for (const auto& w : laz_->warnings()) {
+      info_.warnings.push_back(w);
+      std::fprintf(stderr, "warning: %s\n", w.c_str());
+    }
     return core::Ok();
   }
 
+  // Walks the VLRs between the header and the point data for the LASzip one.
+  core::Result<LazVlr> FindLazVlr(uint32_t vlr_count) {
+    for (uint32_t i = 0; i < vlr_count; ++i) {
+      uint64_t at = src_->tell();
+      if (at + 54 > offset_) break;
+      unsigned char v[54];
+      PW_TRY(src_->ReadExact(v, 54, "VLR header"));
+      uint16_t record_id = LoadLE<uint16_t>(v + 18);
+      uint16_t length = LoadLE<uint16_t>(v + 20);
+      if (at + 54 + length > offset_) {
+        return src_->Fail(at, "VLR " + std::to_string(i) + " (" + std::to_string(length) +
+                                  " bytes) runs past the point data offset " +
+                                  std::to_string(offset_));
+      }
+      if (record_id == kLazVlrRecordId &&
+          std::string_view(reinterpret_cast<char*>(v + 2), 14) == std::string_view(kLazVlrUser)) {
+        std::vector<uint8_t> payload(length);
+        PW_TRY(src_->ReadExact(payload.data(), length, "LASzip VLR"));
+        return ParseLazVlr(payload.data(), payload.size(),
+                           src_->name() + ": offset " + std::to_string(at + 54));
+      }
+      PW_TRY(src_->Skip(length, "VLR"));
+    }
+    return core::Fail(
+        src_->name(),
+        ": offset 104: the point format byte says LAZ (compressed) but there is no "
+        "LASzip VLR (user id \"laszip encoded\", record 22204) before the point data");
+  }
+
   const ScanInfo& info() const override { return info_; }
+  const LasRecordInfo& record_info() const override { return rec_; }
+
+  core::Result<size_t> ReadRecords(uint8_t* out, size_t max) override {
+    if (failed_) return core::Fail(info_.path, ": reading after an error");
+    size_t n = static_cast<size_t>(std::min<uint64_t>(count_ - done_, max));
+    if (n == 0) return size_t{0};
+    size_t rl = record_length_;
+    auto st = laz_ ? laz_->Decode(out, n)
+                   : src_->ReadExact(out, n * rl, "point " + std::to_string(done_));
+    if (!st.ok()) {
+      failed_ = true;
+      return st.error();
+    }
+    done_ += n;
+    return n;
+  }
 
   core::Result<size_t> Read(PointChunk& out, size_t max_points) override {
     out.clear();
@@ -112,7 +185,8 @@ class LasReader final : public PointReader {
     for (size_t d = 0; d < n;) {
       size_t k = std::min(kBlock, n - d);
       buf_.resize(k * rl);
-      auto st = src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_));
+      auto st = laz_ ? laz_->Decode(buf_.data(), k)
+                     : src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_));
       if (!st.ok()) {
         failed_ = true;
         return st.error();
@@ -136,7 +210,10 @@ class LasReader final : public PointReader {
 
  private:
   std::unique_ptr<Source> src_;
+  std::unique_ptr<LazDecoder> laz_;
+  bool compressed_ = false;
   ScanInfo info_;
+  LasRecordInfo rec_;
   uint32_t offset_ = 0;
   uint16_t record_length_ = 0;
   int fmt_ = 0;
@@ -158,7 +235,8 @@ class LasWriter final : public PointWriter {
 
   core::Status Begin() {
     double s = opts_.las_scale;
-    if (!(std::isfinite(s) && s > 0)) return core::Fail(sink_->path(), ": LAS scale must be positive");
+    if (!(std::isfinite(s) && s > 0))
+      return core::Fail(sink_->path(), ": LAS scale must be positive");
     if (!opts_.bounds.empty()) {
       if (!core::IsFinite(opts_.bounds.min) || !core::IsFinite(opts_.bounds.max))
         return core::Fail(sink_->path(), ": bounds hint is not finite");
@@ -176,7 +254,8 @@ class LasWriter final : public PointWriter {
       const core::Vec3d& p = c.position[i];
       uint64_t idx = count_ + i;
       if (!core::IsFinite(p))
-        return core::Fail(sink_->path(), ": point ", std::to_string(idx), ": non-finite coordinate");
+        return core::Fail(sink_->path(), ": point ", std::to_string(idx),
+                          ": non-finite coordinate");
       if (!have_offset_) SetOffset(p);
       unsigned char* r = buf_.data() + i * rl;
       for (int a = 0; a < 3; ++a) {
@@ -266,6 +345,12 @@ core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source>
   auto r = std::make_unique<LasReader>(std::move(src));
   PW_TRY(r->Open());
   return std::unique_ptr<PointReader>(std::move(r));
+}
+
+core::Result<std::unique_ptr<LasRecordReader>> OpenLasRecordReader(std::unique_ptr<Source> src) {
+  auto r = std::make_unique<LasReader>(std::move(src));
+  PW_TRY(r->Open());
+  return std::unique_ptr<LasRecordReader>(std::move(r));
 }
 
 core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& path,

@@ -20,8 +20,8 @@ struct Pose {
 
 struct ScanDesc {
   std::string name;
-  Pose pose;             // already applied to positions returned by readers
-  uint64_t points = 0;   // as declared by the file
+  Pose pose;            // already applied to positions returned by readers
+  uint64_t points = 0;  // as declared by the file
 };
 
 struct ScanInfo {
@@ -30,9 +30,10 @@ struct ScanInfo {
   std::string format_version;    // e.g. "1.4", "binary_little_endian 1.0"
   uint64_t declared_points = 0;  // from the header; 0 when the format has no count
   bool count_known = false;
-  core::Box3d declared_bounds;   // from the header when it has one (LAS, E57), else empty
-  uint32_t attributes = 0;       // Attribute flags the reader will fill
-  std::vector<ScanDesc> scans;   // E57/rtpi/model: the scans in the file
+  core::Box3d declared_bounds;        // from the header when it has one (LAS, E57), else empty
+  uint32_t attributes = 0;            // Attribute flags the reader will fill
+  std::vector<ScanDesc> scans;        // E57/rtpi/model: the scans in the file
+  std::vector<std::string> warnings;  // one line each: what the reader worked around
 };
 
 class PointReader {

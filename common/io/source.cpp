@@ -1,8 +1,10 @@
 #include "io/source.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
+
+#include <unistd.h>
 
 namespace pw::io {
 
@@ -18,7 +20,8 @@ core::Result<std::unique_ptr<Source>> Source::OpenFile(const std::string& path) 
   s->file_ = f;
   if (fseeko(f, 0, SEEK_END) != 0) return core::Fail(path, ": cannot seek: ", std::strerror(errno));
   off_t end = ftello(f);
-  if (end < 0 || fseeko(f, 0, SEEK_SET) != 0) return core::Fail(path, ": cannot determine its size");
+  if (end < 0 || fseeko(f, 0, SEEK_SET) != 0)
+    return core::Fail(path, ": cannot determine its size");
   s->size_ = static_cast<uint64_t>(end);
   s->storage_.resize(kBufferSize);
   s->buf_ = s->storage_.data();
@@ -67,8 +70,29 @@ core::Status Source::ReadExact(void* dst, size_t n, std::string_view what) {
   uint64_t at = tell();
   size_t got = ReadSome(dst, n);
   if (got != n) {
-    return Fail(at, std::string("truncated ") + std::string(what) + " (needs " +
-                        std::to_string(n) + " bytes, " + std::to_string(got) + " left)");
+    return Fail(at, std::string("truncated ") + std::string(what) + " (needs " + std::to_string(n) +
+                        " bytes, " + std::to_string(got) + " left)");
+  }
+  return core::Ok();
+}
+
+core::Status Source::ReadAt(uint64_t offset, void* dst, size_t n, std::string_view what) const {
+  if (offset > size_ || n > size_ - offset) {
+    return Fail(offset, std::string("truncated ") + std::string(what) + " (needs " +
+                            std::to_string(n) + " bytes, " +
+                            std::to_string(offset > size_ ? 0 : size_ - offset) + " left)");
+  }
+  if (!file_) {
+    std::memcpy(dst, buf_ + offset, n);
+    return core::Ok();
+  }
+  auto* d = static_cast<char*>(dst);
+  size_t done = 0;
+  while (done < n) {
+    ssize_t r = ::pread(fileno(file_), d + done, n - done, static_cast<off_t>(offset + done));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) return Fail(offset + done, std::string("cannot read ") + std::string(what));
+    done += static_cast<size_t>(r);
   }
   return core::Ok();
 }
@@ -76,8 +100,8 @@ core::Status Source::ReadExact(void* dst, size_t n, std::string_view what) {
 core::Status Source::Skip(uint64_t n, std::string_view what) {
   uint64_t at = tell();
   if (n > remaining()) {
-    return Fail(at, std::string("truncated ") + std::string(what) + " (needs " +
-                        std::to_string(n) + " bytes, " + std::to_string(remaining()) + " left)");
+    return Fail(at, std::string("truncated ") + std::string(what) + " (needs " + std::to_string(n) +
+                        " bytes, " + std::to_string(remaining()) + " left)");
   }
   uint64_t target = at + n;
   if (target <= base_ + len_) {
@@ -85,8 +109,7 @@ core::Status Source::Skip(uint64_t n, std::string_view what) {
     return core::Ok();
   }
   // File mode: seek.
-  if (fseeko(file_, static_cast<off_t>(target), SEEK_SET) != 0)
-    return Fail(at, "cannot seek");
+  if (fseeko(file_, static_cast<off_t>(target), SEEK_SET) != 0) return Fail(at, "cannot seek");
   base_ = target;
   pos_ = len_ = 0;
   return core::Ok();

@@ -42,6 +42,9 @@ class Source {
   core::Result<bool> ReadLine(std::string& line, size_t max_len = 1 << 20);
   // Peeks at the next byte (-1 at the end).
   int Peek();
+  // Copies n bytes at an absolute offset without moving the read position (LAZ chunk tables
+  // at the end of the file); an error when they lie past the end.
+  core::Status ReadAt(uint64_t offset, void* dst, size_t n, std::string_view what) const;
 
   core::Error Fail(uint64_t offset, std::string_view what) const;
 

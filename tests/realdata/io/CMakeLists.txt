@@ -1,2 +1,3 @@
 pw_add_test(io_realdata_test SOURCES io_realdata_test.cpp DEPS pw::io LABELS realdata TIMEOUT 300)
 include(${CMAKE_CURRENT_SOURCE_DIR}/e57.cmake OPTIONAL)
+pw_add_test(laz_realdata_test SOURCES laz_realdata_test.cpp DEPS pw::io LABELS realdata TIMEOUT 300)

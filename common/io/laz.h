@@ -1,0 +1,142 @@
+// Internal to pw::io: LAZ (LASzip-compressed LAS) point records, docs/formats/laz.md.
+// LazDecoder turns the compressed point data of a LAZ file back into the uncompressed LAS point
+// records, chunk by chunk and with bounded memory; LazRecordWriter writes LAS 1.2 point records
+// (formats 0-3 plus extra bytes) as LAZ with compressor 2.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/result.h"
+#include "io/laz_items.h"
+#include "io/sink.h"
+#include "io/source.h"
+
+namespace pw::io {
+
+// The LASzip VLR (user id "laszip encoded", record id 22204).
+struct LazVlr {
+  uint16_t compressor = 0;  // 1 point-wise, 2 point-wise chunked, 3 layered chunked
+  uint16_t coder = 0;       // 0 arithmetic
+  uint8_t version_major = 0, version_minor = 0;
+  uint16_t version_revision = 0;
+  uint32_t options = 0;
+  uint32_t chunk_size = 0;  // points per chunk; 0xFFFFFFFF: variable (from the chunk table)
+  int64_t special_evlr_count = -1, special_evlr_offset = -1;
+  std::vector<laz::Item> items;
+};
+constexpr uint32_t kLazVariableChunks = 0xFFFFFFFFu;
+constexpr uint16_t kLazVlrRecordId = 22204;
+constexpr const char* kLazVlrUser = "laszip encoded";
+
+// Parses a VLR payload; `name` prefixes errors.
+core::Result<LazVlr> ParseLazVlr(const uint8_t* data, size_t size, const std::string& name);
+std::vector<uint8_t> SerializeLazVlr(const LazVlr& v);
+
+struct LazLayout {
+  uint64_t point_offset = 0;  // offset to point data from the LAS header
+  uint64_t points = 0;        // point count from the LAS header
+  uint16_t record_length = 0;
+  int point_format = 0;  // without the compression bits
+};
+
+class LazDecoder {
+ public:
+  // `src` must be positioned at layout.point_offset and outlive the decoder.
+  static core::Result<std::unique_ptr<LazDecoder>> Open(Source& src, const LazVlr& vlr,
+                                                        const LazLayout& layout);
+  ~LazDecoder();
+  // Decodes the next n records (n * record_length bytes) into out. An error is final.
+  core::Status Decode(uint8_t* out, size_t n);
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  uint64_t chunk_count() const { return chunks_known_ ? starts_.size() : 0; }
+
+ private:
+  LazDecoder(Source& src, const LazVlr& vlr, const LazLayout& layout);
+  core::Status ReadChunkTable();
+  core::Status StartChunk(uint8_t* first);
+  core::Error ChunkError(const std::string& what) const;
+  static size_t Refill(void* self, const uint8_t** data);
+
+  Source& src_;
+  LazVlr vlr_;
+  LazLayout layout_;
+  std::vector<std::string> warnings_;
+  // Chunk table: file offset and point count of each chunk (when known).
+  bool chunks_known_ = false;
+  std::vector<uint64_t> starts_, counts_;
+  uint64_t table_offset_ = 0;  // where the compressed data ends (or the file size)
+  // Decoding state.
+  uint64_t done_ = 0;         // records returned
+  uint64_t chunk_ = 0;        // index of the current chunk
+  uint64_t chunk_first_ = 0;  // index of the chunk's first point
+  uint64_t chunk_left_ = 0;   // records left in the current chunk
+  uint64_t chunk_points_ = 0;
+  uint64_t limit_ = 0;  // ByteIn refills stop here (end of the chunk's bytes)
+  bool failed_ = false;
+  std::vector<uint8_t> inbuf_;
+  laz::ByteIn in_;
+  laz::Decoder dec_;
+  std::vector<std::unique_ptr<laz::PointwiseItem>> items_;
+  std::vector<size_t> item_offsets_;
+  std::unique_ptr<laz::LayeredDecoder> layered_;
+  std::vector<uint8_t> chunk_bytes_;
+};
+
+// Writes LAS point records (formats 0-3, record = items POINT10 [GPSTIME11] [RGB12] [BYTE])
+// compressed with compressor 2 into a sink, from the current sink position on.
+class LazRecordWriter {
+ public:
+  LazRecordWriter(Sink& sink, int point_format, uint16_t record_length, uint32_t chunk_size);
+  // Empty when the format/length pair can be written, else why not.
+  static std::string Problem(int point_format, uint16_t record_length);
+  LazVlr vlr() const;
+  // Starts the point data (the 8-byte chunk table offset is written as a placeholder).
+  core::Status Begin();
+  core::Status Write(const uint8_t* records, size_t n);
+  // Flushes the last chunk and writes the chunk table.
+  core::Status Finish();
+
+ private:
+  core::Status FlushChunk();
+  Sink& sink_;
+  int fmt_;
+  uint16_t record_length_;
+  uint32_t chunk_size_;
+  std::vector<laz::Item> items_;
+  std::vector<std::unique_ptr<laz::PointwiseItem>> coders_;
+  std::vector<size_t> offsets_;
+  std::vector<uint8_t> out_;
+  laz::Encoder enc_;
+  uint64_t data_start_ = 0;
+  uint32_t in_chunk_ = 0;
+  std::vector<uint32_t> chunk_bytes_, chunk_counts_;
+};
+
+// LAS or LAZ point records as stored in the file (LAZ decompressed), for tests, benchmarks
+// and the LAZ writer's cross-checks.
+struct LasRecordInfo {
+  int point_format = 0;
+  uint16_t record_length = 0;
+  uint64_t points = 0;
+  int version_minor = 0;
+  double scale[3] = {1, 1, 1}, offset[3] = {0, 0, 0};
+  bool compressed = false;
+};
+class LasRecordReader {
+ public:
+  virtual ~LasRecordReader() = default;
+  virtual const LasRecordInfo& record_info() const = 0;
+  virtual const ScanInfo& info() const = 0;
+  // Up to max records into out (max * record_length bytes); 0 at the end.
+  virtual core::Result<size_t> ReadRecords(uint8_t* out, size_t max) = 0;
+};
+core::Result<std::unique_ptr<LasRecordReader>> OpenLasRecordReader(std::unique_ptr<Source> src);
+
+// Encodes the chunk table (version 0): chunk point counts are written only for variable chunks.
+std::vector<uint8_t> EncodeLazChunkTable(const std::vector<uint32_t>& counts,
+                                         const std::vector<uint32_t>& bytes, bool variable);
+
+}  // namespace pw::io

@@ -1,0 +1,506 @@
+// The layered LAS 1.4 decoder of compressor 3: POINT14 v3, RGB14 v3, RGBNIR14 v3, BYTE14 v3
+// (docs/formats/laz.md, "Layered items").
+#include <array>
+#include <string>
+
+#include "io/laz_items.h"
+
+namespace pw::io::laz {
+namespace {
+
+template <class T>
+T Ld(const uint8_t* p) {
+  T v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <class T>
+void St(uint8_t* p, T v) {
+  std::memcpy(p, &v, sizeof v);
+}
+
+// Return-number contexts of POINT14 v3, indexed [number of returns][return number].
+constexpr uint8_t kMap6[16][16] = {{0, 1, 2, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5},
+                                   {1, 0, 1, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5},
+                                   {2, 1, 2, 4, 4, 5, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {3, 3, 4, 5, 4, 5, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {4, 4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {3, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
+                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5}};
+inline uint32_t Level8(uint32_t n, uint32_t r) {
+  uint32_t d = n > r ? n - r : r - n;
+  return d < 7 ? d : 7;
+}
+inline uint32_t ZeroBit0(uint32_t k) { return k & 0xFFFFFFFEu; }
+
+constexpr int32_t kMulti = 500;
+constexpr int32_t kMultiMinus = -10;
+constexpr uint32_t kMultiCodeFull = kMulti - kMultiMinus + 2;  // 512
+constexpr uint32_t kMultiTotal = kMulti - kMultiMinus + 6;     // 516
+
+inline int32_t MulWrap(int32_t a, int32_t b) {
+  return static_cast<int32_t>(static_cast<uint32_t>(a) * static_cast<uint32_t>(b));
+}
+
+// The fields of a LAS 1.4 point record that the coder tracks.
+struct P14 {
+  int32_t x = 0, y = 0, z = 0;
+  uint16_t intensity = 0;
+  uint8_t ret = 0, nret = 0, class_flags = 0, channel = 0, scan_dir = 0, edge = 0;
+  uint8_t classification = 0, user_data = 0;
+  int16_t scan_angle = 0;
+  uint16_t psid = 0;
+  int64_t gps = 0;  // the bits of the double
+  bool gps_change = false;
+
+  void FromRaw(const uint8_t* p) {
+    x = Ld<int32_t>(p);
+    y = Ld<int32_t>(p + 4);
+    z = Ld<int32_t>(p + 8);
+    intensity = Ld<uint16_t>(p + 12);
+    ret = p[14] & 15;
+    nret = p[14] >> 4;
+    class_flags = p[15] & 15;
+    channel = (p[15] >> 4) & 3;
+    scan_dir = (p[15] >> 6) & 1;
+    edge = p[15] >> 7;
+    classification = p[16];
+    user_data = p[17];
+    scan_angle = Ld<int16_t>(p + 18);
+    psid = Ld<uint16_t>(p + 20);
+    gps = Ld<int64_t>(p + 22);
+  }
+  void ToRaw(uint8_t* p) const {
+    St(p, x);
+    St(p + 4, y);
+    St(p + 8, z);
+    St(p + 12, intensity);
+    p[14] = static_cast<uint8_t>(ret | (nret << 4));
+    p[15] = static_cast<uint8_t>(class_flags | (channel << 4) | (scan_dir << 6) | (edge << 7));
+    p[16] = classification;
+    p[17] = user_data;
+    St(p + 18, scan_angle);
+    St(p + 20, psid);
+    St(p + 22, gps);
+  }
+};
+
+enum Layer { kXY, kZ, kClass, kFlags, kIntensity, kScanAngle, kUserData, kPointSource, kGps };
+
+class Lazy {
+ public:
+  Lazy(size_t n, uint32_t symbols) : m_(n), symbols_(symbols) {}
+  SymbolModel& operator[](size_t i) {
+    if (!m_[i]) m_[i] = std::make_unique<SymbolModel>(symbols_, true);
+    return *m_[i];
+  }
+  void Init() {
+    for (auto& m : m_)
+      if (m) m->Init();
+  }
+
+ private:
+  std::vector<std::unique_ptr<SymbolModel>> m_;
+  uint32_t symbols_;
+};
+
+// Models and state of one scanner channel.
+struct Context {
+  explicit Context(size_t nbytes)
+      : changed{SymbolModel(128, true), SymbolModel(128, true), SymbolModel(128, true),
+                SymbolModel(128, true), SymbolModel(128, true), SymbolModel(128, true),
+                SymbolModel(128, true), SymbolModel(128, true)},
+        scanner_channel(3, true),
+        number_of_returns(16, 16),
+        return_number(16, 16),
+        return_number_gps_same(13, true),
+        ic_dx(true, 32, 2),
+        ic_dy(true, 32, 22),
+        ic_z(true, 32, 20),
+        classification(64, 256),
+        flags(64, 64),
+        user_data(64, 256),
+        ic_intensity(true, 16, 4),
+        ic_scan_angle(true, 16, 2),
+        ic_psid(true, 16),
+        gps_multi(kMultiTotal, true),
+        gps_zero(5, true),
+        ic_gps(true, 32, 9),
+        rgb(true),
+        nir_used(4, true),
+        nir_diff{SymbolModel(256, true), SymbolModel(256, true)},
+        last_bytes(nbytes) {
+    for (size_t i = 0; i < nbytes; ++i) bytes.emplace_back(256, true);
+  }
+
+  void Init(const P14& p, const uint16_t* rgbn, const uint8_t* extra) {
+    for (auto& m : changed) m.Init();
+    scanner_channel.Init();
+    number_of_returns.Init();
+    return_number.Init();
+    return_number_gps_same.Init();
+    ic_dx.Init();
+    ic_dy.Init();
+    for (int i = 0; i < 12; ++i) {
+      mx[i].Init();
+      my[i].Init();
+    }
+    ic_z.Init();
+    for (auto& z : last_z) z = p.z;
+    classification.Init();
+    flags.Init();
+    user_data.Init();
+    ic_intensity.Init();
+    for (auto& v : last_intensity) v = p.intensity;
+    ic_scan_angle.Init();
+    ic_psid.Init();
+    gps_multi.Init();
+    gps_zero.Init();
+    ic_gps.Init();
+    g_last = g_next = 0;
+    for (int i = 0; i < 4; ++i) g_time[i] = g_diff[i] = g_extreme[i] = 0;
+    g_time[0] = p.gps;
+    last = p;
+    last.gps_change = false;
+    rgb.Init();
+    nir_used.Init();
+    nir_diff[0].Init();
+    nir_diff[1].Init();
+    std::memcpy(last_rgb, rgbn, sizeof last_rgb);
+    for (auto& m : bytes) m.Init();
+    if (!last_bytes.empty()) std::memcpy(last_bytes.data(), extra, last_bytes.size());
+    unused = false;
+  }
+
+  bool unused = true;
+  P14 last;
+  SymbolModel changed[8];
+  SymbolModel scanner_channel;
+  Lazy number_of_returns, return_number;
+  SymbolModel return_number_gps_same;
+  IntegerCoder ic_dx, ic_dy, ic_z;
+  Median5 mx[12], my[12];
+  int32_t last_z[8] = {};
+  Lazy classification, flags, user_data;
+  IntegerCoder ic_intensity;
+  uint16_t last_intensity[8] = {};
+  IntegerCoder ic_scan_angle, ic_psid;
+  SymbolModel gps_multi, gps_zero;
+  IntegerCoder ic_gps;
+  uint32_t g_last = 0, g_next = 0;
+  int64_t g_time[4] = {};
+  int32_t g_diff[4] = {}, g_extreme[4] = {};
+  RgbModels rgb;
+  SymbolModel nir_used;
+  SymbolModel nir_diff[2];
+  uint16_t last_rgb[4] = {};
+  std::vector<SymbolModel> bytes;
+  std::vector<uint8_t> last_bytes;
+};
+
+}  // namespace
+
+struct LayeredDecoder::Impl {
+  int rgb_layers = 0;  // 0, 1 (RGB14) or 2 (RGBNIR14)
+  size_t rgb_off = 0, bytes_off = 0, nbytes = 0, record = 0;
+  std::vector<ByteIn> in;
+  std::vector<Decoder> dec;
+  std::vector<bool> changed;
+  std::vector<std::unique_ptr<Context>> ctx;
+  uint32_t cur = 0;
+
+  Context& Ensure(uint32_t c) {
+    if (!ctx[c]) ctx[c] = std::make_unique<Context>(nbytes);
+    return *ctx[c];
+  }
+
+  void DecodeGps(Context& c) {
+    Decoder& d = dec[kGps];
+    for (int hop = 0; hop < 4; ++hop) {
+      uint32_t& last = c.g_last;
+      if (c.g_diff[last] == 0) {
+        uint32_t multi = d.DecodeSymbol(c.gps_zero);
+        if (multi == 0) {
+          c.g_diff[last] = c.ic_gps.Decompress(d, 0, 0);
+          c.g_time[last] += c.g_diff[last];
+          c.g_extreme[last] = 0;
+        } else if (multi == 1) {
+          Full(c, d);
+        } else {
+          last = (last + multi - 1) & 3;
+          continue;
+        }
+      } else {
+        uint32_t multi = d.DecodeSymbol(c.gps_multi);
+        if (multi == 1) {
+          c.g_time[last] += c.ic_gps.Decompress(d, c.g_diff[last], 1);
+          c.g_extreme[last] = 0;
+        } else if (multi < kMultiCodeFull) {
+          int32_t g;
+          auto extreme = [&](int32_t v) {
+            if (++c.g_extreme[last] > 3) {
+              c.g_diff[last] = v;
+              c.g_extreme[last] = 0;
+            }
+          };
+          if (multi == 0) {
+            g = c.ic_gps.Decompress(d, 0, 7);
+            extreme(g);
+          } else if (multi < static_cast<uint32_t>(kMulti)) {
+            g = c.ic_gps.Decompress(d, MulWrap(static_cast<int32_t>(multi), c.g_diff[last]),
+                                    multi < 10 ? 2 : 3);
+          } else if (multi == static_cast<uint32_t>(kMulti)) {
+            g = c.ic_gps.Decompress(d, MulWrap(kMulti, c.g_diff[last]), 4);
+            extreme(g);
+          } else {
+            int32_t mm = kMulti - static_cast<int32_t>(multi);
+            if (mm > kMultiMinus) {
+              g = c.ic_gps.Decompress(d, MulWrap(mm, c.g_diff[last]), 5);
+            } else {
+              g = c.ic_gps.Decompress(d, MulWrap(kMultiMinus, c.g_diff[last]), 6);
+              extreme(g);
+            }
+          }
+          c.g_time[last] += g;
+        } else if (multi == kMultiCodeFull) {
+          Full(c, d);
+        } else {
+          last = (last + multi - kMultiCodeFull) & 3;
+          continue;
+        }
+      }
+      break;
+    }
+  }
+  void Full(Context& c, Decoder& d) {
+    c.g_next = (c.g_next + 1) & 3;
+    uint64_t hi = static_cast<uint32_t>(c.ic_gps.Decompress(
+        d, static_cast<int32_t>(static_cast<uint64_t>(c.g_time[c.g_last]) >> 32), 8));
+    c.g_time[c.g_next] = static_cast<int64_t>((hi << 32) | d.ReadInt());
+    c.g_last = c.g_next;
+    c.g_diff[c.g_last] = 0;
+    c.g_extreme[c.g_last] = 0;
+  }
+
+  void Decode(uint8_t* rec) {
+    Context* c = ctx[cur].get();
+    Decoder& dxy = dec[kXY];
+    const P14& lp = c->last;
+    uint32_t lpr = (lp.ret == 1 ? 1 : 0) + (lp.ret >= lp.nret ? 2 : 0) + (lp.gps_change ? 4 : 0);
+    uint32_t changed_values = dxy.DecodeSymbol(c->changed[lpr]);
+    if (changed_values & (1 << 6)) {
+      uint32_t diff = dxy.DecodeSymbol(c->scanner_channel);
+      uint32_t ch = (cur + diff + 1) % 4;
+      Context& n = Ensure(ch);
+      if (n.unused) n.Init(c->last, c->last_rgb, c->last_bytes.data());
+      cur = ch;
+      c = &n;
+      c->last.channel = static_cast<uint8_t>(ch);
+    }
+    P14& p = c->last;
+    bool psid_change = changed_values & (1 << 5);
+    bool gps_change = changed_values & (1 << 4);
+    bool angle_change = changed_values & (1 << 3);
+    uint32_t last_n = p.nret, last_r = p.ret;
+    uint32_t n = last_n;
+    if (changed_values & (1 << 2)) {
+      n = dxy.DecodeSymbol(c->number_of_returns[last_n]);
+      p.nret = static_cast<uint8_t>(n);
+    }
+    uint32_t r;
+    switch (changed_values & 3) {
+      case 0:
+        r = last_r;
+        break;
+      case 1:
+        r = (last_r + 1) % 16;
+        break;
+      case 2:
+        r = (last_r + 15) % 16;
+        break;
+      default:
+        if (gps_change)
+          r = dxy.DecodeSymbol(c->return_number[last_r]);
+        else
+          r = (last_r + dxy.DecodeSymbol(c->return_number_gps_same) + 2) % 16;
+        break;
+    }
+    p.ret = static_cast<uint8_t>(r);
+    uint32_t m = kMap6[n][r];
+    uint32_t l = Level8(n, r);
+    uint32_t cpr = (r == 1 ? 2 : 0) + (r >= n ? 1 : 0);
+    uint32_t g = gps_change ? 1 : 0;
+
+    int32_t diff = c->ic_dx.Decompress(dxy, c->mx[(m << 1) | g].Get(), n == 1);
+    p.x = static_cast<int32_t>(static_cast<uint32_t>(p.x) + static_cast<uint32_t>(diff));
+    c->mx[(m << 1) | g].Add(diff);
+    uint32_t k = c->ic_dx.k();
+    diff =
+        c->ic_dy.Decompress(dxy, c->my[(m << 1) | g].Get(), (n == 1) + (k < 20 ? ZeroBit0(k) : 20));
+    p.y = static_cast<int32_t>(static_cast<uint32_t>(p.y) + static_cast<uint32_t>(diff));
+    c->my[(m << 1) | g].Add(diff);
+
+    if (changed[kZ]) {
+      k = (c->ic_dx.k() + c->ic_dy.k()) / 2;
+      p.z = c->ic_z.Decompress(dec[kZ], c->last_z[l], (n == 1) + (k < 18 ? ZeroBit0(k) : 18));
+      c->last_z[l] = p.z;
+    }
+    if (changed[kClass]) {
+      uint32_t ccc = ((p.classification & 0x1F) << 1) + (cpr == 3 ? 1 : 0);
+      p.classification = static_cast<uint8_t>(dec[kClass].DecodeSymbol(c->classification[ccc]));
+    }
+    if (changed[kFlags]) {
+      uint32_t lf = (p.edge << 5) | (p.scan_dir << 4) | p.class_flags;
+      uint32_t f = dec[kFlags].DecodeSymbol(c->flags[lf]);
+      p.edge = (f >> 5) & 1;
+      p.scan_dir = (f >> 4) & 1;
+      p.class_flags = f & 15;
+    }
+    if (changed[kIntensity]) {
+      uint32_t idx = (cpr << 1) | g;
+      auto v = static_cast<uint16_t>(
+          c->ic_intensity.Decompress(dec[kIntensity], c->last_intensity[idx], cpr));
+      c->last_intensity[idx] = v;
+      p.intensity = v;
+    }
+    if (changed[kScanAngle] && angle_change)
+      p.scan_angle =
+          static_cast<int16_t>(c->ic_scan_angle.Decompress(dec[kScanAngle], p.scan_angle, g));
+    if (changed[kUserData])
+      p.user_data =
+          static_cast<uint8_t>(dec[kUserData].DecodeSymbol(c->user_data[p.user_data / 4]));
+    if (changed[kPointSource] && psid_change)
+      p.psid = static_cast<uint16_t>(c->ic_psid.Decompress(dec[kPointSource], p.psid));
+    if (changed[kGps] && gps_change) {
+      DecodeGps(*c);
+      p.gps = c->g_time[c->g_last];
+    }
+    p.ToRaw(rec);
+    p.gps_change = gps_change;
+
+    if (rgb_layers) {
+      size_t L = 9;
+      if (changed[L]) {
+        uint16_t out[3];
+        c->rgb.Decode(dec[L], c->last_rgb, out);
+        std::memcpy(c->last_rgb, out, 6);
+      }
+      if (rgb_layers == 2 && changed[L + 1]) {
+        Decoder& d = dec[L + 1];
+        uint16_t last = c->last_rgb[3];
+        uint32_t sym = d.DecodeSymbol(c->nir_used);
+        uint32_t v = (sym & 1)
+                         ? Fold(static_cast<int32_t>(d.DecodeSymbol(c->nir_diff[0]) + (last & 255)))
+                         : last & 0xFF;
+        v |=
+            (sym & 2)
+                ? uint32_t{Fold(static_cast<int32_t>(d.DecodeSymbol(c->nir_diff[1]) + (last >> 8)))}
+                      << 8
+                : last & 0xFF00;
+        c->last_rgb[3] = static_cast<uint16_t>(v);
+      }
+      std::memcpy(rec + rgb_off, c->last_rgb, rgb_layers == 2 ? 8 : 6);
+    }
+    size_t B = 9 + static_cast<size_t>(rgb_layers);
+    for (size_t i = 0; i < nbytes; ++i) {
+      if (changed[B + i])
+        c->last_bytes[i] =
+            Fold(static_cast<int32_t>(c->last_bytes[i] + dec[B + i].DecodeSymbol(c->bytes[i])));
+      rec[bytes_off + i] = c->last_bytes[i];
+    }
+  }
+};
+
+std::string LayeredDecoder::Problem(const std::vector<Item>& items) {
+  auto bad = [](const Item& it, const std::string& why) {
+    return "item type " + std::to_string(it.type) + " size " + std::to_string(it.size) +
+           " version " + std::to_string(it.version) + ": " + why;
+  };
+  if (items.empty() || items[0].type != kPoint14)
+    return "compressor 3 needs POINT14 as the first item";
+  for (size_t i = 0; i < items.size(); ++i) {
+    const Item& it = items[i];
+    if (it.version != 3 && it.version != 4) return bad(it, "layered items of version 3 are known");
+    switch (it.type) {
+      case kPoint14:
+        if (i != 0 || it.size != 30) return bad(it, "POINT14 must come first with 30 bytes");
+        break;
+      case kRgb14:
+      case kRgbNir14:
+        if (i != 1 || it.size != (it.type == kRgb14 ? 6 : 8))
+          return bad(it, "RGB14/RGBNIR14 must follow POINT14 with 6/8 bytes");
+        break;
+      case kByte14:
+        if (i != items.size() - 1 || it.size == 0) return bad(it, "BYTE14 must come last");
+        break;
+      case kWavePacket14:
+        return bad(it, "WAVEPACKET14 (waveform data) is not supported");
+      default:
+        return bad(it, "not a layered item (compressor 3 knows POINT14, RGB14, RGBNIR14, BYTE14)");
+    }
+  }
+  return "";
+}
+
+LayeredDecoder::LayeredDecoder(const std::vector<Item>& items) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.record = 30;
+  for (size_t i = 1; i < items.size(); ++i) {
+    if (items[i].type == kRgb14 || items[i].type == kRgbNir14) {
+      m.rgb_layers = items[i].type == kRgb14 ? 1 : 2;
+      m.rgb_off = m.record;
+    } else if (items[i].type == kByte14) {
+      m.nbytes = items[i].size;
+      m.bytes_off = m.record;
+    }
+    m.record += items[i].size;
+  }
+  layer_count_ = 9 + static_cast<size_t>(m.rgb_layers) + m.nbytes;
+  m.in.resize(layer_count_);
+  m.dec.resize(layer_count_);
+  m.changed.assign(layer_count_, false);
+  for (size_t i = 0; i < layer_count_; ++i) m.dec[i].SetInput(&m.in[i]);
+  m.ctx.resize(4);
+}
+
+LayeredDecoder::~LayeredDecoder() = default;
+
+void LayeredDecoder::BeginChunk(const uint8_t* first,
+                                const std::vector<std::pair<const uint8_t*, size_t>>& layers,
+                                uint64_t layers_offset) {
+  Impl& m = *impl_;
+  uint64_t off = layers_offset;
+  for (size_t i = 0; i < layer_count_; ++i) {
+    m.in[i].Reset(layers[i].first, layers[i].second, off);
+    off += layers[i].second;
+    m.changed[i] = layers[i].second > 0;
+    if (m.changed[i]) m.dec[i].Init();
+  }
+  P14 p;
+  p.FromRaw(first);
+  uint16_t rgbn[4] = {0, 0, 0, 0};
+  if (m.rgb_layers) std::memcpy(rgbn, first + m.rgb_off, m.rgb_layers == 2 ? 8 : 6);
+  for (auto& c : m.ctx)
+    if (c) c->unused = true;
+  m.cur = p.channel;
+  m.Ensure(m.cur).Init(p, rgbn, first + m.bytes_off);
+}
+
+void LayeredDecoder::Decode(uint8_t* record) { impl_->Decode(record); }
+
+bool LayeredDecoder::overrun() const {
+  for (const auto& i : impl_->in)
+    if (i.overrun()) return true;
+  return false;
+}
+
+}  // namespace pw::io::laz
