@@ -19,23 +19,25 @@ void St(uint8_t* p, T v) {
   std::memcpy(p, &v, sizeof v);
 }
 
-// Return-number contexts of POINT14 v3, indexed [number of returns][return number].
+// Return-number contexts of POINT14 v3, indexed [number of returns][return number]: 0 single,
+// 1/2 first/last of two, 3/4/5 first/intermediate/last of three or more (the table is
+// symmetric; combinations with r = 0 or r > n only occur in malformed files).
 constexpr uint8_t kMap6[16][16] = {{0, 1, 2, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5},
-                                   {1, 0, 1, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5},
-                                   {2, 1, 2, 4, 4, 5, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {3, 3, 4, 5, 4, 5, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {4, 4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {3, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5},
-                                   {5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5}};
+                                   {1, 0, 1, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3},
+                                   {2, 1, 2, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+                                   {3, 3, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+                                   {4, 3, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+                                   {5, 3, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+                                   {3, 3, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+                                   {4, 3, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4},
+                                   {4, 3, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4},
+                                   {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5}};
 inline uint32_t Level8(uint32_t n, uint32_t r) {
   uint32_t d = n > r ? n - r : r - n;
   return d < 7 ? d : 7;
@@ -44,8 +46,9 @@ inline uint32_t ZeroBit0(uint32_t k) { return k & 0xFFFFFFFEu; }
 
 constexpr int32_t kMulti = 500;
 constexpr int32_t kMultiMinus = -10;
-constexpr uint32_t kMultiCodeFull = kMulti - kMultiMinus + 2;  // 512
-constexpr uint32_t kMultiTotal = kMulti - kMultiMinus + 6;     // 516
+// Version 3 has no "unchanged" code (the XY layer says whether the time changed).
+constexpr uint32_t kMultiCodeFull = kMulti - kMultiMinus + 1;  // 511
+constexpr uint32_t kMultiTotal = kMulti - kMultiMinus + 5;     // 515
 
 inline int32_t MulWrap(int32_t a, int32_t b) {
   return static_cast<int32_t>(static_cast<uint32_t>(a) * static_cast<uint32_t>(b));
