@@ -4,6 +4,6 @@ pw_add_library(io SOURCES
                source.cpp sink.cpp open.cpp rtpi_math.cpp
                ply_reader.cpp ply_writer.cpp rtpi.cpp las.cpp pcd_reader.cpp text.cpp
                laz.h laz_codec.h laz_items.h laz_codec.cpp laz_items.cpp laz_layered.cpp
-               laz_reader.cpp
+               laz_reader.cpp laz_writer.cpp
                ${PW_IO_E57_SOURCES}
                DEPS pw::core)

@@ -230,8 +230,13 @@ void PutAt(unsigned char* p, T v) {
 
 class LasWriter final : public PointWriter {
  public:
-  LasWriter(std::unique_ptr<Sink> sink, const WriterOptions& o)
-      : sink_(std::move(sink)), opts_(o), color_(o.attributes & kColor) {}
+  // laz: LAS 1.2 point format 0/2 compressed with LAZ compressor 2 (docs/formats/laz.md);
+  // else LAS 1.4 point format 6/7.
+  LasWriter(std::unique_ptr<Sink> sink, const WriterOptions& o, bool laz)
+      : sink_(std::move(sink)), opts_(o), color_(o.attributes & kColor), laz_(laz) {
+    if (laz_)
+      laz_writer_ = std::make_unique<LazRecordWriter>(*sink_, color_ ? 2 : 0, RecordLength(), 0);
+  }
 
   core::Status Begin() {
     double s = opts_.las_scale;
@@ -243,12 +248,16 @@ class LasWriter final : public PointWriter {
       SetOffset(opts_.bounds.center());
     }
     unsigned char h[375] = {};
-    return sink_->Write(h, sizeof h);  // rewritten at Close
+    if (!laz_) return sink_->Write(h, sizeof h);  // rewritten at Close
+    PW_TRY_ASSIGN(point_offset_, WriteLazPreamble(*sink_, laz_writer_->vlr()));
+    return laz_writer_->Begin();
   }
+
+  size_t RecordLength() const { return laz_ ? (color_ ? 26 : 20) : (color_ ? 36 : 30); }
 
   core::Status Write(const PointChunk& c) override {
     if (closed_) return core::Fail(sink_->path(), ": write after close");
-    size_t rl = color_ ? 36 : 30;
+    size_t rl = RecordLength();
     buf_.assign(c.size() * rl, 0);
     for (size_t i = 0; i < c.size(); ++i) {
       const core::Vec3d& p = c.position[i];
@@ -274,15 +283,19 @@ class LasWriter final : public PointWriter {
       double in = c.has(kIntensity) ? c.intensity[i] : 0.0;
       if (!(in >= 0)) in = 0;
       PutAt<uint16_t>(r + 12, static_cast<uint16_t>(std::lround(std::min(in, 1.0) * 65535.0)));
-      r[14] = 0x11;  // return 1 of 1
+      r[14] = laz_ ? 0x09 : 0x11;  // return 1 of 1 (3 + 3 bits in formats 0-5, 4 + 4 in 6-10)
       if (color_) {
         Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};
-        PutAt(r + 30, k.r);
-        PutAt(r + 32, k.g);
-        PutAt(r + 34, k.b);
+        size_t o = laz_ ? 20 : 30;
+        PutAt(r + o, k.r);
+        PutAt(r + o + 2, k.g);
+        PutAt(r + o + 4, k.b);
       }
     }
-    PW_TRY(sink_->Write(buf_.data(), buf_.size()));
+    if (laz_)
+      PW_TRY(laz_writer_->Write(buf_.data(), c.size()));
+    else
+      PW_TRY(sink_->Write(buf_.data(), buf_.size()));
     count_ += c.size();
     return core::Ok();
   }
@@ -290,6 +303,10 @@ class LasWriter final : public PointWriter {
   core::Status Close() override {
     if (closed_) return core::Fail(sink_->path(), ": closed twice");
     closed_ = true;
+    if (laz_) {
+      PW_TRY(laz_writer_->Finish());
+      return CloseLaz();
+    }
     unsigned char h[375] = {};
     std::memcpy(h, "LASF", 4);
     PutAt<uint16_t>(h + 6, 0x10);  // global encoding: WKT coordinate system bit (formats 6-10)
@@ -308,6 +325,32 @@ class LasWriter final : public PointWriter {
     h[104] = color_ ? 7 : 6;
     PutAt<uint16_t>(h + 105, color_ ? 36 : 30);
     PutAt<uint32_t>(h + 107, 0);  // legacy count: 0 for formats 6-10
+    FillScaleAndBounds(h);
+    PutAt<uint64_t>(h + 247, count_);
+    PutAt<uint64_t>(h + 255, count_);  // all points are first returns
+    PW_TRY(sink_->WriteAt(0, h, sizeof h));
+    return sink_->Commit();
+  }
+
+ private:
+  // The LAS 1.2 header of a LAZ file (point format 0/2 with the compression bit).
+  core::Status CloseLaz() {
+    if (count_ > UINT32_MAX)
+      return core::Fail(sink_->path(), ": LAZ output (LAS 1.2) holds at most 2^32 - 1 points");
+    uint8_t h[227];
+    double scale[3] = {opts_.las_scale, opts_.las_scale, opts_.las_scale}, mn[3], mx[3];
+    for (int a = 0; a < 3; ++a) {
+      mx[a] = count_ ? hi_[a] * opts_.las_scale + offset_[a] : 0;
+      mn[a] = count_ ? lo_[a] * opts_.las_scale + offset_[a] : 0;
+    }
+    FillLazHeader(h, color_ ? 2 : 0, static_cast<uint16_t>(RecordLength()), point_offset_, count_,
+                  scale, offset_, mn, mx);
+    PW_TRY(sink_->WriteAt(0, h, sizeof h));
+    return sink_->Commit();
+  }
+
+  // Scale, offset and bounds at 131-226 (the same in every LAS version).
+  void FillScaleAndBounds(unsigned char* h) const {
     for (int a = 0; a < 3; ++a) {
       PutAt<double>(h + 131 + 8 * a, opts_.las_scale);
       PutAt<double>(h + 155 + 8 * a, offset_[a]);
@@ -316,13 +359,8 @@ class LasWriter final : public PointWriter {
       PutAt<double>(h + 179 + 16 * a, mx);
       PutAt<double>(h + 187 + 16 * a, mn);
     }
-    PutAt<uint64_t>(h + 247, count_);
-    PutAt<uint64_t>(h + 255, count_);  // all points are first returns
-    PW_TRY(sink_->WriteAt(0, h, sizeof h));
-    return sink_->Commit();
   }
 
- private:
   // Offsets are whole metres near the data so the int32 range (+-214 km at 0.1 mm) is centred.
   void SetOffset(const core::Vec3d& p) {
     for (int a = 0; a < 3; ++a) offset_[a] = std::floor(p[a]);
@@ -332,6 +370,9 @@ class LasWriter final : public PointWriter {
   std::unique_ptr<Sink> sink_;
   WriterOptions opts_;
   bool color_;
+  bool laz_;
+  std::unique_ptr<LazRecordWriter> laz_writer_;
+  uint32_t point_offset_ = 0;
   bool closed_ = false, have_offset_ = false;
   double offset_[3] = {0, 0, 0};
   int32_t lo_[3] = {INT32_MAX, INT32_MAX, INT32_MAX}, hi_[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
@@ -356,7 +397,15 @@ core::Result<std::unique_ptr<LasRecordReader>> OpenLasRecordReader(std::unique_p
 core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& path,
                                                            const WriterOptions& o) {
   PW_TRY_ASSIGN(auto sink, Sink::Create(path));
-  auto w = std::make_unique<LasWriter>(std::move(sink), o);
+  auto w = std::make_unique<LasWriter>(std::move(sink), o, false);
+  PW_TRY(w->Begin());
+  return std::unique_ptr<PointWriter>(std::move(w));
+}
+
+core::Result<std::unique_ptr<PointWriter>> CreateLazWriter(const std::string& path,
+                                                           const WriterOptions& o) {
+  PW_TRY_ASSIGN(auto sink, Sink::Create(path));
+  auto w = std::make_unique<LasWriter>(std::move(sink), o, true);
   PW_TRY(w->Begin());
   return std::unique_ptr<PointWriter>(std::move(w));
 }

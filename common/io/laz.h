@@ -135,6 +135,18 @@ class LasRecordReader {
 };
 core::Result<std::unique_ptr<LasRecordReader>> OpenLasRecordReader(std::unique_ptr<Source> src);
 
+// The start of a LAZ file written by pointwall: a 227-byte LAS 1.2 header (zeros, filled by
+// FillLazHeader at the end) and the LASzip VLR. Returns the offset to the point data.
+core::Result<uint32_t> WriteLazPreamble(Sink& sink, const LazVlr& vlr);
+// The LAS 1.2 header of such a file; bounds as min/max x, y, z.
+void FillLazHeader(uint8_t* h, int point_format, uint16_t record_length, uint32_t point_offset,
+                   uint64_t points, const double* scale, const double* offset, const double* min,
+                   const double* max);
+// Writes LAS point records (formats 0-3) as a LAZ file (compressor 2) with the given scale and
+// offset; the header bounds are those of the records.
+core::Status WriteLazFile(const std::string& path, const LasRecordInfo& info,
+                          const uint8_t* records, uint64_t count, uint32_t chunk_size = 50000);
+
 // Encodes the chunk table (version 0): chunk point counts are written only for variable chunks.
 std::vector<uint8_t> EncodeLazChunkTable(const std::vector<uint32_t>& counts,
                                          const std::vector<uint32_t>& bytes, bool variable);

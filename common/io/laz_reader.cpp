@@ -262,7 +262,7 @@ core::Status LazDecoder::StartChunk(uint8_t* first) {
     if (in_.overrun())
       return ChunkError("truncated at point " + std::to_string(done_) + " (its raw first record)");
     for (size_t i = 0; i < items_.size(); ++i) items_[i]->Init(first + item_offsets_[i]);
-    if (chunk_points_ > 1) dec_.Init();
+    dec_.Init();
     chunk_left_ = chunk_points_;
     return core::Ok();
   }

@@ -53,7 +53,8 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   PW_TRY_ASSIGN(src, Source::OpenFile(path));
   if (n == 0) return core::Fail(path, ": offset 0: empty file");
   std::string ext = Extension(path);
-  if (StartsWith(head, n, "ply\n") || StartsWith(head, n, "ply\r\n")) return OpenPlyReader(std::move(src));
+  if (StartsWith(head, n, "ply\n") || StartsWith(head, n, "ply\r\n"))
+    return OpenPlyReader(std::move(src));
   if (StartsWith(head, n, "LASF")) return OpenLasReader(std::move(src));
   if (StartsWith(head, n, "PWRTPI")) return OpenRtpiReader(std::move(src));
   if (StartsWith(head, n, "ASTM-E57")) return OpenE57Reader(path);
@@ -66,7 +67,7 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   if (ext == "pts") return OpenPtsReader(std::move(src));
   if (ext == "xyz" || ext == "txt" || ext == "csv") return OpenXyzReader(std::move(src));
   return core::Fail(path, ": offset 0: unknown point format (no known magic, extension \"", ext,
-                    "\"); supported: ply, pcd, las, pts, xyz/txt, e57, rtpi");
+                    "\"); supported: ply, pcd, las, laz, pts, xyz/txt, e57, rtpi");
 }
 
 core::Result<PointChunk> ReadAll(const std::string& path) {
@@ -82,18 +83,16 @@ core::Result<PointChunk> ReadAll(const std::string& path) {
 }
 
 core::Result<std::unique_ptr<PointWriter>> CreatePointWriter(const std::string& path,
-                                                              const WriterOptions& options) {
+                                                             const WriterOptions& options) {
   std::string ext = Extension(path);
   if (ext == "ply") return CreatePlyWriter(path, options);
   if (ext == "las") return CreateLasWriter(path, options);
   if (ext == "rtpi") return CreateRtpiWriter(path, options);
   if (ext == "xyz") return CreateXyzWriter(path, options);
   if (ext == "e57") return CreateE57Writer(path, options);
-  if (ext == "laz") {
-    return core::Fail(path, ": LAZ output is not supported (no LAZ encoder in Debian's packages); "
-                            "write .las and compress it with las2las or PDAL");
-  }
-  return core::Fail(path, ": unknown output format \"", ext, "\"; supported: ply, las, rtpi, xyz, e57");
+  if (ext == "laz") return CreateLazWriter(path, options);
+  return core::Fail(path, ": unknown output format \"", ext,
+                    "\"; supported: ply, las, laz, rtpi, xyz, e57");
 }
 
 }  // namespace pw::io

@@ -43,6 +43,9 @@ core::Result<std::unique_ptr<PointWriter>> CreatePlyWriter(const std::string& pa
                                                            const WriterOptions& o);
 core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& path,
                                                            const WriterOptions& o);
+// LAS 1.2 point format 0/2 (2 with colour), LAZ compressor 2.
+core::Result<std::unique_ptr<PointWriter>> CreateLazWriter(const std::string& path,
+                                                           const WriterOptions& o);
 core::Result<std::unique_ptr<PointWriter>> CreateRtpiWriter(const std::string& path,
                                                             const WriterOptions& o);
 core::Result<std::unique_ptr<PointWriter>> CreateXyzWriter(const std::string& path,

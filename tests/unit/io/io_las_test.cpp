@@ -142,8 +142,8 @@ TEST(Las, BadHeaders) {
   s[25] = 5;
   expect(s, {"offset 24", "unknown LAS version 1.5"});
   s = good;
-  s[104] = static_cast<char>(0x83);
-  expect(s, {"LAZ", "las2las"});
+  s[104] = static_cast<char>(0x80);  // compressed, but no LASzip VLR (tests/unit/io/laz_test.cpp)
+  expect(s, {"LAZ", "no LASzip VLR"});
   s = good;
   s[104] = 11;
   expect(s, {"unknown point data format 11"});
@@ -166,19 +166,19 @@ TEST(Las, BadHeaders) {
   PutAt<double>(s, 147, 1e308);  // z scale: int32 coordinates would overflow to infinity
   expect(s, {"offset 147", "scale"});
   // Truncations at several offsets: errors, never short results.
-  for (size_t cut : {size_t{3}, size_t{100}, size_t{226}, size_t{227}, size_t{240}, good.size() - 1}) {
+  for (size_t cut :
+       {size_t{3}, size_t{100}, size_t{226}, size_t{227}, size_t{240}, good.size() - 1}) {
     test::WriteBytes(path, good.substr(0, cut));
     auto c = ReadAll(path);
     ASSERT_FALSE(c.ok()) << cut;
     EXPECT_TRUE(ExpectError(c.error(), {path.c_str()})) << c.error().message;
   }
-  // A .laz file whose header says compressed, and LAZ output.
+  // A .laz file whose header says compressed but that has no LASzip VLR.
   std::string laz = dir.File("x.laz");
   s = good;
-  s[104] = static_cast<char>(0x80 | 3);
+  s[104] = static_cast<char>(0x80);
   test::WriteBytes(laz, s);
-  EXPECT_TRUE(ExpectError(ReadAll(laz).error(), {"LAZ", "pdal"}));
-  EXPECT_FALSE(CreatePointWriter(laz, {}).ok());
+  EXPECT_TRUE(ExpectError(ReadAll(laz).error(), {"x.laz", "no LASzip VLR"}));
 }
 
 void WriterRoundTrip(uint32_t attrs) {
