@@ -1,6 +1,7 @@
 // LAZ decoding on the real files of ../shared/data/laz (skipped when the folder is absent): the
 // decoded point records against their uncompressed twins.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -101,6 +102,36 @@ TEST(LazRealData, Compressor1) {
   NEED(laz, "laz/simple-laszip-compressor-version-1.2r0.laz");
   NEED(las, "laz/simple.las");
   ExpectSameRecords(laz, las);
+}
+
+// Our encoder on our decoder's output: re-encoding the real records and decoding them again
+// gives the uncompressed twin's records.
+void ExpectReencodeSame(const std::string& laz, const std::string& las, uint32_t chunk) {
+  auto a = ReadRecords(laz);
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  auto b = ReadRecords(las);
+  ASSERT_TRUE(b.ok()) << b.error().message;
+  std::string out = std::filesystem::temp_directory_path() /
+                    ("pw_laz_reencode_" + std::to_string(::getpid()) + ".laz");
+  auto st = WriteLazFile(out, a->info, a->bytes.data(), a->info.points, chunk);
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  auto c = ReadRecords(out);
+  std::filesystem::remove(out);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  ASSERT_EQ(c->bytes.size(), b->bytes.size());
+  EXPECT_EQ(FirstDiff(*c, *b), -1);
+}
+
+TEST(LazRealData, ReencodeSimple) {
+  NEED(laz, "laz/simple.laz");
+  NEED(las, "laz/simple.las");
+  ExpectReencodeSame(laz, las, 100);
+}
+
+TEST(LazRealData, ReencodeAutzenTrim) {
+  NEED(laz, "laz/autzen_trim.laz");
+  NEED(las, "autzen-las/autzen_trim.las");
+  ExpectReencodeSame(laz, las, 50000);
 }
 
 // Scaled x, y, z of every record, sorted (the multiset of positions).
