@@ -25,3 +25,6 @@ foreach(fmt IN ITEMS ply:1 pcd:2 las:3 pts:4 xyz:5 rtpi:6)
   pw_add_fuzzer(fuzz_io_${name} SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/io/io_fuzzer.cpp DEPS pw_io_fuzz)
   target_compile_definitions(fuzz_io_${name} PRIVATE PW_FUZZ_FORMAT=${id})
 endforeach()
+# The LAZ decoder (tests/fuzz/io/laz_fuzzer.cpp); seeds: tests/fuzz/corpus/fuzz_io_laz (small
+# files from pw::io's LAZ writer, and layered files of one-point chunks).
+pw_add_fuzzer(fuzz_io_laz SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/io/laz_fuzzer.cpp DEPS pw_io_fuzz)
