@@ -26,20 +26,17 @@ IntegerCoder::IntegerCoder(bool decoder, uint32_t bits, uint32_t contexts, uint3
     min_ = INT32_MIN;
     max_ = INT32_MAX;
   }
-  for (uint32_t i = 0; i < contexts; ++i)
-    bits_.push_back(std::make_unique<SymbolModel>(corr_bits_ + 1, decoder));
-  corr_.resize(corr_bits_ + 1);
-  for (uint32_t i = 1; i <= corr_bits_; ++i) {
-    uint32_t n = i <= bits_high_ ? (1u << i) : (1u << bits_high_);
-    if (n < 2) n = 2;
-    corr_[i] = std::make_unique<SymbolModel>(n, decoder);
-  }
+  bits_.reserve(contexts);
+  for (uint32_t i = 0; i < contexts; ++i) bits_.emplace_back(corr_bits_ + 1, decoder);
+  corr_.reserve(corr_bits_);
+  for (uint32_t i = 1; i <= corr_bits_; ++i)
+    corr_.emplace_back(i <= bits_high_ ? (1u << i) : (1u << bits_high_), decoder);
 }
 
 void IntegerCoder::Init() {
-  for (auto& m : bits_) m->Init();
+  for (auto& m : bits_) m.Init();
   bit0_.Init();
-  for (size_t i = 1; i < corr_.size(); ++i) corr_[i]->Init();
+  for (auto& m : corr_) m.Init();
   k_ = 0;
 }
 
@@ -65,11 +62,11 @@ void IntegerCoder::WriteCorrector(Encoder& e, int32_t c, SymbolModel& mbits) {
   else
     v -= 1;
   if (k <= bits_high_) {
-    e.EncodeSymbol(*corr_[k], static_cast<uint32_t>(v));
+    e.EncodeSymbol(corr_[k - 1], static_cast<uint32_t>(v));
   } else {
     uint32_t k1 = k - bits_high_;
     uint32_t low = static_cast<uint32_t>(v) & ((1u << k1) - 1);
-    e.EncodeSymbol(*corr_[k], static_cast<uint32_t>(v >> k1));
+    e.EncodeSymbol(corr_[k - 1], static_cast<uint32_t>(v >> k1));
     e.WriteBits(k1, low);
   }
 }

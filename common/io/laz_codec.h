@@ -48,16 +48,19 @@ class SymbolModel {
       while (symbols > (1u << (bits + 2))) ++bits;
       table_size_ = 1u << bits;
       table_shift_ = kSymLengthShift - bits;
-      table_.assign(table_size_ + 2, 0);
     }
-    dist_.assign(symbols, 0);
-    count_.assign(symbols, 0);
+    // One allocation: distribution, counts, decoder table.
+    size_t table = table_size_ ? table_size_ + 2 : 0;
+    mem_ = std::make_unique<uint32_t[]>(2 * size_t{symbols} + table);
+    dist_ = mem_.get();
+    count_ = dist_ + symbols;
+    table_ = table ? count_ + symbols : nullptr;
     Init();
   }
   void Init() {
     total_ = 0;
     update_cycle_ = symbols_;
-    for (auto& c : count_) c = 1;
+    for (uint32_t k = 0; k < symbols_; ++k) count_[k] = 1;
     Update();
     until_update_ = update_cycle_ = (symbols_ + 6) >> 1;
   }
@@ -66,7 +69,7 @@ class SymbolModel {
   void Update() {
     if ((total_ += update_cycle_) > kSymMaxCount) {
       total_ = 0;
-      for (auto& c : count_) total_ += (c = (c + 1) >> 1);
+      for (uint32_t k = 0; k < symbols_; ++k) total_ += (count_[k] = (count_[k] + 1) >> 1);
     }
     uint32_t sum = 0, s = 0;
     uint32_t scale = 0x80000000u / total_;
@@ -97,7 +100,8 @@ class SymbolModel {
   uint32_t symbols_, last_;
   uint32_t total_ = 0, update_cycle_ = 0, until_update_ = 0;
   uint32_t table_size_ = 0, table_shift_ = 0;
-  std::vector<uint32_t> dist_, count_, table_;
+  std::unique_ptr<uint32_t[]> mem_;
+  uint32_t *dist_ = nullptr, *count_ = nullptr, *table_ = nullptr;
 };
 
 // Byte input of a decoder: a memory window, optionally refilled by a callback (streaming).
@@ -361,7 +365,7 @@ class IntegerCoder {
 
   int32_t Decompress(Decoder& d, int32_t pred, uint32_t context = 0) {
     int32_t real = static_cast<int32_t>(static_cast<uint32_t>(pred) +
-                                        static_cast<uint32_t>(ReadCorrector(d, *bits_[context])));
+                                        static_cast<uint32_t>(ReadCorrector(d, bits_[context])));
     if (range_ != 0) {
       if (real < 0)
         real = static_cast<int32_t>(static_cast<uint32_t>(real) + range_);
@@ -378,7 +382,7 @@ class IntegerCoder {
       else if (corr > max_)
         corr = static_cast<int32_t>(static_cast<uint32_t>(corr) - range_);
     }
-    WriteCorrector(e, corr, *bits_[context]);
+    WriteCorrector(e, corr, bits_[context]);
   }
 
  private:
@@ -388,10 +392,10 @@ class IntegerCoder {
     if (k_ >= 32) return min_;
     int64_t c;
     if (k_ <= bits_high_) {
-      c = d.DecodeSymbol(*corr_[k_]);
+      c = d.DecodeSymbol(corr_[k_ - 1]);
     } else {
       uint32_t k1 = k_ - bits_high_;
-      c = d.DecodeSymbol(*corr_[k_]);
+      c = d.DecodeSymbol(corr_[k_ - 1]);
       c = (c << k1) | d.ReadBits(k1);
     }
     if (c >= (int64_t{1} << (k_ - 1)))
@@ -404,9 +408,9 @@ class IntegerCoder {
 
   uint32_t corr_bits_ = 0, range_ = 0, bits_high_ = 8, k_ = 0;
   int32_t min_ = 0, max_ = 0;
-  std::vector<std::unique_ptr<SymbolModel>> bits_;
+  std::vector<SymbolModel> bits_;  // per context
   BitModel bit0_;
-  std::vector<std::unique_ptr<SymbolModel>> corr_;  // index 1..corr_bits (0 unused)
+  std::vector<SymbolModel> corr_;  // corr_[k - 1]: the corrector of k bits, k = 1..corr_bits
 };
 
 // Median of the last five values, updated in O(1) (POINT10 v2 and POINT14 v3 xy deltas).

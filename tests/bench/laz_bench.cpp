@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <ctime>
 #include <vector>
 
 #include "io/laz.h"
@@ -17,6 +18,13 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// CPU time of this thread (the machine's cores are shared: wall time mostly measures the load).
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + t.tv_nsec * 1e-9;
+}
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -73,7 +81,7 @@ int main(int argc, char** argv) {
                 (unsigned long long)in.points, s);
   }
   for (const auto& f : files) {
-    std::vector<double> rec_s, pts_s;
+    std::vector<double> rec_s, pts_s, rec_cpu, pts_cpu;
     uint64_t points = 0;
     int fmt = 0;
     bool compressed = false;
@@ -81,6 +89,7 @@ int main(int argc, char** argv) {
       auto src = Source::OpenFile(f);
       if (!src.ok()) return Fail(src.error().message);
       auto t0 = Clock::now();
+      double c0 = CpuSeconds();
       auto r = OpenLasRecordReader(std::move(*src));
       if (!r.ok()) return Fail(r.error().message);
       const auto& info = (*r)->record_info();
@@ -96,8 +105,10 @@ int main(int argc, char** argv) {
         got += *n;
       }
       rec_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+      rec_cpu.push_back(CpuSeconds() - c0);
       if (got != points) return Fail(f + ": short read");
       t0 = Clock::now();
+      c0 = CpuSeconds();
       auto pr = OpenPointReader(f);
       if (!pr.ok()) return Fail(pr.error().message);
       PointChunk c;
@@ -109,14 +120,15 @@ int main(int argc, char** argv) {
         got += *n;
       }
       pts_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+      pts_cpu.push_back(CpuSeconds() - c0);
     }
-    double a = Median(rec_s), b = Median(pts_s);
+    double a = Median(rec_s), b = Median(pts_s), ac = Median(rec_cpu), bc = Median(pts_cpu);
     std::printf(
         "{\"file\": \"%s\", \"format\": %d, \"compressed\": %s, \"points\": %llu, \"repeat\": %d, "
-        "\"records_seconds\": %.6f, \"records_mpts\": %.3f, \"points_seconds\": %.6f, "
-        "\"points_mpts\": %.3f}\n",
-        f.c_str(), fmt, compressed ? "true" : "false", (unsigned long long)points, repeat, a,
-        points / a / 1e6, b, points / b / 1e6);
+        "\"records_seconds\": %.6f, \"records_cpu\": %.6f, \"points_seconds\": %.6f, "
+        "\"points_cpu\": %.6f}\n",
+        f.c_str(), fmt, compressed ? "true" : "false", (unsigned long long)points, repeat, a, ac,
+        b, bc);
   }
   return 0;
 }
