@@ -3,13 +3,13 @@
 // For each file: median wall time of N full decodes of the point records (LasRecordReader) and
 // of N full reads through the PointReader (positions, intensity, colour), one thread, as JSON
 // lines. --make-format1 writes IN's records without colour as point format 1 with pw::io's LAZ
-// writer (compressor 2) and reports the encoding time.
+// writer (compressor 2) and reports the encoding time; --dump writes IN's decoded records.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <string>
 #include <ctime>
+#include <string>
 #include <vector>
 
 #include "io/laz.h"
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   using namespace pw::io;
   int repeat = 5;
   std::vector<std::string> files;
-  std::string f1_in, f1_out;
+  std::string f1_in, f1_out, dump_in, dump_out;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--repeat" && i + 1 < argc) {
@@ -50,8 +50,13 @@ int main(int argc, char** argv) {
     } else if (a == "--make-format1" && i + 2 < argc) {
       f1_in = argv[++i];
       f1_out = argv[++i];
+    } else if (a == "--dump" && i + 2 < argc) {
+      dump_in = argv[++i];
+      dump_out = argv[++i];
     } else if (a == "--help" || a == "-h") {
-      std::printf("usage: laz_bench FILE... [--repeat N] [--make-format1 IN.laz OUT.laz]\n");
+      std::printf(
+          "usage: laz_bench FILE... [--repeat N] [--make-format1 IN.laz OUT.laz] "
+          "[--dump IN OUT.bin]\n");
       return 0;
     } else {
       files.push_back(a);
@@ -79,6 +84,19 @@ int main(int argc, char** argv) {
     if (!st.ok()) return Fail(st.error().message);
     std::printf("{\"encode\": \"%s\", \"points\": %llu, \"seconds\": %.6f}\n", f1_out.c_str(),
                 (unsigned long long)in.points, s);
+  }
+  if (!dump_in.empty()) {  // the decoded records, for comparing with another decoder
+    auto src = Source::OpenFile(dump_in);
+    if (!src.ok()) return Fail(src.error().message);
+    auto r = OpenLasRecordReader(std::move(*src));
+    if (!r.ok()) return Fail(r.error().message);
+    const auto& info = (*r)->record_info();
+    std::vector<uint8_t> all(info.points * info.record_length);
+    auto n = (*r)->ReadRecords(all.data(), info.points);
+    if (!n.ok()) return Fail(n.error().message);
+    std::FILE* f = std::fopen(dump_out.c_str(), "wb");
+    if (!f || std::fwrite(all.data(), 1, all.size(), f) != all.size()) return Fail(dump_out);
+    std::fclose(f);
   }
   for (const auto& f : files) {
     std::vector<double> rec_s, pts_s, rec_cpu, pts_cpu;
@@ -127,8 +145,8 @@ int main(int argc, char** argv) {
         "{\"file\": \"%s\", \"format\": %d, \"compressed\": %s, \"points\": %llu, \"repeat\": %d, "
         "\"records_seconds\": %.6f, \"records_cpu\": %.6f, \"points_seconds\": %.6f, "
         "\"points_cpu\": %.6f}\n",
-        f.c_str(), fmt, compressed ? "true" : "false", (unsigned long long)points, repeat, a, ac,
-        b, bc);
+        f.c_str(), fmt, compressed ? "true" : "false", (unsigned long long)points, repeat, a, ac, b,
+        bc);
   }
   return 0;
 }

@@ -44,10 +44,11 @@ const { createLazPerf } = require('laz-perf');
   const repeat = parseInt(process.argv[2]);
   for (const f of process.argv.slice(3)) {
     const file = fs.readFileSync(f);
-    const times = [];
+    const times = [], cpus = [];
     let n = 0;
     for (let k = 0; k < repeat; ++k) {
       const t0 = process.hrtime.bigint();
+      const c0 = process.cpuUsage();
       const ptr = L._malloc(file.length);
       L.HEAPU8.set(file, ptr);
       const z = new L.LASZip();
@@ -59,17 +60,38 @@ const { createLazPerf } = require('laz-perf');
       L._free(out);
       L._free(ptr);
       times.push(Number(process.hrtime.bigint() - t0) / 1e9);
+      const c = process.cpuUsage(c0);
+      cpus.push((c.user + c.system) / 1e6);
+    }
+    if (process.env.LAZPERF_DUMP && f.endsWith(process.env.LAZPERF_DUMP_NAME)) {
+      const z = new L.LASZip();
+      const ptr = L._malloc(file.length);
+      L.HEAPU8.set(file, ptr);
+      z.open(ptr, file.length);
+      const len = z.getPointLength(), out = L._malloc(len), all = Buffer.alloc(n * len);
+      for (let i = 0; i < n; ++i) {
+        z.getPoint(out);
+        all.set(L.HEAPU8.subarray(out, out + len), i * len);
+      }
+      fs.writeFileSync(process.env.LAZPERF_DUMP, all);
     }
     times.sort((a, b) => a - b);
-    const s = times[Math.floor(times.length / 2)];
-    console.log(JSON.stringify({ lazperf: f, points: n, seconds: s, mpts: n / s / 1e6 }));
+    cpus.sort((a, b) => a - b);
+    const s = times[Math.floor(times.length / 2)], cpu = cpus[Math.floor(cpus.length / 2)];
+    console.log(JSON.stringify({ lazperf: f, points: n, seconds: s, cpu: cpu }));
   }
 })();
 JS
     echo "bench laz: laz-perf $LAZPERF" >&2
     LP_FILES=()
     for f in "${FILES[@]}"; do case $f in *.laz) LP_FILES+=("$(realpath "$f")");; esac; done
-    node "$BUILD/lazperf/bench.js" "$REPEAT" "${LP_FILES[@]}" >> "$WORK/results.jsonl" || LAZPERF=""
+    rm -f "$WORK/f1.lazperf.bin"
+    LAZPERF_DUMP="$WORK/f1.lazperf.bin" LAZPERF_DUMP_NAME=autzen_trim_f1.laz \
+      node "$BUILD/lazperf/bench.js" "$REPEAT" "${LP_FILES[@]}" >> "$WORK/results.jsonl" || LAZPERF=""
+    # Interoperability: laz-perf decoding the file pw::io's writer made, against our decoder.
+    "$BENCH" --repeat 1 --dump "$WORK/autzen_trim_f1.laz" "$WORK/f1.pw.bin" > /dev/null
+    if cmp -s "$WORK/f1.lazperf.bin" "$WORK/f1.pw.bin"; then same=true; else same=false; fi
+    echo "{\"interop\": \"autzen_trim_f1.laz\", \"same\": $same}" >> "$WORK/results.jsonl"
   fi
 fi
 
@@ -131,12 +153,19 @@ lp = [r for r in res if "lazperf" in r]
 if lazperf and lp:
     L.append("## laz-perf %s (npm, WebAssembly under node %s), same run\n" % (
         lazperf, subprocess.run(["node", "--version"], capture_output=True, text=True).stdout.strip()))
-    L.append("An independent LAZ decoder; median of %s runs, reading the whole file from memory.\n" % repeat)
-    L.append("| file | points | s | M pts/s |")
-    L.append("|---|---|---|---|")
+    L.append("An independent LAZ decoder; median of %s runs, reading the whole file from memory; CPU "
+             "is the node process's user + system time (`process.cpuUsage`).\n" % repeat)
+    L.append("| file | points | CPU s | M pts/s CPU | M pts/s wall |")
+    L.append("|---|---|---|---|---|")
     for r in lp:
-        L.append("| %s | %d | %.4f | %.2f |" % (name(r["lazperf"]), r["points"], r["seconds"], r["mpts"]))
+        L.append("| %s | %d | %.4f | %.2f | %.2f |" % (name(r["lazperf"]), r["points"], r["cpu"],
+                                                      mp(r["points"], r["cpu"]), mp(r["points"], r["seconds"])))
     L.append("")
+    for r in res:
+        if "interop" in r:
+            L.append("laz-perf decodes `%s` (written by pw::io's LAZ writer) to %s records as pw::io's "
+                     "decoder (compared byte for byte in this run).\n" % (
+                         r["interop"], "the same" if r["same"] else "**different**"))
 oc = [r for r in res if "octgen" in r]
 if oct and oc:
     L.append("## pw-prep oct-gen, LAZ against LAS (same run)\n")
