@@ -1,8 +1,11 @@
-// LAS 1.0-1.4 reader (point formats 0-10, uncompressed) and LAS 1.4 writer: docs/formats/las.md.
+// LAS 1.0-1.4 reader (point formats 0-10, uncompressed or LAZ) and LAS 1.4 writer:
+// docs/formats/las.md, docs/formats/laz.md.
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <limits>
 
+#include "io/laz.h"
 #include "io/sink.h"
 #include "io/source.h"
 
@@ -13,7 +16,7 @@ namespace {
 constexpr uint16_t kMinLength[11] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
 constexpr uint16_t kRgbOffset[11] = {0, 0, 20, 28, 0, 28, 0, 30, 30, 0, 30};
 
-class LasReader final : public PointReader {
+class LasReader final : public PointReader, public LasRecordReader {
  public:
   explicit LasReader(std::unique_ptr<Source> src) : src_(std::move(src)) {}
 
@@ -23,7 +26,8 @@ class LasReader final : public PointReader {
     size_t got = src_->ReadSome(h, 227);
     if (got < 4 || std::memcmp(h, "LASF", 4) != 0)
       return src_->Fail(0, "not a LAS file (no \"LASF\" signature)");
-    if (got < 227) return src_->Fail(got, "truncated LAS header (" + std::to_string(got) + " of 227 bytes)");
+    if (got < 227)
+      return src_->Fail(got, "truncated LAS header (" + std::to_string(got) + " of 227 bytes)");
     int major = h[24], minor = h[25];
     if (major != 1 || minor > 4) {
       return src_->Fail(24, "unknown LAS version " + std::to_string(major) + "." +
@@ -36,17 +40,14 @@ class LasReader final : public PointReader {
     uint64_t count = LoadLE<uint32_t>(h + 107);
     size_t need = minor >= 4 ? 375 : (minor == 3 ? 235 : 227);
     if (header_size < need || header_size > src_->size()) {
-      return src_->Fail(94, "header size " + std::to_string(header_size) + " is invalid for LAS 1." +
-                                std::to_string(minor) + " (needs " + std::to_string(need) +
-                                " bytes, file has " + std::to_string(src_->size()) + ")");
+      return src_->Fail(94, "header size " + std::to_string(header_size) +
+                                " is invalid for LAS 1." + std::to_string(minor) + " (needs " +
+                                std::to_string(need) + " bytes, file has " +
+                                std::to_string(src_->size()) + ")");
     }
     if (need > 227) PW_TRY(src_->ReadExact(h + 227, need - 227, "LAS header"));
-    if (fmt_id & 0xC0) {
-      return core::Fail(name, ": offset 104: LAZ (compressed LAS, point format byte ",
-                        std::to_string(fmt_id),
-                        ") cannot be decoded: no LAZ decoder is available in Debian's packages; "
-                        "convert it first with `las2las in.laz out.las` or `pdal translate in.laz out.las`");
-    }
+    compressed_ = (fmt_id & 0xC0) != 0;
+    if (compressed_) fmt_id &= 0x3F;
     fmt_ = fmt_id;
     if (fmt_ > 10) return src_->Fail(104, "unknown point data format " + std::to_string(fmt_));
     if (record_length_ < kMinLength[fmt_]) {
@@ -70,7 +71,7 @@ class LasReader final : public PointReader {
                                 ", file size " + std::to_string(src_->size()) + "]");
     }
     uint64_t avail = src_->size() - offset_;
-    if (count > avail / record_length_) {
+    if (!compressed_ && count > avail / record_length_) {
       return src_->Fail(offset_, "header declares " + std::to_string(count) + " points of " +
                                      std::to_string(record_length_) + " bytes but only " +
                                      std::to_string(avail) + " bytes follow (file truncated?)");
@@ -84,6 +85,15 @@ class LasReader final : public PointReader {
         return src_->Fail(131 + 8 * a, "scale/offset must be finite and the scale non-zero");
     }
     count_ = count;
+    rec_.point_format = fmt_;
+    rec_.record_length = record_length_;
+    rec_.points = count;
+    rec_.version_minor = minor;
+    rec_.compressed = compressed_;
+    for (int a = 0; a < 3; ++a) {
+      rec_.scale[a] = scale_[a];
+      rec_.offset[a] = offs_[a];
+    }
     info_.path = name;
     info_.format = "las";
     info_.format_version = std::to_string(major) + "." + std::to_string(minor);
@@ -93,11 +103,74 @@ class LasReader final : public PointReader {
     core::Vec3d mn{LoadLE<double>(h + 187), LoadLE<double>(h + 203), LoadLE<double>(h + 219)};
     info_.declared_bounds = core::Box3d(mn, mx);
     info_.attributes = kIntensity | (kRgbOffset[fmt_] ? kColor : 0u);
+    if (!compressed_) {
+      PW_TRY(src_->SeekForward(offset_, "point data"));
+      return core::Ok();
+    }
+    PW_TRY(src_->SeekForward(header_size, "VLRs"));
+    PW_TRY_ASSIGN(LazVlr vlr, FindLazVlr(LoadLE<uint32_t>(h + 100)));
     PW_TRY(src_->SeekForward(offset_, "point data"));
+    LazLayout layout;
+    layout.point_offset = offset_;
+    layout.points = count;
+    layout.record_length = record_length_;
+    layout.point_format = fmt_;
+    PW_TRY_ASSIGN(laz_, LazDecoder::Open(*src_, vlr, layout));
+    info_.format = "laz";
+    info_.format_version += " (LAZ compressor " + std::to_string(vlr.compressor) + ")";
+    for (const auto& w : laz_->warnings()) {
+      info_.warnings.push_back(w);
+      std::fprintf(stderr, "warning: %s\n", w.c_str());
+    }
     return core::Ok();
   }
 
+  // Walks the VLRs between the header and the point data for the LASzip one.
+  core::Result<LazVlr> FindLazVlr(uint32_t vlr_count) {
+    for (uint32_t i = 0; i < vlr_count; ++i) {
+      uint64_t at = src_->tell();
+      if (at + 54 > offset_) break;
+      unsigned char v[54];
+      PW_TRY(src_->ReadExact(v, 54, "VLR header"));
+      uint16_t record_id = LoadLE<uint16_t>(v + 18);
+      uint16_t length = LoadLE<uint16_t>(v + 20);
+      if (at + 54 + length > offset_) {
+        return src_->Fail(at, "VLR " + std::to_string(i) + " (" + std::to_string(length) +
+                                  " bytes) runs past the point data offset " +
+                                  std::to_string(offset_));
+      }
+      if (record_id == kLazVlrRecordId &&
+          std::string_view(reinterpret_cast<char*>(v + 2), 14) == std::string_view(kLazVlrUser)) {
+        std::vector<uint8_t> payload(length);
+        PW_TRY(src_->ReadExact(payload.data(), length, "LASzip VLR"));
+        return ParseLazVlr(payload.data(), payload.size(),
+                           src_->name() + ": offset " + std::to_string(at + 54));
+      }
+      PW_TRY(src_->Skip(length, "VLR"));
+    }
+    return core::Fail(
+        src_->name(),
+        ": offset 104: the point format byte says LAZ (compressed) but there is no "
+        "LASzip VLR (user id \"laszip encoded\", record 22204) before the point data");
+  }
+
   const ScanInfo& info() const override { return info_; }
+  const LasRecordInfo& record_info() const override { return rec_; }
+
+  core::Result<size_t> ReadRecords(uint8_t* out, size_t max) override {
+    if (failed_) return core::Fail(info_.path, ": reading after an error");
+    size_t n = static_cast<size_t>(std::min<uint64_t>(count_ - done_, max));
+    if (n == 0) return size_t{0};
+    size_t rl = record_length_;
+    auto st = laz_ ? laz_->Decode(out, n)
+                   : src_->ReadExact(out, n * rl, "point " + std::to_string(done_));
+    if (!st.ok()) {
+      failed_ = true;
+      return st.error();
+    }
+    done_ += n;
+    return n;
+  }
 
   core::Result<size_t> Read(PointChunk& out, size_t max_points) override {
     out.clear();
@@ -112,7 +185,8 @@ class LasReader final : public PointReader {
     for (size_t d = 0; d < n;) {
       size_t k = std::min(kBlock, n - d);
       buf_.resize(k * rl);
-      auto st = src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_));
+      auto st = laz_ ? laz_->Decode(buf_.data(), k)
+                     : src_->ReadExact(buf_.data(), k * rl, "point " + std::to_string(done_));
       if (!st.ok()) {
         failed_ = true;
         return st.error();
@@ -136,7 +210,10 @@ class LasReader final : public PointReader {
 
  private:
   std::unique_ptr<Source> src_;
+  std::unique_ptr<LazDecoder> laz_;
+  bool compressed_ = false;
   ScanInfo info_;
+  LasRecordInfo rec_;
   uint32_t offset_ = 0;
   uint16_t record_length_ = 0;
   int fmt_ = 0;
@@ -153,30 +230,41 @@ void PutAt(unsigned char* p, T v) {
 
 class LasWriter final : public PointWriter {
  public:
-  LasWriter(std::unique_ptr<Sink> sink, const WriterOptions& o)
-      : sink_(std::move(sink)), opts_(o), color_(o.attributes & kColor) {}
+  // laz: LAS 1.2 point format 0/2 compressed with LAZ compressor 2 (docs/formats/laz.md);
+  // else LAS 1.4 point format 6/7.
+  LasWriter(std::unique_ptr<Sink> sink, const WriterOptions& o, bool laz)
+      : sink_(std::move(sink)), opts_(o), color_(o.attributes & kColor), laz_(laz) {
+    if (laz_)
+      laz_writer_ = std::make_unique<LazRecordWriter>(*sink_, color_ ? 2 : 0, RecordLength(), 0);
+  }
 
   core::Status Begin() {
     double s = opts_.las_scale;
-    if (!(std::isfinite(s) && s > 0)) return core::Fail(sink_->path(), ": LAS scale must be positive");
+    if (!(std::isfinite(s) && s > 0))
+      return core::Fail(sink_->path(), ": LAS scale must be positive");
     if (!opts_.bounds.empty()) {
       if (!core::IsFinite(opts_.bounds.min) || !core::IsFinite(opts_.bounds.max))
         return core::Fail(sink_->path(), ": bounds hint is not finite");
       SetOffset(opts_.bounds.center());
     }
     unsigned char h[375] = {};
-    return sink_->Write(h, sizeof h);  // rewritten at Close
+    if (!laz_) return sink_->Write(h, sizeof h);  // rewritten at Close
+    PW_TRY_ASSIGN(point_offset_, WriteLazPreamble(*sink_, laz_writer_->vlr()));
+    return laz_writer_->Begin();
   }
+
+  size_t RecordLength() const { return laz_ ? (color_ ? 26 : 20) : (color_ ? 36 : 30); }
 
   core::Status Write(const PointChunk& c) override {
     if (closed_) return core::Fail(sink_->path(), ": write after close");
-    size_t rl = color_ ? 36 : 30;
+    size_t rl = RecordLength();
     buf_.assign(c.size() * rl, 0);
     for (size_t i = 0; i < c.size(); ++i) {
       const core::Vec3d& p = c.position[i];
       uint64_t idx = count_ + i;
       if (!core::IsFinite(p))
-        return core::Fail(sink_->path(), ": point ", std::to_string(idx), ": non-finite coordinate");
+        return core::Fail(sink_->path(), ": point ", std::to_string(idx),
+                          ": non-finite coordinate");
       if (!have_offset_) SetOffset(p);
       unsigned char* r = buf_.data() + i * rl;
       for (int a = 0; a < 3; ++a) {
@@ -195,15 +283,19 @@ class LasWriter final : public PointWriter {
       double in = c.has(kIntensity) ? c.intensity[i] : 0.0;
       if (!(in >= 0)) in = 0;
       PutAt<uint16_t>(r + 12, static_cast<uint16_t>(std::lround(std::min(in, 1.0) * 65535.0)));
-      r[14] = 0x11;  // return 1 of 1
+      r[14] = laz_ ? 0x09 : 0x11;  // return 1 of 1 (3 + 3 bits in formats 0-5, 4 + 4 in 6-10)
       if (color_) {
         Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};
-        PutAt(r + 30, k.r);
-        PutAt(r + 32, k.g);
-        PutAt(r + 34, k.b);
+        size_t o = laz_ ? 20 : 30;
+        PutAt(r + o, k.r);
+        PutAt(r + o + 2, k.g);
+        PutAt(r + o + 4, k.b);
       }
     }
-    PW_TRY(sink_->Write(buf_.data(), buf_.size()));
+    if (laz_)
+      PW_TRY(laz_writer_->Write(buf_.data(), c.size()));
+    else
+      PW_TRY(sink_->Write(buf_.data(), buf_.size()));
     count_ += c.size();
     return core::Ok();
   }
@@ -211,6 +303,10 @@ class LasWriter final : public PointWriter {
   core::Status Close() override {
     if (closed_) return core::Fail(sink_->path(), ": closed twice");
     closed_ = true;
+    if (laz_) {
+      PW_TRY(laz_writer_->Finish());
+      return CloseLaz();
+    }
     unsigned char h[375] = {};
     std::memcpy(h, "LASF", 4);
     PutAt<uint16_t>(h + 6, 0x10);  // global encoding: WKT coordinate system bit (formats 6-10)
@@ -229,6 +325,32 @@ class LasWriter final : public PointWriter {
     h[104] = color_ ? 7 : 6;
     PutAt<uint16_t>(h + 105, color_ ? 36 : 30);
     PutAt<uint32_t>(h + 107, 0);  // legacy count: 0 for formats 6-10
+    FillScaleAndBounds(h);
+    PutAt<uint64_t>(h + 247, count_);
+    PutAt<uint64_t>(h + 255, count_);  // all points are first returns
+    PW_TRY(sink_->WriteAt(0, h, sizeof h));
+    return sink_->Commit();
+  }
+
+ private:
+  // The LAS 1.2 header of a LAZ file (point format 0/2 with the compression bit).
+  core::Status CloseLaz() {
+    if (count_ > UINT32_MAX)
+      return core::Fail(sink_->path(), ": LAZ output (LAS 1.2) holds at most 2^32 - 1 points");
+    uint8_t h[227];
+    double scale[3] = {opts_.las_scale, opts_.las_scale, opts_.las_scale}, mn[3], mx[3];
+    for (int a = 0; a < 3; ++a) {
+      mx[a] = count_ ? hi_[a] * opts_.las_scale + offset_[a] : 0;
+      mn[a] = count_ ? lo_[a] * opts_.las_scale + offset_[a] : 0;
+    }
+    FillLazHeader(h, color_ ? 2 : 0, static_cast<uint16_t>(RecordLength()), point_offset_, count_,
+                  scale, offset_, mn, mx);
+    PW_TRY(sink_->WriteAt(0, h, sizeof h));
+    return sink_->Commit();
+  }
+
+  // Scale, offset and bounds at 131-226 (the same in every LAS version).
+  void FillScaleAndBounds(unsigned char* h) const {
     for (int a = 0; a < 3; ++a) {
       PutAt<double>(h + 131 + 8 * a, opts_.las_scale);
       PutAt<double>(h + 155 + 8 * a, offset_[a]);
@@ -237,13 +359,8 @@ class LasWriter final : public PointWriter {
       PutAt<double>(h + 179 + 16 * a, mx);
       PutAt<double>(h + 187 + 16 * a, mn);
     }
-    PutAt<uint64_t>(h + 247, count_);
-    PutAt<uint64_t>(h + 255, count_);  // all points are first returns
-    PW_TRY(sink_->WriteAt(0, h, sizeof h));
-    return sink_->Commit();
   }
 
- private:
   // Offsets are whole metres near the data so the int32 range (+-214 km at 0.1 mm) is centred.
   void SetOffset(const core::Vec3d& p) {
     for (int a = 0; a < 3; ++a) offset_[a] = std::floor(p[a]);
@@ -253,6 +370,9 @@ class LasWriter final : public PointWriter {
   std::unique_ptr<Sink> sink_;
   WriterOptions opts_;
   bool color_;
+  bool laz_;
+  std::unique_ptr<LazRecordWriter> laz_writer_;
+  uint32_t point_offset_ = 0;
   bool closed_ = false, have_offset_ = false;
   double offset_[3] = {0, 0, 0};
   int32_t lo_[3] = {INT32_MAX, INT32_MAX, INT32_MAX}, hi_[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
@@ -268,10 +388,24 @@ core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source>
   return std::unique_ptr<PointReader>(std::move(r));
 }
 
+core::Result<std::unique_ptr<LasRecordReader>> OpenLasRecordReader(std::unique_ptr<Source> src) {
+  auto r = std::make_unique<LasReader>(std::move(src));
+  PW_TRY(r->Open());
+  return std::unique_ptr<LasRecordReader>(std::move(r));
+}
+
 core::Result<std::unique_ptr<PointWriter>> CreateLasWriter(const std::string& path,
                                                            const WriterOptions& o) {
   PW_TRY_ASSIGN(auto sink, Sink::Create(path));
-  auto w = std::make_unique<LasWriter>(std::move(sink), o);
+  auto w = std::make_unique<LasWriter>(std::move(sink), o, false);
+  PW_TRY(w->Begin());
+  return std::unique_ptr<PointWriter>(std::move(w));
+}
+
+core::Result<std::unique_ptr<PointWriter>> CreateLazWriter(const std::string& path,
+                                                           const WriterOptions& o) {
+  PW_TRY_ASSIGN(auto sink, Sink::Create(path));
+  auto w = std::make_unique<LasWriter>(std::move(sink), o, true);
   PW_TRY(w->Begin());
   return std::unique_ptr<PointWriter>(std::move(w));
 }
