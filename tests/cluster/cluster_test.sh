@@ -1,0 +1,255 @@
+#!/usr/bin/env bash
+# The cluster path (deploy/copy-model.sh, deploy/launch-cluster.sh) on "hosts" made of network
+# namespaces on this machine (docs/wall.md, "Testing the cluster path on one machine"):
+#
+#   pwt-<pid>-h  head: bridge pw0 10.213.0.1/24, pw-client, mpirun, the scripts
+#   pwt-<pid>-a  render host: veth pw0 10.213.0.2/24, ranks 0 and 1
+#   pwt-<pid>-b  render host: veth pw0 10.213.0.3/24, ranks 2 and 3
+#
+# The addresses exist only inside the namespaces; nothing reaches the machine's own interfaces.
+# tests/cluster/netns-rsh is the remote shell of the scripts, rsync's -e and Open MPI's
+# plm_rsh_agent, so mpirun starts its daemons in the namespaces, each with its own hostname.
+# Host names are the namespace names; they never need to resolve: the generated hostfile only
+# names hosts for the launch agent, and MPI, the out-of-band channel and ZeroMQ use the
+# addresses of pw0 (--iface pw0, [client] tcp://10.213.0.1).
+#
+# Checks: the model copies made by copy-model.sh; the missing-model check of launch-cluster.sh
+# and of pw-server, both naming host and path; a 2x2 wall with the real renderer (local copies
+# per host and the shared path) and with the test renderer renders 4 frames, ends cleanly, every
+# tile is lit, and the stitched frames equal, byte for byte, the same views rendered by
+# deploy/launch-local.sh (one host, shared memory).
+#
+# usage: cluster_test.sh SOURCE_DIR BUILD_DIR   (as root; CTest label cluster)
+set -euo pipefail
+SRC=$(realpath "$1")
+BUILD=$(realpath "$2")
+BIN=$BUILD/bin
+WORK=$BUILD/tests/cluster/$$
+RSH=$SRC/tests/cluster/netns-rsh
+ID=$$
+HEAD=pwt-$ID-h
+HOSTS=(pwt-$ID-a pwt-$ID-b)
+PIDS=()
+
+fail() { echo "cluster_test: FAIL: $*" >&2; exit 1; }
+note() { echo "cluster_test: $*" >&2; }
+
+cleanup() {
+  local rc=$?
+  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
+  for ns in "$HEAD" "${HOSTS[@]}"; do
+    if ip netns pids "$ns" >/dev/null 2>&1; then
+      for p in $(ip netns pids "$ns"); do kill -9 "$p" 2>/dev/null || true; done
+      ip netns del "$ns" 2>/dev/null || echo "cluster_test: could not remove namespace $ns" >&2
+    fi
+  done
+  # The job's session directories live under the namespaces' host names.
+  rm -rf /tmp/ompi.pwt-"$ID"-* 2>/dev/null || true
+  if [ "$rc" = 0 ]; then rm -rf "$WORK"; else echo "cluster_test: logs kept in $WORK" >&2; fi
+  exit "$rc"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+for b in pw-prep pw-server pw-client; do [ -x "$BIN/$b" ] || fail "$BIN/$b is not built"; done
+[ "$(id -u)" = 0 ] || fail "needs root to create network namespaces (ip netns add)"
+for t in ip unshare mpirun rsync oiiotool; do
+  command -v "$t" >/dev/null || fail "$t is not installed (deploy/setup.sh; rsync: apt-get install rsync)"
+done
+rm -rf "$WORK"
+mkdir -p "$WORK"
+
+# --- the hosts -------------------------------------------------------------------------------
+note "creating namespaces $HEAD ${HOSTS[*]}"
+for ns in "$HEAD" "${HOSTS[@]}"; do
+  err=$(ip netns add "$ns" 2>&1) || fail "cannot create network namespace $ns: $err"
+  ip -n "$ns" link set lo up
+done
+ip -n "$HEAD" link add pw0 type bridge || fail "cannot create a bridge in $HEAD"
+ip -n "$HEAD" addr add 10.213.0.1/24 dev pw0
+ip -n "$HEAD" link set pw0 up
+i=0
+for ns in "${HOSTS[@]}"; do
+  ip link add pw0 netns "$ns" type veth peer name "pwp$i" netns "$HEAD" ||
+    fail "cannot create a veth link between $ns and $HEAD"
+  ip -n "$HEAD" link set "pwp$i" master pw0 up
+  ip -n "$ns" addr add "10.213.0.$((i + 2))/24" dev pw0
+  ip -n "$ns" link set pw0 up
+  i=$((i + 1))
+done
+# The hosts see the head's address on their link (and nothing else: no default route).
+for ns in "${HOSTS[@]}"; do
+  "$RSH" "$ns" "ip route get 10.213.0.1 | grep -q 'dev pw0'" || fail "$ns has no route to 10.213.0.1 on pw0"
+  ! "$RSH" "$ns" "ip route get 1.1.1.1" >/dev/null 2>&1 || fail "$ns reaches beyond the test network"
+done
+
+# Runs a command in the head namespace with the test's environment.
+in_head() { ip netns exec "$HEAD" "$@"; }
+
+# --- the model -------------------------------------------------------------------------------
+# A coloured scene around the origin (inside the client's default orbit of radius 3): a
+# checkered ground, a sphere and a back wall, written as ASCII PLY.
+awk 'BEGIN {
+  srand(7); n = 24000;
+  print "ply\nformat ascii 1.0\nelement vertex " n;
+  print "property double x\nproperty double y\nproperty double z";
+  print "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header";
+  for (k = 0; k < n; k++) {
+    t = k % 3;
+    if (t == 0) { x = 4 * rand() - 2; z = 4 * rand() - 2; y = -1;
+      d = (int(2 * x + 4) + int(2 * z + 4)) % 2; r = d ? 40 : 200; g = d ? 80 : 210; b = d ? 120 : 160 }
+    else if (t == 1) { zz = 2 * rand() - 1; a = 6.2831853 * rand(); s = sqrt(1 - zz * zz);
+      x = 0.9 * s * cos(a); y = 0.9 * zz; z = 0.9 * s * sin(a);
+      r = int(127 * (x / 0.9 + 1)); g = int(127 * (y / 0.9 + 1)); b = int(127 * (z / 0.9 + 1)) }
+    else { x = 4 * rand() - 2; y = 3 * rand() - 1; z = -2; r = 230; g = 70; b = 30 }
+    printf "%.6f %.6f %.6f %d %d %d\n", x, y, z, r, g, b
+  } }' > "$WORK/scene.ply"
+"$BIN/pw-prep" oct-gen "$WORK/scene.ply" -o "$WORK/model" --capacity 2000 > "$WORK/prep.log" 2>&1 ||
+  fail "pw-prep oct-gen failed: $(tail -3 "$WORK/prep.log")"
+
+# --- wall configs ----------------------------------------------------------------------------
+# 2x2 tiles of 160x120; ranks 0, 1 on host a, ranks 2, 3 on host b; the client on the head.
+write_config() {  # FILE MODEL_SECTION
+  {
+    printf '[wall]\nname = "netns test wall"\ncolumns = 2\nrows = 2\ntile_width = 160\n'
+    printf 'tile_height = 120\nfullscreen = false\n\n[view]\nfov_y_deg = 60.0\nnear = 0.05\n'
+    printf 'far = 100.0\n\n%s\n\n' "$2"
+    printf '[client]\nview_endpoint = "tcp://10.213.0.1:5560"\n'
+    printf 'stats_endpoint = "tcp://10.213.0.1:5561"\n'
+    local r
+    for r in 0 1 2 3; do
+      printf '\n[[tile]]\nrank = %d\ncolumn = %d\nrow = %d\nhost = "%s"\n' \
+        "$r" $((r % 2)) $((r / 2)) "${HOSTS[$((r / 2))]}"
+    done
+  } > "$1"
+}
+A=${HOSTS[0]} B=${HOSTS[1]}
+write_config "$WORK/local.toml" "[model]
+path = \"$WORK/model\"
+
+[model.local]
+$A = \"$WORK/hosts/a/var/pointwall/model\"
+$B = \"$WORK/hosts/b/var/pointwall/model\""
+write_config "$WORK/shared.toml" "[model]
+path = \"$WORK/model\""
+write_config "$WORK/missing.toml" "[model]
+path = \"$WORK/model\"
+
+[model.local]
+$B = \"$WORK/hosts/b/no/such/model\""
+
+export PW_BUILD=$BUILD LP_NUM_THREADS=${LP_NUM_THREADS:-2}
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+# Between hosts the ranks talk over tcp (shared memory only within a host).
+export OMPI_MCA_btl=self,vader,tcp
+unset OMPI_MCA_oob_tcp_if_include OMPI_MCA_btl_tcp_if_include
+
+# --- copy-model.sh ---------------------------------------------------------------------------
+note "copy-model.sh over netns-rsh"
+in_head "$SRC/deploy/copy-model.sh" --wall "$WORK/local.toml" --model "$WORK/model" --rsh "$RSH" \
+  > "$WORK/copy.log" 2>&1 || fail "copy-model.sh failed: $(cat "$WORK/copy.log")"
+for h in a b; do
+  diff -r "$WORK/model" "$WORK/hosts/$h/var/pointwall/model" > /dev/null ||
+    fail "the copy for host $h differs from the model"
+done
+grep -q "$A:$WORK/hosts/a/var/pointwall/model" "$WORK/copy.log" || fail "copy-model.sh did not copy to $A"
+in_head "$SRC/deploy/copy-model.sh" --wall "$WORK/shared.toml" --model "$WORK/model" --rsh "$RSH" \
+  > "$WORK/copy-shared.log" 2>&1 || fail "copy-model.sh (shared path) failed: $(cat "$WORK/copy-shared.log")"
+for h in "$A" "$B"; do
+  grep -q "copy-model: $h reads $WORK/model directly, skipped" "$WORK/copy-shared.log" ||
+    fail "copy-model.sh did not skip $h on the shared path: $(cat "$WORK/copy-shared.log")"
+done
+
+# --- a model missing on one host ---------------------------------------------------------------
+note "missing model on $B"
+if in_head "$SRC/deploy/launch-cluster.sh" --wall "$WORK/missing.toml" --rsh "$RSH" --iface pw0 \
+  > "$WORK/missing.log" 2>&1; then
+  fail "launch-cluster.sh started a wall whose model is missing on $B"
+fi
+for r in 2 3; do
+  grep -qF "launch-cluster: host $B (rank $r): model '$WORK/hosts/b/no/such/model' not found" \
+    "$WORK/missing.log" || fail "launch-cluster.sh did not name host $B, rank $r: $(cat "$WORK/missing.log")"
+done
+! grep -q "host $A" "$WORK/missing.log" || fail "launch-cluster.sh blamed $A: $(cat "$WORK/missing.log")"
+! grep -q "ranks for" "$WORK/missing.log" || fail "launch-cluster.sh went on to mpirun"
+# pw-server's own start-up check, with the ranks in the namespaces (their host names).
+if in_head timeout 120 "$SRC/deploy/launch-cluster.sh" --wall "$WORK/missing.toml" --rsh "$RSH" \
+  --iface pw0 --no-check -- --renderer model > "$WORK/missing-server.log" 2>&1; then
+  fail "pw-server started a wall whose model is missing on $B"
+fi
+for r in 2 3; do
+  grep -qF "pw-server: rank $r: host $B: model '$WORK/hosts/b/no/such/model' not found" \
+    "$WORK/missing-server.log" || fail "pw-server did not name host $B, rank $r: $(tail -20 "$WORK/missing-server.log")"
+done
+
+# --- walls -----------------------------------------------------------------------------------
+RENDER=(--backend cpu --visibility frustum --complete --lod 1 --budget 100000000 --hang-timeout 60)
+FRAMES=4
+
+# The reference: deploy/launch-local.sh, four ranks in the head namespace on shared memory.
+reference() {  # NAME CONFIG RENDERER
+  in_head "$SRC/deploy/launch-local.sh" --wall "$2" --out "$WORK/$1" --frames "$FRAMES" \
+    --renderer "$3" -- "${RENDER[@]}" > "$WORK/$1.log" 2>&1 ||
+    fail "launch-local.sh ($1) failed: $(tail -20 "$WORK/$1.log")"
+}
+
+# The stitched frames of DIR in sequence order, each run of identical files listed once.
+distinct() {
+  local prev="" f
+  for f in "$1"/frame_*.png; do
+    [ -e "$f" ] || continue
+    if [ -z "$prev" ] || ! cmp -s "$prev" "$f"; then echo "$f"; fi
+    prev=$f
+  done
+}
+
+# A frame has lit pixels: oiiotool's maximum of the colour channels is above 0.
+lit() { oiiotool "$1" --printstats 2>/dev/null | awk '/Stats Max:/ {exit !($3 + $4 + $5 > 0)}'; }
+
+# The cluster: launch-cluster.sh from the head, ranks on the hosts, pw-client on the head.
+cluster() {  # NAME CONFIG RENDERER REFERENCE
+  local out=$WORK/$1
+  mkdir -p "$out"
+  note "wall $1: launch-cluster.sh --renderer $3"
+  in_head timeout 300 "$SRC/deploy/launch-cluster.sh" --wall "$2" --rsh "$RSH" --iface pw0 -- \
+    --renderer "$3" "${RENDER[@]}" --write-wall "$out/frames" --write-tiles "$out/tiles" --json \
+    > "$out/server.log" 2>&1 &
+  local srv=$!
+  PIDS+=("$srv")
+  if ! in_head "$BIN/pw-client" --config "$2" --paced --frames "$FRAMES" --quit --connect-timeout 120 \
+    --stats-timeout 1 --stats-json "$out/stats.json" > "$out/client.log" 2>&1; then
+    kill "$srv" 2>/dev/null || true
+    fail "pw-client ($1) failed: $(tail -5 "$out/client.log"); server: $(tail -20 "$out/server.log")"
+  fi
+  wait "$srv" || fail "launch-cluster.sh ($1) exited $?: $(tail -20 "$out/server.log")"
+  grep -q '"ranks":4' "$out/server.log" || fail "$1: no summary of 4 ranks: $(tail -5 "$out/server.log")"
+  grep -q '"coherence_violations":0' "$out/server.log" || fail "$1: coherence violations: $(tail -3 "$out/server.log")"
+  grep -q '"render_failures":0' "$out/server.log" || fail "$1: render failures: $(tail -3 "$out/server.log")"
+  # The client resends a view whose statistics are late (--stats-timeout), and the wall may draw
+  # a view twice under two sequence numbers: compare the distinct views in order.
+  local -a want got
+  mapfile -t want < <(distinct "$WORK/$4/frames")
+  mapfile -t got < <(distinct "$out/frames")
+  [ "${#want[@]}" = "$FRAMES" ] || fail "the reference $4 has ${#want[@]} distinct frames, expected $FRAMES"
+  [ "${#got[@]}" = "$FRAMES" ] || fail "$1: ${#got[@]} distinct frames, expected $FRAMES"
+  local k
+  for k in "${!want[@]}"; do
+    lit "${want[$k]}" || fail "$4: $(basename "${want[$k]}") is black"
+    cmp -s "${want[$k]}" "${got[$k]}" ||
+      fail "$1: view $k ($(basename "${got[$k]}")) differs from launch-local.sh's ($(basename "${want[$k]}"))"
+  done
+  local r last
+  for r in 0 1 2 3; do
+    last=$(ls "$out/tiles"/frame_*_r$r.png 2>/dev/null | tail -1)
+    [ -n "$last" ] || fail "$1: rank $r wrote no tile"
+    lit "$last" || fail "$1: the last tile of rank $r is black"
+  done
+  note "wall $1: $FRAMES stitched views equal launch-local.sh's, every tile lit"
+}
+
+reference ref-model "$WORK/shared.toml" model
+reference ref-test "$WORK/shared.toml" test
+cluster local-copies "$WORK/local.toml" model ref-model
+cluster shared-path "$WORK/shared.toml" model ref-model
+cluster test-renderer "$WORK/shared.toml" test ref-test
+note "PASS"
