@@ -12,6 +12,7 @@ add_subdirectory(mpi)
 add_subdirectory(realdata)
 add_subdirectory(bench)
 add_subdirectory(e2e)
+add_subdirectory(cluster)
 
 # Every tool prints its name and the project version.
 foreach(tool pw-prep pw-server pw-client)

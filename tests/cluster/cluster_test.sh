@@ -20,6 +20,8 @@
 # deploy/launch-local.sh (one host, shared memory).
 #
 # usage: cluster_test.sh SOURCE_DIR BUILD_DIR   (as root; CTest label cluster)
+# The work directory BUILD_DIR/tests/cluster/<pid> is removed after a pass (kept on failure, or
+# always with PW_CLUSTER_KEEP=1).
 set -euo pipefail
 SRC=$(realpath "$1")
 BUILD=$(realpath "$2")
@@ -32,7 +34,7 @@ HOSTS=(pwt-$ID-a pwt-$ID-b)
 PIDS=()
 
 fail() { echo "cluster_test: FAIL: $*" >&2; exit 1; }
-note() { echo "cluster_test: $*" >&2; }
+note() { echo "cluster_test: [$SECONDS s] $*" >&2; }
 
 cleanup() {
   local rc=$?
@@ -45,7 +47,7 @@ cleanup() {
   done
   # The job's session directories live under the namespaces' host names.
   rm -rf /tmp/ompi.pwt-"$ID"-* 2>/dev/null || true
-  if [ "$rc" = 0 ]; then rm -rf "$WORK"; else echo "cluster_test: logs kept in $WORK" >&2; fi
+  if [ "$rc" = 0 ] && [ -z "${PW_CLUSTER_KEEP:-}" ]; then rm -rf "$WORK"; else echo "cluster_test: logs kept in $WORK" >&2; fi
   exit "$rc"
 }
 trap cleanup EXIT
@@ -244,6 +246,7 @@ cluster() {  # NAME CONFIG RENDERER REFERENCE
     [ -n "$last" ] || fail "$1: rank $r wrote no tile"
     lit "$last" || fail "$1: the last tile of rank $r is black"
   done
+  note "wall $1: $(tail -1 "$out/client.log")"
   note "wall $1: $FRAMES stitched views equal launch-local.sh's, every tile lit"
 }
 
