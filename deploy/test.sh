@@ -20,7 +20,7 @@ export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl=self,vader OMPI_MCA_oob_
 export PW_REQUIRE_GL=1 PW_REQUIRE_TOOLS=1
 
 echo "== unit, gl, mpi, realdata, e2e tests"
-ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e'
+ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e|cluster'
 echo "== fuzz (short run)"
 ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
 

@@ -4,4 +4,4 @@
 add_test(NAME cluster_netns_test
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(cluster_netns_test PROPERTIES LABELS cluster TIMEOUT 600 RUN_SERIAL TRUE)
+set_tests_properties(cluster_netns_test PROPERTIES LABELS cluster TIMEOUT 600)
