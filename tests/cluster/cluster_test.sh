@@ -31,14 +31,14 @@ RSH=$SRC/tests/cluster/netns-rsh
 ID=$$
 HEAD=pwt-$ID-h
 HOSTS=(pwt-$ID-a pwt-$ID-b)
-PIDS=()
+CUR_PID="" SRV_PID=""
 
 fail() { echo "cluster_test: FAIL: $*" >&2; exit 1; }
 note() { echo "cluster_test: [$SECONDS s] $*" >&2; }
 
 cleanup() {
   local rc=$?
-  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in $CUR_PID $SRV_PID; do kill "$p" 2>/dev/null || true; done
   for ns in "$HEAD" "${HOSTS[@]}"; do
     if ip netns pids "$ns" >/dev/null 2>&1; then
       for p in $(ip netns pids "$ns"); do kill -9 "$p" 2>/dev/null || true; done
@@ -51,7 +51,18 @@ cleanup() {
   exit "$rc"
 }
 trap cleanup EXIT
-trap 'exit 130' INT TERM
+trap 'exit 130' INT
+trap 'exit 143' TERM
+# Long commands run in the background and are waited for, so that a signal ends the test at once
+# (bash runs traps only between foreground commands); returns the command's status.
+bg_wait() {
+  "$@" &
+  CUR_PID=$!
+  local rc=0
+  wait "$CUR_PID" || rc=$?
+  CUR_PID=""
+  return "$rc"
+}
 
 for b in pw-prep pw-server pw-client; do [ -x "$BIN/$b" ] || fail "$BIN/$b is not built"; done
 [ "$(id -u)" = 0 ] || fail "needs root to create network namespaces (ip netns add)"
@@ -60,6 +71,12 @@ for t in ip unshare mpirun rsync oiiotool; do
 done
 rm -rf "$WORK"
 mkdir -p "$WORK"
+# Namespaces left by a run that was killed outright (no trap runs on SIGKILL): its pid is gone.
+for ns in $(ip netns list | awk '{print $1}' | grep -E '^pwt-[0-9]+-[a-z]$' || true); do
+  p=${ns#pwt-}
+  p=${p%-*}
+  kill -0 "$p" 2>/dev/null || { note "removing stale namespace $ns"; ip netns del "$ns" || true; }
+done
 
 # --- the hosts -------------------------------------------------------------------------------
 note "creating namespaces $HEAD ${HOSTS[*]}"
@@ -86,7 +103,7 @@ for ns in "${HOSTS[@]}"; do
 done
 
 # Runs a command in the head namespace with the test's environment.
-in_head() { ip netns exec "$HEAD" "$@"; }
+in_head() { bg_wait ip netns exec "$HEAD" "$@"; }
 
 # --- the model -------------------------------------------------------------------------------
 # A coloured scene around the origin (inside the client's default orbit of radius 3): a
@@ -213,17 +230,18 @@ cluster() {  # NAME CONFIG RENDERER REFERENCE
   local out=$WORK/$1
   mkdir -p "$out"
   note "wall $1: launch-cluster.sh --renderer $3"
-  in_head timeout 300 "$SRC/deploy/launch-cluster.sh" --wall "$2" --rsh "$RSH" --iface pw0 -- \
-    --renderer "$3" "${RENDER[@]}" --write-wall "$out/frames" --write-tiles "$out/tiles" --json \
-    > "$out/server.log" 2>&1 &
-  local srv=$!
-  PIDS+=("$srv")
+  ip netns exec "$HEAD" timeout 300 "$SRC/deploy/launch-cluster.sh" --wall "$2" --rsh "$RSH" \
+    --iface pw0 -- --renderer "$3" "${RENDER[@]}" --write-wall "$out/frames" \
+    --write-tiles "$out/tiles" --json > "$out/server.log" 2>&1 &
+  SRV_PID=$!
   if ! in_head "$BIN/pw-client" --config "$2" --paced --frames "$FRAMES" --quit --connect-timeout 120 \
     --stats-timeout 1 --stats-json "$out/stats.json" > "$out/client.log" 2>&1; then
-    kill "$srv" 2>/dev/null || true
     fail "pw-client ($1) failed: $(tail -5 "$out/client.log"); server: $(tail -20 "$out/server.log")"
   fi
-  wait "$srv" || fail "launch-cluster.sh ($1) exited $?: $(tail -20 "$out/server.log")"
+  local rc=0
+  wait "$SRV_PID" || rc=$?
+  SRV_PID=""
+  [ "$rc" = 0 ] || fail "launch-cluster.sh ($1) exited $rc: $(tail -20 "$out/server.log")"
   grep -q '"ranks":4' "$out/server.log" || fail "$1: no summary of 4 ranks: $(tail -5 "$out/server.log")"
   grep -q '"coherence_violations":0' "$out/server.log" || fail "$1: coherence violations: $(tail -3 "$out/server.log")"
   grep -q '"render_failures":0' "$out/server.log" || fail "$1: render failures: $(tail -3 "$out/server.log")"
