@@ -31,10 +31,9 @@ RSH=$SRC/tests/cluster/netns-rsh
 ID=$$
 HEAD=pwt-$ID-h
 HOSTS=(pwt-$ID-a pwt-$ID-b)
-CUR_PID="" SRV_PID=""
 
-fail() { echo "cluster_test: FAIL: $*" >&2; exit 1; }
-note() { echo "cluster_test: [$SECONDS s] $*" >&2; }
+# shellcheck source=common.sh
+. "$SRC/tests/cluster/common.sh"
 
 cleanup() {
   local rc=$?
@@ -53,16 +52,6 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
-# Long commands run in the background and are waited for, so that a signal ends the test at once
-# (bash runs traps only between foreground commands); returns the command's status.
-bg_wait() {
-  "$@" &
-  CUR_PID=$!
-  local rc=0
-  wait "$CUR_PID" || rc=$?
-  CUR_PID=""
-  return "$rc"
-}
 
 for b in pw-prep pw-server pw-client; do [ -x "$BIN/$b" ] || fail "$BIN/$b is not built"; done
 [ "$(id -u)" = 0 ] || fail "needs root to create network namespaces (ip netns add)"
@@ -106,25 +95,7 @@ done
 in_head() { bg_wait ip netns exec "$HEAD" "$@"; }
 
 # --- the model -------------------------------------------------------------------------------
-# A coloured scene around the origin (inside the client's default orbit of radius 3): a
-# checkered ground, a sphere and a back wall, written as ASCII PLY.
-awk 'BEGIN {
-  srand(7); n = 24000;
-  print "ply\nformat ascii 1.0\nelement vertex " n;
-  print "property double x\nproperty double y\nproperty double z";
-  print "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header";
-  for (k = 0; k < n; k++) {
-    t = k % 3;
-    if (t == 0) { x = 4 * rand() - 2; z = 4 * rand() - 2; y = -1;
-      d = (int(2 * x + 4) + int(2 * z + 4)) % 2; r = d ? 40 : 200; g = d ? 80 : 210; b = d ? 120 : 160 }
-    else if (t == 1) { zz = 2 * rand() - 1; a = 6.2831853 * rand(); s = sqrt(1 - zz * zz);
-      x = 0.9 * s * cos(a); y = 0.9 * zz; z = 0.9 * s * sin(a);
-      r = int(127 * (x / 0.9 + 1)); g = int(127 * (y / 0.9 + 1)); b = int(127 * (z / 0.9 + 1)) }
-    else { x = 4 * rand() - 2; y = 3 * rand() - 1; z = -2; r = 230; g = 70; b = 30 }
-    printf "%.6f %.6f %.6f %d %d %d\n", x, y, z, r, g, b
-  } }' > "$WORK/scene.ply"
-"$BIN/pw-prep" oct-gen "$WORK/scene.ply" -o "$WORK/model" --capacity 2000 > "$WORK/prep.log" 2>&1 ||
-  fail "pw-prep oct-gen failed: $(tail -3 "$WORK/prep.log")"
+make_model "$WORK/model"
 
 # --- wall configs ----------------------------------------------------------------------------
 # 2x2 tiles of 160x120; ranks 0, 1 on host a, ranks 2, 3 on host b; the client on the head.
@@ -212,19 +183,6 @@ reference() {  # NAME CONFIG RENDERER
     fail "launch-local.sh ($1) failed: $(tail -20 "$WORK/$1.log")"
 }
 
-# The stitched frames of DIR in sequence order, each run of identical files listed once.
-distinct() {
-  local prev="" f
-  for f in "$1"/frame_*.png; do
-    [ -e "$f" ] || continue
-    if [ -z "$prev" ] || ! cmp -s "$prev" "$f"; then echo "$f"; fi
-    prev=$f
-  done
-}
-
-# A frame has lit pixels: oiiotool's maximum of the colour channels is above 0.
-lit() { oiiotool "$1" --printstats 2>/dev/null | awk '/Stats Max:/ {exit !($3 + $4 + $5 > 0)}'; }
-
 # The cluster: launch-cluster.sh from the head, ranks on the hosts, pw-client on the head.
 cluster() {  # NAME CONFIG RENDERER REFERENCE
   local out=$WORK/$1
@@ -242,22 +200,8 @@ cluster() {  # NAME CONFIG RENDERER REFERENCE
   wait "$SRV_PID" || rc=$?
   SRV_PID=""
   [ "$rc" = 0 ] || fail "launch-cluster.sh ($1) exited $rc: $(tail -20 "$out/server.log")"
-  grep -q '"ranks":4' "$out/server.log" || fail "$1: no summary of 4 ranks: $(tail -5 "$out/server.log")"
-  grep -q '"coherence_violations":0' "$out/server.log" || fail "$1: coherence violations: $(tail -3 "$out/server.log")"
-  grep -q '"render_failures":0' "$out/server.log" || fail "$1: render failures: $(tail -3 "$out/server.log")"
-  # The client resends a view whose statistics are late (--stats-timeout), and the wall may draw
-  # a view twice under two sequence numbers: compare the distinct views in order.
-  local -a want got
-  mapfile -t want < <(distinct "$WORK/$4/frames")
-  mapfile -t got < <(distinct "$out/frames")
-  [ "${#want[@]}" = "$FRAMES" ] || fail "the reference $4 has ${#want[@]} distinct frames, expected $FRAMES"
-  [ "${#got[@]}" = "$FRAMES" ] || fail "$1: ${#got[@]} distinct frames, expected $FRAMES"
-  local k
-  for k in "${!want[@]}"; do
-    lit "${want[$k]}" || fail "$4: $(basename "${want[$k]}") is black"
-    cmp -s "${want[$k]}" "${got[$k]}" ||
-      fail "$1: view $k ($(basename "${got[$k]}")) differs from launch-local.sh's ($(basename "${want[$k]}"))"
-  done
+  wall_summary_ok "$1" "$out/server.log"
+  same_views "$1" "$out/frames" "$WORK/$4/frames" "$FRAMES"
   local r last
   for r in 0 1 2 3; do
     last=$(ls "$out/tiles"/frame_*_r$r.png 2>/dev/null | tail -1)
