@@ -15,7 +15,7 @@ while [ $# -gt 0 ]; do
     --model) SRC=$2; shift 2 ;;
     --rsh) RSH=$2; shift 2 ;;
     --dry-run) DRY=(--dry-run); shift ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
     *) echo "copy-model: unknown option $1" >&2; exit 2 ;;
   esac
 done

@@ -27,7 +27,7 @@ while [ $# -gt 0 ]; do
     --rsh) RSH=$2; shift 2 ;;
     --no-check) CHECK=0; shift ;;
     --) shift; EXTRA=("$@"); break ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "launch-cluster: unknown option $1" >&2; exit 2 ;;
   esac
 done

@@ -30,7 +30,7 @@ WORK=$BUILD/tests/cluster/$$
 RSH=$SRC/tests/cluster/netns-rsh
 ID=$$
 HEAD=pwt-$ID-h
-HOSTS=(pwt-$ID-a pwt-$ID-b)
+HOSTS=("pwt-$ID-a" "pwt-$ID-b")
 
 # shellcheck source=common.sh
 . "$SRC/tests/cluster/common.sh"

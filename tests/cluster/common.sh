@@ -1,10 +1,11 @@
+# shellcheck shell=bash
 # Helpers shared by the cluster tests (sourced; needs SRC, BIN and WORK set, and the caller's
 # cleanup trap to kill $CUR_PID and $SRV_PID).
 
 fail() { echo "$(basename "$0" .sh): FAIL: $*" >&2; exit 1; }
 note() { echo "$(basename "$0" .sh): [$SECONDS s] $*" >&2; }
 
-CUR_PID="" SRV_PID=""
+CUR_PID="" SRV_PID=""  # the callers set SRV_PID for a server they wait for
 # Long commands run in the background and are waited for, so that a signal ends the test at once
 # (bash runs traps only between foreground commands); returns the command's status.
 bg_wait() {

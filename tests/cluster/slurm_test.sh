@@ -98,7 +98,7 @@ in_ns munged --socket="$WORK/munge/sock" --key-file="$WORK/munge/key" --pid-file
   fail "munged did not start: $(tail -3 "$WORK/munge/log" 2>/dev/null)"
 in_ns slurmctld || fail "slurmctld did not start: $(tail -5 "$WORK/log/slurmctld.log")"
 in_ns slurmd -N "$NODE" || fail "slurmd did not start: $(tail -5 "$WORK/log/slurmd.log")"
-for k in $(seq 30); do
+for _ in $(seq 30); do
   state=$(ip netns exec "$NS" timeout 5 sinfo -h -o %T 2>/dev/null || true)
   [ "$state" = idle ] && break
   sleep 0.5
