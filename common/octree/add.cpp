@@ -140,6 +140,25 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   auto fd_of = [&](uint32_t file) { return file == pack.index() ? pack.fd() : fds.at(file); };
   uint64_t garbage = m.garbage_bytes;
 
+  // The intensity histogram of the model so far; a version 1 model has none and no measured
+  // spacings: every node is read once to compute both (the upgrade to the current version).
+  IntensityHistogram intensities;
+  if (m.version < 2) {
+    for (size_t k = 0; k < nodes.size(); ++k) {
+      Node& nd = nodes[k];
+      if (nd.bytes == 0) {
+        nd.spacing = 0;
+        continue;
+      }
+      PW_TRY_ASSIGN(auto recs, ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file)));
+      nd.spacing = NodeSpacing(g, nd.key, recs.data(), nd.point_count, R);
+      AddRecordIntensities(layout, recs.data(), size_t(nd.point_count), intensities);
+      if (opt.progress) opt.progress({"upgrading", k + 1, nodes.size(), "nodes"});
+    }
+  } else {
+    AddIntensityStats(m, intensities);
+  }
+
   // 4. Batches of new points, each routed and applied.
   const uint64_t batch_limit = std::max<uint64_t>(cap + 1, uint64_t(double(memory) * 0.4 / (2 * R + 24)));
   std::vector<uint8_t> batch;
@@ -259,6 +278,8 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
         size_t at = batch.size();
         batch.resize(at + R);
         layout.Encode(c, i, q, scan_base, batch.data() + at);
+        if (layout.attributes & io::kIntensity)
+          intensities.Add(c.has(io::kIntensity) ? c.intensity[i] : 0.f);
         tight.extend(g.World(q));
         if (batch.size() / R >= batch_limit) PW_TRY(apply_batch());
       }
@@ -313,6 +334,7 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   m.cube_log2 = g.log2;
   m.cube = g.Cube();
   m.memory_budget = memory;
+  SetIntensityStats(m, intensities);
   PW_TRY(CommitGeneration(dir, m, nodes));
   std::error_code ec;
   fs::remove(dir + "/" + old_hierarchy, ec);

@@ -563,6 +563,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   //    The reading thread quantises and encodes each chunk into [priority][record]s (and
   //    checks it); this thread only sends the records down the coarse levels.
   BuildSummary sum;
+  IntensityHistogram intensities;
   IVec3 tight_lo{}, tight_hi{};
   bool tight_any = false;
   uint64_t index = 0;
@@ -599,6 +600,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
     };
     auto consume = [&](const io::PointChunk& c, uint64_t, const PreparedChunk& p) -> core::Status {
       for (size_t i = 0; i < c.size(); ++i) PW_TRY(dist.PutSpilled(p.records.data() + i * S));
+      if (layout.attributes & io::kIntensity)  // the stored value: 0 for inputs without it
+        for (size_t i = 0; i < c.size(); ++i) intensities.Add(c.has(io::kIntensity) ? c.intensity[i] : 0.f);
       if (p.any)
         for (int a = 0; a < 3; ++a) {
           tight_lo[a] = tight_any ? std::min(tight_lo[a], p.lo[a]) : p.lo[a];
@@ -634,9 +637,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   // 6. Hierarchy and metadata, then the whole directory into place.
   std::vector<Node> nodes = sink.Take();
   if (nodes.empty()) {  // an empty model still has a root
-    Node root;
-    root.spacing = double(g.Side(0)) * g.resolution;
-    nodes.push_back(root);
+    nodes.push_back(Node{});
   }
   PW_TRY(FinalizeHierarchy(nodes, g));
   // World() is monotonic in q, so the world bounds of the integer bounds are the tight bounds.
@@ -655,6 +656,7 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   m.packs = {PackFile{0, pack.size()}};
   m.seed = opt.seed;
   m.memory_budget = memory;
+  SetIntensityStats(m, intensities);
   PW_TRY(CommitGeneration(tmp_dir, m, nodes));
   fs::remove_all(spill_dir, ec);
   if (fs::exists(out_dir, ec)) {

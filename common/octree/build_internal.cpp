@@ -122,7 +122,7 @@ core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t
   if (n > 0) {
     PW_TRY_ASSIGN(node.offset, pack_.Append(recs, n * R));
   }
-  Finish(node, b.lo, b.hi);
+  Finish(node, b.lo, b.hi, recs);
   return core::Ok();
 }
 
@@ -139,24 +139,28 @@ core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece,
   node.file = pack_.index();
   node.offset = n > 0 ? pack_.Reserve(n * R) : 0;
   uint32_t crc = 0;
+  // The first records measure the spacing (MeasureSpacing), whatever the piece size.
+  std::vector<uint8_t> sample(static_cast<size_t>(std::min<uint64_t>(n, kSpacingSample)) * R);
   for (uint64_t first = 0; first < n;) {
     size_t count = static_cast<size_t>(std::min<uint64_t>(n - first, piece));
     PW_TRY(fill(buf.data(), first, count));
+    if (first * R < sample.size())
+      std::memcpy(sample.data() + first * R, buf.data(),
+                  std::min<size_t>(count * R, sample.size() - size_t(first) * R));
     b.Add(buf.data(), count, R);
     crc = core::Crc32c(buf.data(), count * R, crc);
     PW_TRY(pack_.WriteAt(node.offset + first * R, buf.data(), count * R));
     first += count;
   }
   node.checksum = crc;
-  Finish(node, b.lo, b.hi);
+  Finish(node, b.lo, b.hi, sample.data());
   return core::Ok();
 }
 
-void NodeSink::Finish(Node& node, const IVec3& lo, const IVec3& hi) {
+void NodeSink::Finish(Node& node, const IVec3& lo, const IVec3& hi, const uint8_t* first) {
   const uint64_t n = node.point_count;
   if (n > 0) node.tight = core::Box3d(grid_.World(lo), grid_.World(hi));
-  const double side = double(grid_.Side(node.key.level)) * grid_.resolution;
-  node.spacing = side / std::sqrt(double(std::max<uint64_t>(n, 1)));
+  node.spacing = NodeSpacing(grid_, node.key, first, n, layout_.bytes);
   bytes_ += node.bytes;
   points_ += n;
   std::lock_guard<std::mutex> lock(mu_);

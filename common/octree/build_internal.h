@@ -14,6 +14,7 @@
 #include "core/result.h"
 #include "octree/builder.h"
 #include "octree/format.h"
+#include "octree/stats.h"
 #include "octree/store.h"
 
 namespace pw::octree::detail {
@@ -88,8 +89,9 @@ class NodeSink {
   uint64_t points() const { return points_.load(); }
 
  private:
-  // Tight bounds and spacing of a written node, the counters, and the node into the list.
-  void Finish(Node& node, const IVec3& lo, const IVec3& hi);
+  // Tight bounds and spacing (from its first records, `first`) of a written node, the
+  // counters, and the node into the list.
+  void Finish(Node& node, const IVec3& lo, const IVec3& hi, const uint8_t* first);
 
   const Grid& grid_;
   const RecordLayout& layout_;

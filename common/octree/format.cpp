@@ -1,10 +1,12 @@
 #include "octree/format.h"
+#include "octree/stats.h"
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <tuple>
 #include <unordered_map>
 
 #include <nlohmann/json.hpp>
@@ -295,6 +297,12 @@ std::string EncodeMetadata(const Metadata& m) {
                      {"pose", {{"q", json::array({s.pose.qw, s.pose.qx, s.pose.qy, s.pose.qz})},
                                {"t", Vec(s.pose.t)}}}});
   j["scans"] = scans;
+  if (m.has_intensity_range) {
+    j["intensity_range"] = json::array({m.intensity_low, m.intensity_high});
+    json hist = json::array();
+    for (const auto& [v, c] : m.intensity_histogram) hist.push_back(json::array({v, c}));
+    j["intensity_histogram"] = hist;
+  }
   return j.dump(2) + "\n";
 }
 
@@ -307,9 +315,9 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
       return Fail(where, ": format is not \"", kFormatName, "\"");
     Metadata m;
     int64_t version = I64(Field(j, "version"), "version");
-    if (version != kFormatVersion)
+    if (version < kOldestFormatVersion || version > kFormatVersion)
       return Fail(where, ": unsupported model version ", std::to_string(version), " (this build reads ",
-                  std::to_string(kFormatVersion), ")");
+                  std::to_string(kOldestFormatVersion), " to ", std::to_string(kFormatVersion), ")");
     m.version = static_cast<int>(version);
     m.generation = U64(Field(j, "generation"), "generation");
     if (auto it = j.find("generator"); it != j.end() && it->is_string()) m.generator = *it;
@@ -398,6 +406,35 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
       d.pose.t = VecOf(Field(pose, "t"), "pose.t");
       m.scans.push_back(d);
     }
+    if (auto it = j.find("intensity_range"); it != j.end() && m.version >= 2) {
+      if (!(m.attributes & io::kIntensity))
+        return Fail(where, ": intensity_range without the intensity attribute");
+      if (!it->is_array() || it->size() != 2)
+        return Fail(where, ": intensity_range is not [low, high]");
+      m.intensity_low = Num((*it)[0], "intensity_range");
+      m.intensity_high = Num((*it)[1], "intensity_range");
+      if (!(m.intensity_low >= 0 && m.intensity_low <= m.intensity_high && m.intensity_high <= 1))
+        return Fail(where, ": intensity_range is not 0 <= low <= high <= 1");
+      const json& hist = Field(j, "intensity_histogram");
+      if (!hist.is_array()) return Fail(where, ": intensity_histogram is not an array");
+      if (hist.size() > size_t(IntensityHistogram::kBins))
+        return Fail(where, ": intensity_histogram has more than ", std::to_string(IntensityHistogram::kBins),
+                    " bins");
+      int last = -1;
+      for (const auto& e : hist) {
+        if (!e.is_array() || e.size() != 2)
+          return Fail(where, ": intensity_histogram entry is not [value, count]");
+        uint64_t v = U64(e[0], "intensity_histogram value");
+        uint64_t c = U64(e[1], "intensity_histogram count");
+        if (v > 65535 || IntensityHistogram::BinLow(IntensityHistogram::BinOf(uint32_t(v))) != v ||
+            IntensityHistogram::BinOf(uint32_t(v)) <= last || c == 0)
+          return Fail(where, ": intensity_histogram value ", std::to_string(v),
+                      " is not the lowest value of a new non-empty bin in increasing order");
+        last = IntensityHistogram::BinOf(uint32_t(v));
+        m.intensity_histogram.emplace_back(uint32_t(v), c);
+      }
+      m.has_intensity_range = true;
+    }
     return m;
   } catch (const ParseError& e) {
     return Fail(where, ": ", e.what);
@@ -456,14 +493,16 @@ std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t ge
 }
 
 core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
-                                               const std::string& where, uint64_t* generation) {
+                                               const std::string& where, uint64_t* generation,
+                                               int* version_out) {
   if (size < kHierarchyHeaderBytes)
     return Fail(where, ": offset 0: file of ", std::to_string(size),
                 " bytes is shorter than the 64-byte header");
   if (std::memcmp(data, kHierarchyMagic, 8) != 0) return Fail(where, ": offset 0: wrong magic");
   uint32_t version = Get<uint32_t>(data, 8);
-  if (version != kFormatVersion)
+  if (version < uint32_t(kOldestFormatVersion) || version > uint32_t(kFormatVersion))
     return Fail(where, ": offset 8: unsupported hierarchy version ", std::to_string(version));
+  if (version_out) *version_out = int(version);
   if (Get<uint32_t>(data, 44) != core::Crc32c(data, 44))
     return Fail(where, ": offset 44: header checksum mismatch");
   if (Get<uint32_t>(data, 12) != kHierarchyHeaderBytes || Get<uint32_t>(data, 16) != kNodeRecordBytes)
@@ -499,6 +538,38 @@ core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
     n.spacing = Get<double>(r, 104);
   }
   return nodes;
+}
+
+void SetIntensityStats(Metadata& m, const IntensityHistogram& h) {
+  m.intensity_histogram.clear();
+  m.has_intensity_range = (m.attributes & io::kIntensity) != 0;
+  m.intensity_low = m.intensity_high = 0;
+  if (!m.has_intensity_range) return;
+  m.intensity_histogram = h.Sparse();
+  std::tie(m.intensity_low, m.intensity_high) = h.Range();
+}
+
+void AddIntensityStats(const Metadata& m, IntensityHistogram& h) {
+  for (const auto& [v, c] : m.intensity_histogram) h.AddValue(v, c);
+}
+
+void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n, IntensityHistogram& h) {
+  if (!(l.attributes & io::kIntensity)) return;
+  for (size_t k = 0; k < n; ++k) {
+    float v;
+    std::memcpy(&v, recs + k * l.bytes + l.intensity, 4);
+    h.Add(v);
+  }
+}
+
+double NodeSpacing(const Grid& g, const NodeKey& k, const uint8_t* records, uint64_t n,
+                   size_t record_bytes) {
+  return MeasureSpacing(records, size_t(n), record_bytes, g.resolution,
+                        double(g.Side(k.level)) * g.resolution);
+}
+
+double EstimatedNodeSpacing(const Grid& g, const NodeKey& k, uint64_t n) {
+  return EstimateSpacing(double(g.Side(k.level)) * g.resolution, n);
 }
 
 std::vector<std::string> LinkHierarchy(std::vector<Node>& nodes, const Grid& g) {

@@ -92,12 +92,27 @@ struct RecordLayout {
 std::string EncodeMetadata(const Metadata& m);
 core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& where);
 
+// The intensity fields of the metadata from a histogram of all stored intensities (the range
+// is set only when the model stores intensity), and back.
+class IntensityHistogram;
+void SetIntensityStats(Metadata& m, const IntensityHistogram& h);
+void AddIntensityStats(const Metadata& m, IntensityHistogram& h);
+// Adds the intensities of n stored records (nothing without the attribute).
+void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n, IntensityHistogram& h);
+
 // Hierarchy file: a 64-byte header, then one 128-byte record per node (file order).
 std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t generation);
 // Parses records (keys, counts, locations, tight bounds, spacing, masks); links nothing.
+// Versions kOldestFormatVersion..kFormatVersion; `version` receives the file's.
 core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
                                                const std::string& where,
-                                               uint64_t* generation = nullptr);
+                                               uint64_t* generation = nullptr,
+                                               int* version = nullptr);
+// A node's spacing as the writers compute it from its stored records (stats.h MeasureSpacing),
+// and as version 1 readers estimate it from its size and point count.
+double NodeSpacing(const Grid& g, const NodeKey& k, const uint8_t* records, uint64_t n,
+                   size_t record_bytes);
+double EstimatedNodeSpacing(const Grid& g, const NodeKey& k, uint64_t n);
 // Sets parent/children/box from keys and checks the structure against the grid: every key
 // inside the root, unique, its parent present with the matching child_mask bit, subtree counts
 // consistent. Returns one line per problem (empty when the structure holds).

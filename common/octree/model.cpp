@@ -55,7 +55,11 @@ core::Result<Model> Model::Open(const std::string& dir) {
                 " says ", std::to_string(m.hierarchy_bytes));
   auto hdata = reinterpret_cast<const uint8_t*>(hbytes.data());
   uint64_t gen = 0;
-  PW_TRY_ASSIGN(impl->nodes, ParseHierarchy(hdata, hbytes.size(), hpath, &gen));
+  int hversion = 0;
+  PW_TRY_ASSIGN(impl->nodes, ParseHierarchy(hdata, hbytes.size(), hpath, &gen, &hversion));
+  if (hversion != m.version)
+    return Fail(hpath, ": version ", std::to_string(hversion), " but ", kMetadataFile, " is version ",
+                std::to_string(m.version));
   if (gen != m.generation)
     return Fail(hpath, ": generation ", std::to_string(gen), " but ", kMetadataFile, " is at ",
                 std::to_string(m.generation));
@@ -66,6 +70,9 @@ core::Result<Model> Model::Open(const std::string& dir) {
   impl->layout = RecordLayout::For(m.attributes);
   auto problems = LinkHierarchy(impl->nodes, impl->grid);
   if (!problems.empty()) return Fail(hpath, ": ", problems.front());
+  // Version 1 stored no measured spacing: estimate it from the node's size and point count.
+  if (m.version < 2)
+    for (Node& n : impl->nodes) n.spacing = EstimatedNodeSpacing(impl->grid, n.key, n.point_count);
   uint64_t total = 0;
   std::map<uint32_t, uint64_t> committed;
   for (const auto& p : m.packs) committed[p.index] = p.bytes;

@@ -7,6 +7,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/box.h"
@@ -16,7 +17,8 @@
 
 namespace pw::octree {
 
-inline constexpr int kFormatVersion = 1;
+inline constexpr int kFormatVersion = 2;        // written
+inline constexpr int kOldestFormatVersion = 1;  // still read (spacing estimated, no intensity range)
 
 // A node's place in the tree: its level (root = 0) and integer cell coordinates at that level.
 struct NodeKey {
@@ -35,7 +37,8 @@ struct Node {
   uint8_t child_mask = 0;          // bit i set when children[i] exists
   uint64_t point_count = 0;        // points stored in this node itself (a uniform subsample)
   uint64_t subtree_points = 0;     // this node and all its descendants
-  double spacing = 0;              // typical distance between this node's points (splat size)
+  double spacing = 0;              // 1/sqrt(surface density) of this node's points (splat size;
+                                   // measured, or estimated in version 1 models: stats.h)
   // Where the node's points are: data file index, byte offset and size, CRC-32C of the bytes.
   uint32_t file = 0;
   uint64_t offset = 0, bytes = 0;
@@ -76,6 +79,12 @@ struct Metadata {
   uint64_t garbage_bytes = 0;            // pack bytes no node refers to (freed by compaction)
   uint64_t seed = 0;                     // build parameter: random seed of the sampling
   uint64_t memory_budget = 0;            // build parameter: --memory of the last build/update
+  // Version 2, with the intensity attribute: the histogram of all stored intensities
+  // (IntensityHistogram::Sparse(): lowest 16-bit value of each non-empty bin, count) and its
+  // robust range (1st and 99th percentiles, intensity units in [0, 1]).
+  std::vector<std::pair<uint32_t, uint64_t>> intensity_histogram;
+  bool has_intensity_range = false;
+  double intensity_low = 0, intensity_high = 0;
 };
 
 // A node's points for drawing: float positions relative to `origin` (the node box min, in

@@ -173,6 +173,7 @@ core::Status PackWriter::Sync() {
 }
 
 core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::vector<Node>& nodes) {
+  m.version = kFormatVersion;  // EncodeHierarchy writes this version
   std::vector<uint8_t> h = EncodeHierarchy(nodes, m.generation);
   m.hierarchy_file = HierarchyName(m.generation);
   m.hierarchy_bytes = h.size();

@@ -11,6 +11,7 @@
 
 #include "core/crc32c.h"
 #include "octree/format.h"
+#include "octree/stats.h"
 #include "octree/store.h"
 
 namespace pw::octree {
@@ -46,7 +47,9 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
   uint32_t hcrc = core::Crc32c(hbytes->data(), hbytes->size());
   if (hcrc != m.hierarchy_crc) problem(hpath + ": checksum differs from the one in " + kMetadataFile);
   uint64_t gen = 0;
-  auto parsed = ParseHierarchy(reinterpret_cast<const uint8_t*>(hbytes->data()), hbytes->size(), hpath, &gen);
+  int hversion = 0;
+  auto parsed = ParseHierarchy(reinterpret_cast<const uint8_t*>(hbytes->data()), hbytes->size(), hpath, &gen,
+                               &hversion);
   if (!parsed.ok()) {
     problem(parsed.error().message);
     return rep;
@@ -58,9 +61,25 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
   if (nodes.size() != m.node_count)
     problem(hpath + ": " + std::to_string(nodes.size()) + " nodes but " + kMetadataFile + " says " +
             std::to_string(m.node_count));
+  if (hversion != m.version)
+    problem(hpath + ": version " + std::to_string(hversion) + " but " + kMetadataFile + " is version " +
+            std::to_string(m.version));
   Grid g = Grid::Of(m);
   for (auto& p : LinkHierarchy(nodes, g)) problem(hpath + ": " + p);
   RecordLayout L = RecordLayout::For(m.attributes);
+  // Version 2: every node's spacing is the one measured from its records, and the metadata's
+  // intensity histogram and range are those of all stored intensities.
+  const bool measured = m.version >= 2;
+  IntensityHistogram intensities;
+  auto check_spacing = [&](const Node& n, const uint8_t* recs) {
+    if (!measured) return;
+    const double s = n.point_count ? NodeSpacing(g, n.key, recs, n.point_count, L.bytes) : 0.0;
+    if (!(s == n.spacing)) {
+      char b[160];
+      std::snprintf(b, sizeof b, ": stored spacing %.9g m differs from its points' %.9g m", n.spacing, s);
+      problem("node " + ToString(n.key) + b);
+    }
+  };
 
   // Pack files.
   std::map<uint32_t, int> fds;
@@ -99,7 +118,10 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     if (n.point_count > m.node_capacity && n.key.level < g.log2)
       problem(where + ": holds " + std::to_string(n.point_count) + " points, more than the capacity " +
               std::to_string(m.node_capacity) + ", above the depth cap");
-    if (n.bytes == 0) continue;
+    if (n.bytes == 0) {
+      check_spacing(n, nullptr);
+      continue;
+    }
     live += n.bytes;
     auto c = committed.find(n.file);
     if (c == committed.end()) {
@@ -148,6 +170,8 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
       }
     }
     rep.points_checked += n.point_count;
+    check_spacing(n, data->data());
+    AddRecordIntensities(L, data->data(), size_t(n.point_count), intensities);
     if (outside)
       problem(where + ": " + std::to_string(outside) + " points lie outside the node's box (first: " +
               first_outside + ")");
@@ -160,6 +184,17 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
   if (total != m.total_points)
     problem("nodes hold " + std::to_string(total) + " points but " + kMetadataFile + " says " +
             std::to_string(m.total_points));
+  if (measured && (m.attributes & io::kIntensity)) {
+    IntensityHistogram stored;
+    AddIntensityStats(m, stored);
+    const auto [lo, hi] = intensities.Range();
+    if (!m.has_intensity_range)
+      problem(std::string(kMetadataFile) + ": the model stores intensity but has no intensity_range");
+    else if (!(stored == intensities))
+      problem(std::string(kMetadataFile) + ": intensity_histogram differs from the stored intensities");
+    else if (!(lo == m.intensity_low && hi == m.intensity_high))
+      problem(std::string(kMetadataFile) + ": intensity_range differs from its histogram's percentiles");
+  }
   if (!nodes.empty() && nodes[0].subtree_points != m.total_points)
     problem("the root's subtree count " + std::to_string(nodes[0].subtree_points) + " differs from total_points " +
             std::to_string(m.total_points));

@@ -8,3 +8,4 @@ pw_add_test(octree_transforms_test SOURCES transforms_test.cpp DEPS pw::octree p
 if(TARGET pw-prep)
   add_dependencies(octree_transforms_test pw-prep)
 endif()
+pw_add_test(octree_spacing_test SOURCES spacing_test.cpp test_util.h DEPS pw::octree LABELS unit TIMEOUT 300)

@@ -515,11 +515,11 @@ TEST(OctVerify, DetectsCorruption) {
   std::string d6 = copy("magic");
   FlipByte(d6 + "/" + meta.hierarchy_file, 0);
   EXPECT_TRUE(Mentions(VerifyModel(d6), "magic") || Mentions(VerifyModel(d6), "checksum"));
-  auto v2 = ParseMetadata(std::string(EncodeMetadata(meta)).replace(EncodeMetadata(meta).find("\"version\": 1"), 12,
-                                                                     "\"version\": 2"),
+  auto v3 = ParseMetadata(std::string(EncodeMetadata(meta)).replace(EncodeMetadata(meta).find("\"version\": 2"), 12,
+                                                                     "\"version\": 3"),
                           "m.json");
-  ASSERT_FALSE(v2.ok());
-  EXPECT_NE(v2.error().message.find("unsupported model version 2"), std::string::npos);
+  ASSERT_FALSE(v3.ok());
+  EXPECT_NE(v3.error().message.find("unsupported model version 3"), std::string::npos);
 }
 
 TEST(OctGen, RejectsNonFiniteInputWithFileAndIndex) {
