@@ -63,7 +63,12 @@ int main(int argc, char** argv) {
   app.add_flag("--complete", o.render.complete,
                "Wait for every visible node each frame (reference renders, stitching tests)");
   app.add_option("--point-size", o.render.point_size,
-                 "Splat size in pixels (0: from the level of detail)")
+                 "Force this splat size in pixels (0: adaptive, each node's spacing projected)")
+      ->capture_default_str();
+  app.add_option("--max-point-size", o.render.max_point_size, "Adaptive splats: at most this many pixels")
+      ->capture_default_str();
+  app.add_option("--splat", o.render.splat, "Splat shape: square or round")->capture_default_str();
+  app.add_option("--color", o.render.color_mode, "auto, rgb, intensity, elevation or normal")
       ->capture_default_str();
   app.add_option("--test-points", o.test_scene.points, "Points of the synthetic scene")
       ->capture_default_str();

@@ -353,9 +353,17 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
   app.add_option("--cache-mb", o.cache_mb, "Node cache in MiB")->check(CLI::Range(1, 1 << 24))->capture_default_str();
   app.add_flag("--accuracy", r.measure_accuracy, "Also render the exact frame and report correct-pixel fractions");
   app.add_flag("--complete", r.complete, "Wait for every visible node (reference renders)");
-  app.add_option("--color", r.color_mode, "rgb, intensity, elevation or normal")->capture_default_str();
-  app.add_option("--point-size", r.point_size, "Splat size in pixels (0: from the level of detail)")
+  app.add_option("--color", r.color_mode,
+                 "auto (rgb, else intensity stretched to the model's range, else elevation), rgb, "
+                 "intensity, elevation or normal")
+      ->check(CLI::IsMember({"auto", "rgb", "intensity", "elevation", "normal"}))->capture_default_str();
+  app.add_option("--point-size", r.point_size,
+                 "Force this splat size in pixels (0: adaptive, each node's spacing projected)")
       ->check(CLI::Range(0.0, 64.0))->capture_default_str();
+  app.add_option("--max-point-size", r.max_point_size, "Adaptive splats: at most this many pixels")
+      ->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--splat", r.splat, "Splat shape: square or round")
+      ->check(CLI::IsMember({"square", "round"}))->capture_default_str();
   app.add_flag("--edl", r.eye_dome_lighting, "Eye-dome lighting");
   app.add_option("--fetch-threads", r.fetch_threads, "Fetch threads")->check(CLI::Range(1, 64))->capture_default_str();
   app.add_option("--prefetch-threads", r.prefetch_threads, "Prefetch threads (0: no prefetching)")

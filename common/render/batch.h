@@ -8,11 +8,17 @@
 //     rounded to float; a point's window position is (T*p).xy / (T*p).w in float, with the
 //     products summed left to right (x, y, z, constant) and 1/w multiplied (no fused ops).
 //   - A point is kept when w > 0 and -w <= z_clip <= w (near and far planes).
-//   - Splat of N px (N = round(point size), 1..64): columns [x0, x0 + N) with
+//   - Splat of N px: N = round(point size), 1..64, or, for a batch with a `spacing` (adaptive
+//     size), N = round(k * (1/w)) clamped to [1, max_point_size], k = float(spacing * focal)
+//     with focal = projection[1][1] * viewport height / 2 (the canvas's on a wall tile), per
+//     point. Columns [x0, x0 + N) with
 //     x0 = floor(xw) - (N-1)/2 for odd N and x0 = floor(xw + 0.5) - N/2 for even N, rows alike:
 //     a one-pixel point covers pixel (floor(xw), floor(yw)) (window coordinates, y up). Splat
 //     pixels outside the framebuffer are dropped; the rest of the splat is drawn, also when its
 //     centre is outside (gl-points: its GL viewport extends past the framebuffer by the splat).
+//     Round splats keep the pixels (i, j) of the square (0 <= i, j < N) with
+//     (2i - N + 1)^2 + (2j - N + 1)^2 <= N^2 (pixel centres within N/2 of the splat centre).
+//     Every pixel of a splat is depth-tested on its own with the point's depth.
 //   - Depth = the clip w (distance along the view axis). Nearest wins; equal depth: the point
 //     drawn first in the frame wins (batches in Draw order, points in index order).
 //   - Colour of the winning point per ColorMode, in integer or exactly specified float
@@ -42,6 +48,10 @@ enum class ColorMode : uint8_t {
 core::Result<ColorMode> ParseColorMode(std::string_view name);  // "rgb", "intensity", ...
 const char* ToString(ColorMode mode);
 
+enum class SplatShape : uint8_t { kSquare, kRound };
+core::Result<SplatShape> ParseSplatShape(std::string_view name);  // "square", "round"
+const char* ToString(SplatShape shape);
+
 // One draw call's points. Nothing is copied by Draw() for the cpu backend: the arrays must stay
 // valid until End() returns. Optional arrays are empty spans; when given they must hold at least
 // `count` elements. Node data of the octree (octree::NodePoints) maps onto this without
@@ -57,11 +67,18 @@ struct DrawBatch {
   std::span<const core::Vec3f> normal{};// optional unit normals (world frame)
   size_t count = 0;                     // draw the prefix [0, count) (level of detail)
   float point_size = 0;                 // splat side in pixels; 0 = DrawSettings::point_size
+  double spacing = 0;                   // > 0: adaptive splats (world units between points, the
+                                        // side a splat covers at its depth); point_size ignored
 };
 
 struct DrawSettings {
   ColorMode color_mode = ColorMode::kRgb;
   float point_size = 1;                         // splat side in pixels (rounded, 1..64)
+  int max_point_size = 16;                      // adaptive splats: at most this (1..64)
+  SplatShape splat_shape = SplatShape::kSquare;
+  // Intensity stretch (grey of the intensity and rgb modes): clamp((i - low) / (high - low)),
+  // as (i - low) * scale in float with scale = float(1 / (high - low)); high <= low: no stretch.
+  double intensity_low = 0, intensity_high = 1;
   double elevation_min = 0, elevation_max = 1;  // world z range of the elevation ramp
   bool eye_dome_lighting = false;
   float edl_strength = 1.0f;  // Potree's edlStrength: shade = exp(-response * 300 * strength)

@@ -39,7 +39,10 @@ struct Record {
   DrawBatch batch;
   detail::BatchTransform transform;
   detail::ElevationAB elevation;
-  int splat = 1;
+  int splat = 1;         // fixed splat side (scale == 0)
+  float scale = 0;       // adaptive splats: side = AdaptiveSplatSize(scale, 1/w, max_splat)
+  int max_splat = 1;
+  bool round = false;
   uint64_t start = 0;  // draw index of the batch's first point
 };
 
@@ -52,7 +55,7 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, i
   const core::Vec3f* p = r.batch.local.data();
   const float fx0 = float(px0), fy0 = float(py0), fw = float(px0 + w), fh = float(py0 + h);
   const uint64_t start = r.start;
-  if (r.splat == 1) {
+  if (r.splat == 1 && r.scale == 0) {
     // Blocks of kBlock points: a branch-free projection loop the compiler vectorises, then the
     // depth test. Points outside the view go to the spare slot buf[w * h].
     constexpr size_t kBlock = 256;
@@ -97,11 +100,11 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, i
     }
     return;
   }
-  const int n = r.splat;
-  const float fn = float(n);
   for (size_t i = i0; i < i1; ++i) {
     detail::Projected q = detail::Project(t, p[i]);
     if (!q.keep) continue;
+    const int n = r.scale > 0 ? detail::AdaptiveSplatSize(r.scale, q.inv, r.max_splat) : r.splat;
+    const float fn = float(n);
     if (!(q.xw > fx0 - fn && q.xw < fw + fn && q.yw > fy0 - fn && q.yw < fh + fn)) continue;
     int x0 = detail::SplatStart(q.xw, n) - px0, y0 = detail::SplatStart(q.yw, n) - py0;
     int xa = std::max(x0, 0), xb = std::min(x0 + n, w);
@@ -109,8 +112,10 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, i
     uint64_t key = (uint64_t(q.depth_bits) << 32) | (start + i);
     for (int y = ya; y < yb; ++y) {
       uint64_t* row = buf + size_t(y) * size_t(w);
-      for (int x = xa; x < xb; ++x)
+      for (int x = xa; x < xb; ++x) {
+        if (r.round && !detail::RoundSplatCovers(x - x0, y - y0, n)) continue;
         if (key < row[x]) row[x] = key;
+      }
     }
   }
 }
@@ -160,6 +165,9 @@ class CpuBackend final : public Backend {
     r.transform = detail::MakeBatchTransform(frame_, b.origin);
     r.elevation = detail::MakeElevation(frame_, b.origin);
     r.splat = detail::SplatSize(b.point_size, frame_.settings.point_size);
+    if (b.spacing > 0) r.scale = detail::AdaptiveSplatScale(frame_, b.spacing);
+    r.max_splat = detail::MaxAdaptiveSplat(frame_.settings);
+    r.round = frame_.settings.splat_shape == SplatShape::kRound;
     r.start = total_;
     total_ += b.count;
     records_.push_back(r);

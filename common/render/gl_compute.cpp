@@ -57,6 +57,9 @@ uniform uint u_first;
 uniform uint u_count;
 uniform uint u_base;
 uniform int u_splat;
+uniform float u_scale;
+uniform int u_max_splat;
+uniform int u_round;
 uniform ivec2 u_size;
 uniform ivec2 u_origin;
 uniform uint u_id;
@@ -105,20 +108,22 @@ void main() {
   // window coordinates are the canvas's, as in the cpu backend's RasterRange.
   float fx0 = float(u_origin.x), fy0 = float(u_origin.y);
   float fw = float(u_origin.x + u_size.x), fh = float(u_origin.y + u_size.y);
-  if (u_splat == 1) {
+  if (u_splat == 1 && u_scale == 0.0) {
     if (!(q.xw >= fx0 && q.xw < fw && q.yw >= fy0 && q.yw < fh)) return;
     visit(i, gidx, ivec2(int(q.xw) - u_origin.x, int(q.yw) - u_origin.y), q.depth);
     return;
   }
-  float fn = float(u_splat);
+  int n = u_scale > 0.0 ? pw_adaptive_splat(u_scale, q.inv, u_max_splat) : u_splat;
+  float fn = float(n);
   precise float xlo = fx0 - fn, xhi = fw + fn, ylo = fy0 - fn, yhi = fh + fn;
   if (!(q.xw > xlo && q.xw < xhi && q.yw > ylo && q.yw < yhi)) return;
-  int x0 = pw_splat_start(q.xw, u_splat) - u_origin.x;
-  int y0 = pw_splat_start(q.yw, u_splat) - u_origin.y;
-  int xa = max(x0, 0), xb = min(x0 + u_splat, u_size.x);
-  int ya = max(y0, 0), yb = min(y0 + u_splat, u_size.y);
+  int x0 = pw_splat_start(q.xw, n) - u_origin.x;
+  int y0 = pw_splat_start(q.yw, n) - u_origin.y;
+  int xa = max(x0, 0), xb = min(x0 + n, u_size.x);
+  int ya = max(y0, 0), yb = min(y0 + n, u_size.y);
   for (int y = ya; y < yb; ++y)
-    for (int x = xa; x < xb; ++x) visit(i, gidx, ivec2(x, y), q.depth);
+    for (int x = xa; x < xb; ++x)
+      if (u_round == 0 || pw_round_covers(x - x0, y - y0, n)) visit(i, gidx, ivec2(x, y), q.depth);
 }
 )";
   return s;
@@ -129,6 +134,7 @@ struct Record {
   BatchTransform transform;
   ElevationAB elevation;
   int splat = 1;
+  float scale = 0;  // adaptive splats (raster.h AdaptiveSplatSize)
   uint32_t id = 0;
   uint32_t count = 0;
   uint32_t base = 0;
@@ -137,7 +143,7 @@ struct Record {
 struct PassProgram {
   Program prog;
   int u_first = -1, u_count = -1, u_base = -1, u_splat = -1, u_size = -1, u_origin = -1, u_id = -1,
-      u_T = -1;
+      u_T = -1, u_scale = -1, u_max_splat = -1, u_round = -1;
   int u_flags = -1, u_elev_a = -1, u_elev_b = -1;
 };
 
@@ -220,6 +226,7 @@ class GlComputeBackend final : public Backend {
     r.transform = MakeBatchTransform(frame_, b.origin);
     r.elevation = MakeElevation(frame_, b.origin);
     r.splat = SplatSize(b.point_size, frame_.settings.point_size);
+    if (b.spacing > 0) r.scale = AdaptiveSplatScale(frame_, b.spacing);
     r.id = b.id;
     r.count = uint32_t(b.count);
     r.base = uint32_t(total_);
@@ -252,6 +259,8 @@ class GlComputeBackend final : public Backend {
       const bool canvas = HasCanvas(frame_);
       glProgramUniform2i(p, pp.u_origin, canvas ? frame_.canvas_x : 0,
                          canvas ? frame_.canvas_y : 0);
+      glProgramUniform1i(p, pp.u_max_splat, MaxAdaptiveSplat(frame_.settings));
+      glProgramUniform1i(p, pp.u_round, frame_.settings.splat_shape == SplatShape::kRound ? 1 : 0);
       bool colour_pass = k + 1 == passes_.size();
       if (colour_pass) SetFrameColorUniforms(p, color_);
       glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
@@ -281,6 +290,7 @@ class GlComputeBackend final : public Backend {
         glProgramUniform1ui(p, pp.u_count, r.count);
         glProgramUniform1ui(p, pp.u_base, r.base);
         glProgramUniform1i(p, pp.u_splat, r.splat);
+        glProgramUniform1f(p, pp.u_scale, r.scale);
         const uint64_t per_dispatch = uint64_t(max_groups_) * kGroup;
         for (uint64_t first = 0; first < r.count; first += per_dispatch) {
           uint64_t n = std::min<uint64_t>(r.count - first, per_dispatch);
@@ -336,6 +346,9 @@ class GlComputeBackend final : public Backend {
     pp.u_count = pp.prog.uniform("u_count");
     pp.u_base = pp.prog.uniform("u_base");
     pp.u_splat = pp.prog.uniform("u_splat");
+    pp.u_scale = pp.prog.uniform("u_scale");
+    pp.u_max_splat = pp.prog.uniform("u_max_splat");
+    pp.u_round = pp.prog.uniform("u_round");
     pp.u_size = pp.prog.uniform("u_size");
     pp.u_origin = pp.prog.uniform("u_origin");
     pp.u_id = pp.prog.uniform("u_id");

@@ -1,17 +1,20 @@
-// The gl-points backend: GL_POINTS from one cached GPU buffer per batch, position and colour
-// computed in the vertex shader by the rules of raster.h, glPointSize for splats, GL_LESS depth
-// test on GL's window depth (the first point drawn wins ties), rendering into GlTargets (colour,
-// id, linear depth). It differs from cpu/gl-compute only where GL's depth values tie or order
-// differently from the linear depth.
+// The gl-points backend: GL_POINTS from one cached GPU buffer per batch, position, colour and
+// splat size (gl_PointSize, fixed or adaptive) computed in the vertex shader by the rules of
+// raster.h; the fragment shader discards the corners of round splats and writes the linear depth,
+// scaled by a power of two, as gl_FragDepth for a GL_LESS test (the first point drawn wins ties,
+// as in cpu and gl-compute); rendering into GlTargets (colour, id, linear depth).
 //
 // Viewport: GL drops a point whose centre is outside the viewport, so the viewport is the
-// framebuffer grown by a margin of N/2 + 1 pixels for N-pixel splats (N > 1), with a scissor on
+// framebuffer grown by a margin of N/2 + 1 pixels for N-pixel splats (N > 1; the largest
+// adaptive size for batches with a spacing), with a scissor on
 // the framebuffer: a splat whose centre lies just outside draws its inside part, as in cpu and
 // gl-compute. On a wall tile (FrameParams::canvas_*) the points are projected onto the whole
 // canvas (MakeBatchTransform) and the vertex shader subtracts the tile's canvas offset, so the
 // viewport never spans more than the tile plus the margin (GL_MAX_VIEWPORT_DIMS limits the tile,
 // not the canvas).
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -29,6 +32,8 @@ void SetFrameColorUniforms(unsigned p, const ColorParams& cp) {
   glProgramUniform1i(p, glGetUniformLocation(p, "u_mode"), int(cp.mode));
   glProgramUniform3f(p, glGetUniformLocation(p, "u_light"), cp.light[0], cp.light[1], cp.light[2]);
   glProgramUniform1uiv(p, glGetUniformLocation(p, "u_ramp"), 256, cp.ramp.data());
+  glProgramUniform1f(p, glGetUniformLocation(p, "u_ilo"), cp.intensity_low);
+  glProgramUniform1f(p, glGetUniformLocation(p, "u_iscale"), cp.intensity_scale);
 }
 
 void SetBatchColorUniforms(unsigned p, unsigned flags, const ElevationAB& e) {
@@ -49,9 +54,13 @@ layout(location = 3) in float a_intensity;
 layout(location = 4) in vec3 a_normal;
 uniform vec2 u_size;  // viewport size in pixels
 uniform vec2 u_vp;    // the viewport's lower-left corner in (canvas) window coordinates
-uniform int u_splat;
+uniform int u_splat;      // fixed splat side (u_scale == 0)
+uniform float u_scale;    // adaptive splats: side = pw_adaptive_splat(u_scale, 1/w, u_max_splat)
+uniform int u_max_splat;
 flat out uint v_color;
 flat out float v_depth;
+flat out vec2 v_centre;   // the splat centre in viewport coordinates
+flat out int v_n;         // its side
 )";
 // The point is placed on the pixel grid by the rule of batch.h (the same window position as the
 // cpu and gl-compute backends), so that GL's own rounding and sub-pixel snapping cannot move it
@@ -60,30 +69,58 @@ flat out float v_depth;
 const char* const kVertexMain = R"(
 void main() {
   PwProj q = pw_project(a_pos);
-  float cx = (u_splat & 1) != 0 ? floor(q.xw) + 0.5 : floor(q.xw + 0.5);
-  float cy = (u_splat & 1) != 0 ? floor(q.yw) + 0.5 : floor(q.yw + 0.5);
+  int n = u_scale > 0.0 ? pw_adaptive_splat(u_scale, q.inv, u_max_splat) : u_splat;
+  float cx = (n & 1) != 0 ? floor(q.xw) + 0.5 : floor(q.xw + 0.5);
+  float cy = (n & 1) != 0 ? floor(q.yw) + 0.5 : floor(q.yw + 0.5);
   float cz = u_T[0][2] * a_pos.x + u_T[1][2] * a_pos.y + u_T[2][2] * a_pos.z + u_T[3][2];
   float w = uintBitsToFloat(q.depth);
   float vx = cx - u_vp.x, vy = cy - u_vp.y;
   gl_Position = q.keep ? vec4(vx / u_size.x * 2.0 - 1.0, vy / u_size.y * 2.0 - 1.0, cz / w, 1.0)
                        : vec4(0.0, 0.0, 2.0, 1.0);
+  gl_PointSize = float(n);
   v_depth = w;
+  v_centre = vec2(vx, vy);
+  v_n = n;
   v_color = pw_color(a_pos, a_rgb16, a_rgba8, a_intensity, a_normal);
 }
 )";
 const char* const kFragment = R"(#version 450
 flat in uint v_color;
 flat in float v_depth;
+flat in vec2 v_centre;
+flat in int v_n;
 uniform uint u_id;
+uniform int u_round;
+uniform float u_margin;  // the viewport starts at (-u_margin, -u_margin) of the framebuffer
+uniform float u_depth_scale;  // a power of two: linear depth * scale lies in (0, 1)
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
 layout(location = 2) out float o_depth;
 void main() {
+  if (u_round != 0) {
+    // Twice the pixel centre's offset from the splat centre: 2i - n + 1 (exact in float).
+    int a = int(2.0 * (gl_FragCoord.x + u_margin - v_centre.x));
+    int b = int(2.0 * (gl_FragCoord.y + u_margin - v_centre.y));
+    if (a * a + b * b > v_n * v_n) discard;
+  }
+  // The depth test on the linear depth itself (scaled exactly), so that GL orders and ties
+  // fragments as cpu and gl-compute do (GL's own z/w collapses nearby depths).
+  gl_FragDepth = v_depth * u_depth_scale;
   o_color = unpackUnorm4x8(v_color);
   o_id = u_id;
   o_depth = v_depth;
 }
 )";
+
+// 2^-k with 2^k > twice the far plane's depth (of the canvas projection on a wall tile): every
+// kept point's linear depth w (<= far) times it lies in (0, 0.5], exactly (a power of two).
+float DepthScale(const FrameParams& f) {
+  const core::Mat4d& p = HasCanvas(f) ? f.canvas_projection : f.projection;
+  const double far = std::fabs(p[10] + 1) > 0 ? p[14] / (p[10] + 1) : 0;
+  int k = 1;
+  if (std::isfinite(far) && far > 0) k = std::max(1, int(std::ceil(std::log2(far))) + 1);
+  return std::ldexp(1.0f, -std::min(k, 120));
+}
 
 class GlPointsBackend final : public Backend {
  public:
@@ -102,6 +139,11 @@ class GlPointsBackend final : public Backend {
     u_size_ = program_.uniform("u_size");
     u_vp_ = program_.uniform("u_vp");
     u_splat_ = program_.uniform("u_splat");
+    u_scale_ = program_.uniform("u_scale");
+    u_max_splat_ = program_.uniform("u_max_splat");
+    u_round_ = program_.uniform("u_round");
+    u_margin_ = program_.uniform("u_margin");
+    u_depth_scale_ = program_.uniform("u_depth_scale");
     u_id_ = program_.uniform("u_id");
     glCreateVertexArrays(1, &vao_);
     glVertexArrayAttribFormat(vao_, 0, 3, GL_FLOAT, GL_FALSE, 0);
@@ -140,13 +182,16 @@ class GlPointsBackend final : public Backend {
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);
     glDisable(GL_FRAMEBUFFER_SRGB);
-    glDisable(GL_PROGRAM_POINT_SIZE);
+    glEnable(GL_PROGRAM_POINT_SIZE);  // the vertex shader sets gl_PointSize (adaptive splats)
     glScissor(0, 0, f.width, f.height);  // the viewport may be larger (SetViewport)
     glEnable(GL_SCISSOR_TEST);
     glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     glUseProgram(program_.id());
     glBindVertexArray(vao_);
     SetFrameColorUniforms(program_.id(), color_);
+    glProgramUniform1i(program_.id(), u_round_, f.settings.splat_shape == SplatShape::kRound ? 1 : 0);
+    glProgramUniform1i(program_.id(), u_max_splat_, MaxAdaptiveSplat(f.settings));
+    glProgramUniform1f(program_.id(), u_depth_scale_, DepthScale(f));
     margin_ = -1;
     if (auto st = SetViewport(0); !st.ok()) {
       in_frame_ = false;
@@ -165,10 +210,13 @@ class GlPointsBackend final : public Backend {
     PW_TRY_ASSIGN(GpuBatch g, cache_.Acquire(b, counters_));
     BatchTransform t = MakeBatchTransform(frame_, b.origin);
     int splat = SplatSize(b.point_size, frame_.settings.point_size);
-    PW_TRY(SetViewport(splat == 1 ? 0 : splat / 2 + 1));
+    const float scale = b.spacing > 0 ? AdaptiveSplatScale(frame_, b.spacing) : 0.0f;
+    const int widest = scale > 0 ? MaxAdaptiveSplat(frame_.settings) : splat;
+    PW_TRY(SetViewport(widest == 1 ? 0 : widest / 2 + 1));
     GLuint p = program_.id();
     glProgramUniformMatrix4fv(p, u_T_, 1, GL_FALSE, t.m.data());
     glProgramUniform1i(p, u_splat_, splat);
+    glProgramUniform1f(p, u_scale_, scale);
     glProgramUniform1ui(p, u_id_, b.id);
     SetBatchColorUniforms(p, g.flags, MakeElevation(frame_, b.origin));
     glVertexArrayVertexBuffer(vao_, 0, g.buffer, GLintptr(g.off_pos), 12);
@@ -184,7 +232,6 @@ class GlPointsBackend final : public Backend {
     attrib(2, kHasRgba8, g.off_rgba8, 4);
     attrib(3, kHasIntensity, g.off_intensity, 4);
     attrib(4, kHasNormal, g.off_normal, 12);
-    glPointSize(float(splat));
     glDrawArrays(GL_POINTS, 0, GLsizei(b.count));
     return core::Ok();
   }
@@ -244,6 +291,7 @@ class GlPointsBackend final : public Backend {
     glViewport(-margin, -margin, vw, vh);
     glProgramUniform2f(program_.id(), u_vp_, float(x0), float(y0));
     glProgramUniform2f(program_.id(), u_size_, float(vw), float(vh));
+    glProgramUniform1f(program_.id(), u_margin_, float(margin));
     margin_ = margin;
     return core::Ok();
   }
@@ -256,7 +304,8 @@ class GlPointsBackend final : public Backend {
   GpuCache cache_;
   GlTargets targets_;
   Program program_;
-  int u_T_ = -1, u_size_ = -1, u_vp_ = -1, u_splat_ = -1, u_id_ = -1;
+  int u_T_ = -1, u_size_ = -1, u_vp_ = -1, u_splat_ = -1, u_id_ = -1, u_scale_ = -1,
+      u_max_splat_ = -1, u_round_ = -1, u_margin_ = -1, u_depth_scale_ = -1;
   int margin_ = -1;  // of the current viewport (SetViewport)
   GLuint vao_ = 0;
   FrameParams frame_;

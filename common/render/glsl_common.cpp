@@ -9,6 +9,8 @@ uniform float u_elev_a;
 uniform float u_elev_b;
 uniform vec3 u_light;
 uniform uint u_ramp[256];
+uniform float u_ilo;
+uniform float u_iscale;
 
 uint pw_unorm8(float v) {
   precise float c = v > 0.0 ? min(v, 1.0) : 0.0;
@@ -17,10 +19,15 @@ uint pw_unorm8(float v) {
 }
 uint pw_pack(uint r, uint g, uint b, uint a) { return r | (g << 8) | (b << 16) | (a << 24); }
 uint pw_rgb16to8(uint v) { return (v * 255u + 32767u) / 65535u; }
+uint pw_grey(float inten) {
+  precise float t = (inten - u_ilo) * u_iscale;
+  uint g = pw_unorm8(t);
+  return pw_pack(g, g, g, 255u);
+}
 uint pw_base(uvec3 c16, uint c8, float inten) {
   if ((u_flags & 1u) != 0u) return pw_pack(pw_rgb16to8(c16.x), pw_rgb16to8(c16.y), pw_rgb16to8(c16.z), 255u);
   if ((u_flags & 2u) != 0u) return c8 | 0xFF000000u;
-  if ((u_flags & 4u) != 0u) { uint g = pw_unorm8(inten); return pw_pack(g, g, g, 255u); }
+  if ((u_flags & 4u) != 0u) return pw_grey(inten);
   return 0xFFFFFFFFu;
 }
 uint pw_shade(uint c, float f) {
@@ -30,7 +37,7 @@ uint pw_shade(uint c, float f) {
 uint pw_color(vec3 p, uvec3 c16, uint c8, float inten, vec3 n) {
   if (u_mode == 0) return pw_base(c16, c8, inten);
   if (u_mode == 1) {
-    if ((u_flags & 4u) != 0u) { uint g = pw_unorm8(inten); return pw_pack(g, g, g, 255u); }
+    if ((u_flags & 4u) != 0u) return pw_grey(inten);
     return pw_base(c16, c8, inten);
   }
   if (u_mode == 2) {
@@ -47,7 +54,7 @@ uint pw_color(vec3 p, uvec3 c16, uint c8, float inten, vec3 n) {
 
 const char* const kGlslProject = R"(
 uniform mat4 u_T;
-struct PwProj { float xw; float yw; uint depth; bool keep; };
+struct PwProj { float xw; float yw; float inv; uint depth; bool keep; };
 PwProj pw_project(vec3 p) {
   precise float cx = u_T[0][0] * p.x + u_T[1][0] * p.y + u_T[2][0] * p.z + u_T[3][0];
   precise float cy = u_T[0][1] * p.x + u_T[1][1] * p.y + u_T[2][1] * p.z + u_T[3][1];
@@ -59,9 +66,21 @@ PwProj pw_project(vec3 p) {
   PwProj r;
   r.xw = xw;
   r.yw = yw;
+  r.inv = inv;
   r.depth = floatBitsToUint(cw);
   r.keep = cw > 0.0 && cz >= -cw && cz <= cw;
   return r;
+}
+int pw_adaptive_splat(float k, float inv, int maxn) {
+  precise float s = k * inv;
+  if (!(s >= 1.0)) return 1;
+  if (s >= float(maxn)) return maxn;
+  precise float h = s + 0.5;
+  return int(h);
+}
+bool pw_round_covers(int i, int j, int n) {
+  int a = 2 * i - n + 1, b = 2 * j - n + 1;
+  return a * a + b * b <= n * n;
 }
 int pw_splat_start(float v, int n) {
   if ((n & 1) != 0) return int(floor(v)) - (n - 1) / 2;

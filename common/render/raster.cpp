@@ -14,6 +14,14 @@ core::Result<ColorMode> ParseColorMode(std::string_view name) {
                     "\" is unknown (expected rgb, intensity, elevation or normal)");
 }
 
+core::Result<SplatShape> ParseSplatShape(std::string_view name) {
+  if (name == "square") return SplatShape::kSquare;
+  if (name == "round") return SplatShape::kRound;
+  return core::Fail("render: splat shape \"", std::string(name), "\" is unknown (expected square or round)");
+}
+
+const char* ToString(SplatShape shape) { return shape == SplatShape::kRound ? "round" : "square"; }
+
 const char* ToString(ColorMode mode) {
   switch (mode) {
     case ColorMode::kRgb: return "rgb";
@@ -64,9 +72,21 @@ BatchTransform MakeBatchTransform(const FrameParams& f, const core::Vec3d& origi
   return t;
 }
 
+float AdaptiveSplatScale(const FrameParams& f, double spacing) {
+  const bool canvas = HasCanvas(f);
+  const double vh = canvas ? f.canvas_height : f.height;
+  const core::Mat4d& p = canvas ? f.canvas_projection : f.projection;
+  return float(spacing * p[5] * vh * 0.5);
+}
+
 ColorParams MakeColorParams(const FrameParams& f) {
   ColorParams cp;
   cp.mode = f.settings.color_mode;
+  const double lo = f.settings.intensity_low, hi = f.settings.intensity_high;
+  if (hi > lo && std::isfinite(lo) && std::isfinite(hi)) {
+    cp.intensity_low = float(lo);
+    cp.intensity_scale = float(1.0 / (hi - lo));
+  }
   // Elevation ramp: blue, cyan, green, yellow, red.
   static const double kStops[5][3] = {
       {0, 0, 255}, {0, 255, 255}, {0, 255, 0}, {255, 255, 0}, {255, 0, 0}};
@@ -123,6 +143,8 @@ core::Status ValidateBatch(const DrawBatch& b, const char* backend) {
   PW_TRY(check(b.normal.size(), "normals"));
   if (!(b.point_size >= 0) || !std::isfinite(b.point_size))
     return core::Fail(where(), "point size ", std::to_string(b.point_size), " is invalid");
+  if (!(b.spacing >= 0) || !std::isfinite(b.spacing))
+    return core::Fail(where(), "spacing ", std::to_string(b.spacing), " is invalid");
   return core::Ok();
 }
 

@@ -30,8 +30,27 @@ inline int SplatSize(float batch_size, float default_size) {
   return int(s + 0.5f);
 }
 
+// Adaptive splat side for a point with 1/w = inv: round(k * inv) in [1, max_size].
+inline int AdaptiveSplatSize(float k, float inv, int max_size) {
+  float s = k * inv;
+  if (!(s >= 1.0f)) return 1;
+  if (s >= float(max_size)) return max_size;
+  return int(s + 0.5f);
+}
+// k of a batch with `spacing` (AdaptiveSplatSize): spacing * projection[1][1] * height / 2 of the
+// frame (of its canvas on a wall tile), in double, rounded to float once.
+float AdaptiveSplatScale(const FrameParams& f, double spacing);
+// The frame's largest splat (adaptive batches: max_point_size, clamped to 1..64).
+inline int MaxAdaptiveSplat(const DrawSettings& s) { return std::clamp(s.max_point_size, 1, 64); }
+// Whether pixel (i, j) of an N-pixel splat belongs to it (round splats; squares keep all).
+inline bool RoundSplatCovers(int i, int j, int n) {
+  const int a = 2 * i - n + 1, b = 2 * j - n + 1;
+  return a * a + b * b <= n * n;
+}
+
 struct Projected {
   float xw, yw;
+  float inv;  // 1 / w
   uint32_t depth_bits;
   bool keep;
 };
@@ -46,6 +65,7 @@ inline Projected Project(const BatchTransform& t, const core::Vec3f& p) {
   Projected r;
   r.xw = cx * inv;
   r.yw = cy * inv;
+  r.inv = inv;
   std::memcpy(&r.depth_bits, &cw, 4);
   r.keep = cw > 0.0f && cz >= -cw && cz <= cw;
   return r;
@@ -60,6 +80,7 @@ inline int SplatStart(float v, int n) {
 // Per-frame colour constants.
 struct ColorParams {
   ColorMode mode = ColorMode::kRgb;
+  float intensity_low = 0, intensity_scale = 1;  // grey = Unorm8((i - low) * scale)
   std::array<uint32_t, 256> ramp{};  // packed RGBA8 elevation ramp
   float light[3] = {0, 0, 1};        // world direction towards the eye (headlight)
 };
@@ -79,16 +100,19 @@ inline uint32_t Pack(uint32_t r, uint32_t g, uint32_t b, uint32_t a) {
 }
 inline uint32_t Rgb16To8(uint32_t v) { return (v * 255u + 32767u) / 65535u; }
 
-inline uint32_t BaseColor(const DrawBatch& b, size_t i) {
+inline uint32_t IntensityGrey(const ColorParams& cp, float i) {
+  float t = (i - cp.intensity_low) * cp.intensity_scale;
+  uint32_t g = Unorm8(t);
+  return Pack(g, g, g, 255u);
+}
+
+inline uint32_t BaseColor(const ColorParams& cp, const DrawBatch& b, size_t i) {
   if (!b.rgb16.empty()) {
     const io::Rgb16& c = b.rgb16[i];
     return Pack(Rgb16To8(c.r), Rgb16To8(c.g), Rgb16To8(c.b), 255u);
   }
   if (!b.rgba8.empty()) return b.rgba8[i] | 0xFF000000u;
-  if (!b.intensity.empty()) {
-    uint32_t g = Unorm8(b.intensity[i]);
-    return Pack(g, g, g, 255u);
-  }
+  if (!b.intensity.empty()) return IntensityGrey(cp, b.intensity[i]);
   return 0xFFFFFFFFu;
 }
 
@@ -98,19 +122,16 @@ inline uint32_t PointColor(const ColorParams& cp, const ElevationAB& e, const Dr
                            size_t i) {
   switch (cp.mode) {
     case ColorMode::kRgb:
-      return BaseColor(b, i);
+      return BaseColor(cp, b, i);
     case ColorMode::kIntensity:
-      if (!b.intensity.empty()) {
-        uint32_t g = Unorm8(b.intensity[i]);
-        return Pack(g, g, g, 255u);
-      }
-      return BaseColor(b, i);
+      if (!b.intensity.empty()) return IntensityGrey(cp, b.intensity[i]);
+      return BaseColor(cp, b, i);
     case ColorMode::kElevation: {
       float t = b.local[i].z * e.a + e.b;
       return cp.ramp[Unorm8(t)];
     }
     case ColorMode::kNormal: {
-      uint32_t c = BaseColor(b, i);
+      uint32_t c = BaseColor(cp, b, i);
       if (b.normal.empty()) return c;
       const core::Vec3f& n = b.normal[i];
       float d = std::fabs(n.x * cp.light[0] + n.y * cp.light[1] + n.z * cp.light[2]);

@@ -37,8 +37,30 @@ core::Status CheckSettings(const RenderSettings& s) {
   if (s.fetch_threads < 1 || s.fetch_threads > 64 || s.prefetch_threads < 0 || s.prefetch_threads > 64)
     return core::Fail("viewer: fetch threads must be 1..64 and prefetch threads 0..64");
   if (!(s.point_size >= 0 && s.point_size <= 64)) return core::Fail("viewer: point size must be 0..64");
+  if (s.max_point_size < 1 || s.max_point_size > 64)
+    return core::Fail("viewer: max point size must be 1..64");
+  if (s.color_mode != "auto" && !render::ParseColorMode(s.color_mode).ok())
+    return core::Fail("viewer: colour mode \"", s.color_mode,
+                      "\" is not one of auto, rgb, intensity, elevation, normal");
+  if (!render::ParseSplatShape(s.splat).ok())
+    return core::Fail("viewer: splat \"", s.splat, "\" is not one of square, round");
   return core::Ok();
 }
+
+}  // namespace
+
+render::ColorMode ResolveColorMode(const std::string& mode, const octree::Metadata& m) {
+  if (mode != "auto") {
+    auto r = render::ParseColorMode(mode);
+    return r.ok() ? *r : render::ColorMode::kRgb;
+  }
+  if (m.attributes & io::kColor) return render::ColorMode::kRgb;
+  if ((m.attributes & io::kIntensity) && m.has_intensity_range && m.intensity_high > m.intensity_low)
+    return render::ColorMode::kIntensity;
+  return render::ColorMode::kElevation;
+}
+
+namespace {
 
 class OutOfCoreRenderer final : public FrameRenderer {
  public:
@@ -52,7 +74,6 @@ class OutOfCoreRenderer final : public FrameRenderer {
     PW_TRY_ASSIGN(visibility::Cells c, visibility::Cells::Build(r->model_->nodes(), dir));
     r->cells_ = std::make_unique<visibility::Cells>(std::move(c));
     r->plp_ = std::make_unique<visibility::Plp>(*r->cells_);
-    PW_TRY(ParseColor(s));
     if (s.backend == "cpu") {
       PW_TRY_ASSIGN(r->backend_, render::CreateCpuBackend({}));
     } else {
@@ -135,6 +156,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
 
     // Visibility.
     std::vector<int32_t> nodes;
+    bool partial = false;
     visibility::Projector proj(view, tile, s.width, s.height);
     if (s.visibility == "frustum") {
       visibility::FrustumCuller cul(view, cull);
@@ -148,7 +170,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       po.priority = s.priority == "layer" ? visibility::Priority::kLayer : visibility::Priority::kSolidity;
       plp_->Run(view, cull, po);
       if (s.visibility == "cplp") {
-        const int margin = int(std::ceil(PointSize(lod) / 2)) + 1;
+        const int margin = int(std::ceil(WidestSplat() / 2)) + 1;
         auto st = plp_->Conservative(proj, margin, depth_, [&](int32_t n, visibility::DepthIdBuffer& d) {
           auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
           if (pts) visibility::SplatPoints(proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod), uint32_t(n + 1), d);
@@ -158,6 +180,9 @@ class OutOfCoreRenderer final : public FrameRenderer {
       nodes = plp_->draw_nodes();
       fs.cells_projected = plp_->projected().size();
       fs.front_cells = plp_->front().size();
+      // PLP stopped at its budget with cells left in the front: some visible nodes are not
+      // drawn (their parents' splats grow to close the gaps); cPLP draws the exact frame.
+      partial = s.visibility == "plp" && fs.front_cells > 0;
     }
     fs.nodes_visible = nodes.size();
     fs.visibility_ms = Ms(Clock::now() - t0);
@@ -165,7 +190,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
     // Draw in node order: the image does not depend on the visibility order (depth ties).
     std::sort(nodes.begin(), nodes.end());
     auto td = Clock::now();
-    PW_TRY_ASSIGN(auto drawn, DrawNodes(view, tile, nodes, lod, s.complete, &fs.nodes_missing));
+    PW_TRY_ASSIGN(auto drawn, DrawNodes(view, tile, cull, nodes, lod, s.complete, partial, &fs.nodes_missing));
     fs.nodes_drawn = drawn.nodes;
     fs.points_drawn = drawn.points;
     fs.draw_ms = Ms(Clock::now() - td);
@@ -190,7 +215,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       auto all = visibility::NodesOfCells(*cells_, visibility::FrustumCells(*cells_, cul));
       std::sort(all.begin(), all.end());
       uint64_t ignore = 0;
-      PW_TRY(DrawNodes(view, tile, all, lod, true, &ignore));
+      PW_TRY(DrawNodes(view, tile, cull, all, lod, true, false, &ignore));
       held_.clear();
       PW_TRY_ASSIGN(render::IdImage exact, backend_->ReadIds());
       visibility::Accuracy acc = visibility::CompareIds(mine.ids, exact.ids);
@@ -231,12 +256,6 @@ class OutOfCoreRenderer final : public FrameRenderer {
  private:
   explicit OutOfCoreRenderer(const RenderSettings& s) : settings_(s) {}
 
-  static core::Status ParseColor(const RenderSettings& s) {
-    auto m = render::ParseColorMode(s.color_mode);
-    if (!m.ok()) return m.error();
-    return core::Ok();
-  }
-
   // The frustum that culls. On a wall tile: the tile's, grown by the splat radius plus one pixel
   // of rounding towards the tile's neighbours, so that a splat crossing a tile border is drawn on
   // both sides as in one render of the whole canvas, and never beyond the canvas (whose render
@@ -244,7 +263,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   core::Frustum CullFrustum(const core::Frustum& tile, double lod) const {
     if (canvas_.width <= 0 || canvas_.height <= 0 || settings_.width <= 0 || settings_.height <= 0)
       return tile;
-    const double m = std::ceil(PointSize(lod) / 2) + 1;
+    const double m = std::ceil(WidestSplat() / 2) + 1;
     const double px = (tile.r - tile.l) / settings_.width, py = (tile.t - tile.b) / settings_.height;
     const core::Frustum& g = canvas_.global;
     const double k = g.n > 0 ? tile.n / g.n : 1.0;  // the canvas's extent at the tile's near plane
@@ -256,9 +275,10 @@ class OutOfCoreRenderer final : public FrameRenderer {
     return f;
   }
 
-  double PointSize(double lod) const {
-    if (settings_.point_size > 0) return settings_.point_size;
-    return std::clamp(std::round(visibility::LodSplatScale(lod)), 1.0, 64.0);
+  // The widest splat of a frame (culling margins): the forced size or the adaptive maximum.
+  double WidestSplat() const {
+    if (settings_.point_size > 0) return std::clamp(std::round(settings_.point_size), 1.0, 64.0);
+    return double(std::clamp(settings_.max_point_size, 1, 64));
   }
 
   std::shared_ptr<const octree::NodePoints> WaitNode(int32_t n) {
@@ -274,14 +294,23 @@ class OutOfCoreRenderer final : public FrameRenderer {
     uint64_t nodes = 0, points = 0;
   };
   core::Result<Drawn> DrawNodes(const core::View& view, const core::Frustum& tile,
-                                const std::vector<int32_t>& nodes, double lod, bool complete,
-                                uint64_t* missing) {
+                                const core::Frustum& cull, const std::vector<int32_t>& nodes,
+                                double lod, bool complete, bool partial, uint64_t* missing) {
     const RenderSettings& s = settings_;
+    PW_TRY(CheckSettings(s));  // settings may change between frames
+    const octree::Metadata& meta = model_->metadata();
     render::DrawSettings ds;
-    PW_TRY_ASSIGN(ds.color_mode, render::ParseColorMode(s.color_mode));
-    ds.point_size = float(PointSize(lod));
+    ds.color_mode = ResolveColorMode(s.color_mode, meta);
+    const bool adaptive = !(s.point_size > 0);
+    ds.point_size = adaptive ? 1.0f : float(s.point_size);
+    ds.max_point_size = s.max_point_size;
+    PW_TRY_ASSIGN(ds.splat_shape, render::ParseSplatShape(s.splat));
+    if (meta.has_intensity_range && meta.intensity_high > meta.intensity_low) {
+      ds.intensity_low = meta.intensity_low;
+      ds.intensity_high = meta.intensity_high;
+    }
     ds.eye_dome_lighting = s.eye_dome_lighting;
-    const core::Box3d& b = model_->metadata().bounds;
+    const core::Box3d& b = meta.bounds;
     if (!b.empty()) {
       ds.elevation_min = b.min.z;
       ds.elevation_max = b.max.z > b.min.z ? b.max.z : b.min.z + 1;
@@ -294,8 +323,11 @@ class OutOfCoreRenderer final : public FrameRenderer {
       fp.canvas_x = canvas_.x;
       fp.canvas_y = canvas_.y;
     }
-    PW_TRY(backend_->Begin(fp));
-    Drawn d;
+    // The nodes resident now (a node's adaptive splat depends on which of its children are
+    // drawn with it), then the draw.
+    const size_t first = held_.size();
+    std::vector<visibility::DrawnNode> drawn;
+    uint64_t missed = 0;  // visible nodes not resident (a frame with gaps)
     for (int32_t n : nodes) {
       const octree::Node& node = model_->nodes()[size_t(n)];
       if (node.point_count == 0) continue;
@@ -304,13 +336,31 @@ class OutOfCoreRenderer final : public FrameRenderer {
         std::string err = cache_->error(n);
         if (!err.empty()) return core::Fail(err);  // a broken node is an error, not a gap
         ++*missing;
+        ++missed;
         continue;
       }
-      size_t count = visibility::LodPoints(pts->size(), lod);
-      PW_TRY(backend_->Draw(render::BatchFromNode(*pts, uint32_t(n + 1), count)));
+      drawn.push_back({n, visibility::LodPoints(pts->size(), lod)});
       held_.push_back(std::move(pts));
+    }
+    std::vector<double> spacing;
+    if (adaptive) {
+      if (subtree_lod_ != lod || subtree_spacing_.empty()) {
+        subtree_spacing_ = visibility::SubtreeSpacing(model_->nodes(), lod);
+        subtree_lod_ = lod;
+      }
+      visibility::FrustumCuller culler(view, cull);
+      spacing = visibility::DrawSpacing(model_->nodes(), subtree_spacing_, drawn,
+                                        partial || missed > 0, culler);
+    }
+    PW_TRY(backend_->Begin(fp));
+    Drawn d;
+    for (size_t k = 0; k < drawn.size(); ++k) {
+      render::DrawBatch batch =
+          render::BatchFromNode(*held_[first + k], uint32_t(drawn[k].node + 1), drawn[k].count);
+      if (adaptive) batch.spacing = spacing[k];
+      PW_TRY(backend_->Draw(batch));
       ++d.nodes;
-      d.points += count;
+      d.points += drawn[k].count;
     }
     PW_TRY_ASSIGN(render::FrameCounters fc, backend_->End());
     (void)fc;
@@ -345,6 +395,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
   uint64_t la_budget_ = 0;
   double la_lod_ = 1;
   visibility::DepthIdBuffer depth_;
+  std::vector<double> subtree_spacing_;  // visibility::SubtreeSpacing at subtree_lod_
+  double subtree_lod_ = -1;
   std::vector<std::shared_ptr<const octree::NodePoints>> held_;
   uint64_t frame_ = 0;
   bool have_time_ = false, have_last_ = false;

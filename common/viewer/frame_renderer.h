@@ -15,6 +15,12 @@
 namespace pw::gfx {
 class Context;
 }
+namespace pw::octree {
+struct Metadata;
+}
+namespace pw::render {
+enum class ColorMode : uint8_t;
+}
 
 namespace pw::viewer {
 
@@ -27,8 +33,12 @@ struct RenderSettings {
   uint64_t cache_bytes = 512ull << 20;
   std::string visibility = "plp";     // "frustum", "plp", "cplp"
   bool complete = false;              // wait for every visible node (reference renders)
-  std::string color_mode = "rgb";     // "rgb", "intensity", "elevation", "normal"
-  double point_size = 0;              // pixels; 0 = adaptive to level of detail
+  // "auto" (rgb with colour, else intensity stretched to the model's range, else elevation),
+  // "rgb", "intensity", "elevation", "normal"
+  std::string color_mode = "auto";
+  double point_size = 0;              // pixels; 0 = adaptive (each node's spacing projected)
+  int max_point_size = 16;            // adaptive splats: at most this many pixels (1..64)
+  std::string splat = "square";       // splat shape: "square" or "round"
   bool eye_dome_lighting = false;
   int fetch_threads = 2, prefetch_threads = 1;
   // Added by the viewer (docs/architecture-viewer.md):
@@ -93,13 +103,18 @@ class FrameRenderer {
   virtual void SetCanvas(const CanvasPlacement& canvas) {}
   virtual core::Box3d model_bounds() const { return {}; }  // tight bounds of the model's points
   // Settings that may be changed between frames (lod, adaptive_lod, point_budget, visibility,
-  // priority, color_mode, point_size, eye_dome_lighting, complete, measure_accuracy); null
+  // priority, color_mode, point_size, max_point_size, splat, eye_dome_lighting, complete,
+  // measure_accuracy); null
   // when the renderer does not support it.
   virtual RenderSettings* mutable_settings() { return nullptr; }
 };
 
 core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,
                                                                  const RenderSettings& settings);
+// The colour mode a frame of model `m` is drawn in: `mode` itself, or for "auto" rgb when the
+// model stores colour, else intensity when it has an intensity range (stretched to it), else
+// elevation.
+render::ColorMode ResolveColorMode(const std::string& mode, const octree::Metadata& m);
 // With a context the caller owns (a window, or a wall rank's context), current on this thread;
 // the GL backends draw through it. Without one, GL backends get their own EGL context.
 core::Result<std::unique_ptr<FrameRenderer>> CreateFrameRenderer(const std::string& model_dir,

@@ -5,6 +5,10 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
+
+#include "octree/model.h"
+#include "visibility/culling.h"
 
 namespace pw::visibility {
 
@@ -28,5 +32,30 @@ struct AdaptiveLodOptions {
 // User level `user_lod` made coarser with speed: one halving per doubling of
 // (1 + speed / reference_speed), i.e. lod = user_lod * 2^-floor(log2(1 + speed / ref)).
 double AdaptiveLod(double user_lod, double speed, const AdaptiveLodOptions& opt);
+
+// Adaptive splats (Potree's adaptive point size, per node; docs/architecture-render.md): the
+// world spacing each drawn node's splats cover.
+//
+// SubtreeSpacing (view-independent, for one level of detail): a node drawn as a prefix of
+// c = LodPoints(n, lod) of its n points has own = spacing / sqrt(c / n) (a prefix is a uniform
+// subsample); a node with children takes min(own, the children's values averaged with their
+// subtree point counts as weights), bottom-up, since its points interleave with theirs at their
+// density: the finest level sets the size (an empty node takes the average).
+std::vector<double> SubtreeSpacing(const std::vector<octree::Node>& nodes, double lod);
+
+struct DrawnNode {
+  int32_t node = -1;   // index into `nodes`
+  uint64_t count = 0;  // points drawn (a prefix)
+};
+// The spacing of each drawn node of a frame: its SubtreeSpacing value, except, when `partial`
+// (a frame whose visibility left out nodes it would draw given more budget or time), for a node
+// with a child that the culler does not put outside the frustum and that is not drawn: that node
+// keeps its own (coarser) value, so that its splats close the gap (as Potree sizes points by the
+// deepest node drawn). Exact frames (partial false) depend only on the level of detail, so that
+// wall tiles and the whole canvas size every node alike.
+std::vector<double> DrawSpacing(const std::vector<octree::Node>& nodes,
+                                const std::vector<double>& subtree_spacing,
+                                const std::vector<DrawnNode>& drawn, bool partial,
+                                const FrustumCuller& culler);
 
 }  // namespace pw::visibility

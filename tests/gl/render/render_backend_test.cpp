@@ -2,6 +2,7 @@
 // offset scene and eye-dome lighting (label gl; the cpu cases need no context).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -282,6 +283,90 @@ TEST_P(BackendTest, RejectsBadBatches) {
   EXPECT_FALSE(b->Begin(bad).ok());
 }
 
+TEST_P(BackendTest, AdaptiveSplatsAreTheSpacingProjectedPerPoint) {
+  PW_MAKE_BACKEND(b, GetParam());
+  // The test camera's focal length is 100 px (xw = 100 x / z + 128; near plane 1), so a spacing
+  // of 0.5 covers 50 / z pixels at depth z: 1 at z = 50, round(3.125) = 3 at 16, 4 at 12.5,
+  // 25 -> 16 (the maximum) at 2, and 0.505 -> 1 at 99. One batch per point, far apart.
+  const double z[] = {50, 16, 12.5, 2, 99};
+  const int side[] = {1, 3, 4, 16, 1};
+  const double px[] = {20, 60, 100, 160, 230};
+  for (SplatShape shape : {SplatShape::kSquare, SplatShape::kRound}) {
+    for (int max_size : {16, 5}) {
+      DrawSettings s;
+      s.max_point_size = max_size;
+      s.splat_shape = shape;
+      s.point_size = 7;  // ignored by batches with a spacing
+      FrameParams f = test::TestFrame({0, 0, 0}, 256, 192, s);
+      std::vector<core::Vec3f> p;
+      for (int i = 0; i < 5; ++i) p.push_back(OnPixel(px[i], 96, z[i]));
+      ASSERT_TRUE(b->Begin(f).ok());
+      for (int i = 0; i < 5; ++i)
+        ASSERT_TRUE(b->Draw({.id = uint32_t(i + 1), .local = std::span(p).subspan(size_t(i), 1), .count = 1,
+                             .spacing = 0.5})
+                        .ok());
+      ASSERT_TRUE(b->End().ok());
+      auto ids = b->ReadIds();
+      ASSERT_TRUE(ids.ok());
+      for (int i = 0; i < 5; ++i) {
+        const int n = std::min(side[i], max_size);
+        // The pixels of an n-pixel splat (round: pixel centres within n/2 of its centre).
+        int want = 0;
+        for (int a = 0; a < n; ++a)
+          for (int c = 0; c < n; ++c) want += shape == SplatShape::kSquare || (2 * a - n + 1) * (2 * a - n + 1) + (2 * c - n + 1) * (2 * c - n + 1) <= n * n;
+        int got = 0, x_lo = 1 << 20, x_hi = -1;
+        for (int y = 0; y < 192; ++y)
+          for (int x = 0; x < 256; ++x)
+            if (IdAt(*ids, x, y) == uint32_t(i + 1)) {
+              ++got;
+              x_lo = std::min(x_lo, x);
+              x_hi = std::max(x_hi, x);
+            }
+        EXPECT_EQ(got, want) << "point " << i << " max " << max_size << " " << ToString(shape);
+        EXPECT_EQ(x_hi - x_lo + 1, n) << "point " << i << " max " << max_size << " " << ToString(shape);
+      }
+      if (shape == SplatShape::kRound) {
+        // Hand counts: a 3-pixel disc keeps its corners ((2, 2): 8 <= 9), a 4-pixel one drops
+        // them (18 > 16), a 16-pixel one keeps 208 of 256.
+        int n16 = 0;
+        for (int a = 0; a < 16; ++a)
+          for (int c = 0; c < 16; ++c) n16 += (2 * a - 15) * (2 * a - 15) + (2 * c - 15) * (2 * c - 15) <= 256;
+        EXPECT_EQ(n16, 208);
+      }
+    }
+  }
+}
+
+TEST_P(BackendTest, IntensityIsStretchedToTheGivenRange) {
+  PW_MAKE_BACKEND(b, GetParam());
+  // Intensities of a 12-bit scanner (17 .. 2744 of 65535) over the range [17, 2744] / 65535:
+  // grey = round(clamp((i - low) * float(1 / (high - low))) * 255).
+  const double lo = 17 / 65535.0, hi = 2744 / 65535.0;
+  const float in[] = {float(10 / 65535.0), float(lo), float(1380 / 65535.0), float(hi), 0.5f};
+  std::vector<core::Vec3f> p;
+  for (int i = 0; i < 5; ++i) p.push_back(OnPixel(30 + 40 * i, 50, 2));
+  for (ColorMode m : {ColorMode::kIntensity, ColorMode::kRgb}) {
+    DrawSettings s;
+    s.color_mode = m;
+    s.intensity_low = lo;
+    s.intensity_high = hi;
+    ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0}, 256, 192, s)).ok());
+    ASSERT_TRUE(b->Draw({.id = 1, .local = p, .intensity = in, .count = 5}).ok());
+    ASSERT_TRUE(b->End().ok());
+    auto img = b->ReadColor();
+    ASSERT_TRUE(img.ok());
+    const float lo_f = float(lo), scale = float(1.0 / (hi - lo));
+    for (int i = 0; i < 5; ++i) {
+      float t = (in[i] - lo_f) * scale;
+      t = t > 0 ? std::min(t, 1.0f) : 0.0f;
+      const uint8_t g = uint8_t(t * 255.0f + 0.5f);
+      EXPECT_EQ(Px(*img, 30 + 40 * i, 50), Rgba(g, g, g)) << i << " " << ToString(m);
+    }
+    EXPECT_EQ(Px(*img, 30, 50), Rgba(0, 0, 0));      // below the range
+    EXPECT_EQ(Px(*img, 150, 50), Rgba(255, 255, 255));  // its top
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, BackendTest,
                          ::testing::Values("cpu", "gl-points", "gl-compute"),
                          test::BackendTestName);
@@ -305,6 +390,33 @@ TEST(BackendAgreement, CpuAndGlComputeMatchExactlyOnRandomClouds) {
       EXPECT_EQ(a.ids.ids, b.ids.ids) << ToString(m) << " size " << size;
       EXPECT_EQ(a.depth.data, b.depth.data) << ToString(m) << " size " << size;
     }
+  }
+}
+
+TEST(BackendAgreement, AdaptiveAndRoundSplatsMatchAcrossBackends) {
+  PW_MAKE_BACKEND(cpu, "cpu");
+  PW_MAKE_BACKEND(gc, "gl-compute");
+  PW_MAKE_BACKEND(gp, "gl-points");
+  Cloud c = test::RandomCloud(60000, 13, {0.5, 0.25, -0.5});
+  for (SplatShape shape : {SplatShape::kSquare, SplatShape::kRound}) {
+    DrawSettings s;
+    s.splat_shape = shape;
+    s.max_point_size = 9;
+    FrameParams f = test::TestFrame({0.5, 0.25, -0.5}, 256, 192, s);
+    // Spacings 0.01, 0.02, 0.03: 0.3 to 3 pixels at depths 1 to 3, so sizes 1 to 3 meet.
+    test::Frame a = test::Render(*cpu, f, c, 7, 0.01);
+    test::Frame g = test::Render(*gc, f, c, 7, 0.01);
+    test::Frame p = test::Render(*gp, f, c, 7, 0.01);
+    EXPECT_EQ(a.color.rgba, g.color.rgba) << ToString(shape);
+    EXPECT_EQ(a.ids.ids, g.ids.ids) << ToString(shape);
+    EXPECT_EQ(a.depth.data, g.depth.data) << ToString(shape);
+    size_t same_id = 0;
+    for (size_t i = 0; i < a.ids.ids.size(); ++i) same_id += a.ids.ids[i] == p.ids.ids[i];
+    const double agree = test::ColorAgreement(a.color, p.color);
+    std::printf("adaptive %s splats: gl-points vs cpu %.6f of pixels agree in colour, %.6f in id\n",
+                ToString(shape), agree, double(same_id) / double(a.ids.ids.size()));
+    EXPECT_GE(agree, 0.999) << ToString(shape);
+    EXPECT_GE(double(same_id) / double(a.ids.ids.size()), 0.999) << ToString(shape);
   }
 }
 

@@ -61,13 +61,15 @@ FrameParams TestFrame(const core::Vec3d& eye, int w, int h, const DrawSettings& 
   return MakeFrameParams(v, fr, w, h, s);
 }
 
-Frame Render(Backend& b, const FrameParams& f, const Cloud& cloud, int batches) {
+Frame Render(Backend& b, const FrameParams& f, const Cloud& cloud, int batches, double spacing) {
   Frame out;
   EXPECT_TRUE(b.Begin(f).ok());
   size_t n = cloud.local.size();
   for (int k = 0; k < batches; ++k) {
     size_t lo = n * size_t(k) / size_t(batches), hi = n * size_t(k + 1) / size_t(batches);
-    auto s = b.Draw(cloud.Batch(uint32_t(k + 1), lo, hi - lo));
+    DrawBatch batch = cloud.Batch(uint32_t(k + 1), lo, hi - lo);
+    if (spacing > 0) batch.spacing = spacing * (1 + k % 3);
+    auto s = b.Draw(batch);
     EXPECT_TRUE(s.ok()) << s.error().message;
   }
   auto c = b.End();

@@ -55,8 +55,9 @@ struct Frame {
   IdImage ids;
   image::FloatImage depth;
 };
-// Draws the batches of `cloud` (split into `batches` ids 1..batches) and reads everything back.
-Frame Render(Backend& b, const FrameParams& f, const Cloud& cloud, int batches);
+// Draws the batches of `cloud` (split into `batches` ids 1..batches) and reads everything back;
+// with `spacing` > 0, batch k (from 0) has adaptive splats of spacing * (1 + k % 3).
+Frame Render(Backend& b, const FrameParams& f, const Cloud& cloud, int batches, double spacing = 0);
 
 // Fraction of pixels whose RGBA bytes are equal.
 double ColorAgreement(const image::Image& a, const image::Image& b);

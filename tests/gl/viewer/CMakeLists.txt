@@ -29,3 +29,8 @@ endif()
 # Wall tiles with splats wider than a pixel: the grown culling frustum (cpu backend).
 pw_add_test(viewer_tile_cull_test SOURCES tile_cull_test.cpp scene.h DEPS pw::viewer pw::octree
             LABELS gl TIMEOUT 120)
+# Closed surfaces (adaptive splats), intensity stretch and UTM offsets in every backend.
+pw_add_test(gl_viewer_surfaces_test SOURCES surfaces_test.cpp scene.h
+            DEPS pw::viewer pw::octree pw::gfx pw::render LABELS gl TIMEOUT 600)
+set_tests_properties(gl_viewer_surfaces_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")

@@ -64,10 +64,14 @@ core::View RandomView(std::mt19937_64& rng) {
 
 TEST_F(ViewerTest, ConservativeFramesEqualExactFrames) {
   for (double ps : {0.0, 3.0}) {
+    // Adaptive splats (ps 0) at most 4 pixels: cPLP grows every cell's rectangle by half the
+    // widest splat, and at 160x120 the default 16 leaves nothing to cull.
     auto s_exact = Settings("frustum", 0);
     s_exact.point_size = ps;
+    s_exact.max_point_size = 4;
     auto s_cplp = Settings("cplp", 20000);
     s_cplp.point_size = ps;
+    s_cplp.max_point_size = 4;
     auto exact = CreateFrameRenderer(model(), s_exact);
     ASSERT_TRUE(exact.ok()) << exact.error().message;
     auto cplp = CreateFrameRenderer(model(), s_cplp);
