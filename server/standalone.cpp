@@ -61,6 +61,7 @@ nlohmann::json StatsJson(const viewer::FrameStats& s, double t) {
   if (s.accuracy >= 0) {
     j["accuracy"] = s.accuracy;
     j["accuracy_foreground"] = s.accuracy_foreground;
+    j["accuracy_surface"] = s.accuracy_surface;
   }
   return j;
 }
@@ -103,7 +104,7 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
   const double aspect = double(o.render.width) / double(o.render.height);
   nlohmann::json frames = nlohmann::json::array();
   std::vector<double> ms;
-  double acc_sum = 0, accf_sum = 0;
+  double acc_sum = 0, accf_sum = 0, accs_sum = 0;
   int acc_n = 0, missing_frames = 0;
   core::ProgressLine progress;
   auto write_stats = [&]() -> bool {
@@ -139,6 +140,7 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
     if (st->accuracy >= 0) {
       acc_sum += st->accuracy;
       accf_sum += st->accuracy_foreground;
+      accs_sum += st->accuracy_surface;
       ++acc_n;
     }
     progress({"rendering", i + 1, times.size(), "frames"});
@@ -155,6 +157,7 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
     if (acc_n) {
       s["mean_accuracy"] = acc_sum / acc_n;
       s["mean_accuracy_foreground"] = accf_sum / acc_n;
+      s["mean_accuracy_surface"] = accs_sum / acc_n;
     }
     std::printf("%s\n", s.dump().c_str());
   }

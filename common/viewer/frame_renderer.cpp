@@ -209,6 +209,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
     if (s.measure_accuracy) {
       PW_TRY_ASSIGN(color_, backend_->ReadColor());
       PW_TRY_ASSIGN(render::IdImage mine, backend_->ReadIds());
+      PW_TRY_ASSIGN(image::FloatImage mine_depth, backend_->ReadDepth());
       ids_ = mine;
       color_valid_ = true;
       visibility::FrustumCuller cul(view, cull);
@@ -218,9 +219,12 @@ class OutOfCoreRenderer final : public FrameRenderer {
       PW_TRY(DrawNodes(view, tile, cull, all, lod, true, false, &ignore));
       held_.clear();
       PW_TRY_ASSIGN(render::IdImage exact, backend_->ReadIds());
+      PW_TRY_ASSIGN(image::FloatImage exact_depth, backend_->ReadDepth());
       visibility::Accuracy acc = visibility::CompareIds(mine.ids, exact.ids);
       fs.accuracy = acc.all;
       fs.accuracy_foreground = acc.foreground;
+      fs.accuracy_surface = visibility::SurfaceAccuracy(mine.ids, mine_depth.data, exact.ids,
+                                                        exact_depth.data, model_->nodes());
     }
     return fs;
   }

@@ -60,6 +60,7 @@ struct FrameStats {
   uint64_t nodes_visible = 0, nodes_drawn = 0, nodes_missing = 0;
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
+  double accuracy_surface = -1;  // depth-based: visibility::SurfaceAccuracy (when measured)
   // Added by the viewer:
   double lod = 1;                  // level of detail used this frame
   uint64_t cells_projected = 0;    // PLP/cPLP cells projected (empty ones included)

@@ -277,4 +277,25 @@ core::Result<Accuracy> CompareIdImages(const image::Image& a, const image::Image
   return CompareIds(ia, ib);
 }
 
+double SurfaceAccuracy(std::span<const uint32_t> ids, std::span<const float> depth,
+                       std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
+                       const std::vector<octree::Node>& nodes) {
+  const size_t n = std::min({ids.size(), depth.size(), exact_ids.size(), exact_depth.size()});
+  if (n == 0) return 1.0;
+  size_t good = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const bool a = ids[i] != 0, b = exact_ids[i] != 0;
+    if (!a && !b) {
+      ++good;
+    } else if (a && b) {
+      const size_t mine = size_t(ids[i] - 1), exact = size_t(exact_ids[i] - 1);
+      const double spacing = std::max(mine < nodes.size() ? nodes[mine].spacing : 0.0,
+                                      exact < nodes.size() ? nodes[exact].spacing : 0.0);
+      const double tol = std::max(2 * spacing, 0.005 * double(exact_depth[i]));
+      good += std::fabs(double(depth[i]) - double(exact_depth[i])) <= tol;
+    }
+  }
+  return double(good) / double(n);
+}
+
 }  // namespace pw::visibility

@@ -133,4 +133,13 @@ struct Accuracy {
 Accuracy CompareIds(std::span<const uint32_t> a, std::span<const uint32_t> b);
 core::Result<Accuracy> CompareIdImages(const image::Image& a, const image::Image& b);
 
+// Surface accuracy of a frame against the exact frame (docs/architecture-viewer.md): a pixel is
+// correct when both show background (id 0), or both show a point and the linear depths agree
+// within max(2 * spacing, 0.005 * the exact depth), spacing being the larger of the two winning
+// nodes' (a coarse node's splat is flat over its own spacing). Ids are node index + 1 into
+// `nodes`; the spans are per pixel, of equal size.
+double SurfaceAccuracy(std::span<const uint32_t> ids, std::span<const float> depth,
+                       std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
+                       const std::vector<octree::Node>& nodes);
+
 }  // namespace pw::visibility

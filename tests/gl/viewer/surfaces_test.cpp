@@ -355,6 +355,37 @@ TEST_F(SurfacesTest, IntensityOfEightTwelveAndSixteenBitScansIsStretched) {
   }
 }
 
+TEST_F(SurfacesTest, SurfaceAccuracyCountsPixelsOnTheRightSurface) {
+  const std::string model = *dir_ + "/room_acc";
+  ASSERT_TRUE(test::BuildScene(model, BoxRoom(0.04), 1000).ok());
+  core::View v = Look({0.5, 0.6, 0.7}, {4, 3.5, 3}, 160.0 / 120);
+  for (const char* backend : kBackends) {
+    SCOPED_TRACE(backend);
+    RenderSettings s = Settings(backend, 160, 120);
+    s.visibility = "plp";
+    s.measure_accuracy = true;
+    s.point_budget = ~0ull;
+    auto full = Make(model, s);
+    ASSERT_TRUE(full);
+    auto f = full->Render(v, v.frustum());
+    ASSERT_TRUE(f.ok()) << f.error().message;
+    EXPECT_EQ(f->accuracy, 1.0);
+    EXPECT_EQ(f->accuracy_surface, 1.0);
+    s.point_budget = 4000;
+    auto small = Make(model, s);
+    ASSERT_TRUE(small);
+    auto g = small->Render(v, v.frustum());
+    ASSERT_TRUE(g.ok()) << g.error().message;
+    std::printf("%s, budget 4000: id accuracy %.4f, surface accuracy %.4f\n", backend, g->accuracy,
+                g->accuracy_surface);
+    // Coarse nodes cover the walls with other node ids, many of their pixels on the right
+    // surface (cpu: id accuracy 0.016, surface accuracy 0.64 here).
+    EXPECT_LT(g->accuracy, 0.1);
+    EXPECT_GT(g->accuracy_surface, g->accuracy + 0.3);
+    EXPECT_LT(g->accuracy_surface, 1.0);
+  }
+}
+
 TEST(ColorAuto, PicksRgbThenStretchedIntensityThenElevation) {
   octree::Metadata m;
   m.attributes = io::kColor | io::kIntensity;
