@@ -79,6 +79,9 @@ struct DrawSettings {
   // Intensity stretch (grey of the intensity and rgb modes): clamp((i - low) / (high - low)),
   // as (i - low) * scale in float with scale = float(1 / (high - low)); high <= low: no stretch.
   double intensity_low = 0, intensity_high = 1;
+  // Rgb16 colours are multiplied by this (saturating at 65535) before the 8-bit conversion: 257
+  // shows 8-bit colours stored in 16-bit fields (values 0..255, as in many LAS files) as such.
+  uint32_t rgb16_multiplier = 1;
   double elevation_min = 0, elevation_max = 1;  // world z range of the elevation ramp
   bool eye_dome_lighting = false;
   float edl_strength = 1.0f;  // Potree's edlStrength: shade = exp(-response * 300 * strength)

@@ -34,6 +34,7 @@ void SetFrameColorUniforms(unsigned p, const ColorParams& cp) {
   glProgramUniform1uiv(p, glGetUniformLocation(p, "u_ramp"), 256, cp.ramp.data());
   glProgramUniform1f(p, glGetUniformLocation(p, "u_ilo"), cp.intensity_low);
   glProgramUniform1f(p, glGetUniformLocation(p, "u_iscale"), cp.intensity_scale);
+  glProgramUniform1ui(p, glGetUniformLocation(p, "u_rgb_mul"), cp.rgb16_multiplier);
 }
 
 void SetBatchColorUniforms(unsigned p, unsigned flags, const ElevationAB& e) {

@@ -11,6 +11,7 @@ uniform vec3 u_light;
 uniform uint u_ramp[256];
 uniform float u_ilo;
 uniform float u_iscale;
+uniform uint u_rgb_mul;
 
 uint pw_unorm8(float v) {
   precise float c = v > 0.0 ? min(v, 1.0) : 0.0;
@@ -25,7 +26,10 @@ uint pw_grey(float inten) {
   return pw_pack(g, g, g, 255u);
 }
 uint pw_base(uvec3 c16, uint c8, float inten) {
-  if ((u_flags & 1u) != 0u) return pw_pack(pw_rgb16to8(c16.x), pw_rgb16to8(c16.y), pw_rgb16to8(c16.z), 255u);
+  if ((u_flags & 1u) != 0u) {
+    uvec3 c = min(c16 * u_rgb_mul, uvec3(65535u));
+    return pw_pack(pw_rgb16to8(c.x), pw_rgb16to8(c.y), pw_rgb16to8(c.z), 255u);
+  }
   if ((u_flags & 2u) != 0u) return c8 | 0xFF000000u;
   if ((u_flags & 4u) != 0u) return pw_grey(inten);
   return 0xFFFFFFFFu;

@@ -1,5 +1,6 @@
 #include "render/raster.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -82,6 +83,7 @@ float AdaptiveSplatScale(const FrameParams& f, double spacing) {
 ColorParams MakeColorParams(const FrameParams& f) {
   ColorParams cp;
   cp.mode = f.settings.color_mode;
+  cp.rgb16_multiplier = std::clamp<uint32_t>(f.settings.rgb16_multiplier, 1u, 65535u);
   const double lo = f.settings.intensity_low, hi = f.settings.intensity_high;
   if (hi > lo && std::isfinite(lo) && std::isfinite(hi)) {
     cp.intensity_low = float(lo);

@@ -81,6 +81,7 @@ inline int SplatStart(float v, int n) {
 struct ColorParams {
   ColorMode mode = ColorMode::kRgb;
   float intensity_low = 0, intensity_scale = 1;  // grey = Unorm8((i - low) * scale)
+  uint32_t rgb16_multiplier = 1;                 // Rgb16To8(min(v * multiplier, 65535))
   std::array<uint32_t, 256> ramp{};  // packed RGBA8 elevation ramp
   float light[3] = {0, 0, 1};        // world direction towards the eye (headlight)
 };
@@ -109,7 +110,9 @@ inline uint32_t IntensityGrey(const ColorParams& cp, float i) {
 inline uint32_t BaseColor(const ColorParams& cp, const DrawBatch& b, size_t i) {
   if (!b.rgb16.empty()) {
     const io::Rgb16& c = b.rgb16[i];
-    return Pack(Rgb16To8(c.r), Rgb16To8(c.g), Rgb16To8(c.b), 255u);
+    const uint32_t m = cp.rgb16_multiplier;
+    return Pack(Rgb16To8(std::min(c.r * m, 65535u)), Rgb16To8(std::min(c.g * m, 65535u)),
+                Rgb16To8(std::min(c.b * m, 65535u)), 255u);
   }
   if (!b.rgba8.empty()) return b.rgba8[i] | 0xFF000000u;
   if (!b.intensity.empty()) return IntensityGrey(cp, b.intensity[i]);

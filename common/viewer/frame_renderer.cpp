@@ -74,6 +74,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
     PW_TRY_ASSIGN(visibility::Cells c, visibility::Cells::Build(r->model_->nodes(), dir));
     r->cells_ = std::make_unique<visibility::Cells>(std::move(c));
     r->plp_ = std::make_unique<visibility::Plp>(*r->cells_);
+    PW_TRY_ASSIGN(r->eight_bit_color_, EightBitColor(*r->model_));
     if (s.backend == "cpu") {
       PW_TRY_ASSIGN(r->backend_, render::CreateCpuBackend({}));
     } else {
@@ -260,6 +261,21 @@ class OutOfCoreRenderer final : public FrameRenderer {
  private:
   explicit OutOfCoreRenderer(const RenderSettings& s) : settings_(s) {}
 
+  // Whether the model's 16-bit colours hold 8-bit values (every channel of the coarsest
+  // non-empty node, a uniform sample of the model, is at most 255, as in many LAS files): they
+  // are then drawn multiplied by 257.
+  static core::Result<bool> EightBitColor(const octree::Model& m) {
+    if (!(m.metadata().attributes & io::kColor)) return false;
+    for (size_t i = 0; i < m.nodes().size(); ++i) {
+      if (m.nodes()[i].point_count == 0) continue;
+      PW_TRY_ASSIGN(octree::NodePoints p, m.ReadNode(i));
+      for (const io::Rgb16& c : p.color)
+        if (c.r > 255 || c.g > 255 || c.b > 255) return false;
+      return !p.color.empty();
+    }
+    return false;
+  }
+
   // The frustum that culls. On a wall tile: the tile's, grown by the splat radius plus one pixel
   // of rounding towards the tile's neighbours, so that a splat crossing a tile border is drawn on
   // both sides as in one render of the whole canvas, and never beyond the canvas (whose render
@@ -313,6 +329,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       ds.intensity_low = meta.intensity_low;
       ds.intensity_high = meta.intensity_high;
     }
+    if (eight_bit_color_) ds.rgb16_multiplier = 257;
     ds.eye_dome_lighting = s.eye_dome_lighting;
     const core::Box3d& b = meta.bounds;
     if (!b.empty()) {
@@ -399,6 +416,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   uint64_t la_budget_ = 0;
   double la_lod_ = 1;
   visibility::DepthIdBuffer depth_;
+  bool eight_bit_color_ = false;         // EightBitColor()
   std::vector<double> subtree_spacing_;  // visibility::SubtreeSpacing at subtree_lod_
   double subtree_lod_ = -1;
   std::vector<std::shared_ptr<const octree::NodePoints>> held_;

@@ -386,6 +386,30 @@ TEST_F(SurfacesTest, SurfaceAccuracyCountsPixelsOnTheRightSurface) {
   }
 }
 
+TEST_F(SurfacesTest, EightBitColoursInSixteenBitFieldsAreNotBlack) {
+  // Colours 0..255 in the 16-bit fields (as in many LAS files): drawn as 8-bit colours.
+  const std::string model = *dir_ + "/rgb8";
+  io::PointChunk c = BoxRoom(0.05);
+  for (size_t i = 0; i < c.color.size(); ++i)
+    c.color[i] = {uint16_t(100 + i % 100), uint16_t(200), uint16_t(i % 256)};
+  ASSERT_TRUE(test::BuildScene(model, std::move(c), 2000).ok());
+  core::View v = Look({2, 2, 2}, {4, 3, 1}, 160.0 / 120);
+  std::vector<image::Image> colours;
+  for (const char* backend : kBackends) {
+    auto r = Make(model, Settings(backend, 160, 120));
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(r->Render(v, v.frustum()).ok());
+    auto col = r->ReadColor();
+    ASSERT_TRUE(col.ok());
+    // Green is 200 / 255 of full scale in every pixel (every pixel shows the room).
+    for (size_t k = 0; k + 4 <= col->rgba.size(); k += 4)
+      ASSERT_EQ(col->rgba[k + 1], 200) << backend;
+    colours.push_back(std::move(col).value());
+  }
+  EXPECT_EQ(colours[1].rgba, colours[0].rgba);
+  EXPECT_EQ(colours[2].rgba, colours[0].rgba);
+}
+
 TEST(ColorAuto, PicksRgbThenStretchedIntensityThenElevation) {
   octree::Metadata m;
   m.attributes = io::kColor | io::kIntensity;
