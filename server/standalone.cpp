@@ -61,6 +61,7 @@ nlohmann::json StatsJson(const viewer::FrameStats& s, double t) {
   if (s.accuracy >= 0) {
     j["accuracy"] = s.accuracy;
     j["accuracy_foreground"] = s.accuracy_foreground;
+    j["accuracy_surface"] = s.accuracy_surface;
   }
   return j;
 }
@@ -103,7 +104,7 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
   const double aspect = double(o.render.width) / double(o.render.height);
   nlohmann::json frames = nlohmann::json::array();
   std::vector<double> ms;
-  double acc_sum = 0, accf_sum = 0;
+  double acc_sum = 0, accf_sum = 0, accs_sum = 0;
   int acc_n = 0, missing_frames = 0;
   core::ProgressLine progress;
   auto write_stats = [&]() -> bool {
@@ -139,6 +140,7 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
     if (st->accuracy >= 0) {
       acc_sum += st->accuracy;
       accf_sum += st->accuracy_foreground;
+      accs_sum += st->accuracy_surface;
       ++acc_n;
     }
     progress({"rendering", i + 1, times.size(), "frames"});
@@ -155,6 +157,7 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
     if (acc_n) {
       s["mean_accuracy"] = acc_sum / acc_n;
       s["mean_accuracy_foreground"] = accf_sum / acc_n;
+      s["mean_accuracy_surface"] = accs_sum / acc_n;
     }
     std::printf("%s\n", s.dump().c_str());
   }
@@ -353,9 +356,17 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
   app.add_option("--cache-mb", o.cache_mb, "Node cache in MiB")->check(CLI::Range(1, 1 << 24))->capture_default_str();
   app.add_flag("--accuracy", r.measure_accuracy, "Also render the exact frame and report correct-pixel fractions");
   app.add_flag("--complete", r.complete, "Wait for every visible node (reference renders)");
-  app.add_option("--color", r.color_mode, "rgb, intensity, elevation or normal")->capture_default_str();
-  app.add_option("--point-size", r.point_size, "Splat size in pixels (0: from the level of detail)")
+  app.add_option("--color", r.color_mode,
+                 "auto (rgb, else intensity stretched to the model's range, else elevation), rgb, "
+                 "intensity, elevation or normal")
+      ->check(CLI::IsMember({"auto", "rgb", "intensity", "elevation", "normal"}))->capture_default_str();
+  app.add_option("--point-size", r.point_size,
+                 "Force this splat size in pixels (0: adaptive, each node's spacing projected)")
       ->check(CLI::Range(0.0, 64.0))->capture_default_str();
+  app.add_option("--max-point-size", r.max_point_size, "Adaptive splats: at most this many pixels")
+      ->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--splat", r.splat, "Splat shape: square or round")
+      ->check(CLI::IsMember({"square", "round"}))->capture_default_str();
   app.add_flag("--edl", r.eye_dome_lighting, "Eye-dome lighting");
   app.add_option("--fetch-threads", r.fetch_threads, "Fetch threads")->check(CLI::Range(1, 64))->capture_default_str();
   app.add_option("--prefetch-threads", r.prefetch_threads, "Prefetch threads (0: no prefetching)")
