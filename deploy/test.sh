@@ -29,7 +29,7 @@ ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
 # ThreadSanitizer, each in a small build of its own.
 SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_test io_open_test
            e57_test io_laz_test net_messages_test net_transport_test wall_geometry_test wall_config_test
-           octree_test visibility_test cache_test image_test)
+           octree_test octree_spacing_test visibility_test cache_test image_test)
 echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
 cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
