@@ -1,0 +1,497 @@
+#!/usr/bin/python3
+"""Soak test of the display wall (CTest label soak; docs/wall.md "Soak test").
+
+Two phases on a 2x2 wall of four local MPI ranks (loopback, shared-memory transport), each
+driven by one paced pw-client run (an orbit; each view waits for its frame's statistics):
+
+  test   PW_SOAK_FRAMES frames (default 10000) with the synthetic scene (--renderer test);
+  model  PW_SOAK_MODEL_FRAMES frames (default 1000) with the out-of-core renderer
+         (--renderer model) on a generated model (PLY -> pw-prep oct-gen) whose node cache per
+         rank is PW_SOAK_CACHE_FRACTION (default 0.1) of the model's node data.
+
+While the client runs, every pw-server rank's resident memory (/proc/PID/status VmRSS) and open
+file descriptors (/proc/PID/fd) are sampled every PW_SOAK_INTERVAL seconds (default 0.5).
+A phase passes when
+  - after warm-up (the first 10% of frames) each rank's resident memory stays flat: the median
+    of the last 5 samples is less than 5% above the first post-warm-up sample;
+  - no rank's fd count after warm-up exceeds its first post-warm-up count;
+  - every view was answered, none resent, no message dropped (client and server counters),
+    and every frame is coherent: all four tiles rendered that frame's view (view_seq), ok,
+    no coherence violation counted, frame numbers strictly increasing;
+  - the client and mpirun exit 0 (the quit message ends every rank) and rank 0's summary
+    counts the frames and no render failure.
+Writes into OUT (the build tree): soak.png (RSS over frames per rank), soak.json (all
+numbers and samples), soak.md (the paragraph docs/wall.md describes), and per phase the wall
+config, server.log, client stats (stats.json, stats.csv). Prints the numbers.
+Exit status: 0 pass, 1 fail (one line per failed check), 77 when a required tool is missing
+and PW_REQUIRE_TOOLS is not set.
+"""
+import argparse
+import bisect
+import json
+import os
+import platform
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import time
+
+WARMUP_FRACTION = 0.1
+MAX_RSS_GROWTH = 0.05
+TAIL_SAMPLES = 5
+RANKS = 4
+
+
+def env_int(name, default):
+    v = os.environ.get(name, "")
+    try:
+        return int(v) if v else default
+    except ValueError:
+        sys.exit(f"wall_soak: {name}={v!r} is not an integer")
+
+
+def env_float(name, default):
+    v = os.environ.get(name, "")
+    try:
+        return float(v) if v else default
+    except ValueError:
+        sys.exit(f"wall_soak: {name}={v!r} is not a number")
+
+
+def free_port():
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_wall(path, tile_w, tile_h, model):
+    with open(path, "w") as f:
+        f.write("# 2x2 soak-test wall of four local ranks\n[wall]\ncolumns = 2\nrows = 2\n"
+                f"tile_width = {tile_w}\ntile_height = {tile_h}\n"
+                "[view]\nmode = \"fov\"\nfov_y_deg = 60.0\nnear = 0.05\nfar = 1000.0\n")
+        if model:
+            f.write(f"[model]\npath = \"{model}\"\n")
+        for r in range(RANKS):
+            f.write(f"[[tile]]\nrank = {r}\ncolumn = {r % 2}\nrow = {r // 2}\n")
+
+
+def generate_model(prep, out, points, log):
+    """A coloured scene (checkered ground, a sphere, two walls) in [-4, 4]^2 x [-1, 3] as a
+    binary PLY, turned into a model by pw-prep oct-gen. Reused when it exists with the same
+    point count."""
+    import numpy as np
+    model = os.path.join(out, "model")
+    marker = os.path.join(out, "model.points")
+    if os.path.isfile(os.path.join(model, "model.json")) and os.path.isfile(marker):
+        if open(marker).read().strip() == str(points):
+            return model
+    rng = np.random.default_rng(7)
+    n_ground, n_sphere = points * 4 // 10, points * 3 // 10
+    n_walls = points - n_ground - n_sphere
+    xyz = np.empty((points, 3))
+    rgb = np.empty((points, 3), dtype=np.uint8)
+    g = slice(0, n_ground)
+    xyz[g, 0] = rng.uniform(-4, 4, n_ground)
+    xyz[g, 1] = -1.0
+    xyz[g, 2] = rng.uniform(-4, 4, n_ground)
+    dark = ((np.floor(xyz[g, 0]) + np.floor(xyz[g, 2])).astype(int) & 1).astype(bool)
+    rgb[g] = np.where(dark[:, None], [50, 80, 120], [200, 200, 160])
+    s = slice(n_ground, n_ground + n_sphere)
+    d = rng.normal(size=(n_sphere, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    xyz[s] = d
+    rgb[s] = (127 * (d + 1)).astype(np.uint8)
+    w = slice(n_ground + n_sphere, points)
+    a, h = rng.uniform(-4, 4, n_walls), rng.uniform(-1, 3, n_walls)
+    back = np.arange(n_walls) % 2 == 1
+    xyz[w, 0] = np.where(back, a, -4.0)
+    xyz[w, 1] = h
+    xyz[w, 2] = np.where(back, -4.0, a)
+    rgb[w] = np.where(back[:, None], [230, 80, 40], [40, 120, 230])
+    rec = np.empty(points, dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("r", "u1"),
+                                  ("g", "u1"), ("b", "u1")])
+    rec["x"], rec["y"], rec["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    rec["r"], rec["g"], rec["b"] = rgb[:, 0], rgb[:, 1], rgb[:, 2]
+    ply = os.path.join(out, "scene.ply")
+    with open(ply, "wb") as f:
+        f.write(("ply\nformat binary_little_endian 1.0\nelement vertex %d\n"
+                 "property double x\nproperty double y\nproperty double z\n"
+                 "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+                 % points).encode())
+        f.write(rec.tobytes())
+    subprocess.run(["rm", "-rf", model], check=True)
+    with open(log, "w") as lf:
+        rc = subprocess.run([prep, "oct-gen", ply, "-o", model, "--capacity", "5000"],
+                            stdout=lf, stderr=subprocess.STDOUT).returncode
+    if rc != 0:
+        raise RuntimeError(f"pw-prep oct-gen failed (exit {rc}); see {log}")
+    os.remove(ply)
+    with open(marker, "w") as f:
+        f.write(str(points))
+    return model
+
+
+def node_data_bytes(model):
+    return sum(os.path.getsize(os.path.join(model, f)) for f in os.listdir(model)
+               if f.startswith("data-") and f.endswith(".bin"))
+
+
+def read_rss_kb(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise OSError(f"/proc/{pid}/status has no VmRSS")
+
+
+def kill_group(p):
+    try:
+        os.killpg(p.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    p.wait()
+
+
+def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures):
+    """One mpirun + pw-client run. Returns the phase's numbers; appends failed checks."""
+    os.makedirs(out, exist_ok=True)
+    status = os.path.join(out, "status")
+    subprocess.run(["rm", "-rf", status], check=True)
+    os.makedirs(status)
+    ve, se = f"tcp://127.0.0.1:{free_port()}", f"tcp://127.0.0.1:{free_port()}"
+    cmd = [a.mpiexec, "-n", str(RANKS), "--oversubscribe", "--bind-to", "none", "--mca", "btl",
+           "self,vader", "--mca", "oob_tcp_if_include", "lo", a.server, "--wall", cfg,
+           "--view-endpoint", ve, "--stats-endpoint", se, "--status-dir", status, "--json",
+           "--poll-ms", "5", "--hang-timeout", "120"] + server_args
+    server_log = os.path.join(out, "server.log")
+    stats_json, stats_csv = os.path.join(out, "stats.json"), os.path.join(out, "stats.csv")
+    for f in (stats_json, stats_csv):
+        if os.path.exists(f):
+            os.remove(f)
+    t0 = time.monotonic()
+    slog = open(server_log, "w")
+    server = subprocess.Popen(cmd, stdout=slog, stderr=subprocess.STDOUT, start_new_session=True)
+    fail = lambda msg: failures.append(f"{name}: {msg}")
+    res = {"frames_requested": frames}
+
+    def server_tail():
+        slog.flush()
+        return "".join(open(server_log).readlines()[-10:])
+
+    # The ranks' process ids, from --status-dir.
+    pids = {}
+    deadline = time.monotonic() + 180
+    while len(pids) < RANKS:
+        for r in range(RANKS):
+            p = os.path.join(status, f"rank{r}.pid")
+            if r not in pids and os.path.isfile(p):
+                txt = open(p).read().strip()
+                if txt:
+                    pids[r] = int(txt)
+        if server.poll() is not None:
+            fail(f"mpirun exited {server.returncode} before all ranks started:\n{server_tail()}")
+            return res
+        if time.monotonic() > deadline:
+            kill_group(server)
+            fail(f"only ranks {sorted(pids)} wrote their pid within 180 s:\n{server_tail()}")
+            return res
+        time.sleep(0.1)
+
+    client_cmd = [a.client, "--view-endpoint", ve, "--stats-endpoint", se, "--paced", "--frames",
+                  str(frames), "--quit", "--stats-json", stats_json, "--stats-csv", stats_csv,
+                  "--stats-timeout", "60", "--connect-timeout", "120", "--orbit-center",
+                  *map(str, orbit["center"]), "--orbit-radius", str(orbit["radius"]),
+                  "--orbit-height", str(orbit["height"])]
+    clog = open(os.path.join(out, "client.log"), "w")
+    client = subprocess.Popen(client_cmd, stdout=clog, stderr=subprocess.STDOUT)
+    samples = []  # (monotonic time, {rank: (rss_kb, fds)})
+    lost = set()
+    next_t = time.monotonic()
+    last_print = next_t
+    while client.poll() is None:
+        now = time.monotonic()
+        if now >= next_t:
+            row = {}
+            for r, pid in pids.items():
+                try:
+                    row[r] = (read_rss_kb(pid), len(os.listdir(f"/proc/{pid}/fd")))
+                except OSError:
+                    lost.add(r)
+            if len(row) == RANKS:
+                samples.append((now, row))
+            next_t += interval
+            if now - last_print >= 30:
+                last_print = now
+                print(f"wall_soak: {name}: {now - t0:.0f} s, rank RSS MiB "
+                      + " ".join(f"{row[r][0] / 1024:.1f}" for r in sorted(row)), flush=True)
+        if server.poll() is not None:
+            break
+        time.sleep(min(0.05, max(0.0, next_t - time.monotonic())))
+    t_client_exit = time.monotonic()
+    if client.poll() is None:  # the server ended first
+        time.sleep(2)
+        client.kill()
+    client_rc = client.wait()
+    clog.close()
+    try:
+        server_rc = server.wait(timeout=120)
+    except subprocess.TimeoutExpired:
+        kill_group(server)
+        server_rc = None
+    slog.close()
+    res["elapsed_s"] = time.monotonic() - t0
+    if lost:
+        fail(f"ranks {sorted(lost)} vanished while the client ran")
+    if client_rc != 0:
+        fail(f"pw-client exited {client_rc}: {open(os.path.join(out, 'client.log')).read()[-500:]}")
+    if server_rc is None:
+        fail("mpirun did not end within 120 s after the client's quit message")
+    elif server_rc != 0:
+        fail(f"mpirun exited {server_rc}:\n{''.join(open(server_log).readlines()[-10:])}")
+    if not os.path.isfile(stats_json):
+        fail(f"pw-client wrote no {stats_json}")
+        return res
+
+    # Client statistics: drops and coherence, frame by frame.
+    st = json.load(open(stats_json))
+    recs = st["frames"]
+    res.update({k: st[k] for k in ("views_sent", "frames_answered", "resends", "elapsed_s",
+                                   "frames_per_s", "coherence_violations",
+                                   "server_dropped_messages", "stats_dropped")})
+    res["client_elapsed_s"] = res.pop("elapsed_s")
+    res["elapsed_s"] = time.monotonic() - t0
+    res["wall_ms_p50"] = st["wall_ms"]["p50"]
+    if st["views_sent"] != frames or st["frames_answered"] != frames:
+        fail(f"{st['views_sent']} views sent, {st['frames_answered']} answered, {frames} wanted")
+    for k in ("resends", "server_dropped_messages", "stats_dropped", "coherence_violations"):
+        if st[k] != 0:
+            fail(f"client summary: {k} = {st[k]}")
+    bad, last_frame = [], -1
+    for f in recs:
+        why = None
+        if not f.get("answered"):
+            why = "not answered"
+        elif f["coherence_violations"] != 0:
+            why = f"coherence_violations {f['coherence_violations']}"
+        elif f["frame"] <= last_frame:
+            why = f"frame number {f['frame']} after {last_frame}"
+        elif sorted(t["rank"] for t in f["tiles"]) != list(range(RANKS)):
+            why = f"tiles from ranks {[t['rank'] for t in f['tiles']]}"
+        else:
+            for t in f["tiles"]:
+                if t["view_seq"] != f["seq"] or not t["ok"]:
+                    why = f"rank {t['rank']} view_seq {t['view_seq']} ok {t['ok']}"
+                    break
+        if f.get("answered"):
+            last_frame = max(last_frame, f["frame"])
+        if why:
+            bad.append(f"view {f['seq']}: {why}")
+    res["incoherent_or_dropped_frames"] = len(bad)
+    if bad:
+        fail(f"{len(bad)} dropped or incoherent frames, first: {bad[0]}")
+
+    # Rank 0's summary line.
+    summary = None
+    for line in open(server_log):
+        line = line.strip()
+        if line.startswith("{") and '"coherence_violations"' in line:
+            try:
+                summary = json.loads(line)
+            except json.JSONDecodeError:
+                pass
+    if summary is None:
+        fail("rank 0 printed no --json summary")
+    else:
+        res["server_summary"] = summary
+        if summary.get("frames") != frames:
+            fail(f"rank 0 counted {summary.get('frames')} frames, {frames} sent")
+        for k in ("coherence_violations", "render_failures", "dropped_messages"):
+            if summary.get(k, 0) != 0:
+                fail(f"rank 0 summary: {k} = {summary[k]}")
+
+    # Samples against frames: the client's send times are relative to its own start, which is
+    # its exit time less its elapsed time (accurate to the time it takes to write the stats).
+    t_start = t_client_exit - st["elapsed_s"]
+    sends = [f["send_s"] for f in recs]
+    pts = []
+    for t, row in samples:
+        k = bisect.bisect_right(sends, t - t_start)
+        pts.append({"t": t - t0, "frame": k, "ranks": {r: list(v) for r, v in row.items()}})
+    res["samples"] = pts
+    warm = [p for p in pts if p["frame"] >= WARMUP_FRACTION * frames]
+    if len(warm) < TAIL_SAMPLES + 1:
+        fail(f"only {len(warm)} samples after warm-up (interval {interval} s): too short to judge")
+        return res
+    res["ranks"] = {}
+    for r in range(RANKS):
+        rss = [p["ranks"][r][0] for p in warm]
+        fds = [p["ranks"][r][1] for p in warm]
+        first, last = rss[0], statistics.median(rss[-TAIL_SAMPLES:])
+        growth = (last - first) / first
+        all_rss = [p["ranks"][r][0] for p in pts]
+        rr = {"rss_first_mib": first / 1024, "rss_last_mib": last / 1024, "growth": growth,
+              "rss_min_mib": min(all_rss) / 1024, "rss_max_mib": max(all_rss) / 1024,
+              "fds_first": fds[0], "fds_max": max(fds), "fds_last": fds[-1]}
+        res["ranks"][r] = rr
+        if growth >= MAX_RSS_GROWTH:
+            fail(f"rank {r}: resident memory grew {100 * growth:.1f}% after warm-up "
+                 f"({first / 1024:.1f} -> {last / 1024:.1f} MiB)")
+        if max(fds) > fds[0]:
+            fail(f"rank {r}: open fds grew after warm-up ({fds[0]} -> max {max(fds)})")
+    res["samples_after_warmup"] = len(warm)
+    return res
+
+
+def plot(path, phases):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    shown = [(n, p) for n, p in phases.items() if p.get("samples")]
+    fig, axes = plt.subplots(1, max(1, len(shown)), figsize=(5.2 * max(1, len(shown)), 3.2),
+                             dpi=90, squeeze=False)
+    for ax, (name, p) in zip(axes[0], shown):
+        for r in range(RANKS):
+            ax.plot([s["frame"] for s in p["samples"]],
+                    [s["ranks"][r][0] / 1024 for s in p["samples"]], label=f"rank {r}", lw=1)
+        ax.axvline(WARMUP_FRACTION * p["frames_requested"], color="gray", ls="--", lw=0.8)
+        ax.set_title(f"--renderer {name}: {p['frames_requested']} frames", fontsize=9)
+        ax.set_xlabel("frame")
+        ax.set_ylabel("VmRSS (MiB)")
+        ax.set_ylim(bottom=0)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--mpiexec", required=True)
+    ap.add_argument("--bin-dir", required=True, help="directory of pw-server, pw-client, pw-prep")
+    ap.add_argument("--out", required=True, help="output directory (build tree)")
+    a = ap.parse_args()
+    a.server, a.client, a.prep = (os.path.join(a.bin_dir, b)
+                                  for b in ("pw-server", "pw-client", "pw-prep"))
+    require = os.environ.get("PW_REQUIRE_TOOLS") == "1"
+    missing = [b for b in (a.server, a.client, a.prep) if not os.access(b, os.X_OK)]
+    if not (os.access(a.mpiexec, os.X_OK)):
+        missing.append(a.mpiexec)
+    try:
+        import matplotlib  # noqa: F401
+        import numpy  # noqa: F401
+    except ImportError as e:
+        missing.append(f"python module ({e})")
+    if missing:
+        print(f"wall_soak: missing {', '.join(missing)}", file=sys.stderr)
+        sys.exit(1 if require else 77)
+
+    frames = env_int("PW_SOAK_FRAMES", 10000)
+    model_frames = env_int("PW_SOAK_MODEL_FRAMES", 1000)
+    interval = env_float("PW_SOAK_INTERVAL", 0.5)
+    fraction = env_float("PW_SOAK_CACHE_FRACTION", 0.1)
+    points = env_int("PW_SOAK_MODEL_POINTS", 2000000)
+    tile = os.environ.get("PW_SOAK_TILE", "160x120")
+    try:
+        tw, th = (int(v) for v in tile.split("x"))
+    except ValueError:
+        sys.exit(f"wall_soak: PW_SOAK_TILE={tile!r} is not WIDTHxHEIGHT")
+    os.makedirs(a.out, exist_ok=True)
+    for k, v in {"EGL_PLATFORM": "surfaceless", "OMPI_ALLOW_RUN_AS_ROOT": "1",
+                 "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}.items():
+        os.environ.setdefault(k, v)
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+
+    t_all = time.monotonic()
+    failures, phases, info = [], {}, {}
+    if frames > 0:
+        cfg = os.path.join(a.out, "test-wall.toml")
+        write_wall(cfg, tw, th, None)
+        print(f"wall_soak: test renderer, {frames} frames on a 2x2 wall of {tw}x{th} tiles",
+              flush=True)
+        phases["test"] = run_phase(
+            "test", a, os.path.join(a.out, "test"), frames, interval,
+            ["--renderer", "test", "--no-model-check", "--test-points", "20000"], cfg,
+            {"center": (0, 0, 0), "radius": 3, "height": 0.5}, failures)
+    if model_frames > 0:
+        t_gen = time.monotonic()
+        try:
+            model = generate_model(a.prep, a.out, points, os.path.join(a.out, "prep.log"))
+        except RuntimeError as e:
+            failures.append(f"model: {e}")
+            model = None
+        if model:
+            data = node_data_bytes(model)
+            cache_mb = max(1, round(fraction * data / 2**20))
+            info["model"] = {"points": points, "node_data_mib": data / 2**20,
+                             "cache_mib": cache_mb, "cache_fraction": cache_mb * 2**20 / data,
+                             "generate_s": time.monotonic() - t_gen}
+            cfg = os.path.join(a.out, "model-wall.toml")
+            write_wall(cfg, tw, th, model)
+            print(f"wall_soak: model renderer, {model_frames} frames, {points} points, node data "
+                  f"{data / 2**20:.1f} MiB, cache {cache_mb} MiB per rank "
+                  f"({100 * cache_mb * 2**20 / data:.1f}%)", flush=True)
+            phases["model"] = run_phase(
+                "model", a, os.path.join(a.out, "model"), model_frames, interval,
+                ["--renderer", "model", "--backend", "cpu", "--visibility", "plp", "--budget",
+                 "300000", "--cache-mb", str(cache_mb)], cfg,
+                {"center": (0, 0, 0), "radius": 2.5, "height": 0.3}, failures)
+    total = time.monotonic() - t_all
+
+    # Numbers.
+    lines = []
+    for name, p in phases.items():
+        head = (f"{name}: {p.get('frames_answered', 0)}/{p['frames_requested']} frames in "
+                f"{p.get('elapsed_s', 0):.1f} s ({p.get('frames_per_s', 0):.1f} frames/s, wall "
+                f"p50 {p.get('wall_ms_p50', 0):.1f} ms), resends {p.get('resends', '-')}, "
+                f"dropped {p.get('server_dropped_messages', '-')}/{p.get('stats_dropped', '-')}, "
+                f"incoherent or dropped frames {p.get('incoherent_or_dropped_frames', '-')}, "
+                f"{p.get('samples_after_warmup', 0)} samples after warm-up")
+        lines.append(head)
+        for r, rr in sorted(p.get("ranks", {}).items()):
+            lines.append(f"  rank {r}: RSS {rr['rss_first_mib']:.1f} -> {rr['rss_last_mib']:.1f} MiB "
+                         f"({100 * rr['growth']:+.2f}%; whole run {rr['rss_min_mib']:.1f}.."
+                         f"{rr['rss_max_mib']:.1f}), fds {rr['fds_first']} -> {rr['fds_last']} "
+                         f"(max {rr['fds_max']})")
+    lines.append(f"total {total:.1f} s")
+    print("\n".join(lines))
+
+    plot_path = os.path.join(a.out, "soak.png")
+    plot(plot_path, phases)
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = (0, 0, 0)
+    info.update({"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                 "machine": f"{platform.node()} ({os.cpu_count()} cores)",
+                 "load_1m": load[0], "total_s": total, "tile": [tw, th],
+                 "interval_s": interval, "passed": not failures, "failures": failures})
+    json.dump({"info": info, "phases": phases}, open(os.path.join(a.out, "soak.json"), "w"),
+              indent=1)
+    with open(os.path.join(a.out, "soak.md"), "w") as f:
+        f.write(f"Soak test, {info['date']}, {info['machine']}, load {load[0]:.1f}, "
+                f"2x2 wall of {tw}x{th} tiles, {'passed' if not failures else 'FAILED'} "
+                f"in {total:.0f} s.\n\n")
+        if "model" in info:
+            m = info["model"]
+            f.write(f"Model: {m['points']} points, {m['node_data_mib']:.1f} MiB node data, cache "
+                    f"{m['cache_mib']} MiB per rank ({100 * m['cache_fraction']:.1f}%).\n\n")
+        f.write("| renderer | frames | time s | rank | RSS after warm-up MiB | RSS end MiB | growth | fds after warm-up / max / end |\n")
+        f.write("|---|---|---|---|---|---|---|---|\n")
+        for name, p in phases.items():
+            for r, rr in sorted(p.get("ranks", {}).items()):
+                f.write(f"| {name} | {p.get('frames_answered', 0)} | {p.get('elapsed_s', 0):.0f} | "
+                        f"{r} | {rr['rss_first_mib']:.1f} | {rr['rss_last_mib']:.1f} | "
+                        f"{100 * rr['growth']:+.2f}% | {rr['fds_first']} / {rr['fds_max']} / "
+                        f"{rr['fds_last']} |\n")
+    print(f"wall_soak: wrote {plot_path}, soak.json, soak.md in {a.out}")
+    if failures:
+        for x in failures:
+            print(f"wall_soak: FAIL {x}", file=sys.stderr)
+        sys.exit(1)
+    print("wall_soak: passed")
+
+
+if __name__ == "__main__":
+    main()
