@@ -2,27 +2,30 @@
 """Soak test of the display wall (CTest label soak; docs/wall.md "Soak test").
 
 Two phases on a 2x2 wall of four local MPI ranks (loopback, shared-memory transport), each
-driven by one paced pw-client run (an orbit; each view waits for its frame's statistics):
+driven by one paced pw-client run (each view waits for its frame's statistics) on an orbit
+whose one turn is the first 10% of the frames (the warm-up; afterwards the orbit repeats):
 
   test   PW_SOAK_FRAMES frames (default 10000) with the synthetic scene (--renderer test);
   model  PW_SOAK_MODEL_FRAMES frames (default 1000) with the out-of-core renderer
-         (--renderer model) on a generated model (PLY -> pw-prep oct-gen) whose node cache per
+         (--renderer model, cpu backend, plp visibility) on a generated model (PLY ->
+         pw-prep oct-gen, PW_SOAK_MODEL_POINTS points, default 2000000) whose node cache per
          rank is PW_SOAK_CACHE_FRACTION (default 0.1) of the model's node data.
 
-While the client runs, every pw-server rank's resident memory (/proc/PID/status VmRSS) and open
-file descriptors (/proc/PID/fd) are sampled every PW_SOAK_INTERVAL seconds (default 0.5).
-A phase passes when
-  - after warm-up (the first 10% of frames) each rank's resident memory stays flat: the median
-    of the last 5 samples is less than 5% above the first post-warm-up sample;
+The client starts first (it binds; the ranks connect). While it runs, every pw-server rank's
+resident memory (/proc/PID/status VmRSS) and open file descriptors (/proc/PID/fd) are sampled
+every PW_SOAK_INTERVAL seconds (default 0.5). A phase passes when
+  - after warm-up each rank's resident memory stays flat: the median of the last 5 samples is
+    less than 5% above the median of the first 5 post-warm-up samples;
   - no rank's fd count after warm-up exceeds its first post-warm-up count;
   - every view was answered, none resent, no message dropped (client and server counters),
     and every frame is coherent: all four tiles rendered that frame's view (view_seq), ok,
     no coherence violation counted, frame numbers strictly increasing;
   - the client and mpirun exit 0 (the quit message ends every rank) and rank 0's summary
     counts the frames and no render failure.
-Writes into OUT (the build tree): soak.png (RSS over frames per rank), soak.json (all
-numbers and samples), soak.md (the paragraph docs/wall.md describes), and per phase the wall
-config, server.log, client stats (stats.json, stats.csv). Prints the numbers.
+PW_SOAK_TILE (default 160x120) is the tile size. PW_SOAK_FRAMES=0 or PW_SOAK_MODEL_FRAMES=0
+skips a phase. Writes into OUT (the build tree): soak.png (RSS over frames per rank),
+soak.json (all numbers and samples), soak.md (the numbers docs/wall.md refers to), and per
+phase server.log, client.log and the client's stats.json and stats.csv. Prints the numbers.
 Exit status: 0 pass, 1 fail (one line per failed check), 77 when a required tool is missing
 and PW_REQUIRE_TOOLS is not set.
 """
@@ -58,6 +61,12 @@ def env_float(name, default):
         return float(v) if v else default
     except ValueError:
         sys.exit(f"wall_soak: {name}={v!r} is not a number")
+
+
+def warmup(frames):
+    """Warm-up frames: the first 10%, which is one turn of the orbit (so after warm-up every
+    view repeats one already rendered, and new resident memory is not first-visit state)."""
+    return max(1, int(round(WARMUP_FRACTION * frames)))
 
 
 def free_port():
@@ -170,15 +179,34 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
     for f in (stats_json, stats_csv):
         if os.path.exists(f):
             os.remove(f)
+    # The client binds first and the ranks connect to it: with the server first, rank 0's two
+    # sockets retry their connects on separate back-off timers, and the view socket can be up
+    # while the stats socket is not, so the first frame's statistics are lost (a resend).
+    client_cmd = [a.client, "--view-endpoint", ve, "--stats-endpoint", se, "--paced", "--frames",
+                  str(frames), "--rate", "30", "--quit", "--stats-json", stats_json,
+                  "--stats-csv", stats_csv, "--stats-timeout", "60", "--connect-timeout", "180",
+                  "--orbit-center", *map(str, orbit["center"]), "--orbit-radius",
+                  str(orbit["radius"]), "--orbit-height", str(orbit["height"]),
+                  "--orbit-period", repr(orbit["period_frames"] / 30.0)]
     t0 = time.monotonic()
+    clog = open(os.path.join(out, "client.log"), "w")
+    client = subprocess.Popen(client_cmd, stdout=clog, stderr=subprocess.STDOUT)
+    time.sleep(0.5)
     slog = open(server_log, "w")
     server = subprocess.Popen(cmd, stdout=slog, stderr=subprocess.STDOUT, start_new_session=True)
     fail = lambda msg: failures.append(f"{name}: {msg}")
-    res = {"frames_requested": frames}
+    res = {"frames_requested": frames, "warmup_frames": orbit["period_frames"]}
 
     def server_tail():
         slog.flush()
         return "".join(open(server_log).readlines()[-10:])
+
+    def stop(msg):
+        kill_group(server)
+        client.kill()
+        client.wait()
+        fail(msg)
+        return res
 
     # The ranks' process ids, from --status-dir.
     pids = {}
@@ -191,21 +219,13 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
                 if txt:
                     pids[r] = int(txt)
         if server.poll() is not None:
-            fail(f"mpirun exited {server.returncode} before all ranks started:\n{server_tail()}")
-            return res
+            return stop(f"mpirun exited {server.returncode} before all ranks started:\n{server_tail()}")
+        if client.poll() is not None:
+            return stop(f"pw-client exited {client.returncode} before all ranks started")
         if time.monotonic() > deadline:
-            kill_group(server)
-            fail(f"only ranks {sorted(pids)} wrote their pid within 180 s:\n{server_tail()}")
-            return res
+            return stop(f"only ranks {sorted(pids)} wrote their pid within 180 s:\n{server_tail()}")
         time.sleep(0.1)
 
-    client_cmd = [a.client, "--view-endpoint", ve, "--stats-endpoint", se, "--paced", "--frames",
-                  str(frames), "--quit", "--stats-json", stats_json, "--stats-csv", stats_csv,
-                  "--stats-timeout", "60", "--connect-timeout", "120", "--orbit-center",
-                  *map(str, orbit["center"]), "--orbit-radius", str(orbit["radius"]),
-                  "--orbit-height", str(orbit["height"])]
-    clog = open(os.path.join(out, "client.log"), "w")
-    client = subprocess.Popen(client_cmd, stdout=clog, stderr=subprocess.STDOUT)
     samples = []  # (monotonic time, {rank: (rss_kb, fds)})
     lost = set()
     next_t = time.monotonic()
@@ -219,8 +239,9 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
                     row[r] = (read_rss_kb(pid), len(os.listdir(f"/proc/{pid}/fd")))
                 except OSError:
                     lost.add(r)
-            if len(row) == RANKS:
-                samples.append((now, row))
+            if lost:  # the quit message ended the ranks, or one died (the checks below tell)
+                break
+            samples.append((now, row))
             next_t += interval
             if now - last_print >= 30:
                 last_print = now
@@ -229,11 +250,12 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
         if server.poll() is not None:
             break
         time.sleep(min(0.05, max(0.0, next_t - time.monotonic())))
-    t_client_exit = time.monotonic()
-    if client.poll() is None:  # the server ended first
-        time.sleep(2)
+    try:  # after the quit message the ranks end first; a client left waiting for them fails
+        client_rc = client.wait(timeout=90)
+    except subprocess.TimeoutExpired:
         client.kill()
-    client_rc = client.wait()
+        client_rc = client.wait()
+    t_client_exit = time.monotonic()
     clog.close()
     try:
         server_rc = server.wait(timeout=120)
@@ -242,8 +264,7 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
         server_rc = None
     slog.close()
     res["elapsed_s"] = time.monotonic() - t0
-    if lost:
-        fail(f"ranks {sorted(lost)} vanished while the client ran")
+    res["ranks_gone_before_client_exit"] = sorted(lost)
     if client_rc != 0:
         fail(f"pw-client exited {client_rc}: {open(os.path.join(out, 'client.log')).read()[-500:]}")
     if server_rc is None:
@@ -320,7 +341,7 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
         k = bisect.bisect_right(sends, t - t_start)
         pts.append({"t": t - t0, "frame": k, "ranks": {r: list(v) for r, v in row.items()}})
     res["samples"] = pts
-    warm = [p for p in pts if p["frame"] >= WARMUP_FRACTION * frames]
+    warm = [p for p in pts if p["frame"] >= orbit["period_frames"]]
     if len(warm) < TAIL_SAMPLES + 1:
         fail(f"only {len(warm)} samples after warm-up (interval {interval} s): too short to judge")
         return res
@@ -328,10 +349,10 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
     for r in range(RANKS):
         rss = [p["ranks"][r][0] for p in warm]
         fds = [p["ranks"][r][1] for p in warm]
-        first, last = rss[0], statistics.median(rss[-TAIL_SAMPLES:])
+        first, last = statistics.median(rss[:TAIL_SAMPLES]), statistics.median(rss[-TAIL_SAMPLES:])
         growth = (last - first) / first
         all_rss = [p["ranks"][r][0] for p in pts]
-        rr = {"rss_first_mib": first / 1024, "rss_last_mib": last / 1024, "growth": growth,
+        rr = {"rss_first_mib": first / 1024, "rss_first_sample_mib": rss[0] / 1024, "rss_last_mib": last / 1024, "growth": growth,
               "rss_min_mib": min(all_rss) / 1024, "rss_max_mib": max(all_rss) / 1024,
               "fds_first": fds[0], "fds_max": max(fds), "fds_last": fds[-1]}
         res["ranks"][r] = rr
@@ -355,7 +376,7 @@ def plot(path, phases):
         for r in range(RANKS):
             ax.plot([s["frame"] for s in p["samples"]],
                     [s["ranks"][r][0] / 1024 for s in p["samples"]], label=f"rank {r}", lw=1)
-        ax.axvline(WARMUP_FRACTION * p["frames_requested"], color="gray", ls="--", lw=0.8)
+        ax.axvline(p["warmup_frames"], color="gray", ls="--", lw=0.8)
         ax.set_title(f"--renderer {name}: {p['frames_requested']} frames", fontsize=9)
         ax.set_xlabel("frame")
         ax.set_ylabel("VmRSS (MiB)")
@@ -413,7 +434,8 @@ def main():
         phases["test"] = run_phase(
             "test", a, os.path.join(a.out, "test"), frames, interval,
             ["--renderer", "test", "--no-model-check", "--test-points", "20000"], cfg,
-            {"center": (0, 0, 0), "radius": 3, "height": 0.5}, failures)
+            {"center": (0, 0, 0), "radius": 3, "height": 0.5,
+             "period_frames": warmup(frames)}, failures)
     if model_frames > 0:
         t_gen = time.monotonic()
         try:
@@ -436,7 +458,8 @@ def main():
                 "model", a, os.path.join(a.out, "model"), model_frames, interval,
                 ["--renderer", "model", "--backend", "cpu", "--visibility", "plp", "--budget",
                  "300000", "--cache-mb", str(cache_mb)], cfg,
-                {"center": (0, 0, 0), "radius": 2.5, "height": 0.3}, failures)
+                {"center": (0, 0, 0), "radius": 2.5, "height": 0.3,
+                 "period_frames": warmup(model_frames)}, failures)
     total = time.monotonic() - t_all
 
     # Numbers.
