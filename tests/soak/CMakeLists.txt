@@ -12,3 +12,7 @@ add_test(NAME wall_soak_test
                  --out ${CMAKE_CURRENT_BINARY_DIR}/wall_soak
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(wall_soak_test PROPERTIES LABELS soak TIMEOUT 3600 SKIP_RETURN_CODE 77)
+# The soak test's pass/fail rules on made-up statistics and samples (each fault must be found).
+add_test(NAME wall_soak_self_test
+         COMMAND ${PW_SOAK_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/wall_soak.py --self-test)
+set_tests_properties(wall_soak_self_test PROPERTIES LABELS unit TIMEOUT 60)

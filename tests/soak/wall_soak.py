@@ -250,11 +250,18 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
         if server.poll() is not None:
             break
         time.sleep(min(0.05, max(0.0, next_t - time.monotonic())))
-    try:  # after the quit message the ranks end first; a client left waiting for them fails
-        client_rc = client.wait(timeout=90)
-    except subprocess.TimeoutExpired:
-        client.kill()
-        client_rc = client.wait()
+    # After the quit message the ranks end first and the client writes its statistics; a client
+    # still waiting 30 s after mpirun ended (a rank died) is killed.
+    give_up, client_killed = time.monotonic() + 120, False
+    while client.poll() is None:
+        if server.poll() is not None:
+            give_up = min(give_up, time.monotonic() + 30)
+        if time.monotonic() > give_up:
+            client.kill()
+            client_killed = True
+            break
+        time.sleep(0.05)
+    client_rc = client.wait()
     t_client_exit = time.monotonic()
     clog.close()
     try:
@@ -265,7 +272,9 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
     slog.close()
     res["elapsed_s"] = time.monotonic() - t0
     res["ranks_gone_before_client_exit"] = sorted(lost)
-    if client_rc != 0:
+    if client_killed:
+        fail("pw-client still waited for frames after the wall ended; killed")
+    elif client_rc != 0:
         fail(f"pw-client exited {client_rc}: {open(os.path.join(out, 'client.log')).read()[-500:]}")
     if server_rc is None:
         fail("mpirun did not end within 120 s after the client's quit message")
@@ -289,26 +298,7 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
     for k in ("resends", "server_dropped_messages", "stats_dropped", "coherence_violations"):
         if st[k] != 0:
             fail(f"client summary: {k} = {st[k]}")
-    bad, last_frame = [], -1
-    for f in recs:
-        why = None
-        if not f.get("answered"):
-            why = "not answered"
-        elif f["coherence_violations"] != 0:
-            why = f"coherence_violations {f['coherence_violations']}"
-        elif f["frame"] <= last_frame:
-            why = f"frame number {f['frame']} after {last_frame}"
-        elif sorted(t["rank"] for t in f["tiles"]) != list(range(RANKS)):
-            why = f"tiles from ranks {[t['rank'] for t in f['tiles']]}"
-        else:
-            for t in f["tiles"]:
-                if t["view_seq"] != f["seq"] or not t["ok"]:
-                    why = f"rank {t['rank']} view_seq {t['view_seq']} ok {t['ok']}"
-                    break
-        if f.get("answered"):
-            last_frame = max(last_frame, f["frame"])
-        if why:
-            bad.append(f"view {f['seq']}: {why}")
+    bad = judge_frames(recs)
     res["incoherent_or_dropped_frames"] = len(bad)
     if bad:
         fail(f"{len(bad)} dropped or incoherent frames, first: {bad[0]}")
@@ -345,24 +335,100 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
     if len(warm) < TAIL_SAMPLES + 1:
         fail(f"only {len(warm)} samples after warm-up (interval {interval} s): too short to judge")
         return res
-    res["ranks"] = {}
+    res["ranks"], problems = judge_memory(pts, warm)
+    for x in problems:
+        fail(x)
+    res["samples_after_warmup"] = len(warm)
+    return res
+
+
+def judge_frames(recs):
+    """Per-frame records of pw-client --stats-json: the dropped or incoherent ones, one line
+    each (a view not answered, a coherence violation counted, a frame number not after the
+    previous one, tiles not from exactly ranks 0..3, a tile that rendered another view or
+    failed)."""
+    bad, last_frame = [], -1
+    for f in recs:
+        why = None
+        if not f.get("answered"):
+            why = "not answered"
+        elif f["coherence_violations"] != 0:
+            why = f"coherence_violations {f['coherence_violations']}"
+        elif f["frame"] <= last_frame:
+            why = f"frame number {f['frame']} after {last_frame}"
+        elif sorted(t["rank"] for t in f["tiles"]) != list(range(RANKS)):
+            why = f"tiles from ranks {[t['rank'] for t in f['tiles']]}"
+        else:
+            for t in f["tiles"]:
+                if t["view_seq"] != f["seq"] or not t["ok"]:
+                    why = f"rank {t['rank']} view_seq {t['view_seq']} ok {t['ok']}"
+                    break
+        if f.get("answered"):
+            last_frame = max(last_frame, f["frame"])
+        if why:
+            bad.append(f"view {f['seq']}: {why}")
+    return bad
+
+
+def judge_memory(pts, warm):
+    """Samples (all, and those after warm-up; each {"ranks": {r: [rss_kb, fds]}}): per-rank
+    numbers and the failed checks (RSS median of the last 5 at least 5% above the median of the
+    first 5 after warm-up; any fd count after warm-up above the first one)."""
+    ranks, problems = {}, []
     for r in range(RANKS):
         rss = [p["ranks"][r][0] for p in warm]
         fds = [p["ranks"][r][1] for p in warm]
-        first, last = statistics.median(rss[:TAIL_SAMPLES]), statistics.median(rss[-TAIL_SAMPLES:])
+        first = statistics.median(rss[:TAIL_SAMPLES])
+        last = statistics.median(rss[-TAIL_SAMPLES:])
         growth = (last - first) / first
         all_rss = [p["ranks"][r][0] for p in pts]
-        rr = {"rss_first_mib": first / 1024, "rss_first_sample_mib": rss[0] / 1024, "rss_last_mib": last / 1024, "growth": growth,
-              "rss_min_mib": min(all_rss) / 1024, "rss_max_mib": max(all_rss) / 1024,
-              "fds_first": fds[0], "fds_max": max(fds), "fds_last": fds[-1]}
-        res["ranks"][r] = rr
+        ranks[r] = {"rss_first_mib": first / 1024, "rss_first_sample_mib": rss[0] / 1024,
+                    "rss_last_mib": last / 1024, "growth": growth,
+                    "rss_min_mib": min(all_rss) / 1024, "rss_max_mib": max(all_rss) / 1024,
+                    "fds_first": fds[0], "fds_max": max(fds), "fds_last": fds[-1]}
         if growth >= MAX_RSS_GROWTH:
-            fail(f"rank {r}: resident memory grew {100 * growth:.1f}% after warm-up "
-                 f"({first / 1024:.1f} -> {last / 1024:.1f} MiB)")
+            problems.append(f"rank {r}: resident memory grew {100 * growth:.1f}% after warm-up "
+                            f"({first / 1024:.1f} -> {last / 1024:.1f} MiB)")
         if max(fds) > fds[0]:
-            fail(f"rank {r}: open fds grew after warm-up ({fds[0]} -> max {max(fds)})")
-    res["samples_after_warmup"] = len(warm)
-    return res
+            problems.append(f"rank {r}: open fds grew after warm-up ({fds[0]} -> max {max(fds)})")
+    return ranks, problems
+
+
+def self_test():
+    """The judges on made-up records: each fault must be found, clean runs must pass."""
+    def frame(seq, fr, **kw):
+        f = {"seq": seq, "answered": True, "frame": fr, "coherence_violations": 0,
+             "tiles": [{"rank": r, "view_seq": seq, "ok": True} for r in range(RANKS)]}
+        f.update(kw)
+        return f
+    good = [frame(k, k) for k in range(1, 50)]
+    checks = [("clean frames", judge_frames(good) == [])]
+    cases = {"not answered": {"answered": False}, "coherence_violations": {"coherence_violations": 1},
+             "frame number": {"frame": 3},
+             "tiles from ranks": {"tiles": [{"rank": r, "view_seq": 10, "ok": True} for r in (0, 1, 1, 3)]},
+             "view_seq 9": {"tiles": [{"rank": r, "view_seq": 9 if r == 2 else 10, "ok": True}
+                                      for r in range(RANKS)]},
+             "ok False": {"tiles": [{"rank": r, "view_seq": 10, "ok": r != 1} for r in range(RANKS)]}}
+    for what, kw in cases.items():
+        recs = [frame(k, k, **kw) if k == 10 else frame(k, k) for k in range(1, 50)]
+        bad = judge_frames(recs)
+        checks.append((what, len(bad) == 1 and bad[0].startswith("view 10: ") and what in bad[0]))
+
+    def samples(rss_fn, fd_fn, n=100):
+        return [{"ranks": {r: [rss_fn(k, r), fd_fn(k, r)] for r in range(RANKS)}} for k in range(n)]
+    flat = samples(lambda k, r: 20000 + (300 if k % 3 == 0 else -300), lambda k, r: 15)
+    checks.append(("flat noisy RSS", judge_memory(flat, flat)[1] == []))
+    one_low = samples(lambda k, r: 19000 if k == 0 else 20000, lambda k, r: 15)
+    checks.append(("one low first sample", judge_memory(one_low, one_low)[1] == []))
+    leak = samples(lambda k, r: 20000 + (12 * k if r == 3 else 0), lambda k, r: 15)
+    p = judge_memory(leak, leak)[1]
+    checks.append(("6% RSS growth on rank 3", len(p) == 1 and p[0].startswith("rank 3: resident")))
+    fd = samples(lambda k, r: 20000, lambda k, r: 15 + (k == 60 and r == 1))
+    p = judge_memory(fd, fd)[1]
+    checks.append(("one extra fd on rank 1", len(p) == 1 and p[0].startswith("rank 1: open fds")))
+    for what, ok in checks:
+        print(f"wall_soak --self-test: {'ok  ' if ok else 'FAIL'} {what}")
+    sys.exit(0 if all(ok for _, ok in checks) else 1)
 
 
 def plot(path, phases):
@@ -389,10 +455,16 @@ def plot(path, phases):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mpiexec", required=True)
-    ap.add_argument("--bin-dir", required=True, help="directory of pw-server, pw-client, pw-prep")
-    ap.add_argument("--out", required=True, help="output directory (build tree)")
+    ap.add_argument("--mpiexec")
+    ap.add_argument("--bin-dir", help="directory of pw-server, pw-client, pw-prep")
+    ap.add_argument("--out", help="output directory (build tree)")
+    ap.add_argument("--self-test", action="store_true",
+                    help="check the pass/fail rules on made-up statistics and samples, and exit")
     a = ap.parse_args()
+    if a.self_test:
+        self_test()
+    if not (a.mpiexec and a.bin_dir and a.out):
+        ap.error("--mpiexec, --bin-dir and --out are required")
     a.server, a.client, a.prep = (os.path.join(a.bin_dir, b)
                                   for b in ("pw-server", "pw-client", "pw-prep"))
     require = os.environ.get("PW_REQUIRE_TOOLS") == "1"
