@@ -6,7 +6,7 @@ driven by one paced pw-client run (each view waits for its frame's statistics) o
 whose one turn is the first 10% of the frames (the warm-up; afterwards the orbit repeats):
 
   test   PW_SOAK_FRAMES frames (default 10000) with the synthetic scene (--renderer test);
-  model  PW_SOAK_MODEL_FRAMES frames (default 1000) with the out-of-core renderer
+  model  PW_SOAK_MODEL_FRAMES frames (default 3000) with the out-of-core renderer
          (--renderer model, cpu backend, plp visibility) on a generated model (PLY ->
          pw-prep oct-gen, PW_SOAK_MODEL_POINTS points, default 2000000) whose node cache per
          rank is PW_SOAK_CACHE_FRACTION (default 0.1) of the model's node data.
@@ -14,8 +14,10 @@ whose one turn is the first 10% of the frames (the warm-up; afterwards the orbit
 The client starts first (it binds; the ranks connect). While it runs, every pw-server rank's
 resident memory (/proc/PID/status VmRSS) and open file descriptors (/proc/PID/fd) are sampled
 every PW_SOAK_INTERVAL seconds (default 0.5). A phase passes when
-  - after warm-up each rank's resident memory stays flat: the median of the last 5 samples is
-    less than 5% above the median of the first 5 post-warm-up samples;
+  - after warm-up each rank's resident memory stays flat: the median of the last k samples is
+    less than 5% above the median of the first k post-warm-up samples (k = max(5, a tenth of
+    the samples after warm-up): the model renderer's RSS moves by about 1.5 MiB from sample to
+    sample as nodes are loaded and evicted);
   - no rank's fd count after warm-up exceeds its first post-warm-up count;
   - every view was answered, none resent, no message dropped (client and server counters),
     and every frame is coherent: all four tiles rendered that frame's view (view_seq), ok,
@@ -179,9 +181,9 @@ def run_phase(name, a, out, frames, interval, server_args, cfg, orbit, failures)
     for f in (stats_json, stats_csv):
         if os.path.exists(f):
             os.remove(f)
-    # The client binds first and the ranks connect to it: with the server first, rank 0's two
-    # sockets retry their connects on separate back-off timers, and the view socket can be up
-    # while the stats socket is not, so the first frame's statistics are lost (a resend).
+    # The client binds first and the ranks connect to it. A client started just after the ranks
+    # came up can lose the first frame's statistics (a resend): rank 0's two sockets retry their
+    # connects on separate back-off timers, and the view socket can be up before the stats one.
     client_cmd = [a.client, "--view-endpoint", ve, "--stats-endpoint", se, "--paced", "--frames",
                   str(frames), "--rate", "30", "--quit", "--stats-json", stats_json,
                   "--stats-csv", stats_csv, "--stats-timeout", "60", "--connect-timeout", "180",
@@ -372,14 +374,15 @@ def judge_frames(recs):
 
 def judge_memory(pts, warm):
     """Samples (all, and those after warm-up; each {"ranks": {r: [rss_kb, fds]}}): per-rank
-    numbers and the failed checks (RSS median of the last 5 at least 5% above the median of the
-    first 5 after warm-up; any fd count after warm-up above the first one)."""
+    numbers and the failed checks (RSS median of the last k samples at least 5% above the median
+    of the first k after warm-up, k = max(5, a tenth of the samples after warm-up); any fd count
+    after warm-up above the first one)."""
     ranks, problems = {}, []
     for r in range(RANKS):
         rss = [p["ranks"][r][0] for p in warm]
         fds = [p["ranks"][r][1] for p in warm]
-        first = statistics.median(rss[:TAIL_SAMPLES])
-        last = statistics.median(rss[-TAIL_SAMPLES:])
+        k = max(TAIL_SAMPLES, len(rss) // 10)
+        first, last = statistics.median(rss[:k]), statistics.median(rss[-k:])
         growth = (last - first) / first
         all_rss = [p["ranks"][r][0] for p in pts]
         ranks[r] = {"rss_first_mib": first / 1024, "rss_first_sample_mib": rss[0] / 1024,
@@ -481,7 +484,7 @@ def main():
         sys.exit(1 if require else 77)
 
     frames = env_int("PW_SOAK_FRAMES", 10000)
-    model_frames = env_int("PW_SOAK_MODEL_FRAMES", 1000)
+    model_frames = env_int("PW_SOAK_MODEL_FRAMES", 3000)
     interval = env_float("PW_SOAK_INTERVAL", 0.5)
     fraction = env_float("PW_SOAK_CACHE_FRACTION", 0.1)
     points = env_int("PW_SOAK_MODEL_POINTS", 2000000)
