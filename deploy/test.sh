@@ -21,11 +21,11 @@ export PW_REQUIRE_GL=1 PW_REQUIRE_TOOLS=1
 
 echo "== unit, gl, mpi, realdata, e2e tests"
 ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e'
+echo "== fuzz (short run)"
+ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
 echo "== soak test of the display wall (docs/wall.md \"Soak test\")"
 PW_SOAK_FRAMES=${PW_SOAK_FRAMES:-10000} PW_SOAK_MODEL_FRAMES=${PW_SOAK_MODEL_FRAMES:-3000} \
   ctest --test-dir build --output-on-failure --no-tests=error -L soak
-echo "== fuzz (short run)"
-ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
 
 # Sanitizers: the unit tests of the shared library under AddressSanitizer and
 # UndefinedBehaviorSanitizer, and the cache's fetch/prefetch/look-ahead threads under

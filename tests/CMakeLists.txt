@@ -9,10 +9,10 @@ endif()
 add_subdirectory(unit)
 add_subdirectory(gl)
 add_subdirectory(mpi)
+add_subdirectory(soak)
 add_subdirectory(realdata)
 add_subdirectory(bench)
 add_subdirectory(e2e)
-add_subdirectory(soak)
 
 # Every tool prints its name and the project version.
 foreach(tool pw-prep pw-server pw-client)
