@@ -23,6 +23,9 @@ echo "== unit, gl, mpi, realdata, e2e tests"
 ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e|cluster'
 echo "== fuzz (short run)"
 ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
+echo "== soak test of the display wall (docs/wall.md \"Soak test\")"
+PW_SOAK_FRAMES=${PW_SOAK_FRAMES:-10000} PW_SOAK_MODEL_FRAMES=${PW_SOAK_MODEL_FRAMES:-3000} \
+  ctest --test-dir build --output-on-failure --no-tests=error -L soak
 
 # Sanitizers: the unit tests of the shared library under AddressSanitizer and
 # UndefinedBehaviorSanitizer, and the cache's fetch/prefetch/look-ahead threads under

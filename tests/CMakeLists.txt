@@ -1,4 +1,4 @@
-# Test tree, mirroring the modules. Labels: unit, gl, mpi, realdata, fuzz.
+# Test tree, mirroring the modules. Labels: unit, gl, mpi, realdata, fuzz, soak.
 # Tests exit 77 (GTEST_SKIP in main or a skip script) when they cannot run here; CTest reports
 # them as skipped.
 find_package(GTest REQUIRED)
@@ -9,6 +9,7 @@ endif()
 add_subdirectory(unit)
 add_subdirectory(gl)
 add_subdirectory(mpi)
+add_subdirectory(soak)
 add_subdirectory(realdata)
 add_subdirectory(bench)
 add_subdirectory(e2e)
