@@ -32,11 +32,14 @@ PW_SOAK_FRAMES=${PW_SOAK_FRAMES:-10000} PW_SOAK_MODEL_FRAMES=${PW_SOAK_MODEL_FRA
 # ThreadSanitizer, each in a small build of its own.
 SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_test io_open_test
            e57_test io_laz_test net_messages_test net_transport_test wall_geometry_test wall_config_test
-           octree_test octree_spacing_test visibility_test cache_test image_test)
+           octree_test octree_spacing_test visibility_test cache_test image_test raster_test io_mesh_test)
 echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
 cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+# The memory-budget test measures resident memory, which ASan's shadow memory and quarantine inflate.
+GTEST_FILTER=-OctGen.PeakMemoryStaysWithinTheBudget \
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tests/support/lsan.supp \
+UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/asan --output-on-failure --no-tests=error -j 2 \
         -R "^($(IFS='|'; echo "${SAN_TESTS[*]}"))\$"
 echo "== cache threads under TSan"
