@@ -1,6 +1,7 @@
 # The shared library ("fabric"): one folder = one target pw::<module> = one namespace pw::<module>.
 add_subdirectory(core)
 add_subdirectory(io)
+add_subdirectory(raster)
 add_subdirectory(image)
 add_subdirectory(octree)
 add_subdirectory(visibility)
