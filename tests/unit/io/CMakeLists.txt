@@ -5,3 +5,4 @@ pw_add_test(io_pcd_test SOURCES io_pcd_test.cpp DEPS pw::io LABELS unit TIMEOUT 
 pw_add_test(io_text_test SOURCES io_text_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 pw_add_test(io_open_test SOURCES io_open_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 include(${CMAKE_CURRENT_SOURCE_DIR}/e57.cmake OPTIONAL)
+pw_add_test(io_mesh_test SOURCES io_mesh_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
