@@ -4,8 +4,9 @@ add_subdirectory(scan_tools)     # info, convert
 add_subdirectory(octree_tools)   # oct-gen, oct-add, oct-verify
 add_subdirectory(acquisition)    # simulate, rtpi-histogram/cut/equalize, bias-calibrate/correct
 add_subdirectory(registration)   # denoise (MLS), rtpi-register (Horn, ICP, FPFH), colorize
+add_subdirectory(mesh_color)     # mesh-color (paper 003)
 
 add_executable(pw-prep main.cpp command.h)
 target_include_directories(pw-prep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pw-prep PRIVATE pw_prep_scan_tools pw_prep_octree_tools pw_prep_acquisition
-                      pw_prep_registration CLI11::CLI11 pw::warnings)
+                      pw_prep_registration pw_prep_mesh_color CLI11::CLI11 pw::warnings)

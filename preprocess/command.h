@@ -38,5 +38,6 @@ void RegisterScanCommands(CLI::App& app, RunFn& run);          // info, convert 
 void RegisterOctreeCommands(CLI::App& app, RunFn& run);        // oct-gen, oct-add, oct-verify
 void RegisterAcquisitionCommands(CLI::App& app, RunFn& run);   // simulate, rtpi-*, bias-*
 void RegisterRegistrationCommands(CLI::App& app, RunFn& run);  // denoise, rtpi-register, colorize
+void RegisterMeshColorCommands(CLI::App& app, RunFn& run);     // mesh-color (paper 003)
 
 }  // namespace pw::prep

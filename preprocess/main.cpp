@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   pw::prep::RegisterOctreeCommands(app, run);
   pw::prep::RegisterAcquisitionCommands(app, run);
   pw::prep::RegisterRegistrationCommands(app, run);
+  pw::prep::RegisterMeshColorCommands(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
