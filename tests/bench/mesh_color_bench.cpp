@@ -1,0 +1,236 @@
+// Mesh colouring benchmark (docs/benchmarks-mesh-color.md, written by mesh_color_bench.sh): a
+// textured room corner with a box, photographed at 640x480 by the simulator's ray caster from
+// several views, coloured by mesh_color::ColorMesh with vertices only (the baseline), adaptive
+// upsampling K = 1 and K = 2, and uniform R with about the same point counts. Prints a markdown
+// table: points, PUR, PRR, colour error against the known surface colour, times (medians).
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "acquisition/geometry.h"
+#include "mesh_color/mesh_color.h"
+
+namespace {
+
+using pw::core::Vec3d;
+namespace mc = pw::mesh_color;
+namespace sim = pw::prep::sim;
+
+// The surface colour at p: stripes and a checker of 0.25 m with soft edges, so that the photos
+// hold more detail than the mesh vertices.
+std::array<double, 3> TrueColor(const Vec3d& p) {
+  const double s = std::sin(9 * p.x + 2 * p.z) * std::cos(7 * p.y - p.z);
+  const double c = std::tanh(4 * std::sin(12.566 * p.x) * std::sin(12.566 * p.y + 12.566 * p.z));
+  return {128 + 90 * s, 128 + 70 * c, 128 + 50 * std::sin(5 * (p.x + p.y + p.z))};
+}
+
+struct Scene {
+  pw::io::Mesh mesh;
+  std::vector<sim::Object> objects;
+};
+
+void AddGrid(Scene& s, Vec3d o, Vec3d u, Vec3d v, int nu, int nv) {
+  const uint32_t base = uint32_t(s.mesh.vertices.size());
+  for (int j = 0; j <= nv; ++j)
+    for (int i = 0; i <= nu; ++i)
+      s.mesh.vertices.push_back(o + u * (double(i) / nu) + v * (double(j) / nv));
+  std::vector<sim::Triangle> tris;
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const uint32_t a = base + uint32_t(j * (nu + 1) + i), b = a + 1, c = a + uint32_t(nu + 1) + 1,
+                     d = a + uint32_t(nu + 1);
+      for (const auto& f : {std::array<uint32_t, 3>{a, b, c}, std::array<uint32_t, 3>{a, c, d}}) {
+        s.mesh.faces.push_back(f);
+        tris.push_back({s.mesh.vertices[f[0]], s.mesh.vertices[f[1]], s.mesh.vertices[f[2]]});
+      }
+    }
+  sim::Object obj;
+  obj.type = "mesh";
+  obj.shape = sim::MakeMesh(tris, {});
+  obj.bounds = obj.shape->Bounds();
+  s.objects.push_back(std::move(obj));
+}
+
+Scene MakeScene(int n) {
+  Scene s;
+  AddGrid(s, {-2, 0, -2}, {4, 0, 0}, {0, 0, 4}, n, n);        // floor (y up)
+  AddGrid(s, {-2, 0, -2}, {4, 0, 0}, {0, 2.5, 0}, n, n / 2);  // back wall
+  AddGrid(s, {-2, 0, -2}, {0, 0, 4}, {0, 2.5, 0}, n, n / 2);  // left wall
+  // A box 0.8 x 0.6 x 0.8 (five faces, 4 x 4 quads each).
+  const Vec3d lo{-0.2, 0, -0.6};
+  AddGrid(s, lo + Vec3d{0, 0, 0.8}, {0.8, 0, 0}, {0, 0.6, 0}, 4, 4);
+  AddGrid(s, lo + Vec3d{0.8, 0, 0}, {0, 0, 0.8}, {0, 0.6, 0}, 4, 4);
+  AddGrid(s, lo, {0, 0, 0.8}, {0, 0.6, 0}, 4, 4);
+  AddGrid(s, lo, {0.8, 0, 0}, {0, 0.6, 0}, 4, 4);
+  AddGrid(s, lo + Vec3d{0, 0.6, 0}, {0.8, 0, 0}, {0, 0, 0.8}, 4, 4);
+  return s;
+}
+
+mc::View LookAt(const std::string& name, Vec3d eye, Vec3d target) {
+  mc::View v;
+  v.name = name;
+  v.image = name + ".png";
+  v.intrinsics.width = 640;
+  v.intrinsics.height = 480;
+  v.intrinsics.fx = v.intrinsics.fy = 525;
+  v.intrinsics.cx = 319.5;
+  v.intrinsics.cy = 239.5;
+  const Vec3d z = pw::core::Normalized(target - eye);
+  const Vec3d x = pw::core::Normalized(pw::core::Cross(Vec3d{0, -1, 0}, z));
+  const Vec3d y = pw::core::Cross(z, x);
+  for (int c = 0; c < 3; ++c) {
+    v.pose.R(0, c) = x[c];
+    v.pose.R(1, c) = y[c];
+    v.pose.R(2, c) = z[c];
+  }
+  v.pose.t = -(v.pose.R * Eigen::Vector3d(eye.x, eye.y, eye.z));
+  return v;
+}
+
+pw::image::Image Photograph(const Scene& s, const mc::View& v) {
+  const pw::raster::Camera cam = mc::ToRasterCamera(v);
+  const Vec3d eye = pw::raster::Centre(cam);
+  pw::image::Image img(cam.width, cam.height);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const Vec3d dir = pw::core::Normalized(pw::raster::BackProject(cam, x, y, 1) - eye);
+      sim::Hit h;
+      uint8_t* p = img.at(x, y);
+      p[3] = 255;
+      if (!sim::CastRay(s.objects, {eye, dir}, 1e-9, 1e9, h)) continue;
+      const auto c = TrueColor(eye + dir * h.t);
+      for (int k = 0; k < 3; ++k) p[k] = uint8_t(std::lround(std::clamp(c[k], 0.0, 255.0)));
+    }
+  return img;
+}
+
+double MeanError(const mc::Output& o) {
+  double sum = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < o.points.size(); ++i) {
+    if (!o.colored[i]) continue;
+    const auto t = TrueColor(o.points.position[i]);
+    const auto& c = o.points.color[i];
+    sum += std::max(
+        {std::abs(c.r / 257.0 - t[0]), std::abs(c.g / 257.0 - t[1]), std::abs(c.b / 257.0 - t[2])});
+    ++n;
+  }
+  return n ? sum / double(n) : 0;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty()
+             ? 0
+             : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "mesh_color_bench: PUR/PRR and time of mesh colouring variants (markdown on stdout)"};
+  int reps = 3, grid = 24, nviews = 6;
+  app.add_option("--reps", reps, "repetitions (times are medians)")->capture_default_str();
+  app.add_option("--grid", grid, "quads along a 4 m side of the room")->capture_default_str();
+  app.add_option("--views", nviews, "views (2..8)")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  nviews = std::clamp(nviews, 2, 8);
+  const Scene scene = MakeScene(grid);
+  const std::vector<mc::View> all = {LookAt("v0", {1.6, 1.5, 2.2}, {-0.5, 0.4, -1}),
+                                     LookAt("v1", {-0.5, 1.2, 2.5}, {0, 0.3, -1}),
+                                     LookAt("v2", {2.2, 0.8, 0.5}, {-1, 0.5, -1}),
+                                     LookAt("v3", {0.8, 2.2, 1.8}, {0, 0, -0.5}),
+                                     LookAt("v4", {-1.2, 1.6, 1.6}, {0.5, 0.3, -1}),
+                                     LookAt("v5", {1.5, 0.5, 1.5}, {0, 0.3, -0.2}),
+                                     LookAt("v6", {0.2, 1.9, 0.9}, {-0.5, 0.2, -1.5}),
+                                     LookAt("v7", {-1.5, 0.9, 0.2}, {1, 0.5, -0.5})};
+  const std::vector<mc::View> views(all.begin(), all.begin() + nviews);
+  std::vector<pw::image::Image> imgs;
+  const auto tp = std::chrono::steady_clock::now();
+  for (const auto& v : views) imgs.push_back(Photograph(scene, v));
+  const double photo_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
+  std::fprintf(stderr, "mesh_color_bench: %zu faces, %zu views photographed in %.1f s\n",
+               scene.mesh.faces.size(), views.size(), photo_s);
+
+  struct Variant {
+    std::string name;
+    mc::Options o;
+  };
+  auto run = [&](const mc::Options& o, double& total_s, double& depth_ms, mc::Output& keep) {
+    std::vector<double> tot, dep;
+    for (int r = 0; r < reps; ++r) {
+      auto res = mc::ColorMesh(scene.mesh, views, imgs, o);
+      if (!res.ok()) {
+        std::fprintf(stderr, "mesh_color_bench: %s\n", res.error().message.c_str());
+        std::exit(1);
+      }
+      tot.push_back(res->report.seconds);
+      std::vector<double> per;
+      for (const auto& v : res->report.views) per.push_back(v.depth_seconds * 1e3);
+      dep.push_back(Median(per));
+      keep = std::move(*res);
+    }
+    total_s = Median(tot);
+    depth_ms = Median(dep);
+  };
+  // Uniform R whose point count is nearest `target` (the mesh's own V, E, F give the count).
+  auto uniform_for = [&](uint64_t target) {
+    int best = 1;
+    uint64_t best_d = UINT64_MAX;
+    for (int r = 1; r <= 64; ++r) {
+      mc::Options o;
+      o.uniform_resolution = r;
+      std::vector<int> res(scene.mesh.faces.size(), r);
+      const auto s = mc::Upsample(scene.mesh.vertices, scene.mesh.faces, res);
+      const uint64_t n = s.position.size();
+      const uint64_t d = n > target ? n - target : target - n;
+      if (d < best_d) best_d = d, best = r;
+    }
+    return best;
+  };
+  std::vector<Variant> variants;
+  {
+    mc::Options o;
+    o.upsample = false;
+    variants.push_back({"vertices only (baseline)", o});
+    o.upsample = true;
+    variants.push_back({"adaptive K = 1", o});
+    o.density = 2;
+    variants.push_back({"adaptive K = 2", o});
+  }
+  std::printf(
+      "| variant | points | PUR | PRR | mean colour error (0-255) | ms per view (total) | ms per "
+      "depth image | R |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  std::vector<uint64_t> counts;
+  auto row = [&](const std::string& name, const mc::Options& o) {
+    double total_s = 0, depth_ms = 0;
+    mc::Output out;
+    run(o, total_s, depth_ms, out);
+    const auto& r = out.report;
+    std::printf("| %s | %zu | %.4f | %.4f | %.2f | %.1f | %.1f | %s |\n", name.c_str(),
+                out.points.size(), r.overall.pur(), r.overall.prr(), MeanError(out),
+                1e3 * total_s / double(views.size()), depth_ms,
+                o.uniform_resolution > 0 ? std::to_string(o.uniform_resolution).c_str()
+                                         : ("<= " + std::to_string(r.max_r)).c_str());
+    std::fflush(stdout);
+    return uint64_t(out.points.size());
+  };
+  for (const auto& v : variants) counts.push_back(row(v.name, v.o));
+  for (int k : {1, 2}) {
+    mc::Options o;
+    o.uniform_resolution = uniform_for(counts[size_t(k)]);
+    row("uniform R, about the points of K = " + std::to_string(k), o);
+  }
+  std::printf(
+      "\n%zu faces, %zu vertices, %zu views of 640x480, %d repetitions (times are medians).\n",
+      scene.mesh.faces.size(), scene.mesh.vertices.size(), views.size(), reps);
+  return 0;
+}
