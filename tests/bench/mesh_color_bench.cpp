@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -136,9 +137,13 @@ int main(int argc, char** argv) {
   CLI::App app{
       "mesh_color_bench: PUR/PRR and time of mesh colouring variants (markdown on stdout)"};
   int reps = 3, grid = 24, nviews = 6;
+  std::string write_dir;
   app.add_option("--reps", reps, "repetitions (times are medians)")->capture_default_str();
   app.add_option("--grid", grid, "quads along a 4 m side of the room")->capture_default_str();
   app.add_option("--views", nviews, "views (2..8)")->capture_default_str();
+  app.add_option("--write", write_dir,
+                 "instead of benchmarking, write the scene to this folder: room.ply, the photos "
+                 "(PNG) and views.json, the inputs of pw-prep mesh-color");
   CLI11_PARSE(app, argc, argv);
   nviews = std::clamp(nviews, 2, 8);
   const Scene scene = MakeScene(grid);
@@ -159,6 +164,28 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "mesh_color_bench: %zu faces, %zu views photographed in %.1f s\n",
                scene.mesh.faces.size(), views.size(), photo_s);
 
+  if (!write_dir.empty()) {
+    std::filesystem::create_directories(write_dir);
+    std::FILE* f = std::fopen((write_dir + "/room.ply").c_str(), "w");
+    if (!f)
+      return std::fprintf(stderr, "mesh_color_bench: cannot write %s\n", write_dir.c_str()), 1;
+    std::fprintf(f,
+                 "ply\nformat ascii 1.0\nelement vertex %zu\nproperty double x\nproperty double y\n"
+                 "property double z\nelement face %zu\nproperty list uchar int vertex_indices\n"
+                 "end_header\n",
+                 scene.mesh.vertices.size(), scene.mesh.faces.size());
+    for (const auto& v : scene.mesh.vertices) std::fprintf(f, "%.17g %.17g %.17g\n", v.x, v.y, v.z);
+    for (const auto& t : scene.mesh.faces) std::fprintf(f, "3 %u %u %u\n", t[0], t[1], t[2]);
+    std::fclose(f);
+    for (size_t k = 0; k < views.size(); ++k)
+      if (auto st = pw::image::WritePng(write_dir + "/" + views[k].image, imgs[k]); !st.ok())
+        return std::fprintf(stderr, "mesh_color_bench: %s\n", st.error().message.c_str()), 1;
+    if (auto st = mc::WriteViews(write_dir + "/views.json", views); !st.ok())
+      return std::fprintf(stderr, "mesh_color_bench: %s\n", st.error().message.c_str()), 1;
+    std::fprintf(stderr, "mesh_color_bench: wrote %s/room.ply, views.json and %zu photos\n",
+                 write_dir.c_str(), views.size());
+    return 0;
+  }
   struct Variant {
     std::string name;
     mc::Options o;
