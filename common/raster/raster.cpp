@@ -108,6 +108,7 @@ long RasterizeScreen(const Camera& cam, const ScreenVertex& s0, const ScreenVert
     in_image = true;
   if (x0d > x1d || y0d > y1d) return 0;
   const int x0 = int(x0d), x1 = int(x1d), y0 = int(y0d), y1 = int(y1d);
+  const double inv_area = 1 / (area * orient);
   long count = 0;
   Fragment f;
   for (int y = y0; y <= y1; ++y) {
@@ -115,15 +116,15 @@ long RasterizeScreen(const Camera& cam, const ScreenVertex& s0, const ScreenVert
       const double a0 = e0(x, y) * orient, a1 = e1(x, y) * orient, a2 = e2(x, y) * orient;
       if (a0 < 0 || a1 < 0 || a2 < 0) continue;
       if ((a0 == 0 && !t0) || (a1 == 0 && !t1) || (a2 == 0 && !t2)) continue;
-      const double l1 = a1 / (area * orient), l2 = a2 / (area * orient);
+      const double l1 = a1 * inv_area, l2 = a2 * inv_area;
       // 1/z is affine in the image: exact for equal depths in this form.
       const double w = s0.w + l1 * (s1.w - s0.w) + l2 * (s2.w - s0.w);
       if (!(w > 0)) continue;
-      const double l0 = 1 - l1 - l2;
-      const double q0 = l0 * s0.w / w, q1 = l1 * s1.w / w, q2 = l2 * s2.w / w;
+      const double z = 1 / w;
+      const double q0 = (1 - l1 - l2) * s0.w * z, q1 = l1 * s1.w * z, q2 = l2 * s2.w * z;
       f.x = x;
       f.y = y;
-      f.z = 1 / w;
+      f.z = z;
       const Vec3d b = s0.bary * q0 + s1.bary * q1 + s2.bary * q2;
       f.b[0] = b.x;
       f.b[1] = b.y;

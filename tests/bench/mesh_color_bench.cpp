@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -124,6 +125,13 @@ double MeanError(const mc::Output& o) {
   return n ? sum / double(n) : 0;
 }
 
+// CPU time of this thread (the machine may be shared: wall-clock times depend on its load).
+double ThreadSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty()
@@ -190,10 +198,25 @@ int main(int argc, char** argv) {
     std::string name;
     mc::Options o;
   };
-  auto run = [&](const mc::Options& o, double& total_s, double& depth_ms, mc::Output& keep) {
-    std::vector<double> tot, dep;
+  // CPU time of one 640x480 depth image of the whole mesh (median over views and repetitions).
+  std::vector<double> depth_cpu;
+  for (int r = 0; r < reps; ++r)
+    for (const auto& v : views) {
+      pw::raster::DepthBuffer buf;
+      const double t = ThreadSeconds();
+      (void)pw::raster::RenderDepth(mc::ToRasterCamera(v), scene.mesh.vertices, scene.mesh.faces,
+                                    {}, buf);
+      depth_cpu.push_back(1e3 * (ThreadSeconds() - t));
+    }
+  struct Times {
+    double cpu_s = 0, wall_s = 0, depth_wall_ms = 0;
+  };
+  auto run = [&](const mc::Options& o, Times& t, mc::Output& keep) {
+    std::vector<double> cpu, tot, dep;
     for (int r = 0; r < reps; ++r) {
+      const double c0 = ThreadSeconds();
       auto res = mc::ColorMesh(scene.mesh, views, imgs, o);
+      cpu.push_back(ThreadSeconds() - c0);
       if (!res.ok()) {
         std::fprintf(stderr, "mesh_color_bench: %s\n", res.error().message.c_str());
         std::exit(1);
@@ -204,8 +227,9 @@ int main(int argc, char** argv) {
       dep.push_back(Median(per));
       keep = std::move(*res);
     }
-    total_s = Median(tot);
-    depth_ms = Median(dep);
+    t.cpu_s = Median(cpu);
+    t.wall_s = Median(tot);
+    t.depth_wall_ms = Median(dep);
   };
   // Uniform R whose point count is nearest `target` (the mesh's own V, E, F give the count).
   auto uniform_for = [&](uint64_t target) {
@@ -233,20 +257,21 @@ int main(int argc, char** argv) {
     variants.push_back({"adaptive K = 2", o});
   }
   std::printf(
-      "| variant | points | PUR | PRR | mean colour error (0-255) | ms per view (total) | ms per "
-      "depth image | R |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+      "| variant | points | PUR | PRR | mean colour error (0-255) | CPU ms per view | wall ms per "
+      "view | wall ms per depth image | R |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   std::vector<uint64_t> counts;
   auto row = [&](const std::string& name, const mc::Options& o) {
-    double total_s = 0, depth_ms = 0;
+    Times t;
     mc::Output out;
-    run(o, total_s, depth_ms, out);
+    run(o, t, out);
     const auto& r = out.report;
-    std::printf("| %s | %zu | %.4f | %.4f | %.2f | %.1f | %.1f | %s |\n", name.c_str(),
+    const std::string res = o.uniform_resolution > 0 ? std::to_string(o.uniform_resolution)
+                                                     : "<= " + std::to_string(r.max_r);
+    const double nv = double(views.size());
+    std::printf("| %s | %zu | %.4f | %.4f | %.2f | %.1f | %.1f | %.1f | %s |\n", name.c_str(),
                 out.points.size(), r.overall.pur(), r.overall.prr(), MeanError(out),
-                1e3 * total_s / double(views.size()), depth_ms,
-                o.uniform_resolution > 0 ? std::to_string(o.uniform_resolution).c_str()
-                                         : ("<= " + std::to_string(r.max_r)).c_str());
+                1e3 * t.cpu_s / nv, 1e3 * t.wall_s / nv, t.depth_wall_ms, res.c_str());
     std::fflush(stdout);
     return uint64_t(out.points.size());
   };
@@ -259,5 +284,8 @@ int main(int argc, char** argv) {
   std::printf(
       "\n%zu faces, %zu vertices, %zu views of 640x480, %d repetitions (times are medians).\n",
       scene.mesh.faces.size(), scene.mesh.vertices.size(), views.size(), reps);
+  std::printf(
+      "One 640x480 depth image of the whole mesh (`pw::raster::RenderDepth`): %.2f ms CPU.\n",
+      Median(depth_cpu));
   return 0;
 }

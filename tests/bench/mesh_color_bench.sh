@@ -31,8 +31,9 @@ CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')
   echo "\`pw-prep mesh-color\` runs it (docs/tools/mesh-color.md). PUR and PRR are defined there;"
   echo "the colour error is the mean over coloured samples of the largest channel difference to the"
   echo "true colour. \"ms per view\" is the whole run (depth images, upsampling, colouring) divided"
-  echo "by the number of views; \"ms per depth image\" is the median over views of rendering one"
-  echo "640x480 depth image. Vertices only is the baseline of the same run."
+  echo "by the number of views, as CPU time of the thread (robust to the load of a shared machine) and"
+  echo "as wall-clock time; \"wall ms per depth image\" is the median over views of rendering one"
+  echo "640x480 depth image inside the run. Vertices only is the baseline of the same run."
   echo
   echo "$TABLE"
 } > "$OUT"
