@@ -16,8 +16,28 @@ cmake --build build/fuzz -j "$JOBS" --target fuzz_all
 export EGL_PLATFORM=surfaceless LP_NUM_THREADS=${LP_NUM_THREADS:-2}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl=self,vader OMPI_MCA_oob_tcp_if_include=lo
+# Here a missing GL context or test tool fails a test instead of skipping it (tests/support/require.h).
+export PW_REQUIRE_GL=1 PW_REQUIRE_TOOLS=1
 
 echo "== unit, gl, mpi, realdata, e2e tests"
-ctest --test-dir build --output-on-failure -j 2 -L 'unit|gl|mpi|realdata|e2e'
+ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e'
 echo "== fuzz (short run)"
-ctest --test-dir build/fuzz --output-on-failure -L fuzz
+ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
+
+# Sanitizers: the unit tests of the shared library under AddressSanitizer and
+# UndefinedBehaviorSanitizer, and the cache's fetch/prefetch/look-ahead threads under
+# ThreadSanitizer, each in a small build of its own.
+SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_test io_open_test
+           e57_test io_laz_test net_messages_test net_transport_test wall_geometry_test wall_config_test
+           octree_test visibility_test cache_test image_test)
+echo "== unit tests under ASan+UBSan"
+cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
+cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build/asan --output-on-failure --no-tests=error -j 2 \
+        -R "^($(IFS='|'; echo "${SAN_TESTS[*]}"))\$"
+echo "== cache threads under TSan"
+cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=thread >/dev/null
+cmake --build build/tsan -j "$JOBS" --target cache_test
+TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+  ctest --test-dir build/tsan --output-on-failure --no-tests=error -R '^cache_test$'
