@@ -39,5 +39,6 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run);        // oct-gen, oct-a
 void RegisterAcquisitionCommands(CLI::App& app, RunFn& run);   // simulate, rtpi-*, bias-*
 void RegisterRegistrationCommands(CLI::App& app, RunFn& run);  // denoise, rtpi-register, colorize
 void RegisterPlanesCommands(CLI::App& app, RunFn& run);        // planes (hybrid layer)
+void RegisterMeshColorCommands(CLI::App& app, RunFn& run);     // mesh-color (paper 003)
 
 }  // namespace pw::prep
