@@ -3,10 +3,16 @@
 # test command. Each area's benchmark script rewrites its own section of docs/benchmarks.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+# The same configuration as deploy/test.sh and deploy/demo.sh, so the three share one build.
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DPW_WERROR=ON >/dev/null
 cmake --build build -j "${PW_JOBS:-$(nproc)}"
 tests/bench/octree_bench.sh
 tests/bench/acquisition_bench.sh
+# Areas with a page of their own: LAZ decoding (docs/benchmarks-laz.md), the hybrid plane layer
+# (docs/benchmarks-planes.md), mesh colouring (docs/benchmarks-mesh-color.md).
+tests/bench/laz_bench.sh
+tests/bench/planes_bench.sh
+tests/bench/mesh_color_bench.sh
 
 # Reading/writing throughput of the scan formats, and the draw backends (printed; copy the medians
 # into docs/benchmarks.md together with the date and the machine).
