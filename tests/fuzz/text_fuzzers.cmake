@@ -13,7 +13,7 @@ pw_add_fuzzer(fuzz_text_transforms SOURCES ${dir}/transforms_fuzzer.cpp DEPS pw:
 pw_add_fuzzer(fuzz_text_correspondences
               SOURCES ${dir}/correspondences_fuzzer.cpp
                       ${PROJECT_SOURCE_DIR}/preprocess/registration/correspondences.cpp
-              DEPS pw::core nlohmann_json::nlohmann_json)
+              DEPS pw::core Eigen3::Eigen nlohmann_json::nlohmann_json)
 pw_add_fuzzer(fuzz_text_camera_files
               SOURCES ${dir}/camera_files_fuzzer.cpp
                       ${PROJECT_SOURCE_DIR}/preprocess/registration/camera_model.cpp
