@@ -17,51 +17,91 @@ cmake --build build -j "$(nproc)" --target pw-prep pw-server pw-client
 
 rm -rf "$OUT"
 mkdir -p "$OUT"/{histograms,clean,denoised,colored,cameras}
+PY=/usr/bin/python3
+CAMERAS=(photo-desk photo-shelf photo-cabinet)
 
 step "simulate the calibration board and build the intensity-bias table"
 $P simulate config/scenes/calibration-board.toml -o "$OUT/board" --no-photos
 BOARD_SCAN=$(ls "$OUT"/board/*.rtpi | head -1)
 $P bias-calibrate "$BOARD_SCAN" -o "$OUT/bias.table"
 
+step "calibrate the three cameras from simulated checkerboard photos (11 views each)"
+$P simulate config/scenes/checkerboard.toml -o "$OUT/checkerboard"
+for c in "${CAMERAS[@]}"; do
+  printf '  %-14s ' "$c"
+  $P colorize --calibrate "$OUT/cameras/$c.intrinsics.json" --board 9x6 --square 0.08 \
+    "$OUT"/checkerboard/"$c"-board-*.png
+done
+
 step "simulate the office: three scanner stations and three photographs"
 $P simulate config/scenes/office.toml -o "$OUT/acquisition" --json > "$OUT/simulate.json"
 cat "$OUT/simulate.json"
 
 SCANS=()
+REFERENCE=
 for scan in "$OUT"/acquisition/*.rtpi; do
   s=$(basename "$scan" .rtpi)
-  step "station $s: histogram, bias correction, MLS denoising"
+  step "station $s: histogram, bias correction, equalization, MLS denoising"
   $P rtpi-histogram "$scan" --png "$OUT/histograms/$s.png" --csv "$OUT/histograms/$s.csv" -q
-  $P bias-correct "$scan" -t "$OUT/bias.table" -o "$OUT/clean/$s.rtpi"
+  $P bias-correct "$scan" -t "$OUT/bias.table" -o "$OUT/clean/$s.corrected.rtpi"
+  $P rtpi-equalize "$OUT/clean/$s.corrected.rtpi" -o "$OUT/clean/$s.equalized.rtpi"
+  if [ -z "$REFERENCE" ]; then
+    # The reference station keeps its surveyed pose: it fixes the world frame of the model.
+    REFERENCE=$s
+    mv "$OUT/clean/$s.equalized.rtpi" "$OUT/clean/$s.rtpi"
+  else
+    # The other stations were not surveyed: their points stay in their scanner frames.
+    $PY deploy/demo_user.py strip-pose "$OUT/clean/$s.equalized.rtpi" "$OUT/clean/$s.rtpi"
+    rm "$OUT/clean/$s.equalized.rtpi"
+  fi
   $P denoise "$OUT/clean/$s.rtpi" -o "$OUT/denoised/$s.ply" --accuracy 0.0127
   SCANS+=("$OUT/denoised/$s.ply")
 done
 
-step "register the stations (starting from the recorded station poses: ICP and the global pose graph)"
-# The scans carry their station poses (as a surveyed scanner setup gives them); rtpi-register
-# refines them. Without poses, replace --no-auto by --levelled to start from FPFH features
-# (docs/pipeline.md, where the test registers the office that way).
-$P rtpi-register "${SCANS[@]}" --no-auto -o "$OUT/office.transforms" --json > "$OUT/register.json"
+step "register the stations from no start poses (levelled FPFH search, ICP, global pose graph)"
+$P rtpi-register "${SCANS[@]}" --levelled --max-distance 0.15 --rounds 4 \
+  -o "$OUT/office.transforms" --json > "$OUT/register.json"
 cat "$OUT/register.json"
 
-step "colour the points from the photographs (visibility + median/cos-d blending)"
-PHOTO_ARGS=()
-while read -r img k pose; do
-  PHOTO_ARGS+=(--photo "$img" --intrinsics "$k" --pose "$pose")
-done < <(deploy/demo_cameras.py "$OUT/acquisition/ground-truth.json" "$OUT/cameras")
-COLORED=()
+step "camera poses by PnP from picked 2-D/3-D pairs (0.5 px pixel noise), colour the reference scan"
+PICK_ARGS=()
+seed=1
+for c in "${CAMERAS[@]}"; do
+  $PY deploy/demo_user.py picks "$OUT/acquisition/ground-truth.json" "$c" "$OUT/cameras/$c.picks" \
+    --noise-px 0.5 --seed $seed
+  seed=$((seed + 1))
+  PICK_ARGS+=(--photo "$OUT/acquisition/$c.png" --intrinsics "$OUT/cameras/$c.intrinsics.json"
+              --picks "$OUT/cameras/$c.picks" --pose-out "$OUT/cameras/$c.pose.json")
+done
+$P colorize "$OUT/denoised/$REFERENCE.ply" -o "$OUT/colored/$REFERENCE.ply" "${PICK_ARGS[@]}" \
+  --json > "$OUT/colorize-$REFERENCE.json"
+$PY -c '
+import json, sys
+r = json.load(open(sys.argv[1]))
+for p in r["photos"]:
+    q = p["pnp"]
+    print("  %s: PnP %s (%s, %d inliers, RMS %.2f px), %d points visible"
+          % (p["photo"], q["status"], q["method"], len(q["inliers"]), q["rms_px"], p["stats"]["visible"]))
+print("  %d of %d points coloured" % (r["colored"], r["points"]))' "$OUT/colorize-$REFERENCE.json"
+COLORED=("$OUT/colored/$REFERENCE.ply")
+
+step "colour the other stations with the same cameras (poses through the registration)"
 for scan in "${SCANS[@]}"; do
-  s=$(basename "$scan")
-  $P colorize "$scan" -o "$OUT/colored/$s" "${PHOTO_ARGS[@]}"
-  COLORED+=("$OUT/colored/$s")
+  s=$(basename "$scan" .ply)
+  [ "$s" = "$REFERENCE" ] && continue
+  PHOTO_ARGS=()
+  for c in "${CAMERAS[@]}"; do
+    $PY deploy/demo_user.py scan-pose "$OUT/cameras/$c.pose.json" "$OUT/office.transforms" \
+      "$s.ply" "$OUT/cameras/$c.$s.pose.json"
+    PHOTO_ARGS+=(--photo "$OUT/acquisition/$c.png" --intrinsics "$OUT/cameras/$c.intrinsics.json"
+                 --pose "$OUT/cameras/$c.$s.pose.json")
+  done
+  $P colorize "$scan" -o "$OUT/colored/$s.ply" "${PHOTO_ARGS[@]}"
+  COLORED+=("$OUT/colored/$s.ply")
 done
 
 step "build the out-of-core octree model and verify it"
-TRANSFORMS=()
-if $P oct-gen --help 2>/dev/null | grep -q -- --transforms; then
-  TRANSFORMS=(--transforms "$OUT/office.transforms")
-fi
-$P oct-gen "${COLORED[@]}" "${TRANSFORMS[@]}" -o "$OUT/model" --json > "$OUT/oct-gen.json"
+$P oct-gen "${COLORED[@]}" --transforms "$OUT/office.transforms" -o "$OUT/model" --json > "$OUT/oct-gen.json"
 cat "$OUT/oct-gen.json"
 $P oct-verify "$OUT/model"
 $P info "$OUT/model" > "$OUT/model-info.txt"
