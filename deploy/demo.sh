@@ -33,8 +33,8 @@ for c in "${CAMERAS[@]}"; do
     "$OUT"/checkerboard/"$c"-board-*.png
 done
 
-step "simulate the office: three scanner stations and three photographs"
-$P simulate config/scenes/office.toml -o "$OUT/acquisition" --json > "$OUT/simulate.json"
+step "simulate the office: three scanner stations (0.4 degree steps) and three photographs"
+$P simulate config/scenes/office-fine.toml -o "$OUT/acquisition" --json > "$OUT/simulate.json"
 cat "$OUT/simulate.json"
 
 SCANS=()
@@ -74,7 +74,7 @@ for c in "${CAMERAS[@]}"; do
               --picks "$OUT/cameras/$c.picks" --pose-out "$OUT/cameras/$c.pose.json")
 done
 $P colorize "$OUT/denoised/$REFERENCE.ply" -o "$OUT/colored/$REFERENCE.ply" "${PICK_ARGS[@]}" \
-  --json > "$OUT/colorize-$REFERENCE.json"
+  --undistort --json > "$OUT/colorize-$REFERENCE.json"
 $PY -c '
 import json, sys
 r = json.load(open(sys.argv[1]))
@@ -96,7 +96,7 @@ for scan in "${SCANS[@]}"; do
     PHOTO_ARGS+=(--photo "$OUT/acquisition/$c.png" --intrinsics "$OUT/cameras/$c.intrinsics.json"
                  --pose "$OUT/cameras/$c.$s.pose.json")
   done
-  $P colorize "$scan" -o "$OUT/colored/$s.ply" "${PHOTO_ARGS[@]}"
+  $P colorize "$scan" -o "$OUT/colored/$s.ply" "${PHOTO_ARGS[@]}" --undistort
   COLORED+=("$OUT/colored/$s.ply")
 done
 
@@ -109,7 +109,7 @@ cat "$OUT/model-info.txt"
 
 step "2x2 display wall: four local MPI ranks with offscreen tiles and a client walking through the office"
 deploy/launch-local.sh --wall config/walls/local-2x2.toml --out "$OUT/wall" --frames 24 \
-  --path config/paths/office-walk.path -- --point-size 2
+  --path config/paths/office-walk.path
 /usr/bin/python3 deploy/wall_report.py "$OUT/wall/frames" "$OUT/wall/stats.json" "$OUT"
 
 step "done: results in $OUT/"

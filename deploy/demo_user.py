@@ -101,7 +101,12 @@ def picks(args):
     u = cam["fx"] * x * d + cam["cx"]
     v = cam["fy"] * y * d + cam["cy"]
     width, height, margin = cam["width"], cam["height"], 12
-    inside = (u >= margin) & (u <= width - 1 - margin) & (v >= margin) & (v <= height - 1 - margin)
+    # Only rays within the lens's field of view: beyond the fold of the distortion polynomial
+    # (where r (1 + k1 r^2 + ...) stops growing) points far outside the photo map into it.
+    k1, k2, k3 = cam["k1"], cam["k2"], cam["k3"]
+    grows = 1 + 3 * k1 * r2 + 5 * k2 * r2 ** 2 + 7 * k3 * r2 ** 3 > 0
+    in_fov = (np.abs(x) <= 1.5 * width / (2 * cam["fx"])) & (np.abs(y) <= 1.5 * height / (2 * cam["fy"]))
+    inside = grows & in_fov & (u >= margin) & (u <= width - 1 - margin) & (v >= margin) & (v <= height - 1 - margin)
     world, u, v, z = world[inside], u[inside], v[inside], xc[inside, 2]
     if len(z) == 0:
         fail(f"camera '{args.camera}': no scanned point inside the photo")
