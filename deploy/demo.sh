@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # The main job on the embedded default scene, no arguments, no downloads: builds pointwall, then
-# runs the whole pipeline of paper 000 on a simulated office and shows it on a 2x2 display wall
-# of four local MPI ranks. Everything goes to out/demo/ (see docs/demo.md).
+# runs the whole pipeline of paper 000 on a simulated office as a user without ground truth would
+# (cameras calibrated from checkerboard photos, camera poses by PnP from picked pairs, scans
+# registered from no start poses) and shows it on a 2x2 display wall of four local MPI ranks.
+# deploy/demo_user.py stands in for the user's hand work. Everything goes to out/demo/ (see
+# docs/demo.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=out/demo
@@ -118,3 +121,6 @@ echo "  contact sheet      $OUT/contact_sheet.png"
 echo "  frame time plot    $OUT/frame_time.png"
 echo "  frame statistics   $OUT/wall/stats.json, $OUT/wall/stats.csv"
 echo "  model              $OUT/model ($OUT/model-info.txt)"
+echo "  cameras            $OUT/cameras/ (intrinsics, picks, PnP poses)"
+echo "  registration       $OUT/register.json, $OUT/office.transforms"
+echo "  histograms         $OUT/histograms/"
