@@ -35,10 +35,11 @@ def contact_sheet(frames, out_path, columns=4):
 
 
 def frame_time_plot(stats, out_path):
-    frames = stats.get("frames", [])
+    # A view the wall did not answer (the client sends it again) has no times: left out.
+    frames = [f for f in stats.get("frames", []) if f.get("answered", True)]
     if not frames:
-        raise SystemExit("wall_report: statistics hold no frames")
-    keys = [k for k in ("wall_ms", "slowest_tile_ms", "latency_ms") if k in frames[0]]
+        raise SystemExit("wall_report: statistics hold no answered frames")
+    keys = [k for k in ("wall_ms", "slowest_tile_ms", "latency_ms") if all(k in f for f in frames)]
     fig, ax = plt.subplots(figsize=(8, 4))
     for k in keys:
         ax.plot([f.get("seq", i) for i, f in enumerate(frames)], [f[k] for f in frames], label=k)
