@@ -16,8 +16,9 @@ cmake --build build/fuzz -j "$JOBS" --target fuzz_all
 export EGL_PLATFORM=surfaceless LP_NUM_THREADS=${LP_NUM_THREADS:-2}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl=self,vader OMPI_MCA_oob_tcp_if_include=lo
-# Here a missing GL context or test tool fails a test instead of skipping it (tests/support/require.h).
-export PW_REQUIRE_GL=1 PW_REQUIRE_TOOLS=1
+# Here a missing GL context, test tool or CURVE support fails a test instead of skipping it
+# (tests/support/require.h).
+export PW_REQUIRE_GL=1 PW_REQUIRE_TOOLS=1 PW_REQUIRE_CURVE=1
 
 echo "== unit, gl, mpi, realdata, e2e tests"
 ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e|cluster'

@@ -19,6 +19,7 @@
 #include "gfx/context.h"
 #include "octree/model.h"
 #include "render/batch.h"
+#include "require.h"
 #include "scene.h"
 #include "viewer/frame_renderer.h"
 
@@ -48,7 +49,8 @@ class SurfacesTest : public ::testing::Test {
     why_ = nullptr;
   }
   void SetUp() override {
-    if (!context_) GTEST_SKIP() << "no GL context: " << (why_ ? *why_ : std::string("?"));
+    if (!context_)
+      PW_SKIP_UNLESS_REQUIRED("GL", "no GL context: " << (why_ ? *why_ : std::string("?")));
   }
   static std::unique_ptr<FrameRenderer> Make(const std::string& model, const RenderSettings& s) {
     auto r = CreateFrameRenderer(model, s, s.backend == "cpu" ? nullptr : context_);

@@ -485,7 +485,7 @@ TEST_F(WallMpi, CurveWallWithSplitKeys) {
   Child keygen({PW_CLIENT_BIN, "--curve-keygen", keys.string()}, (dir_ / "keygen.log").string());
   ASSERT_EQ(keygen.Wait(30), 0) << keygen.Output();
   const std::string section = keygen.Output();
-  if (section.find("without CURVE") != std::string::npos) GTEST_SKIP() << section;
+  if (section.find("without CURVE") != std::string::npos) PW_SKIP_UNLESS_REQUIRED("CURVE", section);
   ASSERT_NE(section.find("[curve]"), std::string::npos) << section;
   EXPECT_EQ(section.find("secret ="), std::string::npos) << "a secret in the printed section\n"
                                                          << section;

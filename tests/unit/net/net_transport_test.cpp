@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "net/transport.h"
+#include "require.h"
 
 namespace pw::net {
 namespace {
@@ -265,7 +266,7 @@ TEST(Transport, ABusyEndpointIsWaitedForThenReported) {
 
 TEST(Transport, CurveAdmitsOnlyTheServersKey) {
   auto server_keys = CurveKeyPair();
-  if (!server_keys.ok()) GTEST_SKIP() << server_keys.error().message;
+  if (!server_keys.ok()) PW_SKIP_UNLESS_REQUIRED("CURVE", server_keys.error().message);
   auto client_keys = CurveKeyPair();
   ASSERT_TRUE(client_keys.ok());
   CurveKeys k{server_keys->first, server_keys->second, client_keys->first, client_keys->second};
@@ -355,7 +356,7 @@ std::optional<WallKeys> MakeKeys() {
 
 TEST(Transport, EachSideNeedsOnlyItsOwnSecret) {
   auto k = MakeKeys();
-  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  if (!k) PW_SKIP_UNLESS_REQUIRED("CURVE", "no CURVE in this libzmq");
   Pair p = Connect(k->Client(), k->RankZero());
   ASSERT_TRUE(p.client->WaitForSubscribers(1, 5000));
   EXPECT_EQ(ReceiveUpTo(*p.server, *p.client, 3, 5000), 3u);
@@ -382,7 +383,7 @@ TEST(Transport, EachSideNeedsOnlyItsOwnSecret) {
 // A client whose key is not the one the wall knows is never heard; the right one is, at once.
 TEST(Transport, AClientWithAWrongKeyIsRejected) {
   auto k = MakeKeys();
-  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  if (!k) PW_SKIP_UNLESS_REQUIRED("CURVE", "no CURVE in this libzmq");
   auto other = CurveKeyPair();
   ASSERT_TRUE(other.ok());
   CurveKeys wrong = k->Client();
@@ -405,7 +406,7 @@ TEST(Transport, AClientWithAWrongKeyIsRejected) {
 // to act as the client: the wall refuses a client made from it.
 TEST(Transport, ARenderNodesKeysCannotImpersonateTheClient) {
   auto k = MakeKeys();
-  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  if (!k) PW_SKIP_UNLESS_REQUIRED("CURVE", "no CURVE in this libzmq");
   const CurveKeys node = k->RankZero();
   EXPECT_TRUE(node.client_secret.empty());
   CurveKeys forged{node.server_public, "", node.server_public, node.server_secret};
@@ -421,7 +422,7 @@ TEST(Transport, ARenderNodesKeysCannotImpersonateTheClient) {
 
 TEST(Transport, CurveSecretFilesRoundTripAndBadOnesAreRefused) {
   auto k = MakeKeys();
-  if (!k) GTEST_SKIP() << "no CURVE in this libzmq";
+  if (!k) PW_SKIP_UNLESS_REQUIRED("CURVE", "no CURVE in this libzmq");
   const std::string secret = k->client.second;
   const std::string text = FormatCurveSecret(secret);
   EXPECT_EQ(text, "pointwall-curve-secret 1\n" + secret + "\n");
