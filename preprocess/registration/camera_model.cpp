@@ -48,6 +48,15 @@ core::Status WriteIntrinsics(const std::string& path, const Intrinsics& k) {
   return core::Ok();
 }
 
+namespace {
+
+// json::value throws when the key holds another type: test the type first.
+bool HasFormat(const nlohmann::json& j, const char* format) {
+  return j.contains("format") && j["format"].is_string() && j["format"].get<std::string>() == format;
+}
+
+}  // namespace
+
 core::Result<Intrinsics> ReadIntrinsics(const std::string& path) {
   std::ifstream f(path);
   if (!f) return core::Fail(path, ": cannot open");
@@ -55,7 +64,7 @@ core::Result<Intrinsics> ReadIntrinsics(const std::string& path) {
   ss << f.rdbuf();
   nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
   if (j.is_discarded() || !j.is_object()) return core::Fail(path, ": not a JSON object");
-  if (j.value("format", "") != "pw-intrinsics")
+  if (!HasFormat(j, "pw-intrinsics"))
     return core::Fail(path, ": format is not \"pw-intrinsics\"");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"] != 1)
     return core::Fail(path, ": unsupported version (expected 1)");
@@ -111,7 +120,7 @@ core::Result<CameraPose> ReadCameraPose(const std::string& path) {
   ss << f.rdbuf();
   nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
   if (j.is_discarded() || !j.is_object()) return core::Fail(path, ": not a JSON object");
-  if (j.value("format", "") != "pw-camera-pose")
+  if (!HasFormat(j, "pw-camera-pose"))
     return core::Fail(path, ": format is not \"pw-camera-pose\"");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"] != 1)
     return core::Fail(path, ": unsupported version (expected 1)");

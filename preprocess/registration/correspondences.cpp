@@ -81,7 +81,9 @@ core::Status ParseText(const std::string& text, const std::string& path, const c
 
 core::Status CheckJsonHeader(const nlohmann::json& j, const std::string& path, const char* magic) {
   if (!j.is_object()) return core::Fail(path, ": not a JSON object");
-  if (j.value("format", "") != magic) return core::Fail(path, ": format is not \"", magic, "\"");
+  // json::value throws when the key holds another type: test the type first.
+  if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != magic)
+    return core::Fail(path, ": format is not \"", magic, "\"");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"] != 1)
     return core::Fail(path, ": unsupported version (expected 1)");
   if (!j.contains("pairs") || !j["pairs"].is_array()) return core::Fail(path, ": no \"pairs\" array");

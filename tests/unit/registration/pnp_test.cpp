@@ -10,6 +10,7 @@
 #include "registration/camera_cv.h"
 #include "image/image.h"
 #include "registration/camera_model.h"
+#include "registration/correspondences.h"
 
 namespace pw::reg {
 namespace {
@@ -299,6 +300,26 @@ TEST(CameraFiles, RoundTrip) {
   std::fputs("{\"format\": \"other\", \"version\": 1}", f);
   std::fclose(f);
   EXPECT_FALSE(ReadIntrinsics(path).ok());
+}
+
+// A "format" of another JSON type is an error naming the file, not an uncaught exception (found
+// by fuzz_text_camera_files and fuzz_text_correspondences).
+TEST(CameraFiles, AFormatFieldOfAnotherTypeIsAnError) {
+  const std::string path = std::string(PW_BINARY_DIR) + "/tests/registration_badformat.json";
+  for (const char* text : {"{\"format\": 5, \"version\": 1}", "{\"format\": [], \"version\": 1}"}) {
+    FILE* f = std::fopen(path.c_str(), "w");
+    std::fputs(text, f);
+    std::fclose(f);
+    auto k = ReadIntrinsics(path);
+    ASSERT_FALSE(k.ok()) << text;
+    EXPECT_NE(k.error().message.find(path), std::string::npos) << k.error().message;
+    EXPECT_FALSE(ReadCameraPose(path).ok()) << text;
+    auto picks = ParseImagePairs(std::string(text) + "\n", "picks.json");
+    ASSERT_FALSE(picks.ok()) << text;
+    EXPECT_NE(picks.error().message.find("picks.json"), std::string::npos) << picks.error().message;
+    EXPECT_FALSE(ParsePointPairs(text, "pairs.json").ok()) << text;
+  }
+  std::remove(path.c_str());
 }
 
 }  // namespace
