@@ -9,4 +9,5 @@ BASE=${1:-$(git rev-parse -q --verify origin/main || git rev-parse HEAD~1)}
 mapfile -t files < <(git diff --name-only --diff-filter=d "$BASE" -- '*.cpp' | grep -v '^tests/fuzz/' || true)
 [ ${#files[@]} -gt 0 ] || { echo "tidy: no changed .cpp files since $BASE"; exit 0; }
 echo "tidy: ${#files[@]} files changed since $BASE"
-clang-tidy -p build --quiet "${files[@]}"
+# The build is configured for g++; clang-tidy ignores its GCC-only warning flags.
+clang-tidy -p build --quiet --extra-arg=-Wno-unknown-warning-option "${files[@]}"
