@@ -70,7 +70,8 @@ int main(int argc, char** argv) {
   app.add_option("--point-size", o.render.point_size,
                  "Force this splat size in pixels (0: adaptive, each node's spacing projected)")
       ->capture_default_str();
-  app.add_option("--max-point-size", o.render.max_point_size, "Adaptive splats: at most this many pixels")
+  app.add_option("--max-point-size", o.render.max_point_size,
+                 "Adaptive splats: at most this many pixels")
       ->capture_default_str();
   app.add_option("--splat", o.render.splat, "Splat shape: square or round")->capture_default_str();
   app.add_option("--color", o.render.color_mode, "auto, rgb, intensity, elevation or normal")

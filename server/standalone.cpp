@@ -69,7 +69,7 @@ nlohmann::json StatsJson(const viewer::FrameStats& s, double t) {
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
-  size_t i = size_t(std::ceil(p * double(v.size()))) ;
+  size_t i = size_t(std::ceil(p * double(v.size())));
   return v[std::min(v.size() - 1, i == 0 ? 0 : i - 1)];
 }
 
@@ -94,7 +94,8 @@ int RunOffscreen(const StandaloneOptions& o, viewer::FrameRenderer& r) {
     path = std::move(p).value();
   }
   std::vector<double> times = path.FrameTimes(o.fps);
-  if (o.orbit > 0 && o.path.empty()) times.resize(size_t(o.orbit));  // the closing key repeats frame 0
+  if (o.orbit > 0 && o.path.empty())
+    times.resize(size_t(o.orbit));  // the closing key repeats frame 0
   if (o.max_frames > 0 && times.size() > size_t(o.max_frames)) times.resize(size_t(o.max_frames));
   std::error_code ec;
   std::filesystem::create_directories(o.out, ec);
@@ -227,14 +228,30 @@ int RunWindow(const StandaloneOptions& o) {
         down.insert(e.key);
         if (e.action != 1 || !live) continue;
         switch (e.key) {
-          case gfx::kKeyEscape: goto done;
-          case '=': case '+': speed *= 1.5; break;
-          case '-': speed /= 1.5; break;
-          case '[': live->lod = std::max(1.0 / 64, live->lod / 2); break;
-          case ']': live->lod = std::min(1.0, live->lod * 2); break;
-          case 'B': live->point_budget = std::max<uint64_t>(1000, live->point_budget / 2); break;
-          case 'N': live->point_budget = std::min<uint64_t>(uint64_t(1) << 40, live->point_budget * 2); break;
-          case 'F': live->adaptive_lod = !live->adaptive_lod; break;
+          case gfx::kKeyEscape:
+            goto done;
+          case '=':
+          case '+':
+            speed *= 1.5;
+            break;
+          case '-':
+            speed /= 1.5;
+            break;
+          case '[':
+            live->lod = std::max(1.0 / 64, live->lod / 2);
+            break;
+          case ']':
+            live->lod = std::min(1.0, live->lod * 2);
+            break;
+          case 'B':
+            live->point_budget = std::max<uint64_t>(1000, live->point_budget / 2);
+            break;
+          case 'N':
+            live->point_budget = std::min<uint64_t>(uint64_t(1) << 40, live->point_budget * 2);
+            break;
+          case 'F':
+            live->adaptive_lod = !live->adaptive_lod;
+            break;
           case 'V': {
             int k = 0;
             for (int m = 0; m < 3; ++m)
@@ -243,10 +260,11 @@ int RunWindow(const StandaloneOptions& o) {
             break;
           }
           case 'P':
-            std::fprintf(stderr, "\nview: eye %.3f %.3f %.3f yaw %.1f pitch %.1f\n", eye.x, eye.y, eye.z,
-                         yaw / kDeg, pitch / kDeg);
+            std::fprintf(stderr, "\nview: eye %.3f %.3f %.3f yaw %.1f pitch %.1f\n", eye.x, eye.y,
+                         eye.z, yaw / kDeg, pitch / kDeg);
             break;
-          default: break;
+          default:
+            break;
         }
       } else if (e.type == T::kMouseButton && e.key == 0) {
         dragging = e.action == 1;
@@ -268,7 +286,8 @@ int RunWindow(const StandaloneOptions& o) {
     if (down.count(gfx::kKeyRight)) yaw -= 1.5 * dt;
     if (down.count(gfx::kKeyUp)) pitch = std::min(1.55, pitch + 1.0 * dt);
     if (down.count(gfx::kKeyDown)) pitch = std::max(-1.55, pitch - 1.0 * dt);
-    core::Vec3d fwd{std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch)};
+    core::Vec3d fwd{std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
+                    std::sin(pitch)};
     core::Vec3d right{std::sin(yaw), -std::cos(yaw), 0};
     core::Vec3d move;
     if (down.count('W')) move += fwd;
@@ -300,11 +319,14 @@ int RunWindow(const StandaloneOptions& o) {
     ++frames_since;
     double since = std::chrono::duration<double>(now - last_status).count();
     if (since >= 1.0) {
-      std::fprintf(stderr, "\r%.1f fps  %.1f ms  lod %.4g%s  budget %.3g M  %s  %.3g M points  %llu/%llu nodes  %llu missing   ",
-                   frames_since / since, st.frame_ms, st.lod, live && live->adaptive_lod ? " (auto)" : "",
-                   double(live ? live->point_budget : 0) / 1e6, live ? live->visibility.c_str() : "",
-                   double(st.points_drawn) / 1e6, (unsigned long long)st.nodes_drawn,
-                   (unsigned long long)st.nodes_visible, (unsigned long long)st.nodes_missing);
+      std::fprintf(
+          stderr,
+          "\r%.1f fps  %.1f ms  lod %.4g%s  budget %.3g M  %s  %.3g M points  %llu/%llu nodes  "
+          "%llu missing   ",
+          frames_since / since, st.frame_ms, st.lod, live && live->adaptive_lod ? " (auto)" : "",
+          double(live ? live->point_budget : 0) / 1e6, live ? live->visibility.c_str() : "",
+          double(st.points_drawn) / 1e6, (unsigned long long)st.nodes_drawn,
+          (unsigned long long)st.nodes_visible, (unsigned long long)st.nodes_missing);
       last_status = now;
       frames_since = 0;
     }
@@ -325,55 +347,85 @@ done:
 void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
   app.add_option("--model", o.model, "Model directory")->required();
   auto* path = app.add_option("--path", o.path, "Camera path file (docs/formats/camera-path.md)");
-  auto* orbit = app.add_option("--orbit", o.orbit, "Instead of --path: N frames circling the model at eye height")
+  auto* orbit = app.add_option("--orbit", o.orbit,
+                               "Instead of --path: N frames circling the model at eye height")
                     ->check(CLI::Range(1, 1000000));
   path->excludes(orbit);
   app.add_option("--out", o.out, "Output directory: frame_NNNNN.png and stats.json");
   app.add_flag("--window", o.window, "Interactive walkthrough in a window (GLFW)");
-  app.add_option("--window-frames", o.window_frames, "--window: quit after N frames")->check(CLI::NonNegativeNumber);
+  app.add_option("--window-frames", o.window_frames, "--window: quit after N frames")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--record", o.record, "--window: write the flown camera path to this file");
-  app.add_option("--fps", o.fps, "Frames per second of path time")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--fps", o.fps, "Frames per second of path time")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--fov", o.fov_deg, "Vertical field of view in degrees (orbit, window)")
-      ->check(CLI::Range(1.0, 179.0))->capture_default_str();
-  app.add_option("--frames", o.max_frames, "Render at most N frames of the path")->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(1.0, 179.0))
+      ->capture_default_str();
+  app.add_option("--frames", o.max_frames, "Render at most N frames of the path")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--no-png", o.no_png, "Write statistics only");
   app.add_flag("--json", o.json, "Print a one-line JSON summary");
   viewer::RenderSettings& r = o.render;
   app.add_option("--backend", r.backend, "Draw backend: cpu, gl-points, gl-compute")
-      ->check(CLI::IsMember({"cpu", "gl-points", "gl-compute"}))->capture_default_str();
-  app.add_option("--width", r.width, "Framebuffer width")->check(CLI::Range(1, 16384))->capture_default_str();
-  app.add_option("--height", r.height, "Framebuffer height")->check(CLI::Range(1, 16384))->capture_default_str();
+      ->check(CLI::IsMember({"cpu", "gl-points", "gl-compute"}))
+      ->capture_default_str();
+  app.add_option("--width", r.width, "Framebuffer width")
+      ->check(CLI::Range(1, 16384))
+      ->capture_default_str();
+  app.add_option("--height", r.height, "Framebuffer height")
+      ->check(CLI::Range(1, 16384))
+      ->capture_default_str();
   app.add_option("--lod", r.lod, "Fraction of each node's points (1, 1/2, 1/4, ...)")
-      ->check(CLI::Range(1.0 / 64, 1.0))->capture_default_str();
+      ->check(CLI::Range(1.0 / 64, 1.0))
+      ->capture_default_str();
   app.add_flag("--adaptive-lod", r.adaptive_lod, "Coarser level of detail while moving fast");
-  app.add_option("--budget", r.point_budget, "Point budget per frame (points x lod)")->capture_default_str();
-  app.add_option("--visibility", r.visibility, "frustum (exact), plp (budgeted) or cplp (conservative)")
-      ->check(CLI::IsMember({"frustum", "plp", "cplp"}))->capture_default_str();
-  app.add_option("--cplp-method", r.cplp_method, "cPLP: queries (occlusion queries) or ids (ID buffer passes)")
-      ->check(CLI::IsMember({"queries", "ids"}))->capture_default_str();
+  app.add_option("--budget", r.point_budget, "Point budget per frame (points x lod)")
+      ->capture_default_str();
+  app.add_option("--visibility", r.visibility,
+                 "frustum (exact), plp (budgeted) or cplp (conservative)")
+      ->check(CLI::IsMember({"frustum", "plp", "cplp"}))
+      ->capture_default_str();
+  app.add_option("--cplp-method", r.cplp_method,
+                 "cPLP: queries (occlusion queries) or ids (ID buffer passes)")
+      ->check(CLI::IsMember({"queries", "ids"}))
+      ->capture_default_str();
   app.add_option("--priority", r.priority, "PLP order: solidity or layer")
-      ->check(CLI::IsMember({"solidity", "layer"}))->capture_default_str();
-  app.add_option("--cache-mb", o.cache_mb, "Node cache in MiB")->check(CLI::Range(1, 1 << 24))->capture_default_str();
-  app.add_flag("--accuracy", r.measure_accuracy, "Also render the exact frame and report correct-pixel fractions");
+      ->check(CLI::IsMember({"solidity", "layer"}))
+      ->capture_default_str();
+  app.add_option("--cache-mb", o.cache_mb, "Node cache in MiB")
+      ->check(CLI::Range(1, 1 << 24))
+      ->capture_default_str();
+  app.add_flag("--accuracy", r.measure_accuracy,
+               "Also render the exact frame and report correct-pixel fractions");
   app.add_flag("--complete", r.complete, "Wait for every visible node (reference renders)");
   app.add_option("--color", r.color_mode,
                  "auto (rgb, else intensity stretched to the model's range, else elevation), rgb, "
                  "intensity, elevation or normal")
-      ->check(CLI::IsMember({"auto", "rgb", "intensity", "elevation", "normal"}))->capture_default_str();
+      ->check(CLI::IsMember({"auto", "rgb", "intensity", "elevation", "normal"}))
+      ->capture_default_str();
   app.add_option("--point-size", r.point_size,
                  "Force this splat size in pixels (0: adaptive, each node's spacing projected)")
-      ->check(CLI::Range(0.0, 64.0))->capture_default_str();
+      ->check(CLI::Range(0.0, 64.0))
+      ->capture_default_str();
   app.add_option("--max-point-size", r.max_point_size, "Adaptive splats: at most this many pixels")
-      ->check(CLI::Range(1, 64))->capture_default_str();
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   app.add_option("--splat", r.splat, "Splat shape: square or round")
-      ->check(CLI::IsMember({"square", "round"}))->capture_default_str();
+      ->check(CLI::IsMember({"square", "round"}))
+      ->capture_default_str();
   app.add_flag("--edl", r.eye_dome_lighting, "Eye-dome lighting");
-  app.add_option("--fetch-threads", r.fetch_threads, "Fetch threads")->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--fetch-threads", r.fetch_threads, "Fetch threads")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   app.add_option("--prefetch-threads", r.prefetch_threads, "Prefetch threads (0: no prefetching)")
-      ->check(CLI::Range(0, 64))->capture_default_str();
+      ->check(CLI::Range(0, 64))
+      ->capture_default_str();
   app.add_option("--look-ahead", r.look_ahead_frames, "Predicted frames for prefetching (0: off)")
-      ->check(CLI::Range(0, 1000))->capture_default_str();
-  app.add_option("--gpu", r.gpu_device, "EGL device index for the GL backends (-1: default)")->capture_default_str();
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  app.add_option("--gpu", r.gpu_device, "EGL device index for the GL backends (-1: default)")
+      ->capture_default_str();
 }
 
 int RunStandalone(const StandaloneOptions& o) {

@@ -11,6 +11,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <list>
 #include <memory>
@@ -20,7 +21,6 @@
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
-#include <deque>
 #include <vector>
 
 #include "core/result.h"
@@ -49,8 +49,8 @@ struct CacheOptions {
 struct CacheStats {
   uint64_t hits = 0, misses = 0;
   uint64_t fetched = 0, prefetched = 0, waited = 0;  // loads completed, by kind
-  uint64_t prefetch_hits = 0;   // first use of a node that a prefetch brought in
-  uint64_t bytes_read = 0;      // bytes of all completed loads
+  uint64_t prefetch_hits = 0;  // first use of a node that a prefetch brought in
+  uint64_t bytes_read = 0;     // bytes of all completed loads
   uint64_t evictions = 0, cancelled = 0, errors = 0, uncacheable = 0;
   uint64_t resident_bytes = 0, peak_resident_bytes = 0, resident_nodes = 0;
   uint64_t queued_fetches = 0, queued_prefetches = 0, in_flight = 0;

@@ -21,7 +21,10 @@ struct Box3d {
   bool empty() const { return !(min.x <= max.x && min.y <= max.y && min.z <= max.z); }
   Vec3d center() const { return (min + max) * 0.5; }
   Vec3d size() const { return max - min; }
-  double max_extent() const { auto s = size(); return std::max({s.x, s.y, s.z}); }
+  double max_extent() const {
+    auto s = size();
+    return std::max({s.x, s.y, s.z});
+  }
   void extend(const Vec3d& p) {
     min = {std::min(min.x, p.x), std::min(min.y, p.y), std::min(min.z, p.z)};
     max = {std::max(max.x, p.x), std::max(max.y, p.y), std::max(max.z, p.z)};

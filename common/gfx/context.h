@@ -26,7 +26,7 @@ namespace pw::gfx {
 using ProcAddress = void (*)();
 
 struct ContextOptions {
-  std::string backend = "egl";  // "egl" or "glfw"
+  std::string backend = "egl";     // "egl" or "glfw"
   int width = 1024, height = 768;  // window size (glfw); nominal size reported by egl
   int gl_major = 4, gl_minor = 5;  // core profile; 4.3 is the minimum for gl-compute
   bool debug = false;              // debug context
@@ -47,7 +47,7 @@ struct ContextInfo {
   std::string backend;   // "egl" or "glfw"
   std::string platform;  // "device 0", "surfaceless", "default display", "x11 window", ...
   std::string gl_vendor, gl_renderer, gl_version;
-  std::string notes;     // fallbacks taken, e.g. "EGL device 2 not found (1 device): surfaceless"
+  std::string notes;  // fallbacks taken, e.g. "EGL device 2 not found (1 device): surfaceless"
 };
 
 // Input events from a window (empty for egl). Key codes are GLFW's: printable keys are their
@@ -55,10 +55,10 @@ struct ContextInfo {
 struct Event {
   enum class Type : uint8_t { kKey, kMouseButton, kMouseMove, kScroll, kResize, kClose };
   Type type = Type::kKey;
-  int key = 0;         // kKey: key code; kMouseButton: button (0 left, 1 right, 2 middle)
-  int action = 0;      // 1 press, 0 release, 2 repeat
-  int mods = 0;        // 1 shift, 2 control, 4 alt, 8 super
-  double x = 0, y = 0; // kMouseMove: cursor position in pixels; kScroll: offsets; kResize: size
+  int key = 0;          // kKey: key code; kMouseButton: button (0 left, 1 right, 2 middle)
+  int action = 0;       // 1 press, 0 release, 2 repeat
+  int mods = 0;         // 1 shift, 2 control, 4 alt, 8 super
+  double x = 0, y = 0;  // kMouseMove: cursor position in pixels; kScroll: offsets; kResize: size
 };
 inline constexpr int kKeyEscape = 256, kKeyEnter = 257, kKeyTab = 258, kKeyBackspace = 259;
 inline constexpr int kKeyRight = 262, kKeyLeft = 263, kKeyDown = 264, kKeyUp = 265;

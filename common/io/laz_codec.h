@@ -11,6 +11,18 @@
 
 namespace pw::io::laz {
 
+// Little-endian loads and stores of record fields (the host is little-endian, as LAS is).
+template <class T>
+T Ld(const uint8_t* p) {
+  T v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <class T>
+void St(uint8_t* p, T v) {
+  std::memcpy(p, &v, sizeof v);
+}
+
 constexpr uint32_t kMinLength = 0x01000000u;
 constexpr uint32_t kMaxLength = 0xFFFFFFFFu;
 constexpr uint32_t kBitLengthShift = 13;

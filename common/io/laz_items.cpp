@@ -7,17 +7,6 @@
 namespace pw::io::laz {
 namespace {
 
-template <class T>
-T Ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-template <class T>
-void St(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof v);
-}
-
 // Return-number contexts of POINT10 v2, indexed [number of returns][return number].
 constexpr uint8_t kReturnMap[8][8] = {
     {15, 14, 13, 12, 11, 10, 9, 8},  {14, 0, 1, 3, 6, 10, 10, 9},

@@ -8,17 +8,6 @@
 namespace pw::io::laz {
 namespace {
 
-template <class T>
-T Ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-template <class T>
-void St(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof v);
-}
-
 // Return-number contexts of POINT14 v3, indexed [number of returns][return number]: 0 single,
 // 1/2 first/last of two, 3/4/5 first/intermediate/last of three or more (the table is
 // symmetric; combinations with r = 0 or r > n only occur in malformed files).

@@ -2,16 +2,12 @@
 #include <algorithm>
 
 #include "io/laz.h"
+#include "io/laz_codec.h"
 
 namespace pw::io {
 namespace {
 
-template <class T>
-T Ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
+using laz::Ld;
 template <class T>
 void Put(std::vector<uint8_t>& out, T v) {
   size_t at = out.size();

@@ -71,7 +71,8 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   // 2. Grow: while the new points do not lie strictly inside the root, double it towards them.
   if (!nb.empty()) {
     IVec3 lo = g.Quantize(nb.min), hi = g.Quantize(nb.max);
-    IVec3 old_hi = m.bounds.empty() ? IVec3{INT64_MIN, INT64_MIN, INT64_MIN} : g.Quantize(m.bounds.max);
+    IVec3 old_hi =
+        m.bounds.empty() ? IVec3{INT64_MIN, INT64_MIN, INT64_MIN} : g.Quantize(m.bounds.max);
     for (;;) {
       int64_t side = int64_t{1} << g.log2;
       bool inside = true;
@@ -88,8 +89,9 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
           cmin[a] -= side;
         } else if (old_hi[a] >= g.cube_min[a] + side) {
           // Old points on the (inclusive) max face would fall outside the old root's octant.
-          return Fail(dir, ": the model has points on its root's max face; growing it upwards would "
-                           "misplace them (rebuild it with oct-gen)");
+          return Fail(dir,
+                      ": the model has points on its root's max face; growing it upwards would "
+                      "misplace them (rebuild it with oct-gen)");
         }
       }
       for (int a = 0; a < 3; ++a)
@@ -160,7 +162,8 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   }
 
   // 4. Batches of new points, each routed and applied.
-  const uint64_t batch_limit = std::max<uint64_t>(cap + 1, uint64_t(double(memory) * 0.4 / (2 * R + 24)));
+  const uint64_t batch_limit =
+      std::max<uint64_t>(cap + 1, uint64_t(double(memory) * 0.4 / (2 * R + 24)));
   std::vector<uint8_t> batch;
   uint64_t added = 0;
   core::Box3d tight = m.bounds;
@@ -212,7 +215,9 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     std::vector<Target*> list;
     for (auto& [id, t] : targets) list.push_back(&t);
     std::sort(list.begin(), list.end(), [](const Target* a, const Target* b) {
-      return a->node != b->node ? a->node < b->node : a->kind != b->kind ? a->kind < b->kind : a->octant < b->octant;
+      return a->node != b->node   ? a->node < b->node
+             : a->kind != b->kind ? a->kind < b->kind
+                                  : a->octant < b->octant;
     });
     NodeSink sink(g, layout, pack);
     core::Status parallel = (ParallelFor(list.size(), threads, [&](size_t ti) -> core::Status {
@@ -229,7 +234,8 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
       size_t cnt = old + t.points.size();
       uint64_t seed = SplitMix(opt.seed ^ (m.generation + 1) ^ added);
       if (t.kind == 0) return BuildSubtree(nd.key, recs.data(), R, 0, cnt, cap, seed, g, sink);
-      if (t.kind == 2) return BuildSubtree(ChildKey(nd.key, t.octant), recs.data(), R, 0, cnt, cap, seed, g, sink);
+      if (t.kind == 2)
+        return BuildSubtree(ChildKey(nd.key, t.octant), recs.data(), R, 0, cnt, cap, seed, g, sink);
       std::vector<uint32_t> idx(cnt);
       for (size_t k = 0; k < cnt; ++k) idx[k] = uint32_t(k);
       Shuffle(idx.data(), cnt, KeySeed(seed, nd.key));
@@ -261,31 +267,35 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   for (size_t f = 0; f < inputs.size(); ++f) {
     const InputSpec& in = inputs[f];
     uint64_t seen = 0;
-    core::Status streamed = (StreamInput(in, [&](const io::PointChunk& c, uint64_t first) -> core::Status {
-      for (size_t i = 0; i < c.size(); ++i) {
-        IVec3 q = g.Quantize(c.position[i]);
-        int64_t side = int64_t{1} << g.log2;
-        bool ok = true;
-        for (int a = 0; a < 3; ++a)
-          if (q[a] < g.cube_min[a] || q[a] >= g.cube_min[a] + side || q[a] < INT32_MIN || q[a] > INT32_MAX)
-            ok = false;
-        if (!ok) {
-          char b[160];
-          std::snprintf(b, sizeof b, "(%.6f, %.6f, %.6f)", c.position[i].x, c.position[i].y, c.position[i].z);
-          return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b,
-                      " lies outside the bounds ", stats[f].from_header ? "its header declares" : "first counted");
-        }
-        size_t at = batch.size();
-        batch.resize(at + R);
-        layout.Encode(c, i, q, scan_base, batch.data() + at);
-        if (layout.attributes & io::kIntensity)
-          intensities.Add(c.has(io::kIntensity) ? c.intensity[i] : 0.f);
-        tight.extend(g.World(q));
-        if (batch.size() / R >= batch_limit) PW_TRY(apply_batch());
-      }
-      seen += c.size();
-      return core::Ok();
-    }));
+    core::Status streamed =
+        (StreamInput(in, [&](const io::PointChunk& c, uint64_t first) -> core::Status {
+          for (size_t i = 0; i < c.size(); ++i) {
+            IVec3 q = g.Quantize(c.position[i]);
+            int64_t side = int64_t{1} << g.log2;
+            bool ok = true;
+            for (int a = 0; a < 3; ++a)
+              if (q[a] < g.cube_min[a] || q[a] >= g.cube_min[a] + side || q[a] < INT32_MIN ||
+                  q[a] > INT32_MAX)
+                ok = false;
+            if (!ok) {
+              char b[160];
+              std::snprintf(b, sizeof b, "(%.6f, %.6f, %.6f)", c.position[i].x, c.position[i].y,
+                            c.position[i].z);
+              return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b,
+                          " lies outside the bounds ",
+                          stats[f].from_header ? "its header declares" : "first counted");
+            }
+            size_t at = batch.size();
+            batch.resize(at + R);
+            layout.Encode(c, i, q, scan_base, batch.data() + at);
+            if (layout.attributes & io::kIntensity)
+              intensities.Add(c.has(io::kIntensity) ? c.intensity[i] : 0.f);
+            tight.extend(g.World(q));
+            if (batch.size() / R >= batch_limit) PW_TRY(apply_batch());
+          }
+          seen += c.size();
+          return core::Ok();
+        }));
     if (!streamed.ok()) return streamed.error();
     PW_TRY(RecordInputScans(in, stats[f], seen, m, dir));
     scan_base = static_cast<uint16_t>(m.scans.size());
@@ -304,7 +314,8 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   if (!listed) packs.push_back(PackFile{pack.index(), pack.size()});
   for (const auto& p : packs) pack_total += p.bytes;
   std::vector<uint32_t> old_packs;
-  if (opt.compact || (pack_total > 0 && double(garbage) > kCompactGarbageFraction * double(pack_total))) {
+  if (opt.compact ||
+      (pack_total > 0 && double(garbage) > kCompactGarbageFraction * double(pack_total))) {
     uint32_t fresh_index = 0;
     for (const auto& p : packs) fresh_index = std::max(fresh_index, p.index + 1);
     PW_TRY_ASSIGN(PackWriter out, PackWriter::Open(dir, fresh_index, 0));

@@ -95,8 +95,15 @@ class Distributor {
  public:
   Distributor(const Grid& g, const NodeKey& base, int depth, uint32_t capacity, size_t rec_bytes,
               bool in_memory, std::string spill_dir, size_t flush_bytes, std::string* spill_prefix)
-      : g_(g), base_(base), depth_(depth), cap_(capacity), R_(rec_bytes), S_(rec_bytes + 4),
-        in_memory_(in_memory), dir_(std::move(spill_dir)), flush_(flush_bytes),
+      : g_(g),
+        base_(base),
+        depth_(depth),
+        cap_(capacity),
+        R_(rec_bytes),
+        S_(rec_bytes + 4),
+        in_memory_(in_memory),
+        dir_(std::move(spill_dir)),
+        flush_(flush_bytes),
         prefix_(spill_prefix ? *spill_prefix : std::string("c")) {
     cell_path_.assign(size_t{1} << (3 * depth_), -1);
     cur_.assign(S_, 0);
@@ -142,7 +149,8 @@ class Distributor {
 
   int32_t PathOf(const IVec3& q) {
     NodeKey cell = g_.KeyOf(q, base_.level + depth_);
-    uint64_t rx = cell.x - (uint64_t(base_.x) << depth_), ry = cell.y - (uint64_t(base_.y) << depth_),
+    uint64_t rx = cell.x - (uint64_t(base_.x) << depth_),
+             ry = cell.y - (uint64_t(base_.y) << depth_),
              rz = cell.z - (uint64_t(base_.z) << depth_);
     size_t dense = size_t(rx | (ry << depth_) | (rz << (2 * depth_)));
     int32_t& slot = cell_path_[dense];
@@ -175,7 +183,8 @@ class Distributor {
     for (;;) {
       IVec3 q = RecordLayout::Q(rec + 4);
       if (!g_.InRoot(q) || !g_.Contains(base_, q))
-        return Fail("octree: a point fell outside its chunk ", ToString(base_), " (internal error)");
+        return Fail("octree: a point fell outside its chunk ", ToString(base_),
+                    " (internal error)");
       const Path& p = paths_[PathOf(q)];
       bool moved = false;
       for (int l = from_level; l < depth_; ++l) {
@@ -258,10 +267,11 @@ struct GenContext {
 };
 
 // min_depth: coarse levels wanted anyway (so that several workers get chunks).
-int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t memory, int max_depth,
-             int min_depth = 0) {
+int TopDepth(uint64_t n, uint64_t chunk_limit, uint32_t cap, size_t S, uint64_t memory,
+             int max_depth, int min_depth = 0) {
   int d = std::min(min_depth, max_depth);
-  while (d < max_depth && d < kMaxTopDepth && double(n) / std::pow(4.0, d) > double(chunk_limit) / 2) ++d;
+  while (d < max_depth && d<kMaxTopDepth&& double(n) / std::pow(4.0, d)> double(chunk_limit) / 2)
+    ++d;
   // Keep the coarse nodes' samples within a quarter of the budget, and the cells' spill
   // buffers (at least kMinFlush bytes each) within another.
   while (d > 1 && (std::pow(8.0, d) - 1) / 7 * cap * (S + 8) > double(memory) / 4) --d;
@@ -456,8 +466,8 @@ core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
 
 }  // namespace
 
-core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, const std::string& out_dir,
-                                      const BuildOptions& opt) {
+core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
+                                      const std::string& out_dir, const BuildOptions& opt) {
   auto t0 = std::chrono::steady_clock::now();
   if (inputs.empty()) return Fail("oct-gen: no input");
   if (opt.capacity == 0) return Fail("oct-gen: --capacity must be at least 1");
@@ -509,7 +519,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
                 " m; use a coarser --resolution");
   for (int a = 0; a < 3; ++a)
     if (g.cube_min[a] < INT32_MIN || g.cube_min[a] + (int64_t{1} << g.log2) > INT32_MAX)
-      return Fail("oct-gen: the input spans more than the 32-bit range of ", std::to_string(opt.resolution),
+      return Fail("oct-gen: the input spans more than the 32-bit range of ",
+                  std::to_string(opt.resolution),
                   " m steps around its origin; use a coarser --resolution");
 
   // 3. Output directory (renamed into place at the end).
@@ -517,7 +528,9 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   fs::remove_all(tmp_dir, ec);
   fs::create_directories(tmp_dir, ec);
   if (ec) return Fail(tmp_dir, ": cannot create: ", ec.message());
-  std::string spill_dir = opt.temp_dir.empty() ? tmp_dir + "/spill" : opt.temp_dir + "/pw-spill-" + std::to_string(::getpid());
+  std::string spill_dir = opt.temp_dir.empty()
+                              ? tmp_dir + "/spill"
+                              : opt.temp_dir + "/pw-spill-" + std::to_string(::getpid());
   fs::create_directories(spill_dir, ec);
   if (ec) return Fail(spill_dir, ": cannot create: ", ec.message());
   struct Cleanup {
@@ -553,7 +566,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
   int depth = TopDepth(total, chunk_limit, opt.capacity, S, memory, g.log2, min_depth);
   size_t max_cells = size_t{1} << (3 * depth);
   size_t flush = std::clamp<size_t>(size_t(memory / 4) / max_cells, kMinFlush, 4 << 20);
-  Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush, nullptr);
+  Distributor dist(g, NodeKey{}, depth, opt.capacity, layout.bytes, in_memory, spill_dir, flush,
+                   nullptr);
 
   // Three chunks in flight, each a PointChunk (positions in double, attributes) and its
   // prepared records: about 1/16 of the budget at most.
@@ -581,7 +595,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
         IVec3 q = g.Quantize(c.position[i]);
         if (!g.InRoot(q)) {
           char b[160];
-          std::snprintf(b, sizeof b, "(%.6f, %.6f, %.6f)", c.position[i].x, c.position[i].y, c.position[i].z);
+          std::snprintf(b, sizeof b, "(%.6f, %.6f, %.6f)", c.position[i].x, c.position[i].y,
+                        c.position[i].z);
           return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b,
                       stats[f].from_header ? " lies outside the bounds its header declares"
                                            : " lies outside the model's cube");
@@ -602,7 +617,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
     auto consume = [&](const io::PointChunk& c, uint64_t, const PreparedChunk& p) -> core::Status {
       for (size_t i = 0; i < c.size(); ++i) PW_TRY(dist.PutSpilled(p.records.data() + i * S));
       if (layout.attributes & io::kIntensity)  // the stored value: 0 for inputs without it
-        for (size_t i = 0; i < c.size(); ++i) intensities.Add(c.has(io::kIntensity) ? c.intensity[i] : 0.f);
+        for (size_t i = 0; i < c.size(); ++i)
+          intensities.Add(c.has(io::kIntensity) ? c.intensity[i] : 0.f);
       if (p.any)
         for (int a = 0; a < 3; ++a) {
           tight_lo[a] = tight_any ? std::min(tight_lo[a], p.lo[a]) : p.lo[a];
@@ -620,7 +636,8 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs, cons
     scan_base = static_cast<uint16_t>(m.scans.size());
   }
   PW_TRY_ASSIGN(std::vector<Spill> spills, dist.Finish(sink, opt.seed));
-  std::sort(spills.begin(), spills.end(), [](const Spill& a, const Spill& b) { return a.count > b.count; });
+  std::sort(spills.begin(), spills.end(),
+            [](const Spill& a, const Spill& b) { return a.count > b.count; });
 
   // 5. Chunks in parallel.
   std::atomic<uint64_t> built{sink.points()}, respilled{0};

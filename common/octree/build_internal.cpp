@@ -100,8 +100,8 @@ struct QBounds {
 
 }  // namespace
 
-core::Status NodeSink::Emit(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
-                            const uint32_t* idx, size_t n) {
+core::Status NodeSink::Emit(const NodeKey& key, const uint8_t* base, size_t stride,
+                            size_t rec_offset, const uint32_t* idx, size_t n) {
   const size_t R = layout_.bytes;
   std::vector<uint8_t> buf(n * R);
   for (size_t k = 0; k < n; ++k)
@@ -177,8 +177,8 @@ namespace {
 // `capacity`; the rest are split by octant (stable, so each child's run stays random) into the
 // scratch buffer `b`, and each run becomes a child subtree (with the used part of `a` as its
 // scratch).
-core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, size_t R, uint32_t capacity,
-                        const Grid& g, NodeSink& sink) {
+core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, size_t R,
+                        uint32_t capacity, const Grid& g, NodeSink& sink) {
   if (n <= capacity || key.level >= g.log2) return sink.EmitDense(key, a, n);
   PW_TRY(sink.EmitDense(key, a, capacity));
   uint8_t* rest = a + size_t(capacity) * R;
@@ -215,7 +215,8 @@ core::Status BuildDense(const NodeKey& key, uint8_t* a, uint8_t* b, size_t n, si
 }  // namespace
 
 core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
-                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink) {
+                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g,
+                          NodeSink& sink) {
   BuildScratch scratch;
   return BuildSubtree(key, base, stride, rec_offset, n, capacity, seed, g, sink, scratch);
 }
@@ -285,14 +286,16 @@ core::Status CheckFinite(const InputSpec& in, const io::PointChunk& c, uint64_t 
     if (!core::IsFinite(c.position[i])) {
       char b[160];
       std::snprintf(b, sizeof b, "(%g, %g, %g)", c.position[i].x, c.position[i].y, c.position[i].z);
-      return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b, " is not finite");
+      return Fail(in.name, ": point ", std::to_string(first + i), ": position ", b,
+                  " is not finite");
     }
   return core::Ok();
 }
 }  // namespace
 
-core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const core::ProgressFn& progress,
-                                   uint64_t done_before, uint64_t total) {
+core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header,
+                                   const core::ProgressFn& progress, uint64_t done_before,
+                                   uint64_t total) {
   PW_TRY_ASSIGN(auto reader, in.open());
   const io::ScanInfo& info = reader->info();
   InputStats st;
@@ -406,8 +409,8 @@ core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const Co
   return core::Ok();
 }
 
-core::Status RecordInputScans(const InputSpec& in, const InputStats& st, uint64_t seen,
-                              Metadata& m, const std::string& where) {
+core::Status RecordInputScans(const InputSpec& in, const InputStats& st, uint64_t seen, Metadata& m,
+                              const std::string& where) {
   if (seen != st.count)
     return core::Fail(in.name, ": read ", std::to_string(seen), " points but ",
                       st.from_header ? "its header declares " : "the first pass counted ",

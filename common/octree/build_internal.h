@@ -71,7 +71,8 @@ struct BuildScratch {
 // Writes nodes into a pack file (thread-safe) and collects their hierarchy records.
 class NodeSink {
  public:
-  NodeSink(const Grid& g, const RecordLayout& l, PackWriter& pack) : grid_(g), layout_(l), pack_(pack) {}
+  NodeSink(const Grid& g, const RecordLayout& l, PackWriter& pack)
+      : grid_(g), layout_(l), pack_(pack) {}
   // Writes records idx[0..n) (each `stride` bytes apart in `base`, the model record at
   // `rec_offset`) in that order as node `key`.
   core::Status Emit(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
@@ -105,7 +106,8 @@ class NodeSink {
 // node and splits the rest among the octants; a node whose cell is one quantisation step wide
 // keeps everything (the depth cap).
 core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
-                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink);
+                          size_t n, uint32_t capacity, uint64_t seed, const Grid& g,
+                          NodeSink& sink);
 core::Status BuildSubtree(const NodeKey& key, const uint8_t* base, size_t stride, size_t rec_offset,
                           size_t n, uint32_t capacity, uint64_t seed, const Grid& g, NodeSink& sink,
                           BuildScratch& scratch);
@@ -125,8 +127,9 @@ struct InputStats {
 };
 // Bounds, count and attributes of an input: from its header when trusted and complete,
 // otherwise by reading it (rejecting non-finite positions with the point index).
-core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header, const core::ProgressFn& progress,
-                                   uint64_t done_before, uint64_t total);
+core::Result<InputStats> ScanInput(const InputSpec& in, bool trust_header,
+                                   const core::ProgressFn& progress, uint64_t done_before,
+                                   uint64_t total);
 // Reads an input chunk by chunk (a background thread reads ahead), rejecting non-finite
 // positions. fn(chunk, index of its first point).
 core::Status StreamInput(const InputSpec& in,
@@ -152,8 +155,8 @@ core::Status StreamInput(const InputSpec& in, const PrepareFn& prepare, const Co
 // After streaming an input: checks that `seen` points arrived (as its header declared or the
 // first pass counted) and appends its scans to the metadata (those it declares, else the input
 // itself). `where` names the model in the too-many-scans error.
-core::Status RecordInputScans(const InputSpec& in, const InputStats& st, uint64_t seen,
-                              Metadata& m, const std::string& where);
+core::Status RecordInputScans(const InputSpec& in, const InputStats& st, uint64_t seen, Metadata& m,
+                              const std::string& where);
 
 std::string BaseName(const std::string& path);
 int ThreadCount(int requested);

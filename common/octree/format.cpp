@@ -34,8 +34,10 @@ struct AttrName {
   uint32_t bit;
   const char* name;
 };
-constexpr AttrName kAttrNames[] = {{io::kIntensity, "intensity"}, {io::kColor, "color"},
-                                   {io::kNormal, "normal"},       {io::kRowCol, "rowcol"},
+constexpr AttrName kAttrNames[] = {{io::kIntensity, "intensity"},
+                                   {io::kColor, "color"},
+                                   {io::kNormal, "normal"},
+                                   {io::kRowCol, "rowcol"},
                                    {io::kScanIndex, "scan"}};
 }  // namespace
 
@@ -88,7 +90,8 @@ bool Grid::InRoot(const IVec3& q) const {
 NodeKey Grid::KeyOf(const IVec3& q, int level) const {
   int sh = log2 - level;
   return NodeKey{static_cast<uint8_t>(level), static_cast<uint32_t>(Local(q, 0) >> sh),
-                 static_cast<uint32_t>(Local(q, 1) >> sh), static_cast<uint32_t>(Local(q, 2) >> sh)};
+                 static_cast<uint32_t>(Local(q, 1) >> sh),
+                 static_cast<uint32_t>(Local(q, 2) >> sh)};
 }
 
 int Grid::Octant(const NodeKey& parent, const IVec3& q) const {
@@ -136,11 +139,26 @@ RecordLayout RecordLayout::For(uint32_t attributes) {
   RecordLayout l;
   l.attributes = attributes & kStoredAttributes;
   uint32_t off = 12;
-  if (l.attributes & io::kIntensity) { l.intensity = off; off += 4; }
-  if (l.attributes & io::kColor) { l.color = off; off += 6; }
-  if (l.attributes & io::kNormal) { l.normal = off; off += 12; }
-  if (l.attributes & io::kRowCol) { l.rowcol = off; off += 8; }
-  if (l.attributes & io::kScanIndex) { l.scan = off; off += 2; }
+  if (l.attributes & io::kIntensity) {
+    l.intensity = off;
+    off += 4;
+  }
+  if (l.attributes & io::kColor) {
+    l.color = off;
+    off += 6;
+  }
+  if (l.attributes & io::kNormal) {
+    l.normal = off;
+    off += 12;
+  }
+  if (l.attributes & io::kRowCol) {
+    l.rowcol = off;
+    off += 8;
+  }
+  if (l.attributes & io::kScanIndex) {
+    l.scan = off;
+    off += 2;
+  }
   l.bytes = off;
   return l;
 }
@@ -283,8 +301,8 @@ std::string EncodeMetadata(const Metadata& m) {
   j["node_count"] = m.node_count;
   j["node_capacity"] = m.node_capacity;
   j["build"] = {{"seed", m.seed}, {"memory_budget", m.memory_budget}};
-  j["hierarchy"] = {{"file", m.hierarchy_file}, {"bytes", m.hierarchy_bytes},
-                    {"crc32c", m.hierarchy_crc}};
+  j["hierarchy"] = {
+      {"file", m.hierarchy_file}, {"bytes", m.hierarchy_bytes}, {"crc32c", m.hierarchy_crc}};
   json packs = json::array();
   for (const auto& p : m.packs)
     packs.push_back({{"index", p.index}, {"file", PackName(p.index)}, {"bytes", p.bytes}});
@@ -294,8 +312,9 @@ std::string EncodeMetadata(const Metadata& m) {
   for (const auto& s : m.scans)
     scans.push_back({{"name", s.name},
                      {"points", s.points},
-                     {"pose", {{"q", json::array({s.pose.qw, s.pose.qx, s.pose.qy, s.pose.qz})},
-                               {"t", Vec(s.pose.t)}}}});
+                     {"pose",
+                      {{"q", json::array({s.pose.qw, s.pose.qx, s.pose.qy, s.pose.qz})},
+                       {"t", Vec(s.pose.t)}}}});
   j["scans"] = scans;
   if (m.has_intensity_range) {
     j["intensity_range"] = json::array({m.intensity_low, m.intensity_high});
@@ -316,8 +335,9 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
     Metadata m;
     int64_t version = I64(Field(j, "version"), "version");
     if (version < kOldestFormatVersion || version > kFormatVersion)
-      return Fail(where, ": unsupported model version ", std::to_string(version), " (this build reads ",
-                  std::to_string(kOldestFormatVersion), " to ", std::to_string(kFormatVersion), ")");
+      return Fail(where, ": unsupported model version ", std::to_string(version),
+                  " (this build reads ", std::to_string(kOldestFormatVersion), " to ",
+                  std::to_string(kFormatVersion), ")");
     m.version = static_cast<int>(version);
     m.generation = U64(Field(j, "generation"), "generation");
     if (auto it = j.find("generator"); it != j.end() && it->is_string()) m.generator = *it;
@@ -345,7 +365,10 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
       std::string n = Str(a, "attribute");
       bool known = false;
       for (const auto& k : kAttrNames)
-        if (n == k.name) { m.attributes |= k.bit; known = true; }
+        if (n == k.name) {
+          m.attributes |= k.bit;
+          known = true;
+        }
       if (!known) return Fail(where, ": unknown attribute \"", n, "\"");
     }
     uint64_t rb = U64(Field(j, "record_bytes"), "record_bytes");
@@ -375,8 +398,8 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
     if (crc > 0xFFFFFFFFull) return Fail(where, ": hierarchy.crc32c out of range");
     m.hierarchy_crc = static_cast<uint32_t>(crc);
     if (m.hierarchy_bytes != kHierarchyHeaderBytes + m.node_count * kNodeRecordBytes)
-      return Fail(where, ": hierarchy.bytes ", std::to_string(m.hierarchy_bytes), " does not match ",
-                  std::to_string(m.node_count), " nodes");
+      return Fail(where, ": hierarchy.bytes ", std::to_string(m.hierarchy_bytes),
+                  " does not match ", std::to_string(m.node_count), " nodes");
     const json& packs = Field(j, "packs");
     if (!packs.is_array()) return Fail(where, ": packs is not an array");
     for (const auto& p : packs) {
@@ -386,7 +409,8 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
       pf.index = static_cast<uint32_t>(idx);
       pf.bytes = U64(Field(p, "bytes"), "packs.bytes");
       for (const auto& o : m.packs)
-        if (o.index == pf.index) return Fail(where, ": pack ", std::to_string(idx), " listed twice");
+        if (o.index == pf.index)
+          return Fail(where, ": pack ", std::to_string(idx), " listed twice");
       m.packs.push_back(pf);
     }
     m.garbage_bytes = U64(Field(j, "garbage_bytes"), "garbage_bytes");
@@ -418,8 +442,8 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
       const json& hist = Field(j, "intensity_histogram");
       if (!hist.is_array()) return Fail(where, ": intensity_histogram is not an array");
       if (hist.size() > size_t(IntensityHistogram::kBins))
-        return Fail(where, ": intensity_histogram has more than ", std::to_string(IntensityHistogram::kBins),
-                    " bins");
+        return Fail(where, ": intensity_histogram has more than ",
+                    std::to_string(IntensityHistogram::kBins), " bins");
       int last = -1;
       for (const auto& e : hist) {
         if (!e.is_array() || e.size() != 2)
@@ -487,7 +511,8 @@ std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t ge
   Put<uint32_t>(h, 16, static_cast<uint32_t>(kNodeRecordBytes));
   Put<uint64_t>(h, 24, static_cast<uint64_t>(nodes.size()));
   Put<uint64_t>(h, 32, generation);
-  Put<uint32_t>(h, 40, core::Crc32c(out.data() + kHierarchyHeaderBytes, out.size() - kHierarchyHeaderBytes));
+  Put<uint32_t>(
+      h, 40, core::Crc32c(out.data() + kHierarchyHeaderBytes, out.size() - kHierarchyHeaderBytes));
   Put<uint32_t>(h, 44, core::Crc32c(h, 44));
   return out;
 }
@@ -505,7 +530,8 @@ core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
   if (version_out) *version_out = int(version);
   if (Get<uint32_t>(data, 44) != core::Crc32c(data, 44))
     return Fail(where, ": offset 44: header checksum mismatch");
-  if (Get<uint32_t>(data, 12) != kHierarchyHeaderBytes || Get<uint32_t>(data, 16) != kNodeRecordBytes)
+  if (Get<uint32_t>(data, 12) != kHierarchyHeaderBytes ||
+      Get<uint32_t>(data, 16) != kNodeRecordBytes)
     return Fail(where, ": offset 12: unexpected header or record size");
   uint64_t count = Get<uint64_t>(data, 24);
   if (count > (size - kHierarchyHeaderBytes) / kNodeRecordBytes ||
@@ -553,7 +579,8 @@ void AddIntensityStats(const Metadata& m, IntensityHistogram& h) {
   for (const auto& [v, c] : m.intensity_histogram) h.AddValue(v, c);
 }
 
-void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n, IntensityHistogram& h) {
+void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n,
+                          IntensityHistogram& h) {
   if (!(l.attributes & io::kIntensity)) return;
   for (size_t k = 0; k < n; ++k) {
     float v;
@@ -585,8 +612,8 @@ std::vector<std::string> LinkHierarchy(std::vector<Node>& nodes, const Grid& g) 
     n.children.fill(-1);
     const NodeKey& k = n.key;
     if (k.level > g.log2) {
-      add("node " + ToString(k) + ": level " + std::to_string(k.level) + " is deeper than the grid (" +
-          std::to_string(g.log2) + ")");
+      add("node " + ToString(k) + ": level " + std::to_string(k.level) +
+          " is deeper than the grid (" + std::to_string(g.log2) + ")");
       continue;
     }
     uint64_t cells = uint64_t{1} << k.level;
@@ -595,10 +622,13 @@ std::vector<std::string> LinkHierarchy(std::vector<Node>& nodes, const Grid& g) 
       continue;
     }
     n.box = g.NodeBox(k);
-    if (!index.emplace(k, static_cast<int32_t>(i)).second) add("node " + ToString(k) + ": duplicate key");
+    if (!index.emplace(k, static_cast<int32_t>(i)).second)
+      add("node " + ToString(k) + ": duplicate key");
   }
-  if (nodes.empty()) add("the hierarchy has no nodes (no root)");
-  else if (!(nodes[0].key == NodeKey{})) add("the first node is not the root 0-0-0-0");
+  if (nodes.empty())
+    add("the hierarchy has no nodes (no root)");
+  else if (!(nodes[0].key == NodeKey{}))
+    add("the first node is not the root 0-0-0-0");
   for (size_t i = 0; i < nodes.size(); ++i) {
     Node& n = nodes[i];
     if (n.key.level == 0 || index.count(n.key) == 0 || index[n.key] != int32_t(i)) continue;
@@ -630,7 +660,8 @@ std::vector<std::string> LinkHierarchy(std::vector<Node>& nodes, const Grid& g) 
 }
 
 core::Status FinalizeHierarchy(std::vector<Node>& nodes, const Grid& g) {
-  std::sort(nodes.begin(), nodes.end(), [](const Node& a, const Node& b) { return KeyLess(a.key, b.key); });
+  std::sort(nodes.begin(), nodes.end(),
+            [](const Node& a, const Node& b) { return KeyLess(a.key, b.key); });
   std::unordered_map<NodeKey, int32_t, NodeKeyHash> index;
   index.reserve(nodes.size() * 2);
   for (size_t i = 0; i < nodes.size(); ++i) {
@@ -642,17 +673,18 @@ core::Status FinalizeHierarchy(std::vector<Node>& nodes, const Grid& g) {
     if (!index.emplace(nodes[i].key, static_cast<int32_t>(i)).second)
       return Fail("octree: node ", ToString(nodes[i].key), " emitted twice");
   }
-  if (nodes.empty() || !(nodes[0].key == NodeKey{})) return Fail("octree: the model has no root node");
+  if (nodes.empty() || !(nodes[0].key == NodeKey{}))
+    return Fail("octree: the model has no root node");
   for (size_t i = 1; i < nodes.size(); ++i) {
     auto it = index.find(ParentKey(nodes[i].key));
-    if (it == index.end())
-      return Fail("octree: node ", ToString(nodes[i].key), " has no parent");
+    if (it == index.end()) return Fail("octree: node ", ToString(nodes[i].key), " has no parent");
     nodes[i].parent = it->second;
     int o = OctantInParent(nodes[i].key);
     nodes[it->second].children[o] = static_cast<int32_t>(i);
     nodes[it->second].child_mask |= uint8_t(1u << o);
   }
-  for (size_t i = nodes.size(); i-- > 1;) nodes[nodes[i].parent].subtree_points += nodes[i].subtree_points;
+  for (size_t i = nodes.size(); i-- > 1;)
+    nodes[nodes[i].parent].subtree_points += nodes[i].subtree_points;
   return core::Ok();
 }
 

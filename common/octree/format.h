@@ -29,8 +29,8 @@ inline constexpr double kCompactGarbageFraction = 0.5;   // compact when garbage
 inline constexpr uint32_t kStoredAttributes =
     io::kIntensity | io::kColor | io::kNormal | io::kRowCol | io::kScanIndex;
 
-std::string PackName(uint32_t index);      // "data-<index>.bin"
-std::string HierarchyName(uint64_t gen);   // "hierarchy-<gen>.bin"
+std::string PackName(uint32_t index);             // "data-<index>.bin"
+std::string HierarchyName(uint64_t gen);          // "hierarchy-<gen>.bin"
 std::string AttributeNames(uint32_t attributes);  // "intensity,color,scan"
 
 using IVec3 = std::array<int64_t, 3>;
@@ -98,7 +98,8 @@ class IntensityHistogram;
 void SetIntensityStats(Metadata& m, const IntensityHistogram& h);
 void AddIntensityStats(const Metadata& m, IntensityHistogram& h);
 // Adds the intensities of n stored records (nothing without the attribute).
-void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n, IntensityHistogram& h);
+void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n,
+                          IntensityHistogram& h);
 
 // Hierarchy file: a 64-byte header, then one 128-byte record per node (file order).
 std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t generation);

@@ -58,8 +58,8 @@ core::Result<Model> Model::Open(const std::string& dir) {
   int hversion = 0;
   PW_TRY_ASSIGN(impl->nodes, ParseHierarchy(hdata, hbytes.size(), hpath, &gen, &hversion));
   if (hversion != m.version)
-    return Fail(hpath, ": version ", std::to_string(hversion), " but ", kMetadataFile, " is version ",
-                std::to_string(m.version));
+    return Fail(hpath, ": version ", std::to_string(hversion), " but ", kMetadataFile,
+                " is version ", std::to_string(m.version));
   if (gen != m.generation)
     return Fail(hpath, ": generation ", std::to_string(gen), " but ", kMetadataFile, " is at ",
                 std::to_string(m.generation));
@@ -92,10 +92,11 @@ core::Result<Model> Model::Open(const std::string& dir) {
       return Fail(hpath, ": node ", ToString(n.key), " lies outside the committed bytes of ",
                   PackName(n.file));
   }
-  for (size_t i = 0; i < impl->nodes.size(); ++i) impl->index.emplace(impl->nodes[i].key, int32_t(i));
+  for (size_t i = 0; i < impl->nodes.size(); ++i)
+    impl->index.emplace(impl->nodes[i].key, int32_t(i));
   if (total != m.total_points)
-    return Fail(hpath, ": nodes hold ", std::to_string(total), " points but ", kMetadataFile, " says ",
-                std::to_string(m.total_points));
+    return Fail(hpath, ": nodes hold ", std::to_string(total), " points but ", kMetadataFile,
+                " says ", std::to_string(m.total_points));
   for (const auto& p : m.packs) {
     std::string path = impl->PackPath(p.index);
     int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -119,14 +120,16 @@ int64_t Model::Find(const NodeKey& k) const {
 }
 
 core::Result<std::vector<uint8_t>> Model::ReadNodeRaw(size_t i) const {
-  if (i >= impl_->nodes.size()) return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
+  if (i >= impl_->nodes.size())
+    return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
   const Node& n = impl_->nodes[i];
   if (n.bytes == 0) return std::vector<uint8_t>{};
   return ReadNodeBytes(impl_->fds.at(n.file), n, impl_->PackPath(n.file));
 }
 
 core::Result<NodePoints> Model::ReadNode(size_t i, size_t max_points) const {
-  if (i >= impl_->nodes.size()) return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
+  if (i >= impl_->nodes.size())
+    return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
   const Node& n = impl_->nodes[i];
   const RecordLayout& L = impl_->layout;
   uint64_t count = std::min<uint64_t>(n.point_count, max_points);

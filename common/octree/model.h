@@ -17,8 +17,9 @@
 
 namespace pw::octree {
 
-inline constexpr int kFormatVersion = 2;        // written
-inline constexpr int kOldestFormatVersion = 1;  // still read (spacing estimated, no intensity range)
+inline constexpr int kFormatVersion = 2;  // written
+inline constexpr int kOldestFormatVersion =
+    1;  // still read (spacing estimated, no intensity range)
 
 // A node's place in the tree: its level (root = 0) and integer cell coordinates at that level.
 struct NodeKey {
@@ -30,15 +31,15 @@ std::string ToString(const NodeKey& k);  // "3-5-1-7" (level-x-y-z)
 
 struct Node {
   NodeKey key;
-  core::Box3d box;                 // the node's cube in world coordinates (half-open)
-  core::Box3d tight;               // tight bounds of the points stored in this node itself
-  int32_t parent = -1;             // index into Model::nodes(), -1 for the root
+  core::Box3d box;      // the node's cube in world coordinates (half-open)
+  core::Box3d tight;    // tight bounds of the points stored in this node itself
+  int32_t parent = -1;  // index into Model::nodes(), -1 for the root
   std::array<int32_t, 8> children{-1, -1, -1, -1, -1, -1, -1, -1};  // octant i: x|y<<1|z<<2
-  uint8_t child_mask = 0;          // bit i set when children[i] exists
-  uint64_t point_count = 0;        // points stored in this node itself (a uniform subsample)
-  uint64_t subtree_points = 0;     // this node and all its descendants
-  double spacing = 0;              // 1/sqrt(surface density) of this node's points (splat size;
-                                   // measured, or estimated in version 1 models: stats.h)
+  uint8_t child_mask = 0;       // bit i set when children[i] exists
+  uint64_t point_count = 0;     // points stored in this node itself (a uniform subsample)
+  uint64_t subtree_points = 0;  // this node and all its descendants
+  double spacing = 0;           // 1/sqrt(surface density) of this node's points (splat size;
+                                // measured, or estimated in version 1 models: stats.h)
   // Where the node's points are: data file index, byte offset and size, CRC-32C of the bytes.
   uint32_t file = 0;
   uint64_t offset = 0, bytes = 0;
@@ -56,29 +57,29 @@ struct PackFile {
 
 struct Metadata {
   int version = kFormatVersion;
-  core::Box3d bounds;          // tight bounds of all points
-  core::Box3d cube;            // the root node's cube
-  core::Vec3d origin;          // quantisation origin
-  double resolution = 1e-4;    // position step in metres: exact to resolution/2
-  uint32_t attributes = 0;     // io::Attribute flags stored per point
+  core::Box3d bounds;        // tight bounds of all points
+  core::Box3d cube;          // the root node's cube
+  core::Vec3d origin;        // quantisation origin
+  double resolution = 1e-4;  // position step in metres: exact to resolution/2
+  uint32_t attributes = 0;   // io::Attribute flags stored per point
   uint64_t total_points = 0;
   uint32_t node_capacity = 0;  // build parameter: max points kept in a node before it splits
   std::vector<io::ScanDesc> scans;
-  std::string generator;       // "pw-prep <version>"
+  std::string generator;  // "pw-prep <version>"
 
   // Versioning, grid and layout of the stored model (docs/formats/model.md):
-  uint64_t generation = 0;               // increases by one with every committed update
-  std::array<int64_t, 3> cube_min{};     // root cube in quantisation units, relative to origin
-  int cube_log2 = 0;                     // root side = 2^cube_log2 units
-  uint32_t record_bytes = 0;             // bytes per stored point
+  uint64_t generation = 0;            // increases by one with every committed update
+  std::array<int64_t, 3> cube_min{};  // root cube in quantisation units, relative to origin
+  int cube_log2 = 0;                  // root side = 2^cube_log2 units
+  uint32_t record_bytes = 0;          // bytes per stored point
   uint64_t node_count = 0;
-  std::string hierarchy_file;            // "hierarchy-<generation>.bin"
+  std::string hierarchy_file;  // "hierarchy-<generation>.bin"
   uint64_t hierarchy_bytes = 0;
-  uint32_t hierarchy_crc = 0;            // CRC-32C of the whole hierarchy file
+  uint32_t hierarchy_crc = 0;  // CRC-32C of the whole hierarchy file
   std::vector<PackFile> packs;
-  uint64_t garbage_bytes = 0;            // pack bytes no node refers to (freed by compaction)
-  uint64_t seed = 0;                     // build parameter: random seed of the sampling
-  uint64_t memory_budget = 0;            // build parameter: --memory of the last build/update
+  uint64_t garbage_bytes = 0;  // pack bytes no node refers to (freed by compaction)
+  uint64_t seed = 0;           // build parameter: random seed of the sampling
+  uint64_t memory_budget = 0;  // build parameter: --memory of the last build/update
   // Version 2, with the intensity attribute: the histogram of all stored intensities
   // (IntensityHistogram::Sparse(): lowest 16-bit value of each non-empty bin, count) and its
   // robust range (1st and 99th percentiles, intensity units in [0, 1]).
@@ -96,7 +97,7 @@ struct NodePoints {
   std::vector<io::Rgb16> color;     // when io::kColor
   std::vector<core::Vec3f> normal;  // when io::kNormal
   size_t size() const { return local.size(); }
-  size_t bytes() const;             // memory held, for cache accounting
+  size_t bytes() const;  // memory held, for cache accounting
 };
 
 class Model {

@@ -82,8 +82,8 @@ core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const st
     ssize_t r = ::pread(fd, buf.data() + done, want - done, static_cast<off_t>(n.offset + done));
     if (r < 0) {
       if (errno == EINTR) continue;
-      return Fail(where, ": node ", ToString(n.key), ": read at offset ", std::to_string(n.offset + done),
-                  " failed: ", Errno());
+      return Fail(where, ": node ", ToString(n.key), ": read at offset ",
+                  std::to_string(n.offset + done), " failed: ", Errno());
     }
     if (r == 0)
       return Fail(where, ": node ", ToString(n.key), ": file ends at offset ",
@@ -117,7 +117,8 @@ ModelLock::~ModelLock() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-core::Result<PackWriter> PackWriter::Open(const std::string& dir, uint32_t index, uint64_t committed) {
+core::Result<PackWriter> PackWriter::Open(const std::string& dir, uint32_t index,
+                                          uint64_t committed) {
   std::string path = dir + "/" + PackName(index);
   int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) return Fail(path, ": cannot open: ", Errno());
@@ -131,7 +132,8 @@ core::Result<PackWriter> PackWriter::Open(const std::string& dir, uint32_t index
     return Fail(path, ": holds ", std::to_string(st.st_size), " bytes, fewer than the ",
                 std::to_string(committed), " committed");
   }
-  if (static_cast<uint64_t>(st.st_size) > committed && ::ftruncate(fd, static_cast<off_t>(committed)) != 0) {
+  if (static_cast<uint64_t>(st.st_size) > committed &&
+      ::ftruncate(fd, static_cast<off_t>(committed)) != 0) {
     ::close(fd);
     return Fail(path, ": cannot truncate to its committed length: ", Errno());
   }
@@ -196,7 +198,8 @@ bool NumberedName(const std::string& name, const std::string& prefix, const std:
       name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
     return false;
   std::string mid = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
-  if (mid.empty() || mid.size() > 18 || mid.find_first_not_of("0123456789") != std::string::npos) return false;
+  if (mid.empty() || mid.size() > 18 || mid.find_first_not_of("0123456789") != std::string::npos)
+    return false;
   n = std::stoull(mid);
   return true;
 }
@@ -210,7 +213,8 @@ void ForLeftovers(const std::string& dir, const Metadata& m, Fn fn) {
     if (name == kMetadataTemp) {
       fn(e.path(), "an uncommitted metadata file", uint64_t{0}, false);
     } else if (NumberedName(name, "hierarchy-", ".bin", n)) {
-      if (name != m.hierarchy_file) fn(e.path(), "a hierarchy of another generation", uint64_t{0}, false);
+      if (name != m.hierarchy_file)
+        fn(e.path(), "a hierarchy of another generation", uint64_t{0}, false);
     } else if (NumberedName(name, "data-", ".bin", n)) {
       const PackFile* pack = nullptr;
       for (const auto& p : m.packs)
@@ -220,7 +224,8 @@ void ForLeftovers(const std::string& dir, const Metadata& m, Fn fn) {
       } else {
         std::error_code ec2;
         uint64_t size = fs::file_size(e.path(), ec2);
-        if (!ec2 && size > pack->bytes) fn(e.path(), "uncommitted bytes after a pack's end", pack->bytes, true);
+        if (!ec2 && size > pack->bytes)
+          fn(e.path(), "uncommitted bytes after a pack's end", pack->bytes, true);
       }
     }
   }

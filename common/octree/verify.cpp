@@ -42,14 +42,15 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     return rep;
   }
   if (hbytes->size() != m.hierarchy_bytes)
-    problem(hpath + ": holds " + std::to_string(hbytes->size()) + " bytes but " + kMetadataFile + " says " +
-            std::to_string(m.hierarchy_bytes));
+    problem(hpath + ": holds " + std::to_string(hbytes->size()) + " bytes but " + kMetadataFile +
+            " says " + std::to_string(m.hierarchy_bytes));
   uint32_t hcrc = core::Crc32c(hbytes->data(), hbytes->size());
-  if (hcrc != m.hierarchy_crc) problem(hpath + ": checksum differs from the one in " + kMetadataFile);
+  if (hcrc != m.hierarchy_crc)
+    problem(hpath + ": checksum differs from the one in " + kMetadataFile);
   uint64_t gen = 0;
   int hversion = 0;
-  auto parsed = ParseHierarchy(reinterpret_cast<const uint8_t*>(hbytes->data()), hbytes->size(), hpath, &gen,
-                               &hversion);
+  auto parsed = ParseHierarchy(reinterpret_cast<const uint8_t*>(hbytes->data()), hbytes->size(),
+                               hpath, &gen, &hversion);
   if (!parsed.ok()) {
     problem(parsed.error().message);
     return rep;
@@ -62,8 +63,8 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     problem(hpath + ": " + std::to_string(nodes.size()) + " nodes but " + kMetadataFile + " says " +
             std::to_string(m.node_count));
   if (hversion != m.version)
-    problem(hpath + ": version " + std::to_string(hversion) + " but " + kMetadataFile + " is version " +
-            std::to_string(m.version));
+    problem(hpath + ": version " + std::to_string(hversion) + " but " + kMetadataFile +
+            " is version " + std::to_string(m.version));
   Grid g = Grid::Of(m);
   for (auto& p : LinkHierarchy(nodes, g)) problem(hpath + ": " + p);
   RecordLayout L = RecordLayout::For(m.attributes);
@@ -76,7 +77,8 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     const double s = n.point_count ? NodeSpacing(g, n.key, recs, n.point_count, L.bytes) : 0.0;
     if (!(s == n.spacing)) {
       char b[160];
-      std::snprintf(b, sizeof b, ": stored spacing %.9g m differs from its points' %.9g m", n.spacing, s);
+      std::snprintf(b, sizeof b, ": stored spacing %.9g m differs from its points' %.9g m",
+                    n.spacing, s);
       problem("node " + ToString(n.key) + b);
     }
   };
@@ -108,16 +110,18 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     total += n.point_count;
     ++rep.nodes_checked;
     if (n.bytes != n.point_count * L.bytes) {
-      problem(where + ": claims " + std::to_string(n.point_count) + " points but " + std::to_string(n.bytes) +
-              " bytes (records are " + std::to_string(L.bytes) + " bytes)");
+      problem(where + ": claims " + std::to_string(n.point_count) + " points but " +
+              std::to_string(n.bytes) + " bytes (records are " + std::to_string(L.bytes) +
+              " bytes)");
       continue;
     }
     if (n.point_count > m.node_capacity && n.child_mask != 0)
-      problem(where + ": an interior node holds " + std::to_string(n.point_count) + " points, more than the capacity " +
-              std::to_string(m.node_capacity));
+      problem(where + ": an interior node holds " + std::to_string(n.point_count) +
+              " points, more than the capacity " + std::to_string(m.node_capacity));
     if (n.point_count > m.node_capacity && n.key.level < g.log2)
-      problem(where + ": holds " + std::to_string(n.point_count) + " points, more than the capacity " +
-              std::to_string(m.node_capacity) + ", above the depth cap");
+      problem(where + ": holds " + std::to_string(n.point_count) +
+              " points, more than the capacity " + std::to_string(m.node_capacity) +
+              ", above the depth cap");
     if (n.bytes == 0) {
       check_spacing(n, nullptr);
       continue;
@@ -125,12 +129,14 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     live += n.bytes;
     auto c = committed.find(n.file);
     if (c == committed.end()) {
-      problem(where + ": refers to pack " + std::to_string(n.file) + " which the model does not list");
+      problem(where + ": refers to pack " + std::to_string(n.file) +
+              " which the model does not list");
       continue;
     }
     if (n.offset > c->second || n.bytes > c->second - n.offset) {
-      problem(where + ": bytes [" + std::to_string(n.offset) + ", " + std::to_string(n.offset + n.bytes) +
-              ") lie outside the committed " + std::to_string(c->second) + " bytes of " + PackName(n.file));
+      problem(where + ": bytes [" + std::to_string(n.offset) + ", " +
+              std::to_string(n.offset + n.bytes) + ") lie outside the committed " +
+              std::to_string(c->second) + " bytes of " + PackName(n.file));
       continue;
     }
     extents.emplace_back(n.file, n.offset, n.bytes, i);
@@ -173,8 +179,8 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     check_spacing(n, data->data());
     AddRecordIntensities(L, data->data(), size_t(n.point_count), intensities);
     if (outside)
-      problem(where + ": " + std::to_string(outside) + " points lie outside the node's box (first: " +
-              first_outside + ")");
+      problem(where + ": " + std::to_string(outside) +
+              " points lie outside the node's box (first: " + first_outside + ")");
     else if (!first_outside.empty())
       problem(where + ": " + first_outside);
     core::Box3d t(g.World(lo), g.World(hi));
@@ -189,28 +195,33 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     AddIntensityStats(m, stored);
     const auto [lo, hi] = intensities.Range();
     if (!m.has_intensity_range)
-      problem(std::string(kMetadataFile) + ": the model stores intensity but has no intensity_range");
+      problem(std::string(kMetadataFile) +
+              ": the model stores intensity but has no intensity_range");
     else if (!(stored == intensities))
-      problem(std::string(kMetadataFile) + ": intensity_histogram differs from the stored intensities");
+      problem(std::string(kMetadataFile) +
+              ": intensity_histogram differs from the stored intensities");
     else if (!(lo == m.intensity_low && hi == m.intensity_high))
-      problem(std::string(kMetadataFile) + ": intensity_range differs from its histogram's percentiles");
+      problem(std::string(kMetadataFile) +
+              ": intensity_range differs from its histogram's percentiles");
   }
   if (!nodes.empty() && nodes[0].subtree_points != m.total_points)
-    problem("the root's subtree count " + std::to_string(nodes[0].subtree_points) + " differs from total_points " +
-            std::to_string(m.total_points));
+    problem("the root's subtree count " + std::to_string(nodes[0].subtree_points) +
+            " differs from total_points " + std::to_string(m.total_points));
   // No two nodes may share bytes.
   std::sort(extents.begin(), extents.end());
   for (size_t k = 1; k < extents.size(); ++k) {
     auto [f0, o0, b0, i0] = extents[k - 1];
     auto [f1, o1, b1, i1] = extents[k];
     if (f0 == f1 && o0 + b0 > o1)
-      problem("nodes " + ToString(nodes[i0].key) + " and " + ToString(nodes[i1].key) + " overlap in " + PackName(f0));
+      problem("nodes " + ToString(nodes[i0].key) + " and " + ToString(nodes[i1].key) +
+              " overlap in " + PackName(f0));
   }
   uint64_t pack_total = 0;
   for (const auto& p : m.packs) pack_total += p.bytes;
   if (live + m.garbage_bytes != pack_total)
-    problem("pack bytes (" + std::to_string(pack_total) + ") are not live node bytes (" + std::to_string(live) +
-            ") plus garbage_bytes (" + std::to_string(m.garbage_bytes) + ")");
+    problem("pack bytes (" + std::to_string(pack_total) + ") are not live node bytes (" +
+            std::to_string(live) + ") plus garbage_bytes (" + std::to_string(m.garbage_bytes) +
+            ")");
   for (auto& [i, fd] : fds) ::close(fd);
   return rep;
 }

@@ -40,11 +40,11 @@ class Context;
 namespace pw::render {
 
 struct BackendOptions {
-  int threads = 0;                        // cpu: worker threads (0 = hardware concurrency)
+  int threads = 0;                          // cpu: worker threads (0 = hardware concurrency)
   uint64_t gpu_cache_bytes = 512ull << 20;  // GL backends: byte budget of cached GPU buffers
-  bool allow_int64_atomics = true;        // gl-compute: false forces the 32-bit passes
-  int max_dispatch_groups = 65535;        // gl-compute: work groups per dispatch (GL's minimum
-                                          // maximum); larger batches are split (tests lower it)
+  bool allow_int64_atomics = true;          // gl-compute: false forces the 32-bit passes
+  int max_dispatch_groups = 65535;          // gl-compute: work groups per dispatch (GL's minimum
+                                            // maximum); larger batches are split (tests lower it)
 };
 
 class Backend {
@@ -60,8 +60,8 @@ class Backend {
   // Finishes the frame (eye-dome lighting included) and waits for completion.
   virtual core::Result<FrameCounters> End() = 0;
 
-  virtual core::Result<image::Image> ReadColor() = 0;   // top-down RGBA8
-  virtual core::Result<IdImage> ReadIds() = 0;          // top-down batch ids
+  virtual core::Result<image::Image> ReadColor() = 0;       // top-down RGBA8
+  virtual core::Result<IdImage> ReadIds() = 0;              // top-down batch ids
   virtual core::Result<image::FloatImage> ReadDepth() = 0;  // top-down linear depth, 0 = none
   // Draws the last frame into the context's default framebuffer (scaled to its size); the
   // caller then calls context.Present().

@@ -57,24 +57,24 @@ const char* ToString(SplatShape shape);
 // `count` elements. Node data of the octree (octree::NodePoints) maps onto this without
 // conversion (render/node_batch.h).
 struct DrawBatch {
-  uint32_t id = 0;                      // non-zero; the ID-buffer value and the GPU cache key
-  core::Vec3d origin{};                 // world position of local (0, 0, 0)
-  std::span<const core::Vec3f> local{}; // positions relative to origin
-  std::span<const io::Rgb16> rgb16{};   // optional colour, 16 bits per channel
-  std::span<const uint32_t> rgba8{};    // optional colour r | g << 8 | b << 16 | a << 24 (used
-                                        // when rgb16 is empty)
-  std::span<const float> intensity{};   // optional, [0, 1]
-  std::span<const core::Vec3f> normal{};// optional unit normals (world frame)
-  size_t count = 0;                     // draw the prefix [0, count) (level of detail)
-  float point_size = 0;                 // splat side in pixels; 0 = DrawSettings::point_size
-  double spacing = 0;                   // > 0: adaptive splats (world units between points, the
-                                        // side a splat covers at its depth); point_size ignored
+  uint32_t id = 0;                        // non-zero; the ID-buffer value and the GPU cache key
+  core::Vec3d origin{};                   // world position of local (0, 0, 0)
+  std::span<const core::Vec3f> local{};   // positions relative to origin
+  std::span<const io::Rgb16> rgb16{};     // optional colour, 16 bits per channel
+  std::span<const uint32_t> rgba8{};      // optional colour r | g << 8 | b << 16 | a << 24 (used
+                                          // when rgb16 is empty)
+  std::span<const float> intensity{};     // optional, [0, 1]
+  std::span<const core::Vec3f> normal{};  // optional unit normals (world frame)
+  size_t count = 0;                       // draw the prefix [0, count) (level of detail)
+  float point_size = 0;                   // splat side in pixels; 0 = DrawSettings::point_size
+  double spacing = 0;                     // > 0: adaptive splats (world units between points, the
+                                          // side a splat covers at its depth); point_size ignored
 };
 
 struct DrawSettings {
   ColorMode color_mode = ColorMode::kRgb;
-  float point_size = 1;                         // splat side in pixels (rounded, 1..64)
-  int max_point_size = 16;                      // adaptive splats: at most this (1..64)
+  float point_size = 1;     // splat side in pixels (rounded, 1..64)
+  int max_point_size = 16;  // adaptive splats: at most this (1..64)
   SplatShape splat_shape = SplatShape::kSquare;
   // Intensity stretch (grey of the intensity and rgb modes): clamp((i - low) / (high - low)),
   // as (i - low) * scale in float with scale = float(1 / (high - low)); high <= low: no stretch.
@@ -90,10 +90,10 @@ struct DrawSettings {
 };
 
 struct FrameParams {
-  core::Vec3d eye;                              // camera position in world coordinates
-  core::Mat4d view_rotation = core::Identity(); // world -> camera rotation; translation ignored
-  core::Mat4d projection = core::Identity();    // camera -> clip (any glFrustum-like matrix)
-  int width = 0, height = 0;                    // framebuffer (viewport) size in pixels
+  core::Vec3d eye;                               // camera position in world coordinates
+  core::Mat4d view_rotation = core::Identity();  // world -> camera rotation; translation ignored
+  core::Mat4d projection = core::Identity();     // camera -> clip (any glFrustum-like matrix)
+  int width = 0, height = 0;                     // framebuffer (viewport) size in pixels
   DrawSettings settings;
   // Wall tiles (every backend): when canvas_width > 0 and canvas_height > 0, points are
   // projected with canvas_projection onto the whole canvas (canvas_width x canvas_height window
@@ -113,14 +113,14 @@ FrameParams MakeFrameParams(const core::View& view, const core::Frustum& frustum
 // Per-frame counters, returned by End().
 struct FrameCounters {
   uint64_t batches = 0;
-  uint64_t points = 0;          // points submitted (sum of the batches' counts)
-  uint64_t uploads = 0;         // batches uploaded to the GPU this frame
+  uint64_t points = 0;   // points submitted (sum of the batches' counts)
+  uint64_t uploads = 0;  // batches uploaded to the GPU this frame
   uint64_t upload_bytes = 0;
-  uint64_t cache_hits = 0;      // batches drawn from GPU buffers already resident
-  uint64_t evictions = 0;       // GPU buffers evicted this frame (budget or Evict calls)
-  uint64_t cached_bytes = 0;    // GPU buffer bytes resident after the frame
-  double upload_ms = 0;         // time spent uploading in Draw()
-  double draw_ms = 0;           // Begin() to the end of End(), which waits for the GPU
+  uint64_t cache_hits = 0;    // batches drawn from GPU buffers already resident
+  uint64_t evictions = 0;     // GPU buffers evicted this frame (budget or Evict calls)
+  uint64_t cached_bytes = 0;  // GPU buffer bytes resident after the frame
+  double upload_ms = 0;       // time spent uploading in Draw()
+  double draw_ms = 0;         // Begin() to the end of End(), which waits for the GPU
 };
 
 // Per-pixel batch id of the winning point (0 = background), rows top-down like image::Image.

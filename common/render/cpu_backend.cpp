@@ -39,8 +39,8 @@ struct Record {
   DrawBatch batch;
   detail::BatchTransform transform;
   detail::ElevationAB elevation;
-  int splat = 1;         // fixed splat side (scale == 0)
-  float scale = 0;       // adaptive splats: side = AdaptiveSplatSize(scale, 1/w, max_splat)
+  int splat = 1;    // fixed splat side (scale == 0)
+  float scale = 0;  // adaptive splats: side = AdaptiveSplatSize(scale, 1/w, max_splat)
   int max_splat = 1;
   bool round = false;
   uint64_t start = 0;  // draw index of the batch's first point
@@ -65,8 +65,8 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, i
     const size_t spare = size_t(w) * size_t(h);
     const float* m = t.m.data();
     const float m0 = m[0], m1 = m[1], m2 = m[2], m3 = m[3], m4 = m[4], m5 = m[5], m6 = m[6],
-                m7 = m[7], m8 = m[8], m9 = m[9], m10 = m[10], m11 = m[11], m12 = m[12],
-                m13 = m[13], m14 = m[14], m15 = m[15];
+                m7 = m[7], m8 = m[8], m9 = m[9], m10 = m[10], m11 = m[11], m12 = m[12], m13 = m[13],
+                m14 = m[14], m15 = m[15];
     for (size_t b0 = i0; b0 < i1; b0 += kBlock) {
       const size_t nb = std::min(kBlock, i1 - b0);
       // Vec3f is three packed floats (static_assert above): read them as one float array.
@@ -90,8 +90,7 @@ void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, i
       const uint64_t first = start + b0;
       for (size_t j = 0; j < nb; ++j) {
         const uint64_t key = (uint64_t(depth[j]) << 32) | (first + j);
-        const size_t slot =
-            ox[j] >= 0 ? size_t(oy[j]) * size_t(w) + size_t(ox[j]) : spare;
+        const size_t slot = ox[j] >= 0 ? size_t(oy[j]) * size_t(w) + size_t(ox[j]) : spare;
         uint64_t& k = buf[slot];
         // Branch-free minimum: a mispredicted compare after a cache miss would serialise the
         // loop's independent random accesses.
@@ -186,7 +185,8 @@ class CpuBackend final : public Backend {
     RunParallel(nt, [&](int k) {
       uint64_t* buf = keys_[size_t(k)].data();
       std::fill(buf, buf + px + 1, kEmpty);
-      uint64_t lo = total_ * uint64_t(k) / uint64_t(nt), hi = total_ * uint64_t(k + 1) / uint64_t(nt);
+      uint64_t lo = total_ * uint64_t(k) / uint64_t(nt),
+               hi = total_ * uint64_t(k + 1) / uint64_t(nt);
       for (const Record& r : records_) {
         uint64_t a = std::max(lo, r.start), b = std::min(hi, r.start + r.batch.count);
         if (a >= b) continue;
@@ -223,9 +223,12 @@ class CpuBackend final : public Backend {
           rec_of[j] = uint32_t(r);
           const DrawBatch& bt = records_[r].batch;
           const size_t i = size_t(index - records_[r].start);
-          if (!bt.rgb16.empty()) __builtin_prefetch(&bt.rgb16[i]);
-          else if (!bt.rgba8.empty()) __builtin_prefetch(&bt.rgba8[i]);
-          if (!bt.intensity.empty() && mode != ColorMode::kElevation) __builtin_prefetch(&bt.intensity[i]);
+          if (!bt.rgb16.empty())
+            __builtin_prefetch(&bt.rgb16[i]);
+          else if (!bt.rgba8.empty())
+            __builtin_prefetch(&bt.rgba8[i]);
+          if (!bt.intensity.empty() && mode != ColorMode::kElevation)
+            __builtin_prefetch(&bt.intensity[i]);
           if (mode == ColorMode::kElevation) __builtin_prefetch(&bt.local[i]);
           if (mode == ColorMode::kNormal && !bt.normal.empty()) __builtin_prefetch(&bt.normal[i]);
         }

@@ -180,7 +180,8 @@ class GlComputeBackend final : public Backend {
   const char* name() const override { return "gl-compute"; }
   std::string description() const override {
     return std::string("gl-compute (") +
-           (int64_ ? "one 64-bit atomicMin pass + resolve" : "32-bit depth, index and colour passes") +
+           (int64_ ? "one 64-bit atomicMin pass + resolve"
+                   : "32-bit depth, index and colour passes") +
            ")" + note_;
   }
 
@@ -192,7 +193,8 @@ class GlComputeBackend final : public Backend {
       if (fb_b_) glDeleteBuffers(1, &fb_b_);
       fb_a_ = fb_b_ = 0;
       glCreateBuffers(1, &fb_a_);
-      glNamedBufferStorage(fb_a_, GLsizeiptr(px * (int64_ ? 8 : 4)), nullptr, GL_DYNAMIC_STORAGE_BIT);
+      glNamedBufferStorage(fb_a_, GLsizeiptr(px * (int64_ ? 8 : 4)), nullptr,
+                           GL_DYNAMIC_STORAGE_BIT);
       if (!int64_) {
         glCreateBuffers(1, &fb_b_);
         glNamedBufferStorage(fb_b_, GLsizeiptr(px * 4), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -334,7 +336,8 @@ class GlComputeBackend final : public Backend {
  private:
   core::Status Init32() {
     for (int pass : {1, 2, 3}) {
-      PW_TRY_ASSIGN(unsigned p, BuildProgram({{GL_COMPUTE_SHADER, ComputeSource(pass)}}, "gl-compute"));
+      PW_TRY_ASSIGN(unsigned p,
+                    BuildProgram({{GL_COMPUTE_SHADER, ComputeSource(pass)}}, "gl-compute"));
       passes_.push_back(MakePass(p));
     }
     return CheckGl("gl-compute setup");
@@ -387,8 +390,10 @@ class GlComputeBackend final : public Backend {
 core::Result<std::unique_ptr<Backend>> CreateGlComputeBackend(gfx::Context& ctx,
                                                               const BackendOptions& o) {
   if (GlVersion() < 45)
-    return core::Fail("gl-compute: needs OpenGL 4.5 (compute shaders and direct state access), "
-                      "the context has ", ctx.info().gl_version);
+    return core::Fail(
+        "gl-compute: needs OpenGL 4.5 (compute shaders and direct state access), "
+        "the context has ",
+        ctx.info().gl_version);
   auto b = std::make_unique<GlComputeBackend>(o);
   PW_TRY(b->Init());
   return std::unique_ptr<Backend>(std::move(b));

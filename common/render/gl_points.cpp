@@ -133,8 +133,9 @@ class GlPointsBackend final : public Backend {
   core::Status Init() {
     PW_TRY(targets_.Init());
     std::string vs = std::string(kVertexHead) + kGlslColor + kGlslProject + kVertexMain;
-    PW_TRY_ASSIGN(unsigned p, BuildProgram({{GL_VERTEX_SHADER, vs}, {GL_FRAGMENT_SHADER, kFragment}},
-                                           "gl-points"));
+    PW_TRY_ASSIGN(
+        unsigned p,
+        BuildProgram({{GL_VERTEX_SHADER, vs}, {GL_FRAGMENT_SHADER, kFragment}}, "gl-points"));
     program_ = Program(p);
     u_T_ = program_.uniform("u_T");
     u_size_ = program_.uniform("u_size");
@@ -183,14 +184,15 @@ class GlPointsBackend final : public Backend {
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);
     glDisable(GL_FRAMEBUFFER_SRGB);
-    glEnable(GL_PROGRAM_POINT_SIZE);  // the vertex shader sets gl_PointSize (adaptive splats)
+    glEnable(GL_PROGRAM_POINT_SIZE);     // the vertex shader sets gl_PointSize (adaptive splats)
     glScissor(0, 0, f.width, f.height);  // the viewport may be larger (SetViewport)
     glEnable(GL_SCISSOR_TEST);
     glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     glUseProgram(program_.id());
     glBindVertexArray(vao_);
     SetFrameColorUniforms(program_.id(), color_);
-    glProgramUniform1i(program_.id(), u_round_, f.settings.splat_shape == SplatShape::kRound ? 1 : 0);
+    glProgramUniform1i(program_.id(), u_round_,
+                       f.settings.splat_shape == SplatShape::kRound ? 1 : 0);
     glProgramUniform1i(program_.id(), u_max_splat_, MaxAdaptiveSplat(f.settings));
     glProgramUniform1f(program_.id(), u_depth_scale_, DepthScale(f));
     margin_ = -1;

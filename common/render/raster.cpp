@@ -18,17 +18,22 @@ core::Result<ColorMode> ParseColorMode(std::string_view name) {
 core::Result<SplatShape> ParseSplatShape(std::string_view name) {
   if (name == "square") return SplatShape::kSquare;
   if (name == "round") return SplatShape::kRound;
-  return core::Fail("render: splat shape \"", std::string(name), "\" is unknown (expected square or round)");
+  return core::Fail("render: splat shape \"", std::string(name),
+                    "\" is unknown (expected square or round)");
 }
 
 const char* ToString(SplatShape shape) { return shape == SplatShape::kRound ? "round" : "square"; }
 
 const char* ToString(ColorMode mode) {
   switch (mode) {
-    case ColorMode::kRgb: return "rgb";
-    case ColorMode::kIntensity: return "intensity";
-    case ColorMode::kElevation: return "elevation";
-    case ColorMode::kNormal: return "normal";
+    case ColorMode::kRgb:
+      return "rgb";
+    case ColorMode::kIntensity:
+      return "intensity";
+    case ColorMode::kElevation:
+      return "elevation";
+    case ColorMode::kNormal:
+      return "normal";
   }
   return "?";
 }

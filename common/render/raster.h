@@ -82,8 +82,8 @@ struct ColorParams {
   ColorMode mode = ColorMode::kRgb;
   float intensity_low = 0, intensity_scale = 1;  // grey = Unorm8((i - low) * scale)
   uint32_t rgb16_multiplier = 1;                 // Rgb16To8(min(v * multiplier, 65535))
-  std::array<uint32_t, 256> ramp{};  // packed RGBA8 elevation ramp
-  float light[3] = {0, 0, 1};        // world direction towards the eye (headlight)
+  std::array<uint32_t, 256> ramp{};              // packed RGBA8 elevation ramp
+  float light[3] = {0, 0, 1};                    // world direction towards the eye (headlight)
 };
 ColorParams MakeColorParams(const FrameParams& f);
 // Per-batch elevation constants: t = local.z * a + b.

@@ -34,9 +34,11 @@ core::Status CheckSettings(const RenderSettings& s) {
   if (s.priority != "solidity" && s.priority != "layer")
     return core::Fail("viewer: priority \"", s.priority, "\" is not one of solidity, layer");
   if (!(s.lod > 0 && s.lod <= 1)) return core::Fail("viewer: level of detail must be in (0, 1]");
-  if (s.fetch_threads < 1 || s.fetch_threads > 64 || s.prefetch_threads < 0 || s.prefetch_threads > 64)
+  if (s.fetch_threads < 1 || s.fetch_threads > 64 || s.prefetch_threads < 0 ||
+      s.prefetch_threads > 64)
     return core::Fail("viewer: fetch threads must be 1..64 and prefetch threads 0..64");
-  if (!(s.point_size >= 0 && s.point_size <= 64)) return core::Fail("viewer: point size must be 0..64");
+  if (!(s.point_size >= 0 && s.point_size <= 64))
+    return core::Fail("viewer: point size must be 0..64");
   if (s.max_point_size < 1 || s.max_point_size > 64)
     return core::Fail("viewer: max point size must be 1..64");
   if (s.color_mode != "auto" && !render::ParseColorMode(s.color_mode).ok())
@@ -55,7 +57,8 @@ render::ColorMode ResolveColorMode(const std::string& mode, const octree::Metada
     return r.ok() ? *r : render::ColorMode::kRgb;
   }
   if (m.attributes & io::kColor) return render::ColorMode::kRgb;
-  if ((m.attributes & io::kIntensity) && m.has_intensity_range && m.intensity_high > m.intensity_low)
+  if ((m.attributes & io::kIntensity) && m.has_intensity_range &&
+      m.intensity_high > m.intensity_low)
     return render::ColorMode::kIntensity;
   return render::ColorMode::kElevation;
 }
@@ -127,11 +130,14 @@ class OutOfCoreRenderer final : public FrameRenderer {
     const auto t0 = Clock::now();
     FrameStats fs;
     fs.frame = ++frame_;
-    if (!core::IsFinite(view.position)) return core::Fail("viewer: frame ", std::to_string(frame_), ": eye position is not finite");
-    double now = have_time_ ? next_time_ : std::chrono::duration<double>(t0.time_since_epoch()).count();
+    if (!core::IsFinite(view.position))
+      return core::Fail("viewer: frame ", std::to_string(frame_), ": eye position is not finite");
+    double now =
+        have_time_ ? next_time_ : std::chrono::duration<double>(t0.time_since_epoch()).count();
     have_time_ = false;
     double speed = 0;
-    if (have_last_ && now > last_time_) speed = core::Norm(view.position - last_pos_) / (now - last_time_);
+    if (have_last_ && now > last_time_)
+      speed = core::Norm(view.position - last_pos_) / (now - last_time_);
     last_pos_ = view.position;
     last_time_ = now;
     have_last_ = true;
@@ -140,8 +146,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
     double lod = visibility::SnapLod(s.lod);
     if (s.adaptive_lod) {
       visibility::AdaptiveLodOptions ao;
-      ao.reference_speed = s.reference_speed > 0 ? s.reference_speed
-                                                 : 0.1 * cells_->root_box().max_extent();
+      ao.reference_speed =
+          s.reference_speed > 0 ? s.reference_speed : 0.1 * cells_->root_box().max_extent();
       lod = visibility::AdaptiveLod(s.lod, speed, ao);
     }
     fs.lod = lod;
@@ -168,14 +174,22 @@ class OutOfCoreRenderer final : public FrameRenderer {
       visibility::PlpOptions po;
       po.budget = s.point_budget;
       po.lod = lod;
-      po.priority = s.priority == "layer" ? visibility::Priority::kLayer : visibility::Priority::kSolidity;
+      po.priority =
+          s.priority == "layer" ? visibility::Priority::kLayer : visibility::Priority::kSolidity;
       plp_->Run(view, cull, po);
       if (s.visibility == "cplp") {
         const int margin = int(std::ceil(WidestSplat() / 2)) + 1;
-        auto st = plp_->Conservative(proj, margin, depth_, [&](int32_t n, visibility::DepthIdBuffer& d) {
-          auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
-          if (pts) visibility::SplatPoints(proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod), uint32_t(n + 1), d);
-        }, s.cplp_method == "ids" ? visibility::CplpMethod::kIdBuffer : visibility::CplpMethod::kQueries);
+        auto st = plp_->Conservative(
+            proj, margin, depth_,
+            [&](int32_t n, visibility::DepthIdBuffer& d) {
+              auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
+              if (pts)
+                visibility::SplatPoints(
+                    proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod),
+                    uint32_t(n + 1), d);
+            },
+            s.cplp_method == "ids" ? visibility::CplpMethod::kIdBuffer
+                                   : visibility::CplpMethod::kQueries);
         fs.cplp_passes = st.passes;
       }
       nodes = plp_->draw_nodes();
@@ -191,7 +205,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
     // Draw in node order: the image does not depend on the visibility order (depth ties).
     std::sort(nodes.begin(), nodes.end());
     auto td = Clock::now();
-    PW_TRY_ASSIGN(auto drawn, DrawNodes(view, tile, cull, nodes, lod, s.complete, partial, &fs.nodes_missing));
+    PW_TRY_ASSIGN(auto drawn,
+                  DrawNodes(view, tile, cull, nodes, lod, s.complete, partial, &fs.nodes_missing));
     fs.nodes_drawn = drawn.nodes;
     fs.points_drawn = drawn.points;
     fs.draw_ms = Ms(Clock::now() - td);
@@ -249,7 +264,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
 
   core::Status Display(gfx::Context& window) override { return backend_->Display(window); }
-  
+
   void SetTime(double seconds) override {
     next_time_ = seconds;
     have_time_ = true;
@@ -284,7 +299,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
     if (canvas_.width <= 0 || canvas_.height <= 0 || settings_.width <= 0 || settings_.height <= 0)
       return tile;
     const double m = std::ceil(WidestSplat() / 2) + 1;
-    const double px = (tile.r - tile.l) / settings_.width, py = (tile.t - tile.b) / settings_.height;
+    const double px = (tile.r - tile.l) / settings_.width,
+                 py = (tile.t - tile.b) / settings_.height;
     const core::Frustum& g = canvas_.global;
     const double k = g.n > 0 ? tile.n / g.n : 1.0;  // the canvas's extent at the tile's near plane
     core::Frustum f = tile;

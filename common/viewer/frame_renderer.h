@@ -31,41 +31,41 @@ struct RenderSettings {
   bool adaptive_lod = false;          // coarser while the viewer moves fast
   uint64_t point_budget = 5'000'000;  // points per frame
   uint64_t cache_bytes = 512ull << 20;
-  std::string visibility = "plp";     // "frustum", "plp", "cplp"
-  bool complete = false;              // wait for every visible node (reference renders)
+  std::string visibility = "plp";  // "frustum", "plp", "cplp"
+  bool complete = false;           // wait for every visible node (reference renders)
   // "auto" (rgb with colour, else intensity stretched to the model's range, else elevation),
   // "rgb", "intensity", "elevation", "normal"
   std::string color_mode = "auto";
-  double point_size = 0;              // pixels; 0 = adaptive (each node's spacing projected)
-  int max_point_size = 16;            // adaptive splats: at most this many pixels (1..64)
-  std::string splat = "square";       // splat shape: "square" or "round"
+  double point_size = 0;         // pixels; 0 = adaptive (each node's spacing projected)
+  int max_point_size = 16;       // adaptive splats: at most this many pixels (1..64)
+  std::string splat = "square";  // splat shape: "square" or "round"
   bool eye_dome_lighting = false;
   int fetch_threads = 2, prefetch_threads = 1;
   // Visibility settings (docs/architecture-viewer.md):
-  bool measure_accuracy = false;      // also render the exact frame and compare ID buffers
-  std::string priority = "solidity";  // PLP order: "solidity" or "layer"
+  bool measure_accuracy = false;        // also render the exact frame and compare ID buffers
+  std::string priority = "solidity";    // PLP order: "solidity" or "layer"
   std::string cplp_method = "queries";  // cPLP: "queries" (occlusion queries) or "ids" (ID buffer)
   uint64_t prefetch_bytes_per_frame = 32ull << 20;
-  int look_ahead_frames = 8;          // predicted views per frame (0: no look-ahead thread)
-  double frame_dt = 1.0 / 30;         // seconds between predicted views
-  double reference_speed = 0;         // adaptive LOD halves per doubling of 1 + speed / this;
-                                      // 0 = a tenth of the root cube's side per second
-  int gpu_device = -1;                // EGL device for GL backends (-1: default platform)
+  int look_ahead_frames = 8;   // predicted views per frame (0: no look-ahead thread)
+  double frame_dt = 1.0 / 30;  // seconds between predicted views
+  double reference_speed = 0;  // adaptive LOD halves per doubling of 1 + speed / this;
+                               // 0 = a tenth of the root cube's side per second
+  int gpu_device = -1;         // EGL device for GL backends (-1: default platform)
 };
 
 struct FrameStats {
   uint64_t frame = 0;
-  double frame_ms = 0;         // render thread time of this frame, draw finished
+  double frame_ms = 0;  // render thread time of this frame, draw finished
   uint64_t points_drawn = 0;
   uint64_t nodes_visible = 0, nodes_drawn = 0, nodes_missing = 0;
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
   double accuracy_surface = -1;  // depth-based: visibility::SurfaceAccuracy (when measured)
   // Visibility and level of detail of the frame:
-  double lod = 1;                  // level of detail used this frame
-  uint64_t cells_projected = 0;    // PLP/cPLP cells projected (empty ones included)
-  uint64_t front_cells = 0;        // cells left in the front
-  int cplp_passes = 0;             // ID passes of cPLP
+  double lod = 1;                // level of detail used this frame
+  uint64_t cells_projected = 0;  // PLP/cPLP cells projected (empty ones included)
+  uint64_t front_cells = 0;      // cells left in the front
+  int cplp_passes = 0;           // ID passes of cPLP
   uint64_t cache_resident_bytes = 0, cache_evictions = 0, prefetched = 0;
   double visibility_ms = 0, draw_ms = 0;
 };
@@ -89,9 +89,13 @@ class FrameRenderer {
   // With defaults, so that other implementations (test renderers) need not provide them:
   // The ID buffer of the last frame (node index + 1 per pixel, encoded as in
   // visibility/raster.h; 0 = background).
-  virtual core::Result<image::Image> ReadIds() { return core::Fail("viewer: this renderer has no ID buffer"); }
+  virtual core::Result<image::Image> ReadIds() {
+    return core::Fail("viewer: this renderer has no ID buffer");
+  }
   // Shows the last frame in a window context (then call context.Present()).
-  virtual core::Status Display(gfx::Context& window) { return core::Fail("viewer: this renderer cannot display"); }
+  virtual core::Status Display(gfx::Context& window) {
+    return core::Fail("viewer: this renderer cannot display");
+  }
   // The time of the next Render, in seconds (path time; speed for adaptive LOD and the
   // look-ahead come from it). Without it the wall clock is used.
   virtual void SetTime(double seconds) {}

@@ -58,9 +58,12 @@ std::vector<double> SubtreeSpacing(const std::vector<octree::Node>& nodes, doubl
         weight += w;
       }
     }
-    if (weight == 0) out[i] = own;                          // a leaf
-    else if (n.point_count == 0) out[i] = sum / weight;     // an empty node (a grown root)
-    else out[i] = std::min(own, sum / weight);
+    if (weight == 0)
+      out[i] = own;  // a leaf
+    else if (n.point_count == 0)
+      out[i] = sum / weight;  // an empty node (a grown root)
+    else
+      out[i] = std::min(own, sum / weight);
   }
   return out;
 }

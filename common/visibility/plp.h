@@ -36,8 +36,8 @@ struct PlpOptions {
 enum class CplpMethod { kQueries, kIdBuffer };
 
 struct CplpStats {
-  int passes = 0;          // query or ID passes run
-  uint64_t added = 0;      // cells projected by cPLP
+  int passes = 0;      // query or ID passes run
+  uint64_t added = 0;  // cells projected by cPLP
   uint64_t boxes_drawn = 0;
 };
 
@@ -53,13 +53,14 @@ class Plp {
   // and simply projects more cells).
   using DrawNodeFn = std::function<void(int32_t node, DepthIdBuffer& depth)>;
   // cPLP after Run: draws the depth of the visible set, then ID passes over the front until
-  // no front cell shows. `depth` is cleared first. `margin` grows box rectangles (>= the splat radius in pixels + 1).
+  // no front cell shows. `depth` is cleared first. `margin` grows box rectangles (>= the splat
+  // radius in pixels + 1).
   CplpStats Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
                          const DrawNodeFn& draw_node, CplpMethod method = CplpMethod::kQueries);
 
-  const std::vector<int32_t>& projected() const { return projected_; }   // all, in order
-  const std::vector<int32_t>& visible() const { return visible_; }       // non-empty ones
-  const std::vector<int32_t>& draw_nodes() const { return draw_nodes_; } // ancestors first
+  const std::vector<int32_t>& projected() const { return projected_; }    // all, in order
+  const std::vector<int32_t>& visible() const { return visible_; }        // non-empty ones
+  const std::vector<int32_t>& draw_nodes() const { return draw_nodes_; }  // ancestors first
   std::vector<int32_t> front() const;  // cells waiting in the front
   uint64_t cost() const { return cost_; }
   int layer(int32_t cell) const { return layer_[size_t(cell)]; }

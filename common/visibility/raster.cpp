@@ -154,7 +154,8 @@ void DrawBoxIds(const Projector& proj, std::span<const core::Box3d> boxes, int m
     EncodeId(j + 1, code);
     for (int by = r.y0 / B; by <= r.y1 / B; ++by)
       for (int bx = r.x0 / B; bx <= r.x1 / B; ++bx) {
-        if (!tiles.active[size_t(by * B / T) * size_t(tiles.tiles_x) + size_t(bx * B / T)]) continue;
+        if (!tiles.active[size_t(by * B / T) * size_t(tiles.tiles_x) + size_t(bx * B / T)])
+          continue;
         if (r.depth > block_max[size_t(by) * size_t(bw) + size_t(bx)]) continue;
         int y0 = std::max(r.y0, by * B), y1 = std::min(r.y1, by * B + B - 1);
         int x0 = std::max(r.x0, bx * B), x1 = std::min(r.x1, bx * B + B - 1);
@@ -197,8 +198,10 @@ bool DepthMax::RectVisible(const Projector::Rect& r) const {
   for (int ty = r.y0 / kTile; ty <= r.y1 / kTile; ++ty)
     for (int tx = r.x0 / kTile; tx <= r.x1 / kTile; ++tx) {
       if (r.depth > tile_[size_t(ty) * size_t(tw_) + size_t(tx)]) continue;
-      const int by0 = std::max(r.y0 / kBlock, ty * k), by1 = std::min(r.y1 / kBlock, ty * k + k - 1);
-      const int bx0 = std::max(r.x0 / kBlock, tx * k), bx1 = std::min(r.x1 / kBlock, tx * k + k - 1);
+      const int by0 = std::max(r.y0 / kBlock, ty * k),
+                by1 = std::min(r.y1 / kBlock, ty * k + k - 1);
+      const int bx0 = std::max(r.x0 / kBlock, tx * k),
+                bx1 = std::min(r.x1 / kBlock, tx * k + k - 1);
       for (int by = by0; by <= by1; ++by)
         for (int bx = bx0; bx <= bx1; ++bx) {
           if (r.depth > block_[size_t(by) * size_t(bw_) + size_t(bx)]) continue;

@@ -126,8 +126,8 @@ class DepthMax {
 };
 
 struct Accuracy {
-  double all = 1;          // matching pixels / all pixels
-  double foreground = 1;   // matching / pixels where either buffer is not background
+  double all = 1;         // matching pixels / all pixels
+  double foreground = 1;  // matching / pixels where either buffer is not background
   uint64_t pixels = 0, foreground_pixels = 0, wrong = 0;
 };
 Accuracy CompareIds(std::span<const uint32_t> a, std::span<const uint32_t> b);

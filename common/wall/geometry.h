@@ -44,8 +44,7 @@ core::Frustum TileFrustum(const core::Frustum& global, const WallGeometry& g, in
 core::Mat4d TileClipTransform(const WallGeometry& g, int i, int j);
 
 // The global frustum of a symmetric view whose aspect comes from the whole canvas.
-core::Frustum GlobalFrustumFromFov(const WallGeometry& g, double fov_y_radians, double n,
-                                   double f);
+core::Frustum GlobalFrustumFromFov(const WallGeometry& g, double fov_y_radians, double n, double f);
 
 // Physical screen (the whole canvas including bezels) given by three corners and the eye, in
 // one metric frame (generalised perspective projection, Kooima 2008). Gives the off-axis frustum
@@ -57,7 +56,7 @@ struct ScreenFrustum {
 };
 core::Result<ScreenFrustum> FrustumFromScreen(const core::Vec3d& lower_left,
                                               const core::Vec3d& lower_right,
-                                              const core::Vec3d& upper_left,
-                                              const core::Vec3d& eye, double n, double f);
+                                              const core::Vec3d& upper_left, const core::Vec3d& eye,
+                                              double n, double f);
 
 }  // namespace pw::wall

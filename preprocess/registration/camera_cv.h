@@ -45,13 +45,13 @@ struct PnpOptions {
   bool ransac = true;
   double ransac_threshold_px = 3;
   int ransac_iterations = 1000;
-  bool refine = true;             // solvePnPRefineLM on the inliers
-  bool undistort_first = false;   // undistortPoints(P = K), then solve without distortion
-  bool check_geometry = true;     // report collinear 3-D points before calling OpenCV
+  bool refine = true;                 // solvePnPRefineLM on the inliers
+  bool undistort_first = false;       // undistortPoints(P = K), then solve without distortion
+  bool check_geometry = true;         // report collinear 3-D points before calling OpenCV
   double collinear_tolerance = 1e-3;  // sigma2/sigma1 of the 3-D point spread
   // Accept criteria: every point in front, RMS <= max_rms_px, leave-one-out errors similar.
   double max_rms_px = 2.0;
-  double loo_factor = 4.0;     // reject if max LOO error > loo_factor * max(median LOO, loo_floor)
+  double loo_factor = 4.0;  // reject if max LOO error > loo_factor * max(median LOO, loo_floor)
   double loo_floor_px = 1.0;
 };
 
@@ -61,14 +61,14 @@ const char* ToString(PnpStatus s);
 struct PnpResult {
   PnpStatus status = PnpStatus::kInvalid;
   std::string message;
-  CameraPose pose;                 // valid for kOk and kRejected (kRejected says why not to use it)
+  CameraPose pose;  // valid for kOk and kRejected (kRejected says why not to use it)
   Eigen::Vector3d rvec = Eigen::Vector3d::Zero();
   PnpMethod method_used = PnpMethod::kAuto;
-  std::vector<int> inliers;        // indices into the input
-  std::vector<double> errors_px;   // reprojection error per input point
+  std::vector<int> inliers;           // indices into the input
+  std::vector<double> errors_px;      // reprojection error per input point
   std::vector<double> loo_errors_px;  // leave-one-out error per inlier (when >= 6 inliers)
-  double rms_px = 0;               // over the inliers
-  double second_rms_px = -1;       // IPPE's second solution (coplanar), -1 when none
+  double rms_px = 0;                  // over the inliers
+  double second_rms_px = -1;          // IPPE's second solution (coplanar), -1 when none
 };
 
 PnpResult SolvePnp(const std::vector<Eigen::Vector3d>& object,

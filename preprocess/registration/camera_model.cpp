@@ -1,8 +1,8 @@
 #include "camera_model.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <fstream>
-#include <Eigen/LU>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -52,7 +52,8 @@ namespace {
 
 // json::value throws when the key holds another type: test the type first.
 bool HasFormat(const nlohmann::json& j, const char* format) {
-  return j.contains("format") && j["format"].is_string() && j["format"].get<std::string>() == format;
+  return j.contains("format") && j["format"].is_string() &&
+         j["format"].get<std::string>() == format;
 }
 
 }  // namespace
@@ -64,8 +65,7 @@ core::Result<Intrinsics> ReadIntrinsics(const std::string& path) {
   ss << f.rdbuf();
   nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
   if (j.is_discarded() || !j.is_object()) return core::Fail(path, ": not a JSON object");
-  if (!HasFormat(j, "pw-intrinsics"))
-    return core::Fail(path, ": format is not \"pw-intrinsics\"");
+  if (!HasFormat(j, "pw-intrinsics")) return core::Fail(path, ": format is not \"pw-intrinsics\"");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"] != 1)
     return core::Fail(path, ": unsupported version (expected 1)");
   Intrinsics k;
@@ -129,11 +129,13 @@ core::Result<CameraPose> ReadCameraPose(const std::string& path) {
     return core::Fail(path, ": needs \"R\" (9 numbers) and \"t\" (3 numbers)");
   CameraPose p;
   for (int i = 0; i < 9; ++i) {
-    if (!j["R"][i].is_number()) return core::Fail(path, ": R[", std::to_string(i), "] is not a number");
+    if (!j["R"][i].is_number())
+      return core::Fail(path, ": R[", std::to_string(i), "] is not a number");
     p.R(i / 3, i % 3) = j["R"][i].get<double>();
   }
   for (int i = 0; i < 3; ++i) {
-    if (!j["t"][i].is_number()) return core::Fail(path, ": t[", std::to_string(i), "] is not a number");
+    if (!j["t"][i].is_number())
+      return core::Fail(path, ": t[", std::to_string(i), "] is not a number");
     p.t(i) = j["t"][i].get<double>();
   }
   if (!p.R.allFinite() || !p.t.allFinite()) return core::Fail(path, ": non-finite pose");
@@ -171,7 +173,10 @@ core::Result<Eigen::Vector2d> TsaiDistort(double kappa1, const Eigen::Vector2d& 
   double lo = 0, R = std::min(ru, hi);
   for (int it = 0; it < 200; ++it) {
     const double f = kappa1 * R * R * R + R - ru;
-    if (f > 0) hi = R; else lo = R;
+    if (f > 0)
+      hi = R;
+    else
+      lo = R;
     const double df = 3 * kappa1 * R * R + 1;
     double next = R - f / df;
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);

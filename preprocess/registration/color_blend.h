@@ -24,12 +24,12 @@ struct BlendOptions {
 };
 
 struct BlendResult {
-  bool valid = false;      // false only when there were no usable samples
+  bool valid = false;  // false only when there were no usable samples
   double rgb[3] = {0, 0, 0};
   double median[3] = {0, 0, 0};
-  size_t used = 0;         // samples that survived the rejection and carry weight
+  size_t used = 0;  // samples that survived the rejection and carry weight
   size_t rejected = 0;
-  bool fallback = false;   // every sample rejected (or weightless): the one nearest the median
+  bool fallback = false;  // every sample rejected (or weightless): the one nearest the median
 };
 
 // Samples with non-finite values or distance <= 0 are ignored.

@@ -86,7 +86,8 @@ core::Status CheckJsonHeader(const nlohmann::json& j, const std::string& path, c
     return core::Fail(path, ": format is not \"", magic, "\"");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"] != 1)
     return core::Fail(path, ": unsupported version (expected 1)");
-  if (!j.contains("pairs") || !j["pairs"].is_array()) return core::Fail(path, ": no \"pairs\" array");
+  if (!j.contains("pairs") || !j["pairs"].is_array())
+    return core::Fail(path, ": no \"pairs\" array");
   return core::Ok();
 }
 
@@ -146,11 +147,11 @@ core::Result<PointPairs> ReadPointPairs(const std::string& path) {
 core::Result<ImagePairs> ParseImagePairs(const std::string& text, const std::string& path) {
   ImagePairs ip;
   if (!IsJson(text)) {
-    PW_TRY(ParseText(text, path, "pw-image-correspondences", 5, 5,
-                     [&](const std::vector<double>& v) {
-                       ip.pixel.emplace_back(v[0], v[1]);
-                       ip.point.emplace_back(v[2], v[3], v[4]);
-                     }));
+    PW_TRY(
+        ParseText(text, path, "pw-image-correspondences", 5, 5, [&](const std::vector<double>& v) {
+          ip.pixel.emplace_back(v[0], v[1]);
+          ip.point.emplace_back(v[2], v[3], v[4]);
+        }));
   } else {
     const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
     if (j.is_discarded()) return core::Fail(path, ": malformed JSON");

@@ -14,10 +14,10 @@
 namespace pw::reg {
 
 struct MlsOptions {
-  double h = 4 * 0.0127;        // Gaussian width (metres); h = 4a
-  double support_radius = 0;    // R_s; 0 means 3h
-  int degree = 2;               // polynomial degree 0 (plane), 1 or 2
-  int min_neighbors = 3;        // fewer (query included) -> kept unsmoothed
+  double h = 4 * 0.0127;      // Gaussian width (metres); h = 4a
+  double support_radius = 0;  // R_s; 0 means 3h
+  int degree = 2;             // polynomial degree 0 (plane), 1 or 2
+  int min_neighbors = 3;      // fewer (query included) -> kept unsmoothed
   int max_plane_iterations = 20;
   double plane_tolerance = 1e-6;  // stop when q moves less than this * h
   double max_condition = 1e8;     // of the normal equations, else lower the degree
@@ -25,11 +25,11 @@ struct MlsOptions {
 };
 
 enum class MlsStatus : uint8_t {
-  kDegree2 = 0,   // projected with a degree-2 polynomial
-  kDegree1 = 1,   // degree 1 (requested, or degree 2 was ill conditioned)
-  kPlane = 2,     // reference plane only
-  kUnsmoothed = 3,// too few neighbours: point unchanged, normal zero
-  kInvalid = 4,   // coincident or collinear neighbourhood (normal undefined): unchanged, normal zero
+  kDegree2 = 0,     // projected with a degree-2 polynomial
+  kDegree1 = 1,     // degree 1 (requested, or degree 2 was ill conditioned)
+  kPlane = 2,       // reference plane only
+  kUnsmoothed = 3,  // too few neighbours: point unchanged, normal zero
+  kInvalid = 4,  // coincident or collinear neighbourhood (normal undefined): unchanged, normal zero
 };
 const char* ToString(MlsStatus s);
 
@@ -37,7 +37,7 @@ struct MlsResult {
   std::vector<core::Vec3d> position;  // same size and order as the input
   std::vector<core::Vec3d> normal;    // unit, p.n < 0 seen from the point's viewpoint
   std::vector<MlsStatus> status;
-  std::vector<uint16_t> neighbors;    // neighbours used (clamped to 65535)
+  std::vector<uint16_t> neighbors;      // neighbours used (clamped to 65535)
   uint64_t count[5] = {0, 0, 0, 0, 0};  // per MlsStatus
   double seconds = 0;
 };

@@ -39,15 +39,15 @@ struct AlignOptions {
 
 struct AlignResult {
   AlignStatus status = AlignStatus::kInvalid;
-  std::string message;                  // why, for degenerate/invalid/mirrored
-  std::optional<Similarity> transform;  // absent for kDegenerate and kInvalid
+  std::string message;                                    // why, for degenerate/invalid/mirrored
+  std::optional<Similarity> transform;                    // absent for kDegenerate and kInvalid
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();  // Horn: q0 >= 0
   Eigen::Vector3d centroid_a = Eigen::Vector3d::Zero();   // weighted centroids (absolute)
   Eigen::Vector3d centroid_b = Eigen::Vector3d::Zero();
-  double rms = 0;        // sqrt(sum w |b - (sRa + t)|^2 / sum w), evaluated centred
-  double lambda_max = 0; // Horn: largest eigenvalue of N
+  double rms = 0;         // sqrt(sum w |b - (sRa + t)|^2 / sum w), evaluated centred
+  double lambda_max = 0;  // Horn: largest eigenvalue of N
   Eigen::Vector3d singular_values = Eigen::Vector3d::Zero();  // of M, descending
-  size_t used_pairs = 0; // pairs with w > 0
+  size_t used_pairs = 0;                                      // pairs with w > 0
 };
 
 // Horn's closed form. `w` may be empty (all weights 1); otherwise one weight >= 0 per pair.

@@ -68,7 +68,7 @@ class Log {
 // Runs a shell command in `dir`, stdout and stderr into the log; returns the exit status and
 // fills `out` with stdout (the --json report).
 int RunStep(Log& log, const fs::path& dir, const std::string& cmd, std::string* out = nullptr,
-        double* seconds = nullptr) {
+            double* seconds = nullptr) {
   const fs::path so = dir / "last.stdout", se = dir / "last.stderr";
   const std::string full = "cd " + Quote(dir) + " && " + cmd + " >" + Quote(so) + " 2>" + Quote(se);
   log.Line("$ " + cmd);
@@ -195,10 +195,15 @@ TEST(E2E, OfficeAcquisitionToModel) {
   results["step_deg"] = step;
 
   // 1. Simulated acquisition: the office (scans, photos, truth) and the calibration board.
-  ASSERT_EQ(RunStep(log, work, P + " simulate scene/office.toml -o office --threads 2 --json", &out, &secs), 0);
+  ASSERT_EQ(RunStep(log, work, P + " simulate scene/office.toml -o office --threads 2 --json", &out,
+                    &secs),
+            0);
   results["seconds"]["simulate_office"] = secs;
-  ASSERT_EQ(RunStep(log, work, P + " simulate " + Quote(scenes / "calibration-board.toml") +
-                               " -o board --no-photos --threads 2 --json", &out, &secs), 0);
+  ASSERT_EQ(RunStep(log, work,
+                    P + " simulate " + Quote(scenes / "calibration-board.toml") +
+                        " -o board --no-photos --threads 2 --json",
+                    &out, &secs),
+            0);
   results["seconds"]["simulate_board"] = secs;
   nlohmann::json gt;
   {
@@ -208,7 +213,10 @@ TEST(E2E, OfficeAcquisitionToModel) {
   ASSERT_EQ(gt.at("stations").size(), 3u);
 
   // 2. Bias table from the board, applied to every station.
-  ASSERT_EQ(RunStep(log, work, P + " bias-calibrate board/board-scan.rtpi -o board/bias.table --json", &out, &secs), 0);
+  ASSERT_EQ(
+      RunStep(log, work, P + " bias-calibrate board/board-scan.rtpi -o board/bias.table --json",
+              &out, &secs),
+      0);
   results["seconds"]["bias_calibrate"] = secs;
   results["bias_calibrate"] = nlohmann::json::parse(out);
   // 3. Starts without the true poses: office-1 keeps its pose (it defines the world frame, as the
@@ -221,8 +229,11 @@ TEST(E2E, OfficeAcquisitionToModel) {
   double t_correct = 0, t_denoise = 0;
   for (size_t k = 0; k < 3; ++k) {
     const std::string& s = kStations[k];
-    ASSERT_EQ(RunStep(log, work, P + " bias-correct office/" + s + ".rtpi -t board/bias.table -o " + s +
-                                 ".corrected.rtpi --json", &out, &secs), 0);
+    ASSERT_EQ(RunStep(log, work,
+                      P + " bias-correct office/" + s + ".rtpi -t board/bias.table -o " + s +
+                          ".corrected.rtpi --json",
+                      &out, &secs),
+              0);
     t_correct += secs;
     auto t = prep::sim::ReadTruth((work / "office" / (s + ".truth")).string());
     ASSERT_TRUE(t.ok()) << t.error().message;
@@ -239,8 +250,11 @@ TEST(E2E, OfficeAcquisitionToModel) {
     // 4. MLS denoising (h = 4a with the scanner's 12.7 mm accuracy, the default); the normals
     // are oriented towards the scanner (the rtpi origin). Written as PLY with normals: an rtpi
     // output cannot hold points that MLS moved off their strip's azimuth.
-    ASSERT_EQ(RunStep(log, work, P + " denoise reg/" + s + ".rtpi -o " + s + ".denoised.ply --threads 2 --json",
-                  &out, &secs), 0);
+    ASSERT_EQ(
+        RunStep(log, work,
+                P + " denoise reg/" + s + ".rtpi -o " + s + ".denoised.ply --threads 2 --json",
+                &out, &secs),
+        0);
     t_denoise += secs;
   }
   results["seconds"]["bias_correct"] = t_correct;
@@ -260,11 +274,15 @@ TEST(E2E, OfficeAcquisitionToModel) {
         ASSERT_EQ(corrected[k].strips[j].samples.size(), truth[k][j].size());
         for (size_t i = 0; i < truth[k][j].size(); ++i, ++idx) {
           if (truth[k][j][i].flags & 1) continue;
-          const Vec3d q = TruePoint(corrected[k].strips[j].samples[i], truth[k][j][i], file_pose[k]);
+          const Vec3d q =
+              TruePoint(corrected[k].strips[j].samples[i], truth[k][j][i], file_pose[k]);
           Vec3d p;
-          if (std::string(stage) == "raw") p = io::PoseApply(file_pose[k], io::RtpiToLocal(raw[k].strips[j].samples[i]));
-          else if (std::string(stage) == "corrected") p = io::PoseApply(file_pose[k], io::RtpiToLocal(corrected[k].strips[j].samples[i]));
-          else p = denoised[k].position[idx];
+          if (std::string(stage) == "raw")
+            p = io::PoseApply(file_pose[k], io::RtpiToLocal(raw[k].strips[j].samples[i]));
+          else if (std::string(stage) == "corrected")
+            p = io::PoseApply(file_pose[k], io::RtpiToLocal(corrected[k].strips[j].samples[i]));
+          else
+            p = denoised[k].position[idx];
           sum2 += Dot(p - q, p - q);
           n += 1;
         }
@@ -272,15 +290,18 @@ TEST(E2E, OfficeAcquisitionToModel) {
       const double rms = std::sqrt(sum2 / std::max(1.0, n));
       results["position_rms_mm"][kStations[k]][stage] = rms * 1e3;
       log.Line("e2e: " + kStations[k] + " " + stage +
-               Fmt(": position RMS vs truth %.2f mm over %.0f samples (mixed pixels excluded)", rms * 1e3, n));
+               Fmt(": position RMS vs truth %.2f mm over %.0f samples (mixed pixels excluded)",
+                   rms * 1e3, n));
     }
   }
 
   // The .rtpi output of denoise keeps the scan's structure: every sample keeps its ray (theta,
   // phi) and moves along it onto the MLS surface. It must remove noise as the PLY output does.
   {
-    ASSERT_EQ(RunStep(log, work, P + " denoise reg/office-1.rtpi -o office-1.denoised.rtpi --threads 2 --json",
-                      &out, &secs), 0);
+    ASSERT_EQ(RunStep(log, work,
+                      P + " denoise reg/office-1.rtpi -o office-1.denoised.rtpi --threads 2 --json",
+                      &out, &secs),
+              0);
     auto dr = io::ReadRtpi((work / "office-1.denoised.rtpi").string());
     ASSERT_TRUE(dr.ok()) << dr.error().message;
     ASSERT_EQ(dr->strips.size(), corrected[0].strips.size());
@@ -293,7 +314,8 @@ TEST(E2E, OfficeAcquisitionToModel) {
         ASSERT_EQ(d.theta, c.theta);
         ASSERT_EQ(d.phi, c.phi);
         if (truth[0][j][i].flags & 1) continue;
-        const Vec3d e = io::PoseApply(dr->pose, io::RtpiToLocal(d)) - TruePoint(c, truth[0][j][i], file_pose[0]);
+        const Vec3d e = io::PoseApply(dr->pose, io::RtpiToLocal(d)) -
+                        TruePoint(c, truth[0][j][i], file_pose[0]);
         sum2 += Dot(e, e);
         n += 1;
       }
@@ -301,7 +323,8 @@ TEST(E2E, OfficeAcquisitionToModel) {
     const double rms = std::sqrt(sum2 / std::max(1.0, n));
     const double before = results["position_rms_mm"]["office-1"]["corrected"].get<double>() * 1e-3;
     results["position_rms_mm"]["office-1"]["denoised_rtpi_along_ray"] = rms * 1e3;
-    log.Line(Fmt("e2e: office-1 denoised to .rtpi (along the rays): position RMS vs truth %.2f mm", rms * 1e3));
+    log.Line(Fmt("e2e: office-1 denoised to .rtpi (along the rays): position RMS vs truth %.2f mm",
+                 rms * 1e3));
     EXPECT_LT(rms, 0.9 * before);
   }
 
@@ -311,8 +334,12 @@ TEST(E2E, OfficeAcquisitionToModel) {
   // heading and the translation only (--levelled); a 6-DOF search matches this nearly symmetric
   // box room upside down (docs/pipeline.md). The chain's ICP and the pose graph then solve the
   // three scans together, from 15 cm down (--max-distance 0.15, 4 rounds).
-  ASSERT_EQ(RunStep(log, work, P + " rtpi-register office-1.denoised.ply office-2.denoised.ply office-3.denoised.ply"
-                               " --levelled --max-distance 0.15 --rounds 4 -o office.transforms --json", &out, &secs), 0);
+  ASSERT_EQ(
+      RunStep(log, work,
+              P + " rtpi-register office-1.denoised.ply office-2.denoised.ply office-3.denoised.ply"
+                  " --levelled --max-distance 0.15 --rounds 4 -o office.transforms --json",
+              &out, &secs),
+      0);
   results["rtpi_register"] = nlohmann::json::parse(out);
   results["seconds"]["register"] = secs;
   auto tf = reg::ReadTransforms((work / "office.transforms").string());
@@ -335,7 +362,8 @@ TEST(E2E, OfficeAcquisitionToModel) {
     const double er = AngleDeg(est[k], tru);
     worst_t = std::max(worst_t, et);
     worst_r = std::max(worst_r, er);
-    results["registration"][kStations[k]] = {{"translation_at_centroid_mm", et * 1e3}, {"rotation_deg", er}};
+    results["registration"][kStations[k]] = {{"translation_at_centroid_mm", et * 1e3},
+                                             {"rotation_deg", er}};
     log.Line("e2e: registration " + kStations[k] +
              Fmt(": %.3f mm at the scan centroid, %.4f degrees", et * 1e3, er));
     EXPECT_LT(et, 0.005) << kStations[k];
@@ -354,7 +382,9 @@ TEST(E2E, OfficeAcquisitionToModel) {
     for (size_t i = 0; i < denoised[k].size(); ++i) {
       merged.position.push_back(io::PoseApply(t, denoised[k].position[i]));
       Vec3d n{0, 0, 0};
-      if (has_n) n = core::Rotate(Q(t), Vec3d{denoised[k].normal[i].x, denoised[k].normal[i].y, denoised[k].normal[i].z});
+      if (has_n)
+        n = core::Rotate(
+            Q(t), Vec3d{denoised[k].normal[i].x, denoised[k].normal[i].y, denoised[k].normal[i].z});
       merged.normal.push_back({float(n.x), float(n.y), float(n.z)});
     }
   }
@@ -362,21 +392,33 @@ TEST(E2E, OfficeAcquisitionToModel) {
   std::string photo_args;
   for (const auto& cam : gt.at("cameras")) {
     const std::string name = cam.at("name");
-    nlohmann::json k = {{"format", "pw-intrinsics"}, {"version", 1}, {"width", cam["width"]},
-                        {"height", cam["height"]}, {"fx", cam["fx"]}, {"fy", cam["fy"]},
-                        {"cx", cam["cx"]}, {"cy", cam["cy"]},
-                        {"distortion", {cam["k1"], cam["k2"], 0.0, 0.0, cam["k3"]}}, {"rms_px", 0.0}};
+    nlohmann::json k = {{"format", "pw-intrinsics"},
+                        {"version", 1},
+                        {"width", cam["width"]},
+                        {"height", cam["height"]},
+                        {"fx", cam["fx"]},
+                        {"fy", cam["fy"]},
+                        {"cx", cam["cx"]},
+                        {"cy", cam["cy"]},
+                        {"distortion", {cam["k1"], cam["k2"], 0.0, 0.0, cam["k3"]}},
+                        {"rms_px", 0.0}};
     std::vector<double> r;
     for (const auto& row : cam.at("world_to_camera").at("R"))
       for (const auto& v : row) r.push_back(v);
-    nlohmann::json pose = {{"format", "pw-camera-pose"}, {"version", 1}, {"R", r},
+    nlohmann::json pose = {{"format", "pw-camera-pose"},
+                           {"version", 1},
+                           {"R", r},
                            {"t", cam.at("world_to_camera").at("t")}};
     std::ofstream(work / (name + ".intrinsics.json")) << k.dump(2) << "\n";
     std::ofstream(work / (name + ".pose.json")) << pose.dump(2) << "\n";
     photo_args += " --photo office/" + std::string(cam.at("image_file")) + " --intrinsics " + name +
                   ".intrinsics.json --pose " + name + ".pose.json";
   }
-  ASSERT_EQ(RunStep(log, work, P + " colorize registered.ply -o colored.ply --unseen black" + photo_args + " --json", &out, &secs), 0);
+  ASSERT_EQ(
+      RunStep(log, work,
+              P + " colorize registered.ply -o colored.ply --unseen black" + photo_args + " --json",
+              &out, &secs),
+      0);
   results["seconds"]["colorize"] = secs;
   const nlohmann::json cj = nlohmann::json::parse(out);
   const io::PointChunk colored = ReadOrDie(work / "colored.ply");
@@ -395,7 +437,9 @@ TEST(E2E, OfficeAcquisitionToModel) {
         if (c.r == 0 && c.g == 0 && c.b == 0) continue;
         ++coloured;
         const auto& t = truth[k][j][i].color;
-        const double e = (std::abs(c.r / 257.0 - t.r) + std::abs(c.g / 257.0 - t.g) + std::abs(c.b / 257.0 - t.b)) / 3.0;
+        const double e = (std::abs(c.r / 257.0 - t.r) + std::abs(c.g / 257.0 - t.g) +
+                          std::abs(c.b / 257.0 - t.b)) /
+                         3.0;
         err.push_back(e);
         if (!(truth[k][j][i].flags & 1)) err_clean.push_back(e);
       }
@@ -407,14 +451,20 @@ TEST(E2E, OfficeAcquisitionToModel) {
   size_t within10 = size_t(std::count_if(err.begin(), err.end(), [](double e) { return e <= 10; }));
   const double med = Percentile(err, 0.5), p90 = Percentile(err, 0.9);
   const double med_clean = Percentile(err_clean, 0.5);
-  results["colour"] = {{"points", merged.size()}, {"coloured", coloured}, {"colorize_report_coloured", cj["colored"]},
-                       {"mean_abs_error", mean}, {"median_abs_error", med}, {"p90_abs_error", p90},
+  results["colour"] = {{"points", merged.size()},
+                       {"coloured", coloured},
+                       {"colorize_report_coloured", cj["colored"]},
+                       {"mean_abs_error", mean},
+                       {"median_abs_error", med},
+                       {"p90_abs_error", p90},
                        {"median_abs_error_without_mixed", med_clean},
                        {"fraction_within_10", double(within10) / double(err.size())}};
   log.Line("e2e: colour error vs truth (mean |d| over R,G,B, 0-255): " +
-           Fmt("mean %.2f, median %.2f, 90%% %.2f, median without mixed pixels %.2f", mean, med, p90, med_clean) +
-           Fmt("; %.1f%% within 10 levels; %.0f of %.0f points coloured", 100.0 * double(within10) / double(err.size()),
-               double(coloured), double(merged.size())));
+           Fmt("mean %.2f, median %.2f, 90%% %.2f, median without mixed pixels %.2f", mean, med,
+               p90, med_clean) +
+           Fmt("; %.1f%% within 10 levels; %.0f of %.0f points coloured",
+               100.0 * double(within10) / double(err.size()), double(coloured),
+               double(merged.size())));
   EXPECT_EQ(coloured, size_t(cj.at("colored").get<uint64_t>()));
   // Sanity bound: vignetting (strength 0.25) darkens the photos by up to a quarter towards the
   // corners, the only colour effect the office lists; so a correct pipeline leaves the median
@@ -425,8 +475,11 @@ TEST(E2E, OfficeAcquisitionToModel) {
   // The default for points no photo sees: a grey from their intensity (the denoised scans carry
   // the scanner's intensity), so nothing is left black that has an intensity.
   {
-    ASSERT_EQ(RunStep(log, work, P + " colorize office-1.denoised.ply -o office-1.grey.ply" + photo_args + " --json",
-                      &out, &secs), 0);
+    ASSERT_EQ(
+        RunStep(log, work,
+                P + " colorize office-1.denoised.ply -o office-1.grey.ply" + photo_args + " --json",
+                &out, &secs),
+        0);
     const nlohmann::json gj = nlohmann::json::parse(out);
     const io::PointChunk grey = ReadOrDie(work / "office-1.grey.ply");
     ASSERT_TRUE(grey.has(io::kColor));
@@ -453,7 +506,9 @@ TEST(E2E, OfficeAcquisitionToModel) {
     ASSERT_TRUE(WriteOrFail(work / (kStations[k] + ".colored.ply"), part));
     oct_inputs += " " + kStations[k] + ".colored.ply";
   }
-  ASSERT_EQ(RunStep(log, work, P + " oct-gen" + oct_inputs + " -o office.model --threads 2 --json", &out, &secs), 0);
+  ASSERT_EQ(RunStep(log, work, P + " oct-gen" + oct_inputs + " -o office.model --threads 2 --json",
+                    &out, &secs),
+            0);
   results["seconds"]["oct_gen"] = secs;
   EXPECT_EQ(RunStep(log, work, P + " oct-verify office.model --json", &out, &secs), 0);
   results["seconds"]["oct_verify"] = secs;
@@ -464,8 +519,9 @@ TEST(E2E, OfficeAcquisitionToModel) {
   EXPECT_TRUE(model->metadata().attributes & io::kColor);
   results["model_points"] = model->metadata().total_points;
   results["input_points"] = input_points;
-  log.Line(Fmt("e2e: model %.0f points (inputs %.0f), %.0f nodes", double(model->metadata().total_points),
-               double(input_points), double(model->metadata().node_count)));
+  log.Line(Fmt("e2e: model %.0f points (inputs %.0f), %.0f nodes",
+               double(model->metadata().total_points), double(input_points),
+               double(model->metadata().node_count)));
   std::ofstream(work / "e2e-results.json") << results.dump(2) << "\n";
   log.Line("e2e: results " + results.dump());
 }

@@ -73,8 +73,8 @@ TEST(GlfwContext, WindowShowsTheRenderedFrame) {
     auto c = CreateContext(o);
     ASSERT_FALSE(c.ok());
     EXPECT_NE(c.error().message.find("DISPLAY"), std::string::npos) << c.error().message;
-    PW_SKIP_UNLESS_REQUIRED(
-        "DISPLAY", "no DISPLAY (the test runs under xvfb-run where it is installed)");
+    PW_SKIP_UNLESS_REQUIRED("DISPLAY",
+                            "no DISPLAY (the test runs under xvfb-run where it is installed)");
   }
   ContextOptions o;
   o.backend = "glfw";

@@ -27,7 +27,9 @@ uint32_t Px(const image::Image& img, int x, int y_window) {
   return v;
 }
 uint32_t Rgba(uint8_t r, uint8_t g, uint8_t b) { return r | g << 8 | b << 16 | 0xFFu << 24; }
-uint32_t IdAt(const IdImage& img, int x, int y_window) { return img.at(x, img.height - 1 - y_window); }
+uint32_t IdAt(const IdImage& img, int x, int y_window) {
+  return img.at(x, img.height - 1 - y_window);
+}
 
 // A world point (relative to the eye at the origin) on the pixel centre (px, py) at depth z > 0:
 // xw = 100 x / z + 128, yw = 100 y / z + 96 (TestFrame).
@@ -46,19 +48,27 @@ TEST_P(BackendTest, KnownSceneHitsHandComputedPixels) {
   // (20.7, 30.2) -> columns 20..21, rows 29..30.
   std::vector<core::Vec3f> p1 = {OnPixel(50, 40, 2), OnPixel(200, 150, 3), OnPixel(0, 0, 1.5)};
   std::vector<uint32_t> c1 = {Rgba(255, 0, 0), Rgba(0, 255, 0), Rgba(0, 0, 255)};
-  std::vector<core::Vec3f> p2 = {OnPixel(50, 40, 1.5), OnPixel(200, 150, 3), {0, 0, 1},
-                                 OnPixel(60, 60, 150)};
-  std::vector<uint32_t> c2 = {Rgba(255, 255, 0), Rgba(255, 0, 255), Rgba(1, 2, 3),
-                              Rgba(4, 5, 6)};
-  std::vector<core::Vec3f> p3 = {OnPixel(100, 100, 2), {float((20.7 - 128) / 100), float((30.2 - 96) / 100), -1}};
+  std::vector<core::Vec3f> p2 = {
+      OnPixel(50, 40, 1.5), OnPixel(200, 150, 3), {0, 0, 1}, OnPixel(60, 60, 150)};
+  std::vector<uint32_t> c2 = {Rgba(255, 255, 0), Rgba(255, 0, 255), Rgba(1, 2, 3), Rgba(4, 5, 6)};
+  std::vector<core::Vec3f> p3 = {OnPixel(100, 100, 2),
+                                 {float((20.7 - 128) / 100), float((30.2 - 96) / 100), -1}};
   std::vector<uint32_t> c3 = {Rgba(7, 8, 9), Rgba(11, 12, 13)};
   ASSERT_TRUE(b->Begin(f).ok());
   DrawBatch b1{.id = 1, .origin = {}, .local = p1, .rgba8 = c1, .count = 3};
   DrawBatch b2{.id = 2, .origin = {}, .local = p2, .rgba8 = c2, .count = 4};
-  DrawBatch b3a{.id = 3, .origin = {}, .local = std::span(p3).first(1), .rgba8 = std::span(c3).first(1),
-                .count = 1, .point_size = 3};
-  DrawBatch b3b{.id = 4, .origin = {}, .local = std::span(p3).last(1), .rgba8 = std::span(c3).last(1),
-                .count = 1, .point_size = 2};
+  DrawBatch b3a{.id = 3,
+                .origin = {},
+                .local = std::span(p3).first(1),
+                .rgba8 = std::span(c3).first(1),
+                .count = 1,
+                .point_size = 3};
+  DrawBatch b3b{.id = 4,
+                .origin = {},
+                .local = std::span(p3).last(1),
+                .rgba8 = std::span(c3).last(1),
+                .count = 1,
+                .point_size = 2};
   for (const DrawBatch* d : {&b1, &b2, &b3a, &b3b}) ASSERT_TRUE(b->Draw(*d).ok());
   auto counters = b->End();
   ASSERT_TRUE(counters.ok()) << counters.error().message;
@@ -106,8 +116,11 @@ TEST_P(BackendTest, SplatsAcrossTheViewportEdgeKeepTheirInsidePart) {
   std::vector<float> sizes = {5, 4};
   ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
   for (size_t i = 0; i < 2; ++i)
-    ASSERT_TRUE(b->Draw({.id = uint32_t(i + 1), .local = std::span(p).subspan(i, 1), .count = 1,
-                         .point_size = sizes[i]}).ok());
+    ASSERT_TRUE(b->Draw({.id = uint32_t(i + 1),
+                         .local = std::span(p).subspan(i, 1),
+                         .count = 1,
+                         .point_size = sizes[i]})
+                    .ok());
   ASSERT_TRUE(b->End().ok());
   IdImage ids = std::move(b->ReadIds()).value();
   // gl-points too: its viewport extends past the framebuffer by the splat margin, so that GL,
@@ -124,8 +137,13 @@ TEST_P(BackendTest, SplatsAcrossTheViewportEdgeKeepTheirInsidePart) {
 TEST_P(BackendTest, NonFinitePointsAreNotDrawn) {
   PW_MAKE_BACKEND(b, GetParam());
   const float inf = INFINITY, nan = NAN;
-  std::vector<core::Vec3f> p = {{nan, 0, -2}, {0, nan, -2}, {0, 0, nan}, {inf, 0, -2},
-                                {0, -inf, -2}, {0, 0, -inf}, {1e30f, 1e30f, -1e-30f},
+  std::vector<core::Vec3f> p = {{nan, 0, -2},
+                                {0, nan, -2},
+                                {0, 0, nan},
+                                {inf, 0, -2},
+                                {0, -inf, -2},
+                                {0, 0, -inf},
+                                {1e30f, 1e30f, -1e-30f},
                                 OnPixel(7, 9, 2)};
   for (float size : {1.0f, 3.0f}) {
     ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
@@ -145,8 +163,8 @@ TEST_P(BackendTest, ColorModesFollowTheirRules) {
   std::vector<io::Rgb16> c = {{65535, 0, 257 * 128}, {0, 65535, 0}, {1000, 2000, 3000}};
   std::vector<float> in = {0.0f, 0.5f, 1.0f};
   std::vector<core::Vec3f> nrm = {{0, 0, 1}, {1, 0, 0}, {0, 0.6f, 0.8f}};
-  DrawBatch batch{.id = 9, .origin = {}, .local = p, .rgb16 = c, .intensity = in, .normal = nrm,
-                  .count = 3};
+  DrawBatch batch{
+      .id = 9, .origin = {}, .local = p, .rgb16 = c, .intensity = in, .normal = nrm, .count = 3};
   auto draw = [&](ColorMode m, double zmin, double zmax) {
     DrawSettings s;
     s.color_mode = m;
@@ -260,7 +278,7 @@ TEST_P(BackendTest, EyeDomeLightingChangesOnlyPixelsNextToPoints) {
       // EDL only darkens.
       for (int k = 0; k < 3; ++k) EXPECT_LE(on.color.at(x, y)[k], off.color.at(x, y)[k]);
     }
-  EXPECT_GT(changed, 1000u);  // silhouettes around 3000 splats
+  EXPECT_GT(changed, 1000u);    // silhouettes around 3000 splats
   EXPECT_GT(changed_fg, 100u);  // depth edges between points shade points too
 }
 
@@ -272,7 +290,8 @@ TEST_P(BackendTest, RejectsBadBatches) {
   ASSERT_TRUE(b->Begin(test::TestFrame({0, 0, 0})).ok());
   auto s = b->Draw({.id = 1, .local = p, .count = 11});
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.error().message.find("exceeds the 10 positions"), std::string::npos) << s.error().message;
+  EXPECT_NE(s.error().message.find("exceeds the 10 positions"), std::string::npos)
+      << s.error().message;
   s = b->Draw({.id = 1, .local = p, .intensity = in, .count = 10});
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.error().message.find("intensities"), std::string::npos);
@@ -303,7 +322,9 @@ TEST_P(BackendTest, AdaptiveSplatsAreTheSpacingProjectedPerPoint) {
       for (int i = 0; i < 5; ++i) p.push_back(OnPixel(px[i], 96, z[i]));
       ASSERT_TRUE(b->Begin(f).ok());
       for (int i = 0; i < 5; ++i)
-        ASSERT_TRUE(b->Draw({.id = uint32_t(i + 1), .local = std::span(p).subspan(size_t(i), 1), .count = 1,
+        ASSERT_TRUE(b->Draw({.id = uint32_t(i + 1),
+                             .local = std::span(p).subspan(size_t(i), 1),
+                             .count = 1,
                              .spacing = 0.5})
                         .ok());
       ASSERT_TRUE(b->End().ok());
@@ -314,7 +335,9 @@ TEST_P(BackendTest, AdaptiveSplatsAreTheSpacingProjectedPerPoint) {
         // The pixels of an n-pixel splat (round: pixel centres within n/2 of its centre).
         int want = 0;
         for (int a = 0; a < n; ++a)
-          for (int c = 0; c < n; ++c) want += shape == SplatShape::kSquare || (2 * a - n + 1) * (2 * a - n + 1) + (2 * c - n + 1) * (2 * c - n + 1) <= n * n;
+          for (int c = 0; c < n; ++c)
+            want += shape == SplatShape::kSquare ||
+                    (2 * a - n + 1) * (2 * a - n + 1) + (2 * c - n + 1) * (2 * c - n + 1) <= n * n;
         int got = 0, x_lo = 1 << 20, x_hi = -1;
         for (int y = 0; y < 192; ++y)
           for (int x = 0; x < 256; ++x)
@@ -324,14 +347,16 @@ TEST_P(BackendTest, AdaptiveSplatsAreTheSpacingProjectedPerPoint) {
               x_hi = std::max(x_hi, x);
             }
         EXPECT_EQ(got, want) << "point " << i << " max " << max_size << " " << ToString(shape);
-        EXPECT_EQ(x_hi - x_lo + 1, n) << "point " << i << " max " << max_size << " " << ToString(shape);
+        EXPECT_EQ(x_hi - x_lo + 1, n)
+            << "point " << i << " max " << max_size << " " << ToString(shape);
       }
       if (shape == SplatShape::kRound) {
         // Hand counts: a 3-pixel disc keeps its corners ((2, 2): 8 <= 9), a 4-pixel one drops
         // them (18 > 16), a 16-pixel one keeps 208 of 256.
         int n16 = 0;
         for (int a = 0; a < 16; ++a)
-          for (int c = 0; c < 16; ++c) n16 += (2 * a - 15) * (2 * a - 15) + (2 * c - 15) * (2 * c - 15) <= 256;
+          for (int c = 0; c < 16; ++c)
+            n16 += (2 * a - 15) * (2 * a - 15) + (2 * c - 15) * (2 * c - 15) <= 256;
         EXPECT_EQ(n16, 208);
       }
     }
@@ -363,21 +388,20 @@ TEST_P(BackendTest, IntensityIsStretchedToTheGivenRange) {
       const uint8_t g = uint8_t(t * 255.0f + 0.5f);
       EXPECT_EQ(Px(*img, 30 + 40 * i, 50), Rgba(g, g, g)) << i << " " << ToString(m);
     }
-    EXPECT_EQ(Px(*img, 30, 50), Rgba(0, 0, 0));      // below the range
+    EXPECT_EQ(Px(*img, 30, 50), Rgba(0, 0, 0));         // below the range
     EXPECT_EQ(Px(*img, 150, 50), Rgba(255, 255, 255));  // its top
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, BackendTest,
-                         ::testing::Values("cpu", "gl-points", "gl-compute"),
+INSTANTIATE_TEST_SUITE_P(Backends, BackendTest, ::testing::Values("cpu", "gl-points", "gl-compute"),
                          test::BackendTestName);
 
 TEST(BackendAgreement, CpuAndGlComputeMatchExactlyOnRandomClouds) {
   PW_MAKE_BACKEND(cpu, "cpu");
   PW_MAKE_BACKEND(gc, "gl-compute");
   Cloud c = test::RandomCloud(100000, 3, {1.5, -2.25, 0.75});
-  for (ColorMode m : {ColorMode::kRgb, ColorMode::kIntensity, ColorMode::kElevation,
-                      ColorMode::kNormal}) {
+  for (ColorMode m :
+       {ColorMode::kRgb, ColorMode::kIntensity, ColorMode::kElevation, ColorMode::kNormal}) {
     for (float size : {1.0f, 3.0f}) {
       DrawSettings s;
       s.color_mode = m;

@@ -21,18 +21,18 @@ gfx::Context* SharedContext(std::string* why);
 
 // Creates a backend; without a context GL backends skip the test, or fail it where a context is
 // required (require.h).
-#define PW_MAKE_BACKEND(var, name)                                           \
-  std::unique_ptr<::pw::render::Backend> var;                                \
-  {                                                                          \
-    std::string why_;                                                        \
-    ::pw::gfx::Context* ctx_ = nullptr;                                      \
-    if (std::string(name) != "cpu") {                                        \
-      ctx_ = ::pw::render::test::SharedContext(&why_);                       \
+#define PW_MAKE_BACKEND(var, name)                                         \
+  std::unique_ptr<::pw::render::Backend> var;                              \
+  {                                                                        \
+    std::string why_;                                                      \
+    ::pw::gfx::Context* ctx_ = nullptr;                                    \
+    if (std::string(name) != "cpu") {                                      \
+      ctx_ = ::pw::render::test::SharedContext(&why_);                     \
       if (!ctx_) PW_SKIP_UNLESS_REQUIRED("GL", "no GL context: " << why_); \
-    }                                                                        \
-    auto r_ = ::pw::render::CreateBackend(name, ctx_);                       \
-    ASSERT_TRUE(r_.ok()) << r_.error().message;                              \
-    var = std::move(r_).value();                                             \
+    }                                                                      \
+    auto r_ = ::pw::render::CreateBackend(name, ctx_);                     \
+    ASSERT_TRUE(r_.ok()) << r_.error().message;                            \
+    var = std::move(r_).value();                                           \
   }
 
 // Points with their attributes, owned, drawable as batches of `per_batch` points.
@@ -49,8 +49,7 @@ struct Cloud {
 Cloud RandomCloud(size_t n, uint32_t seed, const core::Vec3d& eye);
 
 // The camera of the tests: at `eye`, identity orientation (looking down -z), 256x192.
-FrameParams TestFrame(const core::Vec3d& eye, int w = 256, int h = 192,
-                      const DrawSettings& s = {});
+FrameParams TestFrame(const core::Vec3d& eye, int w = 256, int h = 192, const DrawSettings& s = {});
 
 struct Frame {
   image::Image color;

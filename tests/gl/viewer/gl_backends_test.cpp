@@ -17,10 +17,10 @@
 #include <vector>
 
 #include "gfx/context.h"
+#include "require.h"
 #include "scene.h"
 #include "viewer/frame_renderer.h"
 #include "wall/geometry.h"
-#include "require.h"
 
 namespace pw::viewer {
 namespace {

@@ -12,10 +12,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "octree/model.h"
 #include "scene.h"
 #include "server/standalone.h"
 #include "viewer/camera_path.h"
-#include "octree/model.h"
 #include "viewer/frame_renderer.h"
 
 namespace pw::viewer {
@@ -50,7 +50,8 @@ RenderSettings Settings(const std::string& vis, uint64_t budget) {
 }
 
 core::View RandomView(std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> x(0.5, 19.5), y(0.5, 11.5), z(0.5, 2.5), a(0, 2 * std::numbers::pi);
+  std::uniform_real_distribution<double> x(0.5, 19.5), y(0.5, 11.5), z(0.5, 2.5),
+      a(0, 2 * std::numbers::pi);
   core::View v;
   v.position = {x(rng), y(rng), z(rng)};
   double yaw = a(rng);
@@ -177,8 +178,9 @@ TEST_F(ViewerTest, StandaloneWritesFramesAndStatistics) {
   std::ifstream in(out + "/stats.json");
   auto j = nlohmann::json::parse(in);
   ASSERT_EQ(j.size(), 3u);
-  for (const char* k : {"frame_ms", "points_drawn", "nodes_visible", "nodes_drawn", "nodes_missing",
-                        "cache_hits", "bytes_read", "prefetch_hits", "accuracy", "accuracy_foreground"})
+  for (const char* k :
+       {"frame_ms", "points_drawn", "nodes_visible", "nodes_drawn", "nodes_missing", "cache_hits",
+        "bytes_read", "prefetch_hits", "accuracy", "accuracy_foreground"})
     EXPECT_TRUE(j[0].contains(k)) << k;
   EXPECT_GT(j[0]["bytes_read"].get<uint64_t>(), 0u);
   EXPECT_GT(j[0]["accuracy"].get<double>(), 0.5);

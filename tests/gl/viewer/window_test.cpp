@@ -6,10 +6,10 @@
 #include <filesystem>
 
 #include "gfx/context.h"
+#include "require.h"
 #include "scene.h"
 #include "server/standalone.h"
 #include "viewer/camera_path.h"
-#include "require.h"
 
 namespace pw::viewer {
 namespace {

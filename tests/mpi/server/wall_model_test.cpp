@@ -10,8 +10,8 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -24,10 +24,10 @@
 #include "io/point_chunk.h"
 #include "io/writer.h"
 #include "net/transport.h"
+#include "require.h"
 #include "viewer/camera_path.h"
 #include "viewer/frame_renderer.h"
 #include "wall/wall_config.h"
-#include "require.h"
 
 namespace pw {
 namespace {
@@ -38,7 +38,6 @@ using Clock = std::chrono::steady_clock;
 std::string Bin(const std::string& name) { return std::string(PW_BINARY_DIR) + "/bin/" + name; }
 
 using test::Child;
-
 
 // A coloured scene: a ground plane, a sphere and two boxes' faces, ~40k points in [-2, 2]^3.
 io::PointChunk Scene() {
@@ -130,7 +129,9 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
   // the client's view is used as sent.
   std::string cfg_path = (dir / "wall.toml").string();
   std::ofstream(cfg_path) << "[wall]\ncolumns = 2\nrows = 2\ntile_width = 160\ntile_height = 120\n"
-                             "[model]\npath = \"" << model << "\"\n"
+                             "[model]\npath = \""
+                          << model
+                          << "\"\n"
                              "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
                              "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\n"
                              "[[tile]]\nrank = 2\ncolumn = 0\nrow = 1\n"
@@ -146,13 +147,15 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
   auto path = viewer::ReadCameraPath(path_file);
   ASSERT_TRUE(path.ok()) << path.error().message;
   fs::path ref_dir = dir / "standalone";
-  std::vector<std::string> render_opts = {"--backend", "cpu", "--visibility", "frustum",
-                                          "--complete", "--lod", "1", "--budget", "100000000"};
+  std::vector<std::string> render_opts = {"--backend", "cpu",        "--visibility",
+                                          "frustum",   "--complete", "--lod",
+                                          "1",         "--budget",   "100000000"};
   render_opts.insert(render_opts.end(), extra.begin(), extra.end());
   {
-    std::vector<std::string> a = {Bin("pw-server"), "--standalone", "--model", model, "--path",
-                                  path_file, "--fps", "1", "--width", std::to_string(W),
-                                  "--height", std::to_string(H), "--out", ref_dir.string()};
+    std::vector<std::string> a = {
+        Bin("pw-server"), "--standalone",    "--model", model,           "--path",
+        path_file,        "--fps",           "1",       "--width",       std::to_string(W),
+        "--height",       std::to_string(H), "--out",   ref_dir.string()};
     a.insert(a.end(), render_opts.begin(), render_opts.end());
     Child sa(a, (dir / "standalone.log").string());
     ASSERT_EQ(sa.Wait(300), 0) << sa.Output();
@@ -179,11 +182,29 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
   ASSERT_TRUE(link.ok()) << link.error().message;
   auto& client = *link;
   fs::path wall_dir = dir / "wall";
-  std::vector<std::string> a = {PW_MPIEXEC, "-n", "4", "--oversubscribe", "--bind-to", "none",
-                                "--mca", "btl", "self,vader", "--mca", "oob_tcp_if_include", "lo",
-                                Bin("pw-server"), "--wall", cfg_path, "--renderer", "model",
-                                "--view-endpoint", client->view_endpoint(), "--stats-endpoint",
-                                client->stats_endpoint(), "--write-wall", wall_dir.string(),
+  std::vector<std::string> a = {PW_MPIEXEC,
+                                "-n",
+                                "4",
+                                "--oversubscribe",
+                                "--bind-to",
+                                "none",
+                                "--mca",
+                                "btl",
+                                "self,vader",
+                                "--mca",
+                                "oob_tcp_if_include",
+                                "lo",
+                                Bin("pw-server"),
+                                "--wall",
+                                cfg_path,
+                                "--renderer",
+                                "model",
+                                "--view-endpoint",
+                                client->view_endpoint(),
+                                "--stats-endpoint",
+                                client->stats_endpoint(),
+                                "--write-wall",
+                                wall_dir.string(),
                                 "--json"};
   a.insert(a.end(), render_opts.begin(), render_opts.end());
   Child server(a, (dir / "server.log").string());
@@ -264,7 +285,8 @@ TEST(WallModel, ThreePixelSplatsStitchEqualTheWholeCanvas) {
 TEST(WallModel, TwoRanksInWindowsUnderXvfb) {
   for (const char* b : {"pw-prep", "pw-server", "pw-client"})
     ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
-  if (std::system("command -v xvfb-run > /dev/null 2>&1 && command -v xwininfo > /dev/null 2>&1") != 0)
+  if (std::system("command -v xvfb-run > /dev/null 2>&1 && command -v xwininfo > /dev/null 2>&1") !=
+      0)
     PW_SKIP_UNLESS_REQUIRED(
         "TOOLS", "xvfb-run or xwininfo is not installed (apt-get install xvfb x11-utils)");
   const Built& built = Model();
@@ -273,7 +295,9 @@ TEST(WallModel, TwoRanksInWindowsUnderXvfb) {
   fs::create_directories(dir);
   std::string cfg = (dir / "wall.toml").string();
   std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 160\ntile_height = 120\n"
-                        "fullscreen = false\n[model]\npath = \"" << built.model << "\"\n"
+                        "fullscreen = false\n[model]\npath = \""
+                     << built.model
+                     << "\"\n"
                         "[client]\nview_endpoint = \"tcp://127.0.0.1:5871\"\n"
                         "stats_endpoint = \"tcp://127.0.0.1:5872\"\n"
                         "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\nwindow_x = 10\nwindow_y = 20\n"
@@ -289,13 +313,13 @@ TEST(WallModel, TwoRanksInWindowsUnderXvfb) {
       << (dir / "tiles").string() << " --json > " << (dir / "server.log").string() << " 2>&1 &\n"
       << "srv=$!\n"
       << Bin("pw-client") << " --config " << cfg << " --orbit-center 0 0 0 --orbit-radius 3.5 "
-      << "--paced --frames 5 --connect-timeout 120 > " << (dir / "client1.log").string() << " 2>&1\n"
+      << "--paced --frames 5 --connect-timeout 120 > " << (dir / "client1.log").string()
+      << " 2>&1\n"
       << "xwininfo -root -tree > " << (dir / "windows.txt").string() << " 2>&1\n"
       << Bin("pw-client") << " --config " << cfg << " --orbit-center 0 0 0 --paced --frames 1 "
       << "--quit --connect-timeout 60 > " << (dir / "client2.log").string() << " 2>&1\n"
       << "wait $srv\n";
-  Child run({"/bin/sh", "-c",
-             "exec xvfb-run -a -s '-screen 0 800x600x24' /bin/sh " + script},
+  Child run({"/bin/sh", "-c", "exec xvfb-run -a -s '-screen 0 800x600x24' /bin/sh " + script},
             (dir / "run.log").string());
   int rc = run.Wait(300);
   auto read = [](const fs::path& f) {
@@ -317,14 +341,16 @@ TEST(WallModel, TwoRanksInWindowsUnderXvfb) {
     // Every rank drew its tile: the last frame written has lit pixels.
     std::string last;
     for (auto& e : fs::directory_iterator(dir / "tiles"))
-      if (e.path().string().ends_with("_r" + std::to_string(r) + ".png") && e.path().string() > last)
+      if (e.path().string().ends_with("_r" + std::to_string(r) + ".png") &&
+          e.path().string() > last)
         last = e.path().string();
     ASSERT_FALSE(last.empty()) << "rank " << r << " wrote no tile";
     auto img = image::ReadImage(last);
     ASSERT_TRUE(img.ok()) << img.error().message;
     int lit = 0;
     for (int y = 0; y < img->height; ++y)
-      for (int x = 0; x < img->width; ++x) lit += (img->at(x, y)[0] | img->at(x, y)[1] | img->at(x, y)[2]) != 0;
+      for (int x = 0; x < img->width; ++x)
+        lit += (img->at(x, y)[0] | img->at(x, y)[1] | img->at(x, y)[2]) != 0;
     EXPECT_GT(lit, 1000) << "rank " << r;
   }
 }

@@ -11,8 +11,8 @@
 
 #include <gtest/gtest.h>
 
-#include "octree/builder.h"
 #include "core/crc32c.h"
+#include "octree/builder.h"
 #include "octree/format.h"
 #include "octree/input.h"
 #include "octree/model.h"
@@ -44,7 +44,8 @@ TEST(Crc32c, KnownVectorsAndContinuation) {
   EXPECT_EQ(core::Crc32c("", 0), 0u);
   std::string s(1000, 'x');
   for (size_t i = 0; i < s.size(); ++i) s[i] = char(i * 7);
-  EXPECT_EQ(core::Crc32c(s.data() + 300, 700, core::Crc32c(s.data(), 300)), core::Crc32c(s.data(), s.size()));
+  EXPECT_EQ(core::Crc32c(s.data() + 300, 700, core::Crc32c(s.data(), 300)),
+            core::Crc32c(s.data(), s.size()));
 }
 
 TEST(OctGen, OneSplitAtCapacityPlusOne) {
@@ -66,7 +67,8 @@ TEST(OctGen, OneSplitAtCapacityPlusOne) {
   EXPECT_EQ(Contents(*m), Contents(pts));
   ExpectVerifies(t / "m");
 
-  auto r500 = BuildModel({ChunkInput("a", RandomPoints(500, 0, 10, 1))}, t / "m500", SmallOptions(500));
+  auto r500 =
+      BuildModel({ChunkInput("a", RandomPoints(500, 0, 10, 1))}, t / "m500", SmallOptions(500));
   ASSERT_TRUE(r500.ok());
   auto m500 = Model::Open(t / "m500");
   ASSERT_TRUE(m500.ok());
@@ -82,7 +84,8 @@ io::PointChunk Identical(size_t n, core::Vec3d p) {
 TEST(OctGen, SixHundredIdenticalPointsTerminateWithAllKept) {
   TempDir t;
   // Derived grid: the bounds have no extent, so the root is one step wide (the depth cap).
-  auto r = BuildModel({ChunkInput("same", Identical(600, {1.5, 2.5, 3.5}))}, t / "a", SmallOptions(500));
+  auto r =
+      BuildModel({ChunkInput("same", Identical(600, {1.5, 2.5, 3.5}))}, t / "a", SmallOptions(500));
   ASSERT_TRUE(r.ok()) << r.error().message;
   auto a = Model::Open(t / "a");
   ASSERT_TRUE(a.ok());
@@ -191,7 +194,8 @@ TEST(OctGen, UtmCoordinatesRoundTripWithinHalfResolution) {
   EXPECT_DOUBLE_EQ(res, 1e-4);
   // Exact reads: every input point is found within resolution/2 (matched by colour).
   std::map<std::array<uint16_t, 3>, core::Vec3d> want;
-  for (size_t i = 0; i < c.size(); ++i) want[{c.color[i].r, c.color[i].g, c.color[i].b}] = c.position[i];
+  for (size_t i = 0; i < c.size(); ++i)
+    want[{c.color[i].r, c.color[i].g, c.color[i].b}] = c.position[i];
   size_t seen = 0;
   double worst = 0, worst_float = 0;
   for (size_t i = 0; i < m->nodes().size(); ++i) {
@@ -222,7 +226,8 @@ TEST(OctGen, ShuffledPrefixIsAUniformSample) {
   auto pts = RandomPoints(40000, 0, 100, 9);
   std::vector<size_t> order(pts.size());
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return pts.position[a].x < pts.position[b].x; });
+  std::sort(order.begin(), order.end(),
+            [&](size_t a, size_t b) { return pts.position[a].x < pts.position[b].x; });
   io::PointChunk sorted;
   sorted.attributes = pts.attributes;
   for (size_t i : order) sorted.append_from(pts, i);
@@ -349,7 +354,9 @@ TEST(OctAdd, SameMultisetAsBuildingEverything) {
 }
 
 // World box of a node as a comparable key (keys change when the root grows).
-std::array<double, 4> BoxKey(const Node& n) { return {n.box.min.x, n.box.min.y, n.box.min.z, n.box.size().x}; }
+std::array<double, 4> BoxKey(const Node& n) {
+  return {n.box.min.x, n.box.min.y, n.box.min.z, n.box.size().x};
+}
 
 TEST(OctAdd, GrowthLeavesUntouchedNodesByteIdentical) {
   TempDir t;
@@ -362,7 +369,8 @@ TEST(OctAdd, GrowthLeavesUntouchedNodesByteIdentical) {
     auto m = Model::Open(t / "m");
     ASSERT_TRUE(m.ok());
     old_nodes = m->nodes().size();
-    for (size_t i = 0; i < m->nodes().size(); ++i) before[BoxKey(m->nodes()[i])] = *m->ReadNodeRaw(i);
+    for (size_t i = 0; i < m->nodes().size(); ++i)
+      before[BoxKey(m->nodes()[i])] = *m->ReadNodeRaw(i);
   }
   // Far outside: the root doubles several times; no old node receives a point.
   auto far = RandomPoints(3000, 0, 10, 7, {100, -50, 40});
@@ -423,7 +431,9 @@ bool Mentions(const VerifyReport& r, const std::string& what) {
 
 TEST(OctVerify, DetectsCorruption) {
   TempDir t;
-  ASSERT_TRUE(BuildModel({ChunkInput("a", RandomPoints(5000, 0, 10, 10))}, t / "m", SmallOptions(500)).ok());
+  ASSERT_TRUE(
+      BuildModel({ChunkInput("a", RandomPoints(5000, 0, 10, 10))}, t / "m", SmallOptions(500))
+          .ok());
   ExpectVerifies(t / "m");
   auto copy = [&](const std::string& name) {
     std::filesystem::copy(t / "m", t / name, std::filesystem::copy_options::recursive);
@@ -442,7 +452,8 @@ TEST(OctVerify, DetectsCorruption) {
   FlipByte(d1 + "/" + PackName(nodes[3].file), nodes[3].offset + 5);
   auto r1 = VerifyModel(d1);
   EXPECT_FALSE(r1.ok());
-  EXPECT_TRUE(Mentions(r1, "node " + ToString(nodes[3].key) + ": checksum mismatch")) << Problems(r1);
+  EXPECT_TRUE(Mentions(r1, "node " + ToString(nodes[3].key) + ": checksum mismatch"))
+      << Problems(r1);
   auto m1 = Model::Open(d1);
   ASSERT_TRUE(m1.ok());  // opening reads only the hierarchy
   auto bad = m1->ReadNodeExact(3);
@@ -515,9 +526,10 @@ TEST(OctVerify, DetectsCorruption) {
   std::string d6 = copy("magic");
   FlipByte(d6 + "/" + meta.hierarchy_file, 0);
   EXPECT_TRUE(Mentions(VerifyModel(d6), "magic") || Mentions(VerifyModel(d6), "checksum"));
-  auto v3 = ParseMetadata(std::string(EncodeMetadata(meta)).replace(EncodeMetadata(meta).find("\"version\": 2"), 12,
-                                                                     "\"version\": 3"),
-                          "m.json");
+  auto v3 =
+      ParseMetadata(std::string(EncodeMetadata(meta))
+                        .replace(EncodeMetadata(meta).find("\"version\": 2"), 12, "\"version\": 3"),
+                    "m.json");
   ASSERT_FALSE(v3.ok());
   EXPECT_NE(v3.error().message.find("unsupported model version 3"), std::string::npos);
 }
@@ -532,7 +544,8 @@ TEST(OctGen, RejectsNonFiniteInputWithFileAndIndex) {
   EXPECT_NE(r.error().message.find("not finite"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(t / "m"));
   // oct-add rejects it too and leaves the model as it was.
-  ASSERT_TRUE(BuildModel({ChunkInput("a", RandomPoints(100, 0, 1, 12))}, t / "ok", SmallOptions(10)).ok());
+  ASSERT_TRUE(
+      BuildModel({ChunkInput("a", RandomPoints(100, 0, 1, 12))}, t / "ok", SmallOptions(10)).ok());
   auto add = AddToModel(t / "ok", {ChunkInput("bad", pts)}, SmallOptions(10));
   ASSERT_FALSE(add.ok());
   EXPECT_NE(add.error().message.find("bad: point 37"), std::string::npos);
@@ -568,7 +581,8 @@ TEST(ModelReader, ExportsEveryPointWithItsScan) {
   TempDir t;
   auto a = RandomPoints(3000, 0, 5, 15);
   auto b = RandomPoints(2000, 0, 5, 16);
-  ASSERT_TRUE(BuildModel({ChunkInput("a", a), ChunkInput("b", b)}, t / "m", SmallOptions(100)).ok());
+  ASSERT_TRUE(
+      BuildModel({ChunkInput("a", a), ChunkInput("b", b)}, t / "m", SmallOptions(100)).ok());
   auto reader = OpenModelReader(t / "m");
   ASSERT_TRUE(reader.ok());
   EXPECT_EQ((*reader)->info().format, "model");
@@ -597,7 +611,8 @@ TEST(ModelReader, ExportsEveryPointWithItsScan) {
 
 TEST(OctAdd, RefusesAConcurrentWriter) {
   TempDir t;
-  ASSERT_TRUE(BuildModel({ChunkInput("a", RandomPoints(100, 0, 1, 17))}, t / "m", SmallOptions(10)).ok());
+  ASSERT_TRUE(
+      BuildModel({ChunkInput("a", RandomPoints(100, 0, 1, 17))}, t / "m", SmallOptions(10)).ok());
   auto lock = ModelLock::Acquire(t / "m");
   ASSERT_TRUE(lock.ok());
   // flock locks are per open file description: a second open in this process conflicts too.

@@ -27,7 +27,8 @@ namespace fs = std::filesystem;
 std::string Prep() { return std::string(PW_BINARY_DIR) + "/bin/pw-prep"; }
 
 int Sh(const std::string& cmd, std::string* err = nullptr) {
-  const std::string e = (fs::temp_directory_path() / ("pw_tf_err_" + std::to_string(::getpid()))).string();
+  const std::string e =
+      (fs::temp_directory_path() / ("pw_tf_err_" + std::to_string(::getpid()))).string();
   const int rc = std::system((cmd + " >/dev/null 2>" + e).c_str());
   if (err) {
     std::ifstream in(e);
@@ -122,7 +123,8 @@ class OctTransforms : public ::testing::Test {
 TEST_F(OctTransforms, GenAppliesEachPose) {
   WriteTf({{"a.ply", pa_}, {"b.ply", pb_}});
   ASSERT_EQ(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " " + Q(dir_ / "in" / "b.ply") +
-               " -o " + Q(dir_ / "m") + " --threads 2 --transforms " + Q(dir_ / "t.transforms")), 0);
+               " -o " + Q(dir_ / "m") + " --threads 2 --transforms " + Q(dir_ / "t.transforms")),
+            0);
   ExpectSame(ModelPoints(dir_ / "m"), Expected(true));
   EXPECT_EQ(Sh(Prep() + " oct-verify " + Q(dir_ / "m")), 0);
   // Without --transforms the file coordinates are stored: the option is what moved b.
@@ -135,8 +137,9 @@ TEST_F(OctTransforms, GenAppliesEachPose) {
 TEST_F(OctTransforms, AddAppliesThePose) {
   WriteTf({{"b.ply", pb_}});
   ASSERT_EQ(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " -o " + Q(dir_ / "m")), 0);
-  ASSERT_EQ(Sh(Prep() + " oct-add " + Q(dir_ / "m") + " " + Q(dir_ / "in" / "b.ply") + " --transforms " +
-               Q(dir_ / "t.transforms")), 0);
+  ASSERT_EQ(Sh(Prep() + " oct-add " + Q(dir_ / "m") + " " + Q(dir_ / "in" / "b.ply") +
+               " --transforms " + Q(dir_ / "t.transforms")),
+            0);
   ExpectSame(ModelPoints(dir_ / "m"), Expected(true));
   EXPECT_EQ(Sh(Prep() + " oct-verify " + Q(dir_ / "m")), 0);
 }
@@ -144,8 +147,10 @@ TEST_F(OctTransforms, AddAppliesThePose) {
 TEST_F(OctTransforms, InputWithoutEntryIsAnError) {
   WriteTf({{"a.ply", pa_}});
   std::string err;
-  EXPECT_NE(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " " + Q(dir_ / "in" / "b.ply") + " -o " +
-                   Q(dir_ / "m") + " --transforms " + Q(dir_ / "t.transforms"), &err), 0);
+  EXPECT_NE(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " " + Q(dir_ / "in" / "b.ply") +
+                   " -o " + Q(dir_ / "m") + " --transforms " + Q(dir_ / "t.transforms"),
+               &err),
+            0);
   EXPECT_NE(err.find("t.transforms"), std::string::npos) << err;
   EXPECT_NE(err.find("b.ply"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(dir_ / "m"));
@@ -154,8 +159,10 @@ TEST_F(OctTransforms, InputWithoutEntryIsAnError) {
 TEST_F(OctTransforms, EntryWithoutInputIsAnError) {
   WriteTf({{"a.ply", pa_}, {"c.ply", pb_}});
   std::string err;
-  EXPECT_NE(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " -o " + Q(dir_ / "m") + " --transforms " +
-                   Q(dir_ / "t.transforms"), &err), 0);
+  EXPECT_NE(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " -o " + Q(dir_ / "m") +
+                   " --transforms " + Q(dir_ / "t.transforms"),
+               &err),
+            0);
   EXPECT_NE(err.find("t.transforms"), std::string::npos) << err;
   EXPECT_NE(err.find("c.ply"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(dir_ / "m"));
@@ -164,8 +171,10 @@ TEST_F(OctTransforms, EntryWithoutInputIsAnError) {
 TEST_F(OctTransforms, BadTransformsFileIsAnError) {
   std::ofstream(dir_ / "t.transforms") << "pw-transforms 2\n";
   std::string err;
-  EXPECT_NE(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " -o " + Q(dir_ / "m") + " --transforms " +
-                   Q(dir_ / "t.transforms"), &err), 0);
+  EXPECT_NE(Sh(Prep() + " oct-gen " + Q(dir_ / "in" / "a.ply") + " -o " + Q(dir_ / "m") +
+                   " --transforms " + Q(dir_ / "t.transforms"),
+               &err),
+            0);
   EXPECT_NE(err.find("t.transforms"), std::string::npos) << err;
 }
 

@@ -97,8 +97,8 @@ TEST(Colorize, DepthSplatAndVisibility) {
   for (int i = -10; i <= 10; ++i)
     for (int j = -10; j <= 10; ++j) pts.push_back({i * 0.2, j * 0.2, 4.0});
   const size_t wall = pts.size();
-  pts.push_back({0.2, 0.2, 8.0});     // hidden behind the wall, in a gap (pixel (33, 25))
-  pts.push_back({5.0, 0.0, 8.0});     // beside the wall, visible (projects at u = 62.75)
+  pts.push_back({0.2, 0.2, 8.0});  // hidden behind the wall, in a gap (pixel (33, 25))
+  pts.push_back({5.0, 0.0, 8.0});  // beside the wall, visible (projects at u = 62.75)
   image::Image img(64, 48);
   for (int y = 0; y < 48; ++y)
     for (int x = 0; x < 64; ++x) {

@@ -63,10 +63,16 @@ TEST(Mls, NoisyPlaneSmoothing) {
       ++n;
     }
     const double rms = std::sqrt(e2 / double(n)), input = std::sqrt(n2 / double(n));
-    std::printf("mls degree %d: %zu points, %.0f neighbours on average, %.0f points/s; residual "
-                "%.3f sigma\n", degree, p.size(),
-                [&] { double s = 0; for (auto v : r->neighbors) s += v; return s / double(p.size()); }(),
-                double(p.size()) / r->seconds, rms / kA);
+    std::printf(
+        "mls degree %d: %zu points, %.0f neighbours on average, %.0f points/s; residual "
+        "%.3f sigma\n",
+        degree, p.size(),
+        [&] {
+          double s = 0;
+          for (auto v : r->neighbors) s += v;
+          return s / double(p.size());
+        }(),
+        double(p.size()) / r->seconds, rms / kA);
     EXPECT_NEAR(input, kA, 0.05 * kA);
     EXPECT_LT(rms, 0.3 * kA) << "degree " << degree;
     EXPECT_GT(rms, 0.02 * kA) << "degree " << degree;  // smoothing, not a copy of the truth

@@ -22,7 +22,8 @@ using core::Vec3d;
 // Random samples of rectangles and boxes, about `density` per m^2, with Gaussian noise of
 // `noise` per axis; samples outside [xmin, xmax] in x are dropped.
 struct SurfaceSampler {
-  SurfaceSampler(unsigned seed, double density_, double noise, double xmin_ = -1e300, double xmax_ = 1e300)
+  SurfaceSampler(unsigned seed, double density_, double noise, double xmin_ = -1e300,
+                 double xmax_ = 1e300)
       : rng(seed), nd(0, noise), density(density_), xmin(xmin_), xmax(xmax_) {}
   void Keep(Vec3d q) {
     if (q.x < xmin || q.x > xmax) return;
@@ -208,7 +209,8 @@ TEST(Pipeline, LevelledSearchFindsHeadingInANearlySymmetricRoom) {
   o.icp.point_to_plane = true;
   o.features.voxel = 0.08;
   o.features.levelled = true;
-  auto r = AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o);
+  auto r =
+      AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o);
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_TRUE(r->features.converged);
   EXPECT_GT(r->features.hypotheses, 0u);
@@ -235,14 +237,17 @@ TEST(Pipeline, LevelledSearchUsesTheGivenVertical) {
   o.features.voxel = 0.08;
   o.features.levelled = true;
   o.features.up = {0, 1, 0};
-  auto r = AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o);
+  auto r =
+      AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o);
   ASSERT_TRUE(r.ok()) << r.error().message;
   const RigidPose coarse = FromMatrix(r->transform);
   EXPECT_LT(AngleDeg(coarse.R, T.R), 3.0);
   EXPECT_LT((coarse.t - T.t).norm(), 0.1);
   // The other verticals are refused: a zero vector is an error, not a silent z.
   o.features.up = {0, 0, 0};
-  EXPECT_FALSE(AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o).ok());
+  EXPECT_FALSE(
+      AlignPair(moving, fixed, nullptr, nullptr, nullptr, false, Eigen::Matrix4d::Identity(), o)
+          .ok());
 }
 
 TEST(Pipeline, GlobalAlignmentOfThreeScans) {
@@ -258,7 +263,8 @@ TEST(Pipeline, GlobalAlignmentOfThreeScans) {
   std::vector<RigidPose> start = truth;
   start[1].R = Eigen::AngleAxisd(0.03, Eigen::Vector3d(1, 0, 0)).toRotationMatrix() * start[1].R;
   start[1].t += Eigen::Vector3d(0.008, -0.005, 0.004);
-  start[2].R = Eigen::AngleAxisd(-0.03, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix() * start[2].R;
+  start[2].R = Eigen::AngleAxisd(-0.03, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix() *
+               start[2].R;
   start[2].t += Eigen::Vector3d(-0.006, 0.007, -0.003);
   GlobalOptions o;
   o.icp.max_correspondence_distance = 0.03;
@@ -358,7 +364,8 @@ TEST(TransformsFile, RoundTripAndErrors) {
 }
 
 TEST(Correspondences, TextAndJson) {
-  auto t = ParsePointPairs("pw-correspondences 1\n# a then b\n1 2 3 4 5 6\n1 1 1 2 2 2 0.5\n", "p.txt");
+  auto t =
+      ParsePointPairs("pw-correspondences 1\n# a then b\n1 2 3 4 5 6\n1 1 1 2 2 2 0.5\n", "p.txt");
   ASSERT_TRUE(t.ok()) << t.error().message;
   ASSERT_EQ(t->a.size(), 2u);
   EXPECT_EQ(t->b[0], Eigen::Vector3d(4, 5, 6));
@@ -372,7 +379,10 @@ TEST(Correspondences, TextAndJson) {
   EXPECT_FALSE(ParsePointPairs("pw-correspondences 1\n1 2 3 4 5\n", "p").ok());
   EXPECT_FALSE(ParsePointPairs("pw-correspondences 1\n1 2 3 4 5 x\n", "p").ok());
   EXPECT_FALSE(ParsePointPairs("pw-correspondences 1\n1 2 3 4 5 6 -1\n", "p").ok());
-  EXPECT_FALSE(ParsePointPairs("{\"format\": \"pw-correspondences\", \"version\": 1, \"pairs\": [{\"a\": [1,2]}]}", "p").ok());
+  EXPECT_FALSE(
+      ParsePointPairs(
+          "{\"format\": \"pw-correspondences\", \"version\": 1, \"pairs\": [{\"a\": [1,2]}]}", "p")
+          .ok());
   EXPECT_FALSE(ParsePointPairs("{broken", "p").ok());
   auto im = ParseImagePairs("pw-image-correspondences 1\n10.5 20 1 2 3\n", "i.txt");
   ASSERT_TRUE(im.ok()) << im.error().message;

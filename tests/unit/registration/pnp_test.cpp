@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <random>
 
-#include "registration/camera_cv.h"
 #include "image/image.h"
+#include "registration/camera_cv.h"
 #include "registration/camera_model.h"
 #include "registration/correspondences.h"
 
@@ -114,7 +114,8 @@ TEST(Pnp, CoplanarIppe) {
 // 4. Collinear points: degenerate, caught both before OpenCV and from OpenCV's own assertion.
 TEST(Pnp, CollinearIsDegenerate) {
   std::vector<Eigen::Vector3d> X;
-  for (int i = 0; i < 8; ++i) X.push_back(Eigen::Vector3d(-1, 0.5, 0.2) + i * Eigen::Vector3d(0.3, -0.1, 0.2));
+  for (int i = 0; i < 8; ++i)
+    X.push_back(Eigen::Vector3d(-1, 0.5, 0.2) + i * Eigen::Vector3d(0.3, -0.1, 0.2));
   const auto px = Project(K800(), TruePose(), X);
   PnpOptions o;
   const PnpResult r = SolvePnp(X, px, K800(), o);
@@ -169,7 +170,7 @@ TEST(Tsai, RoundTripAndRange) {
   }
   EXPECT_FALSE(TsaiUndistort(kappa, {1.01 * rd_max, 0}).ok());
   EXPECT_FALSE(TsaiDistort(kappa, {0.67 * rd_max, 0}).ok());  // beyond R_u max = 2/3 R_d max
-  EXPECT_TRUE(TsaiDistort(0.05, {3.0, 1.0}).ok());             // kappa1 > 0: always invertible
+  EXPECT_TRUE(TsaiDistort(0.05, {3.0, 1.0}).ok());            // kappa1 > 0: always invertible
   EXPECT_FALSE(TsaiDistort(kappa, {NAN, 0}).ok());
 }
 
@@ -225,11 +226,12 @@ image::Image RenderBoard(const Intrinsics& k, const CameraPose& pose, double sq)
       double acc = 0;
       for (int sy = 0; sy < 3; ++sy)
         for (int sx = 0; sx < 3; ++sx) {
-          const Eigen::Vector3d d((x + (sx - 1) / 3.0 - k.cx) / k.fx, (y + (sy - 1) / 3.0 - k.cy) / k.fy, 1);
+          const Eigen::Vector3d d((x + (sx - 1) / 3.0 - k.cx) / k.fx,
+                                  (y + (sy - 1) / 3.0 - k.cy) / k.fy, 1);
           const double s = n.dot(pose.t) / n.dot(d);
           const Eigen::Vector3d b = pose.R.transpose() * (s * d - pose.t);
           const int i = int(std::floor(b.x() / sq)), j = int(std::floor(b.y() / sq));
-          double v = 180;  // background
+          double v = 180;                                        // background
           if (i >= -2 && i <= 10 && j >= -2 && j <= 7) v = 255;  // white margin
           if (i >= -1 && i <= 8 && j >= -1 && j <= 5) v = ((i + j) & 1) ? 20 : 235;
           acc += v;
@@ -246,7 +248,8 @@ TEST(Calibration, FromRenderedCheckerboards) {
   std::vector<image::Image> photos;
   for (int v = 0; v < 5; ++v) {
     CameraPose p;
-    const Eigen::Vector3d axis = Eigen::Vector3d(std::cos(1.3 * v), std::sin(1.3 * v), 0.2).normalized();
+    const Eigen::Vector3d axis =
+        Eigen::Vector3d(std::cos(1.3 * v), std::sin(1.3 * v), 0.2).normalized();
     p.R = Eigen::AngleAxisd(0.45, axis).toRotationMatrix();
     // Board centre (4 sq, 2.5 sq) in front of the camera at ~0.55 m.
     const Eigen::Vector3d centre(4 * 0.025, 2.5 * 0.025, 0);
@@ -291,7 +294,10 @@ TEST(CameraFiles, RoundTrip) {
   EXPECT_EQ(p->t, TruePose().t);
   // Wrong format name and bad rotation are errors naming the file.
   FILE* f = std::fopen(pose_path.c_str(), "w");
-  std::fputs("{\"format\": \"pw-camera-pose\", \"version\": 1, \"R\": [1,0,0,0,2,0,0,0,1], \"t\": [0,0,0]}", f);
+  std::fputs(
+      "{\"format\": \"pw-camera-pose\", \"version\": 1, \"R\": [1,0,0,0,2,0,0,0,1], \"t\": "
+      "[0,0,0]}",
+      f);
   std::fclose(f);
   auto bad = ReadCameraPose(pose_path);
   ASSERT_FALSE(bad.ok());

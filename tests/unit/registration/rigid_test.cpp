@@ -36,7 +36,8 @@ class BothSolvers : public ::testing::TestWithParam<Solver> {};
 // 1. Exact recovery.
 TEST_P(BothSolvers, ExactRecovery) {
   const auto a = RandomPoints(10, 1);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Vector3d t(0.3, -1.2, 2.5);
   const auto r = GetParam()(a, Apply(a, R, t), {}, {});
   ASSERT_EQ(r.status, AlignStatus::kOk) << r.message;
@@ -49,7 +50,8 @@ TEST_P(BothSolvers, ExactRecovery) {
 // 2. Three points exactly; collinear and coincident input is degenerate without NaN.
 TEST_P(BothSolvers, ThreePointsAndDegenerate) {
   const std::vector<Eigen::Vector3d> a = {{0, 0, 0}, {1, 0, 0}, {0, 2, 0.5}};
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.2, -1, 0.4).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.2, -1, 0.4).normalized()).toRotationMatrix();
   const Eigen::Vector3d t(5, 6, -7);
   const auto r = GetParam()(a, Apply(a, R, t), {}, {});
   ASSERT_EQ(r.status, AlignStatus::kOk) << r.message;
@@ -57,7 +59,8 @@ TEST_P(BothSolvers, ThreePointsAndDegenerate) {
   EXPECT_LT(r.rms, 1e-12);
 
   std::vector<Eigen::Vector3d> line;
-  for (int i = 0; i < 6; ++i) line.push_back(Eigen::Vector3d(1, 2, 3) * i + Eigen::Vector3d(1, 1, 1));
+  for (int i = 0; i < 6; ++i)
+    line.push_back(Eigen::Vector3d(1, 2, 3) * i + Eigen::Vector3d(1, 1, 1));
   const auto c = GetParam()(line, Apply(line, R, t), {}, {});
   EXPECT_EQ(c.status, AlignStatus::kDegenerate);
   EXPECT_FALSE(c.transform.has_value());
@@ -134,8 +137,10 @@ TEST_P(BothSolvers, CoplanarMirror) {
 TEST_P(BothSolvers, UtmCube) {
   const Eigen::Vector3d site(500000, 5000000, 100);
   std::vector<Eigen::Vector3d> a;
-  for (int i = 0; i < 8; ++i) a.push_back(site + Eigen::Vector3d(i & 1, (i >> 1) & 1, (i >> 2) & 1));
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (int i = 0; i < 8; ++i)
+    a.push_back(site + Eigen::Vector3d(i & 1, (i >> 1) & 1, (i >> 2) & 1));
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   std::vector<Eigen::Vector3d> b;
   for (const auto& x : a) b.push_back(site + R * (x - site) + Eigen::Vector3d(10, -20, 0.5));
   const auto r = GetParam()(a, b, {}, {});
@@ -144,14 +149,16 @@ TEST_P(BothSolvers, UtmCube) {
   EXPECT_LT(r.rms, 1e-8);
   // Residual at the data (absolute t carries ~1e-4 m, so it is not asserted).
   double worst = 0;
-  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (r.transform->Apply(a[i]) - b[i]).norm());
+  for (size_t i = 0; i < a.size(); ++i)
+    worst = std::max(worst, (r.transform->Apply(a[i]) - b[i]).norm());
   EXPECT_LT(worst, 1e-8);
 }
 
 // 8. Scale.
 TEST_P(BothSolvers, Scale) {
   const auto a = RandomPoints(10, 1);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
   AlignOptions o;
   o.scale = ScaleMode::kSymmetric;
   const auto r = GetParam()(a, Apply(a, R, {1, 2, 3}, 2.5), {}, o);
@@ -165,7 +172,8 @@ TEST(Rigid, ScaleSymmetry) {
   auto a = RandomPoints(10, 1);
   std::mt19937 rng(7);
   std::normal_distribution<double> nd(0, 0.05);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
   auto b = Apply(a, R, {1, 2, 3}, 2.5);
   for (auto& x : b) x += Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
   AlignOptions o;
@@ -181,7 +189,8 @@ TEST(Rigid, ScaleSymmetry) {
 // 9. Weight 0 equals deletion, exactly.
 TEST_P(BothSolvers, ZeroWeightIsDeletion) {
   auto a = RandomPoints(10, 1);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.9, Eigen::Vector3d(3, -1, 2).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.9, Eigen::Vector3d(3, -1, 2).normalized()).toRotationMatrix();
   auto b = Apply(a, R, {0.5, 0.5, -2});
   std::mt19937 rng(3);
   std::normal_distribution<double> nd(0, 0.01);

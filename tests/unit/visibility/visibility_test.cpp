@@ -58,11 +58,11 @@ uint64_t TotalPoints(const test::SyntheticModel& m) {
 TEST(Culling, NearPlaneAndEyeInside) {
   core::View v = MakeView({0, 0, 0}, {1, 0, 0});
   FrustumCuller c(v, v.frustum());
-  EXPECT_TRUE(c.Visible(Box3d({-1, -1, -1}, {1, 1, 1})));         // contains the eye
+  EXPECT_TRUE(c.Visible(Box3d({-1, -1, -1}, {1, 1, 1})));                       // contains the eye
   EXPECT_TRUE(c.Visible(Box3d({0.01, -0.001, -0.001}, {0.02, 0.001, 0.001})));  // before near
-  EXPECT_FALSE(c.Visible(Box3d({-3, -1, -1}, {-2, 1, 1})));       // behind the eye
-  EXPECT_FALSE(c.Visible(Box3d({5, 50, -1}, {6, 51, 1})));        // far to the left
-  EXPECT_FALSE(c.Visible(Box3d({2000, -1, -1}, {2001, 1, 1})));   // beyond far
+  EXPECT_FALSE(c.Visible(Box3d({-3, -1, -1}, {-2, 1, 1})));                     // behind the eye
+  EXPECT_FALSE(c.Visible(Box3d({5, 50, -1}, {6, 51, 1})));                      // far to the left
+  EXPECT_FALSE(c.Visible(Box3d({2000, -1, -1}, {2001, 1, 1})));                 // beyond far
   EXPECT_EQ(c.Test(Box3d({10, -0.1, -0.1}, {11, 0.1, 0.1})), Containment::kInside);
   EXPECT_EQ(c.Test(Box3d({0.5, -5, -5}, {1, 5, 5})), Containment::kIntersects);
 }
@@ -153,8 +153,10 @@ TEST(Cells, MixedLevelsAndEmptyOctantsAreSymmetricAndTessellate) {
       // Face neighbours share a face: touching on one axis, overlapping on the two others.
       int touch = 0, overlap = 0;
       for (int a = 0; a < 3; ++a) {
-        if (cell.box.max[a] == o.min[a] || o.max[a] == cell.box.min[a]) ++touch;
-        else if (cell.box.min[a] < o.max[a] && o.min[a] < cell.box.max[a]) ++overlap;
+        if (cell.box.max[a] == o.min[a] || o.max[a] == cell.box.min[a])
+          ++touch;
+        else if (cell.box.min[a] < o.max[a] && o.min[a] < cell.box.max[a])
+          ++overlap;
       }
       EXPECT_EQ(touch, 1);
       EXPECT_EQ(overlap, 2);
@@ -322,7 +324,8 @@ TEST(Plp, WallHidesCellsBehindIt) {
   std::vector<Vec3d> pts;
   // Wall: a dense sheet at x = 2.5 over y, z in [4, 12) (cells of size 1 at depth 4).
   for (int iy = 0; iy < 8 * 48; ++iy)
-    for (int iz = 0; iz < 8 * 48; ++iz) pts.push_back({2.5, 4 + (iy + 0.5) / 48, 4 + (iz + 0.5) / 48});
+    for (int iz = 0; iz < 8 * 48; ++iz)
+      pts.push_back({2.5, 4 + (iy + 0.5) / 48, 4 + (iz + 0.5) / 48});
   uint64_t wall_points = pts.size();
   // 100 cells behind it: x index 8, y and z index 3..12.
   for (int y = 3; y < 13; ++y)
@@ -332,7 +335,8 @@ TEST(Plp, WallHidesCellsBehindIt) {
   auto cells = Cells::Build(m.nodes).value();
   auto behind = [&](int32_t c) { return cells.cells()[size_t(c)].box.min.x >= 8; };
   int n_behind = 0;
-  for (size_t c = 0; c < cells.size(); ++c) n_behind += !cells.cells()[c].empty() && behind(int32_t(c));
+  for (size_t c = 0; c < cells.size(); ++c)
+    n_behind += !cells.cells()[c].empty() && behind(int32_t(c));
   ASSERT_EQ(n_behind, 100);
 
   auto v = MakeView({0.5, 8, 8}, {10, 8, 8}, 70);
@@ -343,7 +347,8 @@ TEST(Plp, WallHidesCellsBehindIt) {
   // B = the points of the wall cells inside the frustum.
   uint64_t budget = 0;
   for (int32_t c : all)
-    if (cells.cells()[size_t(c)].box.min.x < 3) budget += m.nodes[size_t(cells.cells()[size_t(c)].node)].point_count;
+    if (cells.cells()[size_t(c)].box.min.x < 3)
+      budget += m.nodes[size_t(cells.cells()[size_t(c)].node)].point_count;
   ASSERT_LT(budget, wall_points);
   for (CplpMethod method : {CplpMethod::kQueries, CplpMethod::kIdBuffer}) {
     Plp plp(cells);
@@ -397,7 +402,8 @@ TEST(Plp, ManyFrontCellsDecodeUniquely) {
     plp.Run(w, w.frustum(), {0, 1.0, Priority::kSolidity});
     DepthIdBuffer empty_depth;
     Projector p2(w, w.frustum(), 256, 256);
-    plp.Conservative(p2, 1, empty_depth, [](int32_t, DepthIdBuffer&) {}, method);
+    plp.Conservative(
+        p2, 1, empty_depth, [](int32_t, DepthIdBuffer&) {}, method);
     FrustumCuller cul(w, w.frustum());
     auto want = FrustumCells(cells, cul);
     auto got = plp.visible();
@@ -432,7 +438,8 @@ TEST(Plp, DepthMaxQueriesEqualBruteForce) {
     for (int y = r.y0; y <= r.y1 && !want; ++y)
       for (int x = r.x0; x <= r.x1; ++x)
         if (r.depth <= d.depth[size_t(y) * size_t(w) + size_t(x)]) want = true;
-    ASSERT_EQ(dm.RectVisible(r), want) << r.x0 << "," << r.y0 << " " << r.x1 << "," << r.y1 << " at " << r.depth;
+    ASSERT_EQ(dm.RectVisible(r), want)
+        << r.x0 << "," << r.y0 << " " << r.x1 << "," << r.y1 << " at " << r.depth;
     (want ? yes : no)++;
   }
   EXPECT_GT(yes, 1000);  // both answers are exercised
@@ -515,26 +522,26 @@ TEST(Plp, ConservativeEqualsBruteForceOnRandomViews) {
   Plp plp(cells);
   std::uniform_real_distribution<double> ux(0.5, 15.5), uz(0.5, 3.0), ua(0, 2 * std::numbers::pi);
   for (CplpMethod method : {CplpMethod::kQueries, CplpMethod::kIdBuffer}) {
-  int saved = 0;
-  DepthIdBuffer depth;  // reused across frames, as a renderer does
-  std::mt19937_64 vrng(22);
-  for (int t = 0; t < 12; ++t) {
-    Vec3d eye{ux(vrng), ux(vrng), uz(vrng)};
-    if (t % 4 == 3) eye = {-6.0 + t, -4.0, 2.0};  // outside the root
-    double a = ua(vrng);
-    auto v = MakeView(eye, eye + Vec3d{std::cos(a), std::sin(a), -0.15}, 70);
-    if (t % 4 == 3) v = MakeView(eye, {8, 8, 1}, 70);
-    Projector proj(v, v.frustum(), 128, 96);
-    plp.Run(v, v.frustum(), {2000, 1.0, Priority::kSolidity});
-    plp.Conservative(proj, 1, depth, DepthDrawer(m, proj), method);
-    FrustumCuller cul(v, v.frustum());
-    auto all = FrustumCells(cells, cul);
-    auto exact = RenderNodes(m, NodesOfCells(cells, all), proj);
-    auto mine = RenderNodes(m, plp.draw_nodes(), proj);
-    ASSERT_EQ(mine.id, exact.id) << "view " << t << " method " << int(method);
-    saved += int(all.size()) - int(plp.visible().size());
-  }
-  EXPECT_GT(saved, 0) << int(method);  // cPLP did skip hidden cells somewhere
+    int saved = 0;
+    DepthIdBuffer depth;  // reused across frames, as a renderer does
+    std::mt19937_64 vrng(22);
+    for (int t = 0; t < 12; ++t) {
+      Vec3d eye{ux(vrng), ux(vrng), uz(vrng)};
+      if (t % 4 == 3) eye = {-6.0 + t, -4.0, 2.0};  // outside the root
+      double a = ua(vrng);
+      auto v = MakeView(eye, eye + Vec3d{std::cos(a), std::sin(a), -0.15}, 70);
+      if (t % 4 == 3) v = MakeView(eye, {8, 8, 1}, 70);
+      Projector proj(v, v.frustum(), 128, 96);
+      plp.Run(v, v.frustum(), {2000, 1.0, Priority::kSolidity});
+      plp.Conservative(proj, 1, depth, DepthDrawer(m, proj), method);
+      FrustumCuller cul(v, v.frustum());
+      auto all = FrustumCells(cells, cul);
+      auto exact = RenderNodes(m, NodesOfCells(cells, all), proj);
+      auto mine = RenderNodes(m, plp.draw_nodes(), proj);
+      ASSERT_EQ(mine.id, exact.id) << "view " << t << " method " << int(method);
+      saved += int(all.size()) - int(plp.visible().size());
+    }
+    EXPECT_GT(saved, 0) << int(method);  // cPLP did skip hidden cells somewhere
   }
 }
 

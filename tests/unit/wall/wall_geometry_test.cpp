@@ -96,7 +96,8 @@ TEST(TileFrustum, BezelsOf40And30PixelsGiveA4216x3162Canvas) {
 }
 
 TEST(TileFrustum, ClipTransformEqualsTileProjection) {
-  for (WallGeometry g : {WallGeometry{4, 4, 1024, 768, 40, 30}, WallGeometry{3, 2, 1024, 768, -64, -48}}) {
+  for (WallGeometry g :
+       {WallGeometry{4, 4, 1024, 768, 40, 30}, WallGeometry{3, 2, 1024, 768, -64, -48}}) {
     core::Frustum gl{-0.5, 0.7, -0.35, 0.45, 0.2, 50};
     for (int j = 0; j < g.rows; ++j)
       for (int i = 0; i < g.columns; ++i) {
