@@ -1,0 +1,2 @@
+# Unit tests of common/soi.
+pw_add_test(soi_camera_test SOURCES omni_camera_test.cpp capture_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
