@@ -12,10 +12,8 @@
 #include "client/playback.h"
 #include "core/progress.h"
 #include "core/version.h"
-#include "wall/wall_config.h"
-#ifdef PW_HAVE_CAMERA_PATH
 #include "viewer/camera_path.h"
-#endif
+#include "wall/wall_config.h"
 
 namespace {
 
@@ -54,7 +52,8 @@ int main(int argc, char** argv) {
   app.add_option("--path", path_file, "Camera path file to play (docs/formats/camera-path.md)");
   app.add_option("--orbit-center", center, "Orbit centre x y z")->expected(3);
   app.add_option("--orbit-radius", radius, "Orbit radius")->capture_default_str();
-  app.add_option("--orbit-height", height, "Orbit height above the centre")->capture_default_str();
+  app.add_option("--orbit-height", height, "Orbit height above the centre (+z up)")
+      ->capture_default_str();
   app.add_option("--orbit-period", period, "Seconds per turn (default: the whole run)");
   app.add_option("--fov", fov_deg, "Vertical field of view in degrees (the wall may override)")
       ->check(CLI::Range(0.1, 179.0))
@@ -165,7 +164,6 @@ int main(int argc, char** argv) {
   }
   pw::client::ViewSource source;
   if (!path_file.empty()) {
-#ifdef PW_HAVE_CAMERA_PATH
     auto p = pw::viewer::ReadCameraPath(path_file);
     if (!p.ok()) return Fail(p.error().message);
     auto path = std::make_shared<pw::viewer::CameraPath>(std::move(*p));
@@ -174,10 +172,6 @@ int main(int argc, char** argv) {
       return path->ViewAt(t0 + t, 4.0 / 3.0, near_plane, far_plane);
     };
     if (o.duration_s <= 0 && !app.count("--frames")) o.frames = path->FrameTimes(o.rate_hz).size();
-#else
-    return Fail(path_file +
-                ": camera paths need the viewer library, which this build lacks; use the orbit");
-#endif
   } else {
     if (period <= 0) period = o.duration_s > 0 ? o.duration_s : double(o.frames) / o.rate_hz;
     source = pw::client::OrbitSource({center[0], center[1], center[2]}, radius, height, period, fov,
@@ -195,14 +189,10 @@ int main(int argc, char** argv) {
   if (!stats_csv.empty() && !WriteFile(stats_csv, pw::client::FramesCsv(*r)))
     return Fail(stats_csv + ": cannot write");
   if (!record.empty()) {
-#ifdef PW_HAVE_CAMERA_PATH
     pw::viewer::PathRecorder rec;
     for (const auto& f : r->frames) rec.Add(f.t_path, f.view);
     if (auto st = pw::viewer::WriteCameraPath(record, rec.path()); !st.ok())
       return Fail(st.error().message);
-#else
-    if (!WriteFile(record, pw::client::ViewsCsv(*r))) return Fail(record + ": cannot write");
-#endif
   }
   if (json)
     std::printf("%s\n", pw::client::SummaryJson(*r, false).c_str());

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "viewer/camera_path.h"
+
 namespace pw::client {
 
 using core::Fail;
@@ -17,10 +19,11 @@ using Clock = std::chrono::steady_clock;
 ViewSource OrbitSource(const core::Vec3d& center, double radius, double height, double period_s,
                        double fov_y, double near_plane, double far_plane) {
   return [=](double t, uint64_t) {
-    double a = 2 * M_PI * t / period_s;
+    const viewer::PathKey k =
+        viewer::OrbitKey(center, radius, height, 2 * M_PI * t / period_s, fov_y);
     core::View v;
-    v.position = center + core::Vec3d{radius * std::sin(a), height, radius * std::cos(a)};
-    v.orientation = core::LookRotation(center - v.position, {0, 1, 0});
+    v.position = k.position;
+    v.orientation = k.orientation;
     v.fov_y = fov_y;
     v.near_plane = near_plane;
     v.far_plane = far_plane;
@@ -215,18 +218,6 @@ std::string FramesCsv(const PlaybackResult& r) {
     else
       s += ",,,,,,,";
     s += "\n";
-  }
-  return s;
-}
-
-std::string ViewsCsv(const PlaybackResult& r) {
-  std::string s = "time_s,px,py,pz,qw,qx,qy,qz,fov_y\n";
-  for (const FrameRecord& f : r.frames) {
-    const core::View& v = f.view;
-    for (double d : {f.t_path, v.position.x, v.position.y, v.position.z, v.orientation.w,
-                     v.orientation.x, v.orientation.y, v.orientation.z})
-      s += D(d) + ",";
-    s += D(v.fov_y) + "\n";
   }
   return s;
 }

@@ -16,8 +16,8 @@ namespace pw::client {
 // A view source: the view at time t (seconds) of frame k.
 using ViewSource = std::function<core::View(double t, uint64_t k)>;
 
-// Circle of `radius` around `center` at `height` above it, one turn per `period_s`, looking at
-// the centre (+y up, as in the camera frame of core/camera.h).
+// Circle of `radius` around `center` at `height` above it (+z up), one turn per `period_s`,
+// looking at the centre: viewer::OrbitKey, the orbit every pointwall tool uses.
 ViewSource OrbitSource(const core::Vec3d& center, double radius, double height, double period_s,
                        double fov_y, double near_plane, double far_plane);
 
@@ -65,7 +65,5 @@ double Percentile(std::vector<double> v, double p);
 // Statistics files: one JSON document (summary + frames) or CSV (one line per frame).
 std::string SummaryJson(const PlaybackResult& r, bool with_frames);
 std::string FramesCsv(const PlaybackResult& r);
-// Sent views as CSV: time_s,px,py,pz,qw,qx,qy,qz,fov_y (used when no camera-path library is built).
-std::string ViewsCsv(const PlaybackResult& r);
 
 }  // namespace pw::client

@@ -17,6 +17,7 @@
 #include "gfx/context.h"
 #include "image/image.h"
 #include "viewer/camera_path.h"
+#include "viewer/walk.h"
 
 namespace pw::server {
 namespace {
@@ -188,8 +189,7 @@ int RunWindow(const StandaloneOptions& o) {
   const Clip clip = ClipFor(bounds);
 
   // Start view: the path's first key, else the orbit's.
-  core::Vec3d eye;
-  double yaw = 0, pitch = 0;
+  core::View start_view;
   {
     viewer::CameraPath start;
     if (!o.path.empty()) {
@@ -201,15 +201,12 @@ int RunWindow(const StandaloneOptions& o) {
       if (!p.ok()) return Error(o.model + ": " + p.error().message);
       start = *p;
     }
-    eye = start.keys[0].position;
-    core::Vec3d f = core::Rotate(start.keys[0].orientation, {0, 0, -1});
-    yaw = std::atan2(f.y, f.x);
-    pitch = std::asin(std::clamp(f.z, -1.0, 1.0));
+    start_view.position = start.keys[0].position;
+    start_view.orientation = start.keys[0].orientation;
   }
-  double speed = std::max(0.1, 0.1 * (bounds.empty() ? 10.0 : core::Norm(bounds.size())));
-  std::set<int> down;
-  bool dragging = false;
-  double mx = 0, my = 0;
+  // The same controls and up axis as pw-client --interactive (viewer::WalkController).
+  viewer::WalkController walk(start_view,
+                              std::max(0.1, 0.1 * (bounds.empty() ? 10.0 : core::Norm(bounds.size()))));
   viewer::PathRecorder rec;
   const auto t_start = Clock::now();
   auto last = t_start, last_status = t_start;
@@ -220,23 +217,12 @@ int RunWindow(const StandaloneOptions& o) {
     for (const gfx::Event& e : (*ctx)->PollEvents()) {
       using T = gfx::Event::Type;
       if (e.type == T::kClose) return 0;
+      walk.Handle(e);
       if (e.type == T::kKey) {
-        if (e.action == 0) {
-          down.erase(e.key);
-          continue;
-        }
-        down.insert(e.key);
         if (e.action != 1 || !live) continue;
         switch (e.key) {
           case gfx::kKeyEscape:
             goto done;
-          case '=':
-          case '+':
-            speed *= 1.5;
-            break;
-          case '-':
-            speed /= 1.5;
-            break;
           case '[':
             live->lod = std::max(1.0 / 64, live->lod / 2);
             break;
@@ -259,52 +245,28 @@ int RunWindow(const StandaloneOptions& o) {
             live->visibility = modes[(k + 1) % 3];
             break;
           }
-          case 'P':
+          case 'P': {
+            const core::Vec3d eye = walk.position();
             std::fprintf(stderr, "\nview: eye %.3f %.3f %.3f yaw %.1f pitch %.1f\n", eye.x, eye.y,
-                         eye.z, yaw / kDeg, pitch / kDeg);
+                         eye.z, walk.yaw() / kDeg, walk.pitch() / kDeg);
             break;
+          }
           default:
             break;
         }
-      } else if (e.type == T::kMouseButton && e.key == 0) {
-        dragging = e.action == 1;
-      } else if (e.type == T::kMouseMove) {
-        if (dragging) {
-          yaw -= (e.x - mx) * 0.005;
-          pitch = std::clamp(pitch - (e.y - my) * 0.005, -1.55, 1.55);
-        }
-        mx = e.x;
-        my = e.y;
-      } else if (e.type == T::kScroll) {
-        speed *= std::pow(1.2, e.y);
       }
     }
     auto now = Clock::now();
     double dt = std::min(0.25, std::chrono::duration<double>(now - last).count());
     last = now;
-    if (down.count(gfx::kKeyLeft)) yaw += 1.5 * dt;
-    if (down.count(gfx::kKeyRight)) yaw -= 1.5 * dt;
-    if (down.count(gfx::kKeyUp)) pitch = std::min(1.55, pitch + 1.0 * dt);
-    if (down.count(gfx::kKeyDown)) pitch = std::max(-1.55, pitch - 1.0 * dt);
-    core::Vec3d fwd{std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
-                    std::sin(pitch)};
-    core::Vec3d right{std::sin(yaw), -std::cos(yaw), 0};
-    core::Vec3d move;
-    if (down.count('W')) move += fwd;
-    if (down.count('S')) move -= fwd;
-    if (down.count('D')) move += right;
-    if (down.count('A')) move -= right;
-    if (down.count('E') || down.count(gfx::kKeyPageUp)) move += core::Vec3d{0, 0, 1};
-    if (down.count('Q') || down.count(gfx::kKeyPageDown)) move -= core::Vec3d{0, 0, 1};
-    eye += move * (speed * dt);
+    walk.Advance(dt);
 
     core::View v;
-    v.position = eye;
-    v.orientation = core::LookRotation(fwd, {0, 0, 1});
     v.fov_y = o.fov_deg * kDeg;
     v.aspect = double((*ctx)->width()) / std::max(1, (*ctx)->height());
     v.near_plane = clip.near_plane;
     v.far_plane = clip.far_plane;
+    v = walk.View(v);
     double t = std::chrono::duration<double>(now - t_start).count();
     r.SetTime(t);
     auto fs = r.Render(v, v.frustum());

@@ -50,13 +50,15 @@ core::Result<std::string> String(const json& obj, const char* key, const std::st
 core::Result<Capture> Parse(const json& root, const std::string& f) {
   if (!root.is_object()) return core::Fail(f, ": not a JSON object");
   PW_TRY_ASSIGN(const std::string format, String(root, "format", f + ": "));
-  if (format != "pointwall-capture") return core::Fail(f, ": format is '", format, "', not pointwall-capture");
+  if (format != "pointwall-capture")
+    return core::Fail(f, ": format is '", format, "', not pointwall-capture");
   PW_TRY_ASSIGN(const int version, Integer(root, "version", f + ": "));
   if (version != kCaptureVersion)
     return core::Fail(f, ": capture version ", std::to_string(version), " (this build reads ",
                       std::to_string(kCaptureVersion), ")");
   Capture c;
-  if (!root.contains("camera") || !root["camera"].is_object()) return core::Fail(f, ": camera must be an object");
+  if (!root.contains("camera") || !root["camera"].is_object())
+    return core::Fail(f, ": camera must be an object");
   const json& cam = root["camera"];
   const std::string cw = f + ": camera";
   PW_TRY_ASSIGN(const std::string model, String(cam, "model", cw));
@@ -82,15 +84,18 @@ core::Result<Capture> Parse(const json& root, const std::string& f) {
       if (!fj.is_object()) return core::Fail(w, ": must be an object");
       Fiducial fid;
       PW_TRY_ASSIGN(fid.id, Integer(fj, "id", w));
-      if (!ids.insert(fid.id).second) return core::Fail(w, ": id ", std::to_string(fid.id), " repeats");
+      if (!ids.insert(fid.id).second)
+        return core::Fail(w, ": id ", std::to_string(fid.id), " repeats");
       if (!fj.contains("position")) return core::Fail(w, ".position: missing");
       PW_TRY_ASSIGN(fid.position, Vec3(fj["position"], w + ".position"));
       c.fiducials.push_back(fid);
     }
   }
-  if (!root.contains("views") || !root["views"].is_array()) return core::Fail(f, ": views must be an array");
+  if (!root.contains("views") || !root["views"].is_array())
+    return core::Fail(f, ": views must be an array");
   const json& views = root["views"];
-  if (views.size() > kMaxViews) return core::Fail(f, ": more than ", std::to_string(kMaxViews), " views");
+  if (views.size() > kMaxViews)
+    return core::Fail(f, ": more than ", std::to_string(kMaxViews), " views");
   c.views.reserve(views.size());
   for (size_t i = 0; i < views.size(); ++i) {
     const json& vj = views[i];
@@ -117,7 +122,8 @@ core::Result<Capture> Parse(const json& root, const std::string& f) {
         Observation o;
         PW_TRY_ASSIGN(o.fiducial, Integer(oj, "fiducial", ow));
         if (!ids.count(o.fiducial))
-          return core::Fail(ow, ".fiducial: ", std::to_string(o.fiducial), " is not a listed fiducial");
+          return core::Fail(ow, ".fiducial: ", std::to_string(o.fiducial),
+                            " is not a listed fiducial");
         PW_TRY_ASSIGN(o.pixel.u, Number(oj, "u", ow));
         PW_TRY_ASSIGN(o.pixel.v, Number(oj, "v", ow));
         v.observations.push_back(o);
@@ -170,7 +176,8 @@ core::Status WriteCapture(const std::string& path, const Capture& c) {
   if (!c.proxy.empty()) root["proxy"] = c.proxy;
   if (!c.fiducials.empty()) {
     json fs = json::array();
-    for (const Fiducial& f : c.fiducials) fs.push_back({{"id", f.id}, {"position", ToJson(f.position)}});
+    for (const Fiducial& f : c.fiducials)
+      fs.push_back({{"id", f.id}, {"position", ToJson(f.position)}});
     root["fiducials"] = fs;
   }
   json views = json::array();

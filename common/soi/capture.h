@@ -26,7 +26,7 @@ struct Observation {
 };
 
 struct CaptureView {
-  std::string image;    // relative to the capture file's folder
+  std::string image;     // relative to the capture file's folder
   core::Vec3d position;  // estimated (what a real capture would know)
   double heading = 0;    // radians, counter-clockwise about +z from world +x
   bool has_truth = false;
@@ -37,7 +37,8 @@ struct CaptureView {
 
 struct Capture {
   OmniCamera camera;
-  std::string proxy;  // triangle mesh (PLY or OBJ) of the scene, relative to the capture folder; may be empty
+  std::string proxy;  // triangle mesh (PLY or OBJ) of the scene, relative to the capture folder;
+                      // may be empty
   std::vector<Fiducial> fiducials;
   std::vector<CaptureView> views;
 };

@@ -78,6 +78,8 @@ core::Vec3d CameraToWorld(double heading, const core::Vec3d& d) {
   return {c * d.x - s * d.y, s * d.x + c * d.y, d.z};
 }
 
-core::Vec3d WorldToCamera(double heading, const core::Vec3d& d) { return CameraToWorld(-heading, d); }
+core::Vec3d WorldToCamera(double heading, const core::Vec3d& d) {
+  return CameraToWorld(-heading, d);
+}
 
 }  // namespace pw::soi

@@ -23,7 +23,8 @@ struct OmniCamera {
 };
 
 struct Pixel {
-  double u = 0, v = 0;  // continuous image coordinates: the centre of pixel (i, j) is (i + 0.5, j + 0.5)
+  double u = 0,
+         v = 0;  // continuous image coordinates: the centre of pixel (i, j) is (i + 0.5, j + 0.5)
 };
 
 const char* ModelName(OmniModel m);

@@ -174,6 +174,15 @@ core::Status WriteCameraPath(const std::string& file, const CameraPath& path) {
   return core::Ok();
 }
 
+PathKey OrbitKey(const core::Vec3d& center, double radius, double height, double angle,
+                 double fov_y) {
+  PathKey k;
+  k.position = center + core::Vec3d{radius * std::cos(angle), radius * std::sin(angle), height};
+  k.orientation = core::LookRotation(center - k.position, {0, 0, 1});
+  k.fov_y = fov_y;
+  return k;
+}
+
 core::Result<CameraPath> OrbitPath(const core::Box3d& bounds, int frames, double fps,
                                    double fov_y) {
   if (frames < 1) return core::Fail("orbit: frame count ", std::to_string(frames), " must be at least 1");
@@ -187,11 +196,8 @@ core::Result<CameraPath> OrbitPath(const core::Box3d& bounds, int frames, double
   CameraPath p;
   for (int i = 0; i <= frames; ++i) {
     double a = 2 * std::numbers::pi * double(i % frames) / double(frames);
-    PathKey k;
+    PathKey k = OrbitKey({c.x, c.y, z}, radius, 0, a, fov_y);
     k.time = double(i) / fps;
-    k.position = {c.x + radius * std::cos(a), c.y + radius * std::sin(a), z};
-    k.orientation = core::LookRotation(core::Vec3d{c.x, c.y, z} - k.position, {0, 0, 1});
-    k.fov_y = fov_y;
     p.keys.push_back(k);
   }
   return p;

@@ -42,6 +42,11 @@ std::string FormatCameraPath(const CameraPath& path);
 core::Result<CameraPath> ReadCameraPath(const std::string& file);
 core::Status WriteCameraPath(const std::string& file, const CameraPath& path);
 
+// The key at `angle` (radians, counter-clockwise about +z from +x) on the circle of `radius`
+// around `center`, `height` above it, looking at `center` (+z up). The one orbit of pointwall:
+// OrbitPath and pw-client's orbit are built from it.
+PathKey OrbitKey(const core::Vec3d& center, double radius, double height, double angle, double fov_y);
+
 // N keys one frame apart at `fps`, circling `bounds` at eye height (min z + min(1.7, half the
 // height)) at 1.25 times the half diagonal of the footprint, looking inward and level (+z up).
 // The last key closes the loop (N + 1 keys, the last equal to the first in position).

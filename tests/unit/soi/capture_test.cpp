@@ -77,18 +77,25 @@ TEST(Capture, BadFilesAreOneLineErrorsNamingTheElement) {
   ExpectError(R"({"format":"x","version":1})", "not pointwall-capture");
   ExpectError(R"({"format":"pointwall-capture","version":2})", "version 2");
   ExpectError(head + "}", "views");
-  ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0],"heading":0}]})", "views[0].position");
-  ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0,0],"heading":"x"}]})", "views[0].heading");
-  ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0,1e999],"heading":0}]})", "not valid JSON");
+  ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0],"heading":0}]})",
+              "views[0].position");
+  ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0,0],"heading":"x"}]})",
+              "views[0].heading");
+  ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0,1e999],"heading":0}]})",
+              "not valid JSON");
   ExpectError(head + R"(,"views":[{"image":"a.png","position":[0,0,0],"heading":0,)" +
                   R"("observations":[{"fiducial":3,"u":1,"v":2}]}]})",
               "not a listed fiducial");
-  ExpectError(R"({"format":"pointwall-capture","version":1,"camera":{"model":"fisheye","width":4,"height":4},"views":[]})",
-              "fisheye");
-  ExpectError(R"({"format":"pointwall-capture","version":1,"camera":{"model":"equirectangular","width":0,"height":4},"views":[]})",
-              "camera");
-  ExpectError(head + R"(,"fiducials":[{"id":1,"position":[0,0,0]},{"id":1,"position":[1,0,0]}],"views":[]})",
-              "repeats");
+  ExpectError(
+      R"({"format":"pointwall-capture","version":1,"camera":{"model":"fisheye","width":4,"height":4},"views":[]})",
+      "fisheye");
+  ExpectError(
+      R"({"format":"pointwall-capture","version":1,"camera":{"model":"equirectangular","width":0,"height":4},"views":[]})",
+      "camera");
+  ExpectError(
+      head +
+          R"(,"fiducials":[{"id":1,"position":[0,0,0]},{"id":1,"position":[1,0,0]}],"views":[]})",
+      "repeats");
 }
 
 TEST(Capture, MissingFileNamesIt) {
