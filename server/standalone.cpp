@@ -205,8 +205,8 @@ int RunWindow(const StandaloneOptions& o) {
     start_view.orientation = start.keys[0].orientation;
   }
   // The same controls and up axis as pw-client --interactive (viewer::WalkController).
-  viewer::WalkController walk(start_view,
-                              std::max(0.1, 0.1 * (bounds.empty() ? 10.0 : core::Norm(bounds.size()))));
+  viewer::WalkController walk(
+      start_view, std::max(0.1, 0.1 * (bounds.empty() ? 10.0 : core::Norm(bounds.size()))));
   viewer::PathRecorder rec;
   const auto t_start = Clock::now();
   auto last = t_start, last_status = t_start;
