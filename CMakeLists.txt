@@ -49,6 +49,7 @@ add_subdirectory(common)
 add_subdirectory(preprocess)
 add_subdirectory(server)
 add_subdirectory(client)
+include(deploy/cmake/pw_install.cmake)
 
 if(PW_BUILD_TESTS)
   enable_testing()

@@ -17,6 +17,9 @@ endif()
 
 add_executable(pw-server main.cpp)
 target_link_libraries(pw-server PRIVATE pw::server_wall CLI11::CLI11 pw::warnings)
+# Open MPI's link flags carry their own run path; CMake's would only duplicate it and cannot be
+# rewritten at install time.
+set_target_properties(pw-server PROPERTIES SKIP_BUILD_RPATH ON)
 
 # The standalone renderer (the viewer area's server/standalone.{h,cpp}), dispatched by --standalone.
 include(${CMAKE_CURRENT_SOURCE_DIR}/standalone.cmake OPTIONAL)

@@ -14,6 +14,7 @@ add_subdirectory(realdata)
 add_subdirectory(bench)
 add_subdirectory(e2e)
 add_subdirectory(cluster)
+add_subdirectory(install)
 
 # Every tool prints its name and the project version.
 foreach(tool pw-prep pw-server pw-client)

@@ -5,9 +5,15 @@ function(pw_add_library module)
   cmake_parse_arguments(A "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(pw_${module} STATIC ${A_SOURCES})
   add_library(pw::${module} ALIAS pw_${module})
-  target_include_directories(pw_${module} PUBLIC ${PROJECT_SOURCE_DIR}/common)
-  target_link_libraries(pw_${module} PUBLIC ${A_DEPS} PRIVATE pw::warnings ${A_PRIVATE_DEPS})
-  set_target_properties(pw_${module} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(pw_${module} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/common>
+                                                $<INSTALL_INTERFACE:include/pointwall>)
+  target_link_libraries(pw_${module} PUBLIC ${A_DEPS}
+                        PRIVATE $<BUILD_INTERFACE:pw::warnings> ${A_PRIVATE_DEPS})
+  set_target_properties(pw_${module} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${module})
+  # The modules of common/ form the installed CMake package (deploy/cmake/pw_install.cmake).
+  if(CMAKE_CURRENT_SOURCE_DIR MATCHES "^${PROJECT_SOURCE_DIR}/common/")
+    set_property(GLOBAL APPEND PROPERTY PW_COMMON_LIBRARIES pw_${module})
+  endif()
 endfunction()
 
 # pw_add_test(NAME name SOURCES ... DEPS ... LABELS ... [TIMEOUT s])
