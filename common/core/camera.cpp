@@ -10,10 +10,9 @@ Quat Normalized(const Quat& q) {
 }
 
 Quat Multiply(const Quat& a, const Quat& b) {
-  return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
-          a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
-          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
-          a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+  return {
+      a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+      a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
 }
 
 Vec3d Rotate(const Quat& q, const Vec3d& v) {
@@ -72,8 +71,8 @@ Quat Slerp(Quat a, Quat b, double t) {
   double theta = std::acos(d);
   double s = std::sin(theta);
   double wa = std::sin((1 - t) * theta) / s, wb = std::sin(t * theta) / s;
-  return Normalized({wa * a.w + wb * b.w, wa * a.x + wb * b.x, wa * a.y + wb * b.y,
-                     wa * a.z + wb * b.z});
+  return Normalized(
+      {wa * a.w + wb * b.w, wa * a.x + wb * b.x, wa * a.y + wb * b.y, wa * a.z + wb * b.z});
 }
 
 Mat4d Identity() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; }
@@ -139,12 +138,12 @@ std::array<Plane, 6> FrustumPlanes(const View& v, const Frustum& fr) {
     return Plane{n, -Dot(n, e) + d_cam_offset};
   };
   std::array<Plane, 6> p;
-  p[0] = make(Normalized(Vec3d{fr.n, 0, fr.l}), 0);   // left:  points with x/-z >= l/n
+  p[0] = make(Normalized(Vec3d{fr.n, 0, fr.l}), 0);    // left:  points with x/-z >= l/n
   p[1] = make(Normalized(Vec3d{-fr.n, 0, -fr.r}), 0);  // right
-  p[2] = make(Normalized(Vec3d{0, fr.n, fr.b}), 0);   // bottom
+  p[2] = make(Normalized(Vec3d{0, fr.n, fr.b}), 0);    // bottom
   p[3] = make(Normalized(Vec3d{0, -fr.n, -fr.t}), 0);  // top
-  p[4] = make(Vec3d{0, 0, -1}, -fr.n);                // near: -z >= n
-  p[5] = make(Vec3d{0, 0, 1}, fr.f);                  // far:  -z <= f
+  p[4] = make(Vec3d{0, 0, -1}, -fr.n);                 // near: -z >= n
+  p[5] = make(Vec3d{0, 0, 1}, fr.f);                   // far:  -z <= f
   return p;
 }
 

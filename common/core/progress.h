@@ -9,9 +9,9 @@
 namespace pw::core {
 
 struct Progress {
-  std::string stage;      // "reading", "writing nodes", ...
-  uint64_t done = 0;      // items done in this stage
-  uint64_t total = 0;     // 0 when unknown
+  std::string stage;   // "reading", "writing nodes", ...
+  uint64_t done = 0;   // items done in this stage
+  uint64_t total = 0;  // 0 when unknown
   const char* unit = "points";
 };
 
@@ -24,7 +24,9 @@ class ProgressLine {
   explicit ProgressLine(bool force = false);
   void operator()(const Progress& p);
   void Finish();
-  ProgressFn fn() { return [this](const Progress& p) { (*this)(p); }; }
+  ProgressFn fn() {
+    return [this](const Progress& p) { (*this)(p); };
+  }
 
  private:
   bool enabled_;

@@ -16,18 +16,30 @@ struct Error {
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::move(value)) {}            // NOLINT: implicit by design
-  Result(Error error) : v_(std::move(error)) {}        // NOLINT
+  Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
+  Result(Error error) : v_(std::move(error)) {}  // NOLINT
   bool ok() const { return v_.index() == 0; }
   explicit operator bool() const { return ok(); }
-  T& value() & { assert(ok()); return std::get<0>(v_); }
-  const T& value() const& { assert(ok()); return std::get<0>(v_); }
-  T&& value() && { assert(ok()); return std::get<0>(std::move(v_)); }
+  T& value() & {
+    assert(ok());
+    return std::get<0>(v_);
+  }
+  const T& value() const& {
+    assert(ok());
+    return std::get<0>(v_);
+  }
+  T&& value() && {
+    assert(ok());
+    return std::get<0>(std::move(v_));
+  }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
-  const Error& error() const { assert(!ok()); return std::get<1>(v_); }
+  const Error& error() const {
+    assert(!ok());
+    return std::get<1>(v_);
+  }
 
  private:
   std::variant<T, Error> v_;
@@ -40,7 +52,10 @@ class [[nodiscard]] Result<void> {
   Result(Error error) : e_(std::move(error)) {}  // NOLINT
   bool ok() const { return !e_.has_value(); }
   explicit operator bool() const { return ok(); }
-  const Error& error() const { assert(!ok()); return *e_; }
+  const Error& error() const {
+    assert(!ok());
+    return *e_;
+  }
 
  private:
   std::optional<Error> e_;
@@ -61,16 +76,16 @@ Error Fail(Parts&&... parts) {
 }  // namespace pw::core
 
 // Propagates an error: PW_TRY(status_expr); PW_TRY_ASSIGN(auto x, result_expr);
-#define PW_TRY(expr)                                    \
-  do {                                                  \
-    auto pw_try_r_ = (expr);                            \
-    if (!pw_try_r_.ok()) return pw_try_r_.error();      \
+#define PW_TRY(expr)                               \
+  do {                                             \
+    auto pw_try_r_ = (expr);                       \
+    if (!pw_try_r_.ok()) return pw_try_r_.error(); \
   } while (0)
 
 #define PW_CONCAT_INNER(a, b) a##b
 #define PW_CONCAT(a, b) PW_CONCAT_INNER(a, b)
 #define PW_TRY_ASSIGN(decl, expr) PW_TRY_ASSIGN_IMPL(PW_CONCAT(pw_try_v_, __LINE__), decl, expr)
-#define PW_TRY_ASSIGN_IMPL(tmp, decl, expr)             \
-  auto tmp = (expr);                                    \
-  if (!tmp.ok()) return tmp.error();                    \
+#define PW_TRY_ASSIGN_IMPL(tmp, decl, expr) \
+  auto tmp = (expr);                        \
+  if (!tmp.ok()) return tmp.error();        \
   decl = std::move(tmp).value()

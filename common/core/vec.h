@@ -17,9 +17,24 @@ struct Vec3d {
   constexpr Vec3d operator*(double s) const { return {x * s, y * s, z * s}; }
   constexpr Vec3d operator/(double s) const { return {x / s, y / s, z / s}; }
   constexpr Vec3d operator-() const { return {-x, -y, -z}; }
-  constexpr Vec3d& operator+=(const Vec3d& o) { x += o.x; y += o.y; z += o.z; return *this; }
-  constexpr Vec3d& operator-=(const Vec3d& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
-  constexpr Vec3d& operator*=(double s) { x *= s; y *= s; z *= s; return *this; }
+  constexpr Vec3d& operator+=(const Vec3d& o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+    return *this;
+  }
+  constexpr Vec3d& operator-=(const Vec3d& o) {
+    x -= o.x;
+    y -= o.y;
+    z -= o.z;
+    return *this;
+  }
+  constexpr Vec3d& operator*=(double s) {
+    x *= s;
+    y *= s;
+    z *= s;
+    return *this;
+  }
   constexpr bool operator==(const Vec3d&) const = default;
 };
 

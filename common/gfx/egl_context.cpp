@@ -15,18 +15,30 @@ namespace {
 
 std::string EglErrorName(EGLint e) {
   switch (e) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    case EGL_BAD_SURFACE: return "EGL_BAD_SURFACE";
-    default: return "EGL error " + std::to_string(e);
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    case EGL_BAD_SURFACE:
+      return "EGL_BAD_SURFACE";
+    default:
+      return "EGL error " + std::to_string(e);
   }
 }
 
@@ -115,22 +127,26 @@ EGLDisplay OpenDisplay(int device, ContextInfo& info, std::string& why_not) {
   if (device >= 0) {
     std::vector<EGLDeviceEXT> devices = QueryDevices();
     if (!get_platform_display || !HasExtension(ext, "EGL_EXT_platform_device")) {
-      why_not = "EGL device " + std::to_string(device) + " asked for, but EGL_EXT_platform_device is "
+      why_not = "EGL device " + std::to_string(device) +
+                " asked for, but EGL_EXT_platform_device is "
                 "unavailable";
     } else if (size_t(device) >= devices.size()) {
       why_not = "EGL device " + std::to_string(device) + " asked for, but " +
                 std::to_string(devices.size()) + " device(s) exist";
     } else {
-      EGLDisplay d = get_platform_display(EGL_PLATFORM_DEVICE_EXT, devices[size_t(device)], nullptr);
+      EGLDisplay d =
+          get_platform_display(EGL_PLATFORM_DEVICE_EXT, devices[size_t(device)], nullptr);
       if (EGLDisplay ok = try_init(d, "device " + std::to_string(device)); ok != EGL_NO_DISPLAY)
         return ok;
     }
   }
   if (get_platform_display && HasExtension(ext, "EGL_MESA_platform_surfaceless")) {
-    EGLDisplay d = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+    EGLDisplay d =
+        get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
     if (EGLDisplay ok = try_init(d, "surfaceless"); ok != EGL_NO_DISPLAY) return ok;
   } else {
-    why_not += std::string(why_not.empty() ? "" : "; ") + "EGL_MESA_platform_surfaceless unavailable";
+    why_not +=
+        std::string(why_not.empty() ? "" : "; ") + "EGL_MESA_platform_surfaceless unavailable";
   }
   // NVIDIA without the Mesa platform: the first device is the usual headless path.
   if (device < 0 && get_platform_display && HasExtension(ext, "EGL_EXT_platform_device")) {
@@ -173,9 +189,10 @@ core::Result<std::unique_ptr<Context>> CreateEglContext(const ContextOptions& o)
     if (!eglChooseConfig(display, attrs, &config, 1, &n) || n < 1)
       return core::Fail("gfx: egl: ", info.platform, ": no OpenGL-renderable config");
   }
-  std::vector<EGLint> cattrs = {EGL_CONTEXT_MAJOR_VERSION, o.gl_major, EGL_CONTEXT_MINOR_VERSION,
-                                o.gl_minor, EGL_CONTEXT_OPENGL_PROFILE_MASK,
-                                EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT};
+  std::vector<EGLint> cattrs = {
+      EGL_CONTEXT_MAJOR_VERSION,       o.gl_major,
+      EGL_CONTEXT_MINOR_VERSION,       o.gl_minor,
+      EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT};
   if (o.debug) cattrs.insert(cattrs.end(), {EGL_CONTEXT_OPENGL_DEBUG, EGL_TRUE});
   cattrs.push_back(EGL_NONE);
   EGLContext ctx = eglCreateContext(display, config, EGL_NO_CONTEXT, cattrs.data());

@@ -99,8 +99,9 @@ class GlfwContext final : public Context {
 
 core::Result<std::unique_ptr<Context>> CreateGlfwContext(const ContextOptions& o) {
   if (!WindowSystemAvailable())
-    return core::Fail("gfx: glfw: no window system (DISPLAY is not set; run under xvfb-run for a "
-                      "virtual screen, or use the egl backend)");
+    return core::Fail(
+        "gfx: glfw: no window system (DISPLAY is not set; run under xvfb-run for a "
+        "virtual screen, or use the egl backend)");
   if (!o.fullscreen && (o.width <= 0 || o.height <= 0))
     return core::Fail("gfx: glfw: window size ", std::to_string(o.width), "x",
                       std::to_string(o.height), " is not positive");
@@ -151,8 +152,8 @@ core::Result<std::unique_ptr<Context>> CreateGlfwContext(const ContextOptions& o
       h = mode->height;
     }
     const char* name = glfwGetMonitorName(monitor);
-    info.platform = "fullscreen on monitor " + std::to_string(o.monitor) + " (" +
-                    (name ? name : "?") + ")";
+    info.platform =
+        "fullscreen on monitor " + std::to_string(o.monitor) + " (" + (name ? name : "?") + ")";
   } else {
     info.platform = "window";
   }

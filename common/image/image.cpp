@@ -79,18 +79,20 @@ core::Result<PwOiioPixels> ReadPixels(const std::string& path, bool as_float) {
 }
 
 // Writes to "<path>.tmp" then renames, so a failed write never leaves a partial file.
-core::Status WriteAny(const std::string& path, int w, int h, int ch, bool is_float, const void* data) {
+core::Status WriteAny(const std::string& path, int w, int h, int ch, bool is_float,
+                      const void* data) {
   const Codec& c = LoadCodec();
   if (!c.write) return core::Fail(path, ": ", c.error);
   const std::string tmp = path + ".tmp";
   std::array<char, 512> err{};
-  if (c.write(path.c_str(), tmp.c_str(), w, h, ch, is_float ? 1 : 0, data, err.data(), err.size()) != 0) {
+  if (c.write(path.c_str(), tmp.c_str(), w, h, ch, is_float ? 1 : 0, data, err.data(),
+              err.size()) != 0) {
     std::error_code ec;
     std::filesystem::remove(tmp, ec);
     const std::string ext = std::filesystem::path(path).extension().string();
-    return core::Fail(path, ": ", err.data(), std::string(err.data()).rfind("cannot write", 0) == 0
-                                                  ? " (" + ext + ")"
-                                                  : std::string());
+    return core::Fail(
+        path, ": ", err.data(),
+        std::string(err.data()).rfind("cannot write", 0) == 0 ? " (" + ext + ")" : std::string());
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
@@ -117,7 +119,9 @@ core::Result<Image> ReadImage(const std::string& path) {
     const uint8_t* s = &buf[i * size_t(nc)];
     uint8_t* d = &img.rgba[i * 4];
     if (nc >= 3) {
-      d[0] = s[0]; d[1] = s[1]; d[2] = s[2];
+      d[0] = s[0];
+      d[1] = s[1];
+      d[2] = s[2];
     } else {
       d[0] = d[1] = d[2] = s[0];
     }

@@ -67,8 +67,8 @@ int pw_oiio_read(const char* path, int as_float, PwOiioPixels* px, char* err, si
     SetError(err, err_len, "out of memory for " + std::to_string(bytes) + " bytes of pixels");
     return 1;
   }
-  if (!in->read_image(0, 0, 0, spec.nchannels, as_float ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8,
-                      buf)) {
+  if (!in->read_image(0, 0, 0, spec.nchannels,
+                      as_float ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8, buf)) {
     SetError(err, err_len, in->geterror());
     std::free(buf);
     return 1;

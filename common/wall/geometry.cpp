@@ -17,8 +17,7 @@ core::Status ValidateGeometry(const WallGeometry& g) {
                 " must be 1..65536 pixels each way");
   if (g.bezel_x <= -g.tile_width || g.bezel_y <= -g.tile_height)
     return Fail("overlap ", s(-g.bezel_x), "/", s(-g.bezel_y),
-                " px must be smaller than the tile size ", s(g.tile_width), "x",
-                s(g.tile_height));
+                " px must be smaller than the tile size ", s(g.tile_width), "x", s(g.tile_height));
   if (g.bezel_x > 65536 || g.bezel_y > 65536)
     return Fail("bezel ", s(g.bezel_x), "/", s(g.bezel_y), " px is larger than 65536");
   return core::Ok();
@@ -78,14 +77,14 @@ core::Result<ScreenFrustum> FrustumFromScreen(const core::Vec3d& pa, const core:
   core::Vec3d vr = right / wr, vu = up / hu;
   if (std::abs(core::Dot(vr, vu)) > 1e-3)
     return Fail("screen corners are not a rectangle (edges at ",
-                std::to_string(std::acos(std::clamp(core::Dot(vr, vu), -1.0, 1.0)) * 180 /
-                               M_PI),
+                std::to_string(std::acos(std::clamp(core::Dot(vr, vu), -1.0, 1.0)) * 180 / M_PI),
                 " degrees)");
   vu = core::Normalized(vu - vr * core::Dot(vr, vu));
   core::Vec3d vn = core::Cross(vr, vu);
   core::Vec3d va = pa - pe, vb = pb - pe, vc = pc - pe;
   double d = -core::Dot(va, vn);
-  if (!(d > 1e-9)) return Fail("eye is on or behind the screen plane (distance ", std::to_string(d), ")");
+  if (!(d > 1e-9))
+    return Fail("eye is on or behind the screen plane (distance ", std::to_string(d), ")");
   ScreenFrustum s;
   s.frustum.l = core::Dot(vr, va) * n / d;
   s.frustum.r = core::Dot(vr, vb) * n / d;

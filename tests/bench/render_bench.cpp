@@ -6,11 +6,11 @@
 //   render_bench [--points N] [--frames F] [--width W] [--height H] [--backends a,b]
 //                [--threads T (cpu)] [--json]
 #include <algorithm>
-#include <ctime>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -59,7 +59,8 @@ int main(int argc, char** argv) {
     } else if (a == "--threads" && (v = next())) {
       o.threads = std::atoi(v);
     } else if ((a == "--points" || a == "--frames" || a == "--width" || a == "--height" ||
-                a == "--batch" || a == "--backends") && (v = next())) {
+                a == "--batch" || a == "--backends") &&
+               (v = next())) {
       if (a == "--backends") {
         o.backends.clear();
         std::string s = v;
@@ -102,13 +103,18 @@ int main(int argc, char** argv) {
   std::string ctx_error;
   {
     auto r = gfx::CreateContext({});
-    if (r.ok()) ctx = std::move(r).value();
-    else ctx_error = r.error().message;
+    if (r.ok())
+      ctx = std::move(r).value();
+    else
+      ctx_error = r.error().message;
   }
-  if (o.json) std::printf("{\"width\": %d, \"height\": %d, \"points\": %zu, \"results\": [", o.width, o.height, o.points);
+  if (o.json)
+    std::printf("{\"width\": %d, \"height\": %d, \"points\": %zu, \"results\": [", o.width,
+                o.height, o.points);
   else {
     std::printf("render_bench: %zu points, %dx%d, median of %d frames%s%s\n", o.points, o.width,
-                o.height, o.frames, ctx ? ", GL: " : "", ctx ? ctx->info().gl_renderer.c_str() : "");
+                o.height, o.frames, ctx ? ", GL: " : "",
+                ctx ? ctx->info().gl_renderer.c_str() : "");
     std::printf("%-12s %10s %10s %12s %s\n", "backend", "frame ms", "cpu ms", "M points/s", "path");
   }
   bool first = true;
@@ -150,7 +156,8 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "render_bench: %s\n", c2.error().message.c_str());
         return 1;
       }
-      double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      double t =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       if (f > 0) {  // frame 0 warms up (and uploads)
         ms.push_back(t);
         cpu_ms.push_back(ProcessCpuMs() - c0);
@@ -161,9 +168,10 @@ int main(int argc, char** argv) {
     double med = ms[ms.size() / 2], cpu_med = cpu_ms[cpu_ms.size() / 2];
     double mps = double(o.points) / (med / 1000.0) / 1e6;
     if (o.json) {
-      std::printf("%s{\"backend\": \"%s\", \"frame_ms\": %.3f, \"process_cpu_ms\": %.3f, "
-                  "\"mpoints_per_s\": %.2f, \"path\": \"%s\"}",
-                  first ? "" : ", ", name.c_str(), med, cpu_med, mps, (*b)->description().c_str());
+      std::printf(
+          "%s{\"backend\": \"%s\", \"frame_ms\": %.3f, \"process_cpu_ms\": %.3f, "
+          "\"mpoints_per_s\": %.2f, \"path\": \"%s\"}",
+          first ? "" : ", ", name.c_str(), med, cpu_med, mps, (*b)->description().c_str());
     } else {
       std::printf("%-12s %10.2f %10.2f %12.1f %s\n", name.c_str(), med, cpu_med, mps,
                   (*b)->description().c_str());

@@ -13,7 +13,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto again = pw::net::Encode(*m);
   // Views are normalised on receipt, so only their sizes are compared.
   bool is_view = std::holds_alternative<pw::net::ViewMessage>(*m);
-  if (again.size() != size || (!is_view && std::memcmp(again.data(), data, size) != 0)) std::abort();
+  if (again.size() != size || (!is_view && std::memcmp(again.data(), data, size) != 0))
+    std::abort();
   auto m2 = pw::net::Decode(again.data(), again.size(), "fuzz");
   if (!m2.ok()) std::abort();
   return 0;

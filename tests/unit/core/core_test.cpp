@@ -59,7 +59,10 @@ TEST(Camera, FrustumPlanesAgreeWithProjection) {
   Mat4d pv = Mul(ProjectionMatrix(fr), ViewMatrix(v));
   auto planes = FrustumPlanes(v, fr);
   uint64_t s = 12345;
-  auto rnd = [&] { s = s * 6364136223846793005ull + 1442695040888963407ull; return (s >> 11) * 0x1.0p-53; };
+  auto rnd = [&] {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    return (s >> 11) * 0x1.0p-53;
+  };
   int inside = 0;
   for (int i = 0; i < 20000; ++i) {
     Vec3d p = v.position + Vec3d{rnd() * 400 - 200, rnd() * 400 - 200, rnd() * 400 - 200};

@@ -42,7 +42,8 @@ TEST(Image, PngRoundTripIsExact) {
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {
       uint8_t* p = img.at(x, y);
-      p[0] = uint8_t(x * 13), p[1] = uint8_t(y * 29), p[2] = uint8_t(x ^ y), p[3] = uint8_t(255 - x);
+      p[0] = uint8_t(x * 13), p[1] = uint8_t(y * 29), p[2] = uint8_t(x ^ y),
+      p[3] = uint8_t(255 - x);
     }
   const std::string path = (Dir() / "rgba.png").string();
   ASSERT_TRUE(WritePng(path, img).ok());

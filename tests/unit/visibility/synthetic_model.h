@@ -69,11 +69,12 @@ inline SyntheticModel BuildSyntheticModel(const core::Box3d& cube, std::vector<c
     const auto key = nd.key;
     for (int o = 0; o < 8; ++o) {
       if (child_pts[o].empty()) continue;
-      core::Box3d cb{{(o & 1) ? c.x : box.min.x, (o & 2) ? c.y : box.min.y, (o & 4) ? c.z : box.min.z},
-                     {(o & 1) ? box.max.x : c.x, (o & 2) ? box.max.y : c.y, (o & 4) ? box.max.z : c.z}};
-      int32_t ci = make_node(cb, uint8_t(key.level + 1), 2 * key.x + uint32_t(o & 1),
-                             2 * key.y + uint32_t((o >> 1) & 1), 2 * key.z + uint32_t((o >> 2) & 1),
-                             w.node);
+      core::Box3d cb{
+          {(o & 1) ? c.x : box.min.x, (o & 2) ? c.y : box.min.y, (o & 4) ? c.z : box.min.z},
+          {(o & 1) ? box.max.x : c.x, (o & 2) ? box.max.y : c.y, (o & 4) ? box.max.z : c.z}};
+      int32_t ci =
+          make_node(cb, uint8_t(key.level + 1), 2 * key.x + uint32_t(o & 1),
+                    2 * key.y + uint32_t((o >> 1) & 1), 2 * key.z + uint32_t((o >> 2) & 1), w.node);
       m.nodes[size_t(w.node)].children[size_t(o)] = ci;
       m.nodes[size_t(w.node)].child_mask |= uint8_t(1u << o);
       stack.push_back({ci, std::move(child_pts[o])});
