@@ -11,6 +11,7 @@
 #include "io/mesh.h"
 #include "io/writer.h"
 #include "mesh_color/mesh_color.h"
+#include "mesh_color/textures.h"
 #include "mesh_color/views.h"
 
 namespace pw::prep {
@@ -27,6 +28,8 @@ struct MeshColorOpts {
   double reject = 50;
   bool metrics = false;
   bool json = false;
+  std::string textures, obj;
+  int gutter = 2;
 };
 
 int Report(const std::string& msg) { return ReportError({msg}); }
@@ -47,6 +50,8 @@ int RunMeshColor(MeshColorOpts& o) {
   if (o.no_upsample && o.uniform > 0)
     return Report("mesh-color: --no-upsample and --uniform exclude each other");
   if (!(o.depth_tolerance >= 0)) return Report("mesh-color: --depth-tolerance must be >= 0");
+  if (o.textures.empty() != o.obj.empty())
+    return Report("mesh-color: --textures DIR and --obj OUT.obj go together");
   auto mesh = io::ReadMesh(o.mesh);
   if (!mesh.ok()) return ReportError(mesh.error());
   auto views = mesh_color::ReadViews(o.views);
@@ -83,7 +88,20 @@ int RunMeshColor(MeshColorOpts& o) {
     if (auto st = (*w)->Write(res->points); !st.ok()) return ReportError(st.error());
     if (auto st = (*w)->Close(); !st.ok()) return ReportError(st.error());
   }
+  mesh_color::TextureSet tex;
+  if (!o.obj.empty()) {
+    mesh_color::TextureOptions to;
+    to.gutter = o.gutter;
+    to.depth_tolerance = o.depth_tolerance;
+    auto t = mesh_color::GenerateTextures(*mesh, *views, res->points, res->colored, to);
+    if (!t.ok()) return Report(o.mesh + ": " + t.error().message);
+    tex = std::move(*t);
+    if (auto st = mesh_color::WriteTexturedObj(o.obj, o.textures, *mesh, tex); !st.ok())
+      return ReportError(st.error());
+  }
   const auto& r = res->report;
+  uint64_t texels = 0;
+  for (const auto& p : tex.patches) texels += p.texels;
   if (o.json) {
     nlohmann::json j;
     j["mesh"] = o.mesh;
@@ -113,6 +131,12 @@ int RunMeshColor(MeshColorOpts& o) {
       j["views"].push_back(jv);
     }
     if (o.metrics) j["metrics"] = MetricsJson(r.overall);
+    if (!o.obj.empty())
+      j["textures"] = {{"obj", o.obj},
+                       {"patches", tex.patches.size()},
+                       {"textured_faces", tex.textured_faces},
+                       {"untextured_faces", tex.untextured_faces},
+                       {"texels", texels}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf(
@@ -133,6 +157,12 @@ int RunMeshColor(MeshColorOpts& o) {
                     (unsigned long long)v.visible_samples);
       std::printf("  %-20s PUR %.4f  PRR %.4f\n", "overall", r.overall.pur(), r.overall.prr());
     }
+    if (!o.obj.empty())
+      std::printf(
+          "mesh-color: %s: %zu textures, %llu textured faces, %llu without a view that "
+          "sees them whole, %llu texels\n",
+          o.obj.c_str(), tex.patches.size(), (unsigned long long)tex.textured_faces,
+          (unsigned long long)tex.untextured_faces, (unsigned long long)texels);
   }
   return 0;
 }
@@ -165,6 +195,11 @@ void RegisterMeshColorCommands(CLI::App& app, RunFn& run) {
             ->capture_default_str();
         s.add_flag("--metrics", o.metrics, "report PUR and PRR per view and overall");
         s.add_flag("--json", o.json, "print a JSON report");
+        s.add_option("--textures", o.textures,
+                     "also write textures generated from the coloured points into this folder");
+        s.add_option("--obj", o.obj, "the textured mesh (OBJ + MTL) that uses --textures");
+        s.add_option("--gutter", o.gutter, "texels of colour grown around each texture patch")
+            ->capture_default_str();
       },
       RunMeshColor);
 }
