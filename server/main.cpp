@@ -76,6 +76,9 @@ int main(int argc, char** argv) {
   app.add_option("--splat", o.render.splat, "Splat shape: square or round")->capture_default_str();
   app.add_option("--color", o.render.color_mode, "auto, rgb, intensity, elevation or normal")
       ->capture_default_str();
+  app.add_flag("--hybrid", o.render.hybrid, "Draw the model's hybrid layer (pw-prep planes)");
+  app.add_option("--screen-error", o.render.screen_error, "--hybrid: error of the cut in pixels")
+      ->capture_default_str();
   app.add_option("--test-points", o.test_scene.points, "Points of the synthetic scene")
       ->capture_default_str();
   app.add_option("--test-seed", o.test_scene.seed, "Seed of the synthetic scene")

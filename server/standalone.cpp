@@ -45,6 +45,7 @@ nlohmann::json StatsJson(const viewer::FrameStats& s, double t) {
                       {"visibility_ms", s.visibility_ms},
                       {"draw_ms", s.draw_ms},
                       {"points_drawn", s.points_drawn},
+                      {"quads_drawn", s.quads_drawn},
                       {"nodes_visible", s.nodes_visible},
                       {"nodes_drawn", s.nodes_drawn},
                       {"nodes_missing", s.nodes_missing},
@@ -426,6 +427,13 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
       ->capture_default_str();
   app.add_option("--gpu", r.gpu_device, "EGL device index for the GL backends (-1: default)")
       ->capture_default_str();
+  app.add_flag("--hybrid", r.hybrid,
+               "Draw the model's hybrid layer (textured quads + remaining points, pw-prep planes)");
+  app.add_option("--screen-error", r.screen_error, "--hybrid: projected error of the cut in pixels")
+      ->check(CLI::Range(1e-6, 1e6))
+      ->capture_default_str();
+  app.add_flag("--no-crack-hiding{false}", r.crack_hiding,
+               "--hybrid: draw the quads as stored (no enlarging and tilting by eps)");
 }
 
 int RunStandalone(const StandaloneOptions& o) {

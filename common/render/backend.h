@@ -57,6 +57,9 @@ class Backend {
   virtual core::Status Begin(const FrameParams& frame) = 0;
   // Validates and records (cpu) or uploads if needed and queues (GL) one batch.
   virtual core::Status Draw(const DrawBatch& batch) = 0;
+  // Records (cpu, gl-compute: rasterised on the CPU at End()) or draws (gl-points) one batch of
+  // textured quads (batch.h DrawQuad).
+  virtual core::Status DrawQuads(const QuadBatch& batch) = 0;
   // Finishes the frame (eye-dome lighting included) and waits for completion.
   virtual core::Result<FrameCounters> End() = 0;
 

@@ -71,6 +71,44 @@ struct DrawBatch {
                                           // side a splat covers at its depth); point_size ignored
 };
 
+// Paper 001's textured quads (docs/algorithms.md section 7) of one hybrid node. A quad is the
+// rectangle c0, c1 = c0 + a W p, c2 = c1 + b H p, c3 = c0 + b H p (a, b unit axes, p the texel
+// pitch) with texture texels [tex_min, tex_max) of the batch's atlas: atlas u runs along c0 -> c1,
+// v along c0 -> c3 (row v of the atlas counted from the top). Pixel rules, the same in every
+// backend (docs/architecture-render.md "Quads"):
+//   - Crack hiding (QuadBatch::grow = g > 0): every side moves out by g (the texture coordinates
+//     by g / p texels, lookups clamp to the quad's own texels), then the quad is tilted towards
+//     the eye by at most g: with centre C, half-axes A, B, unit normal n facing the eye, e the
+//     unit direction from C to the eye and t = e - (e.n) n, corner C + r moves by
+//     -g |t| (t.r) / (|t.A| + |t.B|) n (no tilt when the denominator is 0).
+//   - cpu and gl-compute rasterise both triangles (c0 c1 c2), (c0 c2 c3) with pw::raster on the
+//     CPU (near-plane clipping, 1/z interpolation, the top-left rule) in camera-relative double;
+//     gl-points draws them as GL triangles with the same vertices computed in its vertex shader.
+//   - Texel lookup: nearest, clamped to the quad's texels; texels with alpha < 128 are cut out.
+//   - Depth = the clip w, like points; a quad fragment replaces a point only when strictly
+//     nearer (equal depth: the point wins), among quads the nearest, then the first drawn wins
+//     (cpu and gl-compute; gl-points: GL's rasterisation order). Colour = the texel's RGB
+//     (alpha 255) in every colour mode; id = QuadBatch::id.
+struct DrawQuad {
+  std::array<core::Vec3f, 4> corner{};           // relative to QuadBatch::origin
+  std::array<uint16_t, 2> tex_min{}, tex_max{};  // atlas texels, max exclusive
+};
+
+// An RGBA8 atlas, rows top-down; not owned (valid until End()).
+struct QuadAtlas {
+  uint64_t key = 0;  // non-zero; GPU texture cache key (the same atlas, the same key)
+  int width = 0, height = 0;
+  std::span<const uint8_t> rgba{};  // width * height * 4 bytes
+};
+
+struct QuadBatch {
+  uint32_t id = 0;  // non-zero; the ID-buffer value and the GPU cache key of the vertices
+  core::Vec3d origin{};
+  std::span<const DrawQuad> quads{};  // not copied by the cpu backend: valid until End()
+  QuadAtlas atlas;
+  double grow = 0;  // crack hiding: enlarge by this and tilt by at most this (world units)
+};
+
 struct DrawSettings {
   ColorMode color_mode = ColorMode::kRgb;
   float point_size = 1;     // splat side in pixels (rounded, 1..64)
@@ -114,6 +152,7 @@ FrameParams MakeFrameParams(const core::View& view, const core::Frustum& frustum
 struct FrameCounters {
   uint64_t batches = 0;
   uint64_t points = 0;   // points submitted (sum of the batches' counts)
+  uint64_t quads = 0;    // quads submitted (DrawQuads)
   uint64_t uploads = 0;  // batches uploaded to the GPU this frame
   uint64_t upload_bytes = 0;
   uint64_t cache_hits = 0;    // batches drawn from GPU buffers already resident

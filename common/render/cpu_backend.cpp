@@ -14,6 +14,7 @@
 #include "gfx/context.h"
 #include "render/backend.h"
 #include "render/gl_display.h"
+#include "render/quads.h"
 #include "render/raster.h"
 
 namespace pw::render {
@@ -141,6 +142,7 @@ class CpuBackend final : public Backend {
     total_ = 0;
     counters_ = {};
     color_params_ = detail::MakeColorParams(f);
+    quads_.Begin(f);
     size_t px = size_t(f.width) * size_t(f.height);
     if (keys_.size() != size_t(threads_)) keys_.assign(size_t(threads_), {});
     for (auto& k : keys_) k.resize(px + 1);  // + the spare slot; cleared in parallel by End()
@@ -170,6 +172,17 @@ class CpuBackend final : public Backend {
     r.start = total_;
     total_ += b.count;
     records_.push_back(r);
+    return core::Ok();
+  }
+
+  core::Status DrawQuads(const QuadBatch& b) override {
+    if (!in_frame_) return core::Fail("cpu: DrawQuads() outside Begin()/End()");
+    PW_TRY(detail::ValidateQuads(b, "cpu"));
+    if (quads_.quads() + b.quads.size() > 0xFFFFFFFFull)
+      return core::Fail("cpu: quad batch ", std::to_string(b.id),
+                        ": the frame would hold more than 4294967295 quads");
+    counters_.quads += b.quads.size();
+    quads_.Add(b);
     return core::Ok();
   }
 
@@ -252,7 +265,23 @@ class CpuBackend final : public Backend {
         }
       }
     });
-    // 3. Eye-dome lighting.
+    // 3. Quads (rasterised on the CPU), where strictly nearer than the point.
+    if (!quads_.empty()) {
+      quads_.Run(nt);
+      const auto& qk = quads_.keys();
+      const auto& qc = quads_.colors();
+      const auto& qi = quads_.ids();
+      for (size_t p = 0; p < px; ++p) {
+        if (qk[p] == detail::kNoQuad) continue;
+        const float d = std::bit_cast<float>(uint32_t(qk[p] >> 32));
+        if (depth_[p] > 0 && !(d < depth_[p])) continue;
+        color_[p] = qc[p];
+        ids_[p] = qi[p];
+        depth_[p] = d;
+        if (edl) log_depth_[p] = std::log2(d);
+      }
+    }
+    // 4. Eye-dome lighting.
     if (edl) {
       edl_out_.resize(px);
       RunParallel(nt, [&](int k) {
@@ -324,6 +353,7 @@ class CpuBackend final : public Backend {
   uint64_t total_ = 0;
   FrameCounters counters_;
   detail::ColorParams color_params_;
+  detail::QuadRasterizer quads_;
   std::vector<std::vector<uint64_t>> keys_;
   std::vector<uint32_t> color_, ids_, edl_out_;  // rows bottom-up (window coordinates)
   std::vector<float> depth_, log_depth_;

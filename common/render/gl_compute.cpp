@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gfx/context.h"
@@ -22,6 +23,7 @@
 #include "render/gl_targets.h"
 #include "render/glsl_common.h"
 #include "render/gpu_cache.h"
+#include "render/quads.h"
 #include "render/raster.h"
 
 namespace pw::render::detail {
@@ -129,6 +131,30 @@ void main() {
   return s;
 }
 
+// The quads, rasterised on the CPU (quads.h), merged into the point frame: per pixel three uints
+// (depth bits, 0xFFFFFFFF where no quad; colour; id); a quad replaces a point only when nearer.
+const char* const kQuadMerge = R"(#version 450
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(std430, binding = 7) readonly buffer Quads { uint q[]; };
+layout(rgba8, binding = 0) writeonly uniform image2D o_color;
+layout(r32ui, binding = 1) writeonly uniform uimage2D o_id;
+layout(r32f, binding = 2) uniform image2D o_depth;
+uniform ivec2 u_size;
+void main() {
+  ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+  if (px.x >= u_size.x || px.y >= u_size.y) return;
+  uint i = 3u * (uint(px.y) * uint(u_size.x) + uint(px.x));
+  uint d = q[i];
+  if (d == 0xFFFFFFFFu) return;
+  float qd = uintBitsToFloat(d);
+  float pd = imageLoad(o_depth, px).r;
+  if (pd > 0.0 && !(qd < pd)) return;
+  imageStore(o_color, px, unpackUnorm4x8(q[i + 1u]));
+  imageStore(o_id, px, uvec4(q[i + 2u]));
+  imageStore(o_depth, px, vec4(qd));
+}
+)";
+
 struct Record {
   GpuBatch gpu;
   BatchTransform transform;
@@ -153,10 +179,17 @@ class GlComputeBackend final : public Backend {
   ~GlComputeBackend() override {
     if (fb_a_) glDeleteBuffers(1, &fb_a_);
     if (fb_b_) glDeleteBuffers(1, &fb_b_);
+    if (quad_buf_) glDeleteBuffers(1, &quad_buf_);
   }
 
   core::Status Init() {
     PW_TRY(targets_.Init());
+    {
+      PW_TRY_ASSIGN(unsigned mp,
+                    BuildProgram({{GL_COMPUTE_SHADER, kQuadMerge}}, "gl-compute quad merge"));
+      merge_ = Program(mp);
+      u_merge_size_ = merge_.uniform("u_size");
+    }
     GLint max_x = 0;
     glGetIntegeri_v(GL_MAX_COMPUTE_WORK_GROUP_COUNT, 0, &max_x);
     max_groups_ = std::clamp(options_.max_dispatch_groups, 1, std::max(1, int(max_x)));
@@ -210,6 +243,18 @@ class GlComputeBackend final : public Backend {
     total_ = 0;
     cache_.BeginFrame();
     color_ = MakeColorParams(f);
+    quads_.Begin(f);
+    return core::Ok();
+  }
+
+  core::Status DrawQuads(const QuadBatch& b) override {
+    if (!in_frame_) return core::Fail("gl-compute: DrawQuads() outside Begin()/End()");
+    PW_TRY(ValidateQuads(b, "gl-compute"));
+    if (quads_.quads() + b.quads.size() > 0xFFFFFFFFull)
+      return core::Fail("gl-compute: quad batch ", std::to_string(b.id),
+                        ": the frame would hold more than 4294967295 quads");
+    counters_.quads += b.quads.size();
+    quads_.Add(b);
     return core::Ok();
   }
 
@@ -302,6 +347,7 @@ class GlComputeBackend final : public Backend {
       }
     }
     PW_TRY(CheckGl("gl-compute: dispatching"));
+    if (!quads_.empty()) PW_TRY(MergeQuads());
     PW_TRY(targets_.Finish(frame_.settings));
     records_.clear();
     cache_.EndFrame(counters_);
@@ -334,6 +380,35 @@ class GlComputeBackend final : public Backend {
   bool IsCached(uint32_t id) const override { return cache_.contains(id); }
 
  private:
+  core::Status MergeQuads() {
+    quads_.Run(int(std::max(1u, std::thread::hardware_concurrency())));
+    const size_t px = size_t(frame_.width) * size_t(frame_.height);
+    const auto& k = quads_.keys();
+    const auto& c = quads_.colors();
+    const auto& id = quads_.ids();
+    quad_host_.resize(3 * px);
+    for (size_t p = 0; p < px; ++p) {
+      quad_host_[3 * p] = k[p] == kNoQuad ? 0xFFFFFFFFu : uint32_t(k[p] >> 32);
+      quad_host_[3 * p + 1] = c[p];
+      quad_host_[3 * p + 2] = id[p];
+    }
+    if (quad_pixels_ != px) {
+      if (quad_buf_) glDeleteBuffers(1, &quad_buf_);
+      glCreateBuffers(1, &quad_buf_);
+      glNamedBufferStorage(quad_buf_, GLsizeiptr(px * 12), nullptr, GL_DYNAMIC_STORAGE_BIT);
+      quad_pixels_ = px;
+    }
+    glNamedBufferSubData(quad_buf_, 0, GLsizeiptr(px * 12), quad_host_.data());
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, quad_buf_);
+    glBindImageTexture(2, targets_.depth(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
+    glUseProgram(merge_.id());
+    glProgramUniform2i(merge_.id(), u_merge_size_, frame_.width, frame_.height);
+    glDispatchCompute(GLuint((frame_.width + 7) / 8), GLuint((frame_.height + 7) / 8), 1);
+    glMemoryBarrier(GL_ALL_BARRIER_BITS);
+    return CheckGl("gl-compute: merging the quads");
+  }
+
   core::Status Init32() {
     for (int pass : {1, 2, 3}) {
       PW_TRY_ASSIGN(unsigned p,
@@ -374,6 +449,12 @@ class GlComputeBackend final : public Backend {
   bool int64_ = false;
   std::string note_;
   GLuint fb_a_ = 0, fb_b_ = 0;
+  QuadRasterizer quads_;
+  Program merge_;
+  int u_merge_size_ = -1;
+  GLuint quad_buf_ = 0;
+  size_t quad_pixels_ = 0;
+  std::vector<uint32_t> quad_host_;
   size_t fb_pixels_ = 0;
   int max_groups_ = 65535;
   FrameParams frame_;

@@ -17,6 +17,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <unordered_map>
+#include <vector>
 
 #include "gfx/context.h"
 #include "render/gl_api.h"
@@ -24,6 +26,7 @@
 #include "render/gl_targets.h"
 #include "render/glsl_common.h"
 #include "render/gpu_cache.h"
+#include "render/quads.h"
 #include "render/raster.h"
 
 namespace pw::render::detail {
@@ -113,6 +116,77 @@ void main() {
 }
 )";
 
+// Quads (batch.h DrawQuad) as two GL triangles each, six vertices per quad: the stored corner,
+// the quad's axes A = c1 - c0 and B = c3 - c0, the corner's signs along them, its atlas texel
+// coordinates and the quad's texel rectangle. The vertex shader grows and tilts the quad as
+// detail::QuadVertices does (crack hiding, in float); the fragment shader looks up the nearest
+// texel clamped to the quad's own, cuts out alpha < 128 and writes colour, id and linear depth.
+const char* const kQuadVertex = R"(#version 450
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_A;
+layout(location = 2) in vec3 a_B;
+layout(location = 3) in vec2 a_sign;
+layout(location = 4) in vec2 a_uv;
+layout(location = 5) in vec4 a_rect;
+uniform mat4 u_T;     // window coordinates times w, as the points' transform
+uniform vec2 u_size;  // viewport size in pixels
+uniform vec2 u_vp;    // the viewport's lower-left corner in (canvas) window coordinates
+uniform vec3 u_eye;   // the eye relative to the batch origin
+uniform float u_grow;
+out vec2 v_uv;
+flat out vec4 v_rect;
+void main() {
+  float la = length(a_A), lb = length(a_B);
+  vec3 ah = la > 0.0 ? a_A / la : vec3(0.0), bh = lb > 0.0 ? a_B / lb : vec3(0.0);
+  float ta = la > 0.0 ? (a_rect.z - a_rect.x) / la : 0.0;
+  float tb = lb > 0.0 ? (a_rect.w - a_rect.y) / lb : 0.0;
+  vec3 c = a_pos - 0.5 * a_sign.x * a_A - 0.5 * a_sign.y * a_B;  // the centre
+  vec3 ha = 0.5 * a_A + u_grow * ah, hb = 0.5 * a_B + u_grow * bh;
+  vec3 r = a_sign.x * ha + a_sign.y * hb;
+  vec3 n = cross(a_A, a_B);
+  float k = 0.0;
+  vec3 t = vec3(0.0);
+  if (u_grow > 0.0 && length(n) > 0.0) {
+    n = normalize(n);
+    vec3 e = u_eye - c;
+    if (length(e) > 0.0) {
+      e = normalize(e);
+      if (dot(n, e) < 0.0) n = -n;
+      t = e - n * dot(e, n);
+      float den = abs(dot(t, ha)) + abs(dot(t, hb));
+      if (den > 0.0) k = -u_grow * length(t) / den;
+    }
+  }
+  vec3 p = c + r + n * (k * dot(t, r));
+  vec4 q = u_T * vec4(p, 1.0);
+  gl_Position = vec4((q.x - u_vp.x * q.w) * 2.0 / u_size.x - q.w,
+                     (q.y - u_vp.y * q.w) * 2.0 / u_size.y - q.w, q.z, q.w);
+  v_uv = a_uv + vec2(a_sign.x * u_grow * ta, a_sign.y * u_grow * tb);
+  v_rect = a_rect;
+}
+)";
+const char* const kQuadFragment = R"(#version 450
+in vec2 v_uv;
+flat in vec4 v_rect;
+uniform sampler2D u_atlas;
+uniform uint u_id;
+uniform float u_depth_scale;
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out uint o_id;
+layout(location = 2) out float o_depth;
+void main() {
+  ivec2 t = ivec2(clamp(floor(v_uv), v_rect.xy, v_rect.zw - vec2(1.0)));
+  vec4 c = texelFetch(u_atlas, t, 0);
+  if (c.a * 255.0 < 127.5) discard;
+  float w = 1.0 / gl_FragCoord.w;
+  gl_FragDepth = w * u_depth_scale;
+  o_color = vec4(c.rgb, 1.0);
+  o_id = u_id;
+  o_depth = w;
+}
+)";
+constexpr int kQuadFloats = 17;  // per vertex: pos 3, A 3, B 3, sign 2, uv 2, rect 4
+
 // 2^-k with 2^k > twice the far plane's depth (of the canvas projection on a wall tile): every
 // kept point's linear depth w (<= far) times it lies in (0, 0.5], exactly (a power of two).
 float DepthScale(const FrameParams& f) {
@@ -128,6 +202,8 @@ class GlPointsBackend final : public Backend {
   explicit GlPointsBackend(const BackendOptions& o) : cache_(o.gpu_cache_bytes) {}
   ~GlPointsBackend() override {
     if (vao_) glDeleteVertexArrays(1, &vao_);
+    if (quad_vao_) glDeleteVertexArrays(1, &quad_vao_);
+    EvictQuads();
   }
 
   core::Status Init() {
@@ -155,6 +231,19 @@ class GlPointsBackend final : public Backend {
     glVertexArrayAttribFormat(vao_, 4, 3, GL_FLOAT, GL_FALSE, 0);
     for (GLuint a = 0; a < 5; ++a) glVertexArrayAttribBinding(vao_, a, a);
     glEnableVertexArrayAttrib(vao_, 0);
+    PW_TRY_ASSIGN(unsigned qp, BuildProgram({{GL_VERTEX_SHADER, kQuadVertex},
+                                             {GL_FRAGMENT_SHADER, kQuadFragment}},
+                                            "gl-points quads"));
+    quad_program_ = Program(qp);
+    glCreateVertexArrays(1, &quad_vao_);
+    const int sizes[6] = {3, 3, 3, 2, 2, 4};
+    GLuint off = 0;
+    for (GLuint a = 0; a < 6; ++a) {
+      glVertexArrayAttribFormat(quad_vao_, a, sizes[a], GL_FLOAT, GL_FALSE, off);
+      glVertexArrayAttribBinding(quad_vao_, a, 0);
+      glEnableVertexArrayAttrib(quad_vao_, a);
+      off += GLuint(sizes[a]) * 4;
+    }
     return CheckGl("gl-points setup");
   }
 
@@ -239,6 +328,95 @@ class GlPointsBackend final : public Backend {
     return core::Ok();
   }
 
+  core::Status DrawQuads(const QuadBatch& b) override {
+    if (!in_frame_) return core::Fail("gl-points: DrawQuads() outside Begin()/End()");
+    PW_TRY(ValidateQuads(b, "gl-points"));
+    counters_.quads += b.quads.size();
+    if (b.quads.empty()) return core::Ok();
+    // Vertices (cached by batch id) and the atlas texture (cached by its key).
+    auto vb = quad_buffers_.find(b.id);
+    if (vb == quad_buffers_.end() || vb->second.quads != b.quads.size()) {
+      if (vb != quad_buffers_.end()) glDeleteBuffers(1, &vb->second.buffer);
+      std::vector<float> v;
+      v.reserve(b.quads.size() * 6 * kQuadFloats);
+      static constexpr int kCorner[6] = {0, 1, 2, 0, 2, 3};
+      static constexpr float kSign[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+      for (const DrawQuad& q : b.quads) {
+        const core::Vec3f &c0 = q.corner[0], &c1 = q.corner[1], &c3 = q.corner[3];
+        const float A[3] = {c1.x - c0.x, c1.y - c0.y, c1.z - c0.z};
+        const float B[3] = {c3.x - c0.x, c3.y - c0.y, c3.z - c0.z};
+        for (int k : kCorner) {
+          const core::Vec3f& c = q.corner[size_t(k)];
+          const float sa = kSign[k][0], sb = kSign[k][1];
+          const float u = float(sa < 0 ? q.tex_min[0] : q.tex_max[0]);
+          const float w = float(sb < 0 ? q.tex_min[1] : q.tex_max[1]);
+          const float rec[kQuadFloats] = {c.x,
+                                          c.y,
+                                          c.z,
+                                          A[0],
+                                          A[1],
+                                          A[2],
+                                          B[0],
+                                          B[1],
+                                          B[2],
+                                          sa,
+                                          sb,
+                                          u,
+                                          w,
+                                          float(q.tex_min[0]),
+                                          float(q.tex_min[1]),
+                                          float(q.tex_max[0]),
+                                          float(q.tex_max[1])};
+          v.insert(v.end(), rec, rec + kQuadFloats);
+        }
+      }
+      GLuint buf = 0;
+      glCreateBuffers(1, &buf);
+      glNamedBufferStorage(buf, GLsizeiptr(v.size() * 4), v.data(), 0);
+      vb = quad_buffers_.insert_or_assign(b.id, QuadBuffer{buf, b.quads.size()}).first;
+      counters_.uploads++;
+      counters_.upload_bytes += v.size() * 4;
+    } else {
+      counters_.cache_hits++;
+    }
+    auto tex = atlases_.find(b.atlas.key);
+    if (tex == atlases_.end()) {
+      GLuint t = 0;
+      glCreateTextures(GL_TEXTURE_2D, 1, &t);
+      glTextureStorage2D(t, 1, GL_RGBA8, b.atlas.width, b.atlas.height);
+      glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+      glTextureSubImage2D(t, 0, 0, 0, b.atlas.width, b.atlas.height, GL_RGBA, GL_UNSIGNED_BYTE,
+                          b.atlas.rgba.data());
+      glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      tex = atlases_.emplace(b.atlas.key, t).first;
+      counters_.upload_bytes += b.atlas.rgba.size();
+    }
+    PW_TRY(SetViewport(0));
+    const GLuint p = quad_program_.id();
+    glUseProgram(p);
+    glBindVertexArray(quad_vao_);
+    const BatchTransform t = MakeBatchTransform(frame_, b.origin);
+    const core::Vec3d eye = frame_.eye - b.origin;
+    glProgramUniformMatrix4fv(p, quad_program_.uniform("u_T"), 1, GL_FALSE, t.m.data());
+    glProgramUniform3f(p, quad_program_.uniform("u_eye"), float(eye.x), float(eye.y), float(eye.z));
+    glProgramUniform1f(p, quad_program_.uniform("u_grow"), float(b.grow));
+    glProgramUniform1ui(p, quad_program_.uniform("u_id"), b.id);
+    glProgramUniform1f(p, quad_program_.uniform("u_depth_scale"), DepthScale(frame_));
+    const bool canvas = HasCanvas(frame_);
+    glProgramUniform2f(p, quad_program_.uniform("u_vp"), float(canvas ? frame_.canvas_x : 0),
+                       float(canvas ? frame_.canvas_y : 0));
+    glProgramUniform2f(p, quad_program_.uniform("u_size"), float(frame_.width),
+                       float(frame_.height));
+    glProgramUniform1i(p, quad_program_.uniform("u_atlas"), 0);
+    glBindTextureUnit(0, tex->second);
+    glVertexArrayVertexBuffer(quad_vao_, 0, vb->second.buffer, 0, kQuadFloats * 4);
+    glDrawArrays(GL_TRIANGLES, 0, GLsizei(b.quads.size() * 6));
+    glUseProgram(program_.id());
+    glBindVertexArray(vao_);
+    return core::Ok();
+  }
+
   core::Result<FrameCounters> End() override {
     if (!in_frame_) return core::Fail("gl-points: End() without Begin()");
     in_frame_ = false;
@@ -268,13 +446,35 @@ class GlPointsBackend final : public Backend {
     return targets_.Display(context);
   }
 
-  void Evict(uint32_t id) override { cache_.Evict(id); }
-  void EvictAll() override { cache_.EvictAll(); }
+  void Evict(uint32_t id) override {
+    cache_.Evict(id);
+    auto it = quad_buffers_.find(id);
+    if (it != quad_buffers_.end()) {
+      glDeleteBuffers(1, &it->second.buffer);
+      quad_buffers_.erase(it);
+    }
+  }
+  void EvictAll() override {
+    cache_.EvictAll();
+    EvictQuads();
+  }
   void SetCacheBudget(uint64_t bytes) override { cache_.SetBudget(bytes); }
   uint64_t cached_bytes() const override { return cache_.bytes(); }
   bool IsCached(uint32_t id) const override { return cache_.contains(id); }
 
  private:
+  // Quad vertex buffers and atlas textures are kept until Evict/EvictAll (outside the budget).
+  struct QuadBuffer {
+    GLuint buffer = 0;
+    size_t quads = 0;
+  };
+  void EvictQuads() {
+    for (auto& [id, q] : quad_buffers_) glDeleteBuffers(1, &q.buffer);
+    quad_buffers_.clear();
+    for (auto& [key, t] : atlases_) glDeleteTextures(1, &t);
+    atlases_.clear();
+  }
+
   // Viewport of the framebuffer grown by `margin` pixels on every side, and the shader's mapping
   // from (canvas) window coordinates to it.
   core::Status SetViewport(int margin) {
@@ -311,6 +511,10 @@ class GlPointsBackend final : public Backend {
       u_max_splat_ = -1, u_round_ = -1, u_margin_ = -1, u_depth_scale_ = -1;
   int margin_ = -1;  // of the current viewport (SetViewport)
   GLuint vao_ = 0;
+  Program quad_program_;
+  GLuint quad_vao_ = 0;
+  std::unordered_map<uint32_t, QuadBuffer> quad_buffers_;
+  std::unordered_map<uint64_t, GLuint> atlases_;
   FrameParams frame_;
   ColorParams color_;
   bool in_frame_ = false, has_frame_ = false;

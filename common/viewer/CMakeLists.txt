@@ -1,6 +1,7 @@
 # pw::viewer: the sequential out-of-core frame renderer (paper 000 section 6): visibility + node
-# cache + draw backend, and camera paths (docs/architecture-viewer.md).
+# cache + draw backend, camera paths, and paper 001's hybrid rendering of the layer that
+# pw::prep_planes_layer reads (docs/architecture-viewer.md).
 pw_add_library(viewer
-  SOURCES frame_renderer.cpp camera_path.cpp frame_renderer.h camera_path.h
-  DEPS pw::core pw::image
-  PRIVATE_DEPS pw::visibility pw::cache pw::octree pw::render pw::gfx)
+  SOURCES frame_renderer.cpp camera_path.cpp hybrid.cpp frame_renderer.h camera_path.h hybrid.h
+  DEPS pw::core pw::image pw::render
+  PRIVATE_DEPS pw::visibility pw::cache pw::octree pw::gfx pw::prep_planes_layer)

@@ -11,6 +11,7 @@
 #include "octree/model.h"
 #include "render/backend.h"
 #include "render/node_batch.h"
+#include "viewer/hybrid.h"
 #include "visibility/cells.h"
 #include "visibility/lod.h"
 #include "visibility/plp.h"
@@ -44,6 +45,8 @@ core::Status CheckSettings(const RenderSettings& s) {
   if (s.color_mode != "auto" && !render::ParseColorMode(s.color_mode).ok())
     return core::Fail("viewer: colour mode \"", s.color_mode,
                       "\" is not one of auto, rgb, intensity, elevation, normal");
+  if (!(std::isfinite(s.screen_error) && s.screen_error > 0 && s.screen_error <= 1e6))
+    return core::Fail("viewer: screen error must be a number of pixels in (0, 1e6]");
   if (!render::ParseSplatShape(s.splat).ok())
     return core::Fail("viewer: splat \"", s.splat, "\" is not one of square, round");
   return core::Ok();
@@ -78,6 +81,11 @@ class OutOfCoreRenderer final : public FrameRenderer {
     r->cells_ = std::make_unique<visibility::Cells>(std::move(c));
     r->plp_ = std::make_unique<visibility::Plp>(*r->cells_);
     PW_TRY_ASSIGN(r->eight_bit_color_, EightBitColor(*r->model_));
+    if (s.hybrid) {
+      PW_TRY_ASSIGN(HybridScene h, LoadHybridScene(*r->model_));
+      r->hybrid_ = std::make_unique<HybridScene>(std::move(h));
+      r->hybrid_spacing_ = visibility::SubtreeSpacing(r->model_->nodes(), 1.0);
+    }
     if (s.backend == "cpu") {
       PW_TRY_ASSIGN(r->backend_, render::CreateCpuBackend({}));
     } else {
@@ -199,16 +207,37 @@ class OutOfCoreRenderer final : public FrameRenderer {
       // drawn (their parents' splats grow to close the gaps); cPLP draws the exact frame.
       partial = s.visibility == "plp" && fs.front_cells > 0;
     }
+    std::vector<int32_t> hybrid_nodes;
+    if (hybrid_) {
+      // The hybrid cut, restricted by PLP/cPLP to the subtrees of what they found visible.
+      std::vector<uint8_t> marked;
+      if (s.visibility != "frustum") {
+        marked.assign(model_->nodes().size(), 0);
+        for (int32_t n : nodes)
+          for (int32_t a = n; a >= 0 && !marked[size_t(a)]; a = model_->nodes()[size_t(a)].parent)
+            marked[size_t(a)] = 1;
+      }
+      hybrid_nodes = HybridCut(*hybrid_, model_->nodes(),
+                               HybridParams(view, tile, cull, marked.empty() ? nullptr : &marked));
+      nodes = hybrid_nodes;
+    }
     fs.nodes_visible = nodes.size();
     fs.visibility_ms = Ms(Clock::now() - t0);
-    cache_->RequestFrame(nodes);
+    if (!hybrid_) cache_->RequestFrame(nodes);
     // Draw in node order: the image does not depend on the visibility order (depth ties).
     std::sort(nodes.begin(), nodes.end());
     auto td = Clock::now();
-    PW_TRY_ASSIGN(auto drawn,
-                  DrawNodes(view, tile, cull, nodes, lod, s.complete, partial, &fs.nodes_missing));
-    fs.nodes_drawn = drawn.nodes;
-    fs.points_drawn = drawn.points;
+    if (hybrid_) {
+      PW_TRY_ASSIGN(auto drawn, DrawHybrid(view, tile, hybrid_nodes));
+      fs.nodes_drawn = drawn.nodes;
+      fs.points_drawn = drawn.points;
+      fs.quads_drawn = drawn.quads;
+    } else {
+      PW_TRY_ASSIGN(auto drawn, DrawNodes(view, tile, cull, nodes, lod, s.complete, partial,
+                                          &fs.nodes_missing));
+      fs.nodes_drawn = drawn.nodes;
+      fs.points_drawn = drawn.points;
+    }
     fs.draw_ms = Ms(Clock::now() - td);
     held_.clear();  // the frame is finished: the renderer holds no node data between frames
     if (look_ahead_) look_ahead_->Update(view, now);
@@ -236,6 +265,18 @@ class OutOfCoreRenderer final : public FrameRenderer {
       held_.clear();
       PW_TRY_ASSIGN(render::IdImage exact, backend_->ReadIds());
       PW_TRY_ASSIGN(image::FloatImage exact_depth, backend_->ReadDepth());
+      // Hybrid: a pixel of hybrid node h is correct where the exact point render shows a node
+      // of h's subtree (h stands for it), so such exact ids are taken as h.
+      if (hybrid_)
+        for (size_t i = 0; i < exact.ids.size() && i < mine.ids.size(); ++i) {
+          if (!mine.ids[i] || !exact.ids[i] || mine.ids[i] == exact.ids[i]) continue;
+          const int32_t h = int32_t(mine.ids[i]) - 1;
+          for (int32_t a = int32_t(exact.ids[i]) - 1; a >= 0; a = model_->nodes()[size_t(a)].parent)
+            if (a == h) {
+              exact.ids[i] = mine.ids[i];
+              break;
+            }
+        }
       visibility::Accuracy acc = visibility::CompareIds(mine.ids, exact.ids);
       fs.accuracy = acc.all;
       fs.accuracy_foreground = acc.foreground;
@@ -327,13 +368,12 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
 
   struct Drawn {
-    uint64_t nodes = 0, points = 0;
+    uint64_t nodes = 0, points = 0, quads = 0;
   };
-  core::Result<Drawn> DrawNodes(const core::View& view, const core::Frustum& tile,
-                                const core::Frustum& cull, const std::vector<int32_t>& nodes,
-                                double lod, bool complete, bool partial, uint64_t* missing) {
+  // The frame parameters of a view (settings, colour mode, canvas placement).
+  core::Result<render::FrameParams> MakeFrame(const core::View& view,
+                                              const core::Frustum& tile) const {
     const RenderSettings& s = settings_;
-    PW_TRY(CheckSettings(s));  // settings may change between frames
     const octree::Metadata& meta = model_->metadata();
     render::DrawSettings ds;
     ds.color_mode = ResolveColorMode(s.color_mode, meta);
@@ -360,6 +400,74 @@ class OutOfCoreRenderer final : public FrameRenderer {
       fp.canvas_x = canvas_.x;
       fp.canvas_y = canvas_.y;
     }
+    return fp;
+  }
+
+  HybridCutParams HybridParams(const core::View& view, const core::Frustum& tile,
+                               const core::Frustum& cull,
+                               const std::vector<uint8_t>* marked) const {
+    HybridCutParams hp;
+    hp.view = view;
+    hp.cull = cull;
+    hp.focal_px = core::ProjectionMatrix(tile)[5] * settings_.height / 2;
+    hp.screen_error = settings_.screen_error;
+    hp.marked = marked;
+    return hp;
+  }
+
+  // Draws hybrid nodes: their remaining points (adaptive splats of spacing eps, or the forced
+  // size) and their quads (grown by eps with crack hiding).
+  core::Result<Drawn> DrawHybrid(const core::View& view, const core::Frustum& tile,
+                                 const std::vector<int32_t>& nodes) {
+    PW_TRY(CheckSettings(settings_));
+    const bool adaptive = !(settings_.point_size > 0);
+    PW_TRY_ASSIGN(render::FrameParams fp, MakeFrame(view, tile));
+    PW_TRY(backend_->Begin(fp));
+    Drawn d;
+    for (int32_t n : nodes) {
+      const HybridNode& h = hybrid_->nodes[size_t(n)];
+      if (h.empty()) continue;
+      const uint32_t id = uint32_t(n + 1);
+      if (!h.local.empty()) {
+        render::DrawBatch b;
+        b.id = id;
+        b.origin = h.cube.min;
+        b.local = h.local;
+        b.rgba8 = h.rgba8;
+        b.count = h.local.size();
+        // A hybrid node's points are on its res^3 grid, at most as dense as its subtree's.
+        if (adaptive) b.spacing = std::max(h.eps, hybrid_spacing_[size_t(n)]);
+        PW_TRY(backend_->Draw(b));
+        d.points += b.count;
+      }
+      if (!h.quads.empty()) {
+        const image::Image& atlas = hybrid_->atlases[h.atlas];
+        render::QuadBatch q;
+        q.id = id;
+        q.origin = h.cube.min;
+        q.quads = h.quads;
+        q.atlas.key = uint64_t(h.atlas) + 1;
+        q.atlas.width = atlas.width;
+        q.atlas.height = atlas.height;
+        q.atlas.rgba = atlas.rgba;
+        q.grow = settings_.crack_hiding ? h.eps : 0;
+        PW_TRY(backend_->DrawQuads(q));
+        d.quads += h.quads.size();
+      }
+      ++d.nodes;
+    }
+    PW_TRY_ASSIGN(render::FrameCounters fc, backend_->End());
+    (void)fc;
+    return d;
+  }
+
+  core::Result<Drawn> DrawNodes(const core::View& view, const core::Frustum& tile,
+                                const core::Frustum& cull, const std::vector<int32_t>& nodes,
+                                double lod, bool complete, bool partial, uint64_t* missing) {
+    const RenderSettings& s = settings_;
+    PW_TRY(CheckSettings(s));  // settings may change between frames
+    const bool adaptive = !(s.point_size > 0);
+    PW_TRY_ASSIGN(render::FrameParams fp, MakeFrame(view, tile));
     // The nodes resident now (a node's adaptive splat depends on which of its children are
     // drawn with it), then the draw.
     const size_t first = held_.size();
@@ -433,6 +541,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
   double la_lod_ = 1;
   visibility::DepthIdBuffer depth_;
   bool eight_bit_color_ = false;         // EightBitColor()
+  std::unique_ptr<HybridScene> hybrid_;  // RenderSettings::hybrid
+  std::vector<double> hybrid_spacing_;   // SubtreeSpacing at lod 1 (hybrid point splats)
   std::vector<double> subtree_spacing_;  // visibility::SubtreeSpacing at subtree_lod_
   double subtree_lod_ = -1;
   std::vector<std::shared_ptr<const octree::NodePoints>> held_;

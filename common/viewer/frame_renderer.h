@@ -51,12 +51,20 @@ struct RenderSettings {
   double reference_speed = 0;  // adaptive LOD halves per doubling of 1 + speed / this;
                                // 0 = a tenth of the root cube's side per second
   int gpu_device = -1;         // EGL device for GL backends (-1: default platform)
+  // Paper 001's hybrid level of detail (docs/architecture-viewer.md "Hybrid rendering"): draw
+  // the model's hybrid layer (MODEL/hybrid, `pw-prep planes`) instead of its points: a cut of
+  // hybrid nodes by projected error <= screen_error pixels, each node's textured quads and
+  // remaining points; PLP/cPLP restrict the cut to the subtrees of the nodes they find visible.
+  bool hybrid = false;
+  double screen_error = 0.5;  // pixels (hybrid)
+  bool crack_hiding = true;   // hybrid: quads grown by eps and tilted towards the eye by <= eps
 };
 
 struct FrameStats {
   uint64_t frame = 0;
   double frame_ms = 0;  // render thread time of this frame, draw finished
   uint64_t points_drawn = 0;
+  uint64_t quads_drawn = 0;  // hybrid
   uint64_t nodes_visible = 0, nodes_drawn = 0, nodes_missing = 0;
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)

@@ -66,6 +66,39 @@ image::Image SplatTexture(const Quad& q, const PointSet& set, const std::vector<
   return img;
 }
 
+void FillTextureGaps(image::Image& tex, int passes) {
+  const int w = tex.width, h = tex.height;
+  for (int pass = 0; pass < passes; ++pass) {
+    const image::Image before = tex;
+    auto opaque = [&](int x, int y) {
+      return x >= 0 && y >= 0 && x < w && y < h && before.at(x, y)[3] == 255;
+    };
+    bool changed = false;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        if (before.at(x, y)[3] != 0) continue;
+        const bool gap = (opaque(x - 1, y) && opaque(x + 1, y)) ||
+                         (opaque(x, y - 1) && opaque(x, y + 1)) ||
+                         (opaque(x - 1, y - 1) && opaque(x + 1, y + 1)) ||
+                         (opaque(x + 1, y - 1) && opaque(x - 1, y + 1));
+        if (!gap) continue;
+        uint32_t sum[3] = {0, 0, 0}, n = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx)
+            if ((dx || dy) && opaque(x + dx, y + dy)) {
+              const uint8_t* c = before.at(x + dx, y + dy);
+              for (int k = 0; k < 3; ++k) sum[k] += c[k];
+              ++n;
+            }
+        uint8_t* t = tex.at(x, y);
+        for (int k = 0; k < 3; ++k) t[k] = uint8_t((sum[k] + n / 2) / n);
+        t[3] = 255;
+        changed = true;
+      }
+    if (!changed) break;
+  }
+}
+
 void Blit(const image::Image& tex, Pos2 at, image::Image& atlas) {
   for (int y = 0; y < tex.height; ++y)
     std::copy(tex.at(0, y), tex.at(0, y) + size_t(tex.width) * 4,

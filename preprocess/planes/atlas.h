@@ -37,6 +37,13 @@ uint32_t AtlasWidth(const std::vector<Size2>& rects, uint32_t gutter);
 // measured from the quad's origin along a and b (clamped to the quad); a texel's colour is the
 // weighted mean of its points, alpha 255; texels with no point are (0, 0, 0, 0).
 image::Image SplatTexture(const Quad& q, const PointSet& set, const std::vector<uint32_t>& idx);
+// Closes the one-texel gaps of a splatted texture (the texel pitch eps is about the sampling
+// distance, so a plane's texture has empty texels among opaque ones): `passes` times, each
+// transparent texel whose two opposite neighbours in its row, column or one of its diagonals
+// are opaque takes the rounded mean colour of its opaque 8-neighbours, alpha 255 (decided on
+// the texture as it was before the pass). The texture's outline is kept: a texel outside the
+// opaque texels' row, column and diagonal spans is never filled.
+void FillTextureGaps(image::Image& tex, int passes = 2);
 
 // Copies `tex` into `atlas` with its top-left texel at `at`.
 void Blit(const image::Image& tex, Pos2 at, image::Image& atlas);

@@ -164,7 +164,9 @@ class Builder {
       QuadRecord qr;
       const auto c = pl.quad.corner();
       for (size_t k = 0; k < 4; ++k) qr.corner[k] = {float(c[k].x), float(c[k].y), float(c[k].z)};
-      pending_[group].push_back({i, quads_[i].size(), SplatTexture(pl.quad, local, pl.inliers)});
+      image::Image tex = SplatTexture(pl.quad, local, pl.inliers);
+      FillTextureGaps(tex);
+      pending_[group].push_back({i, quads_[i].size(), std::move(tex)});
       quads_[i].push_back(qr);
       ln.texels += pl.quad.texels();
     }

@@ -39,3 +39,6 @@ pw_add_test(gl_render_tiles_test
   LABELS gl TIMEOUT 300)
 set_tests_properties(gl_render_tiles_test PROPERTIES
   ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
+
+# Textured quads (paper 001) on the cpu backend: no GL context needed.
+pw_add_test(render_quads_test SOURCES quads_test.cpp DEPS pw::render LABELS unit TIMEOUT 60)

@@ -34,3 +34,8 @@ pw_add_test(gl_viewer_surfaces_test SOURCES surfaces_test.cpp scene.h
             DEPS pw::viewer pw::octree pw::gfx pw::render LABELS gl TIMEOUT 600)
 set_tests_properties(gl_viewer_surfaces_test PROPERTIES
   ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
+# Paper 001's hybrid rendering (quads + remaining points) against the point render, every backend.
+pw_add_test(gl_viewer_hybrid_test SOURCES hybrid_test.cpp scene.h
+            DEPS pw::viewer pw::octree pw::gfx pw::prep_planes LABELS gl TIMEOUT 600)
+set_tests_properties(gl_viewer_hybrid_test PROPERTIES
+  ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2")
