@@ -8,8 +8,10 @@
 #include "command.h"
 #include "octree/builder.h"
 #include "octree/format.h"
+#include "octree/model.h"
 #include "octree/verify.h"
 #include "io/rtpi.h"
+#include "planes/layer.h"
 #include "registration/transforms_file.h"
 
 namespace pw::prep {
@@ -270,16 +272,30 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         core::ProgressLine line(o.progress);
         octree::VerifyReport rep = octree::VerifyModel(o.model, line.fn());
         line.Finish();
+        // The hybrid layer beside the model (pw-prep planes), when there is one.
+        planes::LayerReport hyb;
+        if (auto m = octree::Model::Open(o.model); m.ok()) hyb = planes::InspectLayer(*m, true);
+        for (const auto& p : hyb.problems) rep.problems.push_back(p);
         if (o.json) {
           nlohmann::json j = {{"model", o.model},           {"ok", rep.ok()},
                               {"problems", rep.problems},   {"leftovers", rep.leftovers},
                               {"nodes_checked", rep.nodes_checked}, {"points_checked", rep.points_checked},
                               {"generation", rep.generation}};
+          if (hyb.present)
+            j["hybrid"] = {{"ok", hyb.ok()}, {"stale", hyb.stale}, {"generation", hyb.generation},
+                           {"model_generation", hyb.model_generation}, {"atlases", hyb.atlases}};
           std::printf("%s\n", j.dump(2).c_str());
         } else {
           for (const auto& p : rep.problems) std::fprintf(stderr, "pw-prep: %s: %s\n", o.model.c_str(), p.c_str());
           for (const auto& l : rep.leftovers)
             std::printf("oct-verify: %s: note: leftover of an interrupted update: %s\n", o.model.c_str(), l.c_str());
+          if (hyb.present && hyb.stale)
+            std::printf("oct-verify: %s: note: the hybrid layer was built from generation %llu (the model is at %llu): stale, rerun pw-prep planes\n",
+                        o.model.c_str(), (unsigned long long)hyb.model_generation,
+                        (unsigned long long)rep.generation);
+          else if (hyb.present)
+            std::printf("oct-verify: %s: hybrid layer generation %llu, %llu atlases checked\n", o.model.c_str(),
+                        (unsigned long long)hyb.generation, (unsigned long long)hyb.atlases);
           std::printf("oct-verify: %s: %s: generation %llu, %llu nodes, %llu points checked, %zu problems\n",
                       o.model.c_str(), rep.ok() ? "OK" : "FAILED", (unsigned long long)rep.generation,
                       (unsigned long long)rep.nodes_checked, (unsigned long long)rep.points_checked,

@@ -283,4 +283,51 @@ core::Status VerifyAtlasFile(const std::string& dir, const Layer& l, size_t i) {
   return core::Ok();
 }
 
+LayerReport InspectLayer(const octree::Model& m, bool deep) {
+  LayerReport rep;
+  const std::string dir = m.path() + "/" + kLayerDir;
+  const std::string file = dir + "/" + kLayerFile;
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec)) return rep;
+  rep.present = true;
+  auto l = ReadLayer(dir);
+  if (!l.ok()) {
+    rep.problems.push_back(l.error().message);
+    return rep;
+  }
+  rep.layer_bytes = std::filesystem::file_size(file, ec);
+  rep.generation = l->header.generation;
+  rep.model_generation = l->header.model_generation;
+  rep.res = l->header.res;
+  rep.atlases = l->atlases.size();
+  for (const LayerAtlas& a : l->atlases) rep.atlas_bytes += a.png_bytes;
+  rep.stale = l->header.model_generation != m.metadata().generation;
+  for (size_t i = 0; i < l->nodes.size(); ++i) {
+    const LayerNode& n = l->nodes[i];
+    if (rep.levels.size() <= n.key.level) rep.levels.resize(size_t(n.key.level) + 1);
+    LayerLevel& lv = rep.levels[n.key.level];
+    lv.level = n.key.level;
+    lv.nodes++;
+    lv.simplified += n.simplified;
+    lv.quads += n.quads;
+    lv.texels += n.texels;
+    lv.remaining += n.remaining;
+    if (deep) {
+      if (n.quads > 0)
+        if (auto q = l->Quads(i, file); !q.ok()) rep.problems.push_back(q.error().message);
+      if (n.remaining > 0)
+        if (auto p = l->Points(i, file); !p.ok()) rep.problems.push_back(p.error().message);
+    }
+  }
+  if (deep) {
+    if (!rep.stale)
+      if (auto st = CheckLayerMatchesModel(*l, m, file); !st.ok())
+        rep.problems.push_back(st.error().message);
+    for (size_t a = 0; a < l->atlases.size(); ++a)
+      if (auto st = VerifyAtlasFile(dir, *l, a); !st.ok())
+        rep.problems.push_back(st.error().message);
+  }
+  return rep;
+}
+
 }  // namespace pw::planes

@@ -77,4 +77,23 @@ core::Status CheckLayerMatchesModel(const Layer& l, const octree::Model& m,
 // Reads atlas i's PNG file and checks its size and CRC against the table.
 core::Status VerifyAtlasFile(const std::string& layer_dir, const Layer& l, size_t i);
 
+// What `pw-prep info` and `oct-verify` say about the layer beside a model (MODEL/hybrid).
+struct LayerLevel {
+  int level = 0;
+  uint64_t nodes = 0, simplified = 0, quads = 0, texels = 0, remaining = 0;
+};
+struct LayerReport {
+  bool present = false;  // MODEL/hybrid/hybrid.bin exists
+  bool stale = false;    // built from another model generation (after oct-add): not used
+  uint64_t generation = 0, model_generation = 0;
+  uint32_t res = 0;
+  uint64_t atlases = 0, atlas_bytes = 0, layer_bytes = 0;
+  std::vector<LayerLevel> levels;
+  std::vector<std::string> problems;  // one line each, naming the file (and node or atlas)
+  bool ok() const { return problems.empty(); }
+};
+// Reads the layer; with `deep`, also decodes every node's quads and points and checks every
+// atlas file (size and CRC-32C) and, unless stale, the node records against the model.
+LayerReport InspectLayer(const octree::Model& m, bool deep);
+
 }  // namespace pw::planes

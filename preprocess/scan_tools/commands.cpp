@@ -13,6 +13,7 @@
 #include "octree/format.h"
 #include "octree/input.h"
 #include "octree/model.h"
+#include "planes/layer.h"
 
 namespace pw::prep {
 
@@ -48,6 +49,7 @@ std::string BoxText(const core::Box3d& b) {
 int ModelInfo(const InfoOpts& o) {
   auto model = octree::Model::Open(o.path);
   if (!model.ok()) return ReportError(model.error());
+  const planes::LayerReport hyb = planes::InspectLayer(*model, false);  // MODEL/hybrid
   const octree::Metadata& m = model->metadata();
   struct Level {
     uint64_t nodes = 0, leaves = 0, points = 0, max_points = 0;
@@ -89,6 +91,16 @@ int ModelInfo(const InfoOpts& o) {
                         {"garbage_bytes", m.garbage_bytes},
                         {"levels", lv},
                         {"scans", scans}};
+    if (hyb.present) {
+      nlohmann::json hl = nlohmann::json::array();
+      for (const auto& l : hyb.levels)
+        hl.push_back({{"level", l.level}, {"nodes", l.nodes}, {"simplified_points", l.simplified},
+                      {"planes", l.quads}, {"quads", l.quads}, {"texels", l.texels},
+                      {"remaining_points", l.remaining}});
+      j["hybrid"] = {{"ok", hyb.ok()}, {"stale", hyb.stale}, {"generation", hyb.generation},
+                     {"res", hyb.res}, {"atlases", hyb.atlases}, {"atlas_bytes", hyb.atlas_bytes},
+                     {"layer_bytes", hyb.layer_bytes}, {"levels", hl}, {"problems", hyb.problems}};
+    }
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -110,6 +122,19 @@ int ModelInfo(const InfoOpts& o) {
     std::printf("  %5d %6llu %7llu %7llu %9llu  %.6g\n", k, (unsigned long long)l.nodes,
                 (unsigned long long)l.leaves, (unsigned long long)l.points, (unsigned long long)l.max_points,
                 l.spacing / double(l.nodes));
+  if (hyb.present) {
+    std::printf("  hybrid      generation %llu, res %u, %llu atlases (%llu bytes), %llu bytes%s%s\n",
+                (unsigned long long)hyb.generation, hyb.res, (unsigned long long)hyb.atlases,
+                (unsigned long long)hyb.atlas_bytes, (unsigned long long)hyb.layer_bytes,
+                hyb.stale ? ", STALE (built from another model generation)" : "",
+                hyb.ok() ? "" : ", DAMAGED");
+    for (const auto& p : hyb.problems) std::printf("    %s\n", p.c_str());
+    std::printf("  level  nodes  simplified  planes  quads  texels  remaining\n");
+    for (const auto& l : hyb.levels)
+      std::printf("  %5d %6llu %11llu %7llu %6llu %7llu %10llu\n", l.level, (unsigned long long)l.nodes,
+                  (unsigned long long)l.simplified, (unsigned long long)l.quads, (unsigned long long)l.quads,
+                  (unsigned long long)l.texels, (unsigned long long)l.remaining);
+  }
   return 0;
 }
 

@@ -4,21 +4,32 @@
 # oct-gen on the same scans (the step before planes), timed the same number of times, interleaved.
 # Writes docs/benchmarks-planes.md: machine, date, load, medians, the per-level table, the time
 # split (clustering, planes, textures, writing), input points/s and bits per simplified point
-# against the 42-bit point encoding and the model's own records.
+# against the 42-bit point encoding and the model's own records. Then render speed: the same
+# orbit of each model drawn by `pw-server --standalone` points-only (the baseline) and with
+# --hybrid at --screen-error 0.5, per backend, interleaved, REPEAT times; median draw time per
+# frame and the speed-up.
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (scratch, default /tmp/pw-bench-planes),
 # PW_BENCH_REPEAT (default 3), PW_BENCH_SCENES (default "office utm-site"),
-# PW_BENCH_OUT (default docs/benchmarks-planes.md).
+# PW_BENCH_BACKENDS (default "cpu gl-compute gl-points"), PW_BENCH_FRAMES (orbit frames,
+# default 12), PW_BENCH_SIZE (default 640x480), PW_BENCH_OUT (default docs/benchmarks-planes.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
 PREP=$BUILD/bin/pw-prep
+SERVER=$BUILD/bin/pw-server
+BACKENDS=${PW_BENCH_BACKENDS:-"cpu gl-compute gl-points"}
+FRAMES=${PW_BENCH_FRAMES:-12}
+SIZE=${PW_BENCH_SIZE:-640x480}
 WORK=${PW_BENCH_DIR:-/tmp/pw-bench-planes}
 REPEAT=${PW_BENCH_REPEAT:-3}
 SCENES=${PW_BENCH_SCENES:-"office utm-site"}
 OUT=${PW_BENCH_OUT:-docs/benchmarks-planes.md}
 mkdir -p "$WORK"
 RESULTS=$WORK/results.jsonl
+RENDER=$WORK/render.jsonl
 : > "$RESULTS"
+: > "$RENDER"
+export EGL_PLATFORM=${EGL_PLATFORM:-surfaceless}
 
 for s in $SCENES; do
   echo "bench planes: simulate $s" >&2
@@ -42,12 +53,39 @@ print(json.dumps({"scene": s, "rep": int(rep), "load": float(load),
 PY
   done
   "$PREP" info "$WORK/m-$s" --json > "$WORK/info-$s.json"
+  # Render speed on the model and layer of the last run: the same orbit, points then hybrid.
+  for rep in $(seq 1 "$REPEAT"); do
+    for b in $BACKENDS; do
+      for mode in points hybrid; do
+        echo "bench planes: render $s $b $mode run $rep" >&2
+        extra=""
+        [ "$mode" = hybrid ] && extra="--hybrid --screen-error 0.5"
+        load=$(cut -d' ' -f1 /proc/loadavg)
+        # shellcheck disable=SC2086
+        "$SERVER" --standalone --model "$WORK/m-$s" --orbit "$FRAMES" --backend "$b" \
+          --width "${SIZE%x*}" --height "${SIZE#*x}" --visibility frustum --complete --no-png \
+          --look-ahead 0 --out "$WORK/r-$s-$b-$mode" $extra > /dev/null
+        python3 - "$s" "$b" "$mode" "$rep" "$load" "$WORK/r-$s-$b-$mode/stats.json" >> "$RENDER" <<'PY'
+import json, statistics, sys
+s, b, mode, rep, load, stats = sys.argv[1:]
+f = json.load(open(stats))
+print(json.dumps({"scene": s, "backend": b, "mode": mode, "rep": int(rep), "load": float(load),
+                  "draw_ms": statistics.median(x["draw_ms"] for x in f),
+                  "points": statistics.median(x["points_drawn"] for x in f),
+                  "quads": statistics.median(x.get("quads_drawn", 0) for x in f),
+                  "nodes": statistics.median(x["nodes_drawn"] for x in f)}))
+PY
+      done
+    done
+  done
 done
 
-python3 - "$RESULTS" "$WORK" "$OUT" "$REPEAT" <<'PY'
+python3 - "$RESULTS" "$WORK" "$OUT" "$REPEAT" "$RENDER" "$FRAMES" "$SIZE" <<'PY'
 import json, os, platform, statistics, subprocess, sys, datetime
 results, work, out, repeat = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+render_file, frames, size = sys.argv[5], sys.argv[6], sys.argv[7]
 rows = [json.loads(l) for l in open(results)]
+rrows = [json.loads(l) for l in open(render_file)]
 def cpu():
     for l in open("/proc/cpuinfo"):
         if l.startswith("model name"):
@@ -104,6 +142,27 @@ for s in dict.fromkeys(r["scene"] for r in rows):
         sp = (lv["simplified_points"] / rv) / den if den > 0 else float("nan")
         L.append(f"| {lv['level']} | {lv['nodes']} | {lv['simplified_points']} | {lv['planes']} | {lv['quads']} | "
                  f"{lv['texels']} | {lv['remaining_points']} | {sp:.2f} |")
+    L.append("")
+if rrows:
+    L.append("## Render speed, hybrid against points-only\n")
+    L.append(f"`pw-server --standalone --orbit {frames}` at {size}, `--visibility frustum "
+             "--complete`, adaptive splats; points-only (the baseline) and `--hybrid "
+             "--screen-error 0.5` on the same views, interleaved, "
+             f"{repeat} runs; the median over frames of the backend's draw time (`draw_ms`), "
+             "then the median over runs. Load average (1 min) at the runs: " +
+             ", ".join(f"{r['load']:.2f}" for r in rrows) + ". Targets: >= 4x on gl-points, "
+             ">= 1.5x on cpu (on a GPU; gl-points and gl-compute here run on the context the "
+             "machine has, Mesa llvmpipe where there is no GPU).\n")
+    L.append("| scene | backend | points-only ms | points drawn | hybrid ms | hybrid points | hybrid quads | speed-up |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    for s in dict.fromkeys(r["scene"] for r in rrows):
+        for b in dict.fromkeys(r["backend"] for r in rrows if r["scene"] == s):
+            pick = lambda m: [r for r in rrows if r["scene"] == s and r["backend"] == b and r["mode"] == m]
+            p, h = pick("points"), pick("hybrid")
+            pm, hm = med(r["draw_ms"] for r in p), med(r["draw_ms"] for r in h)
+            L.append(f"| {s} | {b} | {pm:.1f} | {med(r['points'] for r in p):.0f} | {hm:.1f} | "
+                     f"{med(r['points'] for r in h):.0f} | {med(r['quads'] for r in h):.0f} | "
+                     f"{pm / hm:.2f}x |")
     L.append("")
 open(out, "w").write("\n".join(L) + "\n")
 print(f"wrote {out}")

@@ -1,6 +1,8 @@
 // End-to-end `pw-prep planes` (docs/tools/planes.md): the real build/bin/pw-prep simulates the
 // building-facade scene, builds its model with oct-gen and its hybrid layer with planes --json;
-// the summary agrees with the layer it wrote, and a missing model is a one-line error.
+// the summary agrees with the layer it wrote, `info` reports it per level, `oct-verify` checks it
+// (and fails on a damaged atlas, as `pw-server --hybrid` does), `pw-server --standalone --hybrid`
+// draws its quads, and a missing model is a one-line error.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -77,6 +79,52 @@ TEST(PlanesE2E, SimulatedFacadeModelGetsAHybridLayer) {
     EXPECT_TRUE(VerifyAtlasFile(model + "/hybrid", *l, a).ok());
   for (const char* k : {"clustering", "planes", "textures", "writing"})
     EXPECT_GE(j["seconds"][k].get<double>(), 0.0) << k;
+
+  // info reports the layer per level, oct-verify checks it; pw-server draws it.
+  ASSERT_EQ(run(prep + " info " + model + " --json > " + dir + "/info.json"), 0) << Slurp(err);
+  const auto info = nlohmann::json::parse(Slurp(dir + "/info.json"));
+  ASSERT_TRUE(info.contains("hybrid")) << info.dump();
+  EXPECT_TRUE(info["hybrid"]["ok"].get<bool>());
+  EXPECT_FALSE(info["hybrid"]["stale"].get<bool>());
+  uint64_t iq = 0, ir = 0, is = 0, it = 0;
+  for (const auto& lv : info["hybrid"]["levels"]) {
+    iq += lv["quads"].get<uint64_t>();
+    ir += lv["remaining_points"].get<uint64_t>();
+    is += lv["simplified_points"].get<uint64_t>();
+    it += lv["texels"].get<uint64_t>();
+  }
+  EXPECT_EQ(iq, quads);
+  EXPECT_EQ(ir, remaining);
+  EXPECT_EQ(is, simplified);
+  EXPECT_EQ(it, texels);
+  ASSERT_EQ(run(prep + " oct-verify " + model + " > " + dir + "/verify.txt"), 0) << Slurp(err);
+  EXPECT_NE(Slurp(dir + "/verify.txt").find("hybrid layer"), std::string::npos);
+  const std::string server = std::string(PW_BINARY_DIR) + "/bin/pw-server";
+  if (fs::exists(server)) {
+    ASSERT_EQ(run(server + " --standalone --model " + model + " --orbit 2 --width 96 --height 72 " +
+                  "--hybrid --no-png --out " + dir + "/frames > /dev/null"),
+              0)
+        << Slurp(err);
+    const auto frames = nlohmann::json::parse(Slurp(dir + "/frames/stats.json"));
+    ASSERT_EQ(frames.size(), 2u);
+    for (const auto& f : frames) EXPECT_GT(f["quads_drawn"].get<uint64_t>(), 0u);
+  }
+  // A damaged atlas: oct-verify fails with a line naming it, pw-server --hybrid refuses.
+  ASSERT_FALSE(l->atlases.empty());
+  const std::string atlas = model + "/hybrid/" + l->AtlasFile(0);
+  {
+    std::fstream f(atlas, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(40);
+    f.put(char(0x5a));
+  }
+  EXPECT_NE(run(prep + " oct-verify " + model + " > /dev/null"), 0);
+  EXPECT_NE(Slurp(err).find(l->AtlasFile(0)), std::string::npos) << Slurp(err);
+  if (fs::exists(server)) {
+    EXPECT_NE(run(server + " --standalone --model " + model +
+                  " --orbit 1 --hybrid --no-png --out " + dir + "/frames2 > /dev/null"),
+              0);
+    EXPECT_NE(Slurp(err).find(l->AtlasFile(0)), std::string::npos) << Slurp(err);
+  }
 
   const std::string missing = dir + "/no-such-model";
   EXPECT_NE(run(prep + " planes " + missing), 0);

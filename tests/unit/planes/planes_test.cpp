@@ -182,6 +182,38 @@ TEST(Planes, OneTiltedPlaneIsOneQuadHoldingEveryPoint) {
   EXPECT_GT(opaque, size_t(0.9 * double(q.texels())));
 }
 
+TEST(Planes, TextureGapsOfOneTexelCloseAndTheOutlineStays) {
+  // 5 x 3: an opaque ring around the transparent centre (2, 1), a two-texel gap in the top row
+  // and a transparent right column.
+  image::Image t(5, 3);
+  auto set = [&](int x, int y, uint8_t r) {
+    uint8_t* p = t.at(x, y);
+    p[0] = r;
+    p[1] = 10;
+    p[2] = 20;
+    p[3] = 255;
+  };
+  set(0, 0, 0);  // top row: O T T O T
+  set(3, 0, 30);
+  for (int x = 0; x < 4; ++x) set(x, 2, uint8_t(10 * x));  // bottom row: O O O O T
+  set(0, 1, 40);                                           // middle row: O O T O T
+  set(1, 1, 50);
+  set(3, 1, 60);
+  FillTextureGaps(t, 1);
+  // (2, 1): opposite neighbours (1, 1) and (3, 1) are opaque; the rounded mean of its 6 opaque
+  // 8-neighbours (3, 0), (1, 1), (3, 1), (1, 2), (2, 2), (3, 2).
+  const uint8_t* c = t.at(2, 1);
+  EXPECT_EQ(c[3], 255);
+  EXPECT_EQ(c[0], (10 + 20 + 30 + 50 + 60 + 30 + 3) / 6);
+  EXPECT_EQ(c[1], 10);
+  // The two-texel gap stays: (1, 0) and (2, 0) each have one opaque neighbour in the row and
+  // none above (outside the texture).
+  EXPECT_EQ(t.at(1, 0)[3], 0);
+  EXPECT_EQ(t.at(2, 0)[3], 0);
+  // The right column has opaque texels on one side only.
+  for (int y = 0; y < 3; ++y) EXPECT_EQ(t.at(4, y)[3], 0) << y;
+}
+
 TEST(Planes, ASquarePatchGetsAnUnrotatedQuad) {
   // A square patch aligned with the cube: its PCA axes are undetermined, but the quad must not
   // be the rectangle of a rotated square (which would hold up to twice the texels).
