@@ -84,7 +84,9 @@ struct DrawBatch {
 //   - cpu and gl-compute rasterise both triangles (c0 c1 c2), (c0 c2 c3) with pw::raster on the
 //     CPU (near-plane clipping, 1/z interpolation, the top-left rule) in camera-relative double;
 //     gl-points draws them as GL triangles with the same vertices computed in its vertex shader.
-//   - Texel lookup: nearest, clamped to the quad's texels; texels with alpha < 128 are cut out.
+//   - Texel lookup: nearest, clamped to the quad's texels; a transparent one (alpha < 128) is
+//     replaced, where a texel projects to at most a pixel, by the first opaque texel of the
+//     bilinear 2 x 2 block (render/quads.h QuadTexel); otherwise the fragment is cut out.
 //   - Depth = the clip w, like points; a quad fragment replaces a point only when strictly
 //     nearer (equal depth: the point wins), among quads the nearest, then the first drawn wins
 //     (cpu and gl-compute; gl-points: GL's rasterisation order). Colour = the texel's RGB

@@ -135,6 +135,7 @@ uniform vec3 u_eye;   // the eye relative to the batch origin
 uniform float u_grow;
 out vec2 v_uv;
 flat out vec4 v_rect;
+flat out float v_tpu;
 void main() {
   float la = length(a_A), lb = length(a_B);
   vec3 ah = la > 0.0 ? a_A / la : vec3(0.0), bh = lb > 0.0 ? a_B / lb : vec3(0.0);
@@ -163,11 +164,14 @@ void main() {
                      (q.y - u_vp.y * q.w) * 2.0 / u_size.y - q.w, q.z, q.w);
   v_uv = a_uv + vec2(a_sign.x * u_grow * ta, a_sign.y * u_grow * tb);
   v_rect = a_rect;
+  v_tpu = ta;
 }
 )";
 const char* const kQuadFragment = R"(#version 450
 in vec2 v_uv;
 flat in vec4 v_rect;
+flat in float v_tpu;   // texels per world unit
+uniform float u_focal;  // pixels per unit at depth 1 (projection[1][1] * height / 2)
 uniform sampler2D u_atlas;
 uniform uint u_id;
 uniform float u_depth_scale;
@@ -175,8 +179,13 @@ layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
 layout(location = 2) out float o_depth;
 void main() {
-  ivec2 t = ivec2(clamp(floor(v_uv), v_rect.xy, v_rect.zw - vec2(1.0)));
-  vec4 c = texelFetch(u_atlas, t, 0);
+  // detail::QuadTexel: the nearest texel, else the first opaque of the bilinear 2 x 2 block.
+  vec2 lo = v_rect.xy, hi = v_rect.zw - vec2(1.0);
+  vec4 c = texelFetch(u_atlas, ivec2(clamp(floor(v_uv), lo, hi)), 0);
+  vec2 b = floor(v_uv - vec2(0.5));
+  bool minified = (1.0 / gl_FragCoord.w) * v_tpu >= u_focal;
+  for (int k = 0; k < 4 && minified && c.a * 255.0 < 127.5; ++k)
+    c = texelFetch(u_atlas, ivec2(clamp(b + vec2(float(k & 1), float(k >> 1)), lo, hi)), 0);
   if (c.a * 255.0 < 127.5) discard;
   float w = 1.0 / gl_FragCoord.w;
   gl_FragDepth = w * u_depth_scale;
@@ -409,6 +418,9 @@ class GlPointsBackend final : public Backend {
     glProgramUniform2f(p, quad_program_.uniform("u_size"), float(frame_.width),
                        float(frame_.height));
     glProgramUniform1i(p, quad_program_.uniform("u_atlas"), 0);
+    const core::Mat4d& P = canvas ? frame_.canvas_projection : frame_.projection;
+    glProgramUniform1f(p, quad_program_.uniform("u_focal"),
+                       float(P[5] * (canvas ? frame_.canvas_height : frame_.height) / 2));
     glBindTextureUnit(0, tex->second);
     glVertexArrayVertexBuffer(quad_vao_, 0, vb->second.buffer, 0, kQuadFloats * 4);
     glDrawArrays(GL_TRIANGLES, 0, GLsizei(b.quads.size() * 6));

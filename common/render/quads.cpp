@@ -17,6 +17,23 @@ core::Vec3d D(const core::Vec3f& v) { return {double(v.x), double(v.y), double(v
 
 }  // namespace
 
+const uint8_t* QuadTexel(const QuadAtlas& atlas, double u, double v, int u0, int u1, int v0, int v1,
+                         bool minified) {
+  auto at = [&](int i, int j) {
+    i = std::clamp(i, u0, u1);
+    j = std::clamp(j, v0, v1);
+    return &atlas.rgba[(size_t(j) * size_t(atlas.width) + size_t(i)) * 4];
+  };
+  const uint8_t* t = at(int(std::floor(u)), int(std::floor(v)));
+  if (t[3] >= 128 || !minified) return t[3] >= 128 ? t : nullptr;
+  const int i0 = int(std::floor(u - 0.5)), j0 = int(std::floor(v - 0.5));
+  for (int k = 0; k < 4; ++k) {
+    t = at(i0 + (k & 1), j0 + (k >> 1));
+    if (t[3] >= 128) return t;
+  }
+  return nullptr;
+}
+
 std::array<QuadVertex, 4> QuadVertices(const DrawQuad& q, const core::Vec3d& eye_local,
                                        double grow) {
   const core::Vec3d c0 = D(q.corner[0]), c1 = D(q.corner[1]), c3 = D(q.corner[3]);
@@ -156,6 +173,9 @@ void QuadRasterizer::Run(int threads) {
       for (uint64_t qi = a; qi < b; ++qi) {
         const DrawQuad& q = r.batch.quads[size_t(qi - r.first)];
         const auto v = QuadVertices(q, eye_local, r.batch.grow);
+        const core::Vec3f &qa = q.corner[0], &qb = q.corner[1];
+        const double la = core::Norm(D(qb) - D(qa));
+        const double texels_per_unit = la > 0 ? (double(q.tex_max[0]) - q.tex_min[0]) / la : 0;
         const int u0 = q.tex_min[0], u1 = q.tex_max[0] - 1, v0 = q.tex_min[1],
                   v1 = q.tex_max[1] - 1;
         static constexpr int kTri[2][3] = {{0, 1, 2}, {0, 2, 3}};
@@ -166,10 +186,9 @@ void QuadRasterizer::Run(int threads) {
                 if (f.z > far_limit) return;
                 const double u = f.b[0] * A.u + f.b[1] * B.u + f.b[2] * C.u;
                 const double vv = f.b[0] * A.v + f.b[1] * B.v + f.b[2] * C.v;
-                const int iu = std::clamp(int(std::floor(u)), u0, u1);
-                const int iv = std::clamp(int(std::floor(vv)), v0, v1);
-                const uint8_t* t = &atlas.rgba[(size_t(iv) * size_t(atlas.width) + size_t(iu)) * 4];
-                if (t[3] < 128) return;  // alpha cut-out
+                const uint8_t* t =
+                    QuadTexel(atlas, u, vv, u0, u1, v0, v1, f.z * texels_per_unit >= cam.fy);
+                if (!t) return;  // alpha cut-out
                 const uint64_t key = (uint64_t(std::bit_cast<uint32_t>(float(f.z))) << 32) | qi;
                 const size_t p = size_t(h - 1 - f.y) * size_t(w) + size_t(f.x);
                 if (key < tk[p]) {

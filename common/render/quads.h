@@ -24,6 +24,17 @@ struct QuadVertex {
 std::array<QuadVertex, 4> QuadVertices(const DrawQuad& q, const core::Vec3d& eye_local,
                                        double grow);
 
+// The texel a quad fragment at atlas texel coordinates (u, v) shows, with texels clamped to
+// [u0, u1] x [v0, v1] (the quad's own): the nearest, (floor u, floor v), when opaque (alpha >=
+// 128); else, when `minified` (a texel projects to at most one pixel there: depth * texels per
+// unit >= focal in pixels), the first opaque of the 2 x 2 texels around (u, v) that bilinear
+// filtering would blend, (floor(u - 1/2) + (0, 1), floor(v - 1/2) + (0, 1)) in x-then-y order,
+// which then lie in the pixel's footprint; else none (the fragment is cut out). A drawn node's
+// texels project to at most the screen error (half a pixel by default), so a pixel is covered
+// when one of the texels it spans is.
+const uint8_t* QuadTexel(const QuadAtlas& atlas, double u, double v, int u0, int u1, int v0, int v1,
+                         bool minified);
+
 // Non-zero id, a non-zero atlas key with a size and pixels that match, texel rectangles inside
 // the atlas and not empty, finite corners, finite grow >= 0.
 core::Status ValidateQuads(const QuadBatch& b, const char* backend);

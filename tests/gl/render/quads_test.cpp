@@ -1,6 +1,7 @@
 // The textured quads of pw::render (batch.h DrawQuad) on the cpu backend, no GL needed: crack
 // hiding's geometry (grown by g, tilted towards the eye by at most g, nothing for g = 0), a
-// face-on quad's exact pixel footprint with the alpha cut-out of one texel, depth and id, the
+// face-on quad's exact pixel footprint with the alpha cut-out of one texel (magnified: no
+// fallback to neighbouring texels), the minified lookup's fallback, depth and id, the
 // depth test against points in both directions, near-plane clipping, and bad batches.
 #include <gtest/gtest.h>
 
@@ -171,6 +172,24 @@ TEST(RenderQuads, AQuadThroughTheNearPlaneIsClipped) {
       EXPECT_GE(d, 0.5f - 1e-6f);  // nothing nearer than the near plane
     }
   EXPECT_GT(drawn, 0u);
+}
+
+TEST(RenderQuads, MinifiedLookupsTakeAnOpaqueTexelOfTheBilinearBlock) {
+  // 2 x 2 atlas, only texel (1, 1) opaque; the quad owns all four texels.
+  std::vector<uint8_t> rgba(16, 0);
+  rgba[12] = 9;
+  rgba[15] = 255;
+  const QuadAtlas a{1, 2, 2, rgba};
+  // (0.9, 0.9): nearest is (0, 0), transparent; the bilinear block is (0..1, 0..1).
+  EXPECT_EQ(detail::QuadTexel(a, 0.9, 0.9, 0, 1, 0, 1, false), nullptr);
+  const uint8_t* t = detail::QuadTexel(a, 0.9, 0.9, 0, 1, 0, 1, true);
+  ASSERT_NE(t, nullptr);
+  EXPECT_EQ(t[0], 9);
+  // (0.2, 0.2): the block is (-1..0, -1..0), clamped to (0, 0): nothing opaque.
+  EXPECT_EQ(detail::QuadTexel(a, 0.2, 0.2, 0, 1, 0, 1, true), nullptr);
+  // Clamped to the quad's own texels [0, 0] x [0, 1]: (1, 1) is not the quad's.
+  EXPECT_EQ(detail::QuadTexel(a, 0.9, 0.9, 0, 0, 0, 1, true), nullptr);
+  EXPECT_EQ(detail::QuadTexel(a, 1.5, 1.5, 0, 1, 0, 1, false)[0], 9);
 }
 
 TEST(RenderQuads, BadBatchesAreOneLineErrors) {

@@ -2,10 +2,10 @@
 // rendering"): a room of smoothly coloured planes with a sphere (not planar: remaining points),
 // built into a model and its hybrid layer (pw-prep planes' BuildHybrid), rendered points-only and
 // hybrid from the same views in every backend. Pins: the hybrid frame covers >= 99% of the
-// points-only foreground (target 99%, pinned at the 98.5% this scene reaches) with mean
-// |dRGB| <= 8 on the pixels both cover; crack hiding removes hole pixels (target: to 10% of the
-// count without it, pinned at the 50% this scene reaches); cpu and gl-compute hybrid frames are
-// equal pixel for pixel (quads rasterised by the same CPU rasteriser); PLP and cPLP run with
+// points-only foreground with mean |dRGB| <= 8 on the pixels both cover; crack hiding removes
+// hole pixels (target: to 10% of the count without it; pinned at the 45% this scene reaches); cpu
+// and gl-compute hybrid frames are equal pixel for pixel (quads rasterised by the same CPU
+// rasteriser); PLP and cPLP run with
 // --hybrid; a model without a layer is a one-line error naming it.
 #include <gtest/gtest.h>
 
@@ -212,9 +212,7 @@ TEST_F(HybridGlTest, HybridCoversThePointRenderInEveryBackend) {
     const double mean = c.drgb / double(std::max<size_t>(c.covered, 1));
     std::printf("%s: coverage %.4f of %zu foreground pixels, mean |dRGB| %.2f, %llu quads\n", b,
                 coverage, c.foreground, mean, (unsigned long long)quads);
-    // The target is 0.99; this scene gives 0.9885 in every backend (see-through texels in a few
-    // wall quads and the outline), pinned here so that a regression shows.
-    EXPECT_GE(coverage, 0.985) << b;
+    EXPECT_GE(coverage, 0.99) << b;  // 0.9905 in every backend
     EXPECT_LE(mean, 8.0) << b;
   }
 }
@@ -234,9 +232,9 @@ TEST_F(HybridGlTest, CrackHidingRemovesHoles) {
     }
     std::printf("%s: hole pixels %zu with crack hiding, %zu without\n", b, con.holes, coff.holes);
     EXPECT_GT(coff.holes, 0u) << b;  // the measurement can fail: without it there are cracks
-    // The target is 10%; this scene gives 42% (380 of 907 pixels, the rest are not cracks
-    // between quads but see-through texels), pinned at half so that a regression shows.
-    EXPECT_LE(double(con.holes), 0.50 * double(coff.holes)) << b;
+    // The target is 10%; this scene gives 37% (314 of 844 pixels; most of the rest are texels
+    // of the finest nodes that no point reached), pinned at 45% so that a regression shows.
+    EXPECT_LE(double(con.holes), 0.45 * double(coff.holes)) << b;
   }
 }
 
