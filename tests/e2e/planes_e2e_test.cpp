@@ -126,6 +126,22 @@ TEST(PlanesE2E, SimulatedFacadeModelGetsAHybridLayer) {
     EXPECT_NE(Slurp(err).find(l->AtlasFile(0)), std::string::npos) << Slurp(err);
   }
 
+  // After oct-add the layer is stale: oct-verify notes it (and passes), pw-server refuses it.
+  ASSERT_EQ(run(prep + " planes " + model + " > /dev/null"), 0) << Slurp(err);
+  ASSERT_EQ(run(prep + " oct-add " + model + " " + dir + "/sim/*.rtpi > /dev/null"), 0)
+      << Slurp(err);
+  ASSERT_EQ(run(prep + " oct-verify " + model + " > " + dir + "/verify2.txt"), 0) << Slurp(err);
+  EXPECT_NE(Slurp(dir + "/verify2.txt").find("stale"), std::string::npos)
+      << Slurp(dir + "/verify2.txt");
+  if (fs::exists(server)) {
+    EXPECT_NE(run(server + " --standalone --model " + model +
+                  " --orbit 1 --hybrid --no-png --out " + dir + "/frames3 > /dev/null"),
+              0);
+    const std::string msg3 = Slurp(err);
+    EXPECT_NE(msg3.find("hybrid.bin"), std::string::npos) << msg3;
+    EXPECT_EQ(std::count(msg3.begin(), msg3.end(), '\n'), 1) << msg3;
+  }
+
   const std::string missing = dir + "/no-such-model";
   EXPECT_NE(run(prep + " planes " + missing), 0);
   const std::string msg = Slurp(err);
