@@ -8,7 +8,7 @@ add_dependencies(e2e_acquisition_test pw-prep)
 # End-to-end pw-prep planes: simulate -> oct-gen -> planes --json on the facade scene, then
 # info, oct-verify and pw-server --standalone --hybrid on the layer.
 pw_add_test(e2e_planes_test SOURCES planes_e2e_test.cpp
-            DEPS pw::prep_planes_layer pw::octree nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 300)
+            DEPS pw::planes pw::octree nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 300)
 add_dependencies(e2e_planes_test pw-prep)
 if(TARGET pw-server)  # the test also draws the layer with pw-server --standalone --hybrid
   add_dependencies(e2e_planes_test pw-server)
