@@ -9,9 +9,12 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <unordered_map>
+#include <unordered_set>
 
+#include "core/crc32c.h"
 #include "octree/build_internal.h"
 #include "octree/builder.h"
 
@@ -28,6 +31,150 @@ struct Target {
   int32_t node = -1;
   int octant = 0;
   std::vector<uint32_t> points;  // indices into the batch
+};
+
+// Fills the coarse nodes a growing root created (empty until now) with a fair sample of their
+// subtrees: each takes min(capacity, subtree) points, drawn from its children in proportion to
+// their subtree counts (largest remainder), each child giving a uniform subset of its own points
+// (a uniform sample of its subtree) and, when it gave its own points, refilling itself the same
+// way from its children. A refill smaller than capacity / kRefillDivisor is skipped: that node is
+// left with fewer points than before (docs/formats/model.md, "Updates").
+constexpr uint64_t kRefillDivisor = 16;
+
+class CoarseFiller {
+ public:
+  using ReadFn = std::function<core::Result<std::vector<uint8_t>>(const Node&)>;
+  // Nodes at levels below `grown_levels` are the grown ones: they are always refilled.
+  CoarseFiller(std::vector<Node>& nodes, size_t record_bytes, uint32_t capacity, int grown_levels,
+               uint64_t seed, ReadFn read)
+      : nodes_(nodes),
+        R_(record_bytes),
+        cap_(capacity),
+        grown_levels_(grown_levels),
+        rng_(seed),
+        read_(std::move(read)) {
+    sub_.resize(nodes.size());
+    for (size_t i = 0; i < nodes.size(); ++i) sub_[i] = nodes[i].subtree_points;
+  }
+
+  // Node i (empty) takes min(capacity, its subtree) points from its children.
+  core::Status Fill(int32_t i) {
+    PW_TRY_ASSIGN(std::vector<uint8_t> * own, Records(i));
+    const uint64_t n = own->size() / R_;
+    const uint64_t want = std::min<uint64_t>(cap_ > n ? cap_ - n : 0, sub_[size_t(i)] - n);
+    std::vector<uint8_t> got;
+    PW_TRY(PullChildren(i, want, got));
+    own->insert(own->end(), got.begin(), got.end());
+    return core::Ok();
+  }
+
+  // Nodes whose records changed, with their new records.
+  std::unordered_map<int32_t, std::vector<uint8_t>>& touched() { return cur_; }
+
+ private:
+  core::Result<std::vector<uint8_t>*> Records(int32_t i) {
+    auto it = cur_.find(i);
+    if (it != cur_.end()) return &it->second;
+    std::vector<uint8_t> r;
+    if (nodes_[size_t(i)].bytes > 0) {
+      PW_TRY_ASSIGN(r, read_(nodes_[size_t(i)]));
+    }
+    return &cur_.emplace(i, std::move(r)).first->second;
+  }
+
+  uint64_t Next(uint64_t bound) {  // uniform in [0, bound)
+    rng_ = SplitMix(rng_);
+    return rng_ % bound;  // bias below bound / 2^64
+  }
+
+  // Appends k records, a uniform sample of the subtree of node i, to out and removes them there.
+  core::Status Pull(int32_t i, uint64_t k, std::vector<uint8_t>& out) {
+    k = std::min(k, sub_[size_t(i)]);
+    if (k == 0) return core::Ok();
+    PW_TRY_ASSIGN(std::vector<uint8_t> * own, Records(i));
+    uint64_t n = own->size() / R_;
+    const uint64_t take = std::min(k, n);
+    for (uint64_t t = 0; t < take; ++t) {  // partial Fisher-Yates: the chosen ones to the end
+      uint64_t j = Next(n - t);
+      uint64_t last = n - 1 - t;
+      if (j != last)
+        std::swap_ranges(own->begin() + ptrdiff_t(j * R_), own->begin() + ptrdiff_t((j + 1) * R_),
+                         own->begin() + ptrdiff_t(last * R_));
+    }
+    out.insert(out.end(), own->end() - ptrdiff_t(take * R_), own->end());
+    own->resize((n - take) * R_);
+    const uint64_t below = sub_[size_t(i)] - n;
+    const uint64_t rest = k - take;
+    uint64_t refill = std::min(take, below - rest);
+    if (refill < std::max<uint64_t>(1, cap_ / kRefillDivisor) &&
+        nodes_[size_t(i)].key.level >= grown_levels_)
+      refill = 0;
+    if (rest + refill > 0) {
+      std::vector<uint8_t> got;
+      PW_TRY(PullChildren(i, rest + refill, got));
+      // A random split of the drawn records between the caller and node i.
+      const uint64_t m = got.size() / R_;
+      for (uint64_t t = 0; t < rest && t < m; ++t) {
+        uint64_t j = t + Next(m - t);
+        if (j != t)
+          std::swap_ranges(got.begin() + ptrdiff_t(t * R_), got.begin() + ptrdiff_t((t + 1) * R_),
+                           got.begin() + ptrdiff_t(j * R_));
+      }
+      const uint64_t give = std::min(rest, m);
+      out.insert(out.end(), got.begin(), got.begin() + ptrdiff_t(give * R_));
+      PW_TRY_ASSIGN(own, Records(i));
+      own->insert(own->end(), got.begin() + ptrdiff_t(give * R_), got.end());
+    }
+    sub_[size_t(i)] -= k;
+    return core::Ok();
+  }
+
+  // Draws k records from the children's subtrees of node i, split in proportion to them.
+  core::Status PullChildren(int32_t i, uint64_t k, std::vector<uint8_t>& out) {
+    if (k == 0) return core::Ok();
+    const Node& nd = nodes_[size_t(i)];
+    uint64_t total = 0;
+    for (int o = 0; o < 8; ++o)
+      if (nd.children[o] >= 0) total += sub_[size_t(nd.children[o])];
+    k = std::min(k, total);
+    if (k == 0) return core::Ok();
+    std::array<uint64_t, 8> share{};
+    std::array<std::pair<double, int>, 8> frac{};
+    uint64_t given = 0;
+    for (int o = 0; o < 8; ++o) {
+      frac[size_t(o)] = {-1.0, o};
+      if (nd.children[o] < 0) continue;
+      const uint64_t s = sub_[size_t(nd.children[o])];
+      const double exact = double(k) * (double(s) / double(total));
+      share[size_t(o)] = std::min<uint64_t>(s, uint64_t(std::floor(exact)));
+      frac[size_t(o)] = {exact - std::floor(exact), o};
+      given += share[size_t(o)];
+    }
+    for (int o = 0; given > k && o < 8; ++o)  // rounding of the doubles, if any
+      while (given > k && share[size_t(o)] > 0) --share[size_t(o)], --given;
+    std::sort(frac.begin(), frac.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second < b.second;
+    });
+    for (size_t r = 0; given < k && r < 8; ++r) {
+      const int o = frac[r].second;
+      if (nd.children[o] >= 0 && share[size_t(o)] < sub_[size_t(nd.children[o])])
+        ++share[size_t(o)], ++given;
+    }
+    std::array<int32_t, 8> kids = nd.children;  // Pull may not invalidate it, but be safe
+    for (int o = 0; o < 8; ++o)
+      if (kids[size_t(o)] >= 0 && share[size_t(o)] > 0)
+        PW_TRY(Pull(kids[size_t(o)], share[size_t(o)], out));
+    return core::Ok();
+  }
+
+  std::vector<Node>& nodes_;
+  size_t R_;
+  uint32_t cap_;
+  int grown_levels_;
+  uint64_t rng_;
+  ReadFn read_;
+  std::vector<uint64_t> sub_;
+  std::unordered_map<int32_t, std::vector<uint8_t>> cur_;
 };
 
 }  // namespace
@@ -68,6 +215,9 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   }
   if (m.scans.size() + inputs.size() > 65536) return Fail(dir, ": more than 65536 scans");
 
+  // Coarse nodes the growth creates: no new point stops in them while routing (they would hold
+  // only the newest points); they are filled from their subtrees after the add (CoarseFiller).
+  std::unordered_set<NodeKey, NodeKeyHash> grown;
   // 2. Grow: while the new points do not lie strictly inside the root, double it towards them.
   if (!nb.empty()) {
     IVec3 lo = g.Quantize(nb.min), hi = g.Quantize(nb.max);
@@ -97,6 +247,15 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
       for (int a = 0; a < 3; ++a)
         if (cmin[a] < -(int64_t{1} << 40))
           return Fail(dir, ": growing the root would leave the range of the model's grid");
+      std::unordered_set<NodeKey, NodeKeyHash> shifted;
+      for (NodeKey k : grown) {
+        k.x += uint32_t(octant & 1) << k.level;
+        k.y += uint32_t((octant >> 1) & 1) << k.level;
+        k.z += uint32_t((octant >> 2) & 1) << k.level;
+        k.level = static_cast<uint8_t>(k.level + 1);
+        shifted.insert(k);
+      }
+      grown = std::move(shifted);
       for (auto& n : nodes) {
         uint32_t shift = n.key.level;
         n.key.x += uint32_t(octant & 1) << shift;
@@ -106,6 +265,7 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
       }
       Node root;
       nodes.push_back(root);
+      grown.insert(root.key);
       g.cube_min = cmin;
       g.log2 += 1;
       ++sum.growth_steps;
@@ -192,7 +352,7 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
           t.points.push_back(k);
           break;
         }
-        if (nd.point_count + taken[i] < cap) {
+        if (nd.point_count + taken[i] < cap && !grown.count(nd.key)) {
           ++taken[i];
           Target& t = targets[uint64_t(i) * 16 + 1];
           t.kind = 1;
@@ -302,6 +462,52 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   }
   PW_TRY(apply_batch());
 
+  // 4b. The grown coarse nodes, deepest first, from their subtrees.
+  if (!grown.empty()) {
+    std::vector<NodeKey> order(grown.begin(), grown.end());
+    std::sort(order.begin(), order.end(), [](const NodeKey& a, const NodeKey& b) {
+      return a.level != b.level ? a.level > b.level : KeyLess(a, b);
+    });
+    CoarseFiller filler(nodes, R, cap, sum.growth_steps,
+                        SplitMix(opt.seed ^ (m.generation + 1) ^ 0xc0a75e), [&](const Node& nd) {
+                          return ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file));
+                        });
+    std::unordered_map<NodeKey, int32_t, NodeKeyHash> index;
+    for (size_t k = 0; k < nodes.size(); ++k) index.emplace(nodes[k].key, int32_t(k));
+    for (const NodeKey& k : order) PW_TRY(filler.Fill(index.at(k)));
+    NodeSink sink(g, layout, pack);
+    std::vector<char> drop(nodes.size(), 0);
+    for (auto& [i, recs] : filler.touched()) {
+      const Node& nd = nodes[size_t(i)];
+      size_t cnt = recs.size() / R;
+      if (cnt == nd.point_count && nd.bytes == recs.size() &&
+          core::Crc32c(recs.data(), recs.size()) == nd.checksum)
+        continue;  // read, but given nothing and taking nothing
+      if (cnt == 0 && nd.is_leaf()) {
+        drop[size_t(i)] = 1;
+        garbage += nd.bytes;
+        continue;
+      }
+      std::vector<uint32_t> idx(cnt);
+      for (size_t k = 0; k < cnt; ++k) idx[k] = uint32_t(k);
+      Shuffle(idx.data(), cnt, KeySeed(SplitMix(opt.seed ^ (m.generation + 1)), nd.key));
+      PW_TRY(sink.Emit(nd.key, recs.data(), R, 0, idx.data(), cnt));
+    }
+    for (Node& f : sink.Take()) {
+      const int32_t i = index.at(f.key);
+      written[f.key] = true;
+      sum.bytes_written += f.bytes;
+      garbage += nodes[size_t(i)].bytes;
+      nodes[size_t(i)] = f;
+    }
+    std::vector<Node> kept;
+    kept.reserve(nodes.size());
+    for (size_t k = 0; k < nodes.size(); ++k)
+      if (!drop[k]) kept.push_back(nodes[k]);
+    nodes = std::move(kept);
+    PW_TRY(FinalizeHierarchy(nodes, g));
+  }
+
   // 5. Compaction when most pack bytes are garbage (or when asked).
   uint64_t pack_total = 0;
   std::vector<PackFile> packs = m.packs;
@@ -333,6 +539,7 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     sum.bytes_written += out.size();
   }
   PW_TRY(pack.Sync());
+  CommitFaultPoint("pack-fsync");
 
   // 6. Commit the new generation.
   std::string old_hierarchy = m.hierarchy_file;

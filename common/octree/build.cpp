@@ -8,11 +8,13 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <unordered_map>
 
 #include "core/version.h"
 #include "octree/build_internal.h"
 #include "octree/builder.h"
+#include "octree/input.h"
 
 namespace pw::octree {
 
@@ -476,6 +478,13 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
   std::error_code ec;
   if (fs::exists(out_dir, ec) && !opt.overwrite)
     return Fail(out_dir, ": already exists (pass --force to replace it)");
+  // An existing model is replaced by a new generation committed inside it (readers see the old
+  // model or the new one, never neither); anything else in the way is moved aside at the end.
+  std::optional<ModelLock> lock;
+  if (IsModelDir(out_dir)) {
+    PW_TRY_ASSIGN(ModelLock l, ModelLock::Acquire(out_dir));
+    lock.emplace(std::move(l));
+  }
   const uint64_t memory = opt.memory ? opt.memory : DefaultMemoryBudget();
   const int threads = ThreadCount(opt.threads);
   if (inputs.size() > 65535) return Fail("oct-gen: at most 65535 inputs");
@@ -651,8 +660,10 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
   scratch.clear();  // the workers' buffers are not needed any more
   if (!parallel.ok()) return parallel.error();
   PW_TRY(pack.Sync());
+  CommitFaultPoint("pack-fsync");
 
-  // 6. Hierarchy and metadata, then the whole directory into place.
+  // 6. Hierarchy and metadata, then the whole directory into place (or, over an existing
+  //    model, the pack into it and a new generation committed there).
   std::vector<Node> nodes = sink.Take();
   if (nodes.empty()) {  // an empty model still has a root
     nodes.push_back(Node{});
@@ -675,22 +686,45 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
   m.seed = opt.seed;
   m.memory_budget = memory;
   SetIntensityStats(m, intensities);
-  PW_TRY(CommitGeneration(tmp_dir, m, nodes));
   fs::remove_all(spill_dir, ec);
-  if (fs::exists(out_dir, ec)) {
-    std::string old = out_dir + ".old-" + std::to_string(::getpid());
-    fs::rename(out_dir, old, ec);
-    if (ec) return Fail(out_dir, ": cannot move the old model aside: ", ec.message());
-    fs::rename(tmp_dir, out_dir, ec);
-    if (ec) return Fail(out_dir, ": cannot rename the new model into place: ", ec.message());
-    fs::remove_all(old, ec);
+  if (lock) {
+    PW_TRY_ASSIGN(std::string text, ReadWholeFile(out_dir + "/" + kMetadataFile));
+    PW_TRY_ASSIGN(Metadata old, ParseMetadata(text, out_dir + "/" + kMetadataFile));
+    {
+      auto cleaned = CleanLeftovers(out_dir, old);
+      if (!cleaned.ok()) return cleaned.error();
+    }
+    uint32_t pack_index = 0;
+    for (const auto& p : old.packs) pack_index = std::max(pack_index, p.index + 1);
+    const std::string from = tmp_dir + "/" + PackName(0);
+    const std::string to = out_dir + "/" + PackName(pack_index);
+    if (::rename(from.c_str(), to.c_str()) != 0)
+      return Fail(to, ": cannot move the new pack file into the model: ", std::strerror(errno));
+    PW_TRY(FsyncDir(out_dir));
+    for (auto& n : nodes) n.file = pack_index;
+    m.packs = {PackFile{pack_index, pack.size()}};
+    m.generation = old.generation + 1;
+    PW_TRY(CommitGeneration(out_dir, m, nodes));
+    if (old.hierarchy_file != m.hierarchy_file) fs::remove(out_dir + "/" + old.hierarchy_file, ec);
+    for (const auto& p : old.packs)
+      if (p.index != pack_index) fs::remove(out_dir + "/" + PackName(p.index), ec);
   } else {
-    fs::rename(tmp_dir, out_dir, ec);
-    if (ec) return Fail(out_dir, ": cannot rename the new model into place: ", ec.message());
+    PW_TRY(CommitGeneration(tmp_dir, m, nodes));
+    if (fs::exists(out_dir, ec)) {  // not a model: nobody reads it as one
+      std::string old = out_dir + ".old-" + std::to_string(::getpid());
+      fs::rename(out_dir, old, ec);
+      if (ec) return Fail(out_dir, ": cannot move the old directory aside: ", ec.message());
+      fs::rename(tmp_dir, out_dir, ec);
+      if (ec) return Fail(out_dir, ": cannot rename the new model into place: ", ec.message());
+      fs::remove_all(old, ec);
+    } else {
+      fs::rename(tmp_dir, out_dir, ec);
+      if (ec) return Fail(out_dir, ": cannot rename the new model into place: ", ec.message());
+    }
+    cleanup.keep = true;
+    std::string parent = fs::absolute(out_dir).parent_path().string();
+    PW_TRY(FsyncDir(parent));
   }
-  cleanup.keep = true;
-  std::string parent = fs::absolute(out_dir).parent_path().string();
-  PW_TRY(FsyncDir(parent));
 
   sum.input_points = index;
   sum.total_points = index;
@@ -703,9 +737,24 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
   sum.bytes_written = pack.size();
   sum.spill_chunks = spills.size();
   sum.respilled = respilled.load();
-  sum.generation = 1;
+  sum.generation = m.generation;
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
+}
+
+core::Result<BuildSummary> RebalanceModel(const std::string& dir, const BuildOptions& options) {
+  if (!IsModelDir(dir)) return Fail(dir, ": not a model directory (no ", kMetadataFile, ")");
+  BuildOptions o = options;
+  {
+    PW_TRY_ASSIGN(Model model, Model::Open(dir));
+    const Metadata& md = model.metadata();
+    o.capacity = md.node_capacity;
+    o.resolution = md.resolution;
+    o.seed = md.seed;
+    o.grid = GridSpec{md.origin, md.cube_min, md.cube_log2};
+  }
+  o.overwrite = true;
+  return BuildModel({FileInput(dir)}, dir, o);
 }
 
 }  // namespace pw::octree

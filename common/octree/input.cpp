@@ -18,7 +18,7 @@ namespace {
 
 class ModelReader : public io::PointReader {
  public:
-  explicit ModelReader(Model m) : model_(std::move(m)) {
+  ModelReader(Model m, int max_level) : model_(std::move(m)), max_level_(max_level) {
     const Metadata& md = model_.metadata();
     info_.path = model_.path();
     info_.format = "model";
@@ -28,6 +28,11 @@ class ModelReader : public io::PointReader {
     info_.declared_bounds = md.bounds;
     info_.attributes = md.attributes;
     info_.scans = md.scans;
+    if (max_level_ >= 0) {
+      info_.declared_points = 0;
+      for (const auto& n : model_.nodes())
+        if (n.key.level <= max_level_) info_.declared_points += n.point_count;
+    }
   }
   const io::ScanInfo& info() const override { return info_; }
   core::Result<size_t> Read(io::PointChunk& out, size_t max_points) override {
@@ -36,6 +41,10 @@ class ModelReader : public io::PointReader {
     while (out.size() < max_points) {
       if (pos_ >= cur_.size()) {
         if (node_ >= model_.nodes().size()) break;
+        if (max_level_ >= 0 && model_.nodes()[node_].key.level > max_level_) {
+          ++node_;  // file order is level first: all that follow are deeper too
+          continue;
+        }
         PW_TRY_ASSIGN(cur_, model_.ReadNodeExact(node_));
         ++node_;
         pos_ = 0;
@@ -50,6 +59,7 @@ class ModelReader : public io::PointReader {
 
  private:
   Model model_;
+  int max_level_ = -1;
   io::ScanInfo info_;
   io::PointChunk cur_;
   size_t node_ = 0, pos_ = 0;
@@ -83,9 +93,10 @@ class ChunkReader : public io::PointReader {
 
 }  // namespace
 
-core::Result<std::unique_ptr<io::PointReader>> OpenModelReader(const std::string& dir) {
+core::Result<std::unique_ptr<io::PointReader>> OpenModelReader(const std::string& dir,
+                                                               int max_level) {
   PW_TRY_ASSIGN(Model m, Model::Open(dir));
-  return std::unique_ptr<io::PointReader>(new ModelReader(std::move(m)));
+  return std::unique_ptr<io::PointReader>(new ModelReader(std::move(m), max_level));
 }
 
 core::Result<std::unique_ptr<io::PointReader>> OpenAnyReader(const std::string& path) {

@@ -21,7 +21,10 @@ bool IsModelDir(const std::string& path);
 // A model directory (read back node by node, every point once) or any scan file io reads.
 core::Result<std::unique_ptr<io::PointReader>> OpenAnyReader(const std::string& path);
 // Reads every point of a model (for convert and as an oct-add input). info().format = "model".
-core::Result<std::unique_ptr<io::PointReader>> OpenModelReader(const std::string& dir);
+// With max_level >= 0, only the points of nodes at levels 0..max_level (the coarse levels a
+// distant view draws); declared_points counts just those.
+core::Result<std::unique_ptr<io::PointReader>> OpenModelReader(const std::string& dir,
+                                                               int max_level = -1);
 // A reader over an in-memory chunk (tests, generated data).
 std::unique_ptr<io::PointReader> MakeChunkReader(std::string name, io::PointChunk chunk);
 

@@ -42,10 +42,20 @@ Model& Model::operator=(Model&&) noexcept = default;
 Model::~Model() = default;
 
 core::Result<Model> Model::Open(const std::string& dir) {
+  const std::string meta_path = dir + "/" + kMetadataFile;
+  for (int attempt = 0;; ++attempt) {
+    PW_TRY_ASSIGN(std::string text, ReadWholeFile(meta_path));
+    auto r = OpenCommitted(dir, text);
+    if (r.ok() || attempt >= 8) return r;
+    auto again = ReadWholeFile(meta_path);
+    if (!again.ok() || *again == text) return r;  // no commit in between: a real problem
+  }
+}
+
+core::Result<Model> Model::OpenCommitted(const std::string& dir, const std::string& text) {
   auto impl = std::make_unique<Impl>();
   impl->dir = dir;
   std::string meta_path = dir + "/" + kMetadataFile;
-  PW_TRY_ASSIGN(std::string text, ReadWholeFile(meta_path));
   PW_TRY_ASSIGN(impl->meta, ParseMetadata(text, meta_path));
   Metadata& m = impl->meta;
   std::string hpath = dir + "/" + m.hierarchy_file;

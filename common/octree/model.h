@@ -102,6 +102,8 @@ struct NodePoints {
 
 class Model {
  public:
+  // Opens the committed generation. A writer may commit a newer one and remove the files of
+  // this one while it is being opened: then it opens the newer one (a few tries at most).
   static core::Result<Model> Open(const std::string& dir);
   Model(Model&&) noexcept;
   Model& operator=(Model&&) noexcept;
@@ -126,6 +128,8 @@ class Model {
  private:
   struct Impl;
   explicit Model(std::unique_ptr<Impl> impl);
+  // The generation that `text` (model.json as read) describes.
+  static core::Result<Model> OpenCommitted(const std::string& dir, const std::string& text);
   std::unique_ptr<Impl> impl_;
 };
 

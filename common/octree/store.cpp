@@ -1,11 +1,13 @@
 #include "octree/store.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -174,6 +176,11 @@ core::Status PackWriter::Sync() {
   return core::Ok();
 }
 
+void CommitFaultPoint(const char* step) {
+  static const char* const wanted = std::getenv("PW_FAULT_COMMIT_STEP");
+  if (wanted && std::strcmp(wanted, step) == 0) ::raise(SIGKILL);
+}
+
 core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::vector<Node>& nodes) {
   m.version = kFormatVersion;  // EncodeHierarchy writes this version
   std::vector<uint8_t> h = EncodeHierarchy(nodes, m.generation);
@@ -182,11 +189,15 @@ core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::ve
   m.hierarchy_crc = core::Crc32c(h.data(), h.size());
   m.node_count = nodes.size();
   PW_TRY(WriteFileDurable(dir + "/" + m.hierarchy_file, h.data(), h.size()));
+  CommitFaultPoint("hierarchy");
   std::string text = EncodeMetadata(m);
   std::string tmp = dir + "/" + kMetadataTemp;
   PW_TRY(WriteFileDurable(tmp, text.data(), text.size()));
+  CommitFaultPoint("before-rename");
   if (::rename(tmp.c_str(), (dir + "/" + kMetadataFile).c_str()) != 0)
     return Fail(tmp, ": rename to ", kMetadataFile, " failed: ", Errno());
+  CommitFaultPoint("after-rename");
+  CommitFaultPoint("before-dir-fsync");
   return FsyncDir(dir);
 }
 

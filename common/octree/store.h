@@ -19,7 +19,8 @@ core::Status FsyncDir(const std::string& dir);
 
 // Reads a node's bytes from an open pack file and checks their CRC-32C.
 core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const std::string& where,
-                                                 bool check = true, uint64_t max_bytes = UINT64_MAX);
+                                                 bool check = true,
+                                                 uint64_t max_bytes = UINT64_MAX);
 
 // An exclusive advisory lock on <dir>/lock, held for the life of the object.
 class ModelLock {
@@ -60,6 +61,13 @@ class PackWriter {
   std::atomic<uint64_t> end_{0};
   std::string path_;
 };
+
+// Fault injection for the crash tests: when the environment variable PW_FAULT_COMMIT_STEP names
+// `step`, the process kills itself with SIGKILL there (as a power cut would stop it); otherwise
+// nothing happens. The steps, in protocol order: "pack-fsync" (after the pack fsync),
+// "hierarchy" (after the hierarchy file is written), "before-rename", "after-rename",
+// "before-dir-fsync" (docs/formats/model.md, "Updates").
+void CommitFaultPoint(const char* step);
 
 // Writes hierarchy-<m.generation>.bin and model.json (fills m's hierarchy fields and
 // node_count), each fsynced, then renames model.json.tmp over model.json and fsyncs the

@@ -29,6 +29,7 @@ struct ConvertOpts {
   std::string output;
   bool ascii = false;
   double las_scale = 1e-4;
+  int max_level = -1;
   bool progress = false;
 };
 
@@ -180,10 +181,15 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
         c.add_flag("--ascii", o.ascii, "PLY: write ascii instead of binary");
         c.add_option("--las-scale", o.las_scale, "LAS: coordinate step in metres")->capture_default_str()
             ->check(CLI::PositiveNumber);
+        c.add_option("--max-level", o.max_level, "Model input: export only the points of levels 0..L")
+            ->check(CLI::Range(0, 255));
         c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
       },
       [](ConvertOpts& o) {
-        auto reader = octree::OpenAnyReader(o.input);
+        if (o.max_level >= 0 && !octree::IsModelDir(o.input))
+          return ReportError({"convert: " + o.input + ": --max-level needs a model directory as input"});
+        auto reader = o.max_level >= 0 ? octree::OpenModelReader(o.input, o.max_level)
+                                       : octree::OpenAnyReader(o.input);
         if (!reader.ok()) return ReportError(reader.error());
         const io::ScanInfo& info = (*reader)->info();
         io::WriterOptions w;

@@ -358,6 +358,53 @@ std::array<double, 4> BoxKey(const Node& n) {
   return {n.box.min.x, n.box.min.y, n.box.min.z, n.box.size().x};
 }
 
+// An adjacent tile of 10% of the points grows the root once: the new root is a fair sample of
+// the union (10% of its points from the tile), not the tile's first points.
+TEST(OctAdd, GrownRootHoldsTheNewScansShare) {
+  TempDir t;
+  auto a = RandomPoints(90000, 0, 20, 31);
+  auto tile = RandomPoints(10000, 0, 20, 32, {28, 0, 0});
+  auto o = SmallOptions(1000);
+  ASSERT_TRUE(BuildModel({ChunkInput("a", a)}, t / "m", o).ok());
+  auto r = AddToModel(t / "m", {ChunkInput("tile", tile)}, o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_EQ(r->growth_steps, 1);
+  ExpectVerifies(t / "m");
+  auto m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(Contents(m), Contents(test::Concat(a, tile)));
+  auto shares = test::ScanShares(m, 1);
+  EXPECT_EQ(shares[0].own_total, 1000u);
+  EXPECT_NEAR(shares[0].OwnFraction(), 0.10, 0.03);
+  EXPECT_EQ(shares[0].sub, 10000u);
+}
+
+// A far scan grows the root several times: every grown node's share of the far scan is that of
+// its subtree (+- 3 points), and every level above the old root holds what a full build would.
+TEST(OctAdd, GrownLevelsAreAFairSampleOfTheirSubtrees) {
+  TempDir t;
+  auto a = RandomPoints(45000, 0, 10, 33);
+  auto far = RandomPoints(5000, 0, 10, 34, {100, -50, 40});
+  auto o = SmallOptions(500);
+  ASSERT_TRUE(BuildModel({ChunkInput("a", a)}, t / "m", o).ok());
+  auto r = AddToModel(t / "m", {ChunkInput("far", far)}, o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_GE(r->growth_steps, 3);
+  ExpectVerifies(t / "m");
+  auto m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(Contents(m), Contents(test::Concat(a, far)));
+  auto shares = test::ScanShares(m, 1);
+  size_t grown = 0;
+  for (size_t i = 0; i < m.nodes().size(); ++i) {
+    if (m.nodes()[i].key.level >= r->growth_steps) continue;
+    ++grown;
+    const auto& s = shares[i];
+    EXPECT_EQ(s.own_total, std::min<uint64_t>(500, s.sub_total)) << ToString(m.nodes()[i].key);
+    EXPECT_NEAR(s.OwnFraction(), s.SubFraction(), 0.03) << ToString(m.nodes()[i].key);
+  }
+  EXPECT_GE(grown, size_t(r->growth_steps));
+  EXPECT_NEAR(shares[0].OwnFraction(), 0.10, 0.03);
+}
+
 TEST(OctAdd, GrowthLeavesUntouchedNodesByteIdentical) {
   TempDir t;
   auto a = RandomPoints(20000, 0, 10, 6);
@@ -372,21 +419,26 @@ TEST(OctAdd, GrowthLeavesUntouchedNodesByteIdentical) {
     for (size_t i = 0; i < m->nodes().size(); ++i)
       before[BoxKey(m->nodes()[i])] = *m->ReadNodeRaw(i);
   }
-  // Far outside: the root doubles several times; no old node receives a point.
+  // Far outside: the root doubles several times; no old node receives a point. The grown
+  // levels draw their share of old points from the top of the old tree (at most two levels
+  // below the old root change); every deeper node keeps its bytes.
   auto far = RandomPoints(3000, 0, 10, 7, {100, -50, 40});
   auto r = AddToModel(t / "m", {ChunkInput("far", far)}, o);
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_GE(r->growth_steps, 3);
   auto m = Model::Open(t / "m");
   ASSERT_TRUE(m.ok());
-  size_t matched = 0;
+  size_t matched = 0, deep = 0;
   for (size_t i = 0; i < m->nodes().size(); ++i) {
     auto it = before.find(BoxKey(m->nodes()[i]));
     if (it == before.end()) continue;
-    EXPECT_EQ(*m->ReadNodeRaw(i), it->second) << ToString(m->nodes()[i].key);
     ++matched;
+    if (m->nodes()[i].key.level <= r->growth_steps + 2) continue;
+    EXPECT_EQ(*m->ReadNodeRaw(i), it->second) << ToString(m->nodes()[i].key);
+    ++deep;
   }
   EXPECT_EQ(matched, old_nodes);
+  EXPECT_GT(deep, old_nodes / 2);
   ExpectVerifies(t / "m");
 
   // Inside the bounds, in one small corner: nodes whose box misses that corner keep their bytes.

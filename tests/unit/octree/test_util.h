@@ -49,7 +49,8 @@ inline io::PointChunk RandomPoints(size_t n, double lo, double hi, uint32_t seed
   c.attributes = io::kIntensity;
   for (size_t i = 0; i < n; ++i) {
     auto snap = [](double v) { return std::floor(v * 1000.0) / 1000.0 + 0.0002; };
-    c.position.push_back({snap(d(rng)) + offset.x, snap(d(rng)) + offset.y, snap(d(rng)) + offset.z});
+    c.position.push_back(
+        {snap(d(rng)) + offset.x, snap(d(rng)) + offset.y, snap(d(rng)) + offset.z});
     c.intensity.push_back(float(i % 1000) / 1000.f);
   }
   return c;
@@ -95,11 +96,40 @@ inline std::vector<PointKey> Contents(const io::PointChunk& c) {
   for (size_t k = 0; k < c.size(); ++k) {
     const auto& p = c.position[k];
     int64_t inten = c.has(io::kIntensity) ? std::llround(c.intensity[k] * 1000) : 0;
-    out.push_back({std::llround(p.x * 1000 - 0.2), std::llround(p.y * 1000 - 0.2), std::llround(p.z * 1000 - 0.2),
-                   inten});
+    out.push_back({std::llround(p.x * 1000 - 0.2), std::llround(p.y * 1000 - 0.2),
+                   std::llround(p.z * 1000 - 0.2), inten});
   }
   std::sort(out.begin(), out.end());
   return out;
+}
+
+// Per node of a model: the points of scan `scan` and all points, in the node itself and in its
+// subtree (for the fairness of coarse levels: a node's own share should be its subtree's).
+struct ScanShare {
+  uint64_t own = 0, own_total = 0, sub = 0, sub_total = 0;
+  double OwnFraction() const { return own_total ? double(own) / double(own_total) : 0.0; }
+  double SubFraction() const { return sub_total ? double(sub) / double(sub_total) : 0.0; }
+};
+inline std::vector<ScanShare> ScanShares(const Model& m, uint16_t scan) {
+  std::vector<ScanShare> s(m.nodes().size());
+  for (size_t i = 0; i < m.nodes().size(); ++i) {
+    auto c = m.ReadNodeExact(i);
+    EXPECT_TRUE(c.ok()) << (c.ok() ? "" : c.error().message);
+    if (!c.ok()) continue;
+    s[i].own_total = c->size();
+    for (size_t k = 0; k < c->size(); ++k) s[i].own += c->scan[k] == scan;
+  }
+  // Parents come before children in file order (level first).
+  for (size_t i = m.nodes().size(); i-- > 0;) {
+    s[i].sub += s[i].own;
+    s[i].sub_total += s[i].own_total;
+    const int32_t p = m.nodes()[i].parent;
+    if (p >= 0) {
+      s[size_t(p)].sub += s[i].sub;
+      s[size_t(p)].sub_total += s[i].sub_total;
+    }
+  }
+  return s;
 }
 
 inline Model OpenOrDie(const std::string& dir) {
