@@ -50,7 +50,7 @@ void AppendUtf8(std::string& out, uint32_t cp) {
 
 class Parser {
  public:
-  explicit Parser(std::string_view s) : s_(s) {}
+  Parser(std::string_view s, uint64_t max_tree_bytes) : s_(s), max_tree_(max_tree_bytes) {}
 
   core::Result<XmlElement> Run() {
     if (s_.substr(0, 3) == "\xEF\xBB\xBF") pos_ = 3;
@@ -66,6 +66,7 @@ class Parser {
           for (char c : text)
             if (!IsSpace(c)) return Err(start, "character data outside the root element");
         } else {
+          PW_TRY(Account(start, text.size()));
           stack.back().text += text;
         }
         continue;
@@ -80,6 +81,7 @@ class Parser {
         size_t body = pos_ + 9;
         size_t end = s_.find("]]>", body);
         if (end == std::string_view::npos) return Err(start, "unterminated CDATA section");
+        PW_TRY(Account(start, end - body));
         stack.back().text.append(s_.substr(body, end - body));
         pos_ = end + 3;
       } else if (Starts("<!")) {
@@ -140,11 +142,14 @@ class Parser {
           if (e.attributes.size() >= kMaxXmlAttributes)
             return Err(apos, "more than " + std::to_string(kMaxXmlAttributes) + " attributes in <" +
                                  e.name + ">");
+          PW_TRY(Account(apos, sizeof(e.attributes[0]) + key.size() + value.size()));
           e.attributes.emplace_back(std::move(key), std::move(value));
         }
         if (have_root && stack.empty()) return Err(start, "more than one root element");
         if (stack.size() >= kMaxXmlDepth)
           return Err(start, "elements nested deeper than " + std::to_string(kMaxXmlDepth));
+        PW_TRY(Account(start, sizeof(XmlElement) + e.name.size()));
+        ++elements_;
         stack.push_back(std::move(e));
         if (self_closing) PW_TRY(Close(stack, root, have_root, start));
       }
@@ -156,6 +161,14 @@ class Parser {
   }
 
  private:
+  core::Status Account(size_t at, uint64_t bytes) {
+    tree_ += bytes;
+    if (tree_ > max_tree_)
+      return Err(at, "the parsed XML would take more than " + std::to_string(max_tree_) +
+                         " bytes of memory (" + std::to_string(elements_) +
+                         " elements so far), this reader's limit");
+    return core::Ok();
+  }
   core::Error Err(size_t at, const std::string& what) {
     return core::Fail("XML byte ", std::to_string(at), ": ", what);
   }
@@ -247,10 +260,13 @@ class Parser {
 
   std::string_view s_;
   size_t pos_ = 0;
+  uint64_t max_tree_ = 0, tree_ = 0, elements_ = 0;
 };
 
 }  // namespace
 
-core::Result<XmlElement> ParseXml(std::string_view text) { return Parser(text).Run(); }
+core::Result<XmlElement> ParseXml(std::string_view text, uint64_t max_tree_bytes) {
+  return Parser(text, max_tree_bytes).Run();
+}
 
 }  // namespace pw::io::e57

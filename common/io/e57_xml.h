@@ -15,6 +15,10 @@ namespace pw::io::e57 {
 
 inline constexpr size_t kMaxXmlDepth = 256;
 inline constexpr size_t kMaxXmlAttributes = 64;  // per element
+// What the parsed tree may hold: elements (sizeof(XmlElement) each, plus their names), attributes
+// (sizeof of a pair plus key and value) and text, counted as they are parsed; a document beyond
+// it is refused (a few bytes of "<a/>" would otherwise cost a 120-byte element each).
+inline constexpr uint64_t kMaxXmlTreeBytes = uint64_t(512) << 20;
 
 struct XmlElement {
   std::string name;  // qualified name as written ("cartesianX", "nor:normalX")
@@ -28,7 +32,9 @@ struct XmlElement {
   std::string_view local_name() const;  // name without its namespace prefix
 };
 
-// Parses a whole document. Errors read "XML byte N: <problem>".
-core::Result<XmlElement> ParseXml(std::string_view text);
+// Parses a whole document. Errors read "XML byte N: <problem>". max_tree_bytes: see
+// kMaxXmlTreeBytes (smaller values for tests).
+core::Result<XmlElement> ParseXml(std::string_view text,
+                                  uint64_t max_tree_bytes = kMaxXmlTreeBytes);
 
 }  // namespace pw::io::e57

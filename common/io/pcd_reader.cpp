@@ -35,6 +35,10 @@ bool LzfDecompress(const unsigned char* in, size_t in_size, unsigned char* out, 
 
 namespace {
 
+// binary_compressed is one block decompressed whole at open: its uncompressed size (from the
+// header) is refused beyond this (docs/formats/pcd.md).
+constexpr uint64_t kMaxUncompressedBytes = uint64_t(1) << 30;
+
 struct Field {
   std::string name;
   int size = 4;
@@ -237,6 +241,11 @@ class PcdReader final : public PointReader {
       return src_->Fail(at + 4, "uncompressed size " + std::to_string(usize) + " disagrees with " +
                                     std::to_string(points_) + " points of " +
                                     std::to_string(record_size_) + " bytes");
+    }
+    if (usize > kMaxUncompressedBytes) {
+      return src_->Fail(at + 4,
+                        "uncompressed size " + std::to_string(usize) +
+                            " exceeds this reader's limit of 1 GiB for binary_compressed data");
     }
     if (csize > src_->remaining()) {
       return src_->Fail(at, "compressed size " + std::to_string(csize) + " exceeds the " +

@@ -95,5 +95,30 @@ TEST(E57Xml, LimitsNestingDepth) {
   EXPECT_TRUE(ParseXml(ok).ok());
 }
 
+// Four bytes of "<a/>" become a whole element: the tree's memory is bounded and accounted,
+// not the text's length. 100000 empty elements (400 KB of text) need about 12 MB of tree.
+TEST(E57Xml, BoundsTheMemoryOfTheParsedTree) {
+  std::string many = "<e57Root>";
+  for (int i = 0; i < 100000; ++i) many += "<a/>";
+  many += "</e57Root>";
+  auto r = ParseXml(many, 4u << 20);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("this reader's limit"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("XML byte"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().message.find('\n'), std::string::npos);
+  auto fits = ParseXml(many, 64u << 20);
+  ASSERT_TRUE(fits.ok()) << fits.error().message;
+  EXPECT_EQ(fits->children.size(), 100000u);
+  // Attributes and text count as well.
+  std::string attrs = "<e57Root>";
+  for (int i = 0; i < 2000; ++i)
+    attrs += "<a k=\"" + std::string(1000, 'v') + "\">" + std::string(1000, 't') + "</a>";
+  attrs += "</e57Root>";
+  EXPECT_FALSE(ParseXml(attrs, 2u << 20).ok());
+  EXPECT_TRUE(ParseXml(attrs, 8u << 20).ok());
+  // The default limit is the documented one.
+  EXPECT_EQ(kMaxXmlTreeBytes, uint64_t(512) << 20);
+}
+
 }  // namespace
 }  // namespace pw::io::e57

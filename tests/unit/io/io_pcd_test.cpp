@@ -1,5 +1,6 @@
 // PCD reader: ascii, binary, binary_compressed (LZF), organized clouds with NaN points.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <random>
@@ -214,6 +215,26 @@ TEST(Pcd, BadFiles) {
   corrupt = z;
   PutAt(corrupt, body + 4, uint32_t{12});
   expect(corrupt, {"uncompressed size 12 disagrees"});
+}
+
+// A header may declare an uncompressed block that LZF could produce from the file's bytes but
+// that is larger than the reader allows (1 GiB): refused before any allocation of that size.
+TEST(Pcd, BinaryCompressedBeyondTheLimitIsRefused) {
+  TempDir dir;
+  std::string path = dir.File("huge.pcd");
+  const uint64_t points = 100000000;  // 1.2 GB of x, y, z floats
+  std::string h = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+                  std::to_string(points) + "\nHEIGHT 1\nPOINTS " + std::to_string(points) +
+                  "\nDATA binary_compressed\n";
+  const uint32_t csize = 10u << 20;  // LZF could expand this to the declared size
+  const uint32_t usize = uint32_t(points * 12);
+  h.append(reinterpret_cast<const char*>(&csize), 4);
+  h.append(reinterpret_cast<const char*>(&usize), 4);
+  test::WriteBytes(path, h);
+  ASSERT_EQ(::truncate(path.c_str(), off_t(h.size() + csize)), 0);  // sparse: no disk used
+  auto c = ReadAll(path);
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(ExpectError(c.error(), {path.c_str(), "1200000000", "limit of 1 GiB"}));
 }
 
 }  // namespace
