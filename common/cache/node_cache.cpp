@@ -4,8 +4,10 @@
 
 namespace pw::cache {
 
-NodeCache::NodeCache(const CacheOptions& opt, Loader loader) : opt_(opt), loader_(std::move(loader)) {
-  for (int i = 0; i < std::max(1, opt_.fetch_threads); ++i) threads_.emplace_back([this] { FetchLoop(); });
+NodeCache::NodeCache(const CacheOptions& opt, Loader loader)
+    : opt_(opt), loader_(std::move(loader)) {
+  for (int i = 0; i < std::max(1, opt_.fetch_threads); ++i)
+    threads_.emplace_back([this] { FetchLoop(); });
   for (int i = 0; i < std::max(0, opt_.prefetch_threads); ++i)
     threads_.emplace_back([this] { PrefetchLoop(); });
 }
@@ -38,7 +40,7 @@ std::shared_ptr<const octree::NodePoints> NodeCache::Get(int32_t node) {
     return e.data.points;
   }
   ++stats_.misses;
-  if (!fetch_queued_.count(node) && !in_flight_.count(node) && !failed_.count(node)) {
+  if (!fetch_queued_.count(node) && !in_flight_.count(node) && !Blocked(node)) {
     if (prefetch_queued_.erase(node)) {
       prefetch_queue_.erase(std::find(prefetch_queue_.begin(), prefetch_queue_.end(), node));
     }
@@ -60,7 +62,7 @@ void NodeCache::RequestFrame(std::span<const int32_t> nodes) {
   std::deque<int32_t> q;
   for (int32_t n : nodes) {
     if (!want.insert(n).second) continue;
-    if (entries_.count(n) || in_flight_.count(n) || failed_.count(n)) continue;
+    if (entries_.count(n) || in_flight_.count(n) || Blocked(n)) continue;
     q.push_back(n);
   }
   for (int32_t n : fetch_queue_)
@@ -72,8 +74,10 @@ void NodeCache::RequestFrame(std::span<const int32_t> nodes) {
   if (!prefetch_queue_.empty()) {
     std::deque<int32_t> pq;
     for (int32_t n : prefetch_queue_)
-      if (!fetch_queued_.count(n)) pq.push_back(n);
-      else prefetch_queued_.erase(n);
+      if (!fetch_queued_.count(n))
+        pq.push_back(n);
+      else
+        prefetch_queued_.erase(n);
     prefetch_queue_.swap(pq);
   }
   if (!fetch_queue_.empty()) fetch_cv_.notify_all();
@@ -85,7 +89,7 @@ void NodeCache::SetPrefetch(std::span<const int32_t> nodes) {
   std::deque<int32_t> q;
   for (int32_t n : nodes) {
     if (!want.insert(n).second) continue;
-    if (entries_.count(n) || in_flight_.count(n) || failed_.count(n) || fetch_queued_.count(n)) continue;
+    if (entries_.count(n) || in_flight_.count(n) || Blocked(n) || fetch_queued_.count(n)) continue;
     q.push_back(n);
   }
   for (int32_t n : prefetch_queue_)
@@ -116,7 +120,8 @@ void NodeCache::Drain() {
   std::unique_lock<std::mutex> lk(mu_);
   // Prefetches that the per-frame budget holds back do not count as pending work.
   done_cv_.wait(lk, [&] {
-    bool prefetch_blocked = prefetch_bytes_frame_ >= opt_.prefetch_bytes_per_frame || opt_.prefetch_threads <= 0;
+    bool prefetch_blocked =
+        prefetch_bytes_frame_ >= opt_.prefetch_bytes_per_frame || opt_.prefetch_threads <= 0;
     return stop_ || (fetch_queue_.empty() && in_flight_.empty() &&
                      (prefetch_queue_.empty() || prefetch_blocked));
   });
@@ -135,9 +140,13 @@ core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t 
       return e.data.points;
     }
     auto f = failed_.find(node);
-    if (f != failed_.end()) return core::Fail(f->second);
+    if (f != failed_.end() && f->second.gave_up) return core::Fail(f->second.message);
     if (stop_) return core::Fail("cache: node ", std::to_string(node), ": cache is shutting down");
-    if (!in_flight_.count(node)) break;
+    if (!in_flight_.count(node)) {
+      if (f == failed_.end() || std::chrono::steady_clock::now() >= f->second.retry_at) break;
+      done_cv_.wait_until(lk, f->second.retry_at);  // its backoff, then this thread retries
+      continue;
+    }
     done_cv_.wait(lk);  // loading on another thread: it lands in the cache (or failed_)
     if (!entries_.count(node) && !failed_.count(node) && !in_flight_.count(node)) break;  // too big
   }
@@ -147,6 +156,7 @@ core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t 
   if (prefetch_queued_.erase(node))
     prefetch_queue_.erase(std::find(prefetch_queue_.begin(), prefetch_queue_.end(), node));
   in_flight_[node] = LoadKind::kWait;
+  NoteAttempt(node);
   ++in_flight_fetches_;  // a blocking load is a pending fetch: prefetch threads keep off the disk
   lk.unlock();
   core::Result<NodeData> r = loader_(node, LoadKind::kWait);
@@ -154,8 +164,23 @@ core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t 
   std::shared_ptr<const octree::NodePoints> out;
   if (r.ok()) out = r.value().points;
   Finish(node, LoadKind::kWait, r);
-  if (!r.ok()) return r.error();
+  if (!r.ok()) {
+    auto f = failed_.find(node);
+    if (f == failed_.end() || f->second.gave_up) return r.error();
+    lk.unlock();
+    return Wait(node);  // bounded: every failure brings it closer to giving up
+  }
   return out;
+}
+
+bool NodeCache::Blocked(int32_t node) const {
+  auto f = failed_.find(node);
+  if (f == failed_.end()) return false;
+  return f->second.gave_up || std::chrono::steady_clock::now() < f->second.retry_at;
+}
+
+void NodeCache::NoteAttempt(int32_t node) {
+  if (failed_.count(node)) ++stats_.retries;
 }
 
 void NodeCache::Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r) {
@@ -163,8 +188,17 @@ void NodeCache::Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r) {
   if (kind != LoadKind::kPrefetch) --in_flight_fetches_;
   if (!r.ok()) {
     ++stats_.errors;
-    failed_.emplace(node, r.error().message);
+    Failure& f = failed_[node];
+    f.message = r.error().message;
+    ++f.attempts;
+    const int doublings = std::min(f.attempts - 1, 5);
+    f.retry_at = std::chrono::steady_clock::now() + opt_.retry_backoff * (1 << doublings);
+    if (f.attempts >= std::max(1, opt_.max_load_attempts) && !f.gave_up) {
+      f.gave_up = true;
+      ++stats_.gave_up;
+    }
   } else {
+    if (failed_.erase(node)) ++stats_.recovered;
     NodeData& d = r.value();
     stats_.bytes_read += d.bytes;
     if (kind == LoadKind::kFetch) ++stats_.fetched;
@@ -211,8 +245,9 @@ void NodeCache::FetchLoop() {
     int32_t node = fetch_queue_.front();
     fetch_queue_.pop_front();
     fetch_queued_.erase(node);
-    if (entries_.count(node) || in_flight_.count(node)) continue;
+    if (entries_.count(node) || in_flight_.count(node) || Blocked(node)) continue;
     in_flight_[node] = LoadKind::kFetch;
+    NoteAttempt(node);
     ++in_flight_fetches_;
     lk.unlock();
     core::Result<NodeData> r = loader_(node, LoadKind::kFetch);
@@ -232,8 +267,9 @@ void NodeCache::PrefetchLoop() {
     int32_t node = prefetch_queue_.front();
     prefetch_queue_.pop_front();
     prefetch_queued_.erase(node);
-    if (entries_.count(node) || in_flight_.count(node)) continue;
+    if (entries_.count(node) || in_flight_.count(node) || Blocked(node)) continue;
     in_flight_[node] = LoadKind::kPrefetch;
+    NoteAttempt(node);
     lk.unlock();
     core::Result<NodeData> r = loader_(node, LoadKind::kPrefetch);
     lk.lock();
@@ -254,7 +290,7 @@ CacheStats NodeCache::stats() const {
 std::string NodeCache::error(int32_t node) const {
   std::lock_guard<std::mutex> lk(mu_);
   auto it = failed_.find(node);
-  return it == failed_.end() ? std::string() : it->second;
+  return it == failed_.end() || !it->second.gave_up ? std::string() : it->second.message;
 }
 
 std::vector<int32_t> NodeCache::LruOrder() const {

@@ -9,6 +9,7 @@
 // is the capacity plus what one frame holds plus one node per loading thread.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -44,6 +45,11 @@ struct CacheOptions {
   int fetch_threads = 2;
   int prefetch_threads = 1;
   uint64_t prefetch_bytes_per_frame = 32ull << 20;  // I/O budget of the prefetch threads
+  // A node that failed to load is tried again when asked for after a backoff (retry_backoff,
+  // doubled after each failure, at most 32x), at most max_load_attempts times in all; then the
+  // cache gives up on it and error() reports it.
+  int max_load_attempts = 4;
+  std::chrono::milliseconds retry_backoff{100};
 };
 
 struct CacheStats {
@@ -51,7 +57,11 @@ struct CacheStats {
   uint64_t fetched = 0, prefetched = 0, waited = 0;  // loads completed, by kind
   uint64_t prefetch_hits = 0;  // first use of a node that a prefetch brought in
   uint64_t bytes_read = 0;     // bytes of all completed loads
-  uint64_t evictions = 0, cancelled = 0, errors = 0, uncacheable = 0;
+  uint64_t evictions = 0, cancelled = 0, uncacheable = 0;
+  uint64_t errors = 0;     // failed loads (every attempt)
+  uint64_t retries = 0;    // loads of a node that had failed before
+  uint64_t gave_up = 0;    // nodes that failed max_load_attempts times
+  uint64_t recovered = 0;  // nodes that loaded after failing
   uint64_t resident_bytes = 0, peak_resident_bytes = 0, resident_nodes = 0;
   uint64_t queued_fetches = 0, queued_prefetches = 0, in_flight = 0;
 };
@@ -72,7 +82,8 @@ class NodeCache {
   // cancelled, and each listed node that is neither resident, loading nor failed is queued.
   void RequestFrame(std::span<const int32_t> nodes);
   // Blocks until the node is loaded (on this thread when it is only queued) and returns it,
-  // even when it is too large to be cached; the error of a node that failed to load.
+  // even when it is too large to be cached; a failed load is retried here after its backoff,
+  // up to max_load_attempts in all, then the error is returned.
   core::Result<std::shared_ptr<const octree::NodePoints>> Wait(int32_t node);
 
   // Look-ahead thread: the nodes it expects soon, most urgent first. Queued prefetches of other
@@ -86,7 +97,7 @@ class NodeCache {
   void Drain();
 
   CacheStats stats() const;
-  // The first failure of a node, if any.
+  // The last failure of a node the cache gave up on (empty while it may still be retried).
   std::string error(int32_t node) const;
   // Resident nodes from most to least recently used (tests).
   std::vector<int32_t> LruOrder() const;
@@ -103,6 +114,11 @@ class NodeCache {
   // With mu_ held: stores a loaded node (evicting LRU entries to fit).
   void Insert(int32_t node, NodeData data, bool prefetched);
   void Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r);  // with mu_ held
+  // With mu_ held: whether a request for the node must not load it now (it failed and is in
+  // its backoff, or the cache gave up on it).
+  bool Blocked(int32_t node) const;
+  // With mu_ held: counts a load of a node that failed before.
+  void NoteAttempt(int32_t node);
 
   CacheOptions opt_;
   Loader loader_;
@@ -115,7 +131,13 @@ class NodeCache {
   std::unordered_set<int32_t> fetch_queued_, prefetch_queued_;
   std::unordered_map<int32_t, LoadKind> in_flight_;
   int in_flight_fetches_ = 0;
-  std::unordered_map<int32_t, std::string> failed_;
+  struct Failure {
+    std::string message;  // of the last failed load
+    int attempts = 0;
+    std::chrono::steady_clock::time_point retry_at;
+    bool gave_up = false;
+  };
+  std::unordered_map<int32_t, Failure> failed_;
   uint64_t prefetch_bytes_frame_ = 0;
   CacheStats stats_;
   std::vector<std::thread> threads_;

@@ -204,6 +204,7 @@ TEST(NodeCache, CancelledRequestsDoNotLeak) {
 
 TEST(NodeCache, FailedNodesReportTheirErrorOnce) {
   CacheOptions o;
+  o.max_load_attempts = 1;  // no retry: the first failure is final
   std::atomic<int> calls{0};
   NodeCache c(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> {
     ++calls;
@@ -219,6 +220,78 @@ TEST(NodeCache, FailedNodesReportTheirErrorOnce) {
   EXPECT_EQ(calls.load(), 1);
   EXPECT_EQ(c.stats().errors, 1u);
   EXPECT_EQ(c.error(3), "model/data.bin: node 3: checksum mismatch");
+  EXPECT_EQ(c.stats().gave_up, 1u);
+}
+
+// A read that fails (an injected I/O error) is retried after its backoff when the node is asked
+// for again, counted, and the node loads once the read works; it is not lost for the session.
+TEST(NodeCache, FailedLoadIsRetriedWithBackoffAndCounted) {
+  CacheOptions o;
+  o.retry_backoff = 200ms;  // long enough for the immediate re-requests below on a busy machine
+  o.max_load_attempts = 4;
+  std::atomic<int> calls{0};
+  std::atomic<int> fail_left{2};
+  NodeCache c(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> {
+    ++calls;
+    if (n == 5 && fail_left.fetch_sub(1) > 0)
+      return core::Fail("model/data-0.bin: node 5: read failed: Input/output error");
+    return MakeData(n, 10);
+  });
+  EXPECT_FALSE(c.Get(5));
+  c.Drain();
+  EXPECT_EQ(calls.load(), 1);
+  EXPECT_EQ(c.stats().errors, 1u);
+  EXPECT_EQ(c.error(5), "");  // not given up: no frame error
+  // Within the backoff a request does not touch the disk again.
+  EXPECT_FALSE(c.Get(5));
+  c.Drain();
+  EXPECT_EQ(calls.load(), 1);
+  // After it, the request retries (and fails again, with a doubled backoff).
+  std::this_thread::sleep_for(250ms);
+  EXPECT_FALSE(c.Get(5));
+  c.Drain();
+  EXPECT_EQ(calls.load(), 2);
+  std::this_thread::sleep_for(50ms);  // 50 of the 400 ms
+  c.RequestFrame(std::vector<int32_t>{5});
+  c.Drain();
+  EXPECT_EQ(calls.load(), 2);
+  std::this_thread::sleep_for(400ms);
+  c.RequestFrame(std::vector<int32_t>{5});
+  c.Drain();
+  EXPECT_EQ(calls.load(), 3);
+  ASSERT_TRUE(c.Get(5));
+  auto st = c.stats();
+  EXPECT_EQ(st.errors, 2u);
+  EXPECT_EQ(st.retries, 2u);
+  EXPECT_EQ(st.recovered, 1u);
+  EXPECT_EQ(st.gave_up, 0u);
+  EXPECT_EQ(c.error(5), "");
+
+  // A node that never loads is tried max_load_attempts times in all, then reported; Wait
+  // retries through the backoffs itself (200 + 400 + 800 ms).
+  std::atomic<int> bad_calls{0};
+  NodeCache d(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> {
+    if (n == 7) {
+      ++bad_calls;
+      return core::Fail("model/data-0.bin: node 7: checksum mismatch");
+    }
+    return MakeData(n, 10);
+  });
+  auto t0 = std::chrono::steady_clock::now();
+  auto r = d.Wait(7);
+  ASSERT_FALSE(r.ok());
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 1400ms);
+  EXPECT_EQ(r.error().message, "model/data-0.bin: node 7: checksum mismatch");
+  EXPECT_EQ(bad_calls.load(), 4);
+  std::this_thread::sleep_for(1700ms);  // past any backoff: given up all the same
+  EXPECT_FALSE(d.Get(7));
+  EXPECT_FALSE(d.Wait(7).ok());
+  d.Drain();
+  EXPECT_EQ(bad_calls.load(), 4);
+  EXPECT_EQ(d.stats().errors, 4u);
+  EXPECT_EQ(d.stats().retries, 3u);
+  EXPECT_EQ(d.stats().gave_up, 1u);
+  EXPECT_EQ(d.error(7), "model/data-0.bin: node 7: checksum mismatch");
 }
 
 core::View ViewAt(core::Vec3d p, double yaw) {
