@@ -177,6 +177,65 @@ class CoarseFiller {
   std::unordered_map<int32_t, std::vector<uint8_t>> cur_;
 };
 
+// A leaf at the depth cap (its cell one step wide) keeps every point, however many: its old
+// records are streamed from the pack file in pieces (checksum verified on the way) and merged
+// with the new ones at random positions. A uniformly random interleaving of two uniformly
+// shuffled sequences is a uniformly shuffled union, so every prefix stays a uniform sample,
+// and memory stays at a few pieces whatever the leaf's size.
+core::Status MergeDepthCapLeaf(const Node& nd, int fd, const std::string& where,
+                               const uint8_t* batch, size_t R, const std::vector<uint32_t>& fresh,
+                               uint64_t seed, NodeSink& sink) {
+  constexpr size_t kPiece = 65536;
+  std::vector<uint32_t> order(fresh);
+  Shuffle(order.data(), order.size(), KeySeed(seed, nd.key));
+  const uint64_t n_old = nd.point_count, n_new = order.size();
+  std::vector<uint8_t> old_buf;
+  uint64_t old_read = 0, old_used = 0, new_used = 0;  // records
+  size_t old_at = 0;                                  // records of old_buf consumed
+  uint32_t crc = 0;
+  uint64_t rng = SplitMix(seed ^ 0x5eedcafeull);
+  auto next_old = [&](uint8_t* out) -> core::Status {
+    if (old_at * R >= old_buf.size()) {
+      const size_t take = size_t(std::min<uint64_t>(kPiece, n_old - old_read));
+      old_buf.resize(take * R);
+      size_t done = 0;
+      while (done < old_buf.size()) {
+        ssize_t got = ::pread(fd, old_buf.data() + done, old_buf.size() - done,
+                              off_t(nd.offset + old_read * R + done));
+        if (got < 0 && errno == EINTR) continue;
+        if (got <= 0)
+          return Fail(where, ": node ", ToString(nd.key), ": cannot read its data at offset ",
+                      std::to_string(nd.offset + old_read * R + done),
+                      got < 0 ? std::string(": ") + std::strerror(errno) : ": file truncated");
+        done += size_t(got);
+      }
+      crc = core::Crc32c(old_buf.data(), old_buf.size(), crc);
+      old_read += take;
+      old_at = 0;
+      if (old_read == n_old && crc != nd.checksum)
+        return Fail(where, ": node ", ToString(nd.key), ": checksum mismatch");
+    }
+    std::memcpy(out, old_buf.data() + old_at * R, R);
+    ++old_at;
+    ++old_used;
+    return core::Ok();
+  };
+  return sink.EmitStream(
+      nd.key, n_old + n_new, kPiece, [&](uint8_t* out, uint64_t, size_t count) -> core::Status {
+        for (size_t k = 0; k < count; ++k) {
+          const uint64_t rem_old = n_old - old_used, rem_new = n_new - new_used;
+          rng = SplitMix(rng);
+          if (rem_new == 0 || (rem_old > 0 && rng % (rem_old + rem_new) < rem_old)) {
+            PW_TRY(next_old(out + k * R));
+          } else {
+            std::memcpy(out + k * R, batch + size_t(order[new_used]) * R, R);
+            ++new_used;
+          }
+        }
+        return core::Ok();
+      });
+}
+
 }  // namespace
 
 core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<InputSpec>& inputs,
@@ -383,6 +442,9 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     core::Status parallel = (ParallelFor(list.size(), threads, [&](size_t ti) -> core::Status {
       const Target& t = *list[ti];
       const Node& nd = nodes[t.node];
+      if (t.kind == 0 && nd.key.level >= g.log2 && nd.bytes > 0)
+        return MergeDepthCapLeaf(nd, fd_of(nd.file), dir + "/" + PackName(nd.file), batch.data(), R,
+                                 t.points, SplitMix(opt.seed ^ (m.generation + 1) ^ added), sink);
       std::vector<uint8_t> recs;
       if (t.kind != 2 && nd.bytes > 0) {
         PW_TRY_ASSIGN(recs, ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file)));
@@ -525,10 +587,36 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     uint32_t fresh_index = 0;
     for (const auto& p : packs) fresh_index = std::max(fresh_index, p.index + 1);
     PW_TRY_ASSIGN(PackWriter out, PackWriter::Open(dir, fresh_index, 0));
+    std::vector<uint8_t> piece;
     for (auto& nd : nodes) {
       if (nd.bytes == 0) continue;
-      PW_TRY_ASSIGN(auto bytes, ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file)));
-      PW_TRY_ASSIGN(nd.offset, out.Append(bytes.data(), bytes.size()));
+      // Copied in pieces of at most kCopyPiece bytes (a depth-cap leaf may exceed memory),
+      // the checksum verified on the way.
+      constexpr uint64_t kCopyPiece = 4ull << 20;
+      const std::string where = dir + "/" + PackName(nd.file);
+      const int fd = fd_of(nd.file);
+      const uint64_t at = out.Reserve(nd.bytes);
+      uint32_t crc = 0;
+      for (uint64_t done = 0; done < nd.bytes;) {
+        piece.resize(size_t(std::min(kCopyPiece, nd.bytes - done)));
+        size_t got = 0;
+        while (got < piece.size()) {
+          ssize_t r =
+              ::pread(fd, piece.data() + got, piece.size() - got, off_t(nd.offset + done + got));
+          if (r < 0 && errno == EINTR) continue;
+          if (r <= 0)
+            return Fail(where, ": node ", ToString(nd.key), ": cannot read its data at offset ",
+                        std::to_string(nd.offset + done + got),
+                        r < 0 ? std::string(": ") + std::strerror(errno) : ": file truncated");
+          got += size_t(r);
+        }
+        crc = core::Crc32c(piece.data(), piece.size(), crc);
+        PW_TRY(out.WriteAt(at + done, piece.data(), piece.size()));
+        done += piece.size();
+      }
+      if (crc != nd.checksum)
+        return Fail(where, ": node ", ToString(nd.key), ": checksum mismatch");
+      nd.offset = at;
       nd.file = fresh_index;
     }
     PW_TRY(out.Sync());

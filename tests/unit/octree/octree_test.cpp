@@ -810,6 +810,72 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
 
 // A leaf at the depth cap holding more points than a worker's share of the budget: built out
 // of core (from spill files) or in pieces (in memory), all points kept, in random order.
+// oct-add into a leaf at the depth cap that is larger than --memory: the leaf is merged by
+// streaming (peak memory of the child process within the budget), every point is kept and the
+// merged leaf's prefix is a uniform mix of old and new points.
+TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
+  TempDir t;
+  const uint64_t old_points = 2000000, new_points = 200000;  // a 36 MB leaf, 16 MiB budget
+  auto slab = [](uint64_t n) {
+    return InputSpec{"slab", [n]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                       return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(n, n));
+                     }};
+  };
+  BuildOptions o;
+  o.threads = 2;
+  o.memory = 64ull << 20;
+  ASSERT_TRUE(BuildModel({slab(old_points)}, t / "m", o).ok());
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  const uint64_t budget = 16ull << 20;
+  if (pid == 0) {
+    ::close(fds[0]);
+    BuildOptions a;
+    a.threads = 2;
+    a.memory = budget;
+    uint64_t before = StatusKiB("VmRSS:");
+    auto r = AddToModel(t / "m", {slab(new_points)}, a);
+    uint64_t peak = StatusKiB("VmHWM:");
+    uint64_t msg[2] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0};
+    (void)!::write(fds[1], msg, sizeof msg);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  uint64_t msg[2] = {};
+  ASSERT_EQ(::read(fds[0], msg, sizeof msg), ssize_t(sizeof msg));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_EQ(msg[0], 1u) << "the add failed";
+  EXPECT_LE(msg[1], budget) << "the add grew by " << (msg[1] >> 20) << " MiB";
+  std::printf("oct-add into a %.0f MB depth-cap leaf: peak growth %.1f MiB (budget %llu MiB)\n",
+              double(old_points * 18) / 1e6, double(msg[1]) / 1048576.0,
+              (unsigned long long)(budget >> 20));
+  ExpectVerifies(t / "m");
+  auto m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(m.metadata().total_points, old_points + new_points);
+  const RecordLayout l = RecordLayout::For(m.metadata().attributes);
+  size_t leaf = 0;
+  for (size_t i = 0; i < m.nodes().size(); ++i)
+    if (m.nodes()[i].point_count > m.nodes()[leaf].point_count) leaf = i;
+  // The chain above it holds a capacity each; the leaf holds the rest, twice the budget.
+  EXPECT_GT(m.nodes()[leaf].point_count * l.bytes, 2 * budget);
+  auto raw = m.ReadNodeRaw(leaf);
+  ASSERT_TRUE(raw.ok());
+  const size_t n = size_t(m.nodes()[leaf].point_count), prefix = n / 10;
+  uint64_t fresh_prefix = 0, fresh = 0;
+  for (size_t k = 0; k < n; ++k) {
+    uint16_t scan = 0;
+    std::memcpy(&scan, raw->data() + k * l.bytes + l.scan, 2);
+    fresh += scan == 1;
+    if (k < prefix) fresh_prefix += scan == 1;
+  }
+  EXPECT_EQ(fresh, new_points);  // every new point reached the leaf
+  EXPECT_NEAR(double(fresh_prefix) / double(prefix), double(fresh) / double(n), 0.005);
+}
+
 TEST(OctGen, DepthCapLeafLargerThanTheBudget) {
   TempDir t;
   const size_t same = 150000;
