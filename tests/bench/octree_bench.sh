@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # oct-gen / oct-add benchmark (called by deploy/bench.sh): generated LAS files of 1M, 10M and
-# 50M points and the real autzen LAS, timed with /usr/bin/time -v; then oct-add of 10% more points
-# (a new adjacent tile, and an overlapping scan) against a full rebuild. Writes the "octree"
-# section of docs/benchmarks.md and docs/benchmarks-octree.png.
+# 50M points and the real autzen LAS, timed with /usr/bin/time -v; then tests/bench/octree_add_bench.sh
+# (oct-add of 10% more points against a full rebuild, docs/benchmarks-octree-add.md). Writes the
+# "octree" section of docs/benchmarks.md and docs/benchmarks-octree.png.
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (scratch, default /tmp/pw-bench-octree),
 # PW_BENCH_SIZES (default "1000000 10000000 50000000"), PW_BENCH_ADD_BASE (default 10000000),
 # PW_BENCH_APPEND=1 (keep earlier results), PW_BENCH_SKIP_ADD=1 (only the oct-gen runs),
@@ -67,25 +67,9 @@ if [ -f "$AUTZEN" ]; then
   gen autzen "$AUTZEN" 110000
 fi
 
-# oct-add of 10% more points against a full rebuild of the union.
+# oct-add of 10% more points against a full rebuild of the union: its own script and page.
 if [ -z "${PW_BENCH_SKIP_ADD:-}" ]; then
-tenth=$((BASE / 10))
-base=$WORK/gen-$BASE.las
-[ -s "$base" ] || "$GEN" "$base" "$BASE" --seed 1
-[ -d "$WORK/m-$BASE" ] || "$PREP" oct-gen "$base" -o "$WORK/m-$BASE" --force > /dev/null
-tile=$WORK/add-tile-$tenth.las
-[ -s "$tile" ] || "$GEN" "$tile" "$tenth" --seed 2 --origin 502000 5000000 --extent 632
-over=$WORK/add-over-$tenth.las
-[ -s "$over" ] || "$GEN" "$over" "$tenth" --seed 3
-for kind in tile over; do
-  rm -rf "$WORK/add-$kind"
-  cp -r "$WORK/m-$BASE" "$WORK/add-$kind"
-  sync
-  f=$WORK/add-$kind-$tenth.las
-  run "add-$kind" "add-$kind" "$tenth" -- "$PREP" oct-add "$WORK/add-$kind" "$f" --json
-  run "rebuild-$kind" "rebuild-$kind" $((BASE + tenth)) -- "$PREP" oct-gen "$base" "$f" -o "$WORK/rebuild-$kind" --force --json
-  "$PREP" oct-verify "$WORK/add-$kind" > "$WORK/verify-$kind.out"
-done
+  PW_BENCH_DIR=$WORK/add PW_BENCH_ADD_BASE=$BASE PW_BENCH_REPEAT=$REPEAT tests/bench/octree_add_bench.sh
 fi
 
 /usr/bin/python3 tests/bench/octree_report.py "$WORK" docs/benchmarks.md docs/benchmarks-octree.png
