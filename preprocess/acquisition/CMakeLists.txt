@@ -1,4 +1,5 @@
-# Simulated acquisition (scene files, ray casting, effects, ground truth) and the rtpi scan
+# Simulated acquisition (scene files, ray casting, effects, ground truth), the simulated
+# omnidirectional capture of paper 002 with its fiducial pose refinement, and the rtpi scan
 # tools of paper 000 section 3 (histogram, cut, equalize, bias calibration and correction).
 find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(pw_prep_acquisition STATIC
@@ -9,10 +10,13 @@ add_library(pw_prep_acquisition STATIC
             geometry.cpp geometry.h
             scene.cpp scene.h
             rng.h
-            simulate.cpp simulate.h)
+            simulate.cpp simulate.h
+            parallel.h
+            omni_capture.cpp omni_capture.h
+            capture_refine.cpp capture_refine.h)
 target_include_directories(pw_prep_acquisition PUBLIC ${PROJECT_SOURCE_DIR}/preprocess)
 target_link_libraries(pw_prep_acquisition
-                      PUBLIC pw::core pw::io pw::image CLI11::CLI11
+                      PUBLIC pw::core pw::io pw::image pw::soi CLI11::CLI11
                       PRIVATE pw::warnings Eigen3::Eigen PkgConfig::TOMLPP nlohmann_json::nlohmann_json
                               Threads::Threads)
 add_library(pw::prep_acquisition ALIAS pw_prep_acquisition)

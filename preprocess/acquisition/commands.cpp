@@ -1,7 +1,8 @@
-// pw-prep acquisition commands: simulate, rtpi-histogram, rtpi-cut, rtpi-equalize,
+// pw-prep acquisition commands: simulate, capture-refine, rtpi-histogram, rtpi-cut, rtpi-equalize,
 // bias-calibrate, bias-correct. Thin: parse options, call the library, report.
 #include <charconv>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -9,13 +10,16 @@
 #include <nlohmann/json.hpp>
 
 #include "acquisition/bias.h"
+#include "acquisition/capture_refine.h"
 #include "acquisition/intensity_tools.h"
+#include "acquisition/omni_capture.h"
 #include "acquisition/scene.h"
 #include "acquisition/simulate.h"
 #include "command.h"
 #include "core/progress.h"
 #include "image/image.h"
 #include "io/rtpi.h"
+#include "soi/capture.h"
 
 namespace pw::prep {
 
@@ -56,36 +60,85 @@ std::string Num(double v) {
 struct SimulateOpts {
   std::string scene, out;
   int threads = 0;
+  int size = 0;
+  size_t max_views = 0;
   bool no_photos = false, json = false;
 };
 
 int RunSimulate(SimulateOpts& o) {
   auto scene = sim::LoadScene(o.scene);
   if (!scene.ok()) return ReportError(scene.error());
+  if ((o.size > 0 || o.max_views > 0) && !scene->has_omni)
+    return Usage("simulate: --size and --max-views need a scene with an [omni_capture] section");
   core::ProgressLine line;
-  sim::SimulateOptions so;
-  so.threads = o.threads;
-  so.photos = !o.no_photos;
-  so.progress = line.fn();
-  auto r = sim::Simulate(*scene, so);
-  line.Finish();
-  if (!r.ok()) return ReportError(r.error());
-  auto st = sim::WriteSimulation(*scene, *r, o.out);
-  if (!st.ok()) return ReportError(st.error());
+  const bool classic = !scene->stations.empty() || !scene->cameras.empty() || !scene->has_omni;
+  sim::SimulationResult r;
+  if (classic) {
+    sim::SimulateOptions so;
+    so.threads = o.threads;
+    so.photos = !o.no_photos;
+    so.progress = line.fn();
+    auto res = sim::Simulate(*scene, so);
+    line.Finish();
+    if (!res.ok()) return ReportError(res.error());
+    r = std::move(res).value();
+    auto st = sim::WriteSimulation(*scene, r, o.out);
+    if (!st.ok()) return ReportError(st.error());
+  }
+  sim::CaptureStats cs;
+  if (scene->has_omni) {
+    sim::CaptureOptions co;
+    co.threads = o.threads;
+    co.max_views = o.max_views;
+    co.size = o.size;
+    co.progress = line.fn();
+    auto res = sim::SimulateCapture(*scene, o.out, co);
+    line.Finish();
+    if (!res.ok()) return ReportError(res.error());
+    cs = *res;
+  }
   uint64_t pts = 0;
-  for (const auto& s : r->stations) pts += s.scan.point_count();
-  double rate = r->scan_seconds > 0 ? pts / r->scan_seconds : 0;
+  for (const auto& s : r.stations) pts += s.scan.point_count();
+  double rate = r.scan_seconds > 0 ? pts / r.scan_seconds : 0;
   if (o.json) {
+    std::string capture = "null";
+    if (scene->has_omni)
+      capture =
+          "{\"views\":" + std::to_string(cs.views) +
+          ",\"model\":" + Quote(soi::ModelName(cs.camera.model)) +
+          ",\"width\":" + std::to_string(cs.camera.width) +
+          ",\"height\":" + std::to_string(cs.camera.height) + ",\"area_m2\":" + Num(cs.area_m2) +
+          ",\"mean_nearest_m\":" + Num(cs.mean_nearest_m) +
+          ",\"observations\":" + std::to_string(cs.observations) +
+          ",\"proxy_triangles\":" + std::to_string(cs.proxy_triangles) +
+          ",\"rays\":" + std::to_string(cs.rays) + ",\"threads\":" + std::to_string(cs.threads) +
+          ",\"plan_seconds\":" + Num(cs.plan_seconds) +
+          ",\"image_seconds\":" + Num(cs.image_seconds) +
+          ",\"render_thread_seconds\":" + Num(cs.render_thread_seconds) +
+          ",\"write_thread_seconds\":" + Num(cs.write_thread_seconds) +
+          ",\"proxy_seconds\":" + Num(cs.proxy_seconds) +
+          ",\"capture_file_seconds\":" + Num(cs.capture_file_seconds) + "}";
     std::printf(
         "{\"scene\":%s,\"out\":%s,\"stations\":%zu,\"points\":%llu,\"photos\":%zu,"
-        "\"scan_seconds\":%s,\"photo_seconds\":%s}\n",
-        Quote(scene->name).c_str(), Quote(o.out).c_str(), r->stations.size(),
-        static_cast<unsigned long long>(pts), r->photos.size(), Num(r->scan_seconds).c_str(),
-        Num(r->photo_seconds).c_str());
+        "\"scan_seconds\":%s,\"photo_seconds\":%s,\"capture\":%s}\n",
+        Quote(scene->name).c_str(), Quote(o.out).c_str(), r.stations.size(),
+        static_cast<unsigned long long>(pts), r.photos.size(), Num(r.scan_seconds).c_str(),
+        Num(r.photo_seconds).c_str(), capture.c_str());
   } else {
-    std::printf("%s: %zu scans, %llu points (%.2f s, %.2f M points/s), %zu photos (%.2f s) -> %s\n",
-                scene->name.c_str(), r->stations.size(), static_cast<unsigned long long>(pts),
-                r->scan_seconds, rate / 1e6, r->photos.size(), r->photo_seconds, o.out.c_str());
+    if (classic)
+      std::printf(
+          "%s: %zu scans, %llu points (%.2f s, %.2f M points/s), %zu photos (%.2f s) -> %s\n",
+          scene->name.c_str(), r.stations.size(), static_cast<unsigned long long>(pts),
+          r.scan_seconds, rate / 1e6, r.photos.size(), r.photo_seconds, o.out.c_str());
+    if (scene->has_omni)
+      std::printf(
+          "%s: %zu %s views %dx%d over %.2f m^2 (mean nearest view %.3f m), %llu fiducial "
+          "observations, %zu proxy triangles; images %.2f s on %d threads (%.2f M rays/s) -> "
+          "%s/capture.json\n",
+          scene->name.c_str(), cs.views, soi::ModelName(cs.camera.model), cs.camera.width,
+          cs.camera.height, cs.area_m2, cs.mean_nearest_m,
+          static_cast<unsigned long long>(cs.observations), cs.proxy_triangles, cs.image_seconds,
+          cs.threads, cs.image_seconds > 0 ? cs.rays / cs.image_seconds / 1e6 : 0.0, o.out.c_str());
   }
   return 0;
 }
@@ -248,18 +301,102 @@ int RunCorrect(CorrectOpts& o) {
   return 0;
 }
 
+struct RefineOpts {
+  std::string in, out;
+  int min_observations = 2, max_iterations = 50;
+  bool json = false;
+};
+
+// `relative` (resolved against the folder of `from_file`) as a path relative to the folder of
+// `to_file`.
+std::string Rebase(const std::string& from_file, const std::string& to_file,
+                   const std::string& relative) {
+  namespace fs = std::filesystem;
+  if (relative.empty()) return relative;
+  fs::path target = fs::absolute(soi::ResolvePath(from_file, relative)).lexically_normal();
+  fs::path base = fs::absolute(fs::path(to_file)).parent_path().lexically_normal();
+  return target.lexically_relative(base).generic_string();
+}
+
+int RunRefine(RefineOpts& o) {
+  if (o.min_observations < 2) return Usage("capture-refine: --min-observations must be >= 2");
+  if (o.max_iterations < 1) return Usage("capture-refine: --max-iterations must be >= 1");
+  auto cap = soi::ReadCapture(o.in);
+  if (!cap.ok()) return ReportError(cap.error());
+  if (cap->fiducials.empty())
+    return ReportError({o.in + ": the capture lists no fiducials: nothing to refine from"});
+  sim::RefineOptions ro;
+  ro.min_observations = o.min_observations;
+  ro.max_iterations = o.max_iterations;
+  sim::RefineReport rep = sim::RefineCapture(*cap, ro);
+  for (auto& v : cap->views) v.image = Rebase(o.in, o.out, v.image);
+  cap->proxy = Rebase(o.in, o.out, cap->proxy);
+  auto st = soi::WriteCapture(o.out, *cap);
+  if (!st.ok()) return ReportError(st.error());
+  std::string unseen;
+  for (int id : rep.unseen_fiducials) unseen += (unseen.empty() ? "" : ",") + std::to_string(id);
+  if (o.json) {
+    std::printf(
+        "{\"views\":%zu,\"refined\":%zu,\"too_few_observations\":%zu,"
+        "\"ill_conditioned\":%zu,\"unseen_fiducials\":[%s],\"unknown_fiducial_observations\":%d,"
+        "\"has_truth\":%s,\"position_rms_before_m\":%s,\"position_rms_after_m\":%s,"
+        "\"heading_rms_before_deg\":%s,\"heading_rms_after_deg\":%s}\n",
+        rep.views.size(), rep.refined, rep.too_few, rep.ill_conditioned, unseen.c_str(),
+        rep.unknown_fiducial_observations, rep.has_truth ? "true" : "false",
+        Num(rep.position_rms_before).c_str(), Num(rep.position_rms_after).c_str(),
+        Num(rep.heading_rms_before_deg).c_str(), Num(rep.heading_rms_after_deg).c_str());
+  } else {
+    std::printf(
+        "%s: refined %zu of %zu views (%zu with fewer than %d observations, %zu "
+        "ill-conditioned) -> %s\n",
+        o.in.c_str(), rep.refined, rep.views.size(), rep.too_few, o.min_observations,
+        rep.ill_conditioned, o.out.c_str());
+    if (!rep.unseen_fiducials.empty())
+      std::printf("fiducials seen by no view: %s\n", unseen.c_str());
+    if (rep.unknown_fiducial_observations)
+      std::printf("%d observations name a fiducial the capture does not list (ignored)\n",
+                  rep.unknown_fiducial_observations);
+    if (rep.has_truth)
+      std::printf(
+          "pose error against the truth: position %.4f -> %.4f m RMS, heading %.4f -> "
+          "%.4f deg RMS\n",
+          rep.position_rms_before, rep.position_rms_after, rep.heading_rms_before_deg,
+          rep.heading_rms_after_deg);
+  }
+  return 0;
+}
+
 }  // namespace
 
 void RegisterAcquisitionCommands(CLI::App& app, RunFn& run) {
+  AddCommand<RefineOpts>(
+      app, run, "capture-refine",
+      "Refine the view poses of a capture from its fiducial observations "
+      "(docs/tools/capture-refine.md)",
+      [](CLI::App& c, RefineOpts& o) {
+        c.add_option("capture", o.in, "capture file (docs/formats/capture.md)")->required();
+        c.add_option("-o,--out", o.out, "refined capture file to write")->required();
+        c.add_option("--min-observations", o.min_observations,
+                     "views with fewer fiducial observations keep their pose (default 2)");
+        c.add_option("--max-iterations", o.max_iterations,
+                     "Levenberg-Marquardt iterations per view (default 50)");
+        c.add_flag("--json", o.json, "print a JSON summary");
+      },
+      RunRefine);
   AddCommand<SimulateOpts>(
       app, run, "simulate",
-      "Simulate a scene: one rtpi scan per station, one PNG per camera, ground truth "
-      "(docs/tools/simulate.md)",
+      "Simulate a scene: one rtpi scan per station, one PNG per camera, ground truth, and an "
+      "omnidirectional capture folder for [omni_capture] (docs/tools/simulate.md)",
       [](CLI::App& c, SimulateOpts& o) {
         c.add_option("scene", o.scene, "scene file (TOML, docs/formats/scene.md)")->required();
         c.add_option("-o,--out", o.out, "output directory (created if missing)")->required();
         c.add_option("--threads", o.threads, "ray-casting threads (0: all cores)");
         c.add_flag("--no-photos", o.no_photos, "skip the camera renders");
+        c.add_option("--size", o.size,
+                     "omnidirectional capture: image width and height (default: the scene's)")
+            ->check(CLI::Range(2, 16384));
+        c.add_option("--max-views", o.max_views,
+                     "omnidirectional capture: only the first N views of the path (0: all)");
         c.add_flag("--json", o.json, "print a JSON summary");
       },
       RunSimulate);

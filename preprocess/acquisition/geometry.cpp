@@ -73,6 +73,9 @@ class Rect final : public Shape {
     for (Vec3d p : {o_, o_ + u_, o_ + w_, o_ + u_ + w_}) b.extend(p);
     return b;
   }
+  std::vector<Triangle> Tessellate(int) const override {
+    return {{o_, o_ + u_, o_ + u_ + w_}, {o_, o_ + u_ + w_, o_ + w_}};
+  }
 
  private:
   Vec3d o_, u_, w_, n_;
@@ -142,6 +145,20 @@ class Box final : public Shape {
       b.extend(c_ + ToWorld({k & 1 ? h_.x : -h_.x, k & 2 ? h_.y : -h_.y, k & 4 ? h_.z : -h_.z}));
     return b;
   }
+  std::vector<Triangle> Tessellate(int) const override {
+    auto corner = [&](int k) {
+      return c_ + ToWorld({k & 1 ? h_.x : -h_.x, k & 2 ? h_.y : -h_.y, k & 4 ? h_.z : -h_.z});
+    };
+    // Faces as corner-index quads (bits: x = 1, y = 2, z = 4).
+    static constexpr int kFaces[6][4] = {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1},
+                                         {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}};
+    std::vector<Triangle> out;
+    for (const auto& f : kFaces) {
+      out.push_back({corner(f[0]), corner(f[1]), corner(f[2])});
+      out.push_back({corner(f[0]), corner(f[2]), corner(f[3])});
+    }
+    return out;
+  }
 
  private:
   Vec3d c_, h_;
@@ -181,6 +198,23 @@ class Sphere final : public Shape {
   }
   double Distance(const Vec3d& p) const override { return std::abs(core::Norm(p - c_) - r_); }
   core::Box3d Bounds() const override { return {c_ - Vec3d{r_, r_, r_}, c_ + Vec3d{r_, r_, r_}}; }
+  std::vector<Triangle> Tessellate(int segments) const override {
+    const int nu = std::max(segments, 3), nv = std::max(segments / 2, 2);
+    auto at = [&](int i, int j) {
+      double lon = 2 * kPi * i / nu, lat = -kPi / 2 + kPi * j / nv;
+      return c_ +
+             Vec3d{std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)} *
+                 r_;
+    };
+    std::vector<Triangle> out;
+    for (int j = 0; j < nv; ++j)
+      for (int i = 0; i < nu; ++i) {
+        Vec3d a = at(i, j), b = at(i + 1, j), c = at(i + 1, j + 1), d = at(i, j + 1);
+        if (j > 0) out.push_back({a, b, c});
+        if (j < nv - 1) out.push_back({a, c, d});
+      }
+    return out;
+  }
 
  private:
   Vec3d c_;
@@ -252,6 +286,23 @@ class Cylinder final : public Shape {
     }
     return b;
   }
+  std::vector<Triangle> Tessellate(int segments) const override {
+    const int n = std::max(segments, 3);
+    auto rim = [&](int i, double z) {
+      double a = 2 * kPi * i / n;
+      return b_ + e1_ * (r_ * std::cos(a)) + e2_ * (r_ * std::sin(a)) + a_ * z;
+    };
+    std::vector<Triangle> out;
+    Vec3d top = b_ + a_ * h_;
+    for (int i = 0; i < n; ++i) {
+      Vec3d p0 = rim(i, 0), p1 = rim(i + 1, 0), q0 = rim(i, h_), q1 = rim(i + 1, h_);
+      out.push_back({p0, p1, q1});
+      out.push_back({p0, q1, q0});
+      out.push_back({b_, p1, p0});
+      out.push_back({top, q0, q1});
+    }
+    return out;
+  }
 
  private:
   Vec3d b_, a_, e1_, e2_;
@@ -310,6 +361,7 @@ class Mesh final : public Shape {
     return d;
   }
   core::Box3d Bounds() const override { return nodes_.empty() ? core::Box3d{} : nodes_[0].box; }
+  std::vector<Triangle> Tessellate(int) const override { return tris_; }
 
  private:
   struct Node {

@@ -58,6 +58,10 @@ struct Material {
 
 int Luminance(Rgb8 c);  // round(0.2126 R + 0.7152 G + 0.0722 B)
 
+struct Triangle {
+  core::Vec3d a, b, c;
+};
+
 class Shape {
  public:
   virtual ~Shape() = default;
@@ -66,6 +70,9 @@ class Shape {
   // Unsigned distance from p to the surface (for tests and ground truth checks).
   virtual double Distance(const core::Vec3d& p) const = 0;
   virtual core::Box3d Bounds() const = 0;
+  // The surface as triangles (a proxy mesh): exact for rectangles, boxes and meshes; spheres and
+  // cylinders with `segments` steps around (vertices on the surface).
+  virtual std::vector<Triangle> Tessellate(int segments) const = 0;
 };
 
 // Rectangle origin + s * u + v * w, s, v in [0, 1]; u and w must be perpendicular.
@@ -77,9 +84,6 @@ std::unique_ptr<Shape> MakeSphere(core::Vec3d center, double radius);
 std::unique_ptr<Shape> MakeCylinder(core::Vec3d base, core::Vec3d axis, double radius,
                                     double height);
 
-struct Triangle {
-  core::Vec3d a, b, c;
-};
 // uv per triangle corner (optional: empty means s = v = barycentric coordinates).
 std::unique_ptr<Shape> MakeMesh(std::vector<Triangle> tris, std::vector<std::array<double, 6>> uv);
 

@@ -129,6 +129,12 @@ class Fields {
   std::set<std::string> used_;
 };
 
+bool IsOmniEffect(EffectType t) {
+  return t == EffectType::kSensorNoise || t == EffectType::kPoseNoise ||
+         t == EffectType::kExposure || t == EffectType::kFiducialNoise ||
+         t == EffectType::kProxyError;
+}
+
 core::Quat QuatFromMatrixColumns(const Vec3d& c0, const Vec3d& c1, const Vec3d& c2) {
   double m00 = c0.x, m10 = c0.y, m20 = c0.z, m01 = c1.x, m11 = c1.y, m21 = c1.z, m02 = c2.x,
          m12 = c2.y, m22 = c2.z;
@@ -544,12 +550,120 @@ core::Status ReadEffect(const toml::table& t, size_t index, const std::string& f
     e.type = EffectType::kVignetting;
     PW_TRY(g.Double("strength", e.strength));
     if (!(e.strength >= 0 && e.strength <= 1)) return g.Err("strength", "must be in [0, 1]");
+  } else if (type == "sensor_noise") {
+    e.type = EffectType::kSensorNoise;
+    PW_TRY(g.Require("sigma"));
+    const toml::node* n = g.Node("sigma");
+    if (n->is_number()) {
+      double v = 0;
+      PW_TRY(g.Double("sigma", v));
+      e.sigma_rgb = {v, v, v};
+    } else {
+      std::vector<double> v;
+      PW_TRY(g.Numbers("sigma", v, 3));
+      e.sigma_rgb = {v[0], v[1], v[2]};
+    }
+    for (double v : e.sigma_rgb)
+      if (!(v >= 0 && v <= 255)) return g.Err("sigma", "8-bit units in [0, 255]");
+  } else if (type == "pose_noise") {
+    e.type = EffectType::kPoseNoise;
+    PW_TRY(g.Double("sigma_x", e.sigma_x));
+    PW_TRY(g.Double("sigma_y", e.sigma_y));
+    PW_TRY(g.Double("sigma_heading_deg", e.sigma_heading_deg));
+    if (!(e.sigma_x >= 0 && e.sigma_y >= 0 && e.sigma_heading_deg >= 0))
+      return g.Err("sigma_x", "sigmas must be >= 0");
+    if (e.sigma_x > 10 || e.sigma_y > 10 || e.sigma_heading_deg > 180)
+      return g.Err("sigma_x", "sigmas beyond 10 m or 180 degrees");
+  } else if (type == "exposure") {
+    e.type = EffectType::kExposure;
+    PW_TRY(g.Double("gain_min", e.gain_min));
+    PW_TRY(g.Double("gain_max", e.gain_max));
+    if (!(e.gain_min > 0 && e.gain_max >= e.gain_min && e.gain_max <= 100))
+      return g.Err("gain_min", "need 0 < gain_min <= gain_max <= 100");
+  } else if (type == "fiducial_noise") {
+    e.type = EffectType::kFiducialNoise;
+    PW_TRY(g.Require("sigma"));
+    PW_TRY(g.Double("sigma", e.sigma));
+    if (!(e.sigma >= 0 && e.sigma <= 1000)) return g.Err("sigma", "pixels in [0, 1000]");
+  } else if (type == "proxy_error") {
+    e.type = EffectType::kProxyError;
+    PW_TRY(g.Require("offset"));
+    PW_TRY(g.Double("offset", e.offset));
+    if (!(std::abs(e.offset) <= 10)) return g.Err("offset", "metres in [-10, 10]");
   } else {
     return f.Err("type", "unknown effect '" + type +
                              "' (range_noise, intensity_bias, intensity_noise, mixed_pixels, "
-                             "dropout, range_limits, lens_distortion, vignetting)");
+                             "dropout, range_limits, lens_distortion, vignetting, sensor_noise, "
+                             "pose_noise, exposure, fiducial_noise, proxy_error)");
   }
+  if (IsOmniEffect(e.type) && (!e.objects.empty() || !e.stations.empty() || !e.cameras.empty()))
+    return g.Err("objects",
+                 "omnidirectional capture effects apply to the whole capture (no "
+                 "objects, stations or cameras filter)");
   return g.CheckUnknown();
+}
+
+core::Status ReadOmniCapture(const toml::table& t, const std::string& file, OmniCaptureSpec& o) {
+  Fields f(t, file + ": [omni_capture]");
+  std::string model = "catadioptric";
+  PW_TRY(f.String("model", model));
+  auto m = soi::ParseModel(model);
+  if (!m.ok())
+    return f.Err("model", "unknown camera model '" + model + "' (equirectangular, catadioptric)");
+  o.camera.model = *m;
+  int64_t w = o.camera.width, h = o.camera.height;
+  PW_TRY(f.Int("width", w));
+  PW_TRY(f.Int("height", h));
+  if (w < 2 || h < 2 || w > 16384 || h > 16384)
+    return f.Err("width", "image size must be 2..16384");
+  o.camera.width = int(w);
+  o.camera.height = int(h);
+  double zen = o.camera.max_zenith / kDeg;
+  if (f.Has("max_zenith_deg") && o.camera.model != soi::OmniModel::kCatadioptric)
+    return f.Err("max_zenith_deg", "only the catadioptric model has a maximum zenith angle");
+  PW_TRY(f.Double("max_zenith_deg", zen));
+  o.camera.max_zenith = zen * kDeg;
+  if (auto st = soi::Validate(o.camera); !st.ok())
+    return f.Err("max_zenith_deg", st.error().message);
+  PW_TRY(f.Require("area_min"));
+  PW_TRY(f.Require("area_max"));
+  std::vector<double> lo, hi;
+  PW_TRY(f.Numbers("area_min", lo, 2));
+  PW_TRY(f.Numbers("area_max", hi, 2));
+  if (!(lo[0] <= hi[0] && lo[1] <= hi[1]))
+    return f.Err("area_max", "must be >= area_min in x and y");
+  o.area_min[0] = lo[0];
+  o.area_min[1] = lo[1];
+  o.area_max[0] = hi[0];
+  o.area_max[1] = hi[1];
+  PW_TRY(f.Double("row_spacing", o.row_spacing));
+  PW_TRY(f.Double("step", o.step));
+  PW_TRY(f.Double("eye_height", o.eye_height));
+  PW_TRY(f.Double("heading_deg", o.heading_deg));
+  if (!(o.row_spacing >= 1e-3) || !(o.step >= 1e-3))
+    return f.Err("step", "row_spacing and step must be >= 0.001 m");
+  double rows = std::floor((hi[1] - lo[1]) / o.row_spacing + 1e-9) + 1;
+  double cols = std::floor((hi[0] - lo[0]) / o.step + 1e-9) + 1;
+  if (rows * cols > 1e6) return f.Err("step", "more than 1e6 viewpoints: spacing too fine");
+  if (!(std::abs(o.heading_deg) <= 360)) return f.Err("heading_deg", "must be within +-360");
+  int64_t seg = o.proxy_segments;
+  PW_TRY(f.Int("proxy_segments", seg));
+  if (seg < 3 || seg > 1024) return f.Err("proxy_segments", "must be 3..1024");
+  o.proxy_segments = int(seg);
+  return f.CheckUnknown();
+}
+
+core::Status ReadFiducial(const toml::table& t, size_t index, const std::string& file,
+                          soi::Fiducial& fd) {
+  Fields f(t, file + ": fiducial " + std::to_string(index));
+  PW_TRY(f.Require("id"));
+  PW_TRY(f.Require("position"));
+  int64_t id = 0;
+  PW_TRY(f.Int("id", id));
+  if (id < 0 || id > 1000000000) return f.Err("id", "must be 0..1e9");
+  fd.id = int(id);
+  PW_TRY(f.Vec("position", fd.position));
+  return f.CheckUnknown();
 }
 
 const toml::array* ArrayOfTables(const toml::table& root, const char* key, const std::string& file,
@@ -583,6 +697,16 @@ const char* ToString(EffectType t) {
       return "lens_distortion";
     case EffectType::kVignetting:
       return "vignetting";
+    case EffectType::kSensorNoise:
+      return "sensor_noise";
+    case EffectType::kPoseNoise:
+      return "pose_noise";
+    case EffectType::kExposure:
+      return "exposure";
+    case EffectType::kFiducialNoise:
+      return "fiducial_noise";
+    case EffectType::kProxyError:
+      return "proxy_error";
   }
   return "?";
 }
@@ -637,10 +761,11 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
   s.path = name;
   for (auto&& [k, v] : root) {
     std::string ks(k.str());
-    if (ks != "scene" && ks != "object" && ks != "station" && ks != "camera" && ks != "effect")
+    if (ks != "scene" && ks != "object" && ks != "station" && ks != "camera" && ks != "effect" &&
+        ks != "omni_capture" && ks != "fiducial")
       return core::Fail(name, " (line ", std::to_string(v.source().begin.line),
                         "): unknown top-level key '", ks,
-                        "' (scene, object, station, camera, effect)");
+                        "' (scene, object, station, camera, effect, omni_capture, fiducial)");
   }
   if (const toml::node* sn = root.get("scene")) {
     const toml::table* st = sn->as_table();
@@ -696,6 +821,23 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
       s.cameras.push_back(std::move(x));
     }
   PW_TRY(st);
+  if (const toml::node* on = root.get("omni_capture")) {
+    const toml::table* ot = on->as_table();
+    if (!ot) return core::Fail(name, ": 'omni_capture' must be a table");
+    PW_TRY(ReadOmniCapture(*ot, name, s.omni));
+    s.has_omni = true;
+  }
+  if (auto* a = ArrayOfTables(root, "fiducial", name, st); a && st.ok()) {
+    std::set<int> ids;
+    for (size_t i = 0; i < a->size(); ++i) {
+      soi::Fiducial x;
+      PW_TRY(ReadFiducial(*(*a)[i].as_table(), i, name, x));
+      if (!ids.insert(x.id).second)
+        return core::Fail(name, ": fiducial id ", std::to_string(x.id), " used twice");
+      s.fiducials.push_back(x);
+    }
+  }
+  PW_TRY(st);
   if (auto* a = ArrayOfTables(root, "effect", name, st); a && st.ok())
     for (size_t i = 0; i < a->size(); ++i) {
       Effect x;
@@ -704,6 +846,14 @@ core::Result<Scene> ParseScene(const std::string& text, const std::string& name,
     }
   PW_TRY(st);
   if (s.effects.size() > 16) return core::Fail(name, ": more than 16 effects");
+  for (size_t i = 0; i < s.effects.size(); ++i) {
+    if (IsOmniEffect(s.effects[i].type) && !s.has_omni)
+      return core::Fail(name, ": effect ", std::to_string(i), " (", ToString(s.effects[i].type),
+                        "): needs an [omni_capture] section");
+    if (s.effects[i].type == EffectType::kFiducialNoise && s.fiducials.empty())
+      return core::Fail(name, ": effect ", std::to_string(i),
+                        " (fiducial_noise): the scene lists no [[fiducial]]");
+  }
   // Names in effect filters must exist (a typo would silently disable an effect).
   for (size_t i = 0; i < s.effects.size(); ++i) {
     const Effect& e = s.effects[i];

@@ -3,6 +3,7 @@
 // applied; with none, scans and photos are exact.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -11,6 +12,8 @@
 #include "core/camera.h"
 #include "core/result.h"
 #include "io/reader.h"
+#include "soi/capture.h"
+#include "soi/omni_camera.h"
 
 namespace pw::prep::sim {
 
@@ -48,6 +51,12 @@ enum class EffectType {
   kRangeLimits,     // max range grows linearly with intensity from dark_max_range to max_range
   kLensDistortion,  // photos through the radial distortion k1, k2, k3
   kVignetting,      // photo colour *= 1 - strength * (rho / rho_corner)^2
+  // Omnidirectional capture effects (docs/formats/scene.md, [omni_capture]).
+  kSensorNoise,    // omni image colour += N(0, sigma_rgb[c]) per pixel and channel
+  kPoseNoise,      // stored position / heading = truth + N(0, sigma_x / sigma_y / sigma_heading)
+  kExposure,       // omni image colour *= gain, one gain ~ U(gain_min, gain_max) per image
+  kFiducialNoise,  // fiducial observations += N(0, sigma) pixels in u and v
+  kProxyError,     // proxy triangles moved by `offset` metres along their normal
 };
 
 const char* ToString(EffectType t);
@@ -67,9 +76,25 @@ struct Effect {
   double dark_max_range = 0;  // range_limits (metres at intensity 0)
   bool override_k = false;    // lens_distortion: k1..k3 given in the effect
   double k1 = 0, k2 = 0, k3 = 0;
-  double strength = 0.3;  // vignetting
+  double strength = 0.3;                                   // vignetting
+  std::array<double, 3> sigma_rgb{0, 0, 0};                // sensor_noise (8-bit units)
+  double sigma_x = 0, sigma_y = 0, sigma_heading_deg = 0;  // pose_noise (m, m, degrees)
+  double gain_min = 0.8, gain_max = 1.2;                   // exposure
+  double offset = 0;                                       // proxy_error (m)
   bool AppliesTo(const std::vector<std::string>& names, const std::string& name) const;
   double Bias(int intensity) const;  // intensity_bias at an 8-bit intensity
+};
+
+// [omni_capture]: a Sea of Images capture path of upright omnidirectional cameras (paper 002):
+// zig-zag rows parallel to x across the rectangle [area_min, area_max] at eye height.
+struct OmniCaptureSpec {
+  soi::OmniCamera camera;
+  double area_min[2] = {0, 0}, area_max[2] = {0, 0};  // x, y (metres)
+  double row_spacing = 0.05;                          // between rows (y)
+  double step = 0.05;                                 // along a row (x)
+  double eye_height = 1.6;                            // z of every camera centre
+  double heading_deg = 0;   // heading of every view (the cart does not turn)
+  int proxy_segments = 24;  // spheres and cylinders in proxy.ply: steps around
 };
 
 struct Scene {
@@ -81,6 +106,9 @@ struct Scene {
   std::vector<Station> stations;
   std::vector<Camera> cameras;
   std::vector<Effect> effects;
+  bool has_omni = false;  // an [omni_capture] section was given
+  OmniCaptureSpec omni;
+  std::vector<soi::Fiducial> fiducials;    // [[fiducial]]
   const Effect* Find(EffectType t) const;  // first effect of that type, or null
 };
 

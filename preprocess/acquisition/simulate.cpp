@@ -14,6 +14,7 @@
 #include <limits>
 #include <thread>
 
+#include "acquisition/parallel.h"
 #include "acquisition/rng.h"
 
 namespace pw::prep::sim {
@@ -23,32 +24,6 @@ using core::Vec3d;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-int ThreadCount(int requested) {
-  if (requested > 0) return std::min(requested, 64);
-  unsigned h = std::thread::hardware_concurrency();
-  return int(std::clamp(h ? h : 1u, 1u, 16u));
-}
-
-// Runs body(i) for i in [0, n) on `threads` threads (atomic work counter), calling `tick`
-// with the number done from the calling thread.
-void ParallelFor(int n, int threads, const std::function<void(int)>& body,
-                 const std::function<void(uint64_t)>& tick) {
-  std::atomic<int> next{0};
-  std::atomic<uint64_t> done{0};
-  auto work = [&](bool report) {
-    for (int i; (i = next.fetch_add(1)) < n;) {
-      body(i);
-      uint64_t d = done.fetch_add(1) + 1;
-      if (report && tick) tick(d);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(threads, n); ++t) pool.emplace_back(work, false);
-  work(true);
-  for (auto& t : pool) t.join();
-  if (tick) tick(done.load());
-}
 
 Vec3d RotatePose(const io::Pose& p, const Vec3d& v) {
   return core::Rotate(core::Quat{p.qw, p.qx, p.qy, p.qz}, v);
@@ -490,6 +465,24 @@ std::string GroundTruthJson(const Scene& scene, const SimulationResult& r) {
         break;
       case EffectType::kVignetting:
         x["strength"] = e.strength;
+        break;
+      case EffectType::kSensorNoise:
+        x["sigma"] = {e.sigma_rgb[0], e.sigma_rgb[1], e.sigma_rgb[2]};
+        break;
+      case EffectType::kPoseNoise:
+        x["sigma_x"] = e.sigma_x;
+        x["sigma_y"] = e.sigma_y;
+        x["sigma_heading_deg"] = e.sigma_heading_deg;
+        break;
+      case EffectType::kExposure:
+        x["gain_min"] = e.gain_min;
+        x["gain_max"] = e.gain_max;
+        break;
+      case EffectType::kFiducialNoise:
+        x["sigma"] = e.sigma;
+        break;
+      case EffectType::kProxyError:
+        x["offset"] = e.offset;
         break;
     }
     effects.push_back(x);
