@@ -37,7 +37,8 @@ void CheckShippedScenes() {
     auto s = sim::LoadScene(f);
     ASSERT_TRUE(s.ok()) << s.error().message;
     EXPECT_FALSE(s->objects.empty()) << f;
-    EXPECT_FALSE(s->stations.empty()) << f;
+    // Every scene acquires something: scanner stations or an omnidirectional capture path.
+    EXPECT_TRUE(!s->stations.empty() || s->has_omni) << f;
     for (const auto& o : s->objects) EXPECT_FALSE(o.bounds.empty()) << f << ": " << o.name;
   }
 }
