@@ -114,8 +114,8 @@ int RunSimulate(SimulateOpts& o) {
           ",\"rays\":" + std::to_string(cs.rays) + ",\"threads\":" + std::to_string(cs.threads) +
           ",\"plan_seconds\":" + Num(cs.plan_seconds) +
           ",\"image_seconds\":" + Num(cs.image_seconds) +
-          ",\"render_thread_seconds\":" + Num(cs.render_thread_seconds) +
-          ",\"write_thread_seconds\":" + Num(cs.write_thread_seconds) +
+          ",\"render_cpu_seconds\":" + Num(cs.render_cpu_seconds) +
+          ",\"write_cpu_seconds\":" + Num(cs.write_cpu_seconds) +
           ",\"proxy_seconds\":" + Num(cs.proxy_seconds) +
           ",\"capture_file_seconds\":" + Num(cs.capture_file_seconds) + "}";
     std::printf(
@@ -133,12 +133,14 @@ int RunSimulate(SimulateOpts& o) {
     if (scene->has_omni)
       std::printf(
           "%s: %zu %s views %dx%d over %.2f m^2 (mean nearest view %.3f m), %llu fiducial "
-          "observations, %zu proxy triangles; images %.2f s on %d threads (%.2f M rays/s) -> "
+          "observations, %zu proxy triangles; images %.2f s on %d threads (%.2f M rays per CPU "
+          "second) -> "
           "%s/capture.json\n",
           scene->name.c_str(), cs.views, soi::ModelName(cs.camera.model), cs.camera.width,
           cs.camera.height, cs.area_m2, cs.mean_nearest_m,
           static_cast<unsigned long long>(cs.observations), cs.proxy_triangles, cs.image_seconds,
-          cs.threads, cs.image_seconds > 0 ? cs.rays / cs.image_seconds / 1e6 : 0.0, o.out.c_str());
+          cs.threads, cs.render_cpu_seconds > 0 ? cs.rays / cs.render_cpu_seconds / 1e6 : 0.0,
+          o.out.c_str());
   }
   return 0;
 }

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <limits>
 
+#include <time.h>
+
 #include "acquisition/parallel.h"
 #include "acquisition/rng.h"
 
@@ -28,6 +30,13 @@ constexpr uint64_t kOmniTag = 0x50C10000ull;
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
+}
+
+// CPU time of the calling thread, nanoseconds (wall time is no measure on a shared machine).
+int64_t ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
 // The first effect of type t and its index (the stream key), or null.
@@ -287,13 +296,13 @@ core::Result<CaptureStats> SimulateCapture(const Scene& scene, const std::string
       [&](int i) {
         if (failed.load()) return;
         const soi::CaptureView& v = cap.views[size_t(i)];
-        auto a = Clock::now();
+        const int64_t a = ThreadCpuNs();
         OmniImage img = RenderOmni(scene, st.camera, v.true_position, v.true_heading, i);
-        auto b = Clock::now();
+        const int64_t b = ThreadCpuNs();
         auto s = image::WritePng((fs::path(dir) / v.image).string(), img.image);
-        auto c = Clock::now();
-        render_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(b - a).count();
-        write_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(c - b).count();
+        const int64_t c = ThreadCpuNs();
+        render_ns += b - a;
+        write_ns += c - b;
         if (!s.ok()) {
           errors[size_t(i)] = s;
           failed = true;
@@ -305,8 +314,8 @@ core::Result<CaptureStats> SimulateCapture(const Scene& scene, const std::string
   for (const auto& e : errors) PW_TRY(e);
   auto t2 = Clock::now();
   st.image_seconds = Seconds(t1, t2);
-  st.render_thread_seconds = double(render_ns.load()) * 1e-9;
-  st.write_thread_seconds = double(write_ns.load()) * 1e-9;
+  st.render_cpu_seconds = double(render_ns.load()) * 1e-9;
+  st.write_cpu_seconds = double(write_ns.load()) * 1e-9;
   uint64_t per_image = 0;
   for (int y = 0; y < st.camera.height; ++y)
     for (int x = 0; x < st.camera.width; ++x)

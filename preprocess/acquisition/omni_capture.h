@@ -78,10 +78,10 @@ struct CaptureStats {
   double area_m2 = 0;         // of the capture rectangle
   double mean_nearest_m = 0;  // MeanNearestDistance of the true positions
   soi::OmniCamera camera;
-  // Wall-clock seconds per stage, and the thread-seconds of the image stage split into ray
-  // casting and PNG encoding / writing.
+  // Wall-clock seconds per stage, and the CPU seconds (all threads) of the image stage split
+  // into ray casting and PNG encoding / writing.
   double plan_seconds = 0, image_seconds = 0, proxy_seconds = 0, capture_file_seconds = 0;
-  double render_thread_seconds = 0, write_thread_seconds = 0;
+  double render_cpu_seconds = 0, write_cpu_seconds = 0;
   uint64_t rays = 0;  // pixels cast (inside the image disc)
   int threads = 1;
 };

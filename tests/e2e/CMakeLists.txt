@@ -9,3 +9,9 @@ add_dependencies(e2e_acquisition_test pw-prep)
 pw_add_test(e2e_planes_test SOURCES planes_e2e_test.cpp
             DEPS pw::prep_planes_layer pw::octree nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 300)
 add_dependencies(e2e_planes_test pw-prep)
+# End-to-end Sea of Images capture: pw-prep simulate on the soi-office scenes (exact and noisy),
+# capture-refine, and bad inputs.
+pw_add_test(e2e_soi_capture_test SOURCES soi_capture_e2e_test.cpp
+            DEPS pw::prep_acquisition pw::soi pw::io pw::image nlohmann_json::nlohmann_json
+            LABELS e2e TIMEOUT 300)
+add_dependencies(e2e_soi_capture_test pw-prep)

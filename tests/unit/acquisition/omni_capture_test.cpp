@@ -648,5 +648,64 @@ TEST(CaptureRefine, TooFewObservationsAndUnseenFiducialsAreReported) {
   EXPECT_EQ(r.refined, c.views.size() - 1);
 }
 
+sim::Scene Shipped(const std::string& name) {
+  auto s = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/" + name);
+  EXPECT_TRUE(s.ok()) << (s.ok() ? "" : s.error().message);
+  return s.ok() ? std::move(s).value() : sim::Scene{};
+}
+
+TEST(Scene, SoiOfficeIsATexturedTenSquareMetreCapture) {
+  sim::Scene s = Shipped("soi-office.toml");
+  ASSERT_TRUE(s.has_omni);
+  EXPECT_EQ(s.omni.camera.width, 256);
+  EXPECT_EQ(s.omni.camera.height, 256);
+  EXPECT_EQ(s.omni.camera.model, soi::OmniModel::kCatadioptric);
+  const double area =
+      (s.omni.area_max[0] - s.omni.area_min[0]) * (s.omni.area_max[1] - s.omni.area_min[1]);
+  EXPECT_GE(area, 10.0);
+  EXPECT_GE(sim::CapturePath(s.omni).size(), 2000u);
+  EXPECT_LE(s.omni.step, 0.05);    // the paper's 1.5-2 in along the path
+  EXPECT_TRUE(s.effects.empty());  // exact: the effects are in soi-office-noisy.toml
+  EXPECT_GE(s.fiducials.size(), 8u);
+  int textured = 0;
+  for (const auto& o : s.objects)
+    textured += o.material.pattern == sim::Material::Pattern::kTexture;
+  EXPECT_GE(textured, 8);
+  // Every view sees at least three markers (enough for capture-refine).
+  soi::Capture c = sim::PlanCapture(s, s.omni.camera);
+  size_t fewest = 1000;
+  for (const auto& v : c.views) fewest = std::min(fewest, v.observations.size());
+  EXPECT_GE(fewest, 3u);
+}
+
+TEST(Scene, SoiOfficeVariantsShareTheRoom) {
+  sim::Scene base = Shipped("soi-office.toml");
+  for (const char* name : {"soi-office-noisy.toml", "soi-office-dense.toml"}) {
+    sim::Scene v = Shipped(name);
+    ASSERT_TRUE(v.has_omni) << name;
+    ASSERT_EQ(v.objects.size(), base.objects.size()) << name;
+    for (size_t i = 0; i < v.objects.size(); ++i) {
+      EXPECT_EQ(v.objects[i].name, base.objects[i].name) << name;
+      EXPECT_EQ(v.objects[i].type, base.objects[i].type) << name;
+      EXPECT_EQ(v.objects[i].bounds.min, base.objects[i].bounds.min) << name;
+      EXPECT_EQ(v.objects[i].bounds.max, base.objects[i].bounds.max) << name;
+    }
+    ASSERT_EQ(v.fiducials.size(), base.fiducials.size());
+    for (size_t i = 0; i < v.fiducials.size(); ++i)
+      EXPECT_EQ(v.fiducials[i].position, base.fiducials[i].position) << name;
+  }
+  sim::Scene noisy = Shipped("soi-office-noisy.toml");
+  EXPECT_EQ(sim::CapturePath(noisy.omni).size(), sim::CapturePath(base.omni).size());
+  for (auto t :
+       {sim::EffectType::kSensorNoise, sim::EffectType::kExposure, sim::EffectType::kPoseNoise,
+        sim::EffectType::kFiducialNoise, sim::EffectType::kProxyError})
+    EXPECT_NE(noisy.Find(t), nullptr) << sim::ToString(t);
+  EXPECT_DOUBLE_EQ(noisy.Find(sim::EffectType::kProxyError)->offset, 0.05);
+  sim::Scene dense = Shipped("soi-office-dense.toml");
+  EXPECT_TRUE(dense.effects.empty());
+  EXPECT_GT(sim::CapturePath(dense.omni).size(), 3 * sim::CapturePath(base.omni).size());
+  EXPECT_LT(dense.omni.step, base.omni.step);
+}
+
 }  // namespace
 }  // namespace pw::prep
