@@ -70,6 +70,24 @@ bool Solve3(const double A[3][3], const double b[3], double x[3]) {
   return true;
 }
 
+// True when the unknowns are not all fixed: the determinant of J^T J scaled to unit diagonal
+// (a correlation matrix, free of the units of metres and radians) is below 1e-8, or a diagonal
+// entry vanishes.
+bool IllConditioned(const double A[3][3]) {
+  double s[3];
+  for (int i = 0; i < 3; ++i) {
+    if (!(A[i][i] > 0) || !std::isfinite(A[i][i])) return true;
+    s[i] = 1 / std::sqrt(A[i][i]);
+  }
+  double C[3][3];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) C[i][j] = A[i][j] * s[i] * s[j];
+  double det = C[0][0] * (C[1][1] * C[2][2] - C[1][2] * C[2][1]) -
+               C[0][1] * (C[1][0] * C[2][2] - C[1][2] * C[2][0]) +
+               C[0][2] * (C[1][0] * C[2][1] - C[1][1] * C[2][0]);
+  return !(det > 1e-8);
+}
+
 // Levenberg-Marquardt with a central-difference Jacobian. Returns false when the normal
 // equations are singular at the start (the observations do not fix the three unknowns).
 bool RefineView(const soi::OmniCamera& cam, const std::vector<Obs>& obs, double z, double p[3],
@@ -105,11 +123,7 @@ bool RefineView(const soi::OmniCamera& cam, const std::vector<Obs>& obs, double 
         for (size_t i = 0; i < r.size(); ++i) JtJ[a][b] += J[a][i] * J[b][i];
       for (size_t i = 0; i < r.size(); ++i) Jtr[a] += J[a][i] * r[i];
     }
-    if (it == 0) {
-      double probe[3];
-      double neg[3] = {-Jtr[0], -Jtr[1], -Jtr[2]};
-      if (!Solve3(JtJ, neg, probe)) return false;
-    }
+    if (it == 0 && IllConditioned(JtJ)) return false;
     bool improved = false;
     for (int tries = 0; tries < 20 && !improved; ++tries) {
       double A[3][3];

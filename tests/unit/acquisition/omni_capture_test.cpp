@@ -648,6 +648,31 @@ TEST(CaptureRefine, TooFewObservationsAndUnseenFiducialsAreReported) {
   EXPECT_EQ(r.refined, c.views.size() - 1);
 }
 
+TEST(CaptureRefine, MarkersOnOneLineThroughTheCameraAreIllConditioned) {
+  // Both markers in the same horizontal direction from the camera: moving along that line (the
+  // camera moves horizontally) changes no residual, so x, y and the heading are not all fixed.
+  soi::Capture c;
+  c.camera.model = soi::OmniModel::kEquirectangular;
+  c.camera.width = 512;
+  c.camera.height = 256;
+  const Vec3d p{2, 1.5, 1.5}, d = core::Normalized(Vec3d{1, 0.5, 0});
+  c.fiducials = {{1, p + d}, {2, p + d * 2.0}};
+  soi::CaptureView v;
+  v.image = "x.png";
+  v.position = p;
+  for (int id : {1, 2}) {
+    auto px = soi::Project(c.camera, soi::WorldToCamera(0, d));
+    ASSERT_TRUE(px);
+    v.observations.push_back({id, *px});
+  }
+  c.views.push_back(v);
+  sim::RefineReport r = sim::RefineCapture(c);
+  EXPECT_EQ(r.ill_conditioned, 1u);
+  EXPECT_EQ(r.views[0].outcome, sim::ViewRefinement::Outcome::kIllConditioned);
+  EXPECT_EQ(c.views[0].position, p);  // left as it was
+  EXPECT_FALSE(r.has_truth);
+}
+
 sim::Scene Shipped(const std::string& name) {
   auto s = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/" + name);
   EXPECT_TRUE(s.ok()) << (s.ok() ? "" : s.error().message);
