@@ -195,6 +195,13 @@ RefineReport RefineCapture(soi::Capture& capture, const RefineOptions& opt) {
         continue;
       }
       ++seen[o.fiducial];
+      // A marker the camera model cannot see from the stored pose (beyond the catadioptric rim)
+      // gives no residual to start from: it is left out of this view's refinement.
+      const double start[3] = {v.position.x, v.position.y, v.heading};
+      if (!Residuals(capture.camera, {Obs{it->second, o.pixel}}, v.position.z, start)) {
+        ++rep.unprojectable_observations;
+        continue;
+      }
       obs.push_back({it->second, o.pixel});
     }
     vr.observations = int(obs.size());

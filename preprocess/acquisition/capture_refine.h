@@ -30,6 +30,7 @@ struct RefineReport {
   size_t refined = 0, too_few = 0, ill_conditioned = 0;
   std::vector<int> unseen_fiducials;      // fiducials observed by no view
   int unknown_fiducial_observations = 0;  // observations of an id the capture does not list
+  int unprojectable_observations = 0;     // markers the camera cannot see from the stored pose
   // Against the ground truth (all views with truth): RMS horizontal position error (m) and
   // RMS heading error (degrees), before and after.
   bool has_truth = false;

@@ -341,12 +341,14 @@ int RunRefine(RefineOpts& o) {
     std::printf(
         "{\"views\":%zu,\"refined\":%zu,\"too_few_observations\":%zu,"
         "\"ill_conditioned\":%zu,\"unseen_fiducials\":[%s],\"unknown_fiducial_observations\":%d,"
+        "\"unprojectable_observations\":%d,"
         "\"has_truth\":%s,\"position_rms_before_m\":%s,\"position_rms_after_m\":%s,"
         "\"heading_rms_before_deg\":%s,\"heading_rms_after_deg\":%s}\n",
         rep.views.size(), rep.refined, rep.too_few, rep.ill_conditioned, unseen.c_str(),
-        rep.unknown_fiducial_observations, rep.has_truth ? "true" : "false",
-        Num(rep.position_rms_before).c_str(), Num(rep.position_rms_after).c_str(),
-        Num(rep.heading_rms_before_deg).c_str(), Num(rep.heading_rms_after_deg).c_str());
+        rep.unknown_fiducial_observations, rep.unprojectable_observations,
+        rep.has_truth ? "true" : "false", Num(rep.position_rms_before).c_str(),
+        Num(rep.position_rms_after).c_str(), Num(rep.heading_rms_before_deg).c_str(),
+        Num(rep.heading_rms_after_deg).c_str());
   } else {
     std::printf(
         "%s: refined %zu of %zu views (%zu with fewer than %d observations, %zu "

@@ -673,6 +673,25 @@ TEST(CaptureRefine, MarkersOnOneLineThroughTheCameraAreIllConditioned) {
   EXPECT_FALSE(r.has_truth);
 }
 
+TEST(CaptureRefine, MarkersBeyondTheRimFromTheStoredPoseAreLeftOut) {
+  // Marker 7 is seen 9.5 degrees below the horizon from view 0's true pose (within the
+  // catadioptric's 100 degrees); from the stored pose, 30 cm nearer, it lies beyond the rim.
+  const double drop = 2.0 * std::tan(9.5 * kPi / 180);
+  sim::Scene s =
+      test::SceneFromText(Room(kOmni, kFiducials + "[[fiducial]]\nid = 7\nposition = [3.5, 1.0, " +
+                                          std::to_string(1.5 - drop) + "]\n"));
+  soi::Capture c = sim::PlanCapture(s, s.omni.camera);
+  ASSERT_EQ(c.views[0].true_position, (Vec3d{1.5, 1.0, 1.5}));
+  bool seen = false;
+  for (const auto& o : c.views[0].observations) seen |= o.fiducial == 7;
+  ASSERT_TRUE(seen);
+  c.views[0].position.x += 0.3;
+  sim::RefineReport r = sim::RefineCapture(c);
+  EXPECT_GE(r.unprojectable_observations, 1);
+  EXPECT_EQ(r.views[0].outcome, sim::ViewRefinement::Outcome::kRefined);
+  EXPECT_LT(core::Norm(c.views[0].position - c.views[0].true_position), 1e-7);
+}
+
 sim::Scene Shipped(const std::string& name) {
   auto s = sim::LoadScene(std::string(PW_SOURCE_DIR) + "/config/scenes/" + name);
   EXPECT_TRUE(s.ok()) << (s.ok() ? "" : s.error().message);
