@@ -9,7 +9,8 @@
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (scratch, default /tmp/pw-bench-soi-capture),
 # PW_BENCH_SCENES (default "soi-office soi-office-noisy soi-office-dense"), PW_BENCH_REPEAT
 # (default 3), PW_BENCH_BASE (default 200), PW_BENCH_MAX_VIEWS (default 0: whole paths),
-# PW_BENCH_OUT (default docs/benchmarks-soi-capture.md).
+# PW_BENCH_OUT (default docs/benchmarks-soi-capture.md); PW_BENCH_REPORT_ONLY=1 rewrites the page
+# from the results already in PW_BENCH_DIR (e.g. after an interrupted run) without running.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -22,7 +23,8 @@ MAXV=${PW_BENCH_MAX_VIEWS:-0}
 OUT=${PW_BENCH_OUT:-docs/benchmarks-soi-capture.md}
 mkdir -p "$WORK"
 RESULTS=$WORK/results.jsonl
-: > "$RESULTS"
+REPORT_ONLY=${PW_BENCH_REPORT_ONLY:-0}
+[ "$REPORT_ONLY" = 1 ] || : > "$RESULTS"
 
 # run KIND SCENE REP THREADS MAXVIEWS: one simulate, its JSON, CPU time and peak memory.
 run() {
@@ -46,6 +48,7 @@ PY
 }
 
 for s in $SCENES; do
+  [ "$REPORT_ONLY" = 1 ] && break
   for rep in $(seq 1 "$REPEAT"); do
     echo "bench soi capture: $s baseline run $rep ($BASE views, 1 and 2 threads)" >&2
     run base1 "$s" "$rep" 1 "$BASE"
@@ -69,9 +72,9 @@ PY
   rm -rf "$WORK"/base1-"$s" "$WORK"/base2-"$s"
 done
 
-python3 - "$RESULTS" "$OUT" "$REPEAT" "$BASE" <<'PY'
+python3 - "$RESULTS" "$OUT" "$REPEAT" "$BASE" "$SCENES" <<'PY'
 import json, os, platform, statistics, sys, datetime
-results, out, repeat, base = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+results, out, repeat, base, asked = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5]
 rows = [json.loads(l) for l in open(results)]
 def cpu():
     for l in open("/proc/cpuinfo"):
@@ -80,6 +83,8 @@ def cpu():
     return platform.processor()
 med = statistics.median
 scenes = list(dict.fromkeys(r["scene"] for r in rows))
+missing = [s for s in asked.split() if s not in scenes or
+           not any(r["scene"] == s and r["kind"] == "full" for r in rows)]
 L = []
 L.append("# Benchmark: Sea of Images capture (paper 002)\n")
 L.append("Regenerate with `tests/bench/soi_capture_bench.sh` (`pw-prep simulate` on the shipped "
@@ -89,6 +94,8 @@ L.append(f"- machine: {cpu()}, {os.cpu_count()} cores; date: "
          f"{datetime.datetime.utcnow().strftime('%Y-%m-%d %H:%M UTC')}")
 L.append("- load average (1 min) at the runs: " +
          ", ".join(f"{r['load']:.2f}" for r in rows if "load" in r))
+L.append(f"- scenes asked: {asked}; repeats {repeat}, baseline views {base}" +
+         (f"; not (fully) measured in this run: {', '.join(missing)}" if missing else ""))
 L.append("- CPU seconds are user + system time of the process (`/usr/bin/time`); on a shared "
          "machine they measure the cost, while wall seconds depend on the load.\n")
 L.append("## Captures (like Table 1)\n")
