@@ -724,7 +724,8 @@ TEST(Scene, SoiOfficeIsATexturedTenSquareMetreCapture) {
 
 TEST(Scene, SoiOfficeVariantsShareTheRoom) {
   sim::Scene base = Shipped("soi-office.toml");
-  for (const char* name : {"soi-office-noisy.toml", "soi-office-dense.toml"}) {
+  for (const char* name :
+       {"soi-office-noisy.toml", "soi-office-dense.toml", "soi-office-small.toml"}) {
     sim::Scene v = Shipped(name);
     ASSERT_TRUE(v.has_omni) << name;
     ASSERT_EQ(v.objects.size(), base.objects.size()) << name;
@@ -749,6 +750,10 @@ TEST(Scene, SoiOfficeVariantsShareTheRoom) {
   EXPECT_TRUE(dense.effects.empty());
   EXPECT_GT(sim::CapturePath(dense.omni).size(), 3 * sim::CapturePath(base.omni).size());
   EXPECT_LT(dense.omni.step, base.omni.step);
+  sim::Scene small = Shipped("soi-office-small.toml");
+  EXPECT_TRUE(small.effects.empty());
+  EXPECT_EQ(sim::CapturePath(small.omni).size(), 121u);  // 11 x 11: a 2-D set for tests
+  EXPECT_EQ(small.omni.camera.width, 128);
 }
 
 }  // namespace
