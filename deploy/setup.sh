@@ -17,6 +17,7 @@ PACKAGES=(
   libcgal-dev libturbojpeg0-dev                  # Sea of Images: exact Delaunay, one JPEG codec
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-matplotlib python3-numpy       # benchmark plots (Debian's /usr/bin/python3)
+  nodejs npm chromium                            # interop tests: Potree page in a browser (tests/interop)
 )
 
 missing=()

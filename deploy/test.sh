@@ -20,8 +20,8 @@ export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl=self,vader OMPI_MCA_oob_
 # (tests/support/require.h).
 export PW_REQUIRE_GL=1 PW_REQUIRE_TOOLS=1 PW_REQUIRE_CURVE=1
 
-echo "== unit, gl, mpi, realdata, e2e tests"
-ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e|cluster'
+echo "== unit, gl, mpi, realdata, e2e, cluster, interop tests"
+ctest --test-dir build --output-on-failure --no-tests=error -j 2 -L 'unit|gl|mpi|realdata|e2e|cluster|interop'
 echo "== fuzz (short run)"
 ctest --test-dir build/fuzz --output-on-failure --no-tests=error -L fuzz
 echo "== soak test of the display wall (docs/wall.md \"Soak test\")"

@@ -1,4 +1,4 @@
-# Test tree, mirroring the modules. Labels: unit, gl, mpi, realdata, fuzz, soak.
+# Test tree, mirroring the modules. Labels: unit, gl, mpi, realdata, fuzz, soak, interop.
 # Tests exit 77 (GTEST_SKIP in main or a skip script) when they cannot run here; CTest reports
 # them as skipped.
 find_package(GTest REQUIRED)
@@ -14,6 +14,7 @@ add_subdirectory(realdata)
 add_subdirectory(bench)
 add_subdirectory(e2e)
 add_subdirectory(cluster)
+add_subdirectory(interop)
 
 # Every tool prints its name and the project version.
 foreach(tool pw-prep pw-server pw-client)

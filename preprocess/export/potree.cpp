@@ -99,7 +99,7 @@ class TmpFile {
   bool committed_ = false;
 };
 
-nlohmann::json Vec(const core::Vec3d& v) { return {v.x, v.y, v.z}; }
+nlohmann::ordered_json Vec(const core::Vec3d& v) { return {v.x, v.y, v.z}; }
 
 }  // namespace
 
@@ -264,7 +264,7 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
 
   // metadata.json
   const double scale = m.resolution;
-  nlohmann::json attrs = nlohmann::json::array();
+  nlohmann::ordered_json attrs = nlohmann::ordered_json::array();
   attrs.push_back({{"name", "position"},
                    {"description", ""},
                    {"size", 12},
@@ -301,21 +301,22 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
   if (name.empty()) name = fs::path(model.path()).lexically_normal().filename().string();
   if (name.empty())
     name = fs::path(model.path()).lexically_normal().parent_path().filename().string();
-  nlohmann::json meta = {{"version", "2.0"},
-                         {"name", name},
-                         {"description", "exported by " + m.generator},
-                         {"points", sum.points},
-                         {"projection", ""},
-                         {"hierarchy",
-                          {{"firstChunkSize", chunks[0].bytes()},
-                           {"stepSize", options.hierarchy_step},
-                           {"depth", sum.depth}}},
-                         {"offset", Vec(m.origin)},
-                         {"scale", {scale, scale, scale}},
-                         {"spacing", spacing},
-                         {"boundingBox", {{"min", Vec(root.box.min)}, {"max", Vec(root.box.max)}}},
-                         {"encoding", "DEFAULT"},
-                         {"attributes", attrs}};
+  nlohmann::ordered_json meta = {
+      {"version", "2.0"},
+      {"name", name},
+      {"description", "exported by " + m.generator},
+      {"points", sum.points},
+      {"projection", ""},
+      {"hierarchy",
+       {{"firstChunkSize", chunks[0].bytes()},
+        {"stepSize", options.hierarchy_step},
+        {"depth", sum.depth}}},
+      {"offset", Vec(m.origin)},
+      {"scale", {scale, scale, scale}},
+      {"spacing", spacing},
+      {"boundingBox", {{"min", Vec(root.box.min)}, {"max", Vec(root.box.max)}}},
+      {"encoding", "DEFAULT"},
+      {"attributes", attrs}};
   const std::string text = meta.dump(2) + "\n";
   TmpFile metadata_json;
   st = metadata_json.Open(dir + "/metadata.json");
