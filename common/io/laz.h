@@ -5,7 +5,10 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
+#include <future>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -52,6 +55,14 @@ class LazDecoder {
   core::Status Decode(uint8_t* out, size_t n);
   const std::vector<std::string>& warnings() const { return warnings_; }
   uint64_t chunk_count() const { return chunks_known_ ? starts_.size() : 0; }
+  // Threads decoding chunks, as chosen when the decoder was opened: 1 = on the calling thread.
+  int threads() const { return parallel_ ? threads_ : 1; }
+
+  // Threads that decode the chunks of a file whose chunk table is known (compressors 2 and 3):
+  // each decodes whole chunks into its own buffer, and Decode hands out their records in file
+  // order, so memory stays bounded by (threads + 1) chunks. 0 (the default) = the hardware's
+  // threads, at most 4; 1 = everything on the calling thread. Applies to decoders opened later.
+  static void SetThreads(int n);
 
  private:
   LazDecoder(Source& src, const LazVlr& vlr, const LazLayout& layout);
@@ -59,6 +70,20 @@ class LazDecoder {
   core::Status StartChunk(uint8_t* first);
   core::Error ChunkError(const std::string& what) const;
   static size_t Refill(void* self, const uint8_t** data);
+  // Parallel chunk decoding (chunk table known).
+  struct Worker;
+  struct ChunkOut {
+    core::Status status;
+    std::vector<uint8_t> records;
+    uint64_t points = 0;
+  };
+  std::unique_ptr<Worker> MakeWorker() const;
+  ChunkOut DecodeChunk(Worker& w, uint64_t chunk, uint64_t first_point,
+                       const std::vector<uint8_t>& bytes) const;
+  core::Error ChunkErrorAt(uint64_t chunk, uint64_t first, uint64_t points,
+                           const std::string& what) const;
+  void SubmitChunks();
+  core::Status DecodeParallel(uint8_t* out, size_t n);
 
   Source& src_;
   LazVlr vlr_;
@@ -83,6 +108,15 @@ class LazDecoder {
   std::vector<size_t> item_offsets_;
   std::unique_ptr<laz::LayeredDecoder> layered_;
   std::vector<uint8_t> chunk_bytes_;
+  // Parallel decoding state: chunks submitted, idle workers, the chunk being handed out.
+  bool parallel_ = false;
+  int threads_ = 1;
+  uint64_t next_chunk_ = 0, next_first_ = 0;
+  std::mutex workers_mu_;
+  std::vector<std::unique_ptr<Worker>> idle_workers_;
+  ChunkOut ready_;
+  uint64_t ready_pos_ = 0;
+  std::deque<std::future<ChunkOut>> jobs_;  // last: destroyed (waited for) first
 };
 
 // Writes LAS point records (formats 0-3, record = items POINT10 [GPSTIME11] [RGB12] [BYTE])

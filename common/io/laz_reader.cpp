@@ -1,5 +1,7 @@
 // LAZ decoding: the LASzip VLR, the chunk table and the chunk loop (docs/formats/laz.md).
 #include <algorithm>
+#include <atomic>
+#include <thread>
 
 #include "io/laz.h"
 #include "io/laz_codec.h"
@@ -17,7 +19,26 @@ void Put(std::vector<uint8_t>& out, T v) {
 
 constexpr size_t kInBuffer = 1 << 16;
 
+std::atomic<int> g_threads{0};
+
+int ThreadsToUse() {
+  int n = g_threads.load();
+  if (n > 0) return n;
+  unsigned hw = std::thread::hardware_concurrency();
+  return static_cast<int>(std::clamp(hw, 1u, 4u));
+}
+
 }  // namespace
+
+void LazDecoder::SetThreads(int n) { g_threads.store(std::max(0, n)); }
+
+// The decoding state of one thread: its own item coders (or layered decoder) and range decoder.
+struct LazDecoder::Worker {
+  std::vector<std::unique_ptr<laz::PointwiseItem>> items;
+  std::unique_ptr<laz::LayeredDecoder> layered;
+  laz::ByteIn in;
+  laz::Decoder dec{&in};
+};
 
 core::Result<LazVlr> ParseLazVlr(const uint8_t* d, size_t n, const std::string& name) {
   if (n < 34)
@@ -67,7 +88,10 @@ std::vector<uint8_t> SerializeLazVlr(const LazVlr& v) {
 LazDecoder::LazDecoder(Source& src, const LazVlr& vlr, const LazLayout& layout)
     : src_(src), vlr_(vlr), layout_(layout), dec_(&in_) {}
 
-LazDecoder::~LazDecoder() = default;
+LazDecoder::~LazDecoder() {
+  for (auto& j : jobs_)
+    if (j.valid()) j.wait();
+}
 
 core::Result<std::unique_ptr<LazDecoder>> LazDecoder::Open(Source& src, const LazVlr& vlr,
                                                            const LazLayout& layout) {
@@ -121,6 +145,8 @@ core::Result<std::unique_ptr<LazDecoder>> LazDecoder::Open(Source& src, const La
   }
   d->in_.Reset(nullptr, 0, src.tell());
   d->limit_ = d->table_offset_;
+  d->threads_ = ThreadsToUse();
+  d->parallel_ = d->chunks_known_ && d->threads_ > 1 && d->starts_.size() > 1;
   return d;
 }
 
@@ -309,8 +335,170 @@ core::Status LazDecoder::StartChunk(uint8_t* first) {
   return core::Ok();
 }
 
+core::Error LazDecoder::ChunkErrorAt(uint64_t chunk, uint64_t first, uint64_t points,
+                                     const std::string& what) const {
+  return core::Fail(src_.name(), ": chunk ", std::to_string(chunk), " of ",
+                    std::to_string(starts_.size()), " (points ", std::to_string(first), "-",
+                    std::to_string(first + (points ? points - 1 : 0)), "): ", what);
+}
+
+std::unique_ptr<LazDecoder::Worker> LazDecoder::MakeWorker() const {
+  auto w = std::make_unique<Worker>();
+  if (layered_) {
+    w->layered = std::make_unique<laz::LayeredDecoder>(vlr_.items);
+  } else {
+    for (const auto& it : vlr_.items) w->items.push_back(laz::MakePointwiseItem(it, true));
+  }
+  return w;
+}
+
+// One chunk from its bytes in memory: what StartChunk and Decode do for it, on a worker thread.
+LazDecoder::ChunkOut LazDecoder::DecodeChunk(Worker& w, uint64_t chunk, uint64_t first_point,
+                                             const std::vector<uint8_t>& bytes) const {
+  ChunkOut r;
+  const size_t rl = layout_.record_length;
+  const uint64_t points = counts_[chunk], start = starts_[chunk];
+  const uint64_t end = chunk + 1 < starts_.size() ? starts_[chunk + 1] : table_offset_;
+  auto fail = [&](const std::string& what) {
+    r.status = ChunkErrorAt(chunk, first_point, points, what);
+    r.records.clear();
+    return std::move(r);
+  };
+  r.records.resize(static_cast<size_t>(points) * rl);
+  r.points = points;
+  uint8_t* out = r.records.data();
+  if (!w.layered) {
+    w.in.Reset(bytes.data(), bytes.size(), start);
+    w.in.Read(out, rl);
+    if (w.in.overrun())
+      return fail("truncated at point " + std::to_string(first_point) + " (its raw first record)");
+    for (size_t i = 0; i < w.items.size(); ++i) w.items[i]->Init(out + item_offsets_[i]);
+    w.dec.Init();
+    for (uint64_t p = 1; p < points; ++p) {
+      uint8_t* rec = out + p * rl;
+      for (size_t k = 0; k < w.items.size(); ++k) w.items[k]->Decode(w.dec, rec + item_offsets_[k]);
+      if (w.in.overrun()) {
+        return fail("truncated at point " + std::to_string(first_point + p) +
+                    " (compressed data ends at offset " + std::to_string(end) + ")");
+      }
+    }
+    return r;
+  }
+  const size_t nl = w.layered->num_layers();
+  const size_t head = rl + 4 + 4 * nl;
+  if (bytes.size() < head) {
+    return fail("truncated at point " + std::to_string(first_point) + ": the chunk header needs " +
+                std::to_string(head) + " bytes, " + std::to_string(bytes.size()) + " remain");
+  }
+  std::memcpy(out, bytes.data(), rl);
+  const uint32_t n = Ld<uint32_t>(bytes.data() + rl);
+  if (n != points) {
+    return fail("the chunk says it holds " + std::to_string(n) + " points (expected " +
+                std::to_string(points) + ")");
+  }
+  uint64_t sum = 0;
+  std::vector<std::pair<const uint8_t*, size_t>> layers(nl);
+  for (size_t i = 0; i < nl; ++i) {
+    const size_t size = Ld<uint32_t>(bytes.data() + rl + 4 + 4 * i);
+    layers[i] = {bytes.data() + head + sum, size};
+    sum += size;
+  }
+  if (sum > bytes.size() - head) {
+    return fail("truncated at point " + std::to_string(first_point + 1) + ": its layers need " +
+                std::to_string(sum) + " bytes, " + std::to_string(bytes.size() - head) + " remain");
+  }
+  w.layered->BeginChunk(out, layers, start + head);
+  for (uint64_t p = 1; p < points; ++p) {
+    w.layered->Decode(out + p * rl);
+    if (w.layered->overrun()) {
+      return fail("truncated or corrupt at point " + std::to_string(first_point + p) +
+                  " (a layer ended early)");
+    }
+  }
+  return r;
+}
+
+// Keeps `threads_` chunks in flight: reads each chunk's bytes here (sequentially, the source is
+// not shared) and decodes it on a thread of its own with an idle worker.
+void LazDecoder::SubmitChunks() {
+  while (jobs_.size() < static_cast<size_t>(threads_) && next_chunk_ < starts_.size()) {
+    const uint64_t k = next_chunk_++, first = next_first_;
+    next_first_ += counts_[k];
+    const uint64_t start = starts_[k];
+    const uint64_t end = k + 1 < starts_.size() ? starts_[k + 1] : table_offset_;
+    auto bytes = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(end - start));
+    core::Status st;
+    if (src_.tell() < start) st = src_.SeekForward(start, "LAZ chunk");
+    if (st.ok() && src_.tell() != start) {
+      st = ChunkErrorAt(k, first, counts_[k],
+                        "the chunk table puts it at offset " + std::to_string(start) +
+                            ", behind the previous chunk's end");
+    }
+    if (st.ok()) st = src_.ReadExact(bytes->data(), bytes->size(), "LAZ chunk");
+    if (!st.ok()) {
+      std::promise<ChunkOut> p;
+      ChunkOut r;
+      r.status = st;
+      p.set_value(std::move(r));
+      jobs_.push_back(p.get_future());
+      next_chunk_ = starts_.size();  // nothing after a read error
+      return;
+    }
+    jobs_.push_back(std::async(std::launch::async, [this, k, first, bytes] {
+      std::unique_ptr<Worker> w;
+      {
+        std::lock_guard<std::mutex> lock(workers_mu_);
+        if (!idle_workers_.empty()) {
+          w = std::move(idle_workers_.back());
+          idle_workers_.pop_back();
+        }
+      }
+      if (!w) w = MakeWorker();
+      ChunkOut r = DecodeChunk(*w, k, first, *bytes);
+      std::lock_guard<std::mutex> lock(workers_mu_);
+      idle_workers_.push_back(std::move(w));
+      return r;
+    }));
+  }
+}
+
+core::Status LazDecoder::DecodeParallel(uint8_t* out, size_t n) {
+  const size_t rl = layout_.record_length;
+  size_t copied = 0;
+  while (copied < n) {
+    if (done_ >= layout_.points) {
+      failed_ = true;
+      return core::Fail(src_.name(), ": reading past the declared ", std::to_string(layout_.points),
+                        " points");
+    }
+    if (ready_pos_ == ready_.points) {
+      SubmitChunks();
+      if (jobs_.empty()) {
+        failed_ = true;
+        return core::Fail(src_.name(), ": no chunk left for point ", std::to_string(done_));
+      }
+      ready_ = jobs_.front().get();
+      jobs_.pop_front();
+      ready_pos_ = 0;
+      if (!ready_.status.ok()) {
+        failed_ = true;
+        return ready_.status;
+      }
+      SubmitChunks();
+    }
+    const uint64_t take = std::min<uint64_t>(n - copied, ready_.points - ready_pos_);
+    std::memcpy(out + copied * rl, ready_.records.data() + ready_pos_ * rl,
+                static_cast<size_t>(take) * rl);
+    copied += static_cast<size_t>(take);
+    ready_pos_ += take;
+    done_ += take;
+  }
+  return core::Ok();
+}
+
 core::Status LazDecoder::Decode(uint8_t* out, size_t n) {
   if (failed_) return core::Fail(src_.name(), ": reading after an error");
+  if (parallel_) return DecodeParallel(out, n);
   size_t rl = layout_.record_length;
   for (size_t i = 0; i < n; ++i) {
     uint8_t* rec = out + i * rl;

@@ -1,9 +1,11 @@
 // LAZ decoding throughput (not run by ctest; tests/bench/laz_bench.sh runs it and writes
-// docs/benchmarks-laz.md): laz_bench FILE... [--repeat N] [--make-format1 IN.laz OUT.laz]
-// For each file: median wall time of N full decodes of the point records (LasRecordReader) and
-// of N full reads through the PointReader (positions, intensity, colour), one thread, as JSON
+// docs/benchmarks-laz.md): laz_bench FILE... [--repeat N] [--threads N] [--make-format1 IN.laz
+// OUT.laz] For each file: median wall time of N full decodes of the point records (LasRecordReader)
+// and of N full reads through the PointReader (positions, intensity, colour), one thread, as JSON
 // lines. --make-format1 writes IN's records without colour as point format 1 with pw::io's LAZ
 // writer (compressor 2) and reports the encoding time; --dump writes IN's decoded records.
+// --threads N: chunks decoded on N threads (LazDecoder::SetThreads; default 1). With more than
+// one thread the CPU columns are the process's CPU time (all threads), not the main thread's.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -26,6 +28,16 @@ double CpuSeconds() {
   return t.tv_sec + t.tv_nsec * 1e-9;
 }
 
+int g_threads = 1;
+
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + t.tv_nsec * 1e-9;
+}
+
+double Cpu() { return g_threads > 1 ? ProcessCpuSeconds() : CpuSeconds(); }
+
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -47,6 +59,8 @@ int main(int argc, char** argv) {
     std::string a = argv[i];
     if (a == "--repeat" && i + 1 < argc) {
       repeat = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--threads" && i + 1 < argc) {
+      g_threads = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--make-format1" && i + 2 < argc) {
       f1_in = argv[++i];
       f1_out = argv[++i];
@@ -62,6 +76,7 @@ int main(int argc, char** argv) {
       files.push_back(a);
     }
   }
+  LazDecoder::SetThreads(g_threads);
   if (!f1_in.empty()) {
     auto src = Source::OpenFile(f1_in);
     if (!src.ok()) return Fail(src.error().message);
@@ -107,7 +122,7 @@ int main(int argc, char** argv) {
       auto src = Source::OpenFile(f);
       if (!src.ok()) return Fail(src.error().message);
       auto t0 = Clock::now();
-      double c0 = CpuSeconds();
+      double c0 = Cpu();
       auto r = OpenLasRecordReader(std::move(*src));
       if (!r.ok()) return Fail(r.error().message);
       const auto& info = (*r)->record_info();
@@ -123,10 +138,10 @@ int main(int argc, char** argv) {
         got += *n;
       }
       rec_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-      rec_cpu.push_back(CpuSeconds() - c0);
+      rec_cpu.push_back(Cpu() - c0);
       if (got != points) return Fail(f + ": short read");
       t0 = Clock::now();
-      c0 = CpuSeconds();
+      c0 = Cpu();
       auto pr = OpenPointReader(f);
       if (!pr.ok()) return Fail(pr.error().message);
       PointChunk c;
@@ -138,15 +153,16 @@ int main(int argc, char** argv) {
         got += *n;
       }
       pts_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-      pts_cpu.push_back(CpuSeconds() - c0);
+      pts_cpu.push_back(Cpu() - c0);
     }
     double a = Median(rec_s), b = Median(pts_s), ac = Median(rec_cpu), bc = Median(pts_cpu);
     std::printf(
-        "{\"file\": \"%s\", \"format\": %d, \"compressed\": %s, \"points\": %llu, \"repeat\": %d, "
+        "{\"file\": \"%s\", \"threads\": %d, \"format\": %d, \"compressed\": %s, \"points\": %llu, "
+        "\"repeat\": %d, "
         "\"records_seconds\": %.6f, \"records_cpu\": %.6f, \"points_seconds\": %.6f, "
         "\"points_cpu\": %.6f}\n",
-        f.c_str(), fmt, compressed ? "true" : "false", (unsigned long long)points, repeat, a, ac, b,
-        bc);
+        f.c_str(), g_threads, fmt, compressed ? "true" : "false", (unsigned long long)points,
+        repeat, a, ac, b, bc);
   }
   return 0;
 }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# LAZ benchmark: decoding throughput of pw::io's LAZ decoder on one thread (real LAZ files of
+# LAZ benchmark: decoding throughput of pw::io's LAZ decoder on one and two threads (real LAZ files of
 # ../shared/data/laz, and a point-format-1 file that pw::io's LAZ writer makes from autzen_trim),
 # next to reading the same points from the uncompressed LAS twin in the same run; laz-perf (npm
 # package, under node, installed into the build folder) decoding the same files when npm can
@@ -26,8 +26,12 @@ echo "bench laz: making a format-1 LAZ with pw::io's writer" >&2
 FILES=("$DATA/laz/autzen_trim.laz" "$WORK/autzen_trim_f1.laz" "$DATA/autzen-las/autzen_trim.las"
        "$DATA/laz/las_with_several_extra_byte_bloc.laz" "$DATA/laz/1.2-with-color.copc.laz"
        "$DATA/laz/simple.laz")
-echo "bench laz: decoding (${REPEAT} runs each)" >&2
-"$BENCH" --repeat "$REPEAT" "${FILES[@]}" >> "$WORK/results.jsonl"
+echo "bench laz: decoding (${REPEAT} runs each), one thread" >&2
+"$BENCH" --repeat "$REPEAT" --threads 1 "${FILES[@]}" >> "$WORK/results.jsonl"
+LAZ_FILES=()
+for f in "${FILES[@]}"; do case $f in *.laz) LAZ_FILES+=("$f");; esac; done
+echo "bench laz: decoding (${REPEAT} runs each), two threads" >&2
+"$BENCH" --repeat "$REPEAT" --threads 2 "${LAZ_FILES[@]}" >> "$WORK/results.jsonl"
 
 # laz-perf under node: the same files, records only.
 LAZPERF=""
@@ -138,7 +142,7 @@ L.append("| file | format | LAZ | points | records CPU s | records M pts/s CPU |
 L.append("|---|---|---|---|---|---|---|---|---|---|")
 mp = lambda n, s: n / s / 1e6 if s > 0 else float("nan")
 for r in res:
-    if "file" in r:
+    if "file" in r and r.get("threads", 1) == 1:
         n = r["points"]
         L.append("| %s | %d | %s | %d | %.4f | %.2f | %.2f | %.4f | %.2f | %.2f |" % (
             name(r["file"]), r["format"], "yes" if r["compressed"] else "no", n,
@@ -148,7 +152,27 @@ enc = [r for r in res if "encode" in r]
 for r in enc:
     L.append("\nEncoding `%s` (%d points, format 1, compressor 2): %.4f s, %.2f M points/s (one run).\n" % (
         name(r["encode"]), r["points"], r["seconds"], r["points"] / r["seconds"] / 1e6))
-L.append("Decoding on two threads is not implemented (chunks are decoded one after the other).\n")
+two = [r for r in res if "file" in r and r.get("threads", 1) == 2]
+if two:
+    L.append("## pw::io, two threads against one (same run)\n")
+    L.append("`laz_bench --threads 2`: chunks decoded on two threads (`LazDecoder::SetThreads`), "
+             "records handed out in file order. *wall* is the elapsed time (median of %s runs), "
+             "the only number that shows a parallel speed-up; *CPU* for two threads is the "
+             "process's CPU time (all threads). On a machine whose cores are busy with other work "
+             "(see the load average above) the two threads do not get two cores and the wall "
+             "speed-up stays near 1; files of 1 to 3 chunks cannot gain much.\n" % repeat)
+    L.append("| file | points | records wall s, 1 thread | records wall s, 2 threads | speed-up (wall) | records CPU s, 2 threads | points wall s, 1 thread | points wall s, 2 threads |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    ones = {r["file"]: r for r in res if "file" in r and r.get("threads", 1) == 1}
+    for r in two:
+        o = ones.get(r["file"])
+        if not o:
+            continue
+        L.append("| %s | %d | %.4f | %.4f | %.2f | %.4f | %.4f | %.4f |" % (
+            name(r["file"]), r["points"], o["records_seconds"], r["records_seconds"],
+            o["records_seconds"] / r["records_seconds"], r["records_cpu"], o["points_seconds"],
+            r["points_seconds"]))
+    L.append("")
 lp = [r for r in res if "lazperf" in r]
 if lazperf and lp:
     L.append("## laz-perf %s (npm, WebAssembly under node %s), same run\n" % (

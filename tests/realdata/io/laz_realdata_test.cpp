@@ -190,6 +190,26 @@ TEST(LazRealData, CopcLayeredVariableChunks) {
   EXPECT_EQ(ca, cb);
 }
 
+// Chunks decoded on 1, 2 and 3 threads give the same records (compressor 2 and 3 files with a
+// chunk table), read in steps that do not line up with the chunks.
+TEST(LazRealData, ThreadsDecodeTheSameRecords) {
+  NEED(autzen, "laz/autzen_trim.laz");
+  NEED(extra, "laz/las_with_several_extra_byte_bloc.laz");
+  NEED(copc, "laz/1.2-with-color.copc.laz");
+  for (const std::string& f : {autzen, extra, copc}) {
+    LazDecoder::SetThreads(1);
+    auto one = ReadRecords(f, 7777);
+    ASSERT_TRUE(one.ok()) << one.error().message;
+    for (int t : {2, 3}) {
+      LazDecoder::SetThreads(t);
+      auto many = ReadRecords(f, 1000 + 333 * t);
+      ASSERT_TRUE(many.ok()) << many.error().message;
+      EXPECT_EQ(FirstDiff(*one, *many), -1) << f << " on " << t << " threads";
+    }
+  }
+  LazDecoder::SetThreads(0);
+}
+
 // Extra-bytes descriptors (LAS 1.4 VLR "LASF_Spec"/4): type and, when given, min/max.
 struct ExtraDim {
   int type = 0, size = 0;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -421,6 +422,60 @@ TEST_F(LazDamage, FlippedBytesNeverCrash) {
       EXPECT_EQ(d->bytes.size(), rec_.size());  // decoded garbage, but never a partial result
     }
   }
+}
+
+// Parallel chunk decoding (LazDecoder::SetThreads): the same records as one thread, and for
+// damaged files the same result, the same error message or the same records.
+TEST(LazThreads, OneTwoAndThreeThreadsDecodeTheSameRecords) {
+  TempDir dir;
+  for (int fmt : {1, 3}) {
+    uint16_t rl = 0;
+    const size_t n = 9001;
+    auto rec = MakeRecords(fmt, fmt == 3 ? 3 : 0, n, rl, 17u + static_cast<uint32_t>(fmt));
+    const std::string path = dir.File(fmt == 1 ? "t1.laz" : "t3.laz");
+    ASSERT_TRUE(WriteLazFile(path, Info(fmt, rl), rec.data(), n, 1000).ok());
+    for (int t : {1, 2, 3}) {
+      LazDecoder::SetThreads(t);
+      for (size_t step : {size_t{1}, size_t{999}, size_t{4096}, n}) {
+        auto d = Decode(path, step);
+        ASSERT_TRUE(d.ok()) << d.error().message;
+        ASSERT_EQ(d->bytes.size(), rec.size());
+        EXPECT_EQ(0, std::memcmp(d->bytes.data(), rec.data(), rec.size()))
+            << "format " << fmt << ", " << t << " threads, step " << step;
+      }
+    }
+  }
+  LazDecoder::SetThreads(0);
+}
+
+TEST_F(LazDamage, ThreadsGiveTheSameResultForDamagedFiles) {
+  std::mt19937 rng(11);
+  const size_t data = point_offset_ + 8;
+  std::vector<std::string> files;
+  for (int k = 0; k < 40; ++k) {
+    std::string b = good_;
+    // Damage the compressed chunks only, so that the chunk table stays known (parallel path).
+    for (int f = 0; f < 1 + k % 3; ++f)
+      b[data + rng() % (table_ - data)] ^= static_cast<char>(1 + rng() % 255);
+    files.push_back(Write(b));
+  }
+  int errors = 0;
+  for (const auto& f : files) {
+    LazDecoder::SetThreads(1);
+    auto one = Decode(f);
+    LazDecoder::SetThreads(2);
+    auto two = Decode(f);
+    ASSERT_EQ(one.ok(), two.ok()) << f << ": "
+                                  << (one.ok() ? two.error().message : one.error().message);
+    if (!one.ok()) {
+      ++errors;
+      EXPECT_EQ(one.error().message, two.error().message);
+    } else {
+      EXPECT_EQ(one->bytes, two->bytes) << f;
+    }
+  }
+  LazDecoder::SetThreads(0);
+  std::printf("%d of %zu damaged files are errors\n", errors, files.size());
 }
 
 }  // namespace
