@@ -32,7 +32,7 @@ PW_SOAK_FRAMES=${PW_SOAK_FRAMES:-10000} PW_SOAK_MODEL_FRAMES=${PW_SOAK_MODEL_FRA
 # UndefinedBehaviorSanitizer, and the cache's fetch/prefetch/look-ahead threads under
 # ThreadSanitizer, each in a small build of its own.
 SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_test io_open_test
-           e57_test io_laz_test net_messages_test net_transport_test wall_geometry_test wall_config_test
+           e57_test io_laz_test io_ptx_test net_messages_test net_transport_test wall_geometry_test wall_config_test
            octree_test octree_spacing_test visibility_test cache_test image_test raster_test io_mesh_test)
 echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
@@ -44,8 +44,8 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:fast_unwind_on_malloc=0 LSAN_OPTION
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/asan --output-on-failure --no-tests=error -j 2 \
         -R "^($(IFS='|'; echo "${SAN_TESTS[*]}"))\$"
-echo "== cache threads under TSan"
+echo "== cache threads and LAZ chunk threads under TSan"
 cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=thread >/dev/null
-cmake --build build/tsan -j "$JOBS" --target cache_test
+cmake --build build/tsan -j "$JOBS" --target cache_test io_laz_test
 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
-  ctest --test-dir build/tsan --output-on-failure --no-tests=error -R '^cache_test$'
+  ctest --test-dir build/tsan --output-on-failure --no-tests=error -R '^(cache_test|io_laz_test)$'

@@ -65,9 +65,10 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   if (ext == "e57") return OpenE57Reader(path);
   if (ext == "pcd") return OpenPcdReader(std::move(src));
   if (ext == "pts") return OpenPtsReader(std::move(src));
+  if (ext == "ptx") return OpenPtxReader(std::move(src));
   if (ext == "xyz" || ext == "txt" || ext == "csv") return OpenXyzReader(std::move(src));
   return core::Fail(path, ": offset 0: unknown point format (no known magic, extension \"", ext,
-                    "\"); supported: ply, pcd, las, laz, pts, xyz/txt, e57, rtpi");
+                    "\"); supported: ply, pcd, las, laz, pts, ptx, xyz/txt, e57, rtpi");
 }
 
 core::Result<PointChunk> ReadAll(const std::string& path) {

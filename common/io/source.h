@@ -75,6 +75,7 @@ core::Result<std::unique_ptr<PointReader>> OpenPcdReader(std::unique_ptr<Source>
 core::Result<std::unique_ptr<PointReader>> OpenLasReader(std::unique_ptr<Source> src);
 core::Result<std::unique_ptr<PointReader>> OpenPtsReader(std::unique_ptr<Source> src);
 core::Result<std::unique_ptr<PointReader>> OpenXyzReader(std::unique_ptr<Source> src);
+core::Result<std::unique_ptr<PointReader>> OpenPtxReader(std::unique_ptr<Source> src);
 core::Result<std::unique_ptr<PointReader>> OpenRtpiReader(std::unique_ptr<Source> src);
 
 // LZF (liblzf format, used by PCD binary_compressed); false on malformed input or when the

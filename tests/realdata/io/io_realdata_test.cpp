@@ -17,8 +17,8 @@ std::string Need(const std::string& rel) {
   return std::filesystem::exists(p) ? p : "";
 }
 
-#define NEED(var, rel)                                                        \
-  std::string var = Need(rel);                                                \
+#define NEED(var, rel)         \
+  std::string var = Need(rel); \
   if (var.empty()) GTEST_SKIP() << "../shared/data/" << rel << " is absent";
 
 struct Stats {
@@ -97,6 +97,33 @@ TEST(RealData, LasWithColor) {
   auto s = Scan(path);
   ASSERT_TRUE(s.ok());
   ExpectBoundsMatchHeader(*s, 0.01);
+}
+
+// PDAL's PTX sample holds the points of 1.2-with-color.las in the same order (one 15 x 71 scan,
+// identity transform): the same positions, its colours are the LAS file's (8-bit values), its
+// intensities the LAS values / 4096 (as PDAL wrote them, 6 decimals).
+TEST(RealData, PtxMatchesItsLasTwin) {
+  NEED(ptx, "autzen-las/1.2-with-color.ptx");
+  NEED(las, "autzen-las/1.2-with-color.las");
+  auto a = ReadAll(ptx);
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  auto b = ReadAll(las);
+  ASSERT_TRUE(b.ok()) << b.error().message;
+  ASSERT_EQ(a->size(), 1065u);
+  ASSERT_EQ(b->size(), 1065u);
+  ASSERT_TRUE(a->has(kIntensity) && a->has(kColor) && a->has(kRowCol));
+  for (size_t i = 0; i < a->size(); ++i) {
+    EXPECT_NEAR(a->position[i].x, b->position[i].x, 1e-6) << i;
+    EXPECT_NEAR(a->position[i].y, b->position[i].y, 1e-6) << i;
+    EXPECT_NEAR(a->position[i].z, b->position[i].z, 1e-6) << i;
+    EXPECT_EQ(a->color[i].r / 257, b->color[i].r) << i;
+    EXPECT_EQ(a->color[i].g / 257, b->color[i].g) << i;
+    EXPECT_EQ(a->color[i].b / 257, b->color[i].b) << i;
+    const double raw = std::round(double(b->intensity[i]) * 65535.0);
+    EXPECT_NEAR(a->intensity[i], raw / 4096.0, 1e-6) << i;
+    EXPECT_EQ(a->row[i], int(i % 71)) << i;
+    EXPECT_EQ(a->col[i], int(i / 71)) << i;
+  }
 }
 
 TEST(RealData, PclBun0) {

@@ -3,6 +3,7 @@ pw_add_test(io_rtpi_test SOURCES io_rtpi_test.cpp DEPS pw::io LABELS unit TIMEOU
 pw_add_test(io_las_test SOURCES io_las_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 pw_add_test(io_pcd_test SOURCES io_pcd_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 pw_add_test(io_text_test SOURCES io_text_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
+pw_add_test(io_ptx_test SOURCES io_ptx_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 pw_add_test(io_open_test SOURCES io_open_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 include(${CMAKE_CURRENT_SOURCE_DIR}/e57.cmake)
 pw_add_test(io_laz_test SOURCES laz_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
