@@ -30,6 +30,7 @@ struct ConvertOpts {
   bool ascii = false;
   double las_scale = 1e-4;
   bool progress = false;
+  bool json = false;
 };
 
 nlohmann::json BoxJson(const core::Box3d& b) {
@@ -181,6 +182,7 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
         c.add_option("--las-scale", o.las_scale, "LAS: coordinate step in metres")->capture_default_str()
             ->check(CLI::PositiveNumber);
         c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
+        c.add_flag("--json", o.json, "Print a one-line JSON summary");
       },
       [](ConvertOpts& o) {
         auto reader = octree::OpenAnyReader(o.input);
@@ -208,6 +210,17 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
         auto st = (*writer)->Close();
         line.Finish();
         if (!st.ok()) return ReportError(st.error());
+        if (o.json) {
+          nlohmann::json j = {{"input", o.input},
+                              {"input_format", info.format},
+                              {"output", o.output},
+                              {"points", done},
+                              {"skipped", (*reader)->skipped()},
+                              {"attributes", octree::AttributeNames(info.attributes)},
+                              {"warnings", info.warnings}};
+          std::printf("%s\n", j.dump().c_str());
+          return 0;
+        }
         std::printf("convert: %s -> %s: %llu points\n", o.input.c_str(), o.output.c_str(), (unsigned long long)done);
         return 0;
       });

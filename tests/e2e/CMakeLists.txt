@@ -9,3 +9,7 @@ add_dependencies(e2e_acquisition_test pw-prep)
 pw_add_test(e2e_planes_test SOURCES planes_e2e_test.cpp
             DEPS pw::prep_planes_layer pw::octree nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 300)
 add_dependencies(e2e_planes_test pw-prep)
+# End-to-end pw-prep convert --json: a two-scan PTX file to PLY and LAS.
+pw_add_test(e2e_convert_test SOURCES convert_e2e_test.cpp
+            DEPS pw::io nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 120)
+add_dependencies(e2e_convert_test pw-prep)
