@@ -2,8 +2,10 @@
 // docs/formats/las.md, docs/formats/laz.md.
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <limits>
+#include <string_view>
 
 #include "io/laz.h"
 #include "io/sink.h"
@@ -11,6 +13,12 @@
 
 namespace pw::io {
 namespace {
+
+// pointwall's VLR of the attributes a LAS file holds (docs/formats/las.md): payload
+// "no-intensity" when the intensity field of every record is not data.
+constexpr const char* kPointwallVlrUser = "pointwall";
+constexpr uint16_t kAttributesVlrId = 1;
+constexpr const char* kNoIntensity = "no-intensity";
 
 // Minimum record length and offset of the RGB triple (0 when the format has none).
 constexpr uint16_t kMinLength[11] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
@@ -104,6 +112,8 @@ class LasReader final : public PointReader, public LasRecordReader {
     info_.declared_bounds = core::Box3d(mn, mx);
     info_.attributes = kIntensity | (kRgbOffset[fmt_] ? kColor : 0u);
     if (!compressed_) {
+      PW_TRY(src_->SeekForward(header_size, "VLRs"));
+      if (WithoutIntensity(LoadLE<uint32_t>(h + 100))) info_.attributes &= ~uint32_t{kIntensity};
       PW_TRY(src_->SeekForward(offset_, "point data"));
       return core::Ok();
     }
@@ -123,6 +133,28 @@ class LasReader final : public PointReader, public LasRecordReader {
       std::fprintf(stderr, "warning: %s\n", w.c_str());
     }
     return core::Ok();
+  }
+
+  // True when pointwall's attributes VLR says that the intensity field holds no data. Walks
+  // the VLRs leniently: anything that does not fit before the point data ends the walk.
+  bool WithoutIntensity(uint32_t vlr_count) {
+    for (uint32_t i = 0; i < vlr_count && i < 1000; ++i) {
+      uint64_t at = src_->tell();
+      if (at + 54 > offset_) return false;
+      unsigned char v[54];
+      if (!src_->ReadExact(v, 54, "VLR header").ok()) return false;
+      uint16_t record_id = LoadLE<uint16_t>(v + 18), length = LoadLE<uint16_t>(v + 20);
+      if (at + 54 + length > offset_) return false;
+      if (record_id == kAttributesVlrId &&
+          std::string_view(reinterpret_cast<char*>(v + 2),
+                           strnlen(reinterpret_cast<char*>(v + 2), 16)) == kPointwallVlrUser) {
+        std::string payload(length, '\0');
+        if (!src_->ReadExact(payload.data(), length, "VLR").ok()) return false;
+        return payload == kNoIntensity;
+      }
+      if (!src_->Skip(length, "VLR").ok()) return false;
+    }
+    return false;
   }
 
   // Walks the VLRs between the header and the point data for the LASzip one.
@@ -248,7 +280,21 @@ class LasWriter final : public PointWriter {
       SetOffset(opts_.bounds.center());
     }
     unsigned char h[375] = {};
-    if (!laz_) return sink_->Write(h, sizeof h);  // rewritten at Close
+    if (!laz_) {
+      PW_TRY(sink_->Write(h, sizeof h));  // rewritten at Close
+      if (opts_.attributes & kIntensity) return core::Ok();
+      // LAS records always have an intensity field; this VLR says that ours holds none.
+      unsigned char v[54] = {};
+      std::memcpy(v + 2, kPointwallVlrUser, std::strlen(kPointwallVlrUser));
+      PutAt<uint16_t>(v + 18, kAttributesVlrId);
+      PutAt<uint16_t>(v + 20, static_cast<uint16_t>(std::strlen(kNoIntensity)));
+      std::memcpy(v + 22, "attributes", 10);
+      PW_TRY(sink_->Write(v, sizeof v));
+      PW_TRY(sink_->Write(kNoIntensity, std::strlen(kNoIntensity)));
+      vlrs_ = 1;
+      point_offset_ = static_cast<uint32_t>(375 + 54 + std::strlen(kNoIntensity));
+      return core::Ok();
+    }
     PW_TRY_ASSIGN(point_offset_, WriteLazPreamble(*sink_, laz_writer_->vlr()));
     return laz_writer_->Begin();
   }
@@ -320,8 +366,8 @@ class LasWriter final : public PointWriter {
     PutAt<uint16_t>(h + 90, static_cast<uint16_t>(tm.tm_yday + 1));
     PutAt<uint16_t>(h + 92, static_cast<uint16_t>(tm.tm_year + 1900));
     PutAt<uint16_t>(h + 94, 375);
-    PutAt<uint32_t>(h + 96, 375);
-    PutAt<uint32_t>(h + 100, 0);
+    PutAt<uint32_t>(h + 96, vlrs_ ? point_offset_ : 375);
+    PutAt<uint32_t>(h + 100, vlrs_);
     h[104] = color_ ? 7 : 6;
     PutAt<uint16_t>(h + 105, color_ ? 36 : 30);
     PutAt<uint32_t>(h + 107, 0);  // legacy count: 0 for formats 6-10
@@ -372,7 +418,7 @@ class LasWriter final : public PointWriter {
   bool color_;
   bool laz_;
   std::unique_ptr<LazRecordWriter> laz_writer_;
-  uint32_t point_offset_ = 0;
+  uint32_t point_offset_ = 0, vlrs_ = 0;
   bool closed_ = false, have_offset_ = false;
   double offset_[3] = {0, 0, 0};
   int32_t lo_[3] = {INT32_MAX, INT32_MAX, INT32_MAX}, hi_[3] = {INT32_MIN, INT32_MIN, INT32_MIN};

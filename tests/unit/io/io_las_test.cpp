@@ -1,6 +1,8 @@
 // LAS reader (every point format, versions 1.0-1.4, header checks) and the LAS 1.4 writer.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <cmath>
 
 #include "io_test_util.h"
@@ -220,6 +222,36 @@ void WriterRoundTrip(uint32_t attrs) {
 
 TEST(Las, WriterRoundTripWithColour) { WriterRoundTrip(kIntensity | kColor); }
 TEST(Las, WriterRoundTripNoColour) { WriterRoundTrip(kIntensity); }
+
+// A source without intensity: the LAS file's intensity fields are zeros that are not data, and
+// pointwall's attributes VLR says so, so reading it back does not invent an intensity.
+TEST(Las, WriterWithoutIntensityDoesNotInventOne) {
+  TempDir dir;
+  for (uint32_t attrs : {uint32_t{0}, uint32_t{kColor}, uint32_t{kIntensity}}) {
+    PointChunk c = test::SampleCloud(100, attrs);
+    WriterOptions o;
+    o.attributes = attrs;
+    const std::string path = dir.File("n.las");
+    auto w = CreatePointWriter(path, o);
+    ASSERT_TRUE(w.ok()) << w.error().message;
+    ASSERT_TRUE((*w)->Write(c).ok());
+    ASSERT_TRUE((*w)->Close().ok());
+    auto r = OpenPointReader(path);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_EQ((*r)->info().attributes, attrs) << attrs;
+    auto back = ReadAll(path);
+    ASSERT_TRUE(back.ok()) << back.error().message;
+    ASSERT_EQ(back->size(), 100u);
+    EXPECT_NEAR(back->position[7].x, c.position[7].x, 1e-4);
+    const std::string b = test::ReadBytes(path);
+    uint32_t vlrs = 0, offset = 0;
+    std::memcpy(&vlrs, b.data() + 100, 4);
+    std::memcpy(&offset, b.data() + 96, 4);
+    EXPECT_EQ(vlrs, (attrs & kIntensity) ? 0u : 1u);
+    EXPECT_EQ(offset, (attrs & kIntensity) ? 375u : 375u + 54u + 12u);
+    EXPECT_EQ(b.size(), offset + 100u * ((attrs & kColor) ? 36u : 30u));
+  }
+}
 
 TEST(Las, WriterReportsInt32Overflow) {
   TempDir dir;
