@@ -32,6 +32,7 @@ struct ConvertOpts {
   double las_scale = 1e-4;
   int max_level = -1;
   bool progress = false;
+  bool json = false;
 };
 
 nlohmann::json BoxJson(const core::Box3d& b) {
@@ -209,6 +210,7 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
         c.add_option("--max-level", o.max_level, "Model input: export only the points of levels 0..L")
             ->check(CLI::Range(0, 255));
         c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
+        c.add_flag("--json", o.json, "Print a one-line JSON summary");
       },
       [](ConvertOpts& o) {
         if (o.max_level >= 0 && !octree::IsModelDir(o.input))
@@ -239,6 +241,17 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
         auto st = (*writer)->Close();
         line.Finish();
         if (!st.ok()) return ReportError(st.error());
+        if (o.json) {
+          nlohmann::json j = {{"input", o.input},
+                              {"input_format", info.format},
+                              {"output", o.output},
+                              {"points", done},
+                              {"skipped", (*reader)->skipped()},
+                              {"attributes", octree::AttributeNames(info.attributes)},
+                              {"warnings", info.warnings}};
+          std::printf("%s\n", j.dump().c_str());
+          return 0;
+        }
         std::printf("convert: %s -> %s: %llu points\n", o.input.c_str(), o.output.c_str(), (unsigned long long)done);
         return 0;
       });

@@ -18,3 +18,7 @@ pw_add_test(e2e_soi_capture_test SOURCES soi_capture_e2e_test.cpp
             DEPS pw::prep_acquisition pw::soi pw::io pw::image nlohmann_json::nlohmann_json
             LABELS e2e TIMEOUT 300)
 add_dependencies(e2e_soi_capture_test pw-prep)
+# End-to-end pw-prep convert --json: a two-scan PTX file to PLY and LAS.
+pw_add_test(e2e_convert_test SOURCES convert_e2e_test.cpp
+            DEPS pw::io nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 120)
+add_dependencies(e2e_convert_test pw-prep)
