@@ -2,3 +2,4 @@
 pw_add_test(soi_camera_test SOURCES omni_camera_test.cpp capture_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
 pw_add_test(soi_tree_test SOURCES tree_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
 pw_add_test(soi_coding_test SOURCES coding_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
+pw_add_test(soi_file_test SOURCES soi_file_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
