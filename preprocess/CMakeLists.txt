@@ -6,9 +6,10 @@ add_subdirectory(acquisition)    # simulate, rtpi-histogram/cut/equalize, bias-c
 add_subdirectory(registration)   # denoise (MLS), rtpi-register (Horn, ICP, FPFH), colorize
 add_subdirectory(planes)         # planes (paper 001 hybrid quads + points layer)
 add_subdirectory(mesh_color)     # mesh-color (paper 003)
+add_subdirectory(soi)            # soi-build, soi-verify, soi-info (paper 002)
 
 add_executable(pw-prep main.cpp command.h)
 target_include_directories(pw-prep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pw-prep PRIVATE pw_prep_scan_tools pw_prep_octree_tools pw_prep_acquisition
-                      pw_prep_registration pw_prep_planes pw_prep_mesh_color CLI11::CLI11
+                      pw_prep_registration pw_prep_planes pw_prep_mesh_color pw_prep_soi CLI11::CLI11
                       pw::warnings)

@@ -40,5 +40,6 @@ void RegisterAcquisitionCommands(CLI::App& app, RunFn& run);   // simulate, rtpi
 void RegisterRegistrationCommands(CLI::App& app, RunFn& run);  // denoise, rtpi-register, colorize
 void RegisterPlanesCommands(CLI::App& app, RunFn& run);        // planes (hybrid layer)
 void RegisterMeshColorCommands(CLI::App& app, RunFn& run);     // mesh-color (paper 003)
+void RegisterSoiCommands(CLI::App& app, RunFn& run);           // soi-build, soi-verify, soi-info
 
 }  // namespace pw::prep

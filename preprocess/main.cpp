@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   pw::prep::RegisterRegistrationCommands(app, run);
   pw::prep::RegisterPlanesCommands(app, run);
   pw::prep::RegisterMeshColorCommands(app, run);
+  pw::prep::RegisterSoiCommands(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
