@@ -1,0 +1,91 @@
+// The cut cache of the image tree (docs/algorithms.md section 8): a set of decoded node images
+// closed under ancestors and bounded in bytes. The evict list is the cut (cached nodes without a
+// cached child, never the root); the fetch list is every uncached child of any cached node. Each
+// update re-scores both lists from the predicted observer (score = exp(-d / sigma) * (1 + cos phi)
+// / 2 at p + v * lookahead, d the distance to the box around the node's subtree, phi the angle
+// between the view direction and the direction to the box) and, while the best fetch outscores
+// the worst evictable cut node (or fits in the free space), evicts and fetches; never the parent
+// of the node being fetched. Decoding happens here, on the prefetch side. Start() runs updates on
+// a thread of its own at `rate_hz`.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/result.h"
+#include "soi/soi_file.h"
+
+namespace pw::soi {
+
+struct CutCacheOptions {
+  uint64_t capacity_bytes = 64ull << 20;  // decoded RGB bytes of the cached images
+  double sigma = 1.0;                     // metres
+  double lookahead = 0.5;                 // seconds
+  double rate_hz = 20;                    // updates a second on the cache thread
+  int max_fetches_per_update = 32;
+};
+
+struct Observer {
+  core::Vec3d position, velocity;  // metres, metres a second
+  core::Vec3d view{1, 0, 0};       // view direction (need not be unit)
+};
+
+struct CutEntry {
+  int node = -1;
+  Pose pose;
+  std::shared_ptr<const Pixels8> image;
+};
+
+struct CutStats {
+  uint64_t updates = 0, fetched = 0, evicted = 0, bytes = 0, cached = 0;
+};
+
+class CutCache {
+ public:
+  // Caches the root at once (its decode error, if any, is the result's error).
+  static core::Result<std::unique_ptr<CutCache>> Create(const SoiReader& reader,
+                                                        const CutCacheOptions& options);
+  ~CutCache();
+  void SetObserver(const Observer& o);
+  // One re-score and fetch/evict round; the first decode error stops it and is returned.
+  core::Status Update();
+  void Start();  // updates on the cache thread
+  void Stop();
+  // The cut: cached nodes without a cached child, with their images.
+  std::vector<CutEntry> Cut() const;
+  CutStats Stats() const;
+  // Ancestor closure, the fetch and evict lists against their definitions, bytes <= capacity;
+  // the message names the first node that breaks one.
+  core::Status CheckInvariants() const;
+  // Mean distance from (x, y) to the 3 nearest cut images over the mean distance to the 3 nearest
+  // of all images (>= 1; 1.0 when the cut is the leaves).
+  double QualityRatio(double x, double y) const;
+
+ private:
+  CutCache(const SoiReader& reader, const CutCacheOptions& options);
+  core::Status Fetch(int node);
+  void Evict(int node);
+  double Score(int node, const Observer& o) const;
+  uint64_t Cost(int node) const;
+  std::vector<int> FetchList() const;
+  std::vector<int> EvictList() const;
+
+  const SoiReader& reader_;
+  CutCacheOptions options_;
+  std::vector<std::shared_ptr<const Pixels8>> image_;  // per node, null when not cached
+  std::vector<uint8_t> cached_;
+  std::vector<core::Vec3d> box_lo_, box_hi_;
+  uint64_t bytes_ = 0;
+  CutStats stats_;
+  Observer observer_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::thread thread_;
+  bool stop_ = false;
+};
+
+}  // namespace pw::soi
