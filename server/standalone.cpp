@@ -1,5 +1,7 @@
 #include "server/standalone.h"
 
+#include "server/soi_view.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -345,7 +347,9 @@ done:
 }  // namespace
 
 void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
-  app.add_option("--model", o.model, "Model directory")->required();
+  auto* model = app.add_option("--model", o.model, "Model directory");
+  app.add_option("--soi", o.soi, "Instead of --model: a Sea of Images file (cpu, --path)")
+      ->excludes(model);
   auto* path = app.add_option("--path", o.path, "Camera path file (docs/formats/camera-path.md)");
   auto* orbit = app.add_option("--orbit", o.orbit,
                                "Instead of --path: N frames circling the model at eye height")
@@ -429,7 +433,10 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
 }
 
 int RunStandalone(const StandaloneOptions& o) {
-  if (o.model.empty()) return Error("--model: a model directory is required");
+  if (!o.soi.empty())
+    return RunSoiView({o.soi, o.path, o.out, o.render.width, o.render.height, o.fps, o.max_frames,
+                       o.cache_mb, o.no_png, o.json});
+  if (o.model.empty()) return Error("--model (or --soi): a model directory is required");
   if (!o.path.empty() && o.orbit > 0) return Error("--path and --orbit exclude each other");
   if (o.window) return RunWindow(o);
   if (o.path.empty() && o.orbit <= 0) return Error("give --path PATH or --orbit N (or --window)");

@@ -16,6 +16,7 @@ namespace pw::server {
 
 struct StandaloneOptions {
   std::string model;         // model directory
+  std::string soi;           // or: a Sea of Images file (server/soi_view.h)
   std::string path;          // camera path file (docs/formats/camera-path.md)
   int orbit = 0;             // or: N frames circling the model's bounds
   std::string out;           // output directory: frame_NNNNN.png, stats.json

@@ -25,6 +25,14 @@ using namespace pw::soi;
 
 namespace {
 
+std::vector<std::string> verdicts;
+
+std::string Fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -71,7 +79,7 @@ void Compression(const Scene& s, bool subsample) {
   double flat_psnr = 0;
   for (int scale : {2, 1}) {
     std::vector<Point> curve;
-    for (int q : {50, 60, 70, 75, 80, 85, 90, 95}) {
+    for (int q : {50, 60, 70, 80, 90, 95}) {
       BuildOptions o;
       o.coding.quality = q;
       o.coding.residual_scale = scale;
@@ -203,6 +211,9 @@ void FrameRate(int size, int frames) {
     if (sink < 0 || out.data.empty()) std::printf("?");
   }
   const double t = Median(total), r = Median(rays);
+  if (size >= 512)
+    verdicts.push_back("frame rate from " + std::to_string(size) + "^2 images: " + Fmt(1.0 / t) +
+                       " fps on one thread's CPU time (target >= 25 fps): " + (1.0 / t >= 25 ? "met" : "missed"));
   std::printf("| %dx%d | 640x480 planar | %.1f | %.1f | %.1f | %.1f | %.1f |\n", size, size,
               1000 * t, 1000 * r, 1000 * std::max(0.0, t - r), 1.0 / t, 1000 * Median(wall));
 }
@@ -213,16 +224,16 @@ int main(int argc, char** argv) {
   std::string what = argc > 1 ? argv[1] : "all";
   const int loo = argc > 2 ? std::atoi(argv[2]) : 100;
   const int frames = argc > 3 ? std::atoi(argv[3]) : 9;
-  if (what == "all" || what == "compression") {
+  if (what == "all" || what == "all444" || what == "compression") {
     const Scene s = MakeScene(OmniModel::kCatadioptric, 256, 24, 20, 0.038);
     Compression(s, true);
-    Compression(s, false);
+    if (what == "all444") Compression(s, false);
   }
-  if (what == "all" || what == "loo") {
+  if (what == "all" || what == "all444" || what == "loo") {
     const Scene s = MakeScene(OmniModel::kCatadioptric, 256, 24, 20, 0.038);
     LeaveOneOut(s, loo);
   }
-  if (what == "all" || what == "fps") {
+  if (what == "all" || what == "all444" || what == "fps") {
     std::printf("\n### Frame rate (one thread, medians of %d frames)\n\n", frames);
     std::printf(
         "| source images | output | frame CPU (ms) | proxy rays CPU (ms) | projection, lookup and "
@@ -230,5 +241,7 @@ int main(int argc, char** argv) {
     FrameRate(256, frames);
     FrameRate(512, frames);
   }
+  std::printf("\n### Targets\n\n");
+  for (const auto& v : verdicts) std::printf("- %s\n", v.c_str());
   return 0;
 }

@@ -18,15 +18,16 @@ namespace pw::soi {
 namespace {
 
 const std::string kPwPrep = std::string(PW_BINARY_DIR) + "/bin/pw-prep";
+const std::string kPwServer = std::string(PW_BINARY_DIR) + "/bin/pw-server";
 
 struct ToolRun {
   int rc = 0;
   std::string out;
 };
 
-ToolRun Exec(const std::string& args) {
+ToolRun Exec(const std::string& args, const std::string& tool = kPwPrep) {
   ToolRun r;
-  FILE* p = popen((kPwPrep + " " + args + " 2>&1").c_str(), "r");
+  FILE* p = popen((tool + " " + args + " 2>&1").c_str(), "r");
   if (!p) return {-1, "popen failed"};
   std::array<char, 4096> buf{};
   size_t n = 0;
@@ -117,6 +118,29 @@ TEST(SoiTools, BuildVerifyInfoAndOneLineErrors) {
   r = Exec("soi-build " + dir + "/missing.json -o " + dir + "/x.soi");
   EXPECT_NE(r.rc, 0);
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.soi"));
+
+  // pw-server --standalone --soi: a walk through the room to PNG frames and statistics.
+  ASSERT_TRUE(std::filesystem::exists(kPwServer)) << kPwServer << " is not built";
+  std::ofstream(dir + "/walk.path") << "pwpath 1\n0 1.3 1.1 1.5 0.5 0.5 -0.5 -0.5 60\n"
+                                       "1 1.7 1.4 1.5 0.5 0.5 -0.5 -0.5 60\n";
+  r = Exec("--standalone --soi " + soi + " --path " + dir + "/walk.path --out " + dir +
+               "/frames --fps 4 --width 80 --height 60 --json",
+           kPwServer);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["frames"].get<int>(), 5);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/frames/frame_00004.png"));
+  std::ifstream stats(dir + "/frames/stats.json");
+  const auto frames = nlohmann::json::parse(stats);
+  ASSERT_EQ(frames.size(), 5u);
+  for (const auto& f : frames) {
+    EXPECT_GE(f["quality_ratio"].get<double>(), 1.0);
+    EXPECT_EQ(f["images"].get<int>(), 3);  // the path stays inside the viewpoints' hull
+  }
+  r = Exec("--standalone --soi " + bad + " --path " + dir + "/walk.path --out " + dir + "/frames",
+           kPwServer);
+  EXPECT_NE(r.rc, 0);
+  EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << r.out;
+  EXPECT_NE(r.out.find(bad + ": node "), std::string::npos) << r.out;
 }
 
 }  // namespace
