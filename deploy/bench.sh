@@ -9,10 +9,12 @@ cmake --build build -j "${PW_JOBS:-$(nproc)}"
 tests/bench/octree_bench.sh
 tests/bench/acquisition_bench.sh
 # Areas with a page of their own: LAZ decoding (docs/benchmarks-laz.md), the hybrid plane layer
-# (docs/benchmarks-planes.md), mesh colouring (docs/benchmarks-mesh-color.md).
+# (docs/benchmarks-planes.md), mesh colouring (docs/benchmarks-mesh-color.md), Sea of Images
+# (docs/benchmarks-soi.md).
 tests/bench/laz_bench.sh
 tests/bench/planes_bench.sh
 tests/bench/mesh_color_bench.sh
+tests/bench/soi_bench.sh
 
 # Reading/writing throughput of the scan formats, and the draw backends (printed; copy the medians
 # into docs/benchmarks.md together with the date and the machine).
