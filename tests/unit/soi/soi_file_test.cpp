@@ -144,3 +144,25 @@ TEST(SoiFile, TruncatedOrCorruptFilesAreOneLineErrorsNamingFileAndRecord) {
 
 }  // namespace
 }  // namespace pw::soi
+
+namespace pw::soi {
+namespace {
+
+TEST(SoiFile, EnergyPriorityBuildsAValidTreeThatRoundTrips) {
+  BuildOptions o;
+  o.priority = Priority::kEnergy;
+  o.coding.lossless = true;
+  Built b = Make(o, 5, 4);
+  EXPECT_EQ(b.summary.nodes, 39u);
+  const std::string path = Temp("energy.soi");
+  ASSERT_TRUE(WriteSoi(path, b.index, b.frames));
+  auto r = SoiReader::Open(path);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ((*r)->index().header.priority, Priority::kEnergy);
+  ASSERT_TRUE((*r)->DecodeAll([&](int node, const Pixels8& img) {
+    EXPECT_EQ(img.data, b.images[size_t((*r)->index().nodes[size_t(node)].tree.view)].data);
+  }));
+}
+
+}  // namespace
+}  // namespace pw::soi
