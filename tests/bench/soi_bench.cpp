@@ -212,8 +212,9 @@ void FrameRate(int size, int frames) {
   }
   const double t = Median(total), r = Median(rays);
   if (size >= 512)
-    verdicts.push_back("frame rate from " + std::to_string(size) + "^2 images: " + Fmt(1.0 / t) +
-                       " fps on one thread's CPU time (target >= 25 fps): " + (1.0 / t >= 25 ? "met" : "missed"));
+    verdicts.push_back(
+        "frame rate from " + std::to_string(size) + "^2 images: " + Fmt(1.0 / t) +
+        " fps on one thread's CPU time (target >= 25 fps): " + (1.0 / t >= 25 ? "met" : "missed"));
   std::printf("| %dx%d | 640x480 planar | %.1f | %.1f | %.1f | %.1f | %.1f |\n", size, size,
               1000 * t, 1000 * r, 1000 * std::max(0.0, t - r), 1.0 / t, 1000 * Median(wall));
 }
