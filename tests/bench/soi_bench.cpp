@@ -114,12 +114,21 @@ void Compression(const Scene& s, bool subsample) {
             (flat_psnr - curve[i].psnr) / std::max(1e-12, curve[i + 1].psnr - curve[i].psnr);
         at = curve[i].bytes + t * (curve[i + 1].bytes - curve[i].bytes);
       }
-    if (at > 0)
+    if (at > 0) {
       std::printf(
           "| **SOI, residual scale %d, at the flat PSNR** | interpolated | | | %.0f | %.2f | "
           "**%.3f** |\n",
           scale, at, flat_psnr, at / double(flat_bytes));
-    else
+      const double ratio = at / double(flat_bytes);
+      verdicts.push_back("compression, residual scale " + std::to_string(scale) + ": " +
+                         Fmt(ratio) +
+                         "x the flat JPEG bytes at equal mean PSNR (target <= 0.55x): " +
+                         (ratio <= 0.55 ? "met" : "missed"));
+    } else {
+      verdicts.push_back("compression, residual scale " + std::to_string(scale) +
+                         ": does not reach the flat PSNR (target <= 0.55x): missed");
+    }
+    if (at <= 0)
       std::printf(
           "| **SOI, residual scale %d** | does not reach the flat PSNR %.2f dB in q50..95 | | | | "
           "| |\n",
@@ -181,6 +190,11 @@ void LeaveOneOut(const Scene& s, int count) {
   std::printf("| nearest image | %.2f | %.2f |\n", mean(nearest), Median(nearest));
   std::printf("\nMorph minus blend: %+.2f dB; morph minus nearest: %+.2f dB.\n",
               mean(morph) - mean(blend), mean(morph) - mean(nearest));
+  const double gain = std::min(mean(morph) - mean(blend), mean(morph) - mean(nearest));
+  verdicts.push_back(
+      "leave-one-out: the proxy morph beats the better of nearest image and unwarped "
+      "blend by " +
+      Fmt(gain) + " dB (target >= 1 dB): " + (gain >= 1.0 ? "met" : "missed"));
 }
 
 void FrameRate(int size, int frames) {
