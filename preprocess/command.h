@@ -41,5 +41,6 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run);  // denoise, rtpi-
 void RegisterPlanesCommands(CLI::App& app, RunFn& run);        // planes (hybrid layer)
 void RegisterMeshColorCommands(CLI::App& app, RunFn& run);     // mesh-color (paper 003)
 void RegisterExportCommands(CLI::App& app, RunFn& run);        // export-potree
+void RegisterSoiCommands(CLI::App& app, RunFn& run);           // soi-build, soi-verify, soi-info
 
 }  // namespace pw::prep

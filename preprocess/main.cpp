@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   pw::prep::RegisterPlanesCommands(app, run);
   pw::prep::RegisterMeshColorCommands(app, run);
   pw::prep::RegisterExportCommands(app, run);
+  pw::prep::RegisterSoiCommands(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
