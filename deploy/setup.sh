@@ -14,7 +14,7 @@ PACKAGES=(
   libopenimageio-dev openimageio-tools libopencv-dev
   libpcl-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev libspdlog-dev
-  libcgal-dev libturbojpeg0-dev                  # Sea of Images: exact Delaunay, one JPEG codec
+  libcgal-dev libturbojpeg0-dev zlib1g-dev       # Sea of Images: exact Delaunay, one JPEG codec, deflate
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-matplotlib python3-numpy       # benchmark plots (Debian's /usr/bin/python3)
   nodejs npm chromium                            # interop tests: Potree page in a browser (tests/interop)
