@@ -9,9 +9,7 @@
 #include "core/version.h"
 #include "server/wall_server.h"
 #include "wall/wall_config.h"
-#ifdef PW_HAVE_STANDALONE
 #include "server/standalone.h"
-#endif
 
 namespace {
 
@@ -25,7 +23,6 @@ bool HasFlag(int argc, char** argv, const char* flag) {
 
 int main(int argc, char** argv) {
   if (HasFlag(argc, argv, "--standalone")) {
-#ifdef PW_HAVE_STANDALONE
     CLI::App app{"pw-server --standalone: one process renders a model (no MPI, no wall)"};
     app.set_version_flag("--version", std::string("pw-server ") + pw::core::Version());
     bool standalone = true;
@@ -34,11 +31,6 @@ int main(int argc, char** argv) {
     pw::server::AddStandaloneOptions(app, so);
     CLI11_PARSE(app, argc, argv);
     return pw::server::RunStandalone(so);
-#else
-    std::fprintf(stderr,
-                 "pw-server: --standalone is not part of this build yet (server/standalone.h)\n");
-    return 2;
-#endif
   }
 
   CLI::App app{

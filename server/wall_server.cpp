@@ -19,9 +19,7 @@
 
 #include "image/image.h"
 #include "net/messages.h"
-#ifdef PW_HAVE_GFX
 #include "gfx/context.h"
-#endif
 #include "net/transport.h"
 #include "wall/hang_timeout.h"
 #include "wall/wall_config.h"
@@ -147,9 +145,7 @@ std::string Trunc(std::string s, size_t n) {
 
 struct RankSetup {
   wall::WallConfig cfg;
-#ifdef PW_HAVE_GFX
   std::unique_ptr<gfx::Context> window;  // declared before the renderer: destroyed after it
-#endif
   std::unique_ptr<viewer::FrameRenderer> renderer;
   std::unique_ptr<net::ServerLink> link;
 };
@@ -187,14 +183,11 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
   s.height = rs.cfg.geometry.tile_height;
   bool windows = o.present == "window";
   if (o.present == "auto") {
-#ifdef PW_HAVE_GFX
     windows = rs.cfg.fullscreen && gfx::WindowSystemAvailable();
-#endif
   } else if (o.present != "window" && o.present != "offscreen") {
     return "unknown --present '" + o.present + "' (auto, window or offscreen)";
   }
   if (windows) {
-#ifdef PW_HAVE_GFX
     if (o.renderer != "model") return "tiles in windows need --renderer model";
     gfx::ContextOptions co;
     co.backend = "glfw";
@@ -213,26 +206,14 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
              (tile.display.empty() ? std::string("(inherited)") : tile.display) +
              "': " + c.error().message;
     rs.window = std::move(*c);
-#else
-    return "this pw-server was built without window support (common/gfx)";
-#endif
   }
   if (o.renderer == "test") {
     rs.renderer = CreateTestSceneRenderer(s, o.test_scene);
   } else if (o.renderer == "model") {
-#ifdef PW_HAVE_VIEWER
-#ifdef PW_HAVE_GFX
     auto r = rs.window ? viewer::CreateFrameRenderer(model, s, rs.window.get())
                        : viewer::CreateFrameRenderer(model, s);
-#else
-    auto r = viewer::CreateFrameRenderer(model, s);
-#endif
     if (!r.ok()) return "host " + host + ": " + r.error().message;
     rs.renderer = std::move(*r);
-#else
-    return "this pw-server was built without the viewer library (common/viewer); use "
-           "--renderer test for the synthetic scene";
-#endif
   } else {
     return "unknown renderer '" + o.renderer + "' (model or test)";
   }
@@ -390,7 +371,6 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         render_error = st.error().message;
       }
     }
-#ifdef PW_HAVE_GFX
     // A window gets the finished image now; it is swapped only after the barrier.
     if (rs.window && rep.ok) {
       if (auto ds = rs.renderer->Display(*rs.window); !ds.ok()) {
@@ -398,7 +378,6 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         render_error = ds.error().message;
       }
     }
-#endif
     if (!render_error.empty() && render_errors_printed++ < 5)
       std::fprintf(stderr, "pw-server: rank %d: frame %llu: %s\n", rank,
                    (unsigned long long)cmd.frame, render_error.c_str());
@@ -480,13 +459,11 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
 
     // Present / write, after the barrier (outside the timed frame): every tile swaps after
     // every tile has finished drawing.
-#ifdef PW_HAVE_GFX
     if (rs.window) {
       if (auto ps = rs.window->Present(); !ps.ok() && render_errors_printed++ < 5)
         std::fprintf(stderr, "pw-server: rank %d: %s\n", rank, ps.error().message.c_str());
       (void)rs.window->PollEvents();
     }
-#endif
     if (!o.write_tiles.empty() || !o.write_wall.empty()) {
       auto img = rs.renderer->ReadColor();
       image::Image tile_img = img.ok()
@@ -540,11 +517,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
 
   if (rank == 0 && o.json) {
     nlohmann::json j;
-#ifdef PW_HAVE_GFX
     j["present"] = rs.window ? rs.window->info().platform : std::string("offscreen");
-#else
-    j["present"] = "offscreen";
-#endif
     j["frames"] = frames;
     j["ranks"] = size;
     j["coherence_violations"] = violations;
