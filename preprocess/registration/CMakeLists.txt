@@ -24,6 +24,8 @@ add_library(pw_prep_registration STATIC
             pose_graph.cpp pose_graph.h
             correspondences.cpp correspondences.h
             register_scans.cpp register_scans.h
+            robust_icp.cpp robust_icp.h
+            confidence.cpp confidence.h
             pcl_align.h pcl_icp.cpp pcl_features.cpp
             camera_model.cpp camera_model.h
             camera_cv.h camera_cv.cpp

@@ -4,7 +4,9 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,7 +33,8 @@ using core::Vec3d;
 bool EndsWith(const std::string& s, const std::string& suffix) {
   if (s.size() < suffix.size()) return false;
   std::string t = s.substr(s.size() - suffix.size());
-  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  std::transform(t.begin(), t.end(), t.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
   return t == suffix;
 }
 
@@ -52,7 +55,8 @@ core::Status WriteChunk(const std::string& path, const io::PointChunk& chunk) {
 
 Eigen::Matrix4d PoseMatrix(const io::Pose& p) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = Eigen::Quaterniond(p.qw, p.qx, p.qy, p.qz).normalized().toRotationMatrix();
+  m.topLeftCorner<3, 3>() =
+      Eigen::Quaterniond(p.qw, p.qx, p.qy, p.qz).normalized().toRotationMatrix();
   m.topRightCorner<3, 1>() = Eigen::Vector3d(p.t.x, p.t.y, p.t.z);
   return m;
 }
@@ -131,8 +135,10 @@ int RunDenoise(DenoiseOpts& o) {
         const Vec3d d = io::RtpiToLocal(unit);
         const double nn = core::Norm(n), dn = core::Dot(d, n);
         double r = core::Dot(q, d);
-        if (nn > 0 && std::abs(dn) > 0.1 * nn) r = core::Dot(q, n) / dn;
-        else if (nn > 0) ++along_ray_grazing;
+        if (nn > 0 && std::abs(dn) > 0.1 * nn)
+          r = core::Dot(q, n) / dn;
+        else if (nn > 0)
+          ++along_ray_grazing;
         if (std::isfinite(r) && r > 0) s.r = r;
       }
     if (auto st = io::WriteRtpi(o.output, rtpi); !st.ok()) return ReportError(st.error());
@@ -159,11 +165,12 @@ int RunDenoise(DenoiseOpts& o) {
     if (EndsWith(o.output, ".rtpi")) j["along_ray_grazing"] = along_ray_grazing;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("denoise: %zu points in %.2f s (%.0f points/s); degree2 %llu, degree1 %llu, plane %llu, "
-                "unsmoothed (too few neighbours) %llu, invalid %llu\n",
-                chunk.size(), m.seconds, pps, (unsigned long long)m.count[0],
-                (unsigned long long)m.count[1], (unsigned long long)m.count[2],
-                (unsigned long long)m.count[3], (unsigned long long)m.count[4]);
+    std::printf(
+        "denoise: %zu points in %.2f s (%.0f points/s); degree2 %llu, degree1 %llu, plane %llu, "
+        "unsmoothed (too few neighbours) %llu, invalid %llu\n",
+        chunk.size(), m.seconds, pps, (unsigned long long)m.count[0],
+        (unsigned long long)m.count[1], (unsigned long long)m.count[2],
+        (unsigned long long)m.count[3], (unsigned long long)m.count[4]);
   }
   return 0;
 }
@@ -172,19 +179,50 @@ int RunDenoise(DenoiseOpts& o) {
 struct RegisterOpts {
   std::vector<std::string> scans;
   std::string output, picks, initial;
-  bool no_icp = false, no_auto = false, point_to_plane = false, global = false, json = false;
-  bool svd = false, levelled = false;
+  bool no_icp = false, no_auto = false, auto_start = false, point_to_plane = false, global = false;
+  bool json = false, svd = false, levelled = false, accept_doubtful = false;
   std::vector<double> up = {0, 0, 1};
-  double max_distance = 0.05, epsilon = 1e-8, voxel = 0, min_overlap = 0.05, max_tilt = 0;
-  int iterations = 50, rounds = 3;
+  std::vector<std::string> origins;  // NAME=X,Y,Z
+  double max_distance = 0, initial_error = 0, voxel = 0, min_overlap = 0.05, max_tilt = 0;
+  int iterations = 30, rounds = 3;
 };
 
+nlohmann::json ConfidenceJson(const reg::PairConfidence& c) {
+  nlohmann::json j = {{"overlap_moving", c.overlap_moving},
+                      {"overlap_fixed", c.overlap_fixed},
+                      {"residual_median", c.residual_median},
+                      {"residual_ratio", c.residual_ratio},
+                      {"noise", c.noise},
+                      {"spacing", c.spacing},
+                      {"noise_level", c.noise_level},
+                      {"constraint", c.constraint},
+                      {"free_space", nullptr},
+                      {"reasons", c.reasons}};
+  if (c.free_space) j["free_space"] = *c.free_space;
+  return j;
+}
+
+std::string Reasons(const reg::PairConfidence& c) {
+  std::string s;
+  for (const auto& r : c.reasons) s += (s.empty() ? "" : "; ") + r;
+  return s;
+}
+
 int RunRegister(RegisterOpts& o) {
-  if (o.scans.size() < 2) return Report("rtpi-register: give at least two scans (the first is fixed)");
+  if (o.scans.size() < 2)
+    return Report("rtpi-register: give at least two scans (the first is fixed)");
   if (!o.picks.empty() && o.scans.size() != 2)
-    return Report("rtpi-register: --picks needs exactly two scans (moving pairs first, fixed second)");
+    return Report(
+        "rtpi-register: --picks needs exactly two scans (moving pairs first, fixed second)");
+  if (o.auto_start && o.no_auto)
+    return Report("rtpi-register: --auto and --no-auto exclude each other");
+  if (o.max_distance < 0 || o.initial_error < 0 || !std::isfinite(o.max_distance) ||
+      !std::isfinite(o.initial_error))
+    return Report("rtpi-register: --max-distance and --initial-error must be >= 0");
   std::vector<std::vector<Vec3d>> pts, nrm;  // nrm[k] empty where scan k has no normals
-  for (const auto& s : o.scans) {
+  std::vector<std::optional<Eigen::Vector3d>> origin(o.scans.size());
+  for (size_t k = 0; k < o.scans.size(); ++k) {
+    const std::string& s = o.scans[k];
     auto r = io::ReadAll(s);
     if (!r.ok()) return ReportError(r.error());
     if (r->size() < 10) return Report(s + ": fewer than 10 points, nothing to register");
@@ -192,6 +230,29 @@ int RunRegister(RegisterOpts& o) {
     nrm.emplace_back();
     if (r->has(io::kNormal))
       for (const auto& n : r->normal) nrm.back().push_back({n.x, n.y, n.z});
+    if (EndsWith(s, ".rtpi")) {  // the station: the scanner origin in the file's frame
+      auto scan = io::ReadRtpi(s);
+      if (!scan.ok()) return ReportError(scan.error());
+      origin[k] = Eigen::Vector3d(scan->pose.t.x, scan->pose.t.y, scan->pose.t.z);
+    }
+  }
+  for (const auto& spec : o.origins) {
+    const size_t eq = spec.rfind('=');
+    double x, y, z;
+    char tail;
+    if (eq == std::string::npos ||
+        std::sscanf(spec.c_str() + eq + 1, "%lf,%lf,%lf%c", &x, &y, &z, &tail) != 3 ||
+        !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+      return Report("rtpi-register: --origin '" + spec + "' is not NAME=X,Y,Z");
+    const std::string nm = spec.substr(0, eq);
+    bool found = false;
+    for (size_t k = 0; k < o.scans.size(); ++k)
+      if (o.scans[k] == nm || BaseName(o.scans[k]) == nm) {
+        origin[k] = Eigen::Vector3d(x, y, z);
+        found = true;
+      }
+    if (!found)
+      return Report("rtpi-register: --origin names " + nm + ", which is not a given scan");
   }
   if (o.up.size() != 3 || !(std::hypot(o.up[0], o.up[1], o.up[2]) > 0))
     return Report("rtpi-register: --up needs three numbers, not all zero");
@@ -207,14 +268,13 @@ int RunRegister(RegisterOpts& o) {
     }
     have_initial = true;
   }
-  reg::IcpOptions icp;
-  icp.max_iterations = o.iterations;
-  icp.max_correspondence_distance = o.max_distance;
-  icp.transformation_epsilon = o.epsilon;
-  icp.point_to_plane = o.point_to_plane;
+  // A given start is used as it is; the automatic coarse search runs without one, or with --auto.
+  const bool coarse_search = have_initial ? o.auto_start : !o.no_auto;
   reg::PairOptions po;
   po.use_icp = !o.no_icp;
-  po.icp = icp;
+  po.refine.start_distance = o.max_distance;
+  po.refine.iterations = o.iterations;
+  po.initial_error = o.initial_error;
   po.features.voxel = o.voxel;
   po.features.levelled = o.levelled;
   po.features.up = {o.up[0], o.up[1], o.up[2]};
@@ -224,8 +284,14 @@ int RunRegister(RegisterOpts& o) {
   core::ProgressLine line;
   std::vector<reg::RigidPose> poses = initial;
   const bool pairwise = o.scans.size() == 2 && !o.global;
+  std::vector<std::string> doubtful;  // "A -> B: reasons"
+  double chain_spacing = 0;
+  auto place = [&](const std::optional<Eigen::Vector3d>& x, const reg::RigidPose& P) {
+    return x ? std::optional<Eigen::Vector3d>(P.Apply(*x)) : std::nullopt;
+  };
   // Pairwise chain (also the start of the global mode when no initial poses were given):
   // scan k moves onto scan k-1 as already placed.
+  std::vector<reg::RigidPose> chain_poses;
   if (pairwise || !have_initial) {
     for (size_t k = 1; k < pts.size(); ++k) {
       const auto fixed = reg::TransformPoints(pts[k - 1], poses[k - 1]);
@@ -246,7 +312,8 @@ int RunRegister(RegisterOpts& o) {
       auto rotated = [&](size_t s) {
         std::vector<Vec3d> n(nrm[s].size());
         for (size_t i = 0; i < n.size(); ++i) {
-          const Eigen::Vector3d v = poses[s].R * Eigen::Vector3d(nrm[s][i].x, nrm[s][i].y, nrm[s][i].z);
+          const Eigen::Vector3d v =
+              poses[s].R * Eigen::Vector3d(nrm[s][i].x, nrm[s][i].y, nrm[s][i].z);
           n[i] = {v.x(), v.y(), v.z()};
         }
         return n;
@@ -254,70 +321,170 @@ int RunRegister(RegisterOpts& o) {
       const auto moving_n = rotated(k), fixed_n = rotated(k - 1);
       po.features.source_normals = moving_n.empty() ? nullptr : &moving_n;
       po.features.target_normals = fixed_n.empty() ? nullptr : &fixed_n;
+      po.moving_normals = po.features.source_normals;
+      po.fixed_normals = po.features.target_normals;
+      po.moving_origin = use_picks ? origin[k] : place(origin[k], poses[k]);
+      po.fixed_origin = place(origin[k - 1], poses[k - 1]);
+      line.fn()({"registering " + BaseName(o.scans[k]), k - 1, pts.size() - 1, "pairs"});
       auto r = reg::AlignPair(use_picks ? pts[k] : moving, fixed, use_picks ? &pp.a : nullptr,
                               use_picks ? &pp.b : nullptr, use_picks ? &pp.w : nullptr,
-                              !use_picks && o.no_auto, Eigen::Matrix4d::Identity(), po);
+                              !use_picks && !coarse_search, Eigen::Matrix4d::Identity(), po);
       po.features.source_normals = po.features.target_normals = nullptr;  // they die here
+      po.moving_normals = po.fixed_normals = nullptr;
       if (!r.ok()) return Report(o.scans[k] + " -> " + o.scans[k - 1] + ": " + r.error().message);
       const Eigen::Matrix4d T = use_picks ? r->transform : Eigen::Matrix4d(r->transform * start);
       poses[k] = reg::FromMatrix(T);
+      chain_spacing = std::max(chain_spacing, r->confidence.spacing);
+      const auto& c = r->confidence;
       nlohmann::json pj;
       pj["moving"] = o.scans[k];
       pj["fixed"] = o.scans[k - 1];
       pj["coarse"] = r->coarse;
       if (r->coarse == "picks")
-        pj["picks"] = {{"status", reg::ToString(r->picks.status)}, {"rms", r->picks.rms},
+        pj["picks"] = {{"status", reg::ToString(r->picks.status)},
+                       {"rms", r->picks.rms},
                        {"pairs", r->picks.used_pairs}};
       if (r->coarse == "features")
-        pj["features"] = {{"inliers", r->features.inliers}, {"fitness", r->features.fitness},
-                          {"seconds", r->features.seconds}, {"levelled", o.levelled},
+        pj["features"] = {{"inliers", r->features.inliers},
+                          {"fitness", r->features.fitness},
+                          {"seconds", r->features.seconds},
+                          {"levelled", o.levelled},
                           {"hypotheses", r->features.hypotheses},
-                          {"tilt_deg", r->features.tilt_deg}};
+                          {"tilt_deg", r->features.tilt_deg},
+                          {"voxel", r->features.voxel}};
       if (r->icp_ran)
-        pj["icp"] = {{"converged", r->icp.converged}, {"fitness", r->icp.fitness},
+        pj["icp"] = {{"schedule", r->icp.schedule},
+                     {"start_from", r->start_from},
+                     {"iterations", r->icp.iterations},
+                     {"matches", r->icp.matches},
                      {"seconds", r->icp.seconds}};
       pj["overlap"] = r->overlap.overlap;
       pj["residual_rms"] = r->overlap.rms;
       pj["residual_median"] = r->overlap.median;
+      pj["confidence"] = ConfidenceJson(c);
+      pj["verdict"] = c.verdict();
       pj["transform"] = MatrixJson(ToMatrix(poses[k]));
       js["pairs"].push_back(pj);
-      if (!o.json)
-        std::printf("%s -> %s: %s%s, overlap %.1f%%, residual RMS %.3g m, median %.3g m\n",
-                    BaseName(o.scans[k]).c_str(), BaseName(o.scans[k - 1]).c_str(),
-                    r->coarse.c_str(), r->icp_ran ? " + ICP" : "", 100 * r->overlap.overlap,
-                    r->overlap.rms, r->overlap.median);
+      if (!c.ok)
+        doubtful.push_back(BaseName(o.scans[k]) + " -> " + BaseName(o.scans[k - 1]) + ": " +
+                           Reasons(c));
+      if (!o.json) {
+        std::printf(
+            "%s -> %s: %s%s, overlap %.1f%% / %.1f%% at %.3g m, residual median %.3g m "
+            "(%.2f x noise)%s: %s%s%s\n",
+            BaseName(o.scans[k]).c_str(), BaseName(o.scans[k - 1]).c_str(), r->coarse.c_str(),
+            r->icp_ran ? " + ICP" : "", 100 * c.overlap_moving, 100 * c.overlap_fixed,
+            c.noise_level, c.residual_median, c.residual_ratio,
+            c.free_space
+                ? (", free space " + std::to_string(100 * *c.free_space).substr(0, 5) + "%").c_str()
+                : "",
+            c.verdict().c_str(), c.ok ? "" : " (", c.ok ? "" : (Reasons(c) + ")").c_str());
+      }
     }
+    line.Finish();
   }
+  chain_poses = poses;
+  int rc = 0;
   if (!pairwise) {
     reg::GlobalOptions go;
-    go.icp = icp;
+    go.icp.max_correspondence_distance = o.max_distance > 0 ? o.max_distance
+                                         : have_initial
+                                             ? (o.initial_error > 0 ? o.initial_error : 0)
+                                             : 8 * chain_spacing;
     go.rounds = o.rounds;
     go.min_overlap = o.min_overlap;
+    for (const auto& s : o.scans) go.names.push_back(BaseName(s));
+    if (!(go.icp.max_correspondence_distance > 0)) {
+      // From a given start without --initial-error: min(0.5 m, extent / 4) of the largest scan.
+      double ext = 0;
+      for (const auto& p : pts) ext = std::max(ext, reg::ScanModel(p).extent());
+      go.icp.max_correspondence_distance = std::min(0.5, ext / 4);
+    }
     auto g = reg::RegisterGlobal(pts, poses, go, line.fn());
     line.Finish();
-    if (!g.ok()) return ReportError(g.error());
-    poses = g->poses;
-    js["global"] = {{"rms_before", g->rms_before}, {"rms_after", g->rms_after},
-                    {"seconds", g->seconds}};
-    for (const auto& e : g->edges) {
-      js["global"]["edges"].push_back({{"i", e.i}, {"j", e.j}, {"overlap", e.overlap},
-                                       {"residual_rms", e.rms}, {"residual_median", e.median},
-                                       {"pairs", e.pairs}});
-      if (!o.json)
-        std::printf("edge %s - %s: overlap %.1f%%, residual RMS %.3g m, median %.3g m\n",
-                    BaseName(o.scans[e.i]).c_str(), BaseName(o.scans[e.j]).c_str(),
-                    100 * e.overlap, e.rms, e.median);
+    if (!g.ok()) {
+      // The start poses are still written, so that nothing of the pairwise work is lost.
+      reg::TransformsFile tf;
+      for (size_t k = 0; k < o.scans.size(); ++k)
+        tf.scans.push_back({BaseName(o.scans[k]), ToIoPose(ToMatrix(poses[k]))});
+      if (auto st = reg::WriteTransforms(o.output, tf); !st.ok()) return ReportError(st.error());
+      return Report(g.error().message + " (the start poses were written to " + o.output + ")");
     }
+    poses = g->poses;
+    js["global"] = {{"rms_before", g->rms_before},
+                    {"rms_after", g->rms_after},
+                    {"seconds", g->seconds},
+                    {"lever", g->lever}};
+    for (size_t k = 0; k < o.scans.size(); ++k) {
+      js["global"]["scans"].push_back({{"scan", o.scans[k]},
+                                       {"score_start", g->score_start[k]},
+                                       {"score_solved", g->score_solved[k]},
+                                       {"kept_start", bool(g->kept_start[k])}});
+      if (g->kept_start[k])
+        std::fprintf(stderr,
+                     "pw-prep: rtpi-register: %s keeps its start pose: the joint solve raised its "
+                     "residual score from %.3g m to %.3g m\n",
+                     o.scans[k].c_str(), g->score_start[k], g->score_solved[k]);
+    }
+    // Verdicts of the global edges, with the final poses (each scan in its own frame).
+    std::vector<std::unique_ptr<reg::ScanModel>> models(pts.size());
+    auto model = [&](size_t k) -> const reg::ScanModel& {
+      if (!models[k]) {
+        models[k] = std::make_unique<reg::ScanModel>(pts[k]);
+        models[k]->Orient(origin[k], nrm[k].empty() ? nullptr : &nrm[k]);
+      }
+      return *models[k];
+    };
+    doubtful.clear();
+    std::vector<bool> has_ok(pts.size(), false);
+    for (const auto& e : g->edges) {
+      const Eigen::Matrix4d T =
+          ToMatrix(reg::RigidPose{poses[e.j].R.transpose() * poses[e.i].R,
+                                  poses[e.j].R.transpose() * (poses[e.i].t - poses[e.j].t)});
+      const auto c = reg::AssessPair(model(e.i), model(e.j), T, origin[e.i], origin[e.j]);
+      if (c.ok) has_ok[e.i] = has_ok[e.j] = true;
+      js["global"]["edges"].push_back({{"i", e.i},
+                                       {"j", e.j},
+                                       {"moving", o.scans[e.i]},
+                                       {"fixed", o.scans[e.j]},
+                                       {"overlap", e.overlap},
+                                       {"residual_rms", e.rms},
+                                       {"residual_median", e.median},
+                                       {"pairs", e.pairs},
+                                       {"confidence", ConfidenceJson(c)},
+                                       {"verdict", c.verdict()}});
+      if (!o.json)
+        std::printf(
+            "edge %s - %s: overlap %.1f%% / %.1f%%, residual median %.3g m (%.2f x noise): "
+            "%s%s%s%s\n",
+            BaseName(o.scans[e.i]).c_str(), BaseName(o.scans[e.j]).c_str(), 100 * c.overlap_moving,
+            100 * c.overlap_fixed, c.residual_median, c.residual_ratio, c.verdict().c_str(),
+            c.ok ? "" : " (", c.ok ? "" : Reasons(c).c_str(), c.ok ? "" : ")");
+    }
+    for (size_t k = 0; k < pts.size(); ++k)
+      if (!has_ok[k]) doubtful.push_back(BaseName(o.scans[k]) + ": no edge with an ok verdict");
     if (!o.json)
       std::printf("global: pose-graph RMS %.3g m -> %.3g m in %.1f s\n", g->rms_before,
                   g->rms_after, g->seconds);
   }
+  js["verdict"] = doubtful.empty() ? "ok" : "doubtful";
   reg::TransformsFile tf;
   for (size_t k = 0; k < o.scans.size(); ++k)
     tf.scans.push_back({BaseName(o.scans[k]), ToIoPose(ToMatrix(poses[k]))});
   if (auto st = reg::WriteTransforms(o.output, tf); !st.ok()) return ReportError(st.error());
   if (o.json) std::printf("%s\n", js.dump(2).c_str());
-  return 0;
+  if (!doubtful.empty()) {
+    for (const auto& d : doubtful)
+      std::fprintf(stderr, "pw-prep: rtpi-register: doubtful: %s\n", d.c_str());
+    if (!o.accept_doubtful) {
+      std::fprintf(stderr,
+                   "pw-prep: rtpi-register: %zu doubtful result(s); %s was written, exit 2 "
+                   "(--accept-doubtful to accept)\n",
+                   doubtful.size(), o.output.c_str());
+      rc = 2;
+    }
+  }
+  return rc;
 }
 
 // ---------------------------------------------------------------- colorize
@@ -345,17 +512,23 @@ int RunCalibrate(ColorizeOpts& o) {
   }
   auto rep = reg::CalibrateFromCheckerboards(imgs, co);
   if (!rep.ok()) return ReportError(rep.error());
-  if (auto st = reg::WriteIntrinsics(o.calibrate, rep->intrinsics); !st.ok()) return ReportError(st.error());
+  if (auto st = reg::WriteIntrinsics(o.calibrate, rep->intrinsics); !st.ok())
+    return ReportError(st.error());
   const auto& k = rep->intrinsics;
   if (o.json) {
-    nlohmann::json j = {{"views_used", rep->views_used}, {"rms_px", k.rms}, {"fx", k.fx},
-                        {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy},
+    nlohmann::json j = {{"views_used", rep->views_used},
+                        {"rms_px", k.rms},
+                        {"fx", k.fx},
+                        {"fy", k.fy},
+                        {"cx", k.cx},
+                        {"cy", k.cy},
                         {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}}};
     j["board_found"] = rep->board_found;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("calibrated from %zu of %zu photos: f = (%.2f, %.2f), c = (%.2f, %.2f), RMS %.3f px\n",
-                rep->views_used, imgs.size(), k.fx, k.fy, k.cx, k.cy, k.rms);
+    std::printf(
+        "calibrated from %zu of %zu photos: f = (%.2f, %.2f), c = (%.2f, %.2f), RMS %.3f px\n",
+        rep->views_used, imgs.size(), k.fx, k.fy, k.cx, k.cy, k.rms);
   }
   return 0;
 }
@@ -395,13 +568,17 @@ int RunColorize(ColorizeOpts& o) {
       po.ransac_threshold_px = o.ransac_px;
       po.max_rms_px = o.max_rms;
       const reg::PnpResult r = reg::SolvePnp(pairs->point, pairs->pixel, *k, po);
-      pj["pnp"] = {{"status", reg::ToString(r.status)}, {"message", r.message},
-                   {"rms_px", r.rms_px}, {"inliers", r.inliers}, {"method", reg::ToString(r.method_used)}};
+      pj["pnp"] = {{"status", reg::ToString(r.status)},
+                   {"message", r.message},
+                   {"rms_px", r.rms_px},
+                   {"inliers", r.inliers},
+                   {"method", reg::ToString(r.method_used)}};
       if (r.status != reg::PnpStatus::kOk)
         return Report(o.picks[p] + ": pose " + reg::ToString(r.status) + ": " + r.message);
       pose = r.pose;
       if (p < o.pose_out.size())
-        if (auto st = reg::WriteCameraPose(o.pose_out[p], pose); !st.ok()) return ReportError(st.error());
+        if (auto st = reg::WriteCameraPose(o.pose_out[p], pose); !st.ok())
+          return ReportError(st.error());
     } else {
       auto pr = reg::ReadCameraPose(o.poses[p]);
       if (!pr.ok()) return ReportError(pr.error());
@@ -446,7 +623,8 @@ int RunColorize(ColorizeOpts& o) {
     } else if (!had_color) {
       uint16_t g = 0;
       if (grey && imax > 0 && std::isfinite(chunk.intensity[i])) {
-        g = uint16_t(std::clamp(double(chunk.intensity[i]) / double(imax), 0.0, 1.0) * 65535.0 + 0.5);
+        g = uint16_t(std::clamp(double(chunk.intensity[i]) / double(imax), 0.0, 1.0) * 65535.0 +
+                     0.5);
         ++filled;
       }
       chunk.color[i] = {g, g, g};
@@ -466,8 +644,9 @@ int RunColorize(ColorizeOpts& o) {
                                   {"visible", res->photos[p].visible}};
     std::printf("%s\n", js.dump(2).c_str());
   } else {
-    std::printf("colorize: %zu of %zu points coloured from %zu photos (%zu by fallback) in %.2f s\n",
-                res->colored_count, chunk.size(), np, res->fallback_count, res->seconds);
+    std::printf(
+        "colorize: %zu of %zu points coloured from %zu photos (%zu by fallback) in %.2f s\n",
+        res->colored_count, chunk.size(), np, res->fallback_count, res->seconds);
   }
   return 0;
 }
@@ -480,14 +659,19 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
       "MLS projection (Levin, theta = exp(-d^2/h^2), h = 4a) with normals towards the scanner",
       [](CLI::App& s, DenoiseOpts& o) {
         s.add_option("input", o.input, "point file or .rtpi scan")->required();
-        s.add_option("-o,--output", o.output, "output (.rtpi keeps the scan structure; else normals are added)")->required();
-        s.add_option("--accuracy", o.accuracy, "scanner accuracy a in metres (h = 4a)")->capture_default_str();
+        s.add_option("-o,--output", o.output,
+                     "output (.rtpi keeps the scan structure; else normals are added)")
+            ->required();
+        s.add_option("--accuracy", o.accuracy, "scanner accuracy a in metres (h = 4a)")
+            ->capture_default_str();
         s.add_option("--h", o.h, "Gaussian width h in metres (overrides --accuracy)");
         s.add_option("--support", o.support, "support radius in metres (default 3h)");
         s.add_option("--degree", o.degree, "polynomial degree 0, 1 or 2")->capture_default_str();
-        s.add_option("--min-neighbors", o.min_neighbors, "fewer neighbours: point kept unsmoothed")->capture_default_str();
+        s.add_option("--min-neighbors", o.min_neighbors, "fewer neighbours: point kept unsmoothed")
+            ->capture_default_str();
         s.add_option("--threads", o.threads, "worker threads (0: all cores)");
-        s.add_option("--viewpoint", o.viewpoint, "scanner origin x y z for normal orientation")->expected(3);
+        s.add_option("--viewpoint", o.viewpoint, "scanner origin x y z for normal orientation")
+            ->expected(3);
         s.add_flag("--json", o.json, "print a JSON report");
       },
       RunDenoise);
@@ -496,23 +680,48 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
       "rigid registration: picks (Horn) or FPFH + RANSAC, ICP refinement, global pose graph",
       [](CLI::App& s, RegisterOpts& o) {
         s.add_option("scans", o.scans, "scans; the first is the fixed reference")->required();
-        s.add_option("-o,--output", o.output, "transforms file to write (docs/formats/transforms.md)")->required();
-        s.add_option("--picks", o.picks, "picked pairs, moving scan first (docs/formats/correspondences.md)");
+        s.add_option("-o,--output", o.output,
+                     "transforms file to write (docs/formats/transforms.md)")
+            ->required();
+        s.add_option("--picks", o.picks,
+                     "picked pairs, moving scan first (docs/formats/correspondences.md)");
         s.add_option("--initial", o.initial, "start from the poses of this transforms file");
         s.add_flag("--no-icp", o.no_icp, "skip ICP refinement (pairwise mode)");
+        s.add_option("--initial-error", o.initial_error,
+                     "uncertainty of the --initial start (m): the first ICP distance (0: min(0.5 "
+                     "m, extent / 4))");
+        s.add_flag("--auto", o.auto_start,
+                   "run the automatic (FPFH + RANSAC) coarse search even with --initial");
         s.add_flag("--no-auto", o.no_auto, "no automatic (FPFH + RANSAC) coarse alignment");
-        s.add_flag("--point-to-plane", o.point_to_plane, "point-to-plane ICP");
+        s.add_flag("--point-to-plane", o.point_to_plane,
+                   "point-to-plane ICP (the only kind now; accepted for older scripts)");
+        s.add_option("--origin", o.origins,
+                     "scanner origin of a scan, NAME=X,Y,Z in its file's frame (repeat; .rtpi "
+                     "scans carry theirs)");
+        s.add_flag("--accept-doubtful", o.accept_doubtful,
+                   "exit 0 even when a pair's verdict is doubtful");
         s.add_flag("--svd", o.svd, "also report the SVD (Umeyama) solution of the picks");
         s.add_flag("--global", o.global, "pose-graph alignment even for two scans");
-        s.add_option("--max-distance", o.max_distance, "ICP max correspondence distance (m)")->capture_default_str();
-        s.add_option("--iterations", o.iterations, "ICP iterations")->capture_default_str();
-        s.add_option("--epsilon", o.epsilon, "ICP transformation epsilon")->capture_default_str();
-        s.add_option("--voxel", o.voxel, "FPFH downsampling leaf (m; 0: 1/100 of the extent)");
-        s.add_flag("--levelled", o.levelled, "scans share the vertical (levelled scanner): the automatic start searches heading + translation only");
-        s.add_option("--max-tilt", o.max_tilt, "6-DOF automatic start: refuse results that tip --up by more degrees (0: off)");
-        s.add_option("--up", o.up, "the vertical of --levelled, x y z")->expected(3)->capture_default_str();
-        s.add_option("--rounds", o.rounds, "global rounds (distance halves each round)")->capture_default_str();
-        s.add_option("--min-overlap", o.min_overlap, "pairs below this overlap are not edges")->capture_default_str();
+        s.add_option("--max-distance", o.max_distance,
+                     "first ICP correspondence distance (m; 0: from the start's uncertainty); "
+                     "halves down to 3 point spacings")
+            ->capture_default_str();
+        s.add_option("--iterations", o.iterations, "ICP iterations per distance at most")
+            ->capture_default_str();
+        s.add_option("--voxel", o.voxel, "FPFH downsampling leaf (m; 0: from the point spacing)");
+        s.add_flag("--levelled", o.levelled,
+                   "scans share the vertical (levelled scanner): the automatic start searches "
+                   "heading + translation only");
+        s.add_option(
+            "--max-tilt", o.max_tilt,
+            "6-DOF automatic start: refuse results that tip --up by more degrees (0: off)");
+        s.add_option("--up", o.up, "the vertical of --levelled, x y z")
+            ->expected(3)
+            ->capture_default_str();
+        s.add_option("--rounds", o.rounds, "global rounds (distance halves each round)")
+            ->capture_default_str();
+        s.add_option("--min-overlap", o.min_overlap, "pairs below this overlap are not edges")
+            ->capture_default_str();
         s.add_flag("--json", o.json, "print a JSON report");
       },
       RunRegister);
@@ -520,23 +729,31 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
       app, run, "colorize",
       "colours from photos: calibration, PnP extrinsics, visibility, median/cos-d blending",
       [](CLI::App& s, ColorizeOpts& o) {
-        s.add_option("inputs", o.inputs, "point file (or checkerboard photos with --calibrate)")->required();
+        s.add_option("inputs", o.inputs, "point file (or checkerboard photos with --calibrate)")
+            ->required();
         s.add_option("-o,--output", o.output, "coloured point file");
         s.add_option("--photo", o.photos, "photo (repeat for several)");
         s.add_option("--intrinsics", o.intrinsics, "intrinsics JSON (one, or one per photo)");
         s.add_option("--picks", o.picks, "2-D/3-D picks per photo (PnP)");
         s.add_option("--pose", o.poses, "camera pose JSON per photo (instead of picks)");
         s.add_option("--pose-out", o.pose_out, "write the PnP pose of each photo here");
-        s.add_option("--unseen", o.unseen, "points no photo sees and without an input colour: intensity (grey) or black")
+        s.add_option("--unseen", o.unseen,
+                     "points no photo sees and without an input colour: intensity (grey) or black")
             ->check(CLI::IsMember({"intensity", "black"}))
             ->capture_default_str();
         s.add_flag("--undistort", o.undistort, "undistort the photos first (new K, no distortion)");
-        s.add_option("--reject", o.reject, "median rejection threshold d_T (0-255)")->capture_default_str();
-        s.add_option("--depth-tolerance", o.depth_tolerance, "visibility tolerance, fraction of depth")->capture_default_str();
-        s.add_option("--splat-scale", o.splat_scale, "depth splat radius in point spacings")->capture_default_str();
-        s.add_option("--ransac-px", o.ransac_px, "PnP RANSAC threshold (px)")->capture_default_str();
+        s.add_option("--reject", o.reject, "median rejection threshold d_T (0-255)")
+            ->capture_default_str();
+        s.add_option("--depth-tolerance", o.depth_tolerance,
+                     "visibility tolerance, fraction of depth")
+            ->capture_default_str();
+        s.add_option("--splat-scale", o.splat_scale, "depth splat radius in point spacings")
+            ->capture_default_str();
+        s.add_option("--ransac-px", o.ransac_px, "PnP RANSAC threshold (px)")
+            ->capture_default_str();
         s.add_option("--max-rms", o.max_rms, "PnP accept limit (px)")->capture_default_str();
-        s.add_option("--calibrate", o.calibrate, "calibrate from checkerboard photos, write intrinsics here");
+        s.add_option("--calibrate", o.calibrate,
+                     "calibrate from checkerboard photos, write intrinsics here");
         s.add_option("--board", o.board, "inner corners, e.g. 9x6")->capture_default_str();
         s.add_option("--square", o.square, "square size (m)")->capture_default_str();
         s.add_flag("--json", o.json, "print a JSON report");

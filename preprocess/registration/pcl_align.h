@@ -17,7 +17,7 @@ struct IcpOptions {
   double max_correspondence_distance = 0.05;
   double transformation_epsilon = 1e-8;
   double euclidean_fitness_epsilon = 0;  // 0: off (PCL's default is off as well)
-  bool point_to_plane = false;            // point-to-plane: target normals from k neighbours
+  bool point_to_plane = false;           // point-to-plane: target normals from k neighbours
   int normal_k = 10;
   bool reciprocal = false;
 };
@@ -25,7 +25,7 @@ struct IcpOptions {
 struct IcpResult {
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // source -> target
   bool converged = false;
-  double fitness = 0;       // PCL's fitness score: mean squared distance of close pairs
+  double fitness = 0;  // PCL's fitness score: mean squared distance of close pairs
   double seconds = 0;
 };
 
@@ -34,13 +34,13 @@ core::Result<IcpResult> IcpAlign(const std::vector<core::Vec3d>& source,
                                  const Eigen::Matrix4d& initial, const IcpOptions& options);
 
 struct FeatureAlignOptions {
-  double voxel = 0;            // downsampling leaf (0: 1/100 of the larger bounding-box diagonal)
-  double normal_radius = 0;    // 0: 2 * voxel
-  double feature_radius = 0;   // 0: 5 * voxel
+  double voxel = 0;           // downsampling leaf (0: DefaultVoxel from the point spacing)
+  double normal_radius = 0;   // 0: 2 * voxel
+  double feature_radius = 0;  // 0: 5 * voxel
   int max_iterations = 50000;
   int samples = 3;
   int correspondence_randomness = 5;
-  double similarity_threshold = 0.9;  // edge-length ratio of the prerejective test
+  double similarity_threshold = 0.9;       // edge-length ratio of the prerejective test
   double max_correspondence_distance = 0;  // inlier distance; 0: 1.5 * voxel
   double inlier_fraction = 0.25;
   core::Vec3d source_viewpoint, target_viewpoint;  // normals are flipped towards these
@@ -67,6 +67,7 @@ struct FeatureAlignResult {
   double seconds = 0;
   size_t hypotheses = 0;  // levelled mode: hypotheses that passed the pair test
   double tilt_deg = 0;    // angle between `up` and the transform's image of it
+  double voxel = 0;       // the downsampling leaf used
 };
 
 // Coarse alignment from FPFH features with PCL's SampleConsensusPrerejective (RANSAC that

@@ -1,10 +1,5 @@
 // FPFH features + SampleConsensusPrerejective behind pcl_align.h (one of the two files that
 // include PCL).
-#include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <random>
-#include <Eigen/Geometry>
 #include <pcl/features/fpfh.h>
 #include <pcl/features/normal_3d.h>
 #include <pcl/filters/voxel_grid.h>
@@ -13,8 +8,14 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/sample_consensus_prerejective.h>
 #include <pcl/search/kdtree.h>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
 
 #include "pcl_align.h"
+#include "robust_icp.h"
 
 namespace pw::reg {
 
@@ -181,11 +182,13 @@ core::Result<Eigen::Matrix4d> LevelledSearch(const Prepared& src, const Prepared
     h.votes = votes(h);
     if (top.size() < kKeep || h.votes > top.back().votes) {
       top.push_back(h);
-      std::sort(top.begin(), top.end(), [](const Hyp& x, const Hyp& y) { return x.votes > y.votes; });
+      std::sort(top.begin(), top.end(),
+                [](const Hyp& x, const Hyp& y) { return x.votes > y.votes; });
       if (top.size() > kKeep) top.pop_back();
     }
   }
-  if (top.empty()) return core::Fail("feature alignment: no pair of feature matches agreed in length");
+  if (top.empty())
+    return core::Fail("feature alignment: no pair of feature matches agreed in length");
   // Refine each kept hypothesis by least squares over its inlier matches (heading from the
   // centred horizontal components, then the translation), then keep the one that puts the most
   // source keypoints next to a target keypoint: the geometric overlap decides, not the votes.
@@ -224,7 +227,8 @@ core::Result<Eigen::Matrix4d> LevelledSearch(const Prepared& src, const Prepared
       Eigen::Vector3d cp = Eigen::Vector3d::Zero(), cq = Eigen::Vector3d::Zero();
       std::vector<uint32_t> in;
       for (uint32_t m = 0; m < matches.size(); ++m)
-        if ((apply(h, ps[matches[m].first]) - pt[matches[m].second]).squaredNorm() < md2) in.push_back(m);
+        if ((apply(h, ps[matches[m].first]) - pt[matches[m].second]).squaredNorm() < md2)
+          in.push_back(m);
       if (in.size() < 2) break;
       for (uint32_t m : in) cp += ps[matches[m].first], cq += pt[matches[m].second];
       cp /= double(in.size());
@@ -268,27 +272,23 @@ core::Result<FeatureAlignResult> FeatureAlign(const std::vector<core::Vec3d>& so
   if (source.size() < 10 || target.size() < 10)
     return core::Fail("feature alignment: need at least 10 points per cloud");
   const auto t0 = std::chrono::steady_clock::now();
-  auto bbox_diag = [](const std::vector<core::Vec3d>& p) {
-    core::Vec3d lo = p[0], hi = p[0];
-    for (const auto& q : p)
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min(lo[a], q[a]);
-        hi[a] = std::max(hi[a], q[a]);
-      }
-    return core::Norm(hi - lo);
-  };
-  const double voxel = o.voxel > 0 ? o.voxel : std::max(bbox_diag(source), bbox_diag(target)) / 100;
+  double voxel = o.voxel;
+  if (!(voxel > 0)) {
+    const ScanModel ms(source), mt(target);
+    voxel = DefaultVoxel(source, target, std::max(ms.spacing(), mt.spacing()));
+  }
   if (!(voxel > 0) || !std::isfinite(voxel)) return core::Fail("feature alignment: bad voxel size");
   const double nr = o.normal_radius > 0 ? o.normal_radius : 2 * voxel;
   const double fr = o.feature_radius > 0 ? o.feature_radius : 5 * voxel;
   const double md = o.max_correspondence_distance > 0 ? o.max_correspondence_distance : 1.5 * voxel;
   // One common offset (the target's first point) keeps float coordinates small.
   const Eigen::Vector3d offset(target[0].x, target[0].y, target[0].z);
-  PW_TRY_ASSIGN(Prepared src, Prepare(source, offset, o.source_viewpoint, o.source_normals, voxel, nr, fr,
-                                              "source"));
-  PW_TRY_ASSIGN(Prepared tgt, Prepare(target, offset, o.target_viewpoint, o.target_normals, voxel, nr, fr,
-                                              "target"));
+  PW_TRY_ASSIGN(Prepared src, Prepare(source, offset, o.source_viewpoint, o.source_normals, voxel,
+                                      nr, fr, "source"));
+  PW_TRY_ASSIGN(Prepared tgt, Prepare(target, offset, o.target_viewpoint, o.target_normals, voxel,
+                                      nr, fr, "target"));
   FeatureAlignResult r;
+  r.voxel = voxel;
   r.source_keypoints = src.cloud->size();
   r.target_keypoints = tgt.cloud->size();
   Eigen::Matrix4d local;

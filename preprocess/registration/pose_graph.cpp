@@ -44,18 +44,21 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
                                              const PoseGraphOptions& o) {
   const size_t n = initial.size();
   if (n == 0) return core::Fail("pose graph: no scans");
-  if (o.fixed >= n) return core::Fail("pose graph: fixed scan ", std::to_string(o.fixed), " out of range");
+  if (o.fixed >= n)
+    return core::Fail("pose graph: fixed scan ", std::to_string(o.fixed), " out of range");
   for (size_t e = 0; e < edges.size(); ++e) {
     const auto& E = edges[e];
     if (E.i >= n || E.j >= n || E.i == E.j)
       return core::Fail("pose graph: edge ", std::to_string(e), " joins bad scans ",
                         std::to_string(E.i), "-", std::to_string(E.j));
     if (!E.nq.empty() && E.nq.size() != E.q.size())
-      return core::Fail("pose graph: edge ", std::to_string(e), ": normals differ in count from pairs");
+      return core::Fail("pose graph: edge ", std::to_string(e),
+                        ": normals differ in count from pairs");
     if (E.p.size() != E.q.size())
       return core::Fail("pose graph: edge ", std::to_string(e), ": pair lists differ in size");
     if (!E.w.empty() && E.w.size() != E.p.size())
-      return core::Fail("pose graph: edge ", std::to_string(e), ": weights differ in count from pairs");
+      return core::Fail("pose graph: edge ", std::to_string(e),
+                        ": weights differ in count from pairs");
     for (double wk : E.w)
       if (!(wk >= 0) || !std::isfinite(wk))
         return core::Fail("pose graph: edge ", std::to_string(e), ": bad pair weight");
@@ -73,8 +76,11 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
     if (E.p.size() >= 3 && E.weight > 0) parent[find(E.i)] = find(E.j);
   for (size_t k = 0; k < n; ++k)
     if (find(k) != find(o.fixed))
-      return core::Fail("pose graph: scan ", std::to_string(k),
-                        " is not connected to the fixed scan by any overlapping pair");
+      return core::Fail(
+          "pose graph: ", k < o.names.size() ? o.names[k] : "scan " + std::to_string(k),
+          " is not connected to the fixed scan ",
+          o.fixed < o.names.size() ? o.names[o.fixed] : std::to_string(o.fixed),
+          " by any overlapping pair");
 
   PoseGraphResult res;
   res.poses = initial;
@@ -145,7 +151,8 @@ core::Result<PoseGraphResult> SolvePoseGraph(const std::vector<RigidPose>& initi
     H.block<6, 6>(f, f).setIdentity();
     g.segment<6>(f).setZero();
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
-    if (ldlt.info() != Eigen::Success) return core::Fail("pose graph: normal equations are singular");
+    if (ldlt.info() != Eigen::Success)
+      return core::Fail("pose graph: normal equations are singular");
     const Eigen::VectorXd d = -ldlt.solve(g);
     if (!d.allFinite()) return core::Fail("pose graph: the solve produced non-finite updates");
     double largest = 0;

@@ -35,11 +35,12 @@ struct PoseGraphEdge {
   // Optional per-pair weights (robust weights from the caller), same count as p; empty: all 1.
   std::vector<double> w;
   double point_weight = 0.05;
-  double weight = 1;               // multiplies every pair of the edge
+  double weight = 1;  // multiplies every pair of the edge
 };
 
 struct PoseGraphOptions {
-  size_t fixed = 0;          // this scan keeps its initial pose
+  size_t fixed = 0;                // this scan keeps its initial pose
+  std::vector<std::string> names;  // scan names for messages (else "scan K")
   int max_iterations = 30;
   double tolerance = 1e-12;  // stop when the largest update (rad, or m / scene size) is below
 };

@@ -25,7 +25,8 @@ Eigen::Matrix4d ToMatrix(const RigidPose& p) {
 RigidPose FromMatrix(const Eigen::Matrix4d& m) {
   RigidPose p;
   // Re-orthonormalise (float PCL results).
-  p.R = Eigen::Quaterniond(Eigen::Matrix3d(m.topLeftCorner<3, 3>())).normalized().toRotationMatrix();
+  p.R =
+      Eigen::Quaterniond(Eigen::Matrix3d(m.topLeftCorner<3, 3>())).normalized().toRotationMatrix();
   p.t = m.topRightCorner<3, 1>();
   return p;
 }
@@ -41,12 +42,8 @@ std::vector<core::Vec3d> TransformPoints(const std::vector<core::Vec3d>& p, cons
 
 namespace {
 
-std::vector<size_t> SubsampleIndices(size_t n, size_t max_points) {
-  std::vector<size_t> idx;
-  if (n == 0 || max_points == 0) return idx;
-  const double step = n > max_points ? double(n) / double(max_points) : 1.0;
-  for (double f = 0; size_t(f) < n && idx.size() < max_points; f += step) idx.push_back(size_t(f));
-  return idx;
+std::vector<size_t> SubsampleIndices(size_t n, size_t max_points, uint64_t seed = 1) {
+  return RandomSubset(n, max_points, seed);
 }
 
 OverlapStats Overlap(const std::vector<core::Vec3d>& source, const KdTree& target, double distance,
@@ -81,9 +78,10 @@ Eigen::Matrix4d Mat(const Similarity& s) {
 
 }  // namespace
 
-std::vector<core::Vec3d> Subsample(const std::vector<core::Vec3d>& p, size_t max_points) {
+std::vector<core::Vec3d> Subsample(const std::vector<core::Vec3d>& p, size_t max_points,
+                                   uint64_t seed) {
   std::vector<core::Vec3d> out;
-  for (size_t i : SubsampleIndices(p.size(), max_points)) out.push_back(p[i]);
+  for (size_t i : SubsampleIndices(p.size(), max_points, seed)) out.push_back(p[i]);
   return out;
 }
 
@@ -101,6 +99,10 @@ core::Result<PairReport> AlignPair(const std::vector<core::Vec3d>& moving,
                                    const std::vector<double>* picks_w, bool initial_only,
                                    const Eigen::Matrix4d& initial, const PairOptions& o) {
   PairReport r;
+  ScanModel fixed_model(fixed), moving_model(moving);
+  fixed_model.Orient(o.fixed_origin, o.fixed_normals);
+  moving_model.Orient(o.moving_origin, o.moving_normals);
+  const double spacing = std::max(fixed_model.spacing(), moving_model.spacing());
   Eigen::Matrix4d T = initial;
   if (picks_a && picks_b) {
     r.coarse = "picks";
@@ -112,9 +114,13 @@ core::Result<PairReport> AlignPair(const std::vector<core::Vec3d>& moving,
                         " m with the best rotation): check the order of the pairs and the "
                         "handedness of the scans");
     T = Mat(*r.picks.transform);
+    r.start_distance = std::max(3 * r.picks.rms, 10 * spacing);
+    r.start_from = "picks: 3 x their RMS, at least 10 spacings";
   } else if (!initial_only) {
     r.coarse = "features";
-    PW_TRY_ASSIGN(r.features, FeatureAlign(moving, fixed, o.features));
+    FeatureAlignOptions fo = o.features;
+    if (!(fo.voxel > 0)) fo.voxel = DefaultVoxel(moving, fixed, spacing);
+    PW_TRY_ASSIGN(r.features, FeatureAlign(moving, fixed, fo));
     if (!o.features.levelled && o.features.max_tilt_deg > 0 &&
         r.features.tilt_deg > o.features.max_tilt_deg)
       return core::Fail("automatic coarse alignment (FPFH + RANSAC) tips the vertical by ",
@@ -125,20 +131,39 @@ core::Result<PairReport> AlignPair(const std::vector<core::Vec3d>& moving,
       return core::Fail("automatic coarse alignment (FPFH + RANSAC) found no transform with ",
                         std::to_string(o.features.inlier_fraction), " inlier fraction; pick pairs");
     T = r.features.transform;
+    r.start_distance = 3 * std::max(std::sqrt(r.features.fitness), r.features.voxel);
+    r.start_from = "features: 3 x the larger of their residual and the voxel";
   } else {
     r.coarse = "initial";
+    if (o.initial_error > 0) {
+      r.start_distance = o.initial_error;
+      r.start_from = "the given initial error";
+    } else {
+      r.start_distance = std::min(0.5, std::max(fixed_model.extent(), moving_model.extent()) / 4);
+      r.start_from = "default initial error: min(0.5 m, extent / 4)";
+    }
   }
+  if (o.refine.start_distance > 0) {
+    r.start_distance = o.refine.start_distance;
+    r.start_from = "given";
+  }
+  double last_d = o.refine.final_distance > 0 ? o.refine.final_distance : 3 * spacing;
   if (o.use_icp) {
-    PW_TRY_ASSIGN(r.icp, IcpAlign(moving, fixed, T, o.icp));
+    RobustIcpOptions ro = o.refine;
+    ro.start_distance = r.start_distance;
+    ro.final_distance = last_d;
+    auto icp = RobustIcp(moving_model, fixed_model, T, ro);
+    if (!icp.ok()) return icp.error();
+    r.icp = std::move(icp).value();
     r.icp_ran = true;
     T = r.icp.transform;
+    last_d = r.icp.schedule.back();
   }
   r.transform = T;
-  const double d = o.overlap_distance > 0 ? o.overlap_distance : o.icp.max_correspondence_distance;
-  RigidPose P;
-  P.R = T.topLeftCorner<3, 3>();
-  P.t = T.topRightCorner<3, 1>();
-  r.overlap = EstimateOverlap(TransformPoints(moving, P), fixed, d);
+  const double d = o.overlap_distance > 0 ? o.overlap_distance : last_d;
+  r.overlap = EstimateOverlap(TransformPoints(moving, FromMatrix(T)), fixed, d);
+  r.confidence =
+      AssessPair(moving_model, fixed_model, T, o.moving_origin, o.fixed_origin, o.thresholds);
   return r;
 }
 
@@ -172,13 +197,17 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
                                           const core::ProgressFn& progress) {
   const size_t n = scans.size();
   if (n < 2) return core::Fail("global registration: need at least 2 scans");
-  if (initial.size() != n) return core::Fail("global registration: one initial pose per scan needed");
+  if (initial.size() != n)
+    return core::Fail("global registration: one initial pose per scan needed");
   if (o.rounds < 1) return core::Fail("global registration: rounds must be >= 1");
   if (!(o.icp.max_correspondence_distance > 0))
     return core::Fail("global registration: the correspondence distance must be positive");
+  auto name = [&](size_t k) {
+    return k < o.names.size() ? o.names[k] : "scan " + std::to_string(k);
+  };
   for (size_t k = 0; k < n; ++k)
     if (scans[k].size() < 10)
-      return core::Fail("global registration: scan ", std::to_string(k), " has fewer than 10 points");
+      return core::Fail("global registration: ", name(k), " has fewer than 10 points");
   const auto t0 = std::chrono::steady_clock::now();
   GlobalReport rep;
   rep.poses = initial;
@@ -188,12 +217,29 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
   std::vector<std::vector<Vec3d>> normals(n);
   std::vector<std::vector<size_t>> sample(n);
   std::vector<double> spacings;
+  double lever = 0;
   for (size_t k = 0; k < n; ++k) {
     trees[k] = KdTree(scans[k]);
     normals[k] = PcaNormals(scans[k], 10);
-    sample[k] = SubsampleIndices(scans[k].size(), o.icp_source_points);
+    sample[k] = SubsampleIndices(scans[k].size(), o.icp_source_points, 1 + k);
     spacings.push_back(PointSpacing(scans[k], trees[k]));
+    // Half the robust extent (twice the 90th percentile radius about the median point).
+    std::vector<double> xs, ys, zs, r;
+    for (size_t i : sample[k]) {
+      xs.push_back(scans[k][i].x);
+      ys.push_back(scans[k][i].y);
+      zs.push_back(scans[k][i].z);
+    }
+    auto med = [](std::vector<double>& v) {
+      std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    const Eigen::Vector3d c(med(xs), med(ys), med(zs));
+    for (size_t i : sample[k]) r.push_back((E3(scans[k][i]) - c).norm());
+    std::sort(r.begin(), r.end());
+    lever = std::max(lever, r[std::min(r.size() - 1, r.size() * 9 / 10)]);
   }
+  rep.lever = lever;
   std::nth_element(spacings.begin(), spacings.begin() + long(n / 2), spacings.end());
   const double spacing = spacings[n / 2];
   // Coarse to fine: the distance halves each round, and rounds go on until it is within three
@@ -292,6 +338,7 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
         }
       PoseGraphOptions go = o.graph;
       go.fixed = o.fixed;
+      if (go.names.empty()) go.names = o.names;
       // The correspondences change after each solve: a few Gauss-Newton steps are enough.
       go.max_iterations = std::min(go.max_iterations, 3);
       PW_TRY_ASSIGN(PoseGraphResult pg, SolvePoseGraph(rep.poses, graph, go));
@@ -302,7 +349,8 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
       double moved = 0;
       for (size_t k = 0; k < n; ++k) {
         const Eigen::AngleAxisd a(pg.poses[k].R * rep.poses[k].R.transpose());
-        moved = std::max(moved, std::abs(a.angle()) * 0.1 + (pg.poses[k].t - rep.poses[k].t).norm());
+        moved =
+            std::max(moved, std::abs(a.angle()) * lever + (pg.poses[k].t - rep.poses[k].t).norm());
       }
       rep.poses = pg.poses;
       if (progress)
@@ -314,8 +362,42 @@ core::Result<GlobalReport> RegisterGlobal(const std::vector<std::vector<core::Ve
       }
     }
   }
-  // Report the unordered pairs that are edges at the last distance, after the final solve.
   const double d_last = schedule.back();
+  // Per-scan score under a set of poses: mean of min(|residual|, d_last) over the scan's
+  // samples against the nearest other scan.
+  auto score = [&](const std::vector<RigidPose>& poses) {
+    std::vector<double> sc(n, 0);
+    for (size_t i = 0; i < n; ++i) {
+      double sum = 0;
+      for (size_t s : sample[i]) {
+        double best = d_last;
+        const Eigen::Vector3d w = poses[i].Apply(E3(scans[i][s]));
+        for (size_t j = 0; j < n; ++j) {
+          if (j == i) continue;
+          const Eigen::Vector3d y = poses[j].R.transpose() * (w - poses[j].t);
+          Neighbor nb;
+          if (!trees[j].Nearest({y.x(), y.y(), y.z()}, d_last, nb)) continue;
+          const Eigen::Vector3d nj = E3(normals[j][nb.index]);
+          const double r = nj.squaredNorm() > 0 ? std::abs(nj.dot(y - E3(scans[j][nb.index])))
+                                                : std::sqrt(nb.sqr_distance);
+          best = std::min(best, r);
+        }
+        sum += best;
+      }
+      sc[i] = sample[i].empty() ? 0 : sum / double(sample[i].size());
+    }
+    return sc;
+  };
+  rep.score_start = score(initial);
+  rep.score_solved = score(rep.poses);
+  rep.kept_start.assign(n, false);
+  for (size_t k = 0; k < n; ++k)
+    if (k != o.fixed &&
+        rep.score_solved[k] > rep.score_start[k] * (1 + o.keep_start_tolerance) + 1e-12) {
+      rep.poses[k] = initial[k];
+      rep.kept_start[k] = true;
+    }
+  // Report the unordered pairs that are edges at the last distance, after the final solve.
   const auto matches = match(d_last, 0);
   for (size_t e = 0; e < pairs.size(); ++e) {
     const auto [i, j] = pairs[e];

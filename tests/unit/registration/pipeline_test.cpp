@@ -137,9 +137,7 @@ TEST(Pipeline, RecoversTransformFromPicks) {
     a.push_back(inv.Apply(w) + Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
     b.push_back(w + Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
   }
-  PairOptions o;
-  o.icp.max_correspondence_distance = 0.02;
-  o.icp.point_to_plane = true;
+  PairOptions o;  // default ICP schedule: from 3 x the picks' RMS down to 3 spacings
   auto r = AlignPair(p.moving, p.fixed, &a, &b, nullptr, false, Eigen::Matrix4d::Identity(), o);
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ(r->coarse, "picks");
@@ -165,8 +163,6 @@ TEST(Pipeline, RecoversTransformFromPicks) {
 TEST(Pipeline, RecoversTransformAutomatically) {
   const Pair p = MakePair();
   PairOptions o;
-  o.icp.max_correspondence_distance = 0.02;
-  o.icp.point_to_plane = true;
   o.features.voxel = 0.015;
   o.features.inlier_fraction = 0.2;
   auto r = AlignPair(p.moving, p.fixed, nullptr, nullptr, nullptr, false,
@@ -205,8 +201,7 @@ TEST(Pipeline, LevelledSearchFindsHeadingInANearlySymmetricRoom) {
   const auto moving = TransformPoints(Room(22), Inverse(T));
   PairOptions o;
   o.use_icp = true;
-  o.icp.max_correspondence_distance = 0.15;
-  o.icp.point_to_plane = true;
+  o.refine.start_distance = 0.15;
   o.features.voxel = 0.08;
   o.features.levelled = true;
   auto r =
