@@ -7,3 +7,6 @@ pw_add_test(registration_pipeline_test SOURCES pipeline_test.cpp DEPS pw::prep_r
             LABELS unit)
 # See tests/realdata/registration/CMakeLists.txt: FLANN's per-query OpenMP regions.
 set_tests_properties(registration_pipeline_test PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+# Default options on simulated pairs from good and wrong starts; the verdict (docs/tools/rtpi-register.md).
+pw_add_test(registration_verdict_test SOURCES verdict_test.cpp
+            DEPS pw::prep_registration pw::prep_acquisition LABELS unit)
