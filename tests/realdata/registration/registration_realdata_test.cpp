@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <iterator>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <sstream>
 
@@ -27,7 +27,7 @@ using core::Vec3d;
 
 std::string DataDir() { return std::string(PW_SOURCE_DIR) + "/../shared/data"; }
 
-#define SKIP_WITHOUT(dir)                                                          \
+#define SKIP_WITHOUT(dir) \
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "real data not found: " << (dir)
 
 // PCL's ascii PCD test clouds: the x y z columns (the first three fields).
@@ -137,10 +137,11 @@ TEST(RealData, BunnyScansAlignFromPerturbedStart) {
   ASSERT_TRUE(r.ok()) << r.error().message;
   std::vector<double> per_scan;
   const double after = median_error(r->poses, &per_scan);
-  std::printf("bunny: median point distance to the published alignment %.3f mm -> %.3f mm "
-              "(%zu edges, pose-graph RMS %.3f mm, spacing %.3f mm, %zu rounds, %zu steps, %.1f s)\n",
-              before * 1e3, after * 1e3, r->edges.size(), r->rms_after * 1e3, r->spacing * 1e3,
-              r->rounds, r->iterations, r->seconds);
+  std::printf(
+      "bunny: median point distance to the published alignment %.3f mm -> %.3f mm "
+      "(%zu edges, pose-graph RMS %.3f mm, spacing %.3f mm, %zu rounds, %zu steps, %.1f s)\n",
+      before * 1e3, after * 1e3, r->edges.size(), r->rms_after * 1e3, r->spacing * 1e3, r->rounds,
+      r->iterations, r->seconds);
   for (size_t k = 0; k < conf.size(); ++k)
     std::printf("  %-12s median %.3f mm\n", conf[k].file.c_str(), per_scan[k] * 1e3);
   EXPECT_GT(before, 0.002);
@@ -173,6 +174,79 @@ TEST(RealData, PclIcpBun0ToBun4) {
     }
   std::printf("pcl bun0 -> bun4: largest deviation from PCL's expectation %.2g, ICP %.3f s\n",
               worst, r->seconds);
+}
+
+// Default pairwise registration of two bunny scans onto bun000 from the published pose and from
+// wrong starts (about the scan's centroid): the verdict calls every result worse than 1 degree
+// or 10 cm (here also 1 mm, a tenth of the 0.1 m-wide bunny's scale) doubtful and every better one
+// ok.
+TEST(RealData, BunnyPairVerdictSeparatesGoodFromWrong) {
+  const std::string dir = DataDir() + "/bunny-scans";
+  SKIP_WITHOUT(dir);
+  const auto conf = ReadBunConf(dir + "/bun.conf");
+  ASSERT_EQ(conf.size(), 10u);
+  auto load = [&](const std::string& f) {
+    auto r = io::ReadAll(dir + "/" + f);
+    EXPECT_TRUE(r.ok()) << r.error().message;
+    return r.ok() ? r->position : std::vector<Vec3d>{};
+  };
+  const auto fixed = load("bun000.ply");
+  for (const char* name : {"bun045.ply", "bun315.ply"}) {
+    const auto it =
+        std::find_if(conf.begin(), conf.end(), [&](const ConfScan& c) { return c.file == name; });
+    ASSERT_NE(it, conf.end());
+    const auto moving = load(name);
+    Eigen::Matrix4d truth = Eigen::Matrix4d::Identity();
+    truth.topLeftCorner<3, 3>() = it->pose.R;
+    truth.topRightCorner<3, 1>() = it->pose.t;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : moving) c += it->pose.Apply({p.x, p.y, p.z});
+    c /= double(moving.size());
+    auto about = [&](const Eigen::Matrix3d& dR, const Eigen::Vector3d& dt) {
+      Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+      m.topLeftCorner<3, 3>() = dR;
+      m.topRightCorner<3, 1>() = c - dR * c + dt;
+      return Eigen::Matrix4d(m * truth);
+    };
+    const std::vector<std::pair<std::string, Eigen::Matrix4d>> starts = {
+        {"published", truth},
+        {"good (1 deg, 3 mm)",
+         about(Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d(0.3, 0.2, 1).normalized())
+                   .toRotationMatrix(),
+               {0.003, -0.002, 0.001})},
+        {"rotated 30 deg",
+         about(Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+               {0, 0, 0})},
+        {"flipped",
+         about(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix(), {0, 0, 0})}};
+    for (const auto& [what, start] : starts) {
+      PairOptions o;
+      auto r = AlignPair(moving, fixed, nullptr, nullptr, nullptr, true, start, o);
+      if (!r.ok()) {
+        std::printf("%s, %s: failed: %s\n", name, what.c_str(), r.error().message.c_str());
+        continue;
+      }
+      const Eigen::Matrix4d& T = r->transform;
+      const double deg = Eigen::AngleAxisd(Eigen::Matrix3d(T.topLeftCorner<3, 3>() *
+                                                           truth.topLeftCorner<3, 3>().transpose()))
+                             .angle() *
+                         180 / M_PI;
+      const double m = (T.topLeftCorner<3, 3>() * it->pose.R.transpose() * (c - it->pose.t) +
+                        T.topRightCorner<3, 1>() - c)
+                           .norm();
+      const auto& k = r->confidence;
+      std::printf(
+          "%s, %-20s %8.3f deg %8.5f m  %-8s overlap %.3f/%.3f ratio %.2f constraint "
+          "%.4f\n",
+          name, what.c_str(), deg, m, k.verdict().c_str(), k.overlap_moving, k.overlap_fixed,
+          k.residual_ratio, k.constraint);
+      const bool good = deg <= 1.0 && m <= 0.001;
+      EXPECT_EQ(k.ok, good) << name << ", " << what << ": " << deg << " deg, " << m << " m";
+      if (what == "published" || what.rfind("good", 0) == 0) {
+        EXPECT_TRUE(good) << name << ", " << what;
+      }
+    }
+  }
 }
 
 // KITTI calibration: "KEY: numbers" lines.
