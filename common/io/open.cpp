@@ -4,6 +4,7 @@
 
 #include "io/e57_reader.h"
 #include "io/e57_writer.h"
+#include "io/pcd_writer.h"
 #include "io/reader.h"
 #include "io/sink.h"
 #include "io/source.h"
@@ -91,8 +92,9 @@ core::Result<std::unique_ptr<PointWriter>> CreatePointWriter(const std::string& 
   if (ext == "xyz") return CreateXyzWriter(path, options);
   if (ext == "e57") return CreateE57Writer(path, options);
   if (ext == "laz") return CreateLazWriter(path, options);
+  if (ext == "pcd") return CreatePcdWriter(path, options);
   return core::Fail(path, ": unknown output format \"", ext,
-                    "\"; supported: ply, las, laz, rtpi, xyz, e57");
+                    "\"; supported: ply, las, laz, rtpi, xyz, e57, pcd");
 }
 
 }  // namespace pw::io

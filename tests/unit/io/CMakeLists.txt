@@ -7,3 +7,4 @@ pw_add_test(io_open_test SOURCES io_open_test.cpp DEPS pw::io LABELS unit TIMEOU
 include(${CMAKE_CURRENT_SOURCE_DIR}/e57.cmake)
 pw_add_test(io_laz_test SOURCES laz_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
 pw_add_test(io_mesh_test SOURCES io_mesh_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
+pw_add_test(io_pcd_writer_test SOURCES io_pcd_writer_test.cpp DEPS pw::io LABELS unit TIMEOUT 120)
