@@ -8,6 +8,7 @@
 #include "io/reader.h"
 #include "io/sink.h"
 #include "io/source.h"
+#include "io/vtk_reader.h"
 #include "io/writer.h"
 
 namespace pw::io {
@@ -60,6 +61,7 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   if (StartsWith(head, n, "PWRTPI")) return OpenRtpiReader(std::move(src));
   if (StartsWith(head, n, "ASTM-E57")) return OpenE57Reader(path);
   if (LooksLikePcd(head, n)) return OpenPcdReader(std::move(src));
+  if (LooksLikeVtk(std::string_view(head, n)) || ext == "vtk") return OpenVtkReader(std::move(src));
   if (ext == "ply") return OpenPlyReader(std::move(src));  // gives the "not a PLY file" error
   if (ext == "las" || ext == "laz") return OpenLasReader(std::move(src));
   if (ext == "rtpi") return OpenRtpiReader(std::move(src));
@@ -68,7 +70,7 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   if (ext == "pts") return OpenPtsReader(std::move(src));
   if (ext == "xyz" || ext == "txt" || ext == "csv") return OpenXyzReader(std::move(src));
   return core::Fail(path, ": offset 0: unknown point format (no known magic, extension \"", ext,
-                    "\"); supported: ply, pcd, las, laz, pts, xyz/txt, e57, rtpi");
+                    "\"); supported: ply, pcd, las, laz, pts, xyz/txt, e57, rtpi, vtk");
 }
 
 core::Result<PointChunk> ReadAll(const std::string& path) {

@@ -18,7 +18,7 @@ target_include_directories(pw_io_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/common)
 target_link_libraries(pw_io_fuzz PUBLIC pw::core)
 target_compile_options(pw_io_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 
-foreach(fmt IN ITEMS ply:1 pcd:2 las:3 pts:4 xyz:5 rtpi:6)
+foreach(fmt IN ITEMS ply:1 pcd:2 las:3 pts:4 xyz:5 rtpi:6 vtk:7)
   string(REPLACE ":" ";" parts ${fmt})
   list(GET parts 0 name)
   list(GET parts 1 id)

@@ -1,9 +1,10 @@
 // libFuzzer entry for the scan readers: the input is the whole file, read from memory.
-// PW_FUZZ_FORMAT selects the reader (1 PLY, 2 PCD, 3 LAS, 4 PTS, 5 XYZ, 6 rtpi).
+// PW_FUZZ_FORMAT selects the reader (1 PLY, 2 PCD, 3 LAS, 4 PTS, 5 XYZ, 6 rtpi, 7 VTK).
 #include <cstddef>
 #include <cstdint>
 
 #include "io/source.h"
+#include "io/vtk_reader.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace pw::io;
@@ -15,6 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     case 3: r = OpenLasReader(std::move(src)); break;
     case 4: r = OpenPtsReader(std::move(src)); break;
     case 5: r = OpenXyzReader(std::move(src)); break;
+    case 7: r = OpenVtkReader(std::move(src)); break;
     default: r = OpenRtpiReader(std::move(src)); break;
   }
   if (!r.ok()) return 0;
