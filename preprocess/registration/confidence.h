@@ -16,7 +16,7 @@ namespace pw::reg {
 
 struct ConfidenceThresholds {
   double min_overlap = 0.2;         // the larger of the two overlaps at the noise level
-  double max_residual_ratio = 2.0;  // median residual / noise scale
+  double max_residual_ratio = 3.0;  // median residual / noise scale
   double min_constraint = 0.003;    // weakest direction's share of the matches
   double max_free_space = 0.05;     // fraction of points in the other scanner's free space
 };
