@@ -4,9 +4,11 @@
 
 #include "io/e57_reader.h"
 #include "io/e57_writer.h"
+#include "io/pcd_writer.h"
 #include "io/reader.h"
 #include "io/sink.h"
 #include "io/source.h"
+#include "io/vtk_reader.h"
 #include "io/writer.h"
 
 namespace pw::io {
@@ -59,6 +61,7 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   if (StartsWith(head, n, "PWRTPI")) return OpenRtpiReader(std::move(src));
   if (StartsWith(head, n, "ASTM-E57")) return OpenE57Reader(path);
   if (LooksLikePcd(head, n)) return OpenPcdReader(std::move(src));
+  if (LooksLikeVtk(std::string_view(head, n)) || ext == "vtk") return OpenVtkReader(std::move(src));
   if (ext == "ply") return OpenPlyReader(std::move(src));  // gives the "not a PLY file" error
   if (ext == "las" || ext == "laz") return OpenLasReader(std::move(src));
   if (ext == "rtpi") return OpenRtpiReader(std::move(src));
@@ -68,7 +71,7 @@ core::Result<std::unique_ptr<PointReader>> OpenPointReader(const std::string& pa
   if (ext == "ptx") return OpenPtxReader(std::move(src));
   if (ext == "xyz" || ext == "txt" || ext == "csv") return OpenXyzReader(std::move(src));
   return core::Fail(path, ": offset 0: unknown point format (no known magic, extension \"", ext,
-                    "\"); supported: ply, pcd, las, laz, pts, ptx, xyz/txt, e57, rtpi");
+                    "\"); supported: ply, pcd, las, laz, pts, ptx, xyz/txt, e57, rtpi, vtk");
 }
 
 core::Result<PointChunk> ReadAll(const std::string& path) {
@@ -92,8 +95,9 @@ core::Result<std::unique_ptr<PointWriter>> CreatePointWriter(const std::string& 
   if (ext == "xyz") return CreateXyzWriter(path, options);
   if (ext == "e57") return CreateE57Writer(path, options);
   if (ext == "laz") return CreateLazWriter(path, options);
+  if (ext == "pcd") return CreatePcdWriter(path, options);
   return core::Fail(path, ": unknown output format \"", ext,
-                    "\"; supported: ply, las, laz, rtpi, xyz, e57");
+                    "\"; supported: ply, las, laz, rtpi, xyz, e57, pcd");
 }
 
 }  // namespace pw::io
