@@ -6,6 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   clang libclang-rt-14-dev                       # libFuzzer targets and sanitizers
+  clang-format                                   # the format check of the test command
   libopenmpi-dev openmpi-bin rsync iproute2 slurm-wlm  # render cluster (copy-model.sh; tests/cluster)
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri libglx-mesa0 mesa-utils-bin
   libglfw3-dev xvfb xauth x11-utils              # windows (GLFW under Xvfb, xwininfo in tests)

@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 deploy/setup.sh
+# Every C++ file follows .clang-format (deploy/format.sh formats them).
+deploy/format.sh --check
 
 JOBS=${PW_JOBS:-$(nproc)}
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DPW_WERROR=ON
@@ -32,8 +34,10 @@ PW_SOAK_FRAMES=${PW_SOAK_FRAMES:-10000} PW_SOAK_MODEL_FRAMES=${PW_SOAK_MODEL_FRA
 # UndefinedBehaviorSanitizer, and the cache's fetch/prefetch/look-ahead threads under
 # ThreadSanitizer, each in a small build of its own.
 SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_test io_open_test
-           e57_test io_laz_test io_ptx_test net_messages_test net_transport_test wall_geometry_test wall_config_test
-           octree_test octree_spacing_test visibility_test cache_test image_test raster_test io_mesh_test)
+           e57_test io_laz_test io_ptx_test net_messages_test net_transport_test wall_geometry_test
+           wall_config_test octree_test octree_spacing_test visibility_test cache_test image_test
+           raster_test io_mesh_test io_pcd_writer_test io_vtk_test soi_camera_test soi_file_test
+           viewer_camera_path_test)
 echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
 cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"

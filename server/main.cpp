@@ -7,9 +7,9 @@
 #include <CLI/CLI.hpp>
 
 #include "core/version.h"
+#include "server/standalone.h"
 #include "server/wall_server.h"
 #include "wall/wall_config.h"
-#include "server/standalone.h"
 
 namespace {
 

@@ -15,19 +15,19 @@ class App;
 namespace pw::server {
 
 struct StandaloneOptions {
-  std::string model;         // model directory
-  std::string soi;           // or: a Sea of Images file (server/soi_view.h)
-  std::string path;          // camera path file (docs/formats/camera-path.md)
-  int orbit = 0;             // or: N frames circling the model's bounds
-  std::string out;           // output directory: frame_NNNNN.png, stats.json
-  bool window = false;       // interactive walkthrough (GLFW window)
-  int window_frames = 0;     // --window: quit after this many frames (0: run until closed)
-  std::string record;        // --window: write the flown path to this file at the end
-  double fps = 30;           // path playback rate (frames per second of path time)
-  double fov_deg = 60;       // vertical field of view of --orbit and of the walkthrough
-  int max_frames = 0;        // render at most this many frames (0: the whole path)
-  bool no_png = false;       // statistics only
-  bool json = false;         // one-line JSON summary on stdout
+  std::string model;      // model directory
+  std::string soi;        // or: a Sea of Images file (server/soi_view.h)
+  std::string path;       // camera path file (docs/formats/camera-path.md)
+  int orbit = 0;          // or: N frames circling the model's bounds
+  std::string out;        // output directory: frame_NNNNN.png, stats.json
+  bool window = false;    // interactive walkthrough (GLFW window)
+  int window_frames = 0;  // --window: quit after this many frames (0: run until closed)
+  std::string record;     // --window: write the flown path to this file at the end
+  double fps = 30;        // path playback rate (frames per second of path time)
+  double fov_deg = 60;    // vertical field of view of --orbit and of the walkthrough
+  int max_frames = 0;     // render at most this many frames (0: the whole path)
+  bool no_png = false;    // statistics only
+  bool json = false;      // one-line JSON summary on stdout
   uint64_t cache_mb = 512;
   viewer::RenderSettings render;
 };

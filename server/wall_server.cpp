@@ -17,9 +17,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "gfx/context.h"
 #include "image/image.h"
 #include "net/messages.h"
-#include "gfx/context.h"
 #include "net/transport.h"
 #include "wall/hang_timeout.h"
 #include "wall/wall_config.h"

@@ -22,8 +22,8 @@ struct ViewSample {
 };
 
 struct LookAheadOptions {
-  int frames = 8;               // predicted views
-  double frame_dt = 1.0 / 30;   // seconds between predicted views
+  int frames = 8;              // predicted views
+  double frame_dt = 1.0 / 30;  // seconds between predicted views
   double max_extrapolation_s = 2.0;
 };
 

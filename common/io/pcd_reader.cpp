@@ -53,17 +53,25 @@ double Decode(const unsigned char* p, char type, int size) {
   if (type == 'F') return size == 4 ? static_cast<double>(LoadLE<float>(p)) : LoadLE<double>(p);
   if (type == 'U') {
     switch (size) {
-      case 1: return p[0];
-      case 2: return LoadLE<uint16_t>(p);
-      case 4: return LoadLE<uint32_t>(p);
-      default: return static_cast<double>(LoadLE<uint64_t>(p));
+      case 1:
+        return p[0];
+      case 2:
+        return LoadLE<uint16_t>(p);
+      case 4:
+        return LoadLE<uint32_t>(p);
+      default:
+        return static_cast<double>(LoadLE<uint64_t>(p));
     }
   }
   switch (size) {
-    case 1: return static_cast<int8_t>(p[0]);
-    case 2: return LoadLE<int16_t>(p);
-    case 4: return LoadLE<int32_t>(p);
-    default: return static_cast<double>(LoadLE<int64_t>(p));
+    case 1:
+      return static_cast<int8_t>(p[0]);
+    case 2:
+      return LoadLE<int16_t>(p);
+    case 4:
+      return LoadLE<int32_t>(p);
+    default:
+      return static_cast<double>(LoadLE<int64_t>(p));
   }
 }
 
@@ -140,7 +148,8 @@ class PcdReader final : public PointReader {
         auto& dst = k == "SIZE" ? sizes : counts;
         for (size_t i = 1; i < f.size(); ++i) {
           uint64_t v;
-          if (!parse_u(f[i], v) || v == 0 || v > 1 << 20) return HeaderFail("bad " + std::string(k) + " value");
+          if (!parse_u(f[i], v) || v == 0 || v > 1 << 20)
+            return HeaderFail("bad " + std::string(k) + " value");
           dst.push_back(static_cast<int>(v));
         }
       } else if (k == "TYPE") {
@@ -151,10 +160,18 @@ class PcdReader final : public PointReader {
         }
       } else if (k == "WIDTH" || k == "HEIGHT" || k == "POINTS") {
         uint64_t v;
-        if (f.size() != 2 || !parse_u(f[1], v)) return HeaderFail("bad " + std::string(k) + " line");
-        if (k == "WIDTH") { width = v; have_width = true; }
-        else if (k == "HEIGHT") { height = v; have_height = true; }
-        else { points_ = v; have_points = true; }
+        if (f.size() != 2 || !parse_u(f[1], v))
+          return HeaderFail("bad " + std::string(k) + " line");
+        if (k == "WIDTH") {
+          width = v;
+          have_width = true;
+        } else if (k == "HEIGHT") {
+          height = v;
+          have_height = true;
+        } else {
+          points_ = v;
+          have_points = true;
+        }
       } else if (k == "VIEWPOINT") {
         continue;  // sensor pose; PCL does not apply it to the points either
       } else if (k == "DATA") {
@@ -171,13 +188,17 @@ class PcdReader final : public PointReader {
     if (counts.empty()) counts.assign(fields.size(), 1);
     if (sizes.empty() && data_ == "ascii") sizes.assign(fields.size(), 4);
     if (types.empty() && data_ == "ascii") types.assign(fields.size(), 'F');
-    if (sizes.size() != fields.size() || types.size() != fields.size() || counts.size() != fields.size()) {
+    if (sizes.size() != fields.size() || types.size() != fields.size() ||
+        counts.size() != fields.size()) {
       return HeaderFail("FIELDS (" + std::to_string(fields.size()) + "), SIZE (" +
                         std::to_string(sizes.size()) + "), TYPE (" + std::to_string(types.size()) +
                         ") and COUNT (" + std::to_string(counts.size()) + ") disagree");
     }
     if (!have_width && !have_points) return HeaderFail("neither WIDTH nor POINTS given");
-    if (!have_width) { width = points_; height = 1; }
+    if (!have_width) {
+      width = points_;
+      height = 1;
+    }
     if (!have_height) height = 1;
     if (height != 0 && width > UINT64_MAX / height) return HeaderFail("WIDTH x HEIGHT overflows");
     if (!have_points) points_ = width * height;
@@ -191,8 +212,9 @@ class PcdReader final : public PointReader {
     values_per_point_ = 0;
     for (size_t i = 0; i < fields.size(); ++i) {
       Field fd{fields[i], sizes[i], types[i], counts[i], record_size_};
-      bool ok_size = fd.type == 'F' ? (fd.size == 4 || fd.size == 8)
-                                    : (fd.size == 1 || fd.size == 2 || fd.size == 4 || fd.size == 8);
+      bool ok_size = fd.type == 'F'
+                         ? (fd.size == 4 || fd.size == 8)
+                         : (fd.size == 1 || fd.size == 2 || fd.size == 4 || fd.size == 8);
       if (!ok_size) {
         return HeaderFail("field \"" + fd.name + "\": size " + std::to_string(fd.size) +
                           " is invalid for type " + std::string(1, fd.type));
@@ -201,14 +223,22 @@ class PcdReader final : public PointReader {
       values_per_point_ += fd.count;
       int role = -1;
       const std::string& n = fd.name;
-      if (n == "x") role = kX;
-      else if (n == "y") role = kY;
-      else if (n == "z") role = kZ;
-      else if (n == "intensity") role = kI;
-      else if (n == "rgb" || n == "rgba") role = kRgb;
-      else if (n == "normal_x") role = kNx;
-      else if (n == "normal_y") role = kNy;
-      else if (n == "normal_z") role = kNz;
+      if (n == "x")
+        role = kX;
+      else if (n == "y")
+        role = kY;
+      else if (n == "z")
+        role = kZ;
+      else if (n == "intensity")
+        role = kI;
+      else if (n == "rgb" || n == "rgba")
+        role = kRgb;
+      else if (n == "normal_x")
+        role = kNx;
+      else if (n == "normal_y")
+        role = kNy;
+      else if (n == "normal_z")
+        role = kNz;
       if (role >= 0 && role_[role] < 0) {
         if (fd.count != 1) return HeaderFail("field \"" + n + "\" must have COUNT 1");
         if (role == kRgb && fd.size != 4) return HeaderFail("field \"" + n + "\" must have SIZE 4");
@@ -237,7 +267,8 @@ class PcdReader final : public PointReader {
     uint64_t at = src_->tell();
     PW_TRY(src_->ReadExact(h, 8, "binary_compressed sizes"));
     uint32_t csize = LoadLE<uint32_t>(h), usize = LoadLE<uint32_t>(h + 4);
-    if (points_ > UINT32_MAX / record_size_ || static_cast<uint64_t>(usize) != points_ * record_size_) {
+    if (points_ > UINT32_MAX / record_size_ ||
+        static_cast<uint64_t>(usize) != points_ * record_size_) {
       return src_->Fail(at + 4, "uncompressed size " + std::to_string(usize) + " disagrees with " +
                                     std::to_string(points_) + " points of " +
                                     std::to_string(record_size_) + " bytes");
@@ -249,18 +280,20 @@ class PcdReader final : public PointReader {
     }
     if (csize > src_->remaining()) {
       return src_->Fail(at, "compressed size " + std::to_string(csize) + " exceeds the " +
-                                std::to_string(src_->remaining()) + " bytes left (file truncated?)");
+                                std::to_string(src_->remaining()) +
+                                " bytes left (file truncated?)");
     }
     // LZF expands at most 264 bytes per 2-byte back reference.
     if (usize > static_cast<uint64_t>(csize) * 132 + 64) {
-      return src_->Fail(at, "uncompressed size " + std::to_string(usize) +
-                                " is impossible for " + std::to_string(csize) + " LZF bytes");
+      return src_->Fail(at, "uncompressed size " + std::to_string(usize) + " is impossible for " +
+                                std::to_string(csize) + " LZF bytes");
     }
     std::vector<unsigned char> comp(csize);
     PW_TRY(src_->ReadExact(comp.data(), csize, "compressed data"));
     columns_.resize(usize);
     if (!LzfDecompress(comp.data(), csize, columns_.data(), usize))
-      return src_->Fail(at + 8, "corrupt LZF data (does not decode to " + std::to_string(usize) + " bytes)");
+      return src_->Fail(
+          at + 8, "corrupt LZF data (does not decode to " + std::to_string(usize) + " bytes)");
     // Column start of each field.
     size_t off = 0;
     for (auto& fd : fields_) {
@@ -282,8 +315,10 @@ class PcdReader final : public PointReader {
     if (a & kIntensity) {
       const Field& f = fields_[role_[kI]];
       double i = v[kI];
-      if (f.type == 'U') i /= std::ldexp(1.0, 8 * f.size) - 1;
-      else if (f.type == 'I') i /= std::ldexp(1.0, 8 * f.size - 1) - 1;
+      if (f.type == 'U')
+        i /= std::ldexp(1.0, 8 * f.size) - 1;
+      else if (f.type == 'I')
+        i /= std::ldexp(1.0, 8 * f.size - 1) - 1;
       out.intensity.push_back(static_cast<float>(i));
     }
     if (a & kColor) {
@@ -292,8 +327,8 @@ class PcdReader final : public PointReader {
                            static_cast<uint16_t>((rgb & 255) * 257)});
     }
     if (a & kNormal) {
-      out.normal.push_back({static_cast<float>(v[kNx]), static_cast<float>(v[kNy]),
-                            static_cast<float>(v[kNz])});
+      out.normal.push_back(
+          {static_cast<float>(v[kNx]), static_cast<float>(v[kNy]), static_cast<float>(v[kNz])});
     }
     if (a & kRowCol) {
       out.row.push_back(static_cast<int32_t>(index / width_));
@@ -324,8 +359,10 @@ class PcdReader final : public PointReader {
         for (int k = 0; k < kNumRoles; ++k) {
           if (role_[k] < 0) continue;
           const Field& f = fields_[role_[k]];
-          if (k == kRgb) rgb_ptr = r + f.offset;
-          else v[k] = Decode(r + f.offset, f.type, f.size);
+          if (k == kRgb)
+            rgb_ptr = r + f.offset;
+          else
+            v[k] = Decode(r + f.offset, f.type, f.size);
         }
         if (rgb_ptr) rgb = LoadLE<uint32_t>(rgb_ptr);
         ++rec_pos_;
@@ -334,8 +371,10 @@ class PcdReader final : public PointReader {
           if (role_[k] < 0) continue;
           const Field& f = fields_[role_[k]];
           const unsigned char* p = columns_.data() + f.offset + done_ * f.size;
-          if (k == kRgb) rgb = LoadLE<uint32_t>(p);
-          else v[k] = Decode(p, f.type, f.size);
+          if (k == kRgb)
+            rgb = LoadLE<uint32_t>(p);
+          else
+            v[k] = Decode(p, f.type, f.size);
         }
       }
       PW_TRY(Emit(out, done_, v, rgb));

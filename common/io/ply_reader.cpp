@@ -12,25 +12,39 @@ namespace {
 enum class PType { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kFloat32, kFloat64 };
 
 bool ParseType(std::string_view s, PType& t) {
-  struct Name { const char* n; PType t; };
+  struct Name {
+    const char* n;
+    PType t;
+  };
   static const Name kNames[] = {
-      {"char", PType::kInt8},     {"int8", PType::kInt8},       {"uchar", PType::kUInt8},
-      {"uint8", PType::kUInt8},   {"short", PType::kInt16},     {"int16", PType::kInt16},
-      {"ushort", PType::kUInt16}, {"uint16", PType::kUInt16},   {"int", PType::kInt32},
-      {"int32", PType::kInt32},   {"uint", PType::kUInt32},     {"uint32", PType::kUInt32},
-      {"float", PType::kFloat32}, {"float32", PType::kFloat32}, {"double", PType::kFloat64},
+      {"char", PType::kInt8},      {"int8", PType::kInt8},       {"uchar", PType::kUInt8},
+      {"uint8", PType::kUInt8},    {"short", PType::kInt16},     {"int16", PType::kInt16},
+      {"ushort", PType::kUInt16},  {"uint16", PType::kUInt16},   {"int", PType::kInt32},
+      {"int32", PType::kInt32},    {"uint", PType::kUInt32},     {"uint32", PType::kUInt32},
+      {"float", PType::kFloat32},  {"float32", PType::kFloat32}, {"double", PType::kFloat64},
       {"float64", PType::kFloat64}};
   for (const auto& n : kNames)
-    if (s == n.n) { t = n.t; return true; }
+    if (s == n.n) {
+      t = n.t;
+      return true;
+    }
   return false;
 }
 
 size_t TypeSize(PType t) {
   switch (t) {
-    case PType::kInt8: case PType::kUInt8: return 1;
-    case PType::kInt16: case PType::kUInt16: return 2;
-    case PType::kInt32: case PType::kUInt32: case PType::kFloat32: return 4;
-    case PType::kFloat64: return 8;
+    case PType::kInt8:
+    case PType::kUInt8:
+      return 1;
+    case PType::kInt16:
+    case PType::kUInt16:
+      return 2;
+    case PType::kInt32:
+    case PType::kUInt32:
+    case PType::kFloat32:
+      return 4;
+    case PType::kFloat64:
+      return 8;
   }
   return 1;
 }
@@ -39,9 +53,10 @@ bool IsFloat(PType t) { return t == PType::kFloat32 || t == PType::kFloat64; }
 
 template <class T>
 T LoadEndian(const unsigned char* p, bool big) {
-  using U = std::conditional_t<sizeof(T) == 1, uint8_t,
-            std::conditional_t<sizeof(T) == 2, uint16_t,
-            std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>>>;
+  using U = std::conditional_t<
+      sizeof(T) == 1, uint8_t,
+      std::conditional_t<sizeof(T) == 2, uint16_t,
+                         std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>>>;
   U u;
   std::memcpy(&u, p, sizeof(U));
   if (big) {
@@ -54,14 +69,22 @@ T LoadEndian(const unsigned char* p, bool big) {
 
 double LoadValue(PType t, const unsigned char* p, bool big) {
   switch (t) {
-    case PType::kInt8: return static_cast<int8_t>(p[0]);
-    case PType::kUInt8: return p[0];
-    case PType::kInt16: return LoadEndian<int16_t>(p, big);
-    case PType::kUInt16: return LoadEndian<uint16_t>(p, big);
-    case PType::kInt32: return LoadEndian<int32_t>(p, big);
-    case PType::kUInt32: return LoadEndian<uint32_t>(p, big);
-    case PType::kFloat32: return LoadEndian<float>(p, big);
-    case PType::kFloat64: return LoadEndian<double>(p, big);
+    case PType::kInt8:
+      return static_cast<int8_t>(p[0]);
+    case PType::kUInt8:
+      return p[0];
+    case PType::kInt16:
+      return LoadEndian<int16_t>(p, big);
+    case PType::kUInt16:
+      return LoadEndian<uint16_t>(p, big);
+    case PType::kInt32:
+      return LoadEndian<int32_t>(p, big);
+    case PType::kUInt32:
+      return LoadEndian<uint32_t>(p, big);
+    case PType::kFloat32:
+      return LoadEndian<float>(p, big);
+    case PType::kFloat64:
+      return LoadEndian<double>(p, big);
   }
   return 0;
 }
@@ -88,18 +111,39 @@ enum class Fmt { kAscii, kBinLE, kBinBE };
 enum Role { kX, kY, kZ, kI, kR, kG, kB, kNx, kNy, kNz, kRow, kCol, kScan, kNumRoles };
 
 int RoleOf(const std::string& n) {
-  static const std::pair<const char*, int> kMap[] = {
-      {"x", kX}, {"y", kY}, {"z", kZ},
-      {"intensity", kI}, {"scalar_intensity", kI}, {"reflectance", kI}, {"scalar_reflectance", kI},
-      {"red", kR}, {"green", kG}, {"blue", kB},
-      {"diffuse_red", kR}, {"diffuse_green", kG}, {"diffuse_blue", kB},
-      {"r", kR}, {"g", kG}, {"b", kB},
-      {"nx", kNx}, {"ny", kNy}, {"nz", kNz},
-      {"normal_x", kNx}, {"normal_y", kNy}, {"normal_z", kNz},
-      {"row", kRow}, {"scan_row", kRow}, {"row_index", kRow},
-      {"col", kCol}, {"column", kCol}, {"scan_col", kCol}, {"scan_column", kCol},
-      {"col_index", kCol}, {"column_index", kCol},
-      {"scan", kScan}, {"scan_index", kScan}};
+  static const std::pair<const char*, int> kMap[] = {{"x", kX},
+                                                     {"y", kY},
+                                                     {"z", kZ},
+                                                     {"intensity", kI},
+                                                     {"scalar_intensity", kI},
+                                                     {"reflectance", kI},
+                                                     {"scalar_reflectance", kI},
+                                                     {"red", kR},
+                                                     {"green", kG},
+                                                     {"blue", kB},
+                                                     {"diffuse_red", kR},
+                                                     {"diffuse_green", kG},
+                                                     {"diffuse_blue", kB},
+                                                     {"r", kR},
+                                                     {"g", kG},
+                                                     {"b", kB},
+                                                     {"nx", kNx},
+                                                     {"ny", kNy},
+                                                     {"nz", kNz},
+                                                     {"normal_x", kNx},
+                                                     {"normal_y", kNy},
+                                                     {"normal_z", kNz},
+                                                     {"row", kRow},
+                                                     {"scan_row", kRow},
+                                                     {"row_index", kRow},
+                                                     {"col", kCol},
+                                                     {"column", kCol},
+                                                     {"scan_col", kCol},
+                                                     {"scan_column", kCol},
+                                                     {"col_index", kCol},
+                                                     {"column_index", kCol},
+                                                     {"scan", kScan},
+                                                     {"scan_index", kScan}};
   for (const auto& [k, r] : kMap)
     if (n == k) return r;
   return -1;
@@ -107,13 +151,20 @@ int RoleOf(const std::string& n) {
 
 double IntMax(PType t) {
   switch (t) {
-    case PType::kInt8: return 127;
-    case PType::kUInt8: return 255;
-    case PType::kInt16: return 32767;
-    case PType::kUInt16: return 65535;
-    case PType::kInt32: return 2147483647.0;
-    case PType::kUInt32: return 4294967295.0;
-    default: return 1;
+    case PType::kInt8:
+      return 127;
+    case PType::kUInt8:
+      return 255;
+    case PType::kInt16:
+      return 32767;
+    case PType::kUInt16:
+      return 65535;
+    case PType::kInt32:
+      return 2147483647.0;
+    case PType::kUInt32:
+      return 4294967295.0;
+    default:
+      return 1;
   }
 }
 
@@ -167,10 +218,14 @@ class PlyReader final : public PointReader {
       if (f[0] == "end_header") break;
       if (f[0] == "format") {
         if (f.size() != 3) return HeaderFail("malformed format line");
-        if (f[1] == "ascii") fmt_ = Fmt::kAscii;
-        else if (f[1] == "binary_little_endian") fmt_ = Fmt::kBinLE;
-        else if (f[1] == "binary_big_endian") fmt_ = Fmt::kBinBE;
-        else return HeaderFail("unknown format \"" + std::string(f[1]) + "\"");
+        if (f[1] == "ascii")
+          fmt_ = Fmt::kAscii;
+        else if (f[1] == "binary_little_endian")
+          fmt_ = Fmt::kBinLE;
+        else if (f[1] == "binary_big_endian")
+          fmt_ = Fmt::kBinBE;
+        else
+          return HeaderFail("unknown format \"" + std::string(f[1]) + "\"");
         if (f[2] != "1.0") return HeaderFail("unknown PLY version \"" + std::string(f[2]) + "\"");
         info_.format_version = std::string(f[1]) + " 1.0";
         have_format = true;
@@ -210,9 +265,11 @@ class PlyReader final : public PointReader {
     if (!have_format) return HeaderFail("no format line before end_header");
     header_end_ = src_->tell();
     for (size_t i = 0; i < elements_.size(); ++i)
-      if (elements_[i].name == "vertex") { vertex_index_ = i; break; }
-    if (vertex_index_ == SIZE_MAX)
-      return core::Fail(src_->name(), ": header: no vertex element");
+      if (elements_[i].name == "vertex") {
+        vertex_index_ = i;
+        break;
+      }
+    if (vertex_index_ == SIZE_MAX) return core::Fail(src_->name(), ": header: no vertex element");
     vertex_ = &elements_[vertex_index_];
     for (int& r : role_) r = -1;
     for (size_t i = 0; i < vertex_->props.size(); ++i) {
@@ -257,9 +314,11 @@ class PlyReader final : public PointReader {
             std::string_view tok;
             double v;
             PW_TRY_ASSIGN(bool got, ts->Next(tok));
-            if (!got || !ParseNumber(tok, v)) return ElementFail(e, k, ts->line(), "bad or missing value");
+            if (!got || !ParseNumber(tok, v))
+              return ElementFail(e, k, ts->line(), "bad or missing value");
             if (p.list) {
-              if (v < 0 || v != std::floor(v)) return ElementFail(e, k, ts->line(), "bad list count");
+              if (v < 0 || v != std::floor(v))
+                return ElementFail(e, k, ts->line(), "bad list count");
               for (uint64_t j = 0; j < static_cast<uint64_t>(v); ++j) {
                 PW_TRY_ASSIGN(bool g2, ts->Next(tok));
                 if (!g2) return ElementFail(e, k, ts->line(), "file ends inside a list");
@@ -286,7 +345,8 @@ class PlyReader final : public PointReader {
             PW_TRY(src_->ReadExact(buf, TypeSize(p.count_type), "list count of element " + e.name));
             double c = LoadValue(p.count_type, buf, big);
             if (c < 0) return src_->Fail(src_->tell(), "negative list count in element " + e.name);
-            PW_TRY(src_->Skip(static_cast<uint64_t>(c) * TypeSize(p.type), "list of element " + e.name));
+            PW_TRY(src_->Skip(static_cast<uint64_t>(c) * TypeSize(p.type),
+                              "list of element " + e.name));
           }
         }
       }
@@ -323,8 +383,10 @@ class PlyReader final : public PointReader {
     }
     if (a & kColor) {
       auto conv = [](double c, PType t) -> uint16_t {
-        if (IsFloat(t)) c = c * 65535.0;
-        else if (t == PType::kUInt8 || t == PType::kInt8) c = c * 257.0;
+        if (IsFloat(t))
+          c = c * 65535.0;
+        else if (t == PType::kUInt8 || t == PType::kInt8)
+          c = c * 257.0;
         if (!(c >= 0)) c = 0;  // also NaN
         if (c > 65535) c = 65535;
         return static_cast<uint16_t>(std::lround(c));
@@ -332,16 +394,15 @@ class PlyReader final : public PointReader {
       out.color.push_back({conv(v[kR], types[kR]), conv(v[kG], types[kG]), conv(v[kB], types[kB])});
     }
     if (a & kNormal) {
-      out.normal.push_back({static_cast<float>(v[kNx]), static_cast<float>(v[kNy]),
-                            static_cast<float>(v[kNz])});
+      out.normal.push_back(
+          {static_cast<float>(v[kNx]), static_cast<float>(v[kNy]), static_cast<float>(v[kNz])});
     }
     if (a & kRowCol) {
       for (int r : {kRow, kCol}) {
         double c = v[r];
         if (!(c >= -2147483648.0 && c <= 2147483647.0)) {
           return core::Fail(src_->name(), ": vertex ", std::to_string(done_), ": ",
-                            r == kRow ? "row" : "col", " index ", FormatDouble(c),
-                            " out of range");
+                            r == kRow ? "row" : "col", " index ", FormatDouble(c), " out of range");
         }
         (r == kRow ? out.row : out.col).push_back(static_cast<int32_t>(c));
       }
@@ -349,7 +410,8 @@ class PlyReader final : public PointReader {
     if (a & kScanIndex) {
       double c = v[kScan];
       if (!(c >= 0 && c <= 65535))
-        return core::Fail(src_->name(), ": vertex ", std::to_string(done_), ": scan index out of range");
+        return core::Fail(src_->name(), ": vertex ", std::to_string(done_),
+                          ": scan index out of range");
       out.scan.push_back(static_cast<uint16_t>(c));
     }
     ++done_;
@@ -365,7 +427,11 @@ class PlyReader final : public PointReader {
     double v[kNumRoles];
     if (e.fixed) {
       size_t rs = e.record_size;
-      struct Active { int role; size_t offset; PType type; };
+      struct Active {
+        int role;
+        size_t offset;
+        PType type;
+      };
       Active active[kNumRoles];
       int na = 0;
       for (int r = 0; r < kNumRoles; ++r) {

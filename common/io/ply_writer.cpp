@@ -44,15 +44,21 @@ class PlyWriter final : public PointWriter {
                           ": non-finite coordinate");
       }
       if (ascii_) {
-        Num(p.x); Num(p.y); Num(p.z);
+        Num(p.x);
+        Num(p.y);
+        Num(p.z);
         if (attrs_ & kIntensity) Num(c.has(kIntensity) ? c.intensity[i] : 0.f);
         if (attrs_ & kColor) {
           Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};
-          Int(k.r); Int(k.g); Int(k.b);
+          Int(k.r);
+          Int(k.g);
+          Int(k.b);
         }
         if (attrs_ & kNormal) {
           core::Vec3f n = c.has(kNormal) ? c.normal[i] : core::Vec3f{};
-          Num(n.x); Num(n.y); Num(n.z);
+          Num(n.x);
+          Num(n.y);
+          Num(n.z);
         }
         if (attrs_ & kRowCol) {
           Int(c.has(kRowCol) ? c.row[i] : 0);
@@ -61,15 +67,21 @@ class PlyWriter final : public PointWriter {
         if (attrs_ & kScanIndex) Int(c.has(kScanIndex) ? c.scan[i] : 0);
         buf_.back() = '\n';
       } else {
-        Put(p.x); Put(p.y); Put(p.z);
+        Put(p.x);
+        Put(p.y);
+        Put(p.z);
         if (attrs_ & kIntensity) Put(c.has(kIntensity) ? c.intensity[i] : 0.f);
         if (attrs_ & kColor) {
           Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};
-          Put(k.r); Put(k.g); Put(k.b);
+          Put(k.r);
+          Put(k.g);
+          Put(k.b);
         }
         if (attrs_ & kNormal) {
           core::Vec3f n = c.has(kNormal) ? c.normal[i] : core::Vec3f{};
-          Put(n.x); Put(n.y); Put(n.z);
+          Put(n.x);
+          Put(n.y);
+          Put(n.z);
         }
         if (attrs_ & kRowCol) {
           Put(c.has(kRowCol) ? c.row[i] : 0);
@@ -87,7 +99,8 @@ class PlyWriter final : public PointWriter {
     if (closed_) return core::Fail(sink_->path(), ": closed twice");
     closed_ = true;
     std::string lines = CountLines(count_);
-    PW_TRY(sink_->WriteAt(count_offset_ - std::strlen("element vertex "), lines.data(), lines.size()));
+    PW_TRY(
+        sink_->WriteAt(count_offset_ - std::strlen("element vertex "), lines.data(), lines.size()));
     return sink_->Commit();
   }
 

@@ -27,26 +27,34 @@ struct Rgb16 {
 struct PointChunk {
   uint32_t attributes = 0;
   std::vector<core::Vec3d> position;
-  std::vector<float> intensity;       // when kIntensity
-  std::vector<Rgb16> color;           // when kColor
-  std::vector<core::Vec3f> normal;    // when kNormal
-  std::vector<int32_t> row, col;      // when kRowCol
-  std::vector<uint16_t> scan;         // when kScanIndex
+  std::vector<float> intensity;     // when kIntensity
+  std::vector<Rgb16> color;         // when kColor
+  std::vector<core::Vec3f> normal;  // when kNormal
+  std::vector<int32_t> row, col;    // when kRowCol
+  std::vector<uint16_t> scan;       // when kScanIndex
 
   size_t size() const { return position.size(); }
   bool empty() const { return position.empty(); }
   bool has(uint32_t a) const { return (attributes & a) == a; }
 
   void clear() {
-    position.clear(); intensity.clear(); color.clear(); normal.clear();
-    row.clear(); col.clear(); scan.clear();
+    position.clear();
+    intensity.clear();
+    color.clear();
+    normal.clear();
+    row.clear();
+    col.clear();
+    scan.clear();
   }
   void reserve(size_t n) {
     position.reserve(n);
     if (has(kIntensity)) intensity.reserve(n);
     if (has(kColor)) color.reserve(n);
     if (has(kNormal)) normal.reserve(n);
-    if (has(kRowCol)) { row.reserve(n); col.reserve(n); }
+    if (has(kRowCol)) {
+      row.reserve(n);
+      col.reserve(n);
+    }
     if (has(kScanIndex)) scan.reserve(n);
   }
   // Appends point i of `src`; attributes this chunk has but src lacks get zero values.

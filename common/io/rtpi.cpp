@@ -45,7 +45,8 @@ class Parser {
     if (std::memcmp(b, kMagic, 8) != 0) return src_->Fail(0, "not an rtpi file (bad magic)");
     uint32_t version = LoadLE<uint32_t>(b + 8), flags = LoadLE<uint32_t>(b + 12);
     if (version != kVersion)
-      return src_->Fail(8, "unknown rtpi version " + std::to_string(version) + " (this reader knows 1)");
+      return src_->Fail(
+          8, "unknown rtpi version " + std::to_string(version) + " (this reader knows 1)");
     if (flags != 0) return src_->Fail(12, "unknown flags " + std::to_string(flags));
     double* q[4] = {&h_.pose.qw, &h_.pose.qx, &h_.pose.qy, &h_.pose.qz};
     for (int i = 0; i < 4; ++i) *q[i] = LoadLE<double>(b + 16 + 8 * i);
@@ -57,7 +58,8 @@ class Parser {
     h_.strips = LoadLE<uint64_t>(b + 72);
     h_.samples = LoadLE<uint64_t>(b + 80);
     uint32_t name_len = LoadLE<uint32_t>(b + 88);
-    if (name_len > kMaxName) return src_->Fail(88, "name length " + std::to_string(name_len) + " too large");
+    if (name_len > kMaxName)
+      return src_->Fail(88, "name length " + std::to_string(name_len) + " too large");
     h_.name.resize(name_len);
     PW_TRY(src_->ReadExact(h_.name.data(), name_len, "scan name"));
     uint64_t rest = src_->remaining();
@@ -84,7 +86,8 @@ class Parser {
     if (!std::isfinite(theta))
       return src_->Fail(at, "strip " + std::to_string(strip_) + ": non-finite theta");
     if (count > h_.samples - seen_) {
-      return src_->Fail(at, "strip " + std::to_string(strip_) + " declares " + std::to_string(count) +
+      return src_->Fail(at, "strip " + std::to_string(strip_) + " declares " +
+                                std::to_string(count) +
                                 " samples, more than the header's total leaves");
     }
     theta_ = theta;
@@ -157,12 +160,18 @@ class RtpiReader final : public PointReader {
         double theta;
         uint64_t count;
         auto st = p_.NextStrip(theta, count);
-        if (!st.ok()) { failed_ = true; return st.error(); }
+        if (!st.ok()) {
+          failed_ = true;
+          return st.error();
+        }
         continue;
       }
       int32_t row = static_cast<int32_t>(p_.index_in_strip());
       auto st = p_.NextSample(s);
-      if (!st.ok()) { failed_ = true; return st.error(); }
+      if (!st.ok()) {
+        failed_ = true;
+        return st.error();
+      }
       out.position.push_back(PoseApply(p_.header().pose, RtpiToLocal(s)));
       out.intensity.push_back(s.intensity);
       out.row.push_back(row);
@@ -180,9 +189,12 @@ class RtpiReader final : public PointReader {
 
 void PutBytes(std::string& s, const void* p, size_t n) { s.append(static_cast<const char*>(p), n); }
 template <class T>
-void Put(std::string& s, T v) { PutBytes(s, &v, sizeof v); }
+void Put(std::string& s, T v) {
+  PutBytes(s, &v, sizeof v);
+}
 
-std::string HeaderBytes(const Pose& pose, uint64_t strips, uint64_t samples, const std::string& name) {
+std::string HeaderBytes(const Pose& pose, uint64_t strips, uint64_t samples,
+                        const std::string& name) {
   std::string h(kMagic, 8);
   Put<uint32_t>(h, kVersion);
   Put<uint32_t>(h, 0);

@@ -1,7 +1,7 @@
 // PTS (Leica) and XYZ text readers and the XYZ writer: docs/formats/text.md.
 #include <algorithm>
-#include <charconv>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 
 #include "io/sink.h"
@@ -34,7 +34,9 @@ class TextReader : public PointReader {
     // Find the first data line (and, for PTS, the count line before it) to fix the columns.
     if (pts_) {
       PW_TRY_ASSIGN(bool got, NextContentLine());
-      if (!got) return core::Fail(src_->name(), ": line ", std::to_string(line_no_), ": empty PTS file (no point count)");
+      if (!got)
+        return core::Fail(src_->name(), ": line ", std::to_string(line_no_),
+                          ": empty PTS file (no point count)");
       PW_TRY(ParseCountLine());
       info_.declared_points = block_left_;
     }
@@ -50,29 +52,48 @@ class TextReader : public PointReader {
       // A header line naming the columns.
       for (auto t : fields_) {
         std::string n(t);
-        std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return std::tolower(c); });
+        std::transform(n.begin(), n.end(), n.begin(),
+                       [](unsigned char c) { return std::tolower(c); });
         while (!n.empty() && (n[0] == '/' || n[0] == '#')) n.erase(0, 1);
         Col c = kCignore;
-        if (n == "x") c = kCx;
-        else if (n == "y") c = kCy;
-        else if (n == "z") c = kCz;
-        else if (n == "i" || n == "intensity" || n == "reflectance" || n == "scalar_intensity") c = kCi;
-        else if (n == "r" || n == "red") c = kCr;
-        else if (n == "g" || n == "green") c = kCg;
-        else if (n == "b" || n == "blue") c = kCb;
-        else if (n == "nx" || n == "normal_x") c = kCnx;
-        else if (n == "ny" || n == "normal_y") c = kCny;
-        else if (n == "nz" || n == "normal_z") c = kCnz;
+        if (n == "x")
+          c = kCx;
+        else if (n == "y")
+          c = kCy;
+        else if (n == "z")
+          c = kCz;
+        else if (n == "i" || n == "intensity" || n == "reflectance" || n == "scalar_intensity")
+          c = kCi;
+        else if (n == "r" || n == "red")
+          c = kCr;
+        else if (n == "g" || n == "green")
+          c = kCg;
+        else if (n == "b" || n == "blue")
+          c = kCb;
+        else if (n == "nx" || n == "normal_x")
+          c = kCnx;
+        else if (n == "ny" || n == "normal_y")
+          c = kCny;
+        else if (n == "nz" || n == "normal_z")
+          c = kCnz;
         cols_.push_back(c);
       }
       PW_TRY_ASSIGN(bool more, NextContentLine());
       have_line_ = more;
     } else {
       switch (fields_.size()) {
-        case 3: cols_ = {kCx, kCy, kCz}; break;
-        case 4: cols_ = {kCx, kCy, kCz, kCi}; break;
-        case 6: cols_ = {kCx, kCy, kCz, kCr, kCg, kCb}; break;
-        case 7: cols_ = {kCx, kCy, kCz, kCi, kCr, kCg, kCb}; break;
+        case 3:
+          cols_ = {kCx, kCy, kCz};
+          break;
+        case 4:
+          cols_ = {kCx, kCy, kCz, kCi};
+          break;
+        case 6:
+          cols_ = {kCx, kCy, kCz, kCr, kCg, kCb};
+          break;
+        case 7:
+          cols_ = {kCx, kCy, kCz, kCi, kCr, kCg, kCb};
+          break;
         default:
           return core::Fail(src_->name(), ": line ", std::to_string(line_no_), ": ",
                             std::to_string(fields_.size()),
@@ -82,11 +103,13 @@ class TextReader : public PointReader {
     bool has[kCignore + 1] = {};
     for (Col c : cols_) {
       if (c != kCignore && has[c])
-        return core::Fail(src_->name(), ": line ", std::to_string(line_no_), ": a column is named twice");
+        return core::Fail(src_->name(), ": line ", std::to_string(line_no_),
+                          ": a column is named twice");
       has[c] = true;
     }
     if (!has[kCx] || !has[kCy] || !has[kCz])
-      return core::Fail(src_->name(), ": line ", std::to_string(line_no_), ": no x, y and z columns");
+      return core::Fail(src_->name(), ": line ", std::to_string(line_no_),
+                        ": no x, y and z columns");
     uint32_t a = 0;
     if (has[kCi]) a |= kIntensity;
     if (has[kCr] && has[kCg] && has[kCb]) a |= kColor;
@@ -127,9 +150,11 @@ class TextReader : public PointReader {
 
   core::Status ParseCountLine() {
     double d;
-    if (fields_.size() != 1 || !ParseNumber(fields_[0], d) || d < 0 || d != std::floor(d) || d > 1e15) {
+    if (fields_.size() != 1 || !ParseNumber(fields_[0], d) || d < 0 || d != std::floor(d) ||
+        d > 1e15) {
       return core::Fail(src_->name(), ": line ", std::to_string(line_no_),
-                        ": expected the point count of a PTS block, got \"", line_.substr(0, 80), "\"");
+                        ": expected the point count of a PTS block, got \"", line_.substr(0, 80),
+                        "\"");
     }
     block_left_ = static_cast<uint64_t>(d);
     block_count_ = block_left_;
@@ -138,8 +163,8 @@ class TextReader : public PointReader {
 
   core::Error TooFew() const {
     return core::Fail(src_->name(), ": line ", std::to_string(line_no_), ": file ends after ",
-                      std::to_string(block_count_ - block_left_), " of ", std::to_string(block_count_),
-                      " points declared by the block's count line");
+                      std::to_string(block_count_ - block_left_), " of ",
+                      std::to_string(block_count_), " points declared by the block's count line");
   }
 
   core::Error LineFail(const std::string& what) const {
@@ -187,7 +212,8 @@ class TextReader : public PointReader {
       if (a & kIntensity) {
         double i = v[kCi];
         if (pts_) {
-          if (!(i >= -2048 && i <= 2047)) return LineFail("intensity " + FormatDouble(i) + " outside Leica's -2048..2047");
+          if (!(i >= -2048 && i <= 2047))
+            return LineFail("intensity " + FormatDouble(i) + " outside Leica's -2048..2047");
           i = (i + 2048) / 4095;
         }
         out.intensity.push_back(static_cast<float>(i));
@@ -241,8 +267,13 @@ class XyzWriter final : public PointWriter {
     for (size_t i = 0; i < c.size(); ++i) {
       const core::Vec3d& p = c.position[i];
       if (!core::IsFinite(p))
-        return core::Fail(sink_->path(), ": point ", std::to_string(count_ + i), ": non-finite coordinate");
-      num(p.x); buf_ += ' '; num(p.y); buf_ += ' '; num(p.z);
+        return core::Fail(sink_->path(), ": point ", std::to_string(count_ + i),
+                          ": non-finite coordinate");
+      num(p.x);
+      buf_ += ' ';
+      num(p.y);
+      buf_ += ' ';
+      num(p.z);
       if (attrs_ & kIntensity) {
         buf_ += ' ';
         auto r = std::to_chars(b, b + sizeof b, c.has(kIntensity) ? c.intensity[i] : 0.f);

@@ -11,12 +11,12 @@
 namespace pw::io {
 
 struct WriterOptions {
-  uint32_t attributes = 0;    // which attributes to write (absent ones in chunks are zero)
-  core::Box3d bounds;         // optional hint (LAS header scale/offset); writers may rescan
-  double las_scale = 1e-4;    // LAS: coordinate resolution in metres
-  bool ascii = false;         // PLY: ascii instead of binary_little_endian
-  Pose pose;                  // rtpi: scanner pose (points are converted to its frame)
-  std::string scan_name;      // rtpi: scan name stored in the header
+  uint32_t attributes = 0;  // which attributes to write (absent ones in chunks are zero)
+  core::Box3d bounds;       // optional hint (LAS header scale/offset); writers may rescan
+  double las_scale = 1e-4;  // LAS: coordinate resolution in metres
+  bool ascii = false;       // PLY: ascii instead of binary_little_endian
+  Pose pose;                // rtpi: scanner pose (points are converted to its frame)
+  std::string scan_name;    // rtpi: scan name stored in the header
 };
 
 class PointWriter {
@@ -30,6 +30,6 @@ class PointWriter {
 
 // Chooses the format from the extension: .ply, .las, .rtpi, .xyz.
 core::Result<std::unique_ptr<PointWriter>> CreatePointWriter(const std::string& path,
-                                                              const WriterOptions& options);
+                                                             const WriterOptions& options);
 
 }  // namespace pw::io

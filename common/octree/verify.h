@@ -11,8 +11,9 @@
 namespace pw::octree {
 
 struct VerifyReport {
-  std::vector<std::string> problems;   // empty when the model is sound
-  std::vector<std::string> leftovers;  // files of an interrupted update (harmless; oct-add removes them)
+  std::vector<std::string> problems;  // empty when the model is sound
+  std::vector<std::string>
+      leftovers;  // files of an interrupted update (harmless; oct-add removes them)
   uint64_t nodes_checked = 0;
   uint64_t points_checked = 0;
   uint64_t generation = 0;

@@ -33,8 +33,7 @@ core::Status GlDisplay::Show(const uint32_t* rgba, int w, int h, gfx::Context& c
   return BlitToDefault(fbo_, GL_COLOR_ATTACHMENT0, w, h, context);
 }
 
-core::Status BlitToDefault(unsigned fbo, unsigned attachment, int w, int h,
-                           gfx::Context& context) {
+core::Status BlitToDefault(unsigned fbo, unsigned attachment, int w, int h, gfx::Context& context) {
   int dw = context.width(), dh = context.height();
   if (dw <= 0 || dh <= 0) return core::Ok();  // minimised window: nothing to show
   glNamedFramebufferReadBuffer(fbo, attachment);
@@ -43,7 +42,8 @@ core::Status BlitToDefault(unsigned fbo, unsigned attachment, int w, int h,
                          (dw == w && dh == h) ? GL_NEAREST : GL_LINEAR);
   GLenum e = glGetError();
   if (e != GL_NO_ERROR)
-    return core::Fail("render: display: blit to the window failed (GL error ", std::to_string(e), ")");
+    return core::Fail("render: display: blit to the window failed (GL error ", std::to_string(e),
+                      ")");
   return core::Ok();
 }
 

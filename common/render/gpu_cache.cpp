@@ -12,8 +12,10 @@ namespace pw::render::detail {
 
 unsigned BatchFlags(const DrawBatch& b) {
   unsigned f = 0;
-  if (!b.rgb16.empty()) f |= kHasRgb16;
-  else if (!b.rgba8.empty()) f |= kHasRgba8;
+  if (!b.rgb16.empty())
+    f |= kHasRgb16;
+  else if (!b.rgba8.empty())
+    f |= kHasRgba8;
   if (!b.intensity.empty()) f |= kHasIntensity;
   if (!b.normal.empty()) f |= kHasNormal;
   return f;
@@ -78,7 +80,8 @@ core::Result<GpuBatch> GpuCache::Acquire(const DrawBatch& b, FrameCounters& c) {
   bytes_ += g.bytes;
   c.uploads++;
   c.upload_bytes += g.bytes;
-  c.upload_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  c.upload_ms +=
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   Trim(false);
   return g;
 }

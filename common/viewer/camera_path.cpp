@@ -72,10 +72,12 @@ core::Status Validate(CameraPath& path, const std::string& name) {
     if (!core::IsFinite(k.position)) return core::Fail(where, "position is not finite");
     const core::Quat& q = k.orientation;
     double n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
-    if (!std::isfinite(n2) || n2 < 1e-12) return core::Fail(where, "orientation is zero or not finite");
+    if (!std::isfinite(n2) || n2 < 1e-12)
+      return core::Fail(where, "orientation is zero or not finite");
     k.orientation = core::Normalized(q);
     if (!(k.fov_y > 0 && k.fov_y < std::numbers::pi))
-      return core::Fail(where, "field of view ", Num(k.fov_y / kDeg), " degrees is outside (0, 180)");
+      return core::Fail(where, "field of view ", Num(k.fov_y / kDeg),
+                        " degrees is outside (0, 180)");
   }
   return core::Ok();
 }
@@ -141,8 +143,9 @@ std::string FormatCameraPath(const CameraPath& path) {
   std::string s = std::string(kCameraPathMagic) + " " + std::to_string(kCameraPathVersion) + "\n";
   s += "# time_s px py pz qw qx qy qz fov_y_deg\n";
   for (const PathKey& k : path.keys) {
-    const double f[9] = {k.time, k.position.x, k.position.y, k.position.z, k.orientation.w,
-                         k.orientation.x, k.orientation.y, k.orientation.z, k.fov_y / kDeg};
+    const double f[9] = {k.time,          k.position.x,    k.position.y,
+                         k.position.z,    k.orientation.w, k.orientation.x,
+                         k.orientation.y, k.orientation.z, k.fov_y / kDeg};
     for (int i = 0; i < 9; ++i) {
       if (i) s += ' ';
       s += Num(f[i]);
@@ -185,7 +188,8 @@ PathKey OrbitKey(const core::Vec3d& center, double radius, double height, double
 
 core::Result<CameraPath> OrbitPath(const core::Box3d& bounds, int frames, double fps,
                                    double fov_y) {
-  if (frames < 1) return core::Fail("orbit: frame count ", std::to_string(frames), " must be at least 1");
+  if (frames < 1)
+    return core::Fail("orbit: frame count ", std::to_string(frames), " must be at least 1");
   if (!(fps > 0)) return core::Fail("orbit: frame rate must be positive");
   if (bounds.empty() || !core::IsFinite(bounds.min) || !core::IsFinite(bounds.max))
     return core::Fail("orbit: the model bounds are empty");

@@ -17,10 +17,10 @@ inline constexpr const char* kCameraPathMagic = "pwpath";
 inline constexpr int kCameraPathVersion = 1;
 
 struct PathKey {
-  double time = 0;        // seconds, strictly increasing along a path
+  double time = 0;  // seconds, strictly increasing along a path
   core::Vec3d position;
   core::Quat orientation;  // unit; camera looks down its -z axis, +y up (core/camera.h)
-  double fov_y = 1.0;     // radians
+  double fov_y = 1.0;      // radians
 };
 
 struct CameraPath {
@@ -45,13 +45,13 @@ core::Status WriteCameraPath(const std::string& file, const CameraPath& path);
 // The key at `angle` (radians, counter-clockwise about +z from +x) on the circle of `radius`
 // around `center`, `height` above it, looking at `center` (+z up). The one orbit of pointwall:
 // OrbitPath and pw-client's orbit are built from it.
-PathKey OrbitKey(const core::Vec3d& center, double radius, double height, double angle, double fov_y);
+PathKey OrbitKey(const core::Vec3d& center, double radius, double height, double angle,
+                 double fov_y);
 
 // N keys one frame apart at `fps`, circling `bounds` at eye height (min z + min(1.7, half the
 // height)) at 1.25 times the half diagonal of the footprint, looking inward and level (+z up).
 // The last key closes the loop (N + 1 keys, the last equal to the first in position).
-core::Result<CameraPath> OrbitPath(const core::Box3d& bounds, int frames, double fps,
-                                   double fov_y);
+core::Result<CameraPath> OrbitPath(const core::Box3d& bounds, int frames, double fps, double fov_y);
 
 // Records views as they are rendered (samples not later than the last one are dropped).
 class PathRecorder {

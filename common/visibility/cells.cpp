@@ -19,8 +19,8 @@ struct KeyHash {
 };
 
 CellKey ChildKey(const CellKey& k, int octant) {
-  return {uint8_t(k.level + 1), 2 * k.x + uint32_t(octant & 1), 2 * k.y + uint32_t((octant >> 1) & 1),
-          2 * k.z + uint32_t((octant >> 2) & 1)};
+  return {uint8_t(k.level + 1), 2 * k.x + uint32_t(octant & 1),
+          2 * k.y + uint32_t((octant >> 1) & 1), 2 * k.z + uint32_t((octant >> 2) & 1)};
 }
 
 CellKey ParentKey(const CellKey& k) { return {uint8_t(k.level - 1), k.x >> 1, k.y >> 1, k.z >> 1}; }
@@ -124,13 +124,15 @@ core::Result<Cells> Cells::Build(const std::vector<octree::Node>& nodes, const s
     }
   }
   for (size_t i = 0; i < nodes.size(); ++i)
-    if (!seen[i]) return core::Fail(name, ": node ", std::to_string(i), ": not reachable from the root");
+    if (!seen[i])
+      return core::Fail(name, ": node ", std::to_string(i), ": not reachable from the root");
   // Octant table entries for leaf children of internal nodes.
   for (size_t i = 0; i < nodes.size(); ++i) {
     if (nodes[i].is_leaf()) continue;
     for (int o = 0; o < 8; ++o) {
       int32_t c = nodes[i].children[size_t(o)];
-      if (c >= 0 && nodes[size_t(c)].is_leaf()) out.child_cell_[i][size_t(o)] = out.node_cell_[size_t(c)];
+      if (c >= 0 && nodes[size_t(c)].is_leaf())
+        out.child_cell_[i][size_t(o)] = out.node_cell_[size_t(c)];
     }
   }
 

@@ -5,8 +5,8 @@
 // (root (0,0,0,0); child octant i = x | y << 1 | z << 2 doubles the parent's coordinates).
 #pragma once
 
-#include <cstdint>
 #include <array>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
@@ -26,10 +26,10 @@ struct CellKey {
 struct Cell {
   CellKey key;
   core::Box3d box;
-  int32_t node = -1;       // the leaf node, -1 for a missing octant of an internal node
-  int32_t parent = -1;     // the internal node this cell lies in (-1 for a leaf root)
-  double points = 0;       // expected points of the leaf inside this cell (solidity)
-  bool has_points = false; // some node's points may lie in this cell (its chain is not empty)
+  int32_t node = -1;        // the leaf node, -1 for a missing octant of an internal node
+  int32_t parent = -1;      // the internal node this cell lies in (-1 for a leaf root)
+  double points = 0;        // expected points of the leaf inside this cell (solidity)
+  bool has_points = false;  // some node's points may lie in this cell (its chain is not empty)
   bool empty() const { return !has_points; }
 };
 
@@ -67,7 +67,7 @@ class Cells {
   std::vector<size_t> adj_begin_;
   std::vector<int32_t> chains_;
   std::vector<size_t> chain_begin_;
-  std::vector<int32_t> node_cell_;            // leaf node -> cell, -1 for internal nodes
+  std::vector<int32_t> node_cell_;                  // leaf node -> cell, -1 for internal nodes
   std::vector<std::array<int32_t, 8>> child_cell_;  // internal node -> cell of each octant or -1
   core::Box3d root_box_;
   double max_points_ = 0;

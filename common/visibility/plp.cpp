@@ -37,7 +37,8 @@ std::vector<int32_t> StartCells(const Cells& cells, const FrustumCuller& culler)
     const core::Box3d& b = cells.cells()[i].box;
     bool facing = false;
     for (int a = 0; a < 3 && !facing; ++a)
-      facing = (e[a] < r.min[a] && b.min[a] == r.min[a]) || (e[a] > r.max[a] && b.max[a] == r.max[a]);
+      facing =
+          (e[a] < r.min[a] && b.min[a] == r.min[a]) || (e[a] > r.max[a] && b.max[a] == r.max[a]);
     if (facing && culler.Visible(b)) seeds.push_back({DistanceToBox(e, b), int32_t(i)});
   }
   std::stable_sort(seeds.begin(), seeds.end(),
@@ -51,7 +52,8 @@ std::vector<int32_t> StartCells(const Cells& cells, const FrustumCuller& culler)
 std::vector<int32_t> FrustumCells(const Cells& cells, const FrustumCuller& culler) {
   std::vector<int32_t> out;
   for (size_t i = 0; i < cells.size(); ++i)
-    if (!cells.cells()[i].empty() && culler.Visible(cells.cells()[i].box)) out.push_back(int32_t(i));
+    if (!cells.cells()[i].empty() && culler.Visible(cells.cells()[i].box))
+      out.push_back(int32_t(i));
   return out;
 }
 
@@ -165,7 +167,8 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
   CplpStats st;
   depth.Resize(proj.width(), proj.height());  // cleared: starts from this frame's visible set
   auto draw_new_depth = [&] {
-    for (; depth_drawn_ < draw_nodes_.size(); ++depth_drawn_) draw_node(draw_nodes_[depth_drawn_], depth);
+    for (; depth_drawn_ < draw_nodes_.size(); ++depth_drawn_)
+      draw_node(draw_nodes_[depth_drawn_], depth);
   };
   draw_new_depth();
   std::vector<int32_t> front_cells = front();
@@ -176,7 +179,8 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
   auto query_pass = [&](std::vector<int32_t>& shown, std::vector<int32_t>& rest) {
     dmax.Build(depth);
     for (int32_t c : front_cells)
-      (dmax.RectVisible(proj.BoxRect(cells_.cells()[size_t(c)].box, margin)) ? shown : rest).push_back(c);
+      (dmax.RectVisible(proj.BoxRect(cells_.cells()[size_t(c)].box, margin)) ? shown : rest)
+          .push_back(c);
   };
   TileMask tiles(proj.width(), proj.height());
   image::Image ids(proj.width(), proj.height());
@@ -192,19 +196,22 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
     for (size_t base = 0; base < boxes.size(); base += kMaxId) {
       size_t cnt = std::min<size_t>(kMaxId, boxes.size() - base);
       TileMask slice = before;
-      DrawBoxIds(proj, std::span<const core::Box3d>(boxes.data() + base, cnt), margin, depth,
-                 slice, ids);
+      DrawBoxIds(proj, std::span<const core::Box3d>(boxes.data() + base, cnt), margin, depth, slice,
+                 ids);
       for (uint32_t id : ReadBackIds(ids, slice)) hit[base + id - 1] = 1;
       for (size_t t = 0; t < tiles.active.size(); ++t) tiles.active[t] |= slice.active[t];
     }
-    for (size_t j = 0; j < front_cells.size(); ++j) (hit[j] ? shown : rest).push_back(front_cells[j]);
+    for (size_t j = 0; j < front_cells.size(); ++j)
+      (hit[j] ? shown : rest).push_back(front_cells[j]);
   };
   std::vector<int32_t> shown, next;
   while (!front_cells.empty() && (method == CplpMethod::kQueries || tiles.active_count() > 0)) {
     shown.clear();
     next.clear();
-    if (method == CplpMethod::kQueries) query_pass(shown, next);
-    else id_pass(shown, next);
+    if (method == CplpMethod::kQueries)
+      query_pass(shown, next);
+    else
+      id_pass(shown, next);
     ++st.passes;
     st.boxes_drawn += front_cells.size();
     if (shown.empty()) break;

@@ -12,21 +12,30 @@ namespace pw::reg {
 
 const char* ToString(PnpMethod m) {
   switch (m) {
-    case PnpMethod::kAuto: return "auto";
-    case PnpMethod::kIterative: return "iterative";
-    case PnpMethod::kEpnp: return "epnp";
-    case PnpMethod::kSqpnp: return "sqpnp";
-    case PnpMethod::kIppe: return "ippe";
+    case PnpMethod::kAuto:
+      return "auto";
+    case PnpMethod::kIterative:
+      return "iterative";
+    case PnpMethod::kEpnp:
+      return "epnp";
+    case PnpMethod::kSqpnp:
+      return "sqpnp";
+    case PnpMethod::kIppe:
+      return "ippe";
   }
   return "auto";
 }
 
 const char* ToString(PnpStatus s) {
   switch (s) {
-    case PnpStatus::kOk: return "ok";
-    case PnpStatus::kRejected: return "rejected";
-    case PnpStatus::kDegenerate: return "degenerate";
-    case PnpStatus::kInvalid: return "invalid";
+    case PnpStatus::kOk:
+      return "ok";
+    case PnpStatus::kRejected:
+      return "rejected";
+    case PnpStatus::kDegenerate:
+      return "degenerate";
+    case PnpStatus::kInvalid:
+      return "invalid";
   }
   return "invalid";
 }
@@ -42,11 +51,16 @@ cv::Mat DistCoeffs(const Intrinsics& k) {
 
 int CvFlag(PnpMethod m) {
   switch (m) {
-    case PnpMethod::kIterative: return cv::SOLVEPNP_ITERATIVE;
-    case PnpMethod::kEpnp: return cv::SOLVEPNP_EPNP;
-    case PnpMethod::kSqpnp: return cv::SOLVEPNP_SQPNP;
-    case PnpMethod::kIppe: return cv::SOLVEPNP_IPPE;
-    case PnpMethod::kAuto: break;
+    case PnpMethod::kIterative:
+      return cv::SOLVEPNP_ITERATIVE;
+    case PnpMethod::kEpnp:
+      return cv::SOLVEPNP_EPNP;
+    case PnpMethod::kSqpnp:
+      return cv::SOLVEPNP_SQPNP;
+    case PnpMethod::kIppe:
+      return cv::SOLVEPNP_IPPE;
+    case PnpMethod::kAuto:
+      break;
   }
   return cv::SOLVEPNP_SQPNP;
 }
@@ -90,8 +104,9 @@ std::vector<Eigen::Vector2d> UndistortPixels(const std::vector<Eigen::Vector2d>&
   for (size_t i = 0; i < pixels.size(); ++i) in[i] = {pixels[i].x(), pixels[i].y()};
   const cv::Mat K = CameraMatrix(k);
   // Many iterations: the default 5 leave ~1e-3 px for strong distortion.
-  cv::undistortPoints(in, out, K, DistCoeffs(k), cv::noArray(), K,
-                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-15));
+  cv::undistortPoints(
+      in, out, K, DistCoeffs(k), cv::noArray(), K,
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-15));
   std::vector<Eigen::Vector2d> r(out.size());
   for (size_t i = 0; i < out.size(); ++i) r[i] = {out[i].x, out[i].y};
   return r;
@@ -180,14 +195,13 @@ PnpResult SolvePnp(const std::vector<Eigen::Vector3d>& object,
         oi.push_back(obj[size_t(i)]);
         ii.push_back(img[size_t(i)]);
       }
-      cv::solvePnPRefineLM(oi, ii, K, D, rvec, tvec,
-                           cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100,
-                                            1e-15));
+      cv::solvePnPRefineLM(
+          oi, ii, K, D, rvec, tvec,
+          cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-15));
     }
   } catch (const cv::Exception& e) {
     r.status = PnpStatus::kDegenerate;
-    r.message = std::string("OpenCV rejected the points (") + ToString(method) +
-                "): " + e.err;
+    r.message = std::string("OpenCV rejected the points (") + ToString(method) + "): " + e.err;
     return r;
   }
   r.pose = PoseFrom(rvec, tvec);
@@ -310,12 +324,13 @@ core::Result<CalibrationReport> CalibrateFromCheckerboards(const std::vector<ima
     std::vector<cv::Point2f> corners;
     bool found = false;
     try {
-      found = cv::findChessboardCorners(gray, cv::Size(o.inner_cols, o.inner_rows), corners,
-                                        cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+      found =
+          cv::findChessboardCorners(gray, cv::Size(o.inner_cols, o.inner_rows), corners,
+                                    cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
       if (found)
-        cv::cornerSubPix(gray, corners, cv::Size(5, 5), cv::Size(-1, -1),
-                         cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50,
-                                          1e-4));
+        cv::cornerSubPix(
+            gray, corners, cv::Size(5, 5), cv::Size(-1, -1),
+            cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
     } catch (const cv::Exception&) {
       found = false;
     }
@@ -331,8 +346,8 @@ core::Result<CalibrationReport> CalibrateFromCheckerboards(const std::vector<ima
   }
   rep.views_used = object.size();
   if (object.size() < 3)
-    return core::Fail("calibration: the board was found in ", std::to_string(object.size()),
-                      " of ", std::to_string(photos.size()), " photos; at least 3 are needed");
+    return core::Fail("calibration: the board was found in ", std::to_string(object.size()), " of ",
+                      std::to_string(photos.size()), " photos; at least 3 are needed");
   PW_TRY_ASSIGN(rep.intrinsics, CalibrateFromCorners(object, pixels, w, h, o));
   return rep;
 }

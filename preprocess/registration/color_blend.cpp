@@ -40,8 +40,9 @@ BlendResult BlendColors(const std::vector<ColorSample>& samples, const BlendOpti
       ++r.rejected;
       continue;
     }
-    const double cs = o.negative_cos == BlendOptions::NegativeCos::kClamp ? std::max(c->cos_theta, 0.0)
-                                                                          : std::abs(c->cos_theta);
+    const double cs = o.negative_cos == BlendOptions::NegativeCos::kClamp
+                          ? std::max(c->cos_theta, 0.0)
+                          : std::abs(c->cos_theta);
     const double w = cs / c->distance;
     if (!(w > 0)) continue;
     ++r.used;

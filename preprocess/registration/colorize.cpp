@@ -74,14 +74,16 @@ DepthImage RenderDepth(const std::vector<core::Vec3d>& points, const std::vector
   d.z.assign(size_t(std::max(0, k.width)) * size_t(std::max(0, k.height)),
              std::numeric_limits<float>::infinity());
   for (size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d xc = pose.R * Eigen::Vector3d(points[i].x, points[i].y, points[i].z) + pose.t;
+    const Eigen::Vector3d xc =
+        pose.R * Eigen::Vector3d(points[i].x, points[i].y, points[i].z) + pose.t;
     const auto px = ProjectToPixel(k, xc);
     if (!px) continue;
     const double z = xc.z();
     const long cu = std::lround(px->x()), cv = std::lround(px->y());
     int r = 0;
     if (!spacing.empty() && spacing[i] > 0)
-      r = int(std::min<double>(o.max_splat_radius, std::round(o.splat_scale * k.fx * spacing[i] / z)));
+      r = int(
+          std::min<double>(o.max_splat_radius, std::round(o.splat_scale * k.fx * spacing[i] / z)));
     if (cu + r < 0 || cv + r < 0 || cu - r >= k.width || cv - r >= k.height) continue;
     const float zf = float(z);
     for (long y = std::max<long>(0, cv - r); y <= std::min<long>(k.height - 1, cv + r); ++y)

@@ -25,13 +25,13 @@ struct Photo {
 };
 
 struct ColorizeOptions {
-  double depth_tolerance = 0.01;  // relative to depth (1%)
-  double spacing_tolerance = 2.0; // ... plus this many point spacings,
+  double depth_tolerance = 0.01;        // relative to depth (1%)
+  double spacing_tolerance = 2.0;       // ... plus this many point spacings,
   double max_spacing_tolerance = 0.05;  // ... at most this fraction of the depth
-  double splat_scale = 0.75;      // splat radius in pixels = scale * f * spacing / z
-  int max_splat_radius = 8;       // pixels
-  int spacing_k = 6;              // point spacing = distance to the k-th nearest neighbour
-  int normal_k = 12;              // PCA normals when none are given
+  double splat_scale = 0.75;            // splat radius in pixels = scale * f * spacing / z
+  int max_splat_radius = 8;             // pixels
+  int spacing_k = 6;                    // point spacing = distance to the k-th nearest neighbour
+  int normal_k = 12;                    // PCA normals when none are given
   BlendOptions blend;
   int threads = 0;
 };
@@ -51,8 +51,8 @@ struct PhotoStats {
 };
 
 struct ColorizeResult {
-  std::vector<uint8_t> rgb;        // 3 per point (0 where uncoloured)
-  std::vector<uint8_t> colored;    // 1 where some photo saw the point
+  std::vector<uint8_t> rgb;      // 3 per point (0 where uncoloured)
+  std::vector<uint8_t> colored;  // 1 where some photo saw the point
   std::vector<PhotoStats> photos;
   size_t colored_count = 0, fallback_count = 0;
   double seconds = 0;

@@ -34,8 +34,8 @@ class KdTree {
 
  private:
   struct Node {
-    uint32_t begin = 0, end = 0;   // leaf range in order_
-    int32_t left = -1, right = -1; // children (-1 for leaves)
+    uint32_t begin = 0, end = 0;    // leaf range in order_
+    int32_t left = -1, right = -1;  // children (-1 for leaves)
     int axis = 0;
     double split = 0;
   };

@@ -1,8 +1,8 @@
 #include "mls.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -17,11 +17,16 @@ namespace pw::reg {
 
 const char* ToString(MlsStatus s) {
   switch (s) {
-    case MlsStatus::kDegree2: return "degree2";
-    case MlsStatus::kDegree1: return "degree1";
-    case MlsStatus::kPlane: return "plane";
-    case MlsStatus::kUnsmoothed: return "unsmoothed";
-    case MlsStatus::kInvalid: return "invalid";
+    case MlsStatus::kDegree2:
+      return "degree2";
+    case MlsStatus::kDegree1:
+      return "degree1";
+    case MlsStatus::kPlane:
+      return "plane";
+    case MlsStatus::kUnsmoothed:
+      return "unsmoothed";
+    case MlsStatus::kInvalid:
+      return "invalid";
   }
   return "invalid";
 }
@@ -63,8 +68,7 @@ bool FitPolynomial(const std::vector<Eigen::Vector3d>& local, const std::vector<
 
 Projected ProjectOne(const KdTree& tree, size_t index, const MlsOptions& o, double rs,
                      const Eigen::Vector3d& view, std::vector<Neighbor>& nb,
-                     std::vector<Eigen::Vector3d>& local, std::vector<double>& w,
-                     uint16_t& used) {
+                     std::vector<Eigen::Vector3d>& local, std::vector<double>& w, uint16_t& used) {
   const auto& pts = tree.points();
   const core::Vec3d rv = pts[index];
   const Eigen::Vector3d r(rv.x, rv.y, rv.z);
@@ -150,8 +154,7 @@ Projected ProjectOne(const KdTree& tree, size_t index, const MlsOptions& o, doub
 
 }  // namespace
 
-core::Result<MlsResult> MlsProject(const std::vector<core::Vec3d>& points,
-                                   const MlsOptions& o,
+core::Result<MlsResult> MlsProject(const std::vector<core::Vec3d>& points, const MlsOptions& o,
                                    const std::vector<core::Vec3d>& viewpoints,
                                    const std::vector<uint16_t>& viewpoint_index,
                                    const core::ProgressFn& progress) {

@@ -1,12 +1,12 @@
 // PCL's IterativeClosestPoint behind pcl_align.h (one of the two files that include PCL).
-#include <chrono>
-#include <cmath>
 #include <pcl/features/normal_3d.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 #include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
 #include <pcl/search/kdtree.h>
+#include <chrono>
+#include <cmath>
 
 #include "pcl_align.h"
 
@@ -71,7 +71,8 @@ core::Result<IcpResult> IcpAlign(const std::vector<core::Vec3d>& source,
     icp.setMaximumIterations(o.max_iterations);
     icp.setTransformationEpsilon(o.transformation_epsilon);
     icp.setMaxCorrespondenceDistance(o.max_correspondence_distance);
-    if (o.euclidean_fitness_epsilon > 0) icp.setEuclideanFitnessEpsilon(o.euclidean_fitness_epsilon);
+    if (o.euclidean_fitness_epsilon > 0)
+      icp.setEuclideanFitnessEpsilon(o.euclidean_fitness_epsilon);
     icp.setUseReciprocalCorrespondences(o.reciprocal);
     pcl::PointCloud<pcl::PointXYZ> out;
     icp.align(out);
@@ -104,13 +105,15 @@ core::Result<IcpResult> IcpAlign(const std::vector<core::Vec3d>& source,
     pcl::IterativeClosestPoint<PointT, PointT, double> icp;
     icp.setTransformationEstimation(
         pcl::registration::TransformationEstimationPointToPlaneLLS<PointT, PointT, double>::Ptr(
-            new pcl::registration::TransformationEstimationPointToPlaneLLS<PointT, PointT, double>));
+            new pcl::registration::TransformationEstimationPointToPlaneLLS<PointT, PointT,
+                                                                           double>));
     icp.setInputSource(src);
     icp.setInputTarget(tgt_ok);
     icp.setMaximumIterations(o.max_iterations);
     icp.setTransformationEpsilon(o.transformation_epsilon);
     icp.setMaxCorrespondenceDistance(o.max_correspondence_distance);
-    if (o.euclidean_fitness_epsilon > 0) icp.setEuclideanFitnessEpsilon(o.euclidean_fitness_epsilon);
+    if (o.euclidean_fitness_epsilon > 0)
+      icp.setEuclideanFitnessEpsilon(o.euclidean_fitness_epsilon);
     pcl::PointCloud<PointT> out;
     icp.align(out);
     res.converged = icp.hasConverged();

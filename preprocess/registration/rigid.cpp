@@ -8,10 +8,14 @@ namespace pw::reg {
 
 const char* ToString(AlignStatus s) {
   switch (s) {
-    case AlignStatus::kOk: return "ok";
-    case AlignStatus::kMirrored: return "mirrored";
-    case AlignStatus::kDegenerate: return "degenerate";
-    case AlignStatus::kInvalid: return "invalid";
+    case AlignStatus::kOk:
+      return "ok";
+    case AlignStatus::kMirrored:
+      return "mirrored";
+    case AlignStatus::kDegenerate:
+      return "degenerate";
+    case AlignStatus::kInvalid:
+      return "invalid";
   }
   return "invalid";
 }
@@ -65,7 +69,7 @@ struct Centred {
   std::vector<Eigen::Vector3d> a, b;  // centred at the weighted centroids
   std::vector<double> w;
   double wsum = 0;
-  Eigen::Vector3d ca, cb;  // absolute centroids
+  Eigen::Vector3d ca, cb;                       // absolute centroids
   Eigen::Matrix3d M = Eigen::Matrix3d::Zero();  // sum w a' b'^T
   double saa = 0, sbb = 0;                      // sum w |a'|^2, sum w |b'|^2
 };
@@ -163,7 +167,8 @@ void Finish(const Centred& c, const AlignOptions& o, const Eigen::Matrix3d& R, d
   r.transform = T;
   r.rms = Rms(c, R, s);
   r.status = mirrored ? AlignStatus::kMirrored : AlignStatus::kOk;
-  if (mirrored) r.message = "data look mirrored (handedness mismatch?): best proper rotation returned";
+  if (mirrored)
+    r.message = "data look mirrored (handedness mismatch?): best proper rotation returned";
 }
 
 }  // namespace
@@ -180,10 +185,9 @@ AlignResult HornAlign(const std::vector<Eigen::Vector3d>& a, const std::vector<E
   const double Syx = M(1, 0), Syy = M(1, 1), Syz = M(1, 2);
   const double Szx = M(2, 0), Szy = M(2, 1), Szz = M(2, 2);
   Eigen::Matrix4d N;
-  N << Sxx + Syy + Szz, Syz - Szy, Szx - Sxz, Sxy - Syx,
-       Syz - Szy, Sxx - Syy - Szz, Sxy + Syx, Szx + Sxz,
-       Szx - Sxz, Sxy + Syx, -Sxx + Syy - Szz, Syz + Szy,
-       Sxy - Syx, Szx + Sxz, Syz + Szy, -Sxx - Syy + Szz;
+  N << Sxx + Syy + Szz, Syz - Szy, Szx - Sxz, Sxy - Syx, Syz - Szy, Sxx - Syy - Szz, Sxy + Syx,
+      Szx + Sxz, Szx - Sxz, Sxy + Syx, -Sxx + Syy - Szz, Syz + Szy, Sxy - Syx, Szx + Sxz, Syz + Szy,
+      -Sxx - Syy + Szz;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es;
   es.compute(N);
   if (es.info() != Eigen::Success) {
@@ -215,8 +219,8 @@ AlignResult HornAlign(const std::vector<Eigen::Vector3d>& a, const std::vector<E
   const double q0 = qv(0), qx = qv(1), qy = qv(2), qz = qv(3);
   Eigen::Matrix3d R;
   R << q0 * q0 + qx * qx - qy * qy - qz * qz, 2 * (qx * qy - q0 * qz), 2 * (qx * qz + q0 * qy),
-       2 * (qy * qx + q0 * qz), q0 * q0 - qx * qx + qy * qy - qz * qz, 2 * (qy * qz - q0 * qx),
-       2 * (qz * qx - q0 * qy), 2 * (qz * qy + q0 * qx), q0 * q0 - qx * qx - qy * qy + qz * qz;
+      2 * (qy * qx + q0 * qz), q0 * q0 - qx * qx + qy * qy - qz * qz, 2 * (qy * qz - q0 * qx),
+      2 * (qz * qx - q0 * qy), 2 * (qz * qy + q0 * qx), q0 * q0 - qx * qx - qy * qy + qz * qz;
   Finish(c, o, R, l1 / c.saa, mirrored, r);
   return r;
 }

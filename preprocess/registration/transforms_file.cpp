@@ -17,13 +17,14 @@ const ScanTransform* TransformsFile::Find(const std::string& name) const {
 }
 
 core::Status WriteTransforms(const std::string& path, const TransformsFile& file) {
-  std::string out = "pw-transforms 1\n# scan NAME qw qx qy qz tx ty tz  (world = R(q) * local + t)\n";
+  std::string out =
+      "pw-transforms 1\n# scan NAME qw qx qy qz tx ty tz  (world = R(q) * local + t)\n";
   std::set<std::string> seen;
   for (const auto& s : file.scans) {
     if (s.name.empty() || s.name.find_first_of(" \t\r\n") != std::string::npos)
       return core::Fail(path, ": scan name \"", s.name, "\" is empty or holds whitespace");
     if (!seen.insert(s.name).second) return core::Fail(path, ": scan \"", s.name, "\" twice");
-    const double v[7] = {s.pose.qw, s.pose.qx, s.pose.qy, s.pose.qz,
+    const double v[7] = {s.pose.qw,  s.pose.qx,  s.pose.qy, s.pose.qz,
                          s.pose.t.x, s.pose.t.y, s.pose.t.z};
     char buf[512];
     std::snprintf(buf, sizeof buf, "scan %s %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
@@ -62,7 +63,8 @@ core::Result<TransformsFile> ParseTransforms(const std::string& text, const std:
     ls >> key;
     if (!header) {
       int version = 0;
-      if (key != "pw-transforms") return core::Fail(where, "not a transforms file (no \"pw-transforms\" magic)");
+      if (key != "pw-transforms")
+        return core::Fail(where, "not a transforms file (no \"pw-transforms\" magic)");
       if (!(ls >> version) || version != 1)
         return core::Fail(where, "unsupported version (this reader knows version 1)");
       header = true;
@@ -74,19 +76,22 @@ core::Result<TransformsFile> ParseTransforms(const std::string& text, const std:
     if (!(ls >> s.name)) return core::Fail(where, "missing scan name");
     double v[7];
     for (int i = 0; i < 7; ++i) {
-      if (!(ls >> tok[i])) return core::Fail(where, "expected 7 numbers after the name, got ", std::to_string(i));
+      if (!(ls >> tok[i]))
+        return core::Fail(where, "expected 7 numbers after the name, got ", std::to_string(i));
       char* end = nullptr;
       errno = 0;
       v[i] = std::strtod(tok[i].c_str(), &end);
       if (end == tok[i].c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v[i]))
-        return core::Fail(where, "value ", std::to_string(i + 1), " \"", tok[i], "\" is not a finite number");
+        return core::Fail(where, "value ", std::to_string(i + 1), " \"", tok[i],
+                          "\" is not a finite number");
     }
     std::string extra;
     if (ls >> extra) return core::Fail(where, "unexpected text \"", extra, "\" after the numbers");
     const double qn = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]);
     if (std::abs(qn - 1) > 1e-6)
       return core::Fail(where, "quaternion norm is ", std::to_string(qn), ", not 1");
-    if (!seen.insert(s.name).second) return core::Fail(where, "scan \"", s.name, "\" appears twice");
+    if (!seen.insert(s.name).second)
+      return core::Fail(where, "scan \"", s.name, "\" appears twice");
     s.pose.qw = v[0] / qn;
     s.pose.qx = v[1] / qn;
     s.pose.qy = v[2] / qn;

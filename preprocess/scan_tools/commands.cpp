@@ -43,8 +43,8 @@ nlohmann::json BoxJson(const core::Box3d& b) {
 std::string BoxText(const core::Box3d& b) {
   if (b.empty()) return "(empty)";
   char s[256];
-  std::snprintf(s, sizeof s, "(%.6f, %.6f, %.6f) .. (%.6f, %.6f, %.6f)", b.min.x, b.min.y, b.min.z, b.max.x,
-                b.max.y, b.max.z);
+  std::snprintf(s, sizeof s, "(%.6f, %.6f, %.6f) .. (%.6f, %.6f, %.6f)", b.min.x, b.min.y, b.min.z,
+                b.max.x, b.max.y, b.max.z);
   return s;
 }
 
@@ -71,8 +71,12 @@ int ModelInfo(const InfoOpts& o) {
   if (o.json) {
     nlohmann::json lv = nlohmann::json::array();
     for (auto& [k, l] : levels)
-      lv.push_back({{"level", k}, {"nodes", l.nodes}, {"leaves", l.leaves}, {"points", l.points},
-                    {"max_points", l.max_points}, {"mean_spacing", l.spacing / double(l.nodes)}});
+      lv.push_back({{"level", k},
+                    {"nodes", l.nodes},
+                    {"leaves", l.leaves},
+                    {"points", l.points},
+                    {"max_points", l.max_points},
+                    {"mean_spacing", l.spacing / double(l.nodes)}});
     nlohmann::json scans = nlohmann::json::array();
     for (const auto& s : m.scans) scans.push_back({{"name", s.name}, {"points", s.points}});
     nlohmann::json j = {{"path", o.path},
@@ -96,12 +100,22 @@ int ModelInfo(const InfoOpts& o) {
     if (hyb.present) {
       nlohmann::json hl = nlohmann::json::array();
       for (const auto& l : hyb.levels)
-        hl.push_back({{"level", l.level}, {"nodes", l.nodes}, {"simplified_points", l.simplified},
-                      {"planes", l.quads}, {"quads", l.quads}, {"texels", l.texels},
+        hl.push_back({{"level", l.level},
+                      {"nodes", l.nodes},
+                      {"simplified_points", l.simplified},
+                      {"planes", l.quads},
+                      {"quads", l.quads},
+                      {"texels", l.texels},
                       {"remaining_points", l.remaining}});
-      j["hybrid"] = {{"ok", hyb.ok()}, {"stale", hyb.stale}, {"generation", hyb.generation},
-                     {"res", hyb.res}, {"atlases", hyb.atlases}, {"atlas_bytes", hyb.atlas_bytes},
-                     {"layer_bytes", hyb.layer_bytes}, {"levels", hl}, {"problems", hyb.problems}};
+      j["hybrid"] = {{"ok", hyb.ok()},
+                     {"stale", hyb.stale},
+                     {"generation", hyb.generation},
+                     {"res", hyb.res},
+                     {"atlases", hyb.atlases},
+                     {"atlas_bytes", hyb.atlas_bytes},
+                     {"layer_bytes", hyb.layer_bytes},
+                     {"levels", hl},
+                     {"problems", hyb.problems}};
     }
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -111,30 +125,34 @@ int ModelInfo(const InfoOpts& o) {
   std::printf("  points      %llu\n", (unsigned long long)m.total_points);
   std::printf("  bounds      %s\n", BoxText(m.bounds).c_str());
   std::printf("  cube        %s\n", BoxText(m.cube).c_str());
-  std::printf("  resolution  %g m (origin %.6f, %.6f, %.6f)\n", m.resolution, m.origin.x, m.origin.y, m.origin.z);
-  std::printf("  attributes  %s (%u bytes per point)\n", octree::AttributeNames(m.attributes).c_str(),
-              m.record_bytes);
+  std::printf("  resolution  %g m (origin %.6f, %.6f, %.6f)\n", m.resolution, m.origin.x,
+              m.origin.y, m.origin.z);
+  std::printf("  attributes  %s (%u bytes per point)\n",
+              octree::AttributeNames(m.attributes).c_str(), m.record_bytes);
   std::printf("  nodes       %zu (capacity %u), %zu pack files, %llu bytes (%llu garbage)\n",
-              model->nodes().size(), m.node_capacity, m.packs.size(), (unsigned long long)pack_bytes,
-              (unsigned long long)m.garbage_bytes);
+              model->nodes().size(), m.node_capacity, m.packs.size(),
+              (unsigned long long)pack_bytes, (unsigned long long)m.garbage_bytes);
   std::printf("  scans       %zu\n", m.scans.size());
-  for (const auto& s : m.scans) std::printf("    %s: %llu points\n", s.name.c_str(), (unsigned long long)s.points);
+  for (const auto& s : m.scans)
+    std::printf("    %s: %llu points\n", s.name.c_str(), (unsigned long long)s.points);
   std::printf("  level  nodes  leaves  points  max/node  mean spacing (m)\n");
   for (auto& [k, l] : levels)
     std::printf("  %5d %6llu %7llu %7llu %9llu  %.6g\n", k, (unsigned long long)l.nodes,
-                (unsigned long long)l.leaves, (unsigned long long)l.points, (unsigned long long)l.max_points,
-                l.spacing / double(l.nodes));
+                (unsigned long long)l.leaves, (unsigned long long)l.points,
+                (unsigned long long)l.max_points, l.spacing / double(l.nodes));
   if (hyb.present) {
-    std::printf("  hybrid      generation %llu, res %u, %llu atlases (%llu bytes), %llu bytes%s%s\n",
-                (unsigned long long)hyb.generation, hyb.res, (unsigned long long)hyb.atlases,
-                (unsigned long long)hyb.atlas_bytes, (unsigned long long)hyb.layer_bytes,
-                hyb.stale ? ", STALE (built from another model generation)" : "",
-                hyb.ok() ? "" : ", DAMAGED");
+    std::printf(
+        "  hybrid      generation %llu, res %u, %llu atlases (%llu bytes), %llu bytes%s%s\n",
+        (unsigned long long)hyb.generation, hyb.res, (unsigned long long)hyb.atlases,
+        (unsigned long long)hyb.atlas_bytes, (unsigned long long)hyb.layer_bytes,
+        hyb.stale ? ", STALE (built from another model generation)" : "",
+        hyb.ok() ? "" : ", DAMAGED");
     for (const auto& p : hyb.problems) std::printf("    %s\n", p.c_str());
     std::printf("  level  nodes  simplified  planes  quads  texels  remaining\n");
     for (const auto& l : hyb.levels)
-      std::printf("  %5d %6llu %11llu %7llu %6llu %7llu %10llu\n", l.level, (unsigned long long)l.nodes,
-                  (unsigned long long)l.simplified, (unsigned long long)l.quads, (unsigned long long)l.quads,
+      std::printf("  %5d %6llu %11llu %7llu %6llu %7llu %10llu\n", l.level,
+                  (unsigned long long)l.nodes, (unsigned long long)l.simplified,
+                  (unsigned long long)l.quads, (unsigned long long)l.quads,
                   (unsigned long long)l.texels, (unsigned long long)l.remaining);
   }
   return 0;
@@ -159,13 +177,14 @@ int ScanFileInfo(const InfoOpts& o) {
   if (o.json) {
     nlohmann::json scans = nlohmann::json::array();
     for (const auto& s : info.scans) scans.push_back({{"name", s.name}, {"points", s.points}});
-    nlohmann::json j = {{"path", o.path},
-                        {"format", info.format},
-                        {"format_version", info.format_version},
-                        {"declared_points", info.count_known ? nlohmann::json(info.declared_points) : nullptr},
-                        {"declared_bounds", BoxJson(info.declared_bounds)},
-                        {"attributes", octree::AttributeNames(info.attributes)},
-                        {"scans", scans}};
+    nlohmann::json j = {
+        {"path", o.path},
+        {"format", info.format},
+        {"format_version", info.format_version},
+        {"declared_points", info.count_known ? nlohmann::json(info.declared_points) : nullptr},
+        {"declared_bounds", BoxJson(info.declared_bounds)},
+        {"attributes", octree::AttributeNames(info.attributes)},
+        {"scans", scans}};
     if (!o.header_only) {
       j["points"] = count;
       j["skipped"] = (*reader)->skipped();
@@ -175,15 +194,18 @@ int ScanFileInfo(const InfoOpts& o) {
     return 0;
   }
   std::printf("%s: %s %s\n", o.path.c_str(), info.format.c_str(), info.format_version.c_str());
-  if (info.count_known) std::printf("  declared    %llu points\n", (unsigned long long)info.declared_points);
-  if (!info.declared_bounds.empty()) std::printf("  header box  %s\n", BoxText(info.declared_bounds).c_str());
+  if (info.count_known)
+    std::printf("  declared    %llu points\n", (unsigned long long)info.declared_points);
+  if (!info.declared_bounds.empty())
+    std::printf("  header box  %s\n", BoxText(info.declared_bounds).c_str());
   if (!o.header_only) {
     std::printf("  points      %llu (%llu skipped)\n", (unsigned long long)count,
                 (unsigned long long)(*reader)->skipped());
     std::printf("  bounds      %s\n", BoxText(bounds).c_str());
   }
   std::printf("  attributes  %s\n", octree::AttributeNames(info.attributes).c_str());
-  for (const auto& s : info.scans) std::printf("  scan        %s: %llu points\n", s.name.c_str(), (unsigned long long)s.points);
+  for (const auto& s : info.scans)
+    std::printf("  scan        %s: %llu points\n", s.name.c_str(), (unsigned long long)s.points);
   return 0;
 }
 
@@ -195,7 +217,8 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
       [](CLI::App& c, InfoOpts& o) {
         c.add_option("path", o.path, "A scan file or a model directory")->required();
         c.add_flag("--json", o.json, "Print JSON");
-        c.add_flag("--header-only", o.header_only, "Scan files: print what the header says, without reading the points");
+        c.add_flag("--header-only", o.header_only,
+                   "Scan files: print what the header says, without reading the points");
       },
       [](InfoOpts& o) { return octree::IsModelDir(o.path) ? ModelInfo(o) : ScanFileInfo(o); });
 
@@ -203,18 +226,23 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
       app, run, "convert", "Convert between point formats; a model is exported with all its points",
       [](CLI::App& c, ConvertOpts& o) {
         c.add_option("input", o.input, "A scan file or a model directory")->required();
-        c.add_option("-o,--output", o.output, "Output file: .ply, .las, .xyz, .rtpi (by extension)")->required();
+        c.add_option("-o,--output", o.output, "Output file: .ply, .las, .xyz, .rtpi (by extension)")
+            ->required();
         c.add_flag("--ascii", o.ascii, "PLY: write ascii instead of binary");
-        c.add_option("--las-scale", o.las_scale, "LAS: coordinate step in metres")->capture_default_str()
+        c.add_option("--las-scale", o.las_scale, "LAS: coordinate step in metres")
+            ->capture_default_str()
             ->check(CLI::PositiveNumber);
-        c.add_option("--max-level", o.max_level, "Model input: export only the points of levels 0..L")
+        c.add_option("--max-level", o.max_level,
+                     "Model input: export only the points of levels 0..L")
             ->check(CLI::Range(0, 255));
-        c.add_flag("--progress", o.progress, "Draw the progress line even when stderr is not a terminal");
+        c.add_flag("--progress", o.progress,
+                   "Draw the progress line even when stderr is not a terminal");
         c.add_flag("--json", o.json, "Print a one-line JSON summary");
       },
       [](ConvertOpts& o) {
         if (o.max_level >= 0 && !octree::IsModelDir(o.input))
-          return ReportError({"convert: " + o.input + ": --max-level needs a model directory as input"});
+          return ReportError(
+              {"convert: " + o.input + ": --max-level needs a model directory as input"});
         auto reader = o.max_level >= 0 ? octree::OpenModelReader(o.input, o.max_level)
                                        : octree::OpenAnyReader(o.input);
         if (!reader.ok()) return ReportError(reader.error());
@@ -252,7 +280,8 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
           std::printf("%s\n", j.dump().c_str());
           return 0;
         }
-        std::printf("convert: %s -> %s: %llu points\n", o.input.c_str(), o.output.c_str(), (unsigned long long)done);
+        std::printf("convert: %s -> %s: %llu points\n", o.input.c_str(), o.output.c_str(),
+                    (unsigned long long)done);
         return 0;
       });
 }

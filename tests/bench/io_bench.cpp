@@ -1,12 +1,12 @@
 // Reading and writing throughput of the PLY (binary and ASCII) and LAS paths of pw::io, in
 // points per second, on generated points (and on ../shared/data/autzen-las when present).
 // Usage: io_bench [--points N] [--json]; prints one line per measurement.
+#include <unistd.h>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <unistd.h>
 #include <string>
 #include <vector>
 
@@ -34,13 +34,14 @@ PointChunk Generate(size_t n, size_t first, uint32_t attrs) {
                           100.0 + (i / 1000000) * 0.01});
     if (attrs & pw::io::kIntensity) c.intensity.push_back(static_cast<float>(i % 256) / 255.f);
     if (attrs & pw::io::kColor)
-      c.color.push_back({static_cast<uint16_t>(i), static_cast<uint16_t>(i * 3), static_cast<uint16_t>(i * 7)});
+      c.color.push_back(
+          {static_cast<uint16_t>(i), static_cast<uint16_t>(i * 3), static_cast<uint16_t>(i * 7)});
   }
   return c;
 }
 
-bool WriteFile(const std::string& path, uint64_t n, uint32_t attrs, bool ascii, std::vector<Row>& rows,
-               const std::string& label) {
+bool WriteFile(const std::string& path, uint64_t n, uint32_t attrs, bool ascii,
+               std::vector<Row>& rows, const std::string& label) {
   pw::io::WriterOptions o;
   o.attributes = attrs;
   o.ascii = ascii;
@@ -118,11 +119,14 @@ int main(int argc, char** argv) {
   uint32_t attrs = pw::io::kIntensity | pw::io::kColor;
   std::string ply = (dir / "b.ply").string(), las = (dir / "b.las").string(),
               txt = (dir / "a.ply").string();
-  bool ok = WriteFile(ply, n, attrs, false, rows, "ply binary") && ReadFile(ply, rows, "ply binary") &&
-            WriteFile(las, n, attrs, false, rows, "las 1.4 fmt 7") && ReadFile(las, rows, "las 1.4 fmt 7") &&
-            WriteFile(txt, n / 5, attrs, true, rows, "ply ascii") && ReadFile(txt, rows, "ply ascii");
+  bool ok =
+      WriteFile(ply, n, attrs, false, rows, "ply binary") && ReadFile(ply, rows, "ply binary") &&
+      WriteFile(las, n, attrs, false, rows, "las 1.4 fmt 7") &&
+      ReadFile(las, rows, "las 1.4 fmt 7") &&
+      WriteFile(txt, n / 5, attrs, true, rows, "ply ascii") && ReadFile(txt, rows, "ply ascii");
   std::string autzen = std::string(PW_SOURCE_DIR) + "/../shared/data/autzen-las/autzen_trim.las";
-  if (ok && std::filesystem::exists(autzen)) ok = ReadFile(autzen, rows, "autzen_trim.las (1.2 fmt 3)");
+  if (ok && std::filesystem::exists(autzen))
+    ok = ReadFile(autzen, rows, "autzen_trim.las (1.2 fmt 3)");
   std::filesystem::remove_all(dir);
   if (!ok) return 1;
   if (json) std::printf("[");
@@ -130,8 +134,10 @@ int main(int argc, char** argv) {
     const Row& r = rows[i];
     double rate = r.points / r.seconds;
     if (json) {
-      std::printf("%s{\"what\": \"%s\", \"points\": %llu, \"seconds\": %.4f, \"points_per_s\": %.0f}",
-                  i ? ", " : "", r.what.c_str(), static_cast<unsigned long long>(r.points), r.seconds, rate);
+      std::printf(
+          "%s{\"what\": \"%s\", \"points\": %llu, \"seconds\": %.4f, \"points_per_s\": %.0f}",
+          i ? ", " : "", r.what.c_str(), static_cast<unsigned long long>(r.points), r.seconds,
+          rate);
     } else {
       std::printf("%-32s %12llu points  %8.3f s  %8.2f M points/s\n", r.what.c_str(),
                   static_cast<unsigned long long>(r.points), r.seconds, rate / 1e6);

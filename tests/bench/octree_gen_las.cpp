@@ -12,7 +12,8 @@
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: octree_gen_las OUT.las N [--seed S] [--origin X Y] [--extent M]\n");
+    std::fprintf(stderr,
+                 "usage: octree_gen_las OUT.las N [--seed S] [--origin X Y] [--extent M]\n");
     return 2;
   }
   std::string out = argv[1];
@@ -21,10 +22,17 @@ int main(int argc, char** argv) {
   double x0 = 500000, y0 = 5000000, extent = 2000;
   for (int i = 3; i < argc; ++i) {
     std::string a = argv[i];
-    if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
-    else if (a == "--origin" && i + 2 < argc) { x0 = std::atof(argv[++i]); y0 = std::atof(argv[++i]); }
-    else if (a == "--extent" && i + 1 < argc) extent = std::atof(argv[++i]);
-    else { std::fprintf(stderr, "octree_gen_las: unknown argument %s\n", a.c_str()); return 2; }
+    if (a == "--seed" && i + 1 < argc)
+      seed = std::strtoull(argv[++i], nullptr, 10);
+    else if (a == "--origin" && i + 2 < argc) {
+      x0 = std::atof(argv[++i]);
+      y0 = std::atof(argv[++i]);
+    } else if (a == "--extent" && i + 1 < argc)
+      extent = std::atof(argv[++i]);
+    else {
+      std::fprintf(stderr, "octree_gen_las: unknown argument %s\n", a.c_str());
+      return 2;
+    }
   }
   pw::io::WriterOptions w;
   w.attributes = pw::io::kIntensity | pw::io::kColor;

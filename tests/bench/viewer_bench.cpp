@@ -1,5 +1,5 @@
-// Visibility against time: the frame renderer (--backend, default cpu; --complete, warm cache) on the
-// occluded indoor scene of tests/gl/viewer/scene.h, from random interior viewpoints. For each
+// Visibility against time: the frame renderer (--backend, default cpu; --complete, warm cache) on
+// the occluded indoor scene of tests/gl/viewer/scene.h, from random interior viewpoints. For each
 // mode: median frame time over the views (each view rendered `reps` times, best kept), points and
 // nodes drawn, cPLP passes, and the correct-pixel fraction against the exact frame (ID buffers).
 #include <algorithm>
@@ -110,7 +110,8 @@ int RunPrefetch(const std::string& model, const std::string& scene, const std::s
   uint64_t model_bytes = 0;
   for (const auto& e : std::filesystem::directory_iterator(model))
     if (e.path().filename().string().rfind("data-", 0) == 0) model_bytes += e.file_size();
-  const uint64_t cache = std::max<uint64_t>(1 << 20, uint64_t(double(model_bytes) * cache_fraction));
+  const uint64_t cache =
+      std::max<uint64_t>(1 << 20, uint64_t(double(model_bytes) * cache_fraction));
   // A walk along the long axis and back across, at eye height, looking ahead.
   auto eye_at = [&](double t) {
     const double L = sx - 2, W = sy - 2, d = std::fmod(1.5 * t, 2 * (L + W));
@@ -121,11 +122,14 @@ int RunPrefetch(const std::string& model, const std::string& scene, const std::s
   };
   const int frames = 150;
   const double dt = 1.0 / 30;
-  std::printf("\nprefetching, %s scene, %s, %dx%d: model %.1f MiB, cache %.1f MiB, %d frames at 30 fps, "
-              "walking at 1.5 m/s, PLP budget 100k\n",
-              scene.c_str(), backend.c_str(), width, height, double(model_bytes) / 1048576.0,
-              double(cache) / 1048576.0, frames);
-  std::printf("| prefetch | frames missing a node | node misses | prefetch hits | frame ms median | frame ms p99 |\n");
+  std::printf(
+      "\nprefetching, %s scene, %s, %dx%d: model %.1f MiB, cache %.1f MiB, %d frames at 30 fps, "
+      "walking at 1.5 m/s, PLP budget 100k\n",
+      scene.c_str(), backend.c_str(), width, height, double(model_bytes) / 1048576.0,
+      double(cache) / 1048576.0, frames);
+  std::printf(
+      "| prefetch | frames missing a node | node misses | prefetch hits | frame ms median | frame "
+      "ms p99 |\n");
   std::printf("|---|---|---|---|---|---|\n");
   for (int prefetch : {1, 0}) {
     viewer::RenderSettings s;
@@ -172,14 +176,22 @@ int RunPrefetch(const std::string& model, const std::string& scene, const std::s
     }
     std::vector<double> sorted = ms;
     std::sort(sorted.begin(), sorted.end());
-    const double p99 = sorted[std::min(sorted.size() - 1, size_t(0.99 * double(sorted.size() - 1) + 0.5))];
-    std::printf("| %s | %d of %zu (%.1f%%) | %llu | %llu | %.1f | %.1f |\n", prefetch ? "on" : "off",
-                missing_frames, ms.size(), 100.0 * missing_frames / double(ms.size()),
-                (unsigned long long)misses, (unsigned long long)hits, Median(ms), p99);
+    const double p99 =
+        sorted[std::min(sorted.size() - 1, size_t(0.99 * double(sorted.size() - 1) + 0.5))];
+    std::printf("| %s | %d of %zu (%.1f%%) | %llu | %llu | %.1f | %.1f |\n",
+                prefetch ? "on" : "off", missing_frames, ms.size(),
+                100.0 * missing_frames / double(ms.size()), (unsigned long long)misses,
+                (unsigned long long)hits, Median(ms), p99);
     std::fflush(stdout);
-    out.push_back({{"prefetch", prefetch != 0}, {"frames", ms.size()}, {"frames_missing", missing_frames},
-                   {"node_misses", misses}, {"prefetch_hits", hits}, {"frame_ms_median", Median(ms)},
-                   {"frame_ms_p99", p99}, {"model_bytes", model_bytes}, {"cache_bytes", cache}});
+    out.push_back({{"prefetch", prefetch != 0},
+                   {"frames", ms.size()},
+                   {"frames_missing", missing_frames},
+                   {"node_misses", misses},
+                   {"prefetch_hits", hits},
+                   {"frame_ms_median", Median(ms)},
+                   {"frame_ms_p99", p99},
+                   {"model_bytes", model_bytes},
+                   {"cache_bytes", cache}});
   }
   return 0;
 }
@@ -210,18 +222,31 @@ int Run(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (!std::strcmp(argv[i], "--points")) points = size_t(std::atoll(next()));
-    else if (!std::strcmp(argv[i], "--views")) views = std::atoi(next());
-    else if (!std::strcmp(argv[i], "--reps")) reps = std::atoi(next());
-    else if (!std::strcmp(argv[i], "--width")) width = std::atoi(next());
-    else if (!std::strcmp(argv[i], "--height")) height = std::atoi(next());
-    else if (!std::strcmp(argv[i], "--json")) json_out = next();
-    else if (!std::strcmp(argv[i], "--scene")) scene = next();
-    else if (!std::strcmp(argv[i], "--backend")) backend = next();
-    else if (!std::strcmp(argv[i], "--prefetch")) prefetch_test = true;
-    else if (!std::strcmp(argv[i], "--cache-fraction")) cache_fraction = std::atof(next());
+    if (!std::strcmp(argv[i], "--points"))
+      points = size_t(std::atoll(next()));
+    else if (!std::strcmp(argv[i], "--views"))
+      views = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--reps"))
+      reps = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--width"))
+      width = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--height"))
+      height = std::atoi(next());
+    else if (!std::strcmp(argv[i], "--json"))
+      json_out = next();
+    else if (!std::strcmp(argv[i], "--scene"))
+      scene = next();
+    else if (!std::strcmp(argv[i], "--backend"))
+      backend = next();
+    else if (!std::strcmp(argv[i], "--prefetch"))
+      prefetch_test = true;
+    else if (!std::strcmp(argv[i], "--cache-fraction"))
+      cache_fraction = std::atof(next());
     else {
-      std::printf("usage: viewer_bench [--scene indoor|rooms] [--backend cpu|gl-points|gl-compute] [--prefetch [--cache-fraction F]] [--points N] [--views V] [--reps R] [--width W] [--height H] [--json FILE]\n");
+      std::printf(
+          "usage: viewer_bench [--scene indoor|rooms] [--backend cpu|gl-points|gl-compute] "
+          "[--prefetch [--cache-fraction F]] [--points N] [--views V] [--reps R] [--width W] "
+          "[--height H] [--json FILE]\n");
       return std::strcmp(argv[i], "--help") ? 2 : 0;
     }
   }
@@ -234,9 +259,9 @@ int Run(int argc, char** argv) {
   const int nx = 6, ny = 4;  // rooms of the "rooms" scene: 30 x 16 m
   std::fprintf(stderr, "viewer_bench: building the %s scene (%zu points, node capacity 4000)\n",
                scene.c_str(), points);
-  auto built = test::BuildScene(dir + "/model",
-                                scene == "indoor" ? test::IndoorScene(points) : RoomsScene(points, nx, ny),
-                                4000, 4096ull << 20);
+  auto built = test::BuildScene(
+      dir + "/model", scene == "indoor" ? test::IndoorScene(points) : RoomsScene(points, nx, ny),
+      4000, 4096ull << 20);
   if (!built.ok()) {
     std::fprintf(stderr, "viewer_bench: %s\n", built.error().message.c_str());
     return 1;
@@ -244,9 +269,12 @@ int Run(int argc, char** argv) {
   if (prefetch_test) {
     const double px = scene == "indoor" ? 20 : nx * 5.0, py = scene == "indoor" ? 12 : ny * 4.0;
     nlohmann::json runs = nlohmann::json::array();
-    const int rc = RunPrefetch(dir + "/model", scene, backend, px, py, width, height, cache_fraction, runs);
+    const int rc =
+        RunPrefetch(dir + "/model", scene, backend, px, py, width, height, cache_fraction, runs);
     if (rc == 0 && !json_out.empty())
-      std::ofstream(json_out) << nlohmann::json({{"scene", scene}, {"backend", backend}, {"prefetch", runs}}).dump(2) << "\n";
+      std::ofstream(json_out)
+          << nlohmann::json({{"scene", scene}, {"backend", backend}, {"prefetch", runs}}).dump(2)
+          << "\n";
     std::filesystem::remove_all(dir);
     return rc;
   }
@@ -266,12 +294,14 @@ int Run(int argc, char** argv) {
     v.far_plane = 100;
     vs.push_back(v);
   }
-  const std::vector<Mode> modes = {
-      {"frustum (exact)", "frustum", "queries", 0},  {"plp", "plp", "queries", 10000},
-      {"plp", "plp", "queries", 100000},             {"plp", "plp", "queries", 1000000},
-      {"cplp (occlusion queries)", "cplp", "queries", 10000},
-      {"cplp (occlusion queries)", "cplp", "queries", 100000},
-      {"cplp (ID buffer)", "cplp", "ids", 10000},    {"cplp (ID buffer)", "cplp", "ids", 100000}};
+  const std::vector<Mode> modes = {{"frustum (exact)", "frustum", "queries", 0},
+                                   {"plp", "plp", "queries", 10000},
+                                   {"plp", "plp", "queries", 100000},
+                                   {"plp", "plp", "queries", 1000000},
+                                   {"cplp (occlusion queries)", "cplp", "queries", 10000},
+                                   {"cplp (occlusion queries)", "cplp", "queries", 100000},
+                                   {"cplp (ID buffer)", "cplp", "ids", 10000},
+                                   {"cplp (ID buffer)", "cplp", "ids", 100000}};
   // The exact ID buffers, once per view.
   viewer::RenderSettings base;
   base.backend = backend;
@@ -309,8 +339,9 @@ int Run(int argc, char** argv) {
     auto be = render::CreateCpuBackend({});
     if (!model.ok() || !cells.ok() || !be.ok()) {
       std::fprintf(stderr, "viewer_bench: bare backend: %s\n",
-                   !model.ok() ? model.error().message.c_str()
-                               : !cells.ok() ? cells.error().message.c_str() : be.error().message.c_str());
+                   !model.ok()   ? model.error().message.c_str()
+                   : !cells.ok() ? cells.error().message.c_str()
+                                 : be.error().message.c_str());
       return 1;
     }
     for (const auto& v : vs) {
@@ -346,14 +377,18 @@ int Run(int argc, char** argv) {
           std::fprintf(stderr, "viewer_bench: the bare backend failed\n");
           return 1;
         }
-        best = std::min(best, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        best = std::min(
+            best, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                      .count());
         if (rep == 0) bare_points += drawn;
       }
       bare_ms.push_back(best);
     }
   }
   nlohmann::json rows = nlohmann::json::array();
-  std::printf("| visibility | budget | frame ms (median) | points drawn | nodes drawn | cPLP passes | accuracy | accuracy (foreground) |\n");
+  std::printf(
+      "| visibility | budget | frame ms (median) | points drawn | nodes drawn | cPLP passes | "
+      "accuracy | accuracy (foreground) |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const Mode& m : modes) {
     viewer::RenderSettings s = base;
@@ -393,27 +428,43 @@ int Run(int argc, char** argv) {
     }
     std::fprintf(stderr, "\n");
     const std::string budget = m.visibility == "frustum" ? "-" : std::to_string(m.budget);
-    std::printf("| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f |\n", m.name.c_str(), budget.c_str(),
-                Median(ms), Median(pts), Median(nodes), Median(passes), Median(acc), Median(accf));
+    std::printf("| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f |\n", m.name.c_str(),
+                budget.c_str(), Median(ms), Median(pts), Median(nodes), Median(passes), Median(acc),
+                Median(accf));
     std::fflush(stdout);
-    rows.push_back({{"mode", m.name}, {"visibility", m.visibility}, {"cplp_method", m.cplp_method},
-                    {"budget", m.budget}, {"frame_ms_median", Median(ms)}, {"frame_ms", ms},
-                    {"points_drawn_median", Median(pts)}, {"nodes_drawn_median", Median(nodes)},
-                    {"cplp_passes_median", Median(passes)}, {"accuracy_median", Median(acc)},
+    rows.push_back({{"mode", m.name},
+                    {"visibility", m.visibility},
+                    {"cplp_method", m.cplp_method},
+                    {"budget", m.budget},
+                    {"frame_ms_median", Median(ms)},
+                    {"frame_ms", ms},
+                    {"points_drawn_median", Median(pts)},
+                    {"nodes_drawn_median", Median(nodes)},
+                    {"cplp_passes_median", Median(passes)},
+                    {"accuracy_median", Median(acc)},
                     {"accuracy_foreground_median", Median(accf)}});
   }
   if (!bare_ms.empty()) {
     double sum = 0;
     for (double m : bare_ms) sum += m;
     const double pipe = rows[0]["frame_ms_median"].get<double>();
-    std::printf("\nbare cpu backend on the exact frame's nodes: %.1f ms (median), %.1f M points/s (mean);"
-                " the pipeline's exact frame: %.1f ms, %.0f%% of bare\n",
-                Median(bare_ms), double(bare_points) / (sum * 1e3), pipe, 100.0 * Median(bare_ms) / pipe);
+    std::printf(
+        "\nbare cpu backend on the exact frame's nodes: %.1f ms (median), %.1f M points/s (mean);"
+        " the pipeline's exact frame: %.1f ms, %.0f%% of bare\n",
+        Median(bare_ms), double(bare_points) / (sum * 1e3), pipe, 100.0 * Median(bare_ms) / pipe);
   }
   if (!json_out.empty()) {
-    nlohmann::json j = {{"scene", scene}, {"backend", backend}, {"points", points}, {"views", views}, {"reps", reps}, {"width", width},
-                        {"height", height}, {"rows", rows}, {"bare_ms", bare_ms},
-                        {"bare_ms_median", Median(bare_ms)}, {"bare_points", bare_points}};
+    nlohmann::json j = {{"scene", scene},
+                        {"backend", backend},
+                        {"points", points},
+                        {"views", views},
+                        {"reps", reps},
+                        {"width", width},
+                        {"height", height},
+                        {"rows", rows},
+                        {"bare_ms", bare_ms},
+                        {"bare_ms_median", Median(bare_ms)},
+                        {"bare_points", bare_points}};
     std::ofstream(json_out) << j.dump(2) << "\n";
   }
   std::filesystem::remove_all(dir);

@@ -11,14 +11,30 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto src = Source::OpenMemory(data, size, "fuzz-input");
   pw::core::Result<std::unique_ptr<PointReader>> r = pw::core::Error{};
   switch (PW_FUZZ_FORMAT) {
-    case 1: r = OpenPlyReader(std::move(src)); break;
-    case 2: r = OpenPcdReader(std::move(src)); break;
-    case 3: r = OpenLasReader(std::move(src)); break;
-    case 4: r = OpenPtsReader(std::move(src)); break;
-    case 5: r = OpenXyzReader(std::move(src)); break;
-    case 7: r = OpenPtxReader(std::move(src)); break;
-    case 8: r = OpenVtkReader(std::move(src)); break;
-    default: r = OpenRtpiReader(std::move(src)); break;
+    case 1:
+      r = OpenPlyReader(std::move(src));
+      break;
+    case 2:
+      r = OpenPcdReader(std::move(src));
+      break;
+    case 3:
+      r = OpenLasReader(std::move(src));
+      break;
+    case 4:
+      r = OpenPtsReader(std::move(src));
+      break;
+    case 5:
+      r = OpenXyzReader(std::move(src));
+      break;
+    case 7:
+      r = OpenPtxReader(std::move(src));
+      break;
+    case 8:
+      r = OpenVtkReader(std::move(src));
+      break;
+    default:
+      r = OpenRtpiReader(std::move(src));
+      break;
   }
   if (!r.ok()) return 0;
   PointReader& reader = **r;

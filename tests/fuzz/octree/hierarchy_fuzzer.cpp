@@ -22,8 +22,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!back.ok() || back->size() != nodes->size()) std::abort();
   for (size_t i = 0; i < back->size(); ++i) {
     const auto &a = (*nodes)[i], &b = (*back)[i];
-    if (!(a.key == b.key) || a.point_count != b.point_count || a.offset != b.offset || a.checksum != b.checksum ||
-        std::memcmp(&a.tight, &b.tight, sizeof a.tight) != 0)
+    if (!(a.key == b.key) || a.point_count != b.point_count || a.offset != b.offset ||
+        a.checksum != b.checksum || std::memcmp(&a.tight, &b.tight, sizeof a.tight) != 0)
       std::abort();
   }
   return 0;

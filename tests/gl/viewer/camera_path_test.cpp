@@ -21,13 +21,17 @@ CameraPath TwoKeys(core::Quat a, core::Quat b) {
   return p;
 }
 
-double Norm(const core::Quat& q) { return std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z); }
+double Norm(const core::Quat& q) {
+  return std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+}
 
 TEST(CameraPath, RoundTripIsExact) {
   CameraPath p;
   for (int i = 0; i < 7; ++i)
-    p.keys.push_back({0.1 * i + 1e-13 * i, {500000.123456789 + i, 5000000.987654321, 10.5 * i},
-                      core::Normalized({1, 0.1 * i, -0.2, 0.3}), 0.3 + 0.1 * i});
+    p.keys.push_back({0.1 * i + 1e-13 * i,
+                      {500000.123456789 + i, 5000000.987654321, 10.5 * i},
+                      core::Normalized({1, 0.1 * i, -0.2, 0.3}),
+                      0.3 + 0.1 * i});
   auto back = ParseCameraPath(FormatCameraPath(p), "p");
   ASSERT_TRUE(back.ok()) << back.error().message;
   ASSERT_EQ(back->keys.size(), p.keys.size());
@@ -58,12 +62,16 @@ TEST(CameraPath, BadFilesGiveOneLineErrors) {
   EXPECT_EQ(err(""), "x.path: empty file (not a camera path)");
   EXPECT_NE(err("hello 1\n").find("x.path:1: not a camera path"), std::string::npos);
   EXPECT_NE(err("pwpath 2\n").find("version 2 is not supported"), std::string::npos);
-  EXPECT_NE(err("pwpath 1\n0 0 0 0 1 0 0 0\n").find("x.path:2: expected 9 numbers"), std::string::npos);
-  EXPECT_NE(err("pwpath 1\n0 0 0 0 1 0 0 0 6o\n").find("field 9 \"6o\" is not a number"), std::string::npos);
-  EXPECT_NE(err("pwpath 1\n0 0 0 0 1 0 0 0 60\n0 1 1 1 1 0 0 0 60\n").find("key 1: time 0 is not after"),
+  EXPECT_NE(err("pwpath 1\n0 0 0 0 1 0 0 0\n").find("x.path:2: expected 9 numbers"),
             std::string::npos);
+  EXPECT_NE(err("pwpath 1\n0 0 0 0 1 0 0 0 6o\n").find("field 9 \"6o\" is not a number"),
+            std::string::npos);
+  EXPECT_NE(
+      err("pwpath 1\n0 0 0 0 1 0 0 0 60\n0 1 1 1 1 0 0 0 60\n").find("key 1: time 0 is not after"),
+      std::string::npos);
   EXPECT_NE(err("pwpath 1\n0 0 0 0 0 0 0 0 60\n").find("orientation is zero"), std::string::npos);
-  EXPECT_NE(err("pwpath 1\n0 nan 0 0 1 0 0 0 60\n").find("position is not finite"), std::string::npos);
+  EXPECT_NE(err("pwpath 1\n0 nan 0 0 1 0 0 0 60\n").find("position is not finite"),
+            std::string::npos);
   EXPECT_NE(err("pwpath 1\n0 0 0 0 1 0 0 0 180\n").find("field of view 180"), std::string::npos);
   EXPECT_NE(err("pwpath 1\n").find("no keys"), std::string::npos);
   EXPECT_EQ(err("# comment\npwpath 1 # header\n\n0 0 0 0 2 0 0 0 60 # unnormalised\n"), "ok");
@@ -159,7 +167,8 @@ TEST(CameraPath, EveryShippedPathParses) {
   int n = 0;
   for (const char* locale : {"C", "de_DE.UTF-8"}) {
     std::setlocale(LC_ALL, locale);
-    for (const auto& e : std::filesystem::directory_iterator(std::string(PW_SOURCE_DIR) + "/config/paths")) {
+    for (const auto& e :
+         std::filesystem::directory_iterator(std::string(PW_SOURCE_DIR) + "/config/paths")) {
       if (e.path().extension() != ".path") continue;
       auto p = ReadCameraPath(e.path().string());
       ASSERT_TRUE(p.ok()) << p.error().message;

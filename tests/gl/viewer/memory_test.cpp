@@ -50,14 +50,16 @@ TEST(ViewerMemory, ModelTenTimesTheCacheRendersCorrectlyInBoundedMemory) {
       const auto& n = m->nodes()[i];
       points += n.point_count;
       uint64_t sum = 0;
-      for (int32_t k = int32_t(i); k >= 0; k = m->nodes()[size_t(k)].parent) sum += m->nodes()[size_t(k)].point_count;
+      for (int32_t k = int32_t(i); k >= 0; k = m->nodes()[size_t(k)].parent)
+        sum += m->nodes()[size_t(k)].point_count;
       longest_chain = std::max(longest_chain, sum);
     }
     auto probe = m->ReadNode(0);
     ASSERT_TRUE(probe.ok());
     double per_point = double(probe->bytes()) / double(std::max<size_t>(1, probe->size()));
     model_bytes = uint64_t(per_point * double(points));
-    for (const auto& n : m->nodes()) biggest_node = std::max(biggest_node, uint64_t(per_point * double(n.point_count)));
+    for (const auto& n : m->nodes())
+      biggest_node = std::max(biggest_node, uint64_t(per_point * double(n.point_count)));
   }
   RenderSettings s;
   s.backend = "cpu";
@@ -67,7 +69,8 @@ TEST(ViewerMemory, ModelTenTimesTheCacheRendersCorrectlyInBoundedMemory) {
   s.point_budget = 150'000;
   s.complete = true;
   s.cache_bytes = model_bytes / 10;
-  const uint64_t frame_bytes = uint64_t(double(s.point_budget + longest_chain) * double(model_bytes) / double(points));
+  const uint64_t frame_bytes =
+      uint64_t(double(s.point_budget + longest_chain) * double(model_bytes) / double(points));
   auto path = OrbitPath(bounds, 24, 30, 1.0);
   ASSERT_TRUE(path.ok());
   auto render_all = [&](const RenderSettings& rs, std::vector<std::vector<uint8_t>>* ids,
@@ -94,16 +97,19 @@ TEST(ViewerMemory, ModelTenTimesTheCacheRendersCorrectlyInBoundedMemory) {
   render_all(s, &small_ids, &small_read);
   const uint64_t peak = StatusField("VmHWM:");
   const uint64_t bound = s.cache_bytes + frame_bytes + 3 * biggest_node + kConstant;
-  std::printf("model %.1f MB, cache %.1f MB, frame %.1f MB, peak - base %.1f MB, bound %.1f MB, read %.1f MB\n",
-              model_bytes / 1e6, s.cache_bytes / 1e6, frame_bytes / 1e6, (peak - base) / 1e6,
-              bound / 1e6, small_read / 1e6);
+  std::printf(
+      "model %.1f MB, cache %.1f MB, frame %.1f MB, peak - base %.1f MB, bound %.1f MB, read %.1f "
+      "MB\n",
+      model_bytes / 1e6, s.cache_bytes / 1e6, frame_bytes / 1e6, (peak - base) / 1e6, bound / 1e6,
+      small_read / 1e6);
   EXPECT_LE(peak - base, bound);
   EXPECT_GT(small_read, s.cache_bytes);  // the path really streamed more than the cache holds
   RenderSettings b = s;
   b.cache_bytes = 4 * model_bytes;
   render_all(b, &big_ids, &big_read);
   ASSERT_EQ(small_ids.size(), big_ids.size());
-  for (size_t i = 0; i < small_ids.size(); ++i) EXPECT_EQ(small_ids[i], big_ids[i]) << "frame " << i;
+  for (size_t i = 0; i < small_ids.size(); ++i)
+    EXPECT_EQ(small_ids[i], big_ids[i]) << "frame " << i;
   EXPECT_LT(big_read, small_read);  // the small cache re-read evicted nodes
   std::filesystem::remove_all(dir);
 }

@@ -61,7 +61,8 @@ inline core::Result<octree::BuildSummary> BuildScene(const std::string& dir, io:
 }
 
 inline std::string TempDir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("pw_viewer_" + name + "_" + std::to_string(::getpid()));
+  auto d = std::filesystem::temp_directory_path() /
+           ("pw_viewer_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::create_directories(d);
   return d.string();
 }

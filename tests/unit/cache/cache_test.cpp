@@ -40,7 +40,8 @@ TEST(NodeCache, NeverAboveItsByteBudget) {
   o.prefetch_threads = 1;
   o.prefetch_bytes_per_frame = 5000;
   auto size_of = [](int32_t n) { return uint64_t(100 + (n * 7919) % 2900); };
-  NodeCache c(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, size_of(n)); });
+  NodeCache c(
+      o, [&](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, size_of(n)); });
   std::mt19937 rng(4);
   std::uniform_int_distribution<int32_t> pick(0, 499);
   for (int frame = 0; frame < 200; ++frame) {
@@ -61,7 +62,8 @@ TEST(NodeCache, NeverAboveItsByteBudget) {
   EXPECT_GT(s.evictions, 0u);
   EXPECT_GT(s.peak_resident_bytes, o.capacity_bytes / 2);  // it did fill up
   // A node larger than the whole cache is handed out but never cached.
-  NodeCache c2(o, [&](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 20000); });
+  NodeCache c2(o,
+               [&](int32_t n, LoadKind) -> core::Result<NodeData> { return MakeData(n, 20000); });
   auto big = c2.Wait(7);
   ASSERT_TRUE(big.ok());
   EXPECT_TRUE(*big);
@@ -331,7 +333,10 @@ TEST(LookAhead, PrefetchesWhereTheViewerIsGoing) {
   lo.frame_dt = 1.0;
   lo.max_extrapolation_s = 10;
   // Node i covers x in [i, i + 1).
-  LookAhead la(c, [](const core::View& v) { return std::vector<int32_t>{int32_t(std::floor(v.position.x))}; }, lo);
+  LookAhead la(
+      c,
+      [](const core::View& v) { return std::vector<int32_t>{int32_t(std::floor(v.position.x))}; },
+      lo);
   c.BeginFrame();
   la.Update(ViewAt({0.5, 0, 0}, 0), 0.0);
   la.Update(ViewAt({1.5, 0, 0}, 0), 1.0);  // moving +1 per second

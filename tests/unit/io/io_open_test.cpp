@@ -27,8 +27,9 @@ TEST(Open, MagicBeatsExtension) {
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ((*r)->info().format, "ply");
 
-  test::WriteBytes(dir.File("cloud.txt"), "# .PCD v0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
-                                          "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  test::WriteBytes(dir.File("cloud.txt"),
+                   "# .PCD v0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                   "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
   r = OpenPointReader(dir.File("cloud.txt"));
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ((*r)->info().format, "pcd");
@@ -82,7 +83,8 @@ TEST(Open, EveryWriterExtensionReadsBack) {
     ASSERT_TRUE(back.ok()) << ext << ": " << back.error().message;
     ASSERT_EQ(back->size(), cloud.size()) << ext;
     for (size_t i = 0; i < cloud.size(); ++i)
-      EXPECT_NEAR(core::Norm(back->position[i] - cloud.position[i]), 0, 1e-3) << ext << " point " << i;
+      EXPECT_NEAR(core::Norm(back->position[i] - cloud.position[i]), 0, 1e-3)
+          << ext << " point " << i;
   }
 }
 

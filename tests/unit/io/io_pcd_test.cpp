@@ -35,7 +35,10 @@ std::string LzfCompress(const std::string& in) {
     for (size_t j = lo; j < i; ++j) {
       size_t l = 0;
       while (i + l < in.size() && l < 264 && in[j + l] == in[i + l]) ++l;
-      if (l > best) { best = l; best_off = i - j; }
+      if (l > best) {
+        best = l;
+        best_off = i - j;
+      }
     }
     if (best >= 3) {
       flush();
@@ -62,13 +65,14 @@ TEST(Pcd, LzfKnownSequence) {
   unsigned char out[10];
   ASSERT_TRUE(LzfDecompress(in, sizeof in, out, 10));
   EXPECT_EQ(std::string(reinterpret_cast<char*>(out), 10), "abcabcabca");
-  EXPECT_FALSE(LzfDecompress(in, sizeof in, out, 9));   // output would overflow
+  EXPECT_FALSE(LzfDecompress(in, sizeof in, out, 9));     // output would overflow
   const unsigned char bad[] = {0, 'a', (1 << 5) | 0, 5};  // reference before the start
   EXPECT_FALSE(LzfDecompress(bad, sizeof bad, out, 4));
   std::string s = "hello hello hello hello world, worlds of hello";
   std::string c = LzfCompress(s);
   std::vector<unsigned char> o(s.size());
-  ASSERT_TRUE(LzfDecompress(reinterpret_cast<const unsigned char*>(c.data()), c.size(), o.data(), o.size()));
+  ASSERT_TRUE(LzfDecompress(reinterpret_cast<const unsigned char*>(c.data()), c.size(), o.data(),
+                            o.size()));
   EXPECT_EQ(std::string(o.begin(), o.end()), s);
   EXPECT_LT(c.size(), s.size());
 }
@@ -81,12 +85,12 @@ TEST(Pcd, AsciiOrganizedWithNaNAndOddFields) {
   std::memcpy(&packed, &rgb, 4);
   char pf[64];
   std::snprintf(pf, sizeof pf, "%.9g", packed);
-  test::WriteBytes(path, std::string("# .PCD v0.7\nVERSION 0.7\nFIELDS rgb z hist y x\nSIZE 4 4 4 4 4\n"
-                                     "TYPE F F F F F\nCOUNT 1 1 3 1 1\nWIDTH 3\nHEIGHT 2\n"
-                                     "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 6\nDATA ascii\n") +
-                             pf + " 3 0 0 0 2 1\n" + pf + " nan 0 0 0 nan nan\n" + pf +
-                             " 6 1 2 3 5 4\n" + pf + " 9 0 0 0 8 7\n" + pf + " 1 0 0 0 NaN 1\n" +
-                             pf + " 12 0 0 0 11 10\n");
+  test::WriteBytes(
+      path, std::string("# .PCD v0.7\nVERSION 0.7\nFIELDS rgb z hist y x\nSIZE 4 4 4 4 4\n"
+                        "TYPE F F F F F\nCOUNT 1 1 3 1 1\nWIDTH 3\nHEIGHT 2\n"
+                        "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 6\nDATA ascii\n") +
+                pf + " 3 0 0 0 2 1\n" + pf + " nan 0 0 0 nan nan\n" + pf + " 6 1 2 3 5 4\n" + pf +
+                " 9 0 0 0 8 7\n" + pf + " 1 0 0 0 NaN 1\n" + pf + " 12 0 0 0 11 10\n");
   uint64_t skipped = 0;
   auto c = test::ReadChunked(path, 2, &skipped);
   ASSERT_TRUE(c.ok()) << c.error().message;
@@ -104,10 +108,12 @@ TEST(Pcd, AsciiOrganizedWithNaNAndOddFields) {
 
 // Binary point records: x y z as float, normals, an rgba uint, a padding field, intensity uchar.
 std::string BinaryPcd(int n, bool compressed) {
-  std::string h = "VERSION .7\nFIELDS normal_x normal_y normal_z _ rgba x y z intensity\n"
-                  "SIZE 4 4 4 1 4 8 4 4 1\nTYPE F F F U U F F F U\nCOUNT 1 1 1 3 1 1 1 1 1\n"
-                  "WIDTH " + std::to_string(n) + "\nHEIGHT 1\nPOINTS " + std::to_string(n) +
-                  "\nDATA " + (compressed ? "binary_compressed" : "binary") + "\n";
+  std::string h =
+      "VERSION .7\nFIELDS normal_x normal_y normal_z _ rgba x y z intensity\n"
+      "SIZE 4 4 4 1 4 8 4 4 1\nTYPE F F F U U F F F U\nCOUNT 1 1 1 3 1 1 1 1 1\n"
+      "WIDTH " +
+      std::to_string(n) + "\nHEIGHT 1\nPOINTS " + std::to_string(n) + "\nDATA " +
+      (compressed ? "binary_compressed" : "binary") + "\n";
   const int sizes[] = {4, 4, 4, 3, 4, 8, 4, 4, 1};
   std::vector<std::string> cols(9);
   std::string aos;
@@ -118,7 +124,8 @@ std::string BinaryPcd(int n, bool compressed) {
     Put<float>(parts[1], -0.5f);
     Put<float>(parts[2], static_cast<float>(i) / 8);
     parts[3] = "pad";
-    Put<uint32_t>(parts[4], (0xFFu << 24) | (static_cast<uint32_t>(i % 256) << 16) | (7u << 8) | 200u);
+    Put<uint32_t>(parts[4],
+                  (0xFFu << 24) | (static_cast<uint32_t>(i % 256) << 16) | (7u << 8) | 200u);
     Put<double>(parts[5], 1e6 + 0.001 * i);
     Put<float>(parts[6], static_cast<float>(2 * i));
     Put<float>(parts[7], i % 5 == 4 ? std::nanf("") : static_cast<float>(-i));
@@ -205,7 +212,8 @@ TEST(Pcd, BadFiles) {
   expect("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\n", {"no DATA line"});
   std::string bin = BinaryPcd(40, false);
   size_t body = bin.find("DATA binary\n") + 12;
-  for (size_t cut : {body + 1, body + 100, bin.size() - 1}) expect(bin.substr(0, cut), {"declares 40 points"});
+  for (size_t cut : {body + 1, body + 100, bin.size() - 1})
+    expect(bin.substr(0, cut), {"declares 40 points"});
   std::string z = BinaryPcd(40, true);
   body = z.find("DATA binary_compressed\n") + 23;
   for (size_t cut : {body + 3, body + 9, z.size() - 1}) expect(z.substr(0, cut), {path.c_str()});

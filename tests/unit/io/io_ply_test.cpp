@@ -85,7 +85,8 @@ TEST(Ply, AsciiOddOrderAliasesAndFaces) {
              "property uchar diffuse_blue\r\nproperty float nz\r\nproperty double z\r\n"
              "property list uchar float junk\r\n"
              "property uchar scalar_intensity\r\nproperty float y\r\nproperty uchar diffuse_red\r\n"
-             "property float x\r\nproperty uchar diffuse_green\r\nproperty float nx\r\nproperty float ny\r\n"
+             "property float x\r\nproperty uchar diffuse_green\r\nproperty float nx\r\nproperty "
+             "float ny\r\n"
              "property int scan_row\r\nproperty int scan_col\r\n"
              "element face 1\r\nproperty list uchar int vertex_indices\r\n"
              "end_header\r\n"
@@ -117,22 +118,33 @@ std::string BigEndianFile(int vertices) {
   std::string s =
       "ply\nformat binary_big_endian 1.0\n"
       "element camera 2\nproperty list uint8 int32 junk\nproperty short k\n"
-      "element vertex " + std::to_string(vertices) + "\n"
+      "element vertex " +
+      std::to_string(vertices) +
+      "\n"
       "property char pad\nproperty int x\nproperty double y\nproperty float z\n"
       "property ushort intensity\nproperty uint8 red\nproperty uint8 green\nproperty uint8 blue\n"
       "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
   // camera 0: list of 2 ints + short; camera 1: empty list + short
-  Put<uint8_t>(s, 2); Put<int32_t>(s, 1, true); Put<int32_t>(s, 2, true); Put<int16_t>(s, 3, true);
-  Put<uint8_t>(s, 0); Put<int16_t>(s, 4, true);
+  Put<uint8_t>(s, 2);
+  Put<int32_t>(s, 1, true);
+  Put<int32_t>(s, 2, true);
+  Put<int16_t>(s, 3, true);
+  Put<uint8_t>(s, 0);
+  Put<int16_t>(s, 4, true);
   for (int i = 0; i < vertices; ++i) {
     Put<int8_t>(s, -1);
     Put<int32_t>(s, -100000 + i, true);
     Put<double>(s, 0.125 * i, true);
     Put<float>(s, 1e6f + static_cast<float>(i), true);
     Put<uint16_t>(s, static_cast<uint16_t>(i * 1000), true);
-    Put<uint8_t>(s, static_cast<uint8_t>(i)); Put<uint8_t>(s, 1); Put<uint8_t>(s, 255);
+    Put<uint8_t>(s, static_cast<uint8_t>(i));
+    Put<uint8_t>(s, 1);
+    Put<uint8_t>(s, 255);
   }
-  Put<uint8_t>(s, 3); Put<int32_t>(s, 0, true); Put<int32_t>(s, 1, true); Put<int32_t>(s, 2, true);
+  Put<uint8_t>(s, 3);
+  Put<int32_t>(s, 0, true);
+  Put<int32_t>(s, 1, true);
+  Put<int32_t>(s, 2, true);
   return s;
 }
 
@@ -159,16 +171,17 @@ TEST(Ply, TruncatedFilesGiveErrors) {
   size_t header = full.find("end_header\n") + 11;
   std::string path = dir.File("t.ply");
   // Cut inside the header, inside the pre-vertex element, inside the vertices.
-  for (size_t cut : {size_t{10}, header - 3, header + 5, header + 20, header + 200,
-                     full.size() - 13 - 1}) {
+  for (size_t cut :
+       {size_t{10}, header - 3, header + 5, header + 20, header + 200, full.size() - 13 - 1}) {
     WriteBytes(path, full.substr(0, cut));
     auto c = ReadAll(path);
     ASSERT_FALSE(c.ok()) << "cut at " << cut << " gave " << c->size() << " points";
     EXPECT_TRUE(ExpectError(c.error(), {path.c_str()})) << cut;
   }
   // Ascii: fewer lines than declared.
-  WriteBytes(path, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                   "property float z\nend_header\n1 2 3\n4 5 6\n");
+  WriteBytes(path,
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+             "property float z\nend_header\n1 2 3\n4 5 6\n");
   auto c = ReadAll(path);
   ASSERT_FALSE(c.ok());
   EXPECT_TRUE(ExpectError(c.error(), {"line 9", "2 of 3"}));
@@ -177,21 +190,29 @@ TEST(Ply, TruncatedFilesGiveErrors) {
 TEST(Ply, BadHeadersAndValues) {
   TempDir dir;
   std::string path = dir.File("bad.ply");
-  struct Case { std::string text; const char* expect; };
+  struct Case {
+    std::string text;
+    const char* expect;
+  };
   std::vector<Case> cases = {
       {"plx\nformat ascii 1.0\n", "not a PLY file"},
       {"ply\nformat ascii 2.0\nend_header\n", "unknown PLY version"},
       {"ply\nformat binary_middle_endian 1.0\nend_header\n", "unknown format"},
-      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 "
+       "2\n",
        "lacks x, y or z"},
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\n", "unknown property type"},
       {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-       "property float z\nend_header\n1 2 3\n1 nan 3\n", "vertex 1: non-finite"},
+       "property float z\nend_header\n1 2 3\n1 nan 3\n",
+       "vertex 1: non-finite"},
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-       "property float z\nend_header\n1 2 abc\n", "is not a number"},
+       "property float z\nend_header\n1 2 abc\n",
+       "is not a number"},
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "no end_header"},
-      {"ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\nproperty float y\n"
-       "property float z\nend_header\n0123456789", "declares 1000 points"},
+      {"ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\nproperty "
+       "float y\n"
+       "property float z\nend_header\n0123456789",
+       "declares 1000 points"},
   };
   for (const auto& k : cases) {
     WriteBytes(path, k.text);
@@ -204,8 +225,9 @@ TEST(Ply, BadHeadersAndValues) {
 TEST(Ply, HugeEmptyElementBeforeVertex) {
   TempDir dir;
   std::string path = dir.File("e.ply");
-  WriteBytes(path, "ply\nformat ascii 1.0\nelement nothing 1000000000000000000\nelement vertex 1\n"
-                   "property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
+  WriteBytes(path,
+             "ply\nformat ascii 1.0\nelement nothing 1000000000000000000\nelement vertex 1\n"
+             "property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
   auto c = ReadAll(path);
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_EQ(c->size(), 1u);

@@ -21,7 +21,8 @@ RtpiScan MakeScan(int strips, int per_strip, uint32_t seed,
   std::uniform_real_distribution<double> u(0, 1);
   RtpiScan s;
   s.name = "station 7";
-  core::Quat q = core::Normalized(core::Quat{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5});
+  core::Quat q =
+      core::Normalized(core::Quat{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5});
   s.pose = {q.w, q.x, q.y, q.z, t};
   for (int k = 0; k < strips; ++k) {
     RtpiStrip st;
@@ -112,12 +113,13 @@ void CartesianRoundTrip(core::Vec3d t, double tol) {
   // And once more to cartesian.
   PointChunk again = RtpiToPoints(*back);
   for (size_t i = 0; i < pts.size(); ++i) {
-    ASSERT_LT(core::Norm(again.position[i] - pts.position[i]),
-              tol * (scale_t + 100)) << i;
+    ASSERT_LT(core::Norm(again.position[i] - pts.position[i]), tol * (scale_t + 100)) << i;
   }
 }
 
-TEST(Rtpi, CartesianAndBackIsExactTo1e12NearOrigin) { CartesianRoundTrip({3.5, -2.25, 1.5}, 1e-12); }
+TEST(Rtpi, CartesianAndBackIsExactTo1e12NearOrigin) {
+  CartesianRoundTrip({3.5, -2.25, 1.5}, 1e-12);
+}
 TEST(Rtpi, CartesianAndBackAtUtmCoordinates) {
   CartesianRoundTrip({500123.25, 5000456.5, 87.125}, 1e-12);
 }
@@ -181,8 +183,8 @@ TEST(Rtpi, BadFilesGiveErrors) {
   std::string good = test::ReadBytes(path);
   std::string bad = dir.File("bad.rtpi");
   // Truncations: in the header, in the name, in a strip header, in a sample.
-  for (size_t cut : {size_t{5}, size_t{50}, size_t{95}, size_t{92 + 9 + 3}, good.size() - 1,
-                     good.size() - 25}) {
+  for (size_t cut :
+       {size_t{5}, size_t{50}, size_t{95}, size_t{92 + 9 + 3}, good.size() - 1, good.size() - 25}) {
     test::WriteBytes(bad, good.substr(0, cut));
     auto c = ReadAll(bad);
     ASSERT_FALSE(c.ok()) << cut;

@@ -123,7 +123,8 @@ inline ::testing::AssertionResult ExpectError(const core::Error& e,
                                               std::initializer_list<const char*> parts) {
   for (const char* p : parts)
     if (e.message.find(p) == std::string::npos)
-      return ::testing::AssertionFailure() << "message \"" << e.message << "\" lacks \"" << p << "\"";
+      return ::testing::AssertionFailure()
+             << "message \"" << e.message << "\" lacks \"" << p << "\"";
   if (e.message.find('\n') != std::string::npos)
     return ::testing::AssertionFailure() << "message has several lines: " << e.message;
   return ::testing::AssertionSuccess();

@@ -63,7 +63,10 @@ TEST(Pts, BadFiles) {
 
 TEST(Xyz, ColumnLayouts) {
   TempDir dir;
-  struct Case { std::string text; uint32_t attrs; };
+  struct Case {
+    std::string text;
+    uint32_t attrs;
+  };
   std::vector<Case> cases = {
       {"# comment\n1 2 3\n4 5 6\n", 0},
       {"1 2 3 0.5\n4 5 6 0.25\n", kIntensity},
@@ -115,8 +118,9 @@ TEST(Xyz, WriterRoundTrip) {
   std::string path = dir.File("w.xyz");
   uint32_t attrs = kIntensity | kColor;
   PointChunk src = test::SampleCloud(500, attrs);
-  for (auto& k : src.color) k = {static_cast<uint16_t>(k.r / 257 * 257), static_cast<uint16_t>(k.g / 257 * 257),
-                                 static_cast<uint16_t>(k.b / 257 * 257)};  // 8-bit colours
+  for (auto& k : src.color)
+    k = {static_cast<uint16_t>(k.r / 257 * 257), static_cast<uint16_t>(k.g / 257 * 257),
+         static_cast<uint16_t>(k.b / 257 * 257)};  // 8-bit colours
   WriterOptions o;
   o.attributes = attrs;
   auto w = CreatePointWriter(path, o);
