@@ -18,8 +18,14 @@ PACKAGES=(
   libcgal-dev libturbojpeg0-dev zlib1g-dev       # Sea of Images: exact Delaunay, one JPEG codec, deflate
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-matplotlib python3-numpy       # benchmark plots (Debian's /usr/bin/python3)
-  nodejs npm chromium                            # interop tests: Potree page in a browser (tests/interop)
+  chromium                                       # interop tests: Potree page in a browser (tests/interop)
 )
+# node and npm for the interop tests: any installation will do (a NodeSource nodejs carries its own
+# npm and conflicts with Debian's npm package), so Debian's are installed only when a command is
+# missing.
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  PACKAGES+=(nodejs npm)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
