@@ -20,7 +20,10 @@ if(PW_XVFB_RUN)
            COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
                    $<TARGET_FILE:gl_gfx_context_test> --gtest_filter=GlfwContext.*
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  # RESOURCE_LOCK xvfb: `xvfb-run -a` picks its display number racily, so tests that start a
+  # virtual X server never run at the same time.
   set_tests_properties(gl_gfx_window_test PROPERTIES LABELS gl TIMEOUT 120 SKIP_RETURN_CODE 77
+                       RESOURCE_LOCK xvfb
                        ENVIRONMENT "EGL_PLATFORM=surfaceless;LP_NUM_THREADS=2;PW_REQUIRE_DISPLAY=1")
 endif()
 

@@ -26,7 +26,8 @@ else()
            COMMAND sh -c "echo 'xvfb-run not found (apt-get install xvfb)'; exit 1")
 endif()
 set_tests_properties(gl_viewer_window_xvfb_test PROPERTIES LABELS gl TIMEOUT 120
-                     SKIP_RETURN_CODE 77 ENVIRONMENT "LP_NUM_THREADS=2;PW_REQUIRE_DISPLAY=1")
+                     SKIP_RETURN_CODE 77 RESOURCE_LOCK xvfb  # one virtual X server at a time
+                     ENVIRONMENT "LP_NUM_THREADS=2;PW_REQUIRE_DISPLAY=1")
 # Wall tiles with splats wider than a pixel: the grown culling frustum (cpu backend).
 pw_add_test(viewer_tile_cull_test SOURCES tile_cull_test.cpp scene.h DEPS pw::viewer pw::octree
             LABELS gl TIMEOUT 120)

@@ -13,3 +13,6 @@ pw_add_test(wall_model_test SOURCES wall_model_test.cpp
             DEPS pw::wall pw::net pw::image pw::io pw::viewer LABELS mpi TIMEOUT 900)
 target_compile_definitions(wall_model_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 add_dependencies(wall_model_test pw-server pw-prep pw-client)
+# Both start `xvfb-run -a` (pw-client --interactive; tiles in windows), whose choice of display
+# number is racy: never at the same time as the other tests that start a virtual X server.
+set_tests_properties(wall_mpi_test wall_model_test PROPERTIES RESOURCE_LOCK xvfb)
