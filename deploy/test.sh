@@ -42,8 +42,9 @@ echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
 cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
 # Full stacks on malloc, so the suppressions can name the library a leak comes from.
-# The memory-budget test measures resident memory, which ASan's shadow memory and quarantine inflate.
-GTEST_FILTER=-OctGen.PeakMemoryStaysWithinTheBudget \
+# The memory-budget tests measure resident memory, which ASan's shadow memory and quarantine inflate
+# (they run in the plain build above).
+GTEST_FILTER=-OctGen.PeakMemoryStaysWithinTheBudget:OctAdd.DepthCapLeafLargerThanTheBudgetStaysWithinMemory \
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:fast_unwind_on_malloc=0 LSAN_OPTIONS=suppressions=$PWD/tests/support/lsan.supp \
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/asan --output-on-failure --no-tests=error -j 2 \
