@@ -49,6 +49,19 @@ class In {
   size_t n_, pos_ = 0;
 };
 
+// Node indices in pre-order from `root` (the order frames are stored and decoded in).
+std::vector<int> PreOrder(const std::vector<SoiNode>& nodes, int root) {
+  std::vector<int> order, stack{root};
+  while (!stack.empty()) {
+    const int i = stack.back();
+    stack.pop_back();
+    order.push_back(i);
+    for (int k = 1; k >= 0; --k)
+      if (nodes[size_t(i)].tree.child[k] >= 0) stack.push_back(nodes[size_t(i)].tree.child[k]);
+  }
+  return order;
+}
+
 }  // namespace
 
 Tree SoiIndex::AsTree() const {
@@ -71,14 +84,7 @@ core::Status WriteSoi(const std::string& path, SoiIndex index,
   const uint64_t proxy_bytes = index.proxy_vertices.size() * 24 + index.proxy_faces.size() * 12 + 4;
   const uint64_t data_offset = proxy_offset + proxy_bytes;
   // Frames in pre-order.
-  std::vector<int> order, stack{int(index.header.root)};
-  while (!stack.empty()) {
-    const int i = stack.back();
-    stack.pop_back();
-    order.push_back(i);
-    for (int k = 1; k >= 0; --k)
-      if (nodes[size_t(i)].tree.child[k] >= 0) stack.push_back(nodes[size_t(i)].tree.child[k]);
-  }
+  const std::vector<int> order = PreOrder(nodes, int(index.header.root));
   uint64_t at = data_offset;
   for (int i : order) {
     auto& n = nodes[size_t(i)];
@@ -423,14 +429,7 @@ core::Result<Pixels8> SoiReader::DecodeFrame(int node, const std::vector<uint8_t
 core::Status SoiReader::DecodeAll(const std::function<void(int, const Pixels8&)>& fn) const {
   const auto& nodes = index_.nodes;
   std::vector<Pixels8> intra(nodes.size());
-  std::vector<int> order, stack{int(index_.header.root)};
-  while (!stack.empty()) {
-    const int i = stack.back();
-    stack.pop_back();
-    order.push_back(i);
-    for (int k = 1; k >= 0; --k)
-      if (nodes[size_t(i)].tree.child[k] >= 0) stack.push_back(nodes[size_t(i)].tree.child[k]);
-  }
+  const std::vector<int> order = PreOrder(nodes, int(index_.header.root));
   for (int i : order) {
     const auto& n = nodes[size_t(i)].tree;
     if (n.kind == FrameKind::kReference) continue;
