@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "core/crc32c.h"
+#include "core/file.h"
 #include "octree/store.h"
 
 namespace pw::planes {
@@ -237,17 +238,14 @@ core::Result<std::vector<RemainingPoint>> Layer::Points(size_t node,
 
 core::Status WriteLayerFile(const std::string& dir, const Layer& l) {
   const std::vector<uint8_t> bytes = EncodeLayer(l);
-  const std::string path = dir + "/" + kLayerFile, tmp = path + ".tmp";
-  PW_TRY(octree::WriteFileDurable(tmp, bytes.data(), bytes.size()));
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return Fail(path, ": rename failed: ", ec.message());
-  return octree::FsyncDir(dir);
+  return core::WriteFileAtomic(
+      dir + "/" + kLayerFile,
+      std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 core::Result<Layer> ReadLayer(const std::string& dir) {
   const std::string path = dir + "/" + kLayerFile;
-  PW_TRY_ASSIGN(std::string s, octree::ReadWholeFile(path));
+  PW_TRY_ASSIGN(std::string s, core::ReadWholeFile(path));
   return ParseLayer(reinterpret_cast<const uint8_t*>(s.data()), s.size(), path);
 }
 

@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "core/file.h"
+
 namespace pw::soi {
 namespace {
 
@@ -199,21 +201,7 @@ core::Status WriteCapture(const std::string& path, const Capture& c) {
     views.push_back(vj);
   }
   root["views"] = views;
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return core::Fail(tmp, ": cannot create");
-    out << root.dump(1) << '\n';
-    out.flush();
-    if (!out) return core::Fail(tmp, ": write failed (disk full?)");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    return core::Fail(path, ": cannot replace (", ec.message(), ")");
-  }
-  return core::Ok();
+  return core::WriteFileAtomic(path, {root.dump(1), "\n"});
 }
 
 }  // namespace pw::soi

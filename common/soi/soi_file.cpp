@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "core/crc32c.h"
+#include "core/file.h"
 
 namespace pw::soi {
 namespace {
@@ -151,29 +152,13 @@ core::Status WriteSoi(const std::string& path, SoiIndex index,
   for (const auto& f : index.proxy_faces)
     for (uint32_t k : f) o.Put<uint32_t>(k);
   o.Put<uint32_t>(core::Crc32c(o.b.data() + proxy_offset, proxy_bytes - 4));
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return core::Fail(tmp, ": cannot create");
-    out.write(reinterpret_cast<const char*>(o.b.data()), std::streamsize(o.b.size()));
-    for (int i : order)
-      out.write(reinterpret_cast<const char*>(frames[size_t(i)].data()),
-                std::streamsize(frames[size_t(i)].size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      return core::Fail(tmp, ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    return core::Fail(path, ": cannot rename the temporary file into place");
-  }
-  return core::Ok();
+  std::vector<std::string_view> parts;
+  parts.reserve(order.size() + 1);
+  parts.emplace_back(reinterpret_cast<const char*>(o.b.data()), o.b.size());
+  for (int i : order)
+    parts.emplace_back(reinterpret_cast<const char*>(frames[size_t(i)].data()),
+                       frames[size_t(i)].size());
+  return core::WriteFileAtomic(path, parts);
 }
 
 SoiReader::~SoiReader() {

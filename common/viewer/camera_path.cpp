@@ -6,6 +6,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "core/file.h"
+
 namespace pw::viewer {
 namespace {
 
@@ -165,16 +167,7 @@ core::Result<CameraPath> ReadCameraPath(const std::string& file) {
 }
 
 core::Status WriteCameraPath(const std::string& file, const CameraPath& path) {
-  std::string tmp = file + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return core::Fail(file, ": cannot create");
-    out << FormatCameraPath(path);
-    out.flush();
-    if (!out) return core::Fail(file, ": write error");
-  }
-  if (std::rename(tmp.c_str(), file.c_str()) != 0) return core::Fail(file, ": cannot rename ", tmp);
-  return core::Ok();
+  return core::WriteFileAtomic(file, FormatCameraPath(path));
 }
 
 PathKey OrbitKey(const core::Vec3d& center, double radius, double height, double angle,

@@ -15,6 +15,7 @@
 
 #include "acquisition/parallel.h"
 #include "acquisition/rng.h"
+#include "core/file.h"
 
 namespace pw::prep::sim {
 
@@ -245,18 +246,7 @@ core::Status WriteProxyPly(const std::string& path, const std::vector<Triangle>&
     int32_t idx[3] = {int32_t(3 * i), int32_t(3 * i + 1), int32_t(3 * i + 2)};
     put(idx, sizeof idx);
   }
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) return core::Fail(tmp, ": cannot open for writing");
-    f.write(b.data(), std::streamsize(b.size()));
-    f.close();
-    if (!f) return core::Fail(tmp, ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return core::Fail(path, ": cannot rename the temporary file: ", ec.message());
-  return core::Ok();
+  return core::WriteFileAtomic(path, std::string_view(b.data(), b.size()));
 }
 
 core::Result<CaptureStats> SimulateCapture(const Scene& scene, const std::string& dir,

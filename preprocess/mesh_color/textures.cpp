@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 
+#include "core/file.h"
 #include "core/format.h"
 #include "raster/raster.h"
 #include "registration/kdtree.h"
@@ -65,21 +66,6 @@ void Dilate(image::Image& img, int passes) {
     }
     img = std::move(next);
   }
-}
-
-core::Status WriteText(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return core::Fail(tmp, ": cannot create");
-    out << text;
-    out.flush();
-    if (!out) return core::Fail(tmp, ": write failed (disk full?)");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return core::Fail(path, ": cannot replace (", ec.message(), ")");
-  return core::Ok();
 }
 
 }  // namespace
@@ -271,16 +257,13 @@ core::Status WriteTexturedObj(const std::string& obj_path, const std::string& te
     const std::string name =
         stem + "_" + std::to_string(i) + "_view" + std::to_string(p.view) + ".png";
     const fs::path png = fs::path(texture_dir) / name;
-    const std::string tmp = (fs::path(texture_dir) / (name + ".tmp.png")).string();
-    PW_TRY(image::WritePng(tmp, p.image));
-    fs::rename(tmp, png, ec);
-    if (ec) return core::Fail(png.string(), ": cannot replace (", ec.message(), ")");
+    PW_TRY(image::WritePng(png.string(), p.image));  // crash-safe itself
     mtl += "newmtl patch" + std::to_string(i) + "\nKa 1 1 1\nKd 1 1 1\nd 1\nillum 1\nmap_Kd " +
            (rel_dir / name).generic_string() + "\n";
   }
   if (set.untextured_faces) mtl += "newmtl untextured\nKd 0.5 0.5 0.5\nd 1\nillum 1\n";
   const std::string mtl_name = stem + ".mtl";
-  PW_TRY(WriteText((obj_dir / mtl_name).string(), mtl));
+  PW_TRY(core::WriteFileAtomic((obj_dir / mtl_name).string(), mtl));
 
   std::string s = "# pointwall mesh-color textured mesh\nmtllib " + mtl_name + "\n";
   for (const core::Vec3d& v : mesh.vertices) {
@@ -323,7 +306,7 @@ core::Status WriteTexturedObj(const std::string& obj_path, const std::string& te
       s += '\n';
     }
   }
-  return WriteText(obj_path, s);
+  return core::WriteFileAtomic(obj_path, s);
 }
 
 }  // namespace pw::mesh_color

@@ -9,6 +9,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/file.h"
+
 namespace pw::mesh_color {
 namespace {
 
@@ -178,17 +180,7 @@ std::string FormatViews(const std::vector<View>& views) {
 }
 
 core::Status WriteViews(const std::string& path, const std::vector<View>& views) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) return core::Fail(tmp, ": cannot create");
-    f << FormatViews(views);
-    if (!f) return core::Fail(tmp, ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return core::Fail(path, ": cannot rename into place: ", ec.message());
-  return core::Ok();
+  return core::WriteFileAtomic(path, FormatViews(views));
 }
 
 std::string ResolveImage(const std::string& views_path, const View& v) {

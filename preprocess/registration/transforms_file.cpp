@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "core/file.h"
+
 namespace pw::reg {
 
 const ScanTransform* TransformsFile::Find(const std::string& name) const {
@@ -33,16 +35,7 @@ core::Status WriteTransforms(const std::string& path, const TransformsFile& file
       if (!std::isfinite(x)) return core::Fail(path, ": scan ", s.name, ": non-finite value");
     out += buf;
   }
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) return core::Fail(path, ": cannot open for writing");
-    f << out;
-    if (!f.flush()) return core::Fail(path, ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    return core::Fail(path, ": cannot rename the temporary file into place");
-  return core::Ok();
+  return core::WriteFileAtomic(path, out);
 }
 
 core::Result<TransformsFile> ParseTransforms(const std::string& text, const std::string& path) {

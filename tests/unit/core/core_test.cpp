@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "core/box.h"
+#include "core/file.h"
 #include "core/result.h"
 
 namespace pw::core {
@@ -104,3 +107,52 @@ TEST(Camera, SlerpIsStableForNearlyIdenticalAndOppositeQuaternions) {
 
 }  // namespace
 }  // namespace pw::core
+
+namespace {
+std::string FreshDir(const char* name) {
+  const auto dir = std::filesystem::temp_directory_path() / name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+}  // namespace
+
+TEST(File, AtomicWriteReplacesWholeAndReadsBack) {
+  const std::string dir = FreshDir("pw_core_file_test"), path = dir + "/a.bin";
+  ASSERT_TRUE(pw::core::WriteFileAtomic(path, "old contents").ok());
+  const std::string zeros(3, '\0');
+  ASSERT_TRUE(pw::core::WriteFileAtomic(path, {"new", zeros, "tail"}).ok());
+  auto back = pw::core::ReadWholeFile(path);
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(*back, std::string("new") + zeros + "tail");
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+TEST(File, FailedWriteKeepsTheOldFileAndNamesIt) {
+  const std::string dir = FreshDir("pw_core_file_test2");
+  // A directory where the file should go: the rename must fail, the temporary must go, and the
+  // directory must stay.
+  const std::string target = dir + "/target";
+  std::filesystem::create_directories(target + "/inside");
+  auto s = pw::core::WriteFileAtomic(target, "data");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find(target), std::string::npos) << s.error().message;
+  EXPECT_FALSE(std::filesystem::exists(target + ".tmp"));
+  EXPECT_TRUE(std::filesystem::is_directory(target + "/inside"));
+  // A missing directory: the error names the temporary's path and says why.
+  auto m = pw::core::WriteFileAtomic(dir + "/missing/x.bin", "data");
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.error().message.find("missing/x.bin"), std::string::npos) << m.error().message;
+  auto r = pw::core::ReadWholeFile(dir + "/absent");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("absent: cannot open"), std::string::npos);
+}
+
+TEST(File, FullDiskIsAnErrorNotAPartialFile) {
+  // /dev/full accepts the open and fails every write with ENOSPC.
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  auto s = pw::core::WriteFileDurable("/dev/full", "x", 1);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("/dev/full: write failed"), std::string::npos)
+      << s.error().message;
+}
