@@ -12,6 +12,7 @@
 #include <cstring>
 #include <limits>
 
+#include "core/format.h"
 #include "io/e57_pages.h"
 #include "io/rtpi.h"
 
@@ -21,11 +22,7 @@ namespace {
 using core::Fail;
 namespace e = e57;
 
-std::string Num(double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+std::string Num(double v) { return core::FormatNumber(v); }
 std::string Num(int64_t v) { return std::to_string(v); }
 
 std::string Escape(const std::string& s) {

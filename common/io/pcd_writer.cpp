@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cstring>
 
+#include "core/format.h"
 #include "io/sink.h"
 
 namespace pw::io {
@@ -73,9 +74,7 @@ class PcdWriter final : public PointWriter {
   template <class T>
   void Put(T v) {
     if (ascii_) {
-      char b[64];
-      auto r = std::to_chars(b, b + sizeof b, v);
-      buf_.append(b, r.ptr);
+      core::AppendNumber(buf_, v);
       buf_ += ' ';
     } else {
       char b[sizeof(T)];

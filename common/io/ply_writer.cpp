@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cstring>
 
+#include "core/format.h"
 #include "io/sink.h"
 #include "io/source.h"
 
@@ -118,9 +119,7 @@ class PlyWriter final : public PointWriter {
   }
   template <class T>
   void Num(T v) {
-    char b[64];
-    auto r = std::to_chars(b, b + sizeof b, v);
-    buf_.append(b, r.ptr);
+    core::AppendNumber(buf_, v);
     buf_ += ' ';
   }
   size_t RecordSize() const {

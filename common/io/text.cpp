@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 
+#include "core/format.h"
 #include "io/sink.h"
 #include "io/source.h"
 
@@ -259,11 +260,7 @@ class XyzWriter final : public PointWriter {
   core::Status Write(const PointChunk& c) override {
     if (closed_) return core::Fail(sink_->path(), ": write after close");
     buf_.clear();
-    char b[64];
-    auto num = [&](double v) {
-      auto r = std::to_chars(b, b + sizeof b, v);
-      buf_.append(b, r.ptr);
-    };
+    auto num = [&](double v) { core::AppendNumber(buf_, v); };
     for (size_t i = 0; i < c.size(); ++i) {
       const core::Vec3d& p = c.position[i];
       if (!core::IsFinite(p))
@@ -276,8 +273,7 @@ class XyzWriter final : public PointWriter {
       num(p.z);
       if (attrs_ & kIntensity) {
         buf_ += ' ';
-        auto r = std::to_chars(b, b + sizeof b, c.has(kIntensity) ? c.intensity[i] : 0.f);
-        buf_.append(b, r.ptr);
+        core::AppendNumber(buf_, c.has(kIntensity) ? c.intensity[i] : 0.f);
       }
       if (attrs_ & kColor) {
         Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};

@@ -7,17 +7,12 @@
 #include <sstream>
 
 #include "core/file.h"
+#include "core/format.h"
 
 namespace pw::viewer {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
-
-std::string Num(double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest round-trip form, no locale
-  return std::string(buf, r.ptr);
-}
 
 }  // namespace
 
@@ -69,8 +64,9 @@ core::Status Validate(CameraPath& path, const std::string& name) {
     std::string where = name + ": key " + std::to_string(i) + ": ";
     if (!std::isfinite(k.time)) return core::Fail(where, "time is not finite");
     if (i > 0 && !(k.time > path.keys[i - 1].time))
-      return core::Fail(where, "time ", Num(k.time), " is not after the previous key's ",
-                        Num(path.keys[i - 1].time));
+      return core::Fail(where, "time ", core::FormatNumber(k.time),
+                        " is not after the previous key's ",
+                        core::FormatNumber(path.keys[i - 1].time));
     if (!core::IsFinite(k.position)) return core::Fail(where, "position is not finite");
     const core::Quat& q = k.orientation;
     double n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
@@ -78,7 +74,7 @@ core::Status Validate(CameraPath& path, const std::string& name) {
       return core::Fail(where, "orientation is zero or not finite");
     k.orientation = core::Normalized(q);
     if (!(k.fov_y > 0 && k.fov_y < std::numbers::pi))
-      return core::Fail(where, "field of view ", Num(k.fov_y / kDeg),
+      return core::Fail(where, "field of view ", core::FormatNumber(k.fov_y / kDeg),
                         " degrees is outside (0, 180)");
   }
   return core::Ok();
@@ -150,7 +146,7 @@ std::string FormatCameraPath(const CameraPath& path) {
                          k.orientation.y, k.orientation.z, k.fov_y / kDeg};
     for (int i = 0; i < 9; ++i) {
       if (i) s += ' ';
-      s += Num(f[i]);
+      s += core::FormatNumber(f[i]);
     }
     s += '\n';
   }

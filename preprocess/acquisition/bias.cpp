@@ -7,6 +7,8 @@
 #include <sstream>
 #include <vector>
 
+#include "core/format.h"
+
 namespace pw::prep {
 
 const char* ToString(BinSource s) {
@@ -148,12 +150,6 @@ namespace {
 constexpr const char* kMagic = "pointwall-bias-table";
 constexpr int kVersion = 1;
 
-std::string Num(double v) {
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest round-trip, locale-free
-  return std::string(buf, r.ptr);
-}
-
 std::vector<std::string> Split(const std::string& line) {
   std::vector<std::string> out;
   std::istringstream is(line);
@@ -185,14 +181,15 @@ std::string FormatBiasTable(const BiasTable& t) {
   o += "use_range " + std::to_string(t.use_lo) + " " + std::to_string(t.use_hi) + "\n";
   o += "background " + std::to_string(t.background_lo) + " " + std::to_string(t.background_hi) +
        "\n";
-  o += "plane " + Num(t.plane_normal.x) + " " + Num(t.plane_normal.y) + " " +
-       Num(t.plane_normal.z) + " " + Num(t.plane_d) + "\n";
-  o += "plane_rms " + Num(t.plane_rms) + "\n";
+  o += "plane " + core::FormatNumber(t.plane_normal.x) + " " +
+       core::FormatNumber(t.plane_normal.y) + " " + core::FormatNumber(t.plane_normal.z) + " " +
+       core::FormatNumber(t.plane_d) + "\n";
+  o += "plane_rms " + core::FormatNumber(t.plane_rms) + "\n";
   o += "plane_points " + std::to_string(t.plane_points) + "\n";
   o += "# bin bias_m count source\n";
   for (int b = 0; b < kIntensityBins; ++b)
-    o += std::to_string(b) + " " + Num(t.bias[b]) + " " + std::to_string(t.count[b]) + " " +
-         ToString(t.source[b]) + "\n";
+    o += std::to_string(b) + " " + core::FormatNumber(t.bias[b]) + " " +
+         std::to_string(t.count[b]) + " " + ToString(t.source[b]) + "\n";
   o += "end\n";
   return o;
 }

@@ -16,6 +16,7 @@
 #include "acquisition/scene.h"
 #include "acquisition/simulate.h"
 #include "command.h"
+#include "core/format.h"
 #include "core/progress.h"
 #include "image/image.h"
 #include "io/rtpi.h"
@@ -50,12 +51,6 @@ core::Status WriteText(const std::string& path, const std::string& text) {
 }
 
 std::string Quote(const std::string& s) { return nlohmann::json(s).dump(); }
-
-std::string Num(double v) {
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
 
 struct SimulateOpts {
   std::string scene, out;
@@ -103,27 +98,29 @@ int RunSimulate(SimulateOpts& o) {
   if (o.json) {
     std::string capture = "null";
     if (scene->has_omni)
-      capture =
-          "{\"views\":" + std::to_string(cs.views) +
-          ",\"model\":" + Quote(soi::ModelName(cs.camera.model)) +
-          ",\"width\":" + std::to_string(cs.camera.width) +
-          ",\"height\":" + std::to_string(cs.camera.height) + ",\"area_m2\":" + Num(cs.area_m2) +
-          ",\"mean_nearest_m\":" + Num(cs.mean_nearest_m) +
-          ",\"observations\":" + std::to_string(cs.observations) +
-          ",\"proxy_triangles\":" + std::to_string(cs.proxy_triangles) +
-          ",\"rays\":" + std::to_string(cs.rays) + ",\"threads\":" + std::to_string(cs.threads) +
-          ",\"plan_seconds\":" + Num(cs.plan_seconds) +
-          ",\"image_seconds\":" + Num(cs.image_seconds) +
-          ",\"render_cpu_seconds\":" + Num(cs.render_cpu_seconds) +
-          ",\"write_cpu_seconds\":" + Num(cs.write_cpu_seconds) +
-          ",\"proxy_seconds\":" + Num(cs.proxy_seconds) +
-          ",\"capture_file_seconds\":" + Num(cs.capture_file_seconds) + "}";
+      capture = "{\"views\":" + std::to_string(cs.views) +
+                ",\"model\":" + Quote(soi::ModelName(cs.camera.model)) +
+                ",\"width\":" + std::to_string(cs.camera.width) +
+                ",\"height\":" + std::to_string(cs.camera.height) +
+                ",\"area_m2\":" + core::FormatNumber(cs.area_m2) +
+                ",\"mean_nearest_m\":" + core::FormatNumber(cs.mean_nearest_m) +
+                ",\"observations\":" + std::to_string(cs.observations) +
+                ",\"proxy_triangles\":" + std::to_string(cs.proxy_triangles) +
+                ",\"rays\":" + std::to_string(cs.rays) +
+                ",\"threads\":" + std::to_string(cs.threads) +
+                ",\"plan_seconds\":" + core::FormatNumber(cs.plan_seconds) +
+                ",\"image_seconds\":" + core::FormatNumber(cs.image_seconds) +
+                ",\"render_cpu_seconds\":" + core::FormatNumber(cs.render_cpu_seconds) +
+                ",\"write_cpu_seconds\":" + core::FormatNumber(cs.write_cpu_seconds) +
+                ",\"proxy_seconds\":" + core::FormatNumber(cs.proxy_seconds) +
+                ",\"capture_file_seconds\":" + core::FormatNumber(cs.capture_file_seconds) + "}";
     std::printf(
         "{\"scene\":%s,\"out\":%s,\"stations\":%zu,\"points\":%llu,\"photos\":%zu,"
         "\"scan_seconds\":%s,\"photo_seconds\":%s,\"capture\":%s}\n",
         Quote(scene->name).c_str(), Quote(o.out).c_str(), r.stations.size(),
-        static_cast<unsigned long long>(pts), r.photos.size(), Num(r.scan_seconds).c_str(),
-        Num(r.photo_seconds).c_str(), capture.c_str());
+        static_cast<unsigned long long>(pts), r.photos.size(),
+        core::FormatNumber(r.scan_seconds).c_str(), core::FormatNumber(r.photo_seconds).c_str(),
+        capture.c_str());
   } else {
     if (classic)
       std::printf(
@@ -269,9 +266,9 @@ int RunCalibrate(CalibrateOpts& o) {
     std::printf(
         "{\"table\":%s,\"measured_bins\":%d,\"plane_rms\":%s,\"plane_points\":%llu,"
         "\"background\":[%d,%d],\"bias_min\":%s,\"bias_max\":%s}\n",
-        Quote(o.out).c_str(), measured, Num(t->plane_rms).c_str(),
+        Quote(o.out).c_str(), measured, core::FormatNumber(t->plane_rms).c_str(),
         static_cast<unsigned long long>(t->plane_points), t->background_lo, t->background_hi,
-        Num(lo).c_str(), Num(hi).c_str());
+        core::FormatNumber(lo).c_str(), core::FormatNumber(hi).c_str());
   else
     std::printf(
         "%s: background %d..%d, plane of %llu points (rms %.2f mm), %d bins measured, "
@@ -346,9 +343,10 @@ int RunRefine(RefineOpts& o) {
         "\"heading_rms_before_deg\":%s,\"heading_rms_after_deg\":%s}\n",
         rep.views.size(), rep.refined, rep.too_few, rep.ill_conditioned, unseen.c_str(),
         rep.unknown_fiducial_observations, rep.unprojectable_observations,
-        rep.has_truth ? "true" : "false", Num(rep.position_rms_before).c_str(),
-        Num(rep.position_rms_after).c_str(), Num(rep.heading_rms_before_deg).c_str(),
-        Num(rep.heading_rms_after_deg).c_str());
+        rep.has_truth ? "true" : "false", core::FormatNumber(rep.position_rms_before).c_str(),
+        core::FormatNumber(rep.position_rms_after).c_str(),
+        core::FormatNumber(rep.heading_rms_before_deg).c_str(),
+        core::FormatNumber(rep.heading_rms_after_deg).c_str());
   } else {
     std::printf(
         "%s: refined %zu of %zu views (%zu with fewer than %d observations, %zu "

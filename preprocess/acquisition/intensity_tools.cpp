@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 
+#include "core/format.h"
+
 namespace pw::prep {
 
 int IntensityBin(float intensity) {
@@ -90,22 +92,13 @@ std::string HistogramChart(const Histogram& h, int rows, int width) {
   return out;
 }
 
-namespace {
-
-template <class T>
-std::string Num(T v) {
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest round-trip, locale-free
-  return std::string(buf, r.ptr);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 std::string HistogramCsv(const Histogram& h) {
   std::string out = "bin,intensity,count\n";
   for (int b = 0; b < kIntensityBins; ++b)
-    out +=
-        std::to_string(b) + "," + Num(BinIntensity(b)) + "," + std::to_string(h.counts[b]) + "\n";
+    out += std::to_string(b) + "," + core::FormatNumber(BinIntensity(b)) + "," +
+           std::to_string(h.counts[b]) + "\n";
   return out;
 }
 
@@ -113,7 +106,7 @@ std::string HistogramJson(const Histogram& h) {
   std::string out = "{\"total\":" + std::to_string(h.total());
   out += ",\"min_bin\":" + std::to_string(h.min_bin());
   out += ",\"max_bin\":" + std::to_string(h.max_bin());
-  out += ",\"mean_bin\":" + Num(h.mean());
+  out += ",\"mean_bin\":" + core::FormatNumber(h.mean());
   out += ",\"p01\":" + std::to_string(h.percentile(0.01));
   out += ",\"p50\":" + std::to_string(h.percentile(0.5));
   out += ",\"p99\":" + std::to_string(h.percentile(0.99));

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/file.h"
+#include "core/format.h"
 
 namespace pw::reg {
 
@@ -28,12 +29,14 @@ core::Status WriteTransforms(const std::string& path, const TransformsFile& file
     if (!seen.insert(s.name).second) return core::Fail(path, ": scan \"", s.name, "\" twice");
     const double v[7] = {s.pose.qw,  s.pose.qx,  s.pose.qy, s.pose.qz,
                          s.pose.t.x, s.pose.t.y, s.pose.t.z};
-    char buf[512];
-    std::snprintf(buf, sizeof buf, "scan %s %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
-                  s.name.c_str(), v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
     for (double x : v)
       if (!std::isfinite(x)) return core::Fail(path, ": scan ", s.name, ": non-finite value");
-    out += buf;
+    out += "scan " + s.name;
+    for (double x : v) {
+      out += ' ';
+      core::AppendNumber(out, x);
+    }
+    out += '\n';
   }
   return core::WriteFileAtomic(path, out);
 }
