@@ -416,7 +416,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
 
   // Draws hybrid nodes: their remaining points (adaptive splats of spacing eps, or the forced
-  // size) and their quads (grown by eps with crack hiding).
+  // size) and their quads (grown with crack hiding: hybrid.h CrackHidingGrow).
   core::Result<Drawn> DrawHybrid(const core::View& view, const core::Frustum& tile,
                                  const std::vector<int32_t>& nodes) {
     PW_TRY(CheckSettings(settings_));
@@ -424,6 +424,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
     PW_TRY_ASSIGN(render::FrameParams fp, MakeFrame(view, tile));
     PW_TRY(backend_->Begin(fp));
     Drawn d;
+    const double focal_px = core::ProjectionMatrix(tile)[5] * settings_.height / 2;
     for (int32_t n : nodes) {
       const HybridNode& h = hybrid_->nodes[size_t(n)];
       if (h.empty()) continue;
@@ -450,7 +451,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
         q.atlas.width = atlas.width;
         q.atlas.height = atlas.height;
         q.atlas.rgba = atlas.rgba;
-        q.grow = settings_.crack_hiding ? h.eps : 0;
+        q.grow = settings_.crack_hiding ? CrackHidingGrow(*hybrid_, size_t(n), view, focal_px) : 0;
         PW_TRY(backend_->DrawQuads(q));
         d.quads += h.quads.size();
       }

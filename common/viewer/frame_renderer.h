@@ -57,7 +57,7 @@ struct RenderSettings {
   // remaining points; PLP/cPLP restrict the cut to the subtrees of the nodes they find visible.
   bool hybrid = false;
   double screen_error = 0.5;  // pixels (hybrid)
-  bool crack_hiding = true;   // hybrid: quads grown by eps and tilted towards the eye by <= eps
+  bool crack_hiding = true;   // hybrid: quads grown and tilted (hybrid.h CrackHidingGrow)
 };
 
 struct FrameStats {

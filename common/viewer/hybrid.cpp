@@ -77,6 +77,22 @@ double HybridError(const HybridScene& scene, size_t n, const core::View& view, d
   return h.eps * focal_px / d;
 }
 
+// Half a pixel's diagonal: the farthest a pixel centre lies from an edge through its pixel.
+constexpr double kHalfDiagonal = 0.70710678118654752;
+
+double CrackHidingGrow(const HybridScene& scene, size_t n, const core::View& view,
+                       double focal_px) {
+  const HybridNode& h = scene.nodes[n];
+  double far = 0;
+  for (int c = 0; c < 8; ++c) {
+    const core::Vec3d corner{c & 1 ? h.cube.max.x : h.cube.min.x,
+                             c & 2 ? h.cube.max.y : h.cube.min.y,
+                             c & 4 ? h.cube.max.z : h.cube.min.z};
+    far = std::max(far, core::Norm(corner - view.position));
+  }
+  return std::max(h.eps, focal_px > 0 ? kHalfDiagonal * far / focal_px : 0.0);
+}
+
 std::vector<int32_t> HybridCut(const HybridScene& scene, const std::vector<octree::Node>& nodes,
                                const HybridCutParams& p) {
   std::vector<int32_t> out;

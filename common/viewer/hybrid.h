@@ -61,4 +61,11 @@ std::vector<int32_t> HybridCut(const HybridScene& scene, const std::vector<octre
 // The projected error of node n in pixels, as HybridCut computes it.
 double HybridError(const HybridScene& scene, size_t n, const core::View& view, double focal_px);
 
+// How far crack hiding grows (and at most tilts) node n's quads, in world units: the larger of
+// its error eps (the paper's rule) and half a pixel at the node's farthest cube corner. A point
+// marks the whole pixel it falls in, while a quad covers only the pixels whose centres it
+// contains, so without the half pixel every outline a quad shares with empty space (a wall's
+// top edge, a silhouette) loses a row of pixels that the point render shows.
+double CrackHidingGrow(const HybridScene& scene, size_t n, const core::View& view, double focal_px);
+
 }  // namespace pw::viewer

@@ -3,7 +3,8 @@
 // built into a model and its hybrid layer (pw-prep planes' BuildHybrid), rendered points-only and
 // hybrid from the same views in every backend. Pins: the hybrid frame covers >= 99% of the
 // points-only foreground with mean |dRGB| <= 8 on the pixels both cover; crack hiding removes
-// hole pixels (target: to 10% of the count without it; pinned at the 45% this scene reaches); cpu
+// hole pixels to <= 10% of the count without it (the grow includes half a pixel's diagonal:
+// hybrid.h CrackHidingGrow); cpu
 // and gl-compute hybrid frames are equal pixel for pixel (quads rasterised by the same CPU
 // rasteriser); PLP and cPLP run with
 // --hybrid; a model without a layer is a one-line error naming it.
@@ -173,12 +174,16 @@ bool Foreground(const Frame& f, size_t p) {
 
 struct Compare {
   size_t foreground = 0, covered = 0, holes = 0;
-  double drgb = 0;  // sum over shared pixels of the mean |dRGB| of the channels
+  size_t extra = 0;  // hybrid foreground where the point render shows background
+  double drgb = 0;   // sum over shared pixels of the mean |dRGB| of the channels
 };
 void Accumulate(const Frame& points, const Frame& hybrid, Compare& c) {
   ASSERT_EQ(points.ids.rgba.size(), hybrid.ids.rgba.size());
   for (size_t p = 0; p < size_t(kW) * kH; ++p) {
-    if (!Foreground(points, p)) continue;
+    if (!Foreground(points, p)) {
+      c.extra += Foreground(hybrid, p) ? 1 : 0;
+      continue;
+    }
     ++c.foreground;
     if (!Foreground(hybrid, p)) {
       ++c.holes;
@@ -212,7 +217,7 @@ TEST_F(HybridGlTest, HybridCoversThePointRenderInEveryBackend) {
     const double mean = c.drgb / double(std::max<size_t>(c.covered, 1));
     std::printf("%s: coverage %.4f of %zu foreground pixels, mean |dRGB| %.2f, %llu quads\n", b,
                 coverage, c.foreground, mean, (unsigned long long)quads);
-    EXPECT_GE(coverage, 0.99) << b;  // 0.9905 in every backend
+    EXPECT_GE(coverage, 0.99) << b;  // 0.9982 in every backend
     EXPECT_LE(mean, 8.0) << b;
   }
 }
@@ -230,11 +235,16 @@ TEST_F(HybridGlTest, CrackHidingRemovesHoles) {
       Accumulate(fp, RenderFrame(*hon, v), con);
       Accumulate(fp, RenderFrame(*hoff, v), coff);
     }
-    std::printf("%s: hole pixels %zu with crack hiding, %zu without\n", b, con.holes, coff.holes);
+    std::printf(
+        "%s: hole pixels %zu with crack hiding, %zu without; pixels beyond the point render's "
+        "outline %zu with, %zu without (of %zu foreground)\n",
+        b, con.holes, coff.holes, con.extra, coff.extra, con.foreground);
     EXPECT_GT(coff.holes, 0u) << b;  // the measurement can fail: without it there are cracks
-    // The target is 10%; this scene gives 37% (314 of 844 pixels; most of the rest are texels
-    // of the finest nodes that no point reached), pinned at 45% so that a regression shows.
-    EXPECT_LE(double(con.holes), 0.45 * double(coff.holes)) << b;
+    // Growing by eps alone left 37% (314 of 844), nearly all on outlines a quad shares with
+    // empty space; with the half-pixel diagonal this scene gives 7.1% (60 of 844).
+    EXPECT_LE(double(con.holes), 0.10 * double(coff.holes)) << b;
+    // The price: quads reach past the outline by at most about a pixel.
+    EXPECT_LE(double(con.extra), 0.05 * double(con.foreground)) << b;
   }
 }
 
