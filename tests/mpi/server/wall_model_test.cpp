@@ -278,6 +278,29 @@ TEST(WallModel, ThreePixelSplatsStitchEqualTheWholeCanvas) {
   StitchedEqualsWholeCanvas("stitch3", {"--point-size", "3"});
 }
 
+// The hybrid layer (pw-prep planes: textured quads plus remaining points) on the wall: the
+// stitched tiles equal the whole-canvas hybrid render, and quads were drawn.
+TEST(WallModel, HybridTilesStitchEqualTheWholeCanvas) {
+  const Built& built = Model();
+  ASSERT_TRUE(built.error.empty()) << built.error;
+  if (!fs::exists(fs::path(built.model) / "hybrid")) {
+    Child planes({Bin("pw-prep"), "planes", built.model}, (built.dir / "planes.log").string());
+    ASSERT_EQ(planes.Wait(300), 0) << planes.Output();
+  }
+  StitchedEqualsWholeCanvas("hybrid", {"--hybrid"});
+  std::ifstream in(built.dir / "hybrid" / "standalone" / "stats.json");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str(), key = "\"quads_drawn\": ";
+  int frames = 0, with_quads = 0;
+  for (size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+    ++frames;
+    with_quads += std::strtoull(text.c_str() + at + key.size(), nullptr, 10) > 0;
+  }
+  EXPECT_EQ(frames, 4) << text;
+  EXPECT_EQ(with_quads, frames) << "frames without quads: the hybrid layer was not drawn";
+}
+
 // Tiles in windows: two ranks under xvfb-run, each with a GLFW window at its tile's position;
 // the windows exist with the tile size at the configured places while the wall runs, and the
 // job renders and ends cleanly. (The window contents cannot be read back here: the context
