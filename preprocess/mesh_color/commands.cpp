@@ -26,6 +26,7 @@ struct MeshColorOpts {
   bool skip_border = false;
   double depth_tolerance = 0.01;
   double reject = 50;
+  std::string blend = "blend";
   bool metrics = false;
   bool json = false;
   std::string textures, obj;
@@ -50,6 +51,9 @@ int RunMeshColor(MeshColorOpts& o) {
   if (o.no_upsample && o.uniform > 0)
     return Report("mesh-color: --no-upsample and --uniform exclude each other");
   if (!(o.depth_tolerance >= 0)) return Report("mesh-color: --depth-tolerance must be >= 0");
+  const auto method = reg::ParseBlendMethod(o.blend);
+  if (!method)
+    return Report("mesh-color: --blend " + o.blend + ": expected blend, closest, angle or mean");
   if (o.textures.empty() != o.obj.empty())
     return Report("mesh-color: --textures DIR and --obj OUT.obj go together");
   auto mesh = io::ReadMesh(o.mesh);
@@ -76,6 +80,7 @@ int RunMeshColor(MeshColorOpts& o) {
   mo.skip_border = o.skip_border;
   mo.depth_tolerance = o.depth_tolerance;
   mo.blend.reject_threshold = o.reject;
+  mo.blend.method = *method;
   core::ProgressLine line;
   auto res = mesh_color::ColorMesh(*mesh, *views, images, mo, line.fn());
   line.Finish();
@@ -192,6 +197,11 @@ void RegisterMeshColorCommands(CLI::App& app, RunFn& run) {
                      "visible if z <= depth + this fraction of z")
             ->capture_default_str();
         s.add_option("--reject", o.reject, "median rejection threshold d_T (0-255)")
+            ->capture_default_str();
+        s.add_option("--blend", o.blend,
+                     "colour of a sample from its photo samples: blend (median rejection, "
+                     "cos/d weights), or a baseline: closest (nearest camera), angle (most "
+                     "frontal view), mean")
             ->capture_default_str();
         s.add_flag("--metrics", o.metrics, "report PUR and PRR per view and overall");
         s.add_flag("--json", o.json, "print a JSON report");

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 namespace pw::reg {
@@ -21,7 +23,14 @@ struct BlendOptions {
   // normals with a meaningful sign (e.g. MLS normals towards the scanner). kOrient: |cos|, i.e.
   // the normal is oriented towards each camera (PCA normals carry a random sign).
   enum class NegativeCos { kClamp, kOrient } negative_cos = NegativeCos::kClamp;
+  // kBlend is the rule above. The others are the single-rule baselines that the blend is measured
+  // against (no rejection): kClosest takes the sample of the nearest camera, kSmallestAngle the
+  // one with the largest cosine (after negative_cos), kMean the unweighted mean. Ties: the first.
+  enum class Method { kBlend, kClosest, kSmallestAngle, kMean } method = Method::kBlend;
 };
+
+// "blend", "closest", "angle", "mean"; nullopt for anything else.
+std::optional<BlendOptions::Method> ParseBlendMethod(std::string_view name);
 
 struct BlendResult {
   bool valid = false;  // false only when there were no usable samples

@@ -3,6 +3,8 @@
 // several views, coloured by mesh_color::ColorMesh with vertices only (the baseline), adaptive
 // upsampling K = 1 and K = 2, and uniform R with about the same point counts. Prints a markdown
 // table: points, PUR, PRR, colour error against the known surface colour, times (medians).
+// With --accuracy: the colour accuracy of the blend against the single-rule baselines (closest
+// view, smallest angle, plain mean) under exposure, pose and mesh errors (markdown and JSON).
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -11,8 +13,13 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
+#include <random>
 #include <string>
 #include <vector>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include "acquisition/geometry.h"
 #include "mesh_color/mesh_color.h"
@@ -31,12 +38,19 @@ std::array<double, 3> TrueColor(const Vec3d& p) {
   return {128 + 90 * s, 128 + 70 * c, 128 + 50 * std::sin(5 * (p.x + p.y + p.z))};
 }
 
+// One planar rectangle of the scene, o + s u + t v for s, t in [0, 1]: the true surface.
+struct Rect {
+  Vec3d o, u, v;
+};
+
 struct Scene {
   pw::io::Mesh mesh;
   std::vector<sim::Object> objects;
+  std::vector<Rect> rects;
 };
 
 void AddGrid(Scene& s, Vec3d o, Vec3d u, Vec3d v, int nu, int nv) {
+  s.rects.push_back({o, u, v});
   const uint32_t base = uint32_t(s.mesh.vertices.size());
   for (int j = 0; j <= nv; ++j)
     for (int i = 0; i <= nu; ++i)
@@ -139,19 +153,220 @@ double Median(std::vector<double> v) {
              : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
 }
 
+// The nearest point of the true surface (the scene's rectangles) to p.
+Vec3d OnSurface(const Scene& s, const Vec3d& p) {
+  Vec3d best = p;
+  double bd = HUGE_VAL;
+  for (const Rect& r : s.rects) {
+    const double a = std::clamp(pw::core::Dot(p - r.o, r.u) / pw::core::Dot(r.u, r.u), 0.0, 1.0);
+    const double b = std::clamp(pw::core::Dot(p - r.o, r.v) / pw::core::Dot(r.v, r.v), 0.0, 1.0);
+    const Vec3d q = r.o + r.u * a + r.v * b;
+    const double d = pw::core::Norm(q - p);
+    if (d < bd) bd = d, best = q;
+  }
+  return best;
+}
+
+double ChebyshevError(const pw::io::Rgb16& c, const std::array<double, 3>& t) {
+  return std::max(
+      {std::abs(c.r / 257.0 - t[0]), std::abs(c.g / 257.0 - t[1]), std::abs(c.b / 257.0 - t[2])});
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, size_t(q * double(v.size() - 1) + 0.5))];
+}
+
+// A rotation by `deg` about a random axis and a shift of `metres` in a random direction,
+// applied to the camera's pose (the world-to-camera R, t: the centre moves by the shift).
+mc::View Perturb(mc::View v, double deg, double metres, std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0, 1);
+  Eigen::Vector3d axis(g(rng), g(rng), g(rng)), shift(g(rng), g(rng), g(rng));
+  axis.normalize();
+  shift.normalize();
+  const Eigen::Matrix3d dR = Eigen::AngleAxisd(deg * M_PI / 180, axis).toRotationMatrix();
+  const Eigen::Vector3d c = -(v.pose.R.transpose() * v.pose.t) + metres * shift;
+  v.pose.R = v.pose.R * dR;
+  v.pose.t = -(v.pose.R * c);
+  return v;
+}
+
+// The colour-accuracy comparison: photos taken from the true poses with a per-view exposure
+// factor, coloured from perturbed poses onto a noisy copy of the mesh, by each blending method.
+// Errors are Chebyshev distances (0-255) against the true colour at the nearest true surface
+// point. The seam metric is measured on the vertices-only colouring: over the mesh edges whose
+// two vertices have different best views (the nearest camera that sees the vertex, by a depth
+// test against that view's depth image of the true mesh), the mean Chebyshev distance between
+// the colour step along the edge and the true step; a method that switches views there shows the
+// views' exposure and pose differences as a jump.
+int RunAccuracy(const Scene& scene, const std::vector<mc::View>& views, uint64_t seed,
+                const std::string& json_path) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> ex(0.85, 1.15);
+  std::vector<double> exposure;
+  std::vector<pw::image::Image> photos;
+  for (const auto& v : views) {
+    exposure.push_back(ex(rng));
+    pw::image::Image img = Photograph(scene, v);
+    for (size_t i = 0; i < img.rgba.size(); i += 4)
+      for (int k = 0; k < 3; ++k)
+        img.rgba[i + size_t(k)] =
+            uint8_t(std::clamp(std::lround(img.rgba[i + size_t(k)] * exposure.back()), 0l, 255l));
+    photos.push_back(std::move(img));
+  }
+  // Mesh noise: every vertex moves by N(0, 3 mm) per axis.
+  pw::io::Mesh noisy = scene.mesh;
+  std::normal_distribution<double> mn(0, 0.003);
+  for (auto& p : noisy.vertices) p += Vec3d{mn(rng), mn(rng), mn(rng)};
+  // Output order of the vertices-only colouring: first appearance in the faces (Upsample).
+  std::vector<uint32_t> out_index(noisy.vertices.size(), UINT32_MAX);
+  uint32_t next = 0;
+  for (const auto& f : noisy.faces)
+    for (uint32_t v : f)
+      if (out_index[v] == UINT32_MAX) out_index[v] = next++;
+  // Best view per (true) vertex.
+  std::vector<int> best(scene.mesh.vertices.size(), -1);
+  {
+    std::vector<double> best_d(best.size(), HUGE_VAL);
+    for (size_t k = 0; k < views.size(); ++k) {
+      const pw::raster::Camera cam = mc::ToRasterCamera(views[k]);
+      pw::raster::DepthBuffer buf;
+      (void)pw::raster::RenderDepth(cam, scene.mesh.vertices, scene.mesh.faces, {}, buf);
+      const Vec3d c = pw::raster::Centre(cam);
+      for (size_t i = 0; i < best.size(); ++i) {
+        double u, v, z;
+        if (!pw::raster::Project(cam, scene.mesh.vertices[i], u, v, z)) continue;
+        const int x = int(std::lround(u)), y = int(std::lround(v));
+        if (x < 0 || y < 0 || x >= cam.width || y >= cam.height) continue;
+        if (!(z <= buf.depth(x, y) * 1.01 + 1e-9)) continue;
+        const double d = pw::core::Norm(scene.mesh.vertices[i] - c);
+        if (d < best_d[i]) best_d[i] = d, best[i] = int(k);
+      }
+    }
+  }
+  using M = pw::reg::BlendOptions::Method;
+  const std::pair<const char*, M> methods[] = {{"blend (median, reject, cos/d)", M::kBlend},
+                                               {"closest view", M::kClosest},
+                                               {"smallest angle", M::kSmallestAngle},
+                                               {"plain mean", M::kMean}};
+  nlohmann::json out = nlohmann::json::array();
+  auto measure = [&](const std::vector<mc::View>& used, M m, bool upsample, double& median,
+                     double& p95, double& above50, size_t& points, double& seam) {
+    mc::Options o;
+    o.upsample = upsample;
+    o.blend.method = m;
+    auto res = mc::ColorMesh(noisy, used, photos, o);
+    if (!res.ok()) {
+      std::fprintf(stderr, "mesh_color_bench: %s\n", res.error().message.c_str());
+      std::exit(1);
+    }
+    std::vector<double> err;
+    for (size_t i = 0; i < res->points.size(); ++i)
+      if (res->colored[i])
+        err.push_back(ChebyshevError(res->points.color[i],
+                                     TrueColor(OnSurface(scene, res->points.position[i]))));
+    median = Percentile(err, 0.5);
+    p95 = Percentile(err, 0.95);
+    above50 = double(std::count_if(err.begin(), err.end(), [](double e) { return e > 50; }));
+    points = err.size();
+    seam = 0;
+    if (upsample) return;
+    double sum = 0;
+    size_t n = 0;
+    for (const auto& f : noisy.faces)
+      for (int e = 0; e < 3; ++e) {
+        const uint32_t a = f[size_t(e)], b = f[size_t((e + 1) % 3)];
+        if (best[a] < 0 || best[b] < 0 || best[a] == best[b]) continue;
+        const size_t ia = out_index[a], ib = out_index[b];
+        if (!res->colored[ia] || !res->colored[ib]) continue;
+        const auto ta = TrueColor(OnSurface(scene, noisy.vertices[a]));
+        const auto tb = TrueColor(OnSurface(scene, noisy.vertices[b]));
+        const auto &ca = res->points.color[ia], &cb = res->points.color[ib];
+        const double step[3] = {(ca.r - cb.r) / 257.0, (ca.g - cb.g) / 257.0,
+                                (ca.b - cb.b) / 257.0};
+        sum += std::max({std::abs(step[0] - (ta[0] - tb[0])), std::abs(step[1] - (ta[1] - tb[1])),
+                         std::abs(step[2] - (ta[2] - tb[2]))});
+        ++n;
+      }
+    seam = n ? sum / double(n) : 0;
+  };
+  std::printf(
+      "| method | points | median error | p95 error | points with error > 50 | seam (vertices "
+      "only) |\n|---|---|---|---|---|---|\n");
+  std::mt19937_64 pose_rng(seed + 1);
+  std::vector<mc::View> perturbed;
+  for (const auto& v : views) perturbed.push_back(Perturb(v, 0.5, 0.01, pose_rng));
+  for (const auto& [name, m] : methods) {
+    double med, p95, above, seam, vmed, vp95, vabove;
+    size_t n, vn;
+    measure(perturbed, m, true, med, p95, above, n, seam);
+    measure(perturbed, m, false, vmed, vp95, vabove, vn, seam);
+    std::printf("| %s | %zu | %.2f | %.2f | %.0f (%.2f%%) | %.2f |\n", name, n, med, p95, above,
+                100 * above / double(std::max<size_t>(n, 1)), seam);
+    std::fflush(stdout);
+    out.push_back({{"method", name},
+                   {"pose_deg", 0.5},
+                   {"pose_m", 0.01},
+                   {"points", n},
+                   {"median", med},
+                   {"p95", p95},
+                   {"above50", above},
+                   {"seam", seam}});
+  }
+  // Error against pose noise (adaptive K = 1): 0 to 2 degrees with 2 cm per degree.
+  std::printf("\nMedian error (0-255) against pose noise, adaptive K = 1:\n\n| pose noise |");
+  for (const auto& [name, m] : methods) std::printf(" %s |", name);
+  std::printf("\n|---|---|---|---|---|\n");
+  for (double deg : {0.0, 0.25, 0.5, 1.0, 2.0}) {
+    std::mt19937_64 r2(seed + 2);
+    std::vector<mc::View> pv;
+    for (const auto& v : views) pv.push_back(Perturb(v, deg, 0.02 * deg, r2));
+    std::printf("| %.2f deg / %.1f cm |", deg, 2 * deg);
+    for (const auto& [name, m] : methods) {
+      double med, p95, above, seam;
+      size_t n;
+      measure(pv, m, true, med, p95, above, n, seam);
+      std::printf(" %.2f |", med);
+      out.push_back({{"method", name},
+                     {"pose_deg", deg},
+                     {"pose_m", 0.02 * deg},
+                     {"points", n},
+                     {"median", med},
+                     {"p95", p95},
+                     {"above50", above}});
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  std::printf("\nExposure factors per view:");
+  for (double e : exposure) std::printf(" %.3f", e);
+  std::printf("; mesh noise N(0, 3 mm) per axis; %zu faces, %zu views; seed %llu.\n",
+              scene.mesh.faces.size(), views.size(), (unsigned long long)seed);
+  if (!json_path.empty()) std::ofstream(json_path) << out.dump(1) << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
       "mesh_color_bench: PUR/PRR and time of mesh colouring variants (markdown on stdout)"};
   int reps = 3, grid = 24, nviews = 6;
-  std::string write_dir;
+  std::string write_dir, json_path;
+  bool accuracy = false;
+  uint64_t seed = 7;
   app.add_option("--reps", reps, "repetitions (times are medians)")->capture_default_str();
   app.add_option("--grid", grid, "quads along a 4 m side of the room")->capture_default_str();
   app.add_option("--views", nviews, "views (2..8)")->capture_default_str();
   app.add_option("--write", write_dir,
                  "instead of benchmarking, write the scene to this folder: room.ply, the photos "
                  "(PNG) and views.json, the inputs of pw-prep mesh-color");
+  app.add_flag("--accuracy", accuracy,
+               "compare the blend with the closest-view, smallest-angle and mean baselines under "
+               "exposure +-15%, pose error 0.5 deg / 1 cm and mesh noise 3 mm");
+  app.add_option("--json", json_path, "--accuracy: also write the measurements as JSON here");
+  app.add_option("--seed", seed, "--accuracy: random seed")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   nviews = std::clamp(nviews, 2, 8);
   const Scene scene = MakeScene(grid);
@@ -164,6 +379,7 @@ int main(int argc, char** argv) {
                                      LookAt("v6", {0.2, 1.9, 0.9}, {-0.5, 0.2, -1.5}),
                                      LookAt("v7", {-1.5, 0.9, 0.2}, {1, 0.5, -0.5})};
   const std::vector<mc::View> views(all.begin(), all.begin() + nviews);
+  if (accuracy) return RunAccuracy(scene, views, seed, json_path);
   std::vector<pw::image::Image> imgs;
   const auto tp = std::chrono::steady_clock::now();
   for (const auto& v : views) imgs.push_back(Photograph(scene, v));

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Mesh colouring benchmark: runs build/tests/bench/mesh_color_bench and writes
 # docs/benchmarks-mesh-color.md (machine, date, load, the table; vertices only is the baseline
-# of the same run). Builds nothing. Environment: PW_BUILD (default build). Arguments go to
-# mesh_color_bench (--reps N --grid N --views N).
+# of the same run), then the colour-accuracy comparison (`--accuracy`: the blend against the
+# closest-view, smallest-angle and mean baselines of the same run) with its plot
+# docs/benchmarks-mesh-color-accuracy.png. Builds nothing. Environment: PW_BUILD (default
+# build). Arguments go to mesh_color_bench (--reps N --grid N --views N).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -14,6 +16,27 @@ fi
 OUT=docs/benchmarks-mesh-color.md
 LOAD_BEFORE=$(cut -d' ' -f1-3 /proc/loadavg)
 TABLE=$("$BENCH" "$@")
+JSON=$(mktemp)
+trap 'rm -f "$JSON"' EXIT
+ACCURACY=$("$BENCH" --accuracy --json "$JSON")
+/usr/bin/python3 - "$JSON" docs/benchmarks-mesh-color-accuracy.png <<'PY'
+import json, sys
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+rows = [r for r in json.load(open(sys.argv[1])) if "seam" not in r]
+fig, ax = plt.subplots(figsize=(6.4, 4))
+for m in dict.fromkeys(r["method"] for r in rows):
+    pts = sorted((r["pose_deg"], r["median"]) for r in rows if r["method"] == m)
+    ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=m)
+ax.set_xlabel("pose error (degrees; 2 cm per degree)")
+ax.set_ylabel("median colour error (0-255)")
+ax.set_title("mesh-color: blend against single-rule baselines")
+ax.grid(True, alpha=0.3)
+ax.legend()
+fig.tight_layout()
+fig.savefig(sys.argv[2], dpi=100)
+PY
 LOAD_AFTER=$(cut -d' ' -f1-3 /proc/loadavg)
 CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')
 {
@@ -36,5 +59,22 @@ CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')
   echo "640x480 depth image inside the run. Vertices only is the baseline of the same run."
   echo
   echo "$TABLE"
+  echo
+  echo "## Colour accuracy: the blend against single-rule baselines"
+  echo
+  echo "\`mesh_color_bench --accuracy\`: the same room, six photos taken from the true poses, each"
+  echo "with its own exposure factor (uniform in 0.85-1.15), coloured (adaptive K = 1) from poses"
+  echo "perturbed by 0.5 degrees about a random axis and 1 cm in a random direction onto a copy of"
+  echo "the mesh whose vertices moved by N(0, 3 mm) per axis. Error: the largest channel difference"
+  echo "(0-255) to the true colour at the nearest point of the true surface. Methods: \`--blend\`"
+  echo "blend (the default), closest, angle, mean (docs/tools/mesh-color.md). Seam: on the"
+  echo "vertices-only colouring, over mesh edges whose ends have different best views (the nearest"
+  echo "camera that sees the vertex), the mean difference between the colour step along the edge"
+  echo "and the true step. The second table draws new pose errors per row (a different random draw"
+  echo "from the first table's 0.5 degree row)."
+  echo
+  echo "$ACCURACY"
+  echo
+  echo "![median colour error against pose error](benchmarks-mesh-color-accuracy.png)"
 } > "$OUT"
 echo "mesh_color_bench.sh: wrote $OUT"

@@ -79,6 +79,40 @@ TEST(Blend, NegativeCosine) {
   EXPECT_NEAR(BlendColors(s, o).rgb[0], (100 + 0.9 * 120) / 1.9, 1e-12);
 }
 
+// The single-rule baselines the blend is measured against: no rejection, ties to the first.
+TEST(Blend, BaselineMethods) {
+  // An outlier that is the nearest and the most frontal sample: the baselines take it, the
+  // blend rejects it.
+  const std::vector<ColorSample> s = {S(100, 100, 100, 0.5, 2.0), S(250, 20, 30, 0.9, 1.0),
+                                      S(110, 90, 105, 0.9, 3.0), S(104, 96, 101, 0.2, 1.5)};
+  BlendOptions o;
+  o.method = BlendOptions::Method::kClosest;
+  BlendResult r = BlendColors(s, o);
+  EXPECT_EQ(r.rgb[0], 250);
+  EXPECT_EQ(r.used, 1u);
+  o.method = BlendOptions::Method::kSmallestAngle;  // 0.9 twice: the first
+  EXPECT_EQ(BlendColors(s, o).rgb[0], 250);
+  o.method = BlendOptions::Method::kMean;
+  r = BlendColors(s, o);
+  EXPECT_NEAR(r.rgb[0], (100 + 250 + 110 + 104) / 4.0, 1e-12);
+  EXPECT_NEAR(r.rgb[1], (100 + 20 + 90 + 96) / 4.0, 1e-12);
+  EXPECT_EQ(r.used, 4u);
+  EXPECT_EQ(r.rejected, 0u);
+  o.method = BlendOptions::Method::kBlend;
+  r = BlendColors(s, o);
+  EXPECT_EQ(r.rejected, 1u);
+  EXPECT_LT(r.rgb[0], 111);
+  // The angle rule follows negative_cos: clamped, -0.95 is 0; oriented, it is the largest.
+  const std::vector<ColorSample> back = {S(10, 10, 10, 0.5), S(20, 20, 20, -0.95)};
+  o.method = BlendOptions::Method::kSmallestAngle;
+  EXPECT_EQ(BlendColors(back, o).rgb[0], 10);
+  o.negative_cos = BlendOptions::NegativeCos::kOrient;
+  EXPECT_EQ(BlendColors(back, o).rgb[0], 20);
+  EXPECT_EQ(ParseBlendMethod("angle"), BlendOptions::Method::kSmallestAngle);
+  EXPECT_EQ(ParseBlendMethod("blend"), BlendOptions::Method::kBlend);
+  EXPECT_FALSE(ParseBlendMethod("median").has_value());
+}
+
 TEST(Blend, EmptyAndBadSamples) {
   EXPECT_FALSE(BlendColors({}).valid);
   EXPECT_FALSE(BlendColors({S(NAN, 0, 0), S(1, 2, 3, 1, 0)}).valid);
