@@ -176,6 +176,24 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
   j["coherence_violations"] = violations;
   j["server_dropped_messages"] = dropped;
   j["stats_dropped"] = r.stats_dropped;
+  // Whole-wall accuracy (pw-server --accuracy): means over the frames that measured it.
+  double acc[3] = {0, 0, 0};
+  uint64_t acc_n = 0;
+  for (const FrameRecord& f : r.frames)
+    if (f.answered && f.stats.accuracy.measured()) {
+      acc[0] += f.stats.accuracy.all;
+      acc[1] += f.stats.accuracy.foreground;
+      acc[2] += f.stats.accuracy.surface;
+      ++acc_n;
+    }
+  if (acc_n)
+    j["accuracy"] = {{"frames", acc_n},
+                     {"mean", double(acc[0]) / double(acc_n)},
+                     {"mean_foreground", acc[1] / double(acc_n)},
+                     {"mean_surface", acc[2] / double(acc_n)}};
+  auto accuracy_json = [](const net::AccuracyStats& a) {
+    return nlohmann::json{{"all", a.all}, {"foreground", a.foreground}, {"surface", a.surface}};
+  };
   if (with_frames) {
     j["frames"] = nlohmann::json::array();
     for (const FrameRecord& f : r.frames) {
@@ -188,13 +206,18 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
         fj["latency_ms"] = f.latency_ms;
         fj["points_drawn"] = f.stats.points_drawn;
         fj["coherence_violations"] = f.stats.coherence_violations;
+        if (f.stats.accuracy.measured()) fj["accuracy"] = accuracy_json(f.stats.accuracy);
         nlohmann::json tiles = nlohmann::json::array();
-        for (const auto& t : f.stats.tiles)
-          tiles.push_back({{"rank", t.rank},
-                           {"ok", t.ok == 1},
-                           {"view_seq", t.view_seq},
-                           {"render_ms", t.render_ms},
-                           {"points_drawn", t.points_drawn}});
+        for (const auto& t : f.stats.tiles) {
+          nlohmann::json tj{{"rank", t.rank},         {"ok", t.ok == 1},
+                            {"view_seq", t.view_seq}, {"render_ms", t.render_ms},
+                            {"wait_ms", t.wait_ms},   {"points_drawn", t.points_drawn}};
+          if (t.accuracy.measured()) {
+            tj["accuracy"] = accuracy_json(t.accuracy);
+            tj["foreground_pixels"] = t.foreground_pixels;
+          }
+          tiles.push_back(tj);
+        }
         fj["tiles"] = tiles;
       }
       j["frames"].push_back(fj);
@@ -206,7 +229,7 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
 std::string FramesCsv(const PlaybackResult& r) {
   std::string s =
       "seq,send_s,answered,frame,wall_ms,slowest_tile_ms,slowest_rank,latency_ms,points_drawn,"
-      "coherence_violations,dropped_messages\n";
+      "coherence_violations,dropped_messages,accuracy,accuracy_foreground,accuracy_surface\n";
   for (const FrameRecord& f : r.frames) {
     s += std::to_string(f.seq) + "," + D(f.send_s) + "," + (f.answered ? "1" : "0") + ",";
     if (f.answered)
@@ -214,9 +237,13 @@ std::string FramesCsv(const PlaybackResult& r) {
            D(f.stats.slowest_tile_ms) + "," + std::to_string(f.stats.slowest_rank) + "," +
            D(f.latency_ms) + "," + std::to_string(f.stats.points_drawn) + "," +
            std::to_string(f.stats.coherence_violations) + "," +
-           std::to_string(f.stats.dropped_messages);
+           std::to_string(f.stats.dropped_messages) + "," +
+           (f.stats.accuracy.measured()
+                ? D(f.stats.accuracy.all) + "," + D(f.stats.accuracy.foreground) + "," +
+                      D(f.stats.accuracy.surface)
+                : std::string(",,"));
     else
-      s += ",,,,,,,";
+      s += ",,,,,,,,,,";
     s += "\n";
   }
   return s;

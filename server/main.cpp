@@ -68,6 +68,30 @@ int main(int argc, char** argv) {
   app.add_option("--splat", o.render.splat, "Splat shape: square or round")->capture_default_str();
   app.add_option("--color", o.render.color_mode, "auto, rgb, intensity, elevation or normal")
       ->capture_default_str();
+  app.add_flag("--edl", o.render.eye_dome_lighting,
+               "Eye-dome lighting (each tile shades with its own depth buffer)");
+  app.add_flag("--adaptive-lod", o.render.adaptive_lod,
+               "Coarser level of detail while the view moves fast (speed from the client's "
+               "send times, the same on every rank)");
+  app.add_flag("--accuracy", o.render.measure_accuracy,
+               "Each rank also renders its exact tile and reports ID and surface accuracy; rank 0 "
+               "sends per-tile and whole-wall accuracy in the statistics");
+  app.add_option("--fetch-threads", o.render.fetch_threads, "Fetch threads per rank")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  app.add_option("--prefetch-threads", o.render.prefetch_threads,
+                 "Prefetch threads per rank (0: no prefetching)")
+      ->check(CLI::Range(0, 64))
+      ->capture_default_str();
+  app.add_option("--cpu-threads", o.cpu_threads,
+                 "cpu backend: draw threads per rank (0: the host's cores divided among the "
+                 "ranks on that host, at least 1)")
+      ->check(CLI::Range(0, 64))
+      ->capture_default_str();
+  app.add_option("--look-ahead", o.render.look_ahead_frames,
+                 "Predicted frames for prefetching (0: off)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   app.add_flag("--hybrid", o.render.hybrid, "Draw the model's hybrid layer (pw-prep planes)");
   app.add_option("--screen-error", o.render.screen_error, "--hybrid: error of the cut in pixels")
       ->capture_default_str();

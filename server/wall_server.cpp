@@ -3,6 +3,7 @@
 #include <mpi.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -40,8 +41,12 @@ struct Command {
   uint64_t frame = 0;
   uint8_t view[128] = {};
   double timeout_s = 0;  // the hang timeout every rank applies until the next command
+  // The frame's time in seconds, the same on every rank (adaptive LOD and look-ahead take the
+  // eye's speed from it): the client's send time, or rank 0's clock when the view has none.
+  double time_s = 0;
 };
-static_assert(std::is_trivially_copyable_v<Command>);
+static_assert(std::is_trivially_copyable_v<Command> && sizeof(Command) == 160,
+              "docs/formats/protocol.md gives the command's size");
 
 // What every rank reports to rank 0 after its draw finished.
 struct TileReport {
@@ -50,8 +55,11 @@ struct TileReport {
   double render_ms = 0;
   uint64_t points = 0;
   uint64_t view_fingerprint = 0;  // net::ViewFingerprint of the decoded view it rendered
+  double accuracy = -1, accuracy_foreground = -1, accuracy_surface = -1;
+  uint64_t foreground_pixels = 0;
 };
-static_assert(std::is_trivially_copyable_v<TileReport>);
+static_assert(std::is_trivially_copyable_v<TileReport> && sizeof(TileReport) == 80,
+              "docs/formats/protocol.md gives the report's size");
 
 constexpr int kTagReport = 17;
 constexpr size_t kErrBytes = 480;
@@ -78,17 +86,24 @@ void CheckMpi(int rc, const char* what) {
 
 // Polls requests until all are done or the timeout passes, sleeping between tests so that
 // waiting ranks leave the cores to the ones still drawing. Returns the indices still pending.
-std::vector<int> WaitEach(std::vector<MPI_Request>& reqs, double timeout_s, const char* what) {
+// `done_at`, when given, receives the time each request was seen complete.
+std::vector<int> WaitEach(std::vector<MPI_Request>& reqs, double timeout_s, const char* what,
+                          std::vector<Clock::time_point>* done_at = nullptr) {
   auto end = Clock::now() +
              std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
+  if (done_at) done_at->assign(reqs.size(), Clock::now());
   int spins = 0;
   while (true) {
     bool all = true;
-    for (MPI_Request& r : reqs) {
+    for (size_t k = 0; k < reqs.size(); ++k) {
+      MPI_Request& r = reqs[k];
       if (r == MPI_REQUEST_NULL) continue;
       int flag = 0;
       CheckMpi(MPI_Test(&r, &flag, MPI_STATUS_IGNORE), what);
-      if (!flag) all = false;
+      if (!flag)
+        all = false;
+      else if (done_at)
+        (*done_at)[k] = Clock::now();
     }
     if (all) return {};
     if (Clock::now() >= end) break;
@@ -157,8 +172,8 @@ std::string HostName() {
 }
 
 // Everything that can fail before the first frame; returns an empty string or one line.
-std::string Setup(const WallServerOptions& o, int rank, int size, const std::string& host,
-                  RankSetup& rs) {
+std::string Setup(const WallServerOptions& o, int rank, int size, int ranks_on_host,
+                  const std::string& host, RankSetup& rs) {
   auto cfg = wall::LoadWallConfig(o.wall_config);
   if (!cfg.ok()) return cfg.error().message;
   rs.cfg = std::move(*cfg);
@@ -181,6 +196,10 @@ std::string Setup(const WallServerOptions& o, int rank, int size, const std::str
   viewer::RenderSettings s = o.render;
   s.width = rs.cfg.geometry.tile_width;
   s.height = rs.cfg.geometry.tile_height;
+  s.cpu_threads =
+      o.cpu_threads > 0
+          ? o.cpu_threads
+          : std::max(1, int(std::thread::hardware_concurrency()) / std::max(1, ranks_on_host));
   bool windows = o.present == "window";
   if (o.present == "auto") {
     windows = rs.cfg.fullscreen && gfx::WindowSystemAvailable();
@@ -258,8 +277,18 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   const std::string host = HostName();
 
   // Start-up: every rank checks its own part; rank 0 prints all problems, by rank and host.
+  // Ranks sharing this host (and its cores).
+  int ranks_on_host = 1;
+  {
+    MPI_Comm local;
+    if (MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank, MPI_INFO_NULL, &local) ==
+        MPI_SUCCESS) {
+      MPI_Comm_size(local, &ranks_on_host);
+      MPI_Comm_free(&local);
+    }
+  }
   RankSetup rs;
-  std::string err = Setup(o, rank, size, host, rs);
+  std::string err = Setup(o, rank, size, ranks_on_host, host, rs);
   std::vector<char> mine(kErrBytes + kHostBytes, 0), all;
   std::strncpy(mine.data(), Trunc(err, kErrBytes).c_str(), kErrBytes - 1);
   std::strncpy(mine.data() + kErrBytes, Trunc(host, kHostBytes).c_str(), kHostBytes - 1);
@@ -285,7 +314,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   const wall::WallConfig& cfg = rs.cfg;
 
   uint64_t frames = 0, violations = 0, incoherent_frames = 0, failures = 0;
-  double sum_wall = 0, sum_slowest = 0;
+  double sum_wall = 0, sum_slowest = 0, acc_sum[3] = {0, 0, 0};
+  uint64_t acc_frames = 0;
   int render_errors_printed = 0, incoherence_printed = 0;
   const Faults faults = ReadFaults();
   std::optional<net::ViewMessage> previous_view;  // for the stale-view fault switch
@@ -293,6 +323,12 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   double timeout_s = hang.seconds();  // as broadcast by rank 0
   bool stop_next = false;
   std::vector<TileReport> reports(static_cast<size_t>(size));
+  const Clock::time_point t_begin = Clock::now();
+  // Offscreen, rank 0's reports end the frame (the next broadcast releases the other ranks);
+  // windows also need every rank to know that all have drawn before they swap: a barrier.
+  const bool swap_barrier = rs.window != nullptr;
+  const uint64_t tile_pixels =
+      uint64_t(cfg.geometry.tile_width) * uint64_t(cfg.geometry.tile_height);
 
   while (true) {
     Command cmd;
@@ -312,6 +348,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         cmd.frame = frames + 1;
         cmd.view_bytes = uint32_t(bytes.size());
         std::memcpy(cmd.view, bytes.data(), bytes.size());
+        const int64_t sent_us = std::get<net::ViewMessage>(*m).send_time_us;
+        cmd.time_s = sent_us > 0 ? double(sent_us) * 1e-6
+                                 : std::chrono::duration<double>(Clock::now() - t_begin).count();
       }
       cmd.timeout_s = hang.seconds();
     }
@@ -358,6 +397,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       cp.x = org.x0;
       cp.y = org.y0;
       rs.renderer->SetCanvas(cp);
+      rs.renderer->SetTime(cmd.time_s);
       auto t0 = Clock::now();
       if (faults.slow_rank == rank)
         if (double ms = SlowFaultMs(faults); ms > 0)
@@ -367,6 +407,12 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       if (st.ok()) {
         rep.ok = 1;
         rep.points = st->points_drawn;
+        if (st->accuracy >= 0) {
+          rep.accuracy = st->accuracy;
+          rep.accuracy_foreground = st->accuracy_foreground;
+          rep.accuracy_surface = st->accuracy_surface;
+          rep.foreground_pixels = st->accuracy_foreground_pixels;
+        }
       } else {
         render_error = st.error().message;
       }
@@ -382,7 +428,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       std::fprintf(stderr, "pw-server: rank %d: frame %llu: %s\n", rank,
                    (unsigned long long)cmd.frame, render_error.c_str());
 
-    // Reports to rank 0 and the end-of-frame barrier, both watched by the hang timeout.
+    // Reports to rank 0 (and, with windows, the end-of-frame barrier), watched by the hang
+    // timeout.
+    const Clock::time_point t_drawn = Clock::now();
     std::vector<MPI_Request> req;
     if (rank == 0) {
       reports[0] = rep;
@@ -396,12 +444,16 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       CheckMpi(MPI_Isend(&rep, int(sizeof rep), MPI_BYTE, 0, kTagReport, MPI_COMM_WORLD, &req[0]),
                "send report");
     }
-    MPI_Request barrier;
-    CheckMpi(MPI_Ibarrier(MPI_COMM_WORLD, &barrier), "barrier");
-    req.push_back(barrier);
+    if (swap_barrier) {
+      MPI_Request barrier;
+      CheckMpi(MPI_Ibarrier(MPI_COMM_WORLD, &barrier), "barrier");
+      req.push_back(barrier);
+    }
     // Non-root ranks wait a little longer, so that rank 0, which knows who is missing, speaks
     // first.
-    auto pending = WaitEach(req, timeout_s + (rank == 0 ? 0.0 : 2.0), "end of frame");
+    std::vector<Clock::time_point> arrived;
+    auto pending = WaitEach(req, timeout_s + (rank == 0 ? 0.0 : 2.0), "end of frame",
+                            rank == 0 ? &arrived : nullptr);
     if (!pending.empty()) {
       std::string who;
       if (rank == 0)
@@ -440,12 +492,31 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
                          (unsigned long long)fingerprint);
         }
         if (!t.ok) ++failures;
-        s.tiles.push_back({t.rank, t.ok, t.view_seq, t.render_ms, t.points});
+        net::TileStats ts;
+        ts.rank = t.rank;
+        ts.ok = t.ok;
+        ts.view_seq = t.view_seq;
+        ts.render_ms = t.render_ms;
+        ts.points_drawn = t.points;
+        const Clock::time_point at = r == 0 ? t_drawn : arrived[size_t(r)];
+        ts.wait_ms = std::max(0.0, Ms(at - t_start) - t.render_ms);
+        if (t.accuracy >= 0) {
+          ts.accuracy = {t.accuracy, t.accuracy_foreground, t.accuracy_surface};
+          ts.foreground_pixels = t.foreground_pixels;
+        }
+        s.tiles.push_back(ts);
         s.points_drawn += t.points;
         if (t.render_ms >= s.slowest_tile_ms) {
           s.slowest_tile_ms = t.render_ms;
           s.slowest_rank = uint32_t(r);
         }
+      }
+      s.accuracy = net::WallAccuracy(s.tiles, tile_pixels);
+      if (s.accuracy.measured()) {
+        acc_sum[0] += s.accuracy.all;
+        acc_sum[1] += s.accuracy.foreground;
+        acc_sum[2] += s.accuracy.surface;
+        ++acc_frames;
       }
       if (incoherent) ++incoherent_frames;
       s.coherence_violations = violations;
@@ -530,6 +601,11 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     j["mean_slowest_tile_ms"] = frames ? sum_slowest / double(frames) : 0.0;
     j["median_slowest_tile_ms"] = hang.median_ms();
     j["hang_timeout_s"] = hang.seconds();
+    if (acc_frames) {
+      j["mean_accuracy"] = acc_sum[0] / double(acc_frames);
+      j["mean_accuracy_foreground"] = acc_sum[1] / double(acc_frames);
+      j["mean_accuracy_surface"] = acc_sum[2] / double(acc_frames);
+    }
     std::printf("%s\n", j.dump().c_str());
     std::fflush(stdout);
   }

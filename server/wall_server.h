@@ -23,6 +23,9 @@ struct WallServerOptions {
   std::string write_wall;                     // directory: rank 0 writes the stitched canvas
   uint64_t max_frames = 0;                    // 0: until a quit message
   int poll_ms = 50;                           // idle heartbeat between broadcasts
+  // cpu backend draw threads per rank; 0: the host's cores shared among the ranks on that host
+  // (at least 1), so that ranks on one machine do not oversubscribe its cores.
+  int cpu_threads = 0;
   // A collective waiting longer than max(hang_timeout_s, hang_factor x the median slowest tile
   // time of recent frames) ends the job, naming the rank that is missing.
   double hang_timeout_s = 20;

@@ -21,11 +21,12 @@ bool ViewMessage::operator==(const ViewMessage& o) const {
 
 namespace {
 
-constexpr size_t kViewPayload = 8 + 8 + 3 * 8 + 4 * 8 + 4 * 8;  // 104
-constexpr size_t kControlPayload = 8 + 4;                       // 12
-constexpr size_t kStatsFixed = 8 * 4 + 8 + 4 + 8 * 3 + 4;       // 72
-constexpr size_t kTileBytes = 4 + 4 + 8 + 8 + 8;                // 32
-constexpr size_t kViewFieldsOffset = kHeaderBytes + 16;         // position.x, then 10 doubles
+constexpr size_t kViewPayload = 8 + 8 + 3 * 8 + 4 * 8 + 4 * 8;     // 104
+constexpr size_t kControlPayload = 8 + 4;                          // 12
+constexpr size_t kStatsFixed = 8 * 4 + 8 + 4 + 8 * 3 + 8 * 3 + 4;  // 96
+constexpr size_t kTileBytes = 4 + 4 + 8 + 8 + 8 + 8 + 8 * 3 + 8;   // 72
+constexpr size_t kStatsAccuracyOffset = kHeaderBytes + 68;         // whole-wall accuracy
+constexpr size_t kViewFieldsOffset = kHeaderBytes + 16;            // position.x, then 10 doubles
 
 class Writer {
  public:
@@ -108,7 +109,52 @@ core::Status CheckView(const core::View& v, int& field) {
   return core::Ok();
 }
 
+void PutAccuracy(Writer& w, const AccuracyStats& a) {
+  w.Put(a.all);
+  w.Put(a.foreground);
+  w.Put(a.surface);
+}
+
+AccuracyStats GetAccuracy(Reader& r) {
+  AccuracyStats a;
+  a.all = r.Get<double>();
+  a.foreground = r.Get<double>();
+  a.surface = r.Get<double>();
+  return a;
+}
+
+// Either all three are -1 (not measured) or all three are in [0, 1]; `bad_field` is the index
+// of the offending one.
+bool AccuracyValid(const AccuracyStats& a, int& bad_field) {
+  const double v[] = {a.all, a.foreground, a.surface};
+  const bool unmeasured = v[0] == -1;
+  for (bad_field = 0; bad_field < 3; ++bad_field) {
+    const double x = v[bad_field];
+    if (unmeasured ? x != -1 : !(x >= 0 && x <= 1)) return false;
+  }
+  bad_field = -1;
+  return true;
+}
+
 }  // namespace
+
+AccuracyStats WallAccuracy(const std::vector<TileStats>& tiles, uint64_t pixels_per_tile) {
+  AccuracyStats a;
+  if (tiles.empty()) return a;
+  double all = 0, surface = 0, fg_right = 0, pixels = 0, fg = 0;
+  for (const TileStats& t : tiles) {
+    if (!t.accuracy.measured()) return {};
+    all += t.accuracy.all * double(pixels_per_tile);
+    surface += t.accuracy.surface * double(pixels_per_tile);
+    fg_right += t.accuracy.foreground * double(t.foreground_pixels);
+    fg += double(t.foreground_pixels);
+    pixels += double(pixels_per_tile);
+  }
+  a.all = pixels > 0 ? all / pixels : 1.0;
+  a.surface = pixels > 0 ? surface / pixels : 1.0;
+  a.foreground = fg > 0 ? fg_right / fg : 1.0;
+  return a;
+}
 
 core::Status ValidateView(const core::View& v) {
   int field = -1;
@@ -142,6 +188,7 @@ std::vector<uint8_t> Encode(const Message& m) {
     w.Put(s.points_drawn);
     w.Put(s.coherence_violations);
     w.Put(s.dropped_messages);
+    PutAccuracy(w, s.accuracy);
     w.Put(uint32_t(s.tiles.size()));
     for (const TileStats& t : s.tiles) {
       w.Put(t.rank);
@@ -149,6 +196,9 @@ std::vector<uint8_t> Encode(const Message& m) {
       w.Put(t.view_seq);
       w.Put(t.render_ms);
       w.Put(t.points_drawn);
+      w.Put(t.wait_ms);
+      PutAccuracy(w, t.accuracy);
+      w.Put(t.foreground_pixels);
     }
   }
   return std::move(w.out);
@@ -235,6 +285,7 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
       s.points_drawn = b.Get<uint64_t>();
       s.coherence_violations = b.Get<uint64_t>();
       s.dropped_messages = b.Get<uint64_t>();
+      s.accuracy = GetAccuracy(b);
       uint32_t n = b.Get<uint32_t>();
       if (n > kMaxTiles)
         return bad(kHeaderBytes + kStatsFixed - 4,
@@ -251,6 +302,9 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
       if (n > 0 && s.slowest_rank >= n)
         return bad(kHeaderBytes + 40, "slowest rank " + std::to_string(s.slowest_rank) +
                                           " is not among the " + std::to_string(n) + " tiles");
+      if (int f = -1; !AccuracyValid(s.accuracy, f))
+        return bad(kStatsAccuracyOffset + 8 * size_t(f),
+                   "wall accuracy must be three fractions in [0, 1] or three -1 (not measured)");
       s.tiles.resize(n);
       for (uint32_t k = 0; k < n; ++k) {
         TileStats& t = s.tiles[k];
@@ -260,10 +314,20 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
         t.view_seq = b.Get<uint64_t>();
         t.render_ms = b.Get<double>();
         t.points_drawn = b.Get<uint64_t>();
+        t.wait_ms = b.Get<double>();
+        t.accuracy = GetAccuracy(b);
+        t.foreground_pixels = b.Get<uint64_t>();
         if (t.ok > 1) return bad(off + 4, "tile " + std::to_string(k) + ": ok flag must be 0 or 1");
         if (!std::isfinite(t.render_ms) || t.render_ms < 0)
           return bad(off + 16,
                      "tile " + std::to_string(k) + ": render time must be finite and non-negative");
+        if (!std::isfinite(t.wait_ms) || t.wait_ms < 0)
+          return bad(off + 32,
+                     "tile " + std::to_string(k) + ": wait time must be finite and non-negative");
+        if (int f = -1; !AccuracyValid(t.accuracy, f))
+          return bad(off + 40 + 8 * size_t(f),
+                     "tile " + std::to_string(k) +
+                         ": accuracy must be three fractions in [0, 1] or three -1 (not measured)");
       }
       return Message(std::move(s));
     }

@@ -16,10 +16,11 @@
 namespace pw::net {
 
 inline constexpr uint8_t kMagic[4] = {'P', 'W', 'M', 'S'};
-inline constexpr uint16_t kVersion = 1;
+inline constexpr uint16_t kVersion = 2;
 inline constexpr size_t kHeaderBytes = 12;
 inline constexpr size_t kMaxMessageBytes = 64 * 1024;  // larger messages are dropped unread
-inline constexpr uint32_t kMaxTiles = 4096;
+// Statistics of this many tiles still fit kMaxMessageBytes (12 + 96 + 900 x 72 bytes).
+inline constexpr uint32_t kMaxTiles = 900;
 
 enum class MessageType : uint16_t { kView = 1, kControl = 2, kStats = 3 };
 
@@ -39,12 +40,28 @@ struct ControlMessage {
   bool operator==(const ControlMessage&) const = default;
 };
 
+// Accuracy of a frame against the exact frame (pw-server --accuracy; the definitions of
+// visibility::CompareIds and visibility::SurfaceAccuracy): fractions in [0, 1], or all three
+// -1 when not measured.
+struct AccuracyStats {
+  double all = -1;         // ID buffer: matching pixels / all pixels
+  double foreground = -1;  // ID buffer: matching / pixels where either frame shows a point
+  double surface = -1;     // depth-based surface accuracy, all pixels
+  bool measured() const { return all >= 0; }
+  bool operator==(const AccuracyStats&) const = default;
+};
+
 struct TileStats {
   uint32_t rank = 0;
   uint32_t ok = 1;        // 0: the render failed (the tile kept its previous image)
   uint64_t view_seq = 0;  // the view this tile rendered
   double render_ms = 0;   // the rank's own render time, draw finished
   uint64_t points_drawn = 0;
+  // Rank 0's wait for this tile beyond its render time: the report's arrival on rank 0 minus
+  // the broadcast's start minus render_ms (delivery of the view, the rank's start, the way back).
+  double wait_ms = 0;
+  AccuracyStats accuracy;
+  uint64_t foreground_pixels = 0;  // pixels where either frame shows a point (when measured)
   bool operator==(const TileStats&) const = default;
 };
 
@@ -58,6 +75,8 @@ struct StatsMessage {
   uint64_t points_drawn = 0;          // all tiles together
   uint64_t coherence_violations = 0;  // since start: tiles that rendered another view
   uint64_t dropped_messages = 0;      // since start: malformed or oversized messages
+  // The whole wall: the tiles' pixels together (foreground: their foreground pixels together).
+  AccuracyStats accuracy;
   std::vector<TileStats> tiles;
   bool operator==(const StatsMessage&) const = default;
 };
@@ -67,6 +86,11 @@ using Message = std::variant<ViewMessage, ControlMessage, StatsMessage>;
 std::vector<uint8_t> Encode(const Message& m);
 // `peer` names the sender in error messages ("tcp://127.0.0.1:5560").
 core::Result<Message> Decode(const void* data, size_t size, const std::string& peer);
+
+// The whole wall's accuracy from its tiles (each of `pixels_per_tile` pixels): ID and surface
+// accuracy weighted by pixels, foreground accuracy by foreground pixels (1 when no tile has
+// any); not measured (-1) unless every tile measured it.
+AccuracyStats WallAccuracy(const std::vector<TileStats>& tiles, uint64_t pixels_per_tile);
 
 // FNV-1a (64 bit) of the view's encoding: what a rank reports it rendered, so that rank 0 can
 // tell a tile that drew another view even under the same sequence number.

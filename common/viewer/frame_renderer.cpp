@@ -38,6 +38,8 @@ core::Status CheckSettings(const RenderSettings& s) {
   if (s.fetch_threads < 1 || s.fetch_threads > 64 || s.prefetch_threads < 0 ||
       s.prefetch_threads > 64)
     return core::Fail("viewer: fetch threads must be 1..64 and prefetch threads 0..64");
+  if (s.cpu_threads < 0 || s.cpu_threads > 64)
+    return core::Fail("viewer: cpu draw threads must be 0..64 (0: the machine's cores)");
   if (!(s.point_size >= 0 && s.point_size <= 64))
     return core::Fail("viewer: point size must be 0..64");
   if (s.max_point_size < 1 || s.max_point_size > 64)
@@ -87,7 +89,9 @@ class OutOfCoreRenderer final : public FrameRenderer {
       r->hybrid_spacing_ = visibility::SubtreeSpacing(r->model_->nodes(), 1.0);
     }
     if (s.backend == "cpu") {
-      PW_TRY_ASSIGN(r->backend_, render::CreateCpuBackend({}));
+      render::BackendOptions bo;
+      bo.threads = s.cpu_threads;
+      PW_TRY_ASSIGN(r->backend_, render::CreateCpuBackend(bo));
     } else {
       gfx::Context* ctx = context;
       if (!ctx) {
@@ -280,6 +284,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       visibility::Accuracy acc = visibility::CompareIds(mine.ids, exact.ids);
       fs.accuracy = acc.all;
       fs.accuracy_foreground = acc.foreground;
+      fs.accuracy_foreground_pixels = acc.foreground_pixels;
       fs.accuracy_surface = visibility::SurfaceAccuracy(mine.ids, mine_depth.data, exact.ids,
                                                         exact_depth.data, model_->nodes());
     }

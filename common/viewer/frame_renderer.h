@@ -41,6 +41,7 @@ struct RenderSettings {
   std::string splat = "square";  // splat shape: "square" or "round"
   bool eye_dome_lighting = false;
   int fetch_threads = 2, prefetch_threads = 1;
+  int cpu_threads = 0;  // cpu backend: draw threads (0: the machine's cores)
   // Visibility settings (docs/architecture-viewer.md):
   bool measure_accuracy = false;        // also render the exact frame and compare ID buffers
   std::string priority = "solidity";    // PLP order: "solidity" or "layer"
@@ -69,6 +70,7 @@ struct FrameStats {
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
   double accuracy_surface = -1;  // depth-based: visibility::SurfaceAccuracy (when measured)
+  uint64_t accuracy_foreground_pixels = 0;  // pixels where either frame shows a point
   // Visibility and level of detail of the frame:
   double lod = 1;                // level of detail used this frame
   uint64_t cells_projected = 0;  // PLP/cPLP cells projected (empty ones included)

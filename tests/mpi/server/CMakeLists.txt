@@ -10,7 +10,8 @@ add_dependencies(wall_mpi_test pw-server pw-client)
 
 # The wall with the real renderer on a generated model (needs the viewer and pw-prep).
 pw_add_test(wall_model_test SOURCES wall_model_test.cpp
-            DEPS pw::wall pw::net pw::image pw::io pw::viewer LABELS mpi TIMEOUT 900)
+            DEPS pw::wall pw::net pw::image pw::io pw::viewer nlohmann_json::nlohmann_json LABELS mpi
+            TIMEOUT 900)
 target_compile_definitions(wall_model_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 add_dependencies(wall_model_test pw-server pw-prep pw-client)
 # Both start `xvfb-run -a` (pw-client --interactive; tiles in windows), whose choice of display

@@ -19,6 +19,8 @@
 #include <sstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "child_process.h"
 #include "image/image.h"
 #include "io/point_chunk.h"
@@ -114,9 +116,34 @@ const Built& Model() {
   return b;
 }
 
+struct StitchOptions {
+  StitchOptions& Extra(std::vector<std::string> v) { return extra = std::move(v), *this; }
+  StitchOptions& WallOnly(std::vector<std::string> v) { return wall_only = std::move(v), *this; }
+  StitchOptions& SkipInnerBorder() { return skip_inner_border = true, *this; }
+  StitchOptions& PathTimes() { return path_times = true, *this; }
+  StitchOptions& NoCompare() { return compare = false, *this; }
+  std::vector<std::string> extra;      // render options of both the wall and the standalone
+  std::vector<std::string> wall_only;  // options of the wall only (--accuracy)
+  // Eye-dome lighting shades each tile with its own depth buffer: the pixels next to an inner
+  // tile border (the tile's outermost ring) are compared separately, not required equal.
+  bool skip_inner_border = false;
+  // Send each view stamped with its path time (the standalone's time), so that --adaptive-lod
+  // sees the same eye speed on the wall as standalone.
+  bool path_times = false;
+  bool compare = true;  // compare the stitched frames with the standalone canvas
+};
+
+struct StitchResult {
+  std::vector<net::StatsMessage> stats;  // per view
+  nlohmann::json standalone;             // the standalone's stats.json
+  uint64_t border_pixels_differing = 0, border_pixels = 0;
+};
+
 // Four ranks render the tiles of a 2x2 wall; the stitched frames must equal one standalone
-// render of the whole canvas, pixel for pixel. `extra` adds render options to both.
-void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::string>& extra) {
+// render of the whole canvas, pixel for pixel.
+void StitchedEqualsWholeCanvas(const std::string& name, const StitchOptions& so,
+                               StitchResult& result) {
+  const std::vector<std::string>& extra = so.extra;
   for (const char* b : {"pw-prep", "pw-server"})
     ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
   const Built& built = Model();
@@ -150,6 +177,14 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
   std::vector<std::string> render_opts = {"--backend", "cpu",        "--visibility",
                                           "frustum",   "--complete", "--lod",
                                           "1",         "--budget",   "100000000"};
+  // An option given in `extra` replaces the default one (and its value).
+  for (const std::string& e : extra)
+    for (size_t k = 0; k < render_opts.size(); ++k)
+      if (e.rfind("--", 0) == 0 && render_opts[k] == e) {
+        const bool has_value = k + 1 < render_opts.size() && render_opts[k + 1].rfind("--", 0);
+        render_opts.erase(render_opts.begin() + long(k),
+                          render_opts.begin() + long(k + (has_value ? 2 : 1)));
+      }
   render_opts.insert(render_opts.end(), extra.begin(), extra.end());
   {
     std::vector<std::string> a = {
@@ -207,6 +242,7 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
                                 wall_dir.string(),
                                 "--json"};
   a.insert(a.end(), render_opts.begin(), render_opts.end());
+  a.insert(a.end(), so.wall_only.begin(), so.wall_only.end());
   Child server(a, (dir / "server.log").string());
   auto end = Clock::now() + std::chrono::seconds(120);
   while (!client->WaitForSubscribers(1, 100)) {
@@ -220,7 +256,8 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
     bool got = false;
     auto deadline = Clock::now() + std::chrono::seconds(120);
     while (!got && Clock::now() < deadline) {
-      ASSERT_TRUE(client->Send(net::ViewMessage{seq, 0, v}).ok());
+      const int64_t send_us = so.path_times ? int64_t(std::llround((times[i] + 1) * 1e6)) : 0;
+      ASSERT_TRUE(client->Send(net::ViewMessage{seq, send_us, v}).ok());
       auto resend = Clock::now() + std::chrono::seconds(5);
       while (!got && Clock::now() < resend) {
         auto s = client->ReceiveStats(100);
@@ -230,6 +267,7 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
           EXPECT_EQ((*s)->coherence_violations, 0u);
           for (const auto& t : (*s)->tiles) EXPECT_EQ(t.ok, 1u) << "rank " << t.rank;
           points[i] = (*s)->points_drawn;
+          result.stats.push_back(**s);
         }
       }
     }
@@ -240,7 +278,24 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_EQ(server.Wait(60), 0) << server.Output();
+  {
+    std::ifstream in(ref_dir / "stats.json");
+    result.standalone = nlohmann::json::parse(in, nullptr, false);
+  }
+  if (!so.compare) return;
 
+  // Pixels next to an inner tile border: the columns and rows on either side of it.
+  auto inner_border = [&](int x, int y) {
+    for (int c = 1; c < g.columns; ++c) {
+      const int bx = c * g.tile_width;
+      if (x == bx - 1 || x == bx) return true;
+    }
+    for (int r = 1; r < g.rows; ++r) {
+      const int by = r * g.tile_height;
+      if (y == by - 1 || y == by) return true;
+    }
+    return false;
+  };
   for (size_t i = 0; i < times.size(); ++i) {
     char rn[64], wn[64];
     std::snprintf(rn, sizeof rn, "frame_%05zu.png", i);
@@ -256,7 +311,13 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
     int diff = 0, lit = 0;
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
-        diff += std::memcmp(ref->at(x, y), got->at(x, y), 4) != 0;
+        const bool differs = std::memcmp(ref->at(x, y), got->at(x, y), 4) != 0;
+        if (so.skip_inner_border && inner_border(x, y)) {
+          ++result.border_pixels;
+          result.border_pixels_differing += differs;
+        } else {
+          diff += differs;
+        }
         lit += (ref->at(x, y)[0] | ref->at(x, y)[1] | ref->at(x, y)[2]) != 0;
       }
     EXPECT_EQ(diff, 0) << "view " << i << ": " << diff << " of " << W * H << " pixels differ";
@@ -268,14 +329,110 @@ void StitchedEqualsWholeCanvas(const std::string& name, const std::vector<std::s
 }
 
 TEST(WallModel, FourRanksStitchedEqualStandaloneWholeCanvasRender) {
-  StitchedEqualsWholeCanvas("stitch", {});
+  StitchResult r;
+  StitchedEqualsWholeCanvas("stitch", StitchOptions{}, r);
+}
+
+// Eye-dome lighting and a colour mode on the wall: every tile equals the same crop of the
+// standalone canvas render with the same options, except the pixels next to an inner tile border
+// (EDL shades a tile's outermost ring without its neighbour's depths); of those most still agree.
+TEST(WallModel, EdlAndElevationColoursOnTheWallEqualTheStandaloneCrop) {
+  StitchResult r;
+  StitchedEqualsWholeCanvas(
+      "edl", StitchOptions().Extra({"--edl", "--color", "elevation"}).SkipInnerBorder(), r);
+  ASSERT_GT(r.border_pixels, 0u);
+  EXPECT_LT(double(r.border_pixels_differing), 0.5 * double(r.border_pixels))
+      << r.border_pixels_differing << " of " << r.border_pixels << " border pixels differ";
+  // EDL is on: the frames differ from the unshaded ones (the option reached the renderer).
+  StitchResult plain;
+  StitchedEqualsWholeCanvas("edl-off", StitchOptions().Extra({"--color", "elevation"}).NoCompare(),
+                            plain);
+  const Built& built = Model();
+  for (size_t i = 1; i <= 4; ++i) {
+    char wn[64];
+    std::snprintf(wn, sizeof wn, "frame_%06zu.png", i);
+    auto a = image::ReadImage((built.dir / "edl" / "wall" / wn).string());
+    auto b = image::ReadImage((built.dir / "edl-off" / "wall" / wn).string());
+    ASSERT_TRUE(a.ok() && b.ok());
+    ASSERT_EQ(a->rgba.size(), b->rgba.size());
+    size_t differ = 0;
+    for (size_t k = 0; k < a->rgba.size(); k += 4)
+      differ += std::memcmp(&a->rgba[k], &b->rgba[k], 3) != 0;
+    EXPECT_GT(differ, a->rgba.size() / 4 / 20) << "view " << i << ": EDL changed almost nothing";
+  }
+}
+
+// --adaptive-lod on the wall: every rank takes the eye speed from the view's send time (the
+// same on all ranks), so the tiles pick the standalone's level of detail and stitch to its
+// canvas render exactly; the path moves fast enough that the level drops below 1.
+TEST(WallModel, AdaptiveLodTilesEqualTheStandaloneCanvas) {
+  StitchResult r;
+  StitchedEqualsWholeCanvas("adaptive", StitchOptions().Extra({"--adaptive-lod"}).PathTimes(), r);
+  ASSERT_TRUE(r.standalone.is_array()) << "no standalone stats.json";
+  double lowest = 1;
+  for (const auto& f : r.standalone) lowest = std::min(lowest, f.value("lod", 1.0));
+  EXPECT_LT(lowest, 1.0) << "the path never lowered the level of detail: the test proves nothing";
+}
+
+// --accuracy on the wall: each rank compares its tile with its exact tile. Frustum visibility
+// with --complete is the exact frame: 1 for every tile and the wall, both definitions. PLP at
+// a tiny budget misses most nodes: below 1, and the wall's values are its tiles' combined by
+// pixels. Without --accuracy nothing is measured.
+TEST(WallModel, AccuracyPerTileAndWholeWall) {
+  StitchResult exact;
+  StitchedEqualsWholeCanvas("acc-exact", StitchOptions().WallOnly({"--accuracy"}), exact);
+  ASSERT_EQ(exact.stats.size(), 4u);
+  for (const net::StatsMessage& s : exact.stats) {
+    ASSERT_TRUE(s.accuracy.measured()) << "frame " << s.frame;
+    EXPECT_EQ(s.accuracy.all, 1.0);
+    EXPECT_EQ(s.accuracy.foreground, 1.0);
+    EXPECT_EQ(s.accuracy.surface, 1.0);
+    ASSERT_EQ(s.tiles.size(), 4u);
+    for (const net::TileStats& t : s.tiles) {
+      EXPECT_EQ(t.accuracy.all, 1.0) << "rank " << t.rank;
+      EXPECT_EQ(t.accuracy.foreground, 1.0) << "rank " << t.rank;
+      EXPECT_EQ(t.accuracy.surface, 1.0) << "rank " << t.rank;
+      EXPECT_GT(t.foreground_pixels, 0u) << "rank " << t.rank;
+    }
+  }
+  StitchResult plp;
+  StitchedEqualsWholeCanvas("acc-plp",
+                            StitchOptions()
+                                .Extra({"--visibility", "plp", "--budget", "3000"})
+                                .WallOnly({"--accuracy"})
+                                .NoCompare(),
+                            plp);
+  ASSERT_EQ(plp.stats.size(), 4u);
+  for (const net::StatsMessage& s : plp.stats) {
+    ASSERT_TRUE(s.accuracy.measured()) << "frame " << s.frame;
+    EXPECT_LT(s.accuracy.all, 1.0) << "frame " << s.frame;
+    EXPECT_LT(s.accuracy.foreground, 1.0) << "frame " << s.frame;
+    EXPECT_LT(s.accuracy.surface, 1.0) << "frame " << s.frame;
+    double all = 0, fg = 0, fg_right = 0;
+    for (const net::TileStats& t : s.tiles) {
+      ASSERT_TRUE(t.accuracy.measured()) << "rank " << t.rank;
+      all += t.accuracy.all / 4;
+      fg += double(t.foreground_pixels);
+      fg_right += t.accuracy.foreground * double(t.foreground_pixels);
+    }
+    EXPECT_NEAR(s.accuracy.all, all, 1e-12);
+    EXPECT_NEAR(s.accuracy.foreground, fg_right / fg, 1e-12);
+  }
+  StitchResult none;
+  StitchedEqualsWholeCanvas("acc-none", StitchOptions().NoCompare(), none);
+  ASSERT_FALSE(none.stats.empty());
+  for (const net::StatsMessage& s : none.stats) {
+    EXPECT_FALSE(s.accuracy.measured());
+    for (const net::TileStats& t : s.tiles) EXPECT_FALSE(t.accuracy.measured());
+  }
 }
 
 // 3-pixel splats on the real model stitch exactly too. (On this model every border splat's node
 // also reaches into the neighbouring tile; the case where it does not, which needs the grown
 // culling frustum, is pinned by tests/gl/viewer/tile_cull_test.cpp.)
 TEST(WallModel, ThreePixelSplatsStitchEqualTheWholeCanvas) {
-  StitchedEqualsWholeCanvas("stitch3", {"--point-size", "3"});
+  StitchResult r;
+  StitchedEqualsWholeCanvas("stitch3", StitchOptions().Extra({"--point-size", "3"}), r);
 }
 
 // Tiles in windows: two ranks under xvfb-run, each with a GLFW window at its tile's position;

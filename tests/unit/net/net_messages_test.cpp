@@ -34,7 +34,18 @@ StatsMessage SampleStats() {
   s.points_drawn = 1'000'000;
   s.coherence_violations = 0;
   s.dropped_messages = 3;
-  for (uint32_t r = 0; r < 4; ++r) s.tiles.push_back({r, 1, 99, 10.0 + r, 250'000 + r});
+  for (uint32_t r = 0; r < 4; ++r) {
+    TileStats t;
+    t.rank = r;
+    t.view_seq = 99;
+    t.render_ms = 10.0 + r;
+    t.points_drawn = 250'000 + r;
+    t.wait_ms = 0.5 * r;
+    t.accuracy = {0.9 + 0.01 * r, 0.8 + 0.02 * r, 0.95};
+    t.foreground_pixels = 1000 * (r + 1);
+    s.tiles.push_back(t);
+  }
+  s.accuracy = WallAccuracy(s.tiles, 4000);
   return s;
 }
 
@@ -68,7 +79,7 @@ TEST(Messages, RoundTrip) {
 TEST(Messages, HeaderLayoutIsPinned) {
   auto b = Encode(ControlMessage{1, Command::kQuit});
   ASSERT_EQ(b.size(), 24u);
-  const uint8_t expect[] = {'P', 'W', 'M', 'S', 1, 0, 2, 0, 12, 0, 0, 0,
+  const uint8_t expect[] = {'P', 'W', 'M', 'S', 2, 0, 2, 0, 12, 0, 0, 0,
                             1,   0,   0,   0,   0, 0, 0, 0, 1,  0, 0, 0};
   EXPECT_EQ(std::memcmp(b.data(), expect, 24), 0);
 }
@@ -95,8 +106,8 @@ TEST(Messages, RejectsGarbageTruncatedAndOversized) {
   longer.push_back(0);
   ExpectRejected(longer, "but 105 follow");
   auto ver = v;
-  ver[4] = 2;
-  ExpectRejected(ver, "protocol version 2, expected 1");
+  ver[4] = 1;  // the previous version (statistics without accuracy) is rejected, not misread
+  ExpectRejected(ver, "protocol version 1, expected 2");
   auto type = v;
   type[6] = 9;
   ExpectRejected(type, "unknown message type 9");
@@ -200,11 +211,20 @@ TEST(Messages, RejectionsNameTheTrueFieldOffset) {
   s.slowest_rank = 9;
   EXPECT_EQ(at(Encode(s)).rfind("peer: offset 52: ", 0), 0u);
   s = SampleStats();
-  s.tiles[2].ok = 3;  // tile 2 starts at 12 + 72 + 2 * 32 = 148; ok at +4
-  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 152: tile 2: ok flag", 0), 0u);
+  s.tiles[2].ok = 3;  // tile 2 starts at 12 + 96 + 2 * 72 = 252; ok at +4
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 256: tile 2: ok flag", 0), 0u);
   s = SampleStats();
-  s.tiles[3].render_ms = -2;  // tile 3 at 180, render_ms at +16
-  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 196: tile 3: render time", 0), 0u);
+  s.tiles[3].render_ms = -2;  // tile 3 at 324, render_ms at +16
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 340: tile 3: render time", 0), 0u);
+  s = SampleStats();
+  s.tiles[3].wait_ms = std::nan("");  // wait_ms at +32
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 356: tile 3: wait time", 0), 0u);
+  s = SampleStats();
+  s.tiles[1].accuracy.surface = 1.5;  // tile 1 at 180, surface accuracy at +56
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 236: tile 1: accuracy", 0), 0u);
+  s = SampleStats();
+  s.accuracy.foreground = -0.5;  // whole-wall accuracy at 80, 88, 96
+  EXPECT_EQ(at(Encode(s)).rfind("peer: offset 88: wall accuracy", 0), 0u);
 }
 
 TEST(Messages, RejectsBadStats) {
@@ -212,11 +232,11 @@ TEST(Messages, RejectsBadStats) {
   auto b = Encode(s);
   uint32_t n = 5000;
   auto too_many = b;
-  std::memcpy(too_many.data() + kHeaderBytes + 68, &n, 4);
-  ExpectRejected(too_many, "tile count 5000 exceeds 4096");
+  std::memcpy(too_many.data() + kHeaderBytes + 92, &n, 4);
+  ExpectRejected(too_many, "tile count 5000 exceeds 900");
   n = 5;
   auto wrong = b;
-  std::memcpy(wrong.data() + kHeaderBytes + 68, &n, 4);
+  std::memcpy(wrong.data() + kHeaderBytes + 92, &n, 4);
   ExpectRejected(wrong, "does not hold 5 tiles");
   s.wall_ms = std::nan("");
   ExpectRejected(Encode(s), "frame times must be finite");
@@ -226,6 +246,49 @@ TEST(Messages, RejectsBadStats) {
   s = SampleStats();
   s.slowest_rank = 4;
   ExpectRejected(Encode(s), "slowest rank 4 is not among the 4 tiles");
+  // Accuracy: three fractions in [0, 1], or three -1; never a mix, NaN or out of range.
+  for (double bad : {std::nan(""), -0.25, 1.0 + 1e-9, -1.0}) {
+    s = SampleStats();
+    s.tiles[0].accuracy.foreground = bad;
+    ExpectRejected(Encode(s), "tile 0: accuracy must be three fractions");
+  }
+  s = SampleStats();
+  s.accuracy = {-1, -1, 0.5};
+  ExpectRejected(Encode(s), "wall accuracy must be three fractions");
+  // The largest wall that fits the message limit round-trips; one tile more is rejected.
+  s = SampleStats();
+  s.tiles.assign(kMaxTiles, s.tiles[0]);
+  auto full = Encode(s);
+  EXPECT_LE(full.size(), kMaxMessageBytes);
+  EXPECT_TRUE(Dec(full).ok());
+}
+
+// Whole-wall accuracy: ID and surface accuracy weighted by the tiles' pixels, foreground by
+// their foreground pixels; pinned on hand-computed values and the degenerate cases.
+TEST(Messages, WallAccuracyCombinesTilesByPixels) {
+  std::vector<TileStats> t(2);
+  t[0].accuracy = {1.0, 1.0, 1.0};
+  t[0].foreground_pixels = 300;      // of 400 pixels, all right
+  t[1].accuracy = {0.5, 0.2, 0.75};  // 200 of 400 pixels wrong, of 250 foreground pixels
+  t[1].foreground_pixels = 250;      // (50 right: 0.2)
+  AccuracyStats a = WallAccuracy(t, 400);
+  EXPECT_DOUBLE_EQ(a.all, 0.75);
+  EXPECT_DOUBLE_EQ(a.surface, 0.875);
+  EXPECT_DOUBLE_EQ(a.foreground, (300.0 + 50.0) / 550.0);
+  // No foreground anywhere: every pixel is background in both frames, so foreground is 1.
+  t[0].foreground_pixels = t[1].foreground_pixels = 0;
+  EXPECT_DOUBLE_EQ(WallAccuracy(t, 400).foreground, 1.0);
+  // A tile that did not measure makes the wall unmeasured; so does an empty wall.
+  t[1].accuracy = {};
+  EXPECT_FALSE(WallAccuracy(t, 400).measured());
+  EXPECT_FALSE(WallAccuracy({}, 400).measured());
+  // Default statistics carry "not measured" and round-trip as such.
+  StatsMessage s;
+  s.tiles.resize(1);
+  auto d = Dec(Encode(s));
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_FALSE(std::get<StatsMessage>(*d).accuracy.measured());
+  EXPECT_FALSE(std::get<StatsMessage>(*d).tiles[0].accuracy.measured());
 }
 
 // What a rank reports it rendered: equal views give equal fingerprints, any field differs.
