@@ -259,5 +259,64 @@ TEST_F(ViewerGlTest, StitchedWallTilesEqualTheWholeCanvas) {
   }
 }
 
+// A wall at UTM coordinates: the same model shifted by (515368, 4918340, 1200), seen from the
+// same shifted views, tile by tile through SetCanvas as pw-server's ranks draw, gives exactly the
+// tiles of the model at the origin (colour and ids, every pixel) in every backend, gl-points
+// included: the backends draw relative to each node's origin, so the offset never reaches float
+// precision.
+TEST_F(ViewerGlTest, WallTilesAtUtmCoordinatesEqualTheTilesAtTheOrigin) {
+  const core::Vec3d utm{515368, 4918340, 1200};
+  const std::string far_model = *dir_ + "/utm";
+  ASSERT_TRUE(test::BuildScene(far_model, test::IndoorScene(200000, utm)).ok());
+  const wall::WallGeometry g = Wall();
+  const int W = g.total_width(), H = g.total_height();
+  for (double ps : {0.0, 3.0}) {
+    for (size_t k = 0; k < 3; ++k) {
+      SCOPED_TRACE(std::string(kBackends[k]) + ", point size " + std::to_string(ps));
+      const RenderSettings s = Settings(kBackends[k], g.tile_width, g.tile_height, ps);
+      auto near_r = Make(s);
+      auto far_r = CreateFrameRenderer(far_model, s, s.backend == "cpu" ? nullptr : context_);
+      ASSERT_TRUE(near_r && far_r.ok());
+      std::mt19937_64 rng(23);
+      size_t n = 0, same_color = 0, same_id = 0, lit = 0;
+      for (int v_i = 0; v_i < 3; ++v_i) {
+        const core::View v = RandomView(rng, g.aspect());
+        core::View w = v;
+        w.position = v.position + utm;
+        const core::Frustum global =
+            wall::GlobalFrustumFromFov(g, v.fov_y, v.near_plane, v.far_plane);
+        for (int j = 0; j < g.rows; ++j)
+          for (int i = 0; i < g.columns; ++i) {
+            const wall::TileOrigin o = wall::TileOriginBottomUp(g, i, j);
+            CanvasPlacement cp;
+            cp.global = global;
+            cp.width = W;
+            cp.height = H;
+            cp.x = o.x0;
+            cp.y = o.y0;
+            const core::Frustum tile = wall::TileFrustum(global, g, i, j);
+            near_r->SetCanvas(cp);
+            (*far_r)->SetCanvas(cp);
+            ASSERT_TRUE(near_r->Render(v, tile).ok());
+            ASSERT_TRUE((*far_r)->Render(w, tile).ok());
+            const Images a = Read(*near_r), b = Read(**far_r);
+            n += size_t(a.color.width) * size_t(a.color.height);
+            same_color += SamePixels(a.color, b.color);
+            same_id += SamePixels(a.ids, b.ids);
+            for (size_t p = 0; p + 4 <= a.ids.rgba.size(); p += 4)
+              lit += (a.ids.rgba[p] | a.ids.rgba[p + 1] | a.ids.rgba[p + 2]) != 0;
+          }
+      }
+      std::printf(
+          "wall tiles at utm, %s, point size %g: %.6f of pixels equal in colour, %.6f in "
+          "id (%zu pixels, %zu lit)\n",
+          kBackends[k], ps, double(same_color) / double(n), double(same_id) / double(n), n, lit);
+      EXPECT_GT(lit, n / 4) << "the views see too little of the model to compare";
+      EXPECT_EQ(same_color, n);
+      EXPECT_EQ(same_id, n);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pw::viewer
