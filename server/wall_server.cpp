@@ -62,6 +62,7 @@ static_assert(std::is_trivially_copyable_v<TileReport> && sizeof(TileReport) == 
               "docs/formats/protocol.md gives the report's size");
 
 constexpr int kTagReport = 17;
+constexpr int kTagCommand = 18;
 constexpr size_t kErrBytes = 480;
 constexpr size_t kHostBytes = 64;
 
@@ -356,12 +357,28 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     }
     const Clock::time_point t_start = Clock::now();
     {
-      std::vector<MPI_Request> req(1);
-      CheckMpi(MPI_Ibcast(&cmd, int(sizeof cmd), MPI_BYTE, 0, MPI_COMM_WORLD, &req[0]),
-               "broadcast");
-      if (!WaitEach(req, timeout_s + (rank == 0 ? 0.0 : 2.0), "broadcast").empty())
-        Abort("no broadcast from rank 0 (host " + hosts[0] + ") for " + Seconds(timeout_s) +
-              ": it hangs or died");
+      // Rank 0 sends the command to every rank itself (not down a tree): a rank's start never
+      // waits for another rank to be scheduled and forward it (ranks that share cores).
+      std::vector<MPI_Request> req(rank == 0 ? size_t(size) : 1, MPI_REQUEST_NULL);
+      if (rank == 0) {
+        for (int r = 1; r < size; ++r)
+          CheckMpi(MPI_Isend(&cmd, int(sizeof cmd), MPI_BYTE, r, kTagCommand, MPI_COMM_WORLD,
+                             &req[size_t(r)]),
+                   "send command");
+      } else {
+        CheckMpi(
+            MPI_Irecv(&cmd, int(sizeof cmd), MPI_BYTE, 0, kTagCommand, MPI_COMM_WORLD, &req[0]),
+            "receive command");
+      }
+      auto pending = WaitEach(req, timeout_s + (rank == 0 ? 0.0 : 2.0), "command");
+      if (!pending.empty()) {
+        if (rank != 0)
+          Abort("no broadcast from rank 0 (host " + hosts[0] + ") for " + Seconds(timeout_s) +
+                ": it hangs or died");
+        Abort("the command to rank " + std::to_string(pending.front()) + " (host " +
+              hosts[size_t(pending.front())] + ") was not taken within " + Seconds(timeout_s) +
+              ": a rank hangs or died");
+      }
     }
     if (std::isfinite(cmd.timeout_s) && cmd.timeout_s > 0) timeout_s = cmd.timeout_s;
     if (cmd.kind == uint32_t(Kind::kQuit)) break;
