@@ -1,8 +1,9 @@
 // pw-server's display-wall mode: one MPI rank per tile (paper 000 section 7;
 // docs/algorithms.md section 6).
-// Rank 0 takes the newest view from the client and broadcasts it; every rank renders its tile
-// with its own off-axis frustum; a barrier after the draw ends the frame; then tiles are
-// presented or written; statistics go to rank 0 and back to the client.
+// Rank 0 takes the newest view from the client and sends it to every rank; every rank renders
+// its tile with its own off-axis frustum and reports to rank 0, whose receipt of all reports ends
+// the frame (with windows a barrier before the swap, so that all tiles change together); then
+// tiles are presented or written; rank 0 sends the frame's statistics back to the client.
 #pragma once
 
 #include <cstdint>

@@ -15,7 +15,14 @@ BENCHMARK(BM_DecodeView);
 
 void BM_EncodeDecodeStats16(benchmark::State& st) {
   pw::net::StatsMessage s;
-  for (uint32_t r = 0; r < 16; ++r) s.tiles.push_back({r, 1, 5, 10.0, 1000});
+  for (uint32_t r = 0; r < 16; ++r) {
+    pw::net::TileStats t;
+    t.rank = r;
+    t.view_seq = 5;
+    t.render_ms = 10.0;
+    t.points_drawn = 1000;
+    s.tiles.push_back(t);
+  }
   for (auto _ : st) {
     auto b = pw::net::Encode(s);
     benchmark::DoNotOptimize(pw::net::Decode(b.data(), b.size(), "bench"));
