@@ -6,7 +6,9 @@
 # the rest of the wall time goes (the tiles' wait_ms: view delivery and start, the report's way
 # back), client latency (publish -> statistics received), load imbalance and sort-first overlap.
 # Baseline of the same run: 4 ranks with --cpu-threads 2, the previous default (every rank draws
-# with all the machine's cores). Rewrites the measured section of docs/benchmarks-wall.md.
+# with all the machine's cores); and 4 ranks without the prefetch look-ahead thread (its
+# predictions compete for the cores at the start of each frame). Rewrites the measured section of
+# docs/benchmarks-wall.md.
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (default /tmp/pw-bench-wall-model),
 # PW_BENCH_MODEL (a model directory; default: the generated scene of PW_BENCH_POINTS points,
 # default 10000000, built with pw-prep oct-gen --capacity 20000), PW_BENCH_FRAMES (default 40; the
@@ -31,6 +33,8 @@ VE=tcp://127.0.0.1:25770
 SE=tcp://127.0.0.1:25771
 
 MODEL=${PW_BENCH_MODEL:-}
+ORIGIN="the script's generated scene, \`pw-prep oct-gen --capacity 20000\`"
+[ -n "$MODEL" ] && ORIGIN="PW_BENCH_MODEL"
 if [ -z "$MODEL" ]; then
   MODEL="$OUT/model-$POINTS"
   if [ ! -f "$MODEL/model.json" ]; then
@@ -114,11 +118,12 @@ run r1 1
 run r2 2
 run r4 4
 run r4-cores 4 --cpu-threads 2
+run r4-nola 4 --look-ahead 0
 LOAD_AFTER=$(cut -d' ' -f1-3 /proc/loadavg)
 
-python3 - "$OUT" "$(nproc)" "$W" "$H" "$MODEL" "$LOD" "$LOAD_BEFORE" "$LOAD_AFTER" "$DOC" <<'PY'
+python3 - "$OUT" "$(nproc)" "$W" "$H" "$MODEL" "$LOD" "$LOAD_BEFORE" "$LOAD_AFTER" "$DOC" "$ORIGIN" <<'PY'
 import datetime, json, statistics as st, subprocess, sys
-out, cores, W, H, model, lod, load0, load1, doc = sys.argv[1:10]
+out, cores, W, H, model, lod, load0, load1, doc, origin = sys.argv[1:11]
 cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
 points = subprocess.run(["sh", "-c", f"grep -o '\"points\": *[0-9]*' '{model}/model.json' | head -1 | grep -o '[0-9]*$'"],
                         capture_output=True, text=True).stdout.strip() or "?"
@@ -131,8 +136,9 @@ def q(v, p):  # nearest-rank quantile
     return v[min(len(v) - 1, max(0, int(round(p * (len(v) - 1)))))]
 one = {f["seq"]: f for f in frames("r1")}
 rows, res = [], {}
-labels = {"r1": "1", "r2": "2", "r4": "4", "r4-cores": "4, baseline: every rank draws with all cores (`--cpu-threads 2`)"}
-for tag in ("r1", "r2", "r4", "r4-cores"):
+labels = {"r1": "1", "r2": "2", "r4": "4", "r4-cores": "4, baseline: every rank draws with all cores (`--cpu-threads 2`)",
+          "r4-nola": "4, no prefetch look-ahead (`--look-ahead 0`)"}
+for tag in ("r1", "r2", "r4", "r4-cores", "r4-nola"):
     fr = frames(tag)
     wall = [f["wall_ms"] for f in fr]
     slow = [f["slowest_tile_ms"] for f in fr]
@@ -165,7 +171,7 @@ json.dump({"date": date, "cores": int(cores), "cpu": cpu, "load_before": load0, 
           open(f"{out}/wall_model_bench.json", "w"), indent=2)
 text = f"""Measured {date} by `tests/bench/wall_model_bench.sh` on {cores} cores ({cpu}), shared with
 other work: 1-minute load average {load0.split()[0]} before and {load1.split()[0]} after the runs.
-Model: {points} points (the script's generated scene, `pw-prep oct-gen --capacity 20000`); canvas
+Model: {points} points ({origin}); canvas
 {W}x{H} split into 1x1, 2x1 and 2x2 tiles; cpu backend, `--visibility frustum --complete --lod {lod}`;
 pw-client orbit, paced (each view waits for its statistics); {res['r1']['frames']} frames per run after 5
 warm-up frames. All ranks on this machine over loopback: **4 ranks share {cores} cores**.
