@@ -325,9 +325,6 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   bool stop_next = false;
   std::vector<TileReport> reports(static_cast<size_t>(size));
   const Clock::time_point t_begin = Clock::now();
-  // Offscreen, rank 0's reports end the frame (the next broadcast releases the other ranks);
-  // windows also need every rank to know that all have drawn before they swap: a barrier.
-  const bool swap_barrier = rs.window != nullptr;
   const uint64_t tile_pixels =
       uint64_t(cfg.geometry.tile_width) * uint64_t(cfg.geometry.tile_height);
 
@@ -445,8 +442,7 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       std::fprintf(stderr, "pw-server: rank %d: frame %llu: %s\n", rank,
                    (unsigned long long)cmd.frame, render_error.c_str());
 
-    // Reports to rank 0 (and, with windows, the end-of-frame barrier), watched by the hang
-    // timeout.
+    // Reports to rank 0 and the end-of-frame barrier, both watched by the hang timeout.
     const Clock::time_point t_drawn = Clock::now();
     std::vector<MPI_Request> req;
     if (rank == 0) {
@@ -461,7 +457,9 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
       CheckMpi(MPI_Isend(&rep, int(sizeof rep), MPI_BYTE, 0, kTagReport, MPI_COMM_WORLD, &req[0]),
                "send report");
     }
-    if (swap_barrier) {
+    {
+      // The MPI barrier that ends every frame: no rank starts the next frame (or swaps its
+      // window) before every tile of this one is drawn.
       MPI_Request barrier;
       CheckMpi(MPI_Ibarrier(MPI_COMM_WORLD, &barrier), "barrier");
       req.push_back(barrier);

@@ -444,7 +444,8 @@ TEST(WallModel, HybridTilesStitchEqualTheWholeCanvas) {
     Child planes({Bin("pw-prep"), "planes", built.model}, (built.dir / "planes.log").string());
     ASSERT_EQ(planes.Wait(300), 0) << planes.Output();
   }
-  StitchedEqualsWholeCanvas("hybrid", {"--hybrid"});
+  StitchResult r;
+  StitchedEqualsWholeCanvas("hybrid", StitchOptions().Extra({"--hybrid"}), r);
   std::ifstream in(built.dir / "hybrid" / "standalone" / "stats.json");
   std::stringstream ss;
   ss << in.rdbuf();
