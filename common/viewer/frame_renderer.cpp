@@ -187,14 +187,25 @@ class OutOfCoreRenderer final : public FrameRenderer {
       plp_->Run(view, cull, po);
       if (s.visibility == "cplp") {
         const int margin = int(std::ceil(WidestSplat() / 2)) + 1;
+        // The visible set's depth drawn with the frame's own splats (a cPLP frame is not
+        // partial: every node takes its SubtreeSpacing, as in the exact frame), so that closed
+        // surfaces occlude what lies behind them.
+        visibility::Splat splat;
+        splat.round = s.splat == "round";
+        splat.max_size = s.max_point_size;
+        const bool adaptive = !(s.point_size > 0);
+        if (!adaptive) splat.size = int(std::clamp(std::round(s.point_size), 1.0, 64.0));
+        const std::vector<double>& spacing = SubtreeSpacingAt(lod);
         auto st = plp_->Conservative(
             proj, margin, depth_,
             [&](int32_t n, visibility::DepthIdBuffer& d) {
               auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
-              if (pts)
-                visibility::SplatPoints(
-                    proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod),
-                    uint32_t(n + 1), d);
+              if (!pts) return;
+              visibility::Splat sp = splat;
+              if (adaptive) sp.spacing = spacing[size_t(n)];
+              visibility::SplatPoints(
+                  proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod),
+                  uint32_t(n + 1), d, sp);
             },
             s.cplp_method == "ids" ? visibility::CplpMethod::kIdBuffer
                                    : visibility::CplpMethod::kQueries);
@@ -265,6 +276,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
       held_.clear();
       PW_TRY_ASSIGN(render::IdImage exact, backend_->ReadIds());
       PW_TRY_ASSIGN(image::FloatImage exact_depth, backend_->ReadDepth());
+      PW_TRY_ASSIGN(image::Image exact_color, backend_->ReadColor());
+      fs.color_psnr = visibility::ColorPsnr(color_, exact_color);
       // Hybrid: a pixel of hybrid node h is correct where the exact point render shows a node
       // of h's subtree (h stands for it), so such exact ids are taken as h.
       if (hybrid_)
@@ -280,8 +293,10 @@ class OutOfCoreRenderer final : public FrameRenderer {
       visibility::Accuracy acc = visibility::CompareIds(mine.ids, exact.ids);
       fs.accuracy = acc.all;
       fs.accuracy_foreground = acc.foreground;
-      fs.accuracy_surface = visibility::SurfaceAccuracy(mine.ids, mine_depth.data, exact.ids,
-                                                        exact_depth.data, model_->nodes());
+      const visibility::Accuracy surf = visibility::SurfaceAccuracies(
+          mine.ids, mine_depth.data, exact.ids, exact_depth.data, model_->nodes());
+      fs.accuracy_surface = surf.all;
+      fs.accuracy_surface_foreground = surf.foreground;
     }
     return fs;
   }
@@ -489,12 +504,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
     }
     std::vector<double> spacing;
     if (adaptive) {
-      if (subtree_lod_ != lod || subtree_spacing_.empty()) {
-        subtree_spacing_ = visibility::SubtreeSpacing(model_->nodes(), lod);
-        subtree_lod_ = lod;
-      }
       visibility::FrustumCuller culler(view, cull);
-      spacing = visibility::DrawSpacing(model_->nodes(), subtree_spacing_, drawn,
+      spacing = visibility::DrawSpacing(model_->nodes(), SubtreeSpacingAt(lod), drawn,
                                         partial || missed > 0, culler);
     }
     PW_TRY(backend_->Begin(fp));
@@ -510,6 +521,15 @@ class OutOfCoreRenderer final : public FrameRenderer {
     PW_TRY_ASSIGN(render::FrameCounters fc, backend_->End());
     (void)fc;
     return d;
+  }
+
+  // visibility::SubtreeSpacing at `lod`, computed when the level changes.
+  const std::vector<double>& SubtreeSpacingAt(double lod) {
+    if (subtree_lod_ != lod || subtree_spacing_.empty()) {
+      subtree_spacing_ = visibility::SubtreeSpacing(model_->nodes(), lod);
+      subtree_lod_ = lod;
+    }
+    return subtree_spacing_;
   }
 
   // Look-ahead thread: the nodes PLP (budgeted, geometry-free) wants for a predicted view.

@@ -69,6 +69,8 @@ struct FrameStats {
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
   double accuracy_surface = -1;  // depth-based: visibility::SurfaceAccuracy (when measured)
+  double accuracy_surface_foreground = -1;  // the same over pixels where either shows a point
+  double color_psnr = -1;  // dB against the exact frame's colours (visibility::ColorPsnr)
   // Visibility and level of detail of the frame:
   double lod = 1;                // level of detail used this frame
   uint64_t cells_projected = 0;  // PLP/cPLP cells projected (empty ones included)

@@ -73,9 +73,14 @@ std::vector<double> DrawSpacing(const std::vector<octree::Node>& nodes,
                                 const std::vector<DrawnNode>& drawn, bool partial,
                                 const FrustumCuller& culler) {
   std::vector<double> out(drawn.size(), 0.0);
-  std::vector<uint8_t> is_drawn(nodes.size(), 0);
-  for (const DrawnNode& d : drawn)
-    if (d.node >= 0 && size_t(d.node) < nodes.size() && d.count > 0) is_drawn[size_t(d.node)] = 1;
+  // The drawn nodes, sorted (O(drawn log drawn) per frame, not O(all nodes)).
+  std::vector<int32_t> is_drawn;
+  if (partial) {
+    is_drawn.reserve(drawn.size());
+    for (const DrawnNode& d : drawn)
+      if (d.node >= 0 && size_t(d.node) < nodes.size() && d.count > 0) is_drawn.push_back(d.node);
+    std::sort(is_drawn.begin(), is_drawn.end());
+  }
   for (size_t k = 0; k < drawn.size(); ++k) {
     const int32_t i = drawn[k].node;
     if (i < 0 || size_t(i) >= nodes.size()) continue;
@@ -83,8 +88,8 @@ std::vector<double> DrawSpacing(const std::vector<octree::Node>& nodes,
     bool gap = false;
     if (partial)
       for (int32_t c : n.children)
-        if (c >= 0 && !is_drawn[size_t(c)] && nodes[size_t(c)].point_count > 0 &&
-            culler.Visible(nodes[size_t(c)].box))
+        if (c >= 0 && !std::binary_search(is_drawn.begin(), is_drawn.end(), c) &&
+            nodes[size_t(c)].point_count > 0 && culler.Visible(nodes[size_t(c)].box))
           gap = true;
     out[k] = gap || size_t(i) >= subtree_spacing.size() ? OwnSpacing(n, drawn[k].count)
                                                         : subtree_spacing[size_t(i)];

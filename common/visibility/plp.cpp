@@ -80,9 +80,10 @@ void Plp::Run(const core::View& view, const core::Frustum& frustum, const PlpOpt
   culler_ = FrustumCuller(view, frustum);
   opt_ = opt;
   heap_ = {};
-  std::fill(state_.begin(), state_.end(), uint8_t(kClean));
-  std::fill(layer_.begin(), layer_.end(), 0);
-  std::fill(acc_.begin(), acc_.end(), 0.0);
+  // Per-frame work is bounded by what the frame visits: only the cells the last frame touched
+  // are reset (layer_ and acc_ are written before they are read).
+  for (int32_t c : touched_) state_[size_t(c)] = kClean;
+  touched_.clear();
   if (++epoch_ == 0) {
     std::fill(node_mark_.begin(), node_mark_.end(), 0u);
     epoch_ = 1;
@@ -95,6 +96,9 @@ void Plp::Run(const core::View& view, const core::Frustum& frustum, const PlpOpt
 
   for (int32_t c : StartCells(cells_, culler_)) {
     state_[size_t(c)] = kFront;
+    touched_.push_back(c);
+    layer_[size_t(c)] = 0;
+    acc_[size_t(c)] = 0.0;
     heap_.push({0.0, stamp_++, c});
   }
   while (!heap_.empty()) {
@@ -129,6 +133,7 @@ void Plp::PushNeighbours(int32_t c) {
   for (int32_t n : cells_.neighbors(size_t(c))) {
     if (state_[size_t(n)] != kClean) continue;
     const Cell& to = cells_.cells()[size_t(n)];
+    touched_.push_back(n);
     if (!culler_.Visible(to.box)) {
       state_[size_t(n)] = kUnseen;
       continue;

@@ -83,9 +83,10 @@ class Plp {
   FrustumCuller culler_;
   PlpOptions opt_;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap_;
-  std::vector<uint8_t> state_;
-  std::vector<int> layer_;
-  std::vector<double> acc_;
+  std::vector<uint8_t> state_;    // kClean except for the cells in touched_
+  std::vector<int32_t> touched_;  // cells whose state this frame set (reset by the next Run)
+  std::vector<int> layer_;        // valid where state_ is not kClean
+  std::vector<double> acc_;       // valid where state_ is not kClean
   std::vector<uint32_t> node_mark_;
   uint32_t epoch_ = 0;
   uint64_t stamp_ = 0, cost_ = 0;

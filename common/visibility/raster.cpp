@@ -29,6 +29,16 @@ bool Projector::Project(const core::Vec3d& cam, int* px, int* py, float* depth) 
   return true;
 }
 
+bool Projector::ProjectWindow(const core::Vec3d& cam, double* xw, double* yw, float* depth) const {
+  double d = -cam.z;
+  if (!(d >= fr_.n && d <= fr_.f)) return false;
+  double nx = sx_ * cam.x / d - ox_, ny = sy_ * cam.y / d - oy_;
+  *xw = (nx + 1) * 0.5 * w_;
+  *yw = (ny + 1) * 0.5 * h_;
+  *depth = float(d);
+  return true;
+}
+
 Projector::Rect Projector::BoxRect(const core::Box3d& box, int margin) const {
   Rect r;
   if (box.empty()) return r;
@@ -107,6 +117,49 @@ void SplatPoints(const Projector& proj, const octree::NodePoints& pts, size_t co
     int x, y;
     float d;
     if (proj.Project(cam, &x, &y, &d)) buf.Put(x, y, d, node_id);
+  }
+}
+
+namespace {
+// First column (row) of an n-pixel splat centred on window coordinate v (render/batch.h).
+int SplatStart(double v, int n) {
+  if (n & 1) return int(std::floor(v)) - (n - 1) / 2;
+  return int(std::floor(v + 0.5)) - n / 2;
+}
+}  // namespace
+
+void SplatPoints(const Projector& proj, const octree::NodePoints& pts, size_t count,
+                 uint32_t node_id, DepthIdBuffer& buf, const Splat& splat) {
+  const bool adaptive = splat.spacing > 0;
+  const int fixed = std::clamp(splat.size, 1, 64), max_size = std::clamp(splat.max_size, 1, 64);
+  if (!adaptive && fixed == 1) return SplatPoints(proj, pts, count, node_id, buf);
+  count = std::min(count, pts.local.size());
+  const core::Vec3d off = proj.ToCamera(pts.origin);
+  const double k = splat.spacing * proj.focal_px();
+  const int w = buf.width, h = buf.height;
+  for (size_t i = 0; i < count; ++i) {
+    const core::Vec3f& l = pts.local[i];
+    core::Vec3d cam = off + proj.Rotate({double(l.x), double(l.y), double(l.z)});
+    double xw, yw;
+    float d;
+    if (!proj.ProjectWindow(cam, &xw, &yw, &d)) continue;
+    int n = fixed;
+    if (adaptive) {
+      const double s = k / double(d);
+      n = !(s >= 1) ? 1 : (s >= max_size ? max_size : int(s + 0.5));
+    }
+    const int x0 = SplatStart(xw, n), y0 = SplatStart(yw, n);
+    if (x0 >= w || y0 >= h || x0 + n <= 0 || y0 + n <= 0) continue;
+    for (int j = std::max(0, -y0); j < n && y0 + j < h; ++j) {
+      const int row = h - 1 - (y0 + j);  // window rows count up, image rows down
+      for (int a = std::max(0, -x0); a < n && x0 + a < w; ++a) {
+        if (splat.round) {
+          const int u = 2 * a - n + 1, v = 2 * j - n + 1;
+          if (u * u + v * v > n * n) continue;
+        }
+        buf.Put(x0 + a, row, d, node_id);
+      }
+    }
   }
 }
 
@@ -280,25 +333,54 @@ core::Result<Accuracy> CompareIdImages(const image::Image& a, const image::Image
   return CompareIds(ia, ib);
 }
 
-double SurfaceAccuracy(std::span<const uint32_t> ids, std::span<const float> depth,
-                       std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
-                       const std::vector<octree::Node>& nodes) {
+Accuracy SurfaceAccuracies(std::span<const uint32_t> ids, std::span<const float> depth,
+                           std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
+                           const std::vector<octree::Node>& nodes) {
+  Accuracy acc;
   const size_t n = std::min({ids.size(), depth.size(), exact_ids.size(), exact_depth.size()});
-  if (n == 0) return 1.0;
-  size_t good = 0;
+  acc.pixels = n;
+  if (n == 0) return acc;
   for (size_t i = 0; i < n; ++i) {
     const bool a = ids[i] != 0, b = exact_ids[i] != 0;
-    if (!a && !b) {
-      ++good;
-    } else if (a && b) {
+    if (!a && !b) continue;
+    ++acc.foreground_pixels;
+    bool good = false;
+    if (a && b) {
       const size_t mine = size_t(ids[i] - 1), exact = size_t(exact_ids[i] - 1);
       const double spacing = std::max(mine < nodes.size() ? nodes[mine].spacing : 0.0,
                                       exact < nodes.size() ? nodes[exact].spacing : 0.0);
       const double tol = std::max(2 * spacing, 0.005 * double(exact_depth[i]));
-      good += std::fabs(double(depth[i]) - double(exact_depth[i])) <= tol;
+      good = std::fabs(double(depth[i]) - double(exact_depth[i])) <= tol;
     }
+    acc.wrong += !good;
   }
-  return double(good) / double(n);
+  acc.all = double(n - acc.wrong) / double(n);
+  acc.foreground = acc.foreground_pixels
+                       ? double(acc.foreground_pixels - acc.wrong) / double(acc.foreground_pixels)
+                       : 1.0;
+  return acc;
+}
+
+double SurfaceAccuracy(std::span<const uint32_t> ids, std::span<const float> depth,
+                       std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
+                       const std::vector<octree::Node>& nodes) {
+  return SurfaceAccuracies(ids, depth, exact_ids, exact_depth, nodes).all;
+}
+
+double ColorPsnr(const image::Image& frame, const image::Image& exact) {
+  if (frame.width != exact.width || frame.height != exact.height ||
+      frame.rgba.size() != exact.rgba.size())
+    return -1;
+  double se = 0;
+  size_t samples = 0;
+  for (size_t i = 0; i + 3 < frame.rgba.size(); i += 4)
+    for (size_t c = 0; c < 3; ++c) {
+      const double d = double(frame.rgba[i + c]) - double(exact.rgba[i + c]);
+      se += d * d;
+      ++samples;
+    }
+  if (samples == 0 || se == 0) return 100.0;
+  return std::min(100.0, 10.0 * std::log10(255.0 * 255.0 * double(samples) / se));
 }
 
 }  // namespace pw::visibility

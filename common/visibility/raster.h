@@ -45,6 +45,11 @@ class Projector {
   }
   // Camera-space point -> pixel and depth; false outside the view volume [near, far].
   bool Project(const core::Vec3d& cam, int* px, int* py, float* depth) const;
+  // Camera-space point -> window coordinates (x right, y up, in pixels, not clipped to the
+  // image) and depth; false outside [near, far].
+  bool ProjectWindow(const core::Vec3d& cam, double* xw, double* yw, float* depth) const;
+  // Pixels per unit of (size / depth): projection[1][1] * height / 2.
+  double focal_px() const { return sy_ * 0.5 * h_; }
 
   struct Rect {
     int x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // inclusive pixel range
@@ -84,9 +89,26 @@ struct DepthIdBuffer {
   image::Image ToImage() const;  // IDs encoded as above
 };
 
-// Draws the first `count` points of a node with ID `node_id` (1 pixel each).
+// The square a point covers in SplatPoints, by the draw backends' pixel rule
+// (render/batch.h): N = `size` pixels, or when `spacing` > 0 (adaptive splats)
+// N = round(spacing * focal / depth) clamped to [1, max_size], focal = Projector::focal_px();
+// columns [x0, x0 + N) with x0 = floor(xw) - (N - 1) / 2 for odd N, floor(xw + 0.5) - N / 2
+// for even N, rows alike in window coordinates (y up); `round` keeps the pixels (i, j) of the
+// square with (2i - N + 1)^2 + (2j - N + 1)^2 <= N^2. Pixels outside the image are dropped;
+// a splat whose centre is off the image still draws its pixels inside it.
+struct Splat {
+  int size = 1;
+  double spacing = 0;
+  int max_size = 16;
+  bool round = false;
+};
+
+// Draws the first `count` points of a node with ID `node_id` (1 pixel each, or `splat`'s
+// squares: cPLP's depth of the visible set then covers what the frame's splats cover).
 void SplatPoints(const Projector& proj, const octree::NodePoints& pts, size_t count,
                  uint32_t node_id, DepthIdBuffer& buf);
+void SplatPoints(const Projector& proj, const octree::NodePoints& pts, size_t count,
+                 uint32_t node_id, DepthIdBuffer& buf, const Splat& splat);
 
 // The 64x64 tiles of the cPLP ID pass that still may show a front cell.
 struct TileMask {
@@ -141,5 +163,14 @@ core::Result<Accuracy> CompareIdImages(const image::Image& a, const image::Image
 double SurfaceAccuracy(std::span<const uint32_t> ids, std::span<const float> depth,
                        std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
                        const std::vector<octree::Node>& nodes);
+// The same over all pixels and over the foreground (pixels where either frame shows a point).
+Accuracy SurfaceAccuracies(std::span<const uint32_t> ids, std::span<const float> depth,
+                           std::span<const uint32_t> exact_ids, std::span<const float> exact_depth,
+                           const std::vector<octree::Node>& nodes);
+
+// Colour PSNR of a frame against the exact frame in dB: 10 log10(255^2 / MSE) over the RGB
+// channels of every pixel (alpha ignored), 100 for identical images (the cap); -1 when the
+// sizes differ.
+double ColorPsnr(const image::Image& frame, const image::Image& exact);
 
 }  // namespace pw::visibility

@@ -17,11 +17,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/camera.h"
 #include "core/version.h"
 #include "io/writer.h"
+#include "viewer/camera_path.h"
 
 namespace {
 
+using namespace pw;
 using pw::core::Vec3d;
 
 struct Options {
@@ -31,6 +34,8 @@ struct Options {
   double spacing = 0.0175;  // grid step on every surface, metres
   uint64_t seed = 1;
   bool json = false, dry_run = false, progress = true;
+  int views = 0;  // interior views written to views_path (a camera path, one key a second)
+  std::string views_path;
 };
 
 // One sampled surface: the parallelogram o + s e1 + t e2 (s, t in [0, 1]) with its colour and
@@ -248,6 +253,30 @@ std::vector<Quad> BuildQuads(const Options& o, const Layout& l) {
   return b.quads;
 }
 
+// `count` views from inside random rooms (docs/tools/building_gen.md): the eye 1.3-1.8 m above
+// the floor, clear of the furniture's tops and of the shelves, looking level (slightly down) in
+// a random direction, 1 s apart, vertical field of view 1 rad.
+viewer::CameraPath InteriorViews(const Options& o, const Layout& l, int count) {
+  viewer::CameraPath path;
+  std::mt19937_64 rng(o.seed * 7919 + 17);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int k = 0; k < count; ++k) {
+    const int f = int(u(rng) * l.floors) % l.floors, i = int(u(rng) * l.per_row) % l.per_row;
+    const bool north = u(rng) < 0.5;
+    const double x0 = i * kRoomW, y0 = north ? kRoomD + kCorridor : 0.0;
+    const Vec3d eye{x0 + 0.8 + (kRoomW - 1.6) * u(rng), y0 + 1.0 + (kRoomD - 2.0) * u(rng),
+                    f * kStorey + 1.3 + 0.5 * u(rng)};
+    const double yaw = 2 * 3.14159265358979323846 * u(rng);
+    viewer::PathKey key;
+    key.time = k;
+    key.position = eye;
+    key.orientation = core::LookRotation({std::cos(yaw), std::sin(yaw), -0.15}, {0, 0, 1});
+    key.fov_y = 1.0;
+    path.keys.push_back(key);
+  }
+  return path;
+}
+
 // A quad's grid: n1 x n2 cells of at most `spacing`, one sample per cell.
 void Grid(const Quad& q, double spacing, uint64_t& n1, uint64_t& n2) {
   n1 = std::max<uint64_t>(1, uint64_t(std::ceil(pw::core::Norm(q.e1) / spacing)));
@@ -259,7 +288,7 @@ int Usage(FILE* f) {
       f,
       "building_gen: writes a furnished multi-storey building as a LAS file (a stress model).\n"
       "usage: building_gen OUT.las [--floors F] [--rooms N] [--spacing M] [--seed S] [--json]\n"
-      "                    [--dry-run] [--no-progress] [--help] [--version]\n"
+      "                    [--views N FILE] [--dry-run] [--no-progress] [--help] [--version]\n"
       "  --floors F     storeys (default 4)\n"
       "  --rooms N      rooms in all, at least (rounded up to two equal rows per floor; default "
       "208)\n"
@@ -267,6 +296,8 @@ int Usage(FILE* f) {
       "points)\n"
       "  --seed S       seed of the furniture, colours and sample jitter (default 1)\n"
       "  --json         print a JSON summary on stdout\n"
+      "  --views N FILE also write N views from inside random rooms as a camera path\n"
+      "                 (docs/formats/camera-path.md; viewer_bench --path FILE)\n"
       "  --dry-run      count the points and print the summary without writing\n"
       "  --no-progress  no progress line on stderr\n");
   return f == stdout ? 0 : 2;
@@ -307,6 +338,9 @@ int Run(int argc, char** argv) {
       o.seed = uint64_t(number(value()));
     } else if (a == "--json") {
       o.json = true;
+    } else if (a == "--views") {
+      o.views = int(number(value()));
+      o.views_path = value();
     } else if (a == "--dry-run") {
       o.dry_run = true;
     } else if (a == "--no-progress") {
@@ -326,10 +360,10 @@ int Run(int argc, char** argv) {
     return 2;
   }
   if (o.floors < 1 || o.floors > 100 || o.rooms < 2 || o.rooms > 100000 ||
-      !(o.spacing >= 0.001 && o.spacing <= 1)) {
+      !(o.spacing >= 0.001 && o.spacing <= 1) || o.views < 0 || o.views > 100000) {
     std::fprintf(stderr,
                  "building_gen: --floors must be 1-100, --rooms 2-100000, --spacing "
-                 "0.001-1 m\n");
+                 "0.001-1 m, --views 0-100000\n");
     return 2;
   }
   const Layout l = MakeLayout(o);
@@ -339,6 +373,12 @@ int Run(int argc, char** argv) {
     uint64_t n1, n2;
     Grid(q, o.spacing, n1, n2);
     total += n1 * n2;
+  }
+  if (o.views > 0) {
+    if (auto st = viewer::WriteCameraPath(o.views_path, InteriorViews(o, l, o.views)); !st.ok()) {
+      std::fprintf(stderr, "building_gen: %s\n", st.error().message.c_str());
+      return 1;
+    }
   }
   const auto t0 = std::chrono::steady_clock::now();
   uint64_t done = 0;
@@ -422,6 +462,7 @@ int Run(int argc, char** argv) {
                         {"seed", o.seed},
                         {"bounds_min", {lo.x, lo.y, lo.z}},
                         {"bounds_max", {hi.x, hi.y, hi.z}},
+                        {"views", o.views},
                         {"seconds", secs}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {

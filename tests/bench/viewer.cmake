@@ -8,5 +8,5 @@ set_target_properties(viewer_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT
 # The stress model of the renderer at scale (docs/tools/building_gen.md): a furnished building
 # written as LAS. Run: build/tests/bench/building_gen OUT.las [--floors F] [--rooms N] [--spacing M]
 add_executable(building_gen ${CMAKE_CURRENT_LIST_DIR}/building_gen.cpp)
-target_link_libraries(building_gen PRIVATE pw::io pw::core nlohmann_json::nlohmann_json pw::warnings)
+target_link_libraries(building_gen PRIVATE pw::io pw::core pw::viewer nlohmann_json::nlohmann_json pw::warnings)
 set_target_properties(building_gen PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests/bench)

@@ -1,7 +1,10 @@
 // Visibility against time: the frame renderer (--backend, default cpu; --complete, warm cache) on
-// the occluded indoor scene of tests/gl/viewer/scene.h, from random interior viewpoints. For each
+// the occluded indoor scene of tests/gl/viewer/scene.h (or the rooms scene, or an existing model:
+// --model DIR, views from a camera path: --path FILE), from random interior viewpoints. For each
 // mode: median frame time over the views (each view rendered `reps` times, best kept), points and
-// nodes drawn, cPLP passes, and the correct-pixel fraction against the exact frame (ID buffers).
+// nodes drawn, cPLP passes, and, measured by the frame renderer against the exact frame of the
+// same view (RenderSettings::measure_accuracy, on the last repetition, not timed): the ID-buffer
+// accuracy, the surface accuracy (all pixels and foreground) and the colour PSNR.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,6 +25,7 @@
 #include "render/backend.h"
 #include "render/node_batch.h"
 #include "scene.h"
+#include "viewer/camera_path.h"
 #include "viewer/frame_renderer.h"
 #include "visibility/cells.h"
 #include "visibility/culling.h"
@@ -201,6 +205,22 @@ struct Mode {
   uint64_t budget;
 };
 
+// "100000,1000000" -> {100000, 1000000}; empty on a malformed list.
+std::vector<uint64_t> ParseList(const std::string& s) {
+  std::vector<uint64_t> out;
+  size_t i = 0;
+  while (i <= s.size()) {
+    const size_t j = std::min(s.find(',', i), s.size());
+    const std::string item = s.substr(i, j - i);
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(item.c_str(), &end, 10);
+    if (item.empty() || *end) return {};
+    out.push_back(v);
+    i = j + 1;
+  }
+  return out;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -211,7 +231,9 @@ double Median(std::vector<double> v) {
 int Run(int argc, char** argv) {
   size_t points = 3000000;
   int views = 12, reps = 3, width = 640, height = 480;
-  std::string json_out, scene = "indoor", backend = "cpu";
+  std::string json_out, scene = "indoor", backend = "cpu", model_dir, path_file;
+  std::vector<uint64_t> budgets = {10000, 100000, 1000000}, cplp_budgets = {10000, 100000};
+  uint64_t cache_mb = 2048;
   bool prefetch_test = false;
   double cache_fraction = 0.1;
   for (int i = 1; i < argc; ++i) {
@@ -242,106 +264,131 @@ int Run(int argc, char** argv) {
       prefetch_test = true;
     else if (!std::strcmp(argv[i], "--cache-fraction"))
       cache_fraction = std::atof(next());
+    else if (!std::strcmp(argv[i], "--model"))
+      model_dir = next();
+    else if (!std::strcmp(argv[i], "--path"))
+      path_file = next();
+    else if (!std::strcmp(argv[i], "--budgets"))
+      budgets = ParseList(next());
+    else if (!std::strcmp(argv[i], "--cplp-budgets"))
+      cplp_budgets = ParseList(next());
+    else if (!std::strcmp(argv[i], "--cache-mb"))
+      cache_mb = std::strtoull(next(), nullptr, 10);
     else {
       std::printf(
-          "usage: viewer_bench [--scene indoor|rooms] [--backend cpu|gl-points|gl-compute] "
-          "[--prefetch [--cache-fraction F]] [--points N] [--views V] [--reps R] [--width W] "
-          "[--height H] [--json FILE]\n");
+          "usage: viewer_bench [--scene indoor|rooms | --model DIR [--path FILE]] "
+          "[--backend cpu|gl-points|gl-compute] [--prefetch [--cache-fraction F]] [--points N] "
+          "[--views V] [--reps R] [--width W] [--height H] [--budgets B,B,...] "
+          "[--cplp-budgets B,...] [--cache-mb M] [--json FILE]\n"
+          "  --model DIR   an existing model instead of a generated scene (views: random inside "
+          "its bounds, or the keys of --path)\n"
+          "  --path FILE   a camera path (docs/formats/camera-path.md): one view per key\n");
       return std::strcmp(argv[i], "--help") ? 2 : 0;
     }
   }
   if (points < 1000 || views < 1 || reps < 1 || width < 16 || height < 16 ||
-      (scene != "indoor" && scene != "rooms")) {
+      (scene != "indoor" && scene != "rooms") || budgets.empty() || cplp_budgets.empty() ||
+      cache_mb < 16 || (!path_file.empty() && model_dir.empty())) {
     std::fprintf(stderr, "viewer_bench: bad arguments\n");
     return 2;
   }
-  const std::string dir = test::TempDir("bench");
   const int nx = 6, ny = 4;  // rooms of the "rooms" scene: 30 x 16 m
-  std::fprintf(stderr, "viewer_bench: building the %s scene (%zu points, node capacity 4000)\n",
-               scene.c_str(), points);
-  auto built = test::BuildScene(
-      dir + "/model", scene == "indoor" ? test::IndoorScene(points) : RoomsScene(points, nx, ny),
-      4000, 4096ull << 20);
-  if (!built.ok()) {
-    std::fprintf(stderr, "viewer_bench: %s\n", built.error().message.c_str());
-    return 1;
+  std::string dir, model;    // model: the directory rendered
+  double ox = 0, oy = 0, oz = 0, sx = scene == "indoor" ? 20 : nx * 5.0,
+         sy = scene == "indoor" ? 12 : ny * 4.0, sz = 3;
+  if (model_dir.empty()) {
+    dir = test::TempDir("bench");
+    model = dir + "/model";
+    std::fprintf(stderr, "viewer_bench: building the %s scene (%zu points, node capacity 4000)\n",
+                 scene.c_str(), points);
+    auto built = test::BuildScene(
+        model, scene == "indoor" ? test::IndoorScene(points) : RoomsScene(points, nx, ny), 4000,
+        4096ull << 20);
+    if (!built.ok()) {
+      std::fprintf(stderr, "viewer_bench: %s\n", built.error().message.c_str());
+      return 1;
+    }
+  } else {
+    model = model_dir;
+    auto m = octree::Model::Open(model);
+    if (!m.ok()) {
+      std::fprintf(stderr, "viewer_bench: %s\n", m.error().message.c_str());
+      return 1;
+    }
+    const core::Box3d& b = m->metadata().bounds;
+    scene = std::filesystem::path(model).lexically_normal().parent_path().filename().string();
+    if (scene.empty()) scene = "model";
+    points = size_t(m->metadata().total_points);
+    ox = b.min.x, oy = b.min.y, oz = b.min.z;
+    sx = b.size().x, sy = b.size().y, sz = b.size().z;
   }
   if (prefetch_test) {
     const double px = scene == "indoor" ? 20 : nx * 5.0, py = scene == "indoor" ? 12 : ny * 4.0;
     nlohmann::json runs = nlohmann::json::array();
-    const int rc =
-        RunPrefetch(dir + "/model", scene, backend, px, py, width, height, cache_fraction, runs);
+    const int rc = RunPrefetch(model, scene, backend, px, py, width, height, cache_fraction, runs);
     if (rc == 0 && !json_out.empty())
       std::ofstream(json_out)
           << nlohmann::json({{"scene", scene}, {"backend", backend}, {"prefetch", runs}}).dump(2)
           << "\n";
-    std::filesystem::remove_all(dir);
+    if (!dir.empty()) std::filesystem::remove_all(dir);
     return rc;
   }
-  std::mt19937_64 rng(5);
-  const double sx = scene == "indoor" ? 20 : nx * 5.0, sy = scene == "indoor" ? 12 : ny * 4.0;
-  std::uniform_real_distribution<double> x(0.5, sx - 0.5), y(0.5, sy - 0.5), z(0.5, 2.5),
-      a(0, 2 * std::numbers::pi);
   std::vector<core::View> vs;
-  for (int k = 0; k < views; ++k) {
-    core::View v;
-    v.position = {x(rng), y(rng), z(rng)};
-    const double yaw = a(rng);
-    v.orientation = core::LookRotation({std::cos(yaw), std::sin(yaw), -0.2}, {0, 0, 1});
-    v.fov_y = 1.0;
-    v.aspect = double(width) / height;
-    v.near_plane = 0.05;
-    v.far_plane = 100;
-    vs.push_back(v);
+  if (!path_file.empty()) {
+    auto path = viewer::ReadCameraPath(path_file);
+    if (!path.ok()) {
+      std::fprintf(stderr, "viewer_bench: %s\n", path.error().message.c_str());
+      return 1;
+    }
+    for (const auto& k : path->keys) {
+      if (int(vs.size()) == views) break;
+      vs.push_back(path->ViewAt(k.time, double(width) / height, 0.05, 100));
+    }
+  } else {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> x(ox + 0.5, ox + sx - 0.5), y(oy + 0.5, oy + sy - 0.5),
+        z(oz + 0.5, oz + std::min(2.5, sz)), a(0, 2 * std::numbers::pi);
+    for (int k = 0; k < views; ++k) {
+      core::View v;
+      v.position = {x(rng), y(rng), z(rng)};
+      const double yaw = a(rng);
+      v.orientation = core::LookRotation({std::cos(yaw), std::sin(yaw), -0.2}, {0, 0, 1});
+      v.fov_y = 1.0;
+      v.aspect = double(width) / height;
+      v.near_plane = 0.05;
+      v.far_plane = 100;
+      vs.push_back(v);
+    }
   }
-  const std::vector<Mode> modes = {{"frustum (exact)", "frustum", "queries", 0},
-                                   {"plp", "plp", "queries", 10000},
-                                   {"plp", "plp", "queries", 100000},
-                                   {"plp", "plp", "queries", 1000000},
-                                   {"cplp (occlusion queries)", "cplp", "queries", 10000},
-                                   {"cplp (occlusion queries)", "cplp", "queries", 100000},
-                                   {"cplp (ID buffer)", "cplp", "ids", 10000},
-                                   {"cplp (ID buffer)", "cplp", "ids", 100000}};
-  // The exact ID buffers, once per view.
+  std::vector<Mode> modes = {{"frustum (exact)", "frustum", "queries", 0}};
+  for (uint64_t b : budgets) modes.push_back({"plp", "plp", "queries", b});
+  for (const char* method : {"queries", "ids"})
+    for (uint64_t b : cplp_budgets)
+      modes.push_back({std::string("cplp (") +
+                           (std::strcmp(method, "ids") ? "occlusion queries" : "ID buffer") + ")",
+                       "cplp", method, b});
   viewer::RenderSettings base;
   base.backend = backend;
   base.width = width;
   base.height = height;
   base.complete = true;
-  base.cache_bytes = 2048ull << 20;
+  base.cache_bytes = cache_mb << 20;
   base.look_ahead_frames = 0;
   base.prefetch_threads = 0;
-  std::vector<std::vector<uint8_t>> exact_ids;
-  {
-    viewer::RenderSettings s = base;
-    s.visibility = "frustum";
-    auto r = viewer::CreateFrameRenderer(dir + "/model", s);
-    if (!r.ok()) {
-      std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
-      return 1;
-    }
-    for (const auto& v : vs) {
-      if (auto f = (*r)->Render(v, v.frustum()); !f.ok()) {
-        std::fprintf(stderr, "viewer_bench: %s\n", f.error().message.c_str());
-        return 1;
-      }
-      exact_ids.push_back((*r)->ReadIds()->rgba);
-    }
-  }
   // The bare backend on the same nodes: every frustum node of each view read beforehand, then
   // only Begin, Draw per node and End timed, against the whole pipeline's exact frame below.
   std::vector<double> bare_ms;
   uint64_t bare_points = 0;
-  if (backend == "cpu") {
-    auto model = octree::Model::Open(dir + "/model");
-    auto cells = model.ok() ? visibility::Cells::Build(model->nodes(), dir + "/model")
-                            : core::Result<visibility::Cells>(model.error());
+  if (backend == "cpu" && model_dir.empty()) {  // (an existing model may not fit in memory)
+    auto bare_model = octree::Model::Open(model);
+    auto cells = bare_model.ok() ? visibility::Cells::Build(bare_model->nodes(), model)
+                                 : core::Result<visibility::Cells>(bare_model.error());
     auto be = render::CreateCpuBackend({});
-    if (!model.ok() || !cells.ok() || !be.ok()) {
+    if (!bare_model.ok() || !cells.ok() || !be.ok()) {
       std::fprintf(stderr, "viewer_bench: bare backend: %s\n",
-                   !model.ok()   ? model.error().message.c_str()
-                   : !cells.ok() ? cells.error().message.c_str()
-                                 : be.error().message.c_str());
+                   !bare_model.ok() ? bare_model.error().message.c_str()
+                   : !cells.ok()    ? cells.error().message.c_str()
+                                    : be.error().message.c_str());
       return 1;
     }
     for (const auto& v : vs) {
@@ -351,7 +398,7 @@ int Run(int argc, char** argv) {
       std::vector<octree::NodePoints> pts;
       std::vector<uint32_t> ids;
       for (int32_t n : nodes) {
-        auto r = model->ReadNode(size_t(n));
+        auto r = bare_model->ReadNode(size_t(n));
         if (!r.ok()) {
           std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
           return 1;
@@ -388,25 +435,28 @@ int Run(int argc, char** argv) {
   nlohmann::json rows = nlohmann::json::array();
   std::printf(
       "| visibility | budget | frame ms (median) | points drawn | nodes drawn | cPLP passes | "
-      "accuracy | accuracy (foreground) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+      "accuracy | accuracy (foreground) | surface accuracy | surface accuracy (foreground) | "
+      "colour PSNR dB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Mode& m : modes) {
     viewer::RenderSettings s = base;
     s.visibility = m.visibility;
     s.cplp_method = m.cplp_method;
     s.point_budget = m.budget ? m.budget : ~0ull;
-    auto r = viewer::CreateFrameRenderer(dir + "/model", s);
+    auto r = viewer::CreateFrameRenderer(model, s);
     if (!r.ok()) {
       std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
       return 1;
     }
-    std::vector<double> ms, pts, nodes, passes, acc, accf;
+    std::vector<double> ms, pts, nodes, passes, acc, accf, surf, surff, psnr;
     for (size_t k = 0; k < vs.size(); ++k) {
       std::fprintf(stderr, "\rviewer_bench: %s %llu, view %zu/%zu   ", m.name.c_str(),
                    (unsigned long long)m.budget, k + 1, vs.size());
       double best = 1e300;
       viewer::FrameStats last;
       for (int rep = 0; rep < reps; ++rep) {
+        // The last repetition also renders the exact frame and compares (after its own time).
+        (*r)->mutable_settings()->measure_accuracy = rep == reps - 1;
         auto f = (*r)->Render(vs[k], vs[k].frustum());
         if (!f.ok()) {
           std::fprintf(stderr, "\nviewer_bench: %s\n", f.error().message.c_str());
@@ -419,18 +469,18 @@ int Run(int argc, char** argv) {
       pts.push_back(double(last.points_drawn));
       nodes.push_back(double(last.nodes_drawn));
       passes.push_back(last.cplp_passes);
-      image::Image mine(width, height), exact(width, height);
-      mine.rgba = (*r)->ReadIds()->rgba;
-      exact.rgba = exact_ids[k];
-      auto cmp = visibility::CompareIdImages(mine, exact);
-      acc.push_back(cmp.ok() ? cmp->all : -1);
-      accf.push_back(cmp.ok() ? cmp->foreground : -1);
+      acc.push_back(last.accuracy);
+      accf.push_back(last.accuracy_foreground);
+      surf.push_back(last.accuracy_surface);
+      surff.push_back(last.accuracy_surface_foreground);
+      psnr.push_back(last.color_psnr);
     }
     std::fprintf(stderr, "\n");
     const std::string budget = m.visibility == "frustum" ? "-" : std::to_string(m.budget);
-    std::printf("| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f |\n", m.name.c_str(),
-                budget.c_str(), Median(ms), Median(pts), Median(nodes), Median(passes), Median(acc),
-                Median(accf));
+    std::printf("| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f | %.4f | %.4f | %.1f |\n",
+                m.name.c_str(), budget.c_str(), Median(ms), Median(pts), Median(nodes),
+                Median(passes), Median(acc), Median(accf), Median(surf), Median(surff),
+                Median(psnr));
     std::fflush(stdout);
     rows.push_back({{"mode", m.name},
                     {"visibility", m.visibility},
@@ -442,7 +492,13 @@ int Run(int argc, char** argv) {
                     {"nodes_drawn_median", Median(nodes)},
                     {"cplp_passes_median", Median(passes)},
                     {"accuracy_median", Median(acc)},
-                    {"accuracy_foreground_median", Median(accf)}});
+                    {"accuracy_foreground_median", Median(accf)},
+                    {"accuracy", acc},
+                    {"accuracy_surface_median", Median(surf)},
+                    {"accuracy_surface_foreground_median", Median(surff)},
+                    {"accuracy_surface", surf},
+                    {"color_psnr_median", Median(psnr)},
+                    {"points_drawn", pts}});
   }
   if (!bare_ms.empty()) {
     double sum = 0;
@@ -455,6 +511,9 @@ int Run(int argc, char** argv) {
   }
   if (!json_out.empty()) {
     nlohmann::json j = {{"scene", scene},
+                        {"model", model_dir.empty() ? "generated" : model_dir},
+                        {"path", path_file},
+                        {"machine_threads", std::thread::hardware_concurrency()},
                         {"backend", backend},
                         {"points", points},
                         {"views", views},
@@ -467,7 +526,7 @@ int Run(int argc, char** argv) {
                         {"bare_points", bare_points}};
     std::ofstream(json_out) << j.dump(2) << "\n";
   }
-  std::filesystem::remove_all(dir);
+  if (!dir.empty()) std::filesystem::remove_all(dir);
   return 0;
 }
 

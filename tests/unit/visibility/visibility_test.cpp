@@ -545,5 +545,158 @@ TEST(Plp, ConservativeEqualsBruteForceOnRandomViews) {
   }
 }
 
+// A Plp object reused across frames (only the cells the last frame touched are reset) gives
+// exactly what a fresh one gives for each view, whatever ran before (other views, budgets, cPLP).
+TEST(Plp, RunDependsOnlyOnItsView) {
+  auto m = Grid(3, 20);
+  auto cells = Cells::Build(m.nodes).value();
+  struct Frame {
+    core::View view;
+    uint64_t budget;
+    bool cplp;
+  };
+  const std::vector<Frame> frames = {{MakeView({4, 4, 4}, {8, 7, 6}), 3000, false},
+                                     {MakeView({0.5, 0.5, 0.5}, {8, 8, 8}, 90), ~0ull, false},
+                                     {MakeView({1, 7, 2}, {1, 0, 2}, 40), 500, true},
+                                     {MakeView({-3, -2, 4}, {4, 4, 4}), 2000, false},
+                                     {MakeView({4, 4, 4}, {8, 7, 6}), 3000, false},
+                                     {MakeView({1, 7, 2}, {1, 0, 2}, 40), 500, true}};
+  Plp reused(cells);
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const Frame& f = frames[k];
+    Plp fresh(cells);
+    Projector proj(f.view, f.view.frustum(), 96, 72);
+    DepthIdBuffer d1, d2;
+    for (Plp* p : {&fresh, &reused}) {
+      p->Run(f.view, f.view.frustum(), {f.budget, 1.0, Priority::kSolidity});
+      if (f.cplp) p->Conservative(proj, 1, p == &fresh ? d1 : d2, DepthDrawer(m, proj));
+    }
+    EXPECT_EQ(reused.projected(), fresh.projected()) << k;
+    EXPECT_EQ(reused.draw_nodes(), fresh.draw_nodes()) << k;
+    EXPECT_EQ(reused.front(), fresh.front()) << k;
+    EXPECT_EQ(reused.cost(), fresh.cost()) << k;
+    for (int32_t c : fresh.projected()) EXPECT_EQ(reused.layer(c), fresh.layer(c)) << k;
+    EXPECT_FALSE(fresh.projected().empty()) << k;
+  }
+}
+
+// DrawSpacing: exact frames take every node's SubtreeSpacing; partial frames keep a node's own
+// (coarser) spacing where one of its visible children is not drawn, in whatever order the
+// drawn nodes come.
+TEST(Lod, DrawSpacingOfPartialFrames) {
+  std::mt19937_64 rng(4);
+  std::vector<Vec3d> pts;
+  test::AddRandomPoints(pts, Box3d({0, 0, 0}, {8, 8, 8}), 20000, rng);
+  auto m = test::BuildSyntheticModel(Box3d({0, 0, 0}, {8, 8, 8}), pts, 2, 0.2);
+  for (auto& n : m.nodes) n.spacing = n.box.size().x / 20;
+  const auto sub = SubtreeSpacing(m.nodes, 1.0);
+  // The root, one of its children with all of that child's children, and another child alone.
+  const int32_t a = m.nodes[0].children[0], b = m.nodes[0].children[7];
+  ASSERT_GE(a, 0);
+  ASSERT_GE(b, 0);
+  std::vector<DrawnNode> drawn;
+  for (int32_t c : m.nodes[size_t(a)].children)
+    if (c >= 0) drawn.push_back({c, m.nodes[size_t(c)].point_count});
+  drawn.push_back({b, m.nodes[size_t(b)].point_count});
+  drawn.push_back({a, m.nodes[size_t(a)].point_count});
+  drawn.push_back({0, m.nodes[0].point_count});
+  const auto v = MakeView({4, 4, 20}, {4, 4, 0}, 90, 1.0);  // sees the whole cube
+  FrustumCuller cul(v, v.frustum());
+  const auto exact = DrawSpacing(m.nodes, sub, drawn, false, cul);
+  const auto partial = DrawSpacing(m.nodes, sub, drawn, true, cul);
+  ASSERT_EQ(exact.size(), drawn.size());
+  for (size_t k = 0; k < drawn.size(); ++k) {
+    const int32_t n = drawn[k].node;
+    EXPECT_EQ(exact[k], sub[size_t(n)]) << n;
+    // Own spacing (all points drawn: the node's spacing) for the root (children 1..6 missing)
+    // and for b (its children missing); the subtree value for a (all children drawn) and the
+    // leaves.
+    const double want = (n == 0 || n == b) ? m.nodes[size_t(n)].spacing : sub[size_t(n)];
+    EXPECT_EQ(partial[k], want) << n;
+  }
+  EXPECT_LT(sub[0], m.nodes[0].spacing);  // the two differ where it matters
+}
+
+// Surface accuracy over all pixels and the foreground, and the colour PSNR.
+TEST(Accuracy, SurfaceAccuraciesAndColorPsnr) {
+  std::vector<octree::Node> nodes(2);
+  nodes[0].spacing = 0.01;
+  nodes[1].spacing = 0.1;
+  // Pixels: background in both; the same surface (node 1's spacing: 0.2 tolerance); another
+  // surface 0.5 behind; a point where the exact frame shows background.
+  const std::vector<uint32_t> ids = {0, 1, 1, 2}, exact_ids = {0, 2, 1, 0};
+  const std::vector<float> depth = {0, 3.15f, 3.6f, 2}, exact_depth = {0, 3.0f, 3.0f, 0};
+  Accuracy acc = SurfaceAccuracies(ids, depth, exact_ids, exact_depth, nodes);
+  EXPECT_EQ(acc.pixels, 4u);
+  EXPECT_EQ(acc.foreground_pixels, 3u);
+  EXPECT_EQ(acc.wrong, 2u);
+  EXPECT_DOUBLE_EQ(acc.all, 0.5);
+  EXPECT_DOUBLE_EQ(acc.foreground, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(SurfaceAccuracy(ids, depth, exact_ids, exact_depth, nodes), 0.5);
+  image::Image a(2, 1), b(2, 1);
+  EXPECT_EQ(ColorPsnr(a, b), 100.0);  // identical: the cap
+  b.rgba[4] = 255;                    // one channel of six off by 255: MSE = 255^2 / 6
+  EXPECT_NEAR(ColorPsnr(a, b), 10 * std::log10(6.0), 1e-12);
+  b.rgba[3] = 17;  // alpha is ignored
+  EXPECT_NEAR(ColorPsnr(a, b), 10 * std::log10(6.0), 1e-12);
+  EXPECT_EQ(ColorPsnr(a, image::Image(1, 2)), -1);
+}
+
+// A wall sampled at 0.1 m seen from 2 m at 256x192 (7 px between points): its 1-pixel depth
+// leaves holes and cPLP adds the cells behind it; with the frame's adaptive splats (the same
+// Splat as the frame's) it occludes them, and the frame still equals the exact one.
+TEST(Plp, AdaptiveDepthSplatsLetASparseWallOcclude) {
+  std::mt19937_64 rng(9);
+  std::vector<Vec3d> pts;
+  for (int iy = 0; iy < 80; ++iy)
+    for (int iz = 0; iz < 80; ++iz) pts.push_back({2.5, 4 + (iy + 0.5) / 10, 4 + (iz + 0.5) / 10});
+  for (int y = 3; y < 13; ++y)
+    for (int z = 3; z < 13; ++z)
+      test::AddRandomPoints(pts, Box3d({8.2, y + 0.2, z + 0.2}, {8.8, y + 0.8, z + 0.8}), 10, rng);
+  auto m = test::BuildSyntheticModel(Box3d({0, 0, 0}, {16, 16, 16}), pts, 4, 0.0);
+  auto cells = Cells::Build(m.nodes).value();
+  auto behind = [&](int32_t c) {
+    return cells.cells()[size_t(c)].box.min.x >= 8 && !cells.cells()[size_t(c)].empty();
+  };
+  auto v = MakeView({0.5, 8, 8}, {10, 8, 8}, 70);
+  Projector proj(v, v.frustum(), 256, 192);
+  FrustumCuller cul(v, v.frustum());
+  auto all = FrustumCells(cells, cul);
+  ASSERT_GT(std::count_if(all.begin(), all.end(), behind), 50);
+  uint64_t budget = 0;
+  for (int32_t c : all)
+    if (cells.cells()[size_t(c)].box.min.x < 3)
+      budget += m.nodes[size_t(cells.cells()[size_t(c)].node)].point_count;
+  Splat splat;
+  splat.spacing = 0.1;
+  splat.max_size = 16;
+  auto draw = [&](const Splat& sp) -> Plp::DrawNodeFn {
+    return [&m, &proj, sp](int32_t n, DepthIdBuffer& d) {
+      SplatPoints(proj, m.points[size_t(n)], SIZE_MAX, uint32_t(n + 1), d, sp);
+    };
+  };
+  auto render = [&](const std::vector<int32_t>& nodes) {
+    DepthIdBuffer buf(proj.width(), proj.height());
+    for (int32_t n : nodes) draw(splat)(n, buf);
+    return buf;
+  };
+  const auto exact = render(NodesOfCells(cells, all));
+  EXPECT_EQ(std::count(exact.id.begin(), exact.id.end(), 0u), 0);  // a closed wall
+  for (CplpMethod method : {CplpMethod::kQueries, CplpMethod::kIdBuffer}) {
+    int added_behind[2] = {0, 0};
+    for (int adaptive = 0; adaptive < 2; ++adaptive) {
+      Plp plp(cells);
+      plp.Run(v, v.frustum(), {budget, 1.0, Priority::kSolidity});
+      std::set<int32_t> before(plp.projected().begin(), plp.projected().end());
+      DepthIdBuffer depth;
+      plp.Conservative(proj, 9, depth, draw(adaptive ? splat : Splat{}), method);
+      for (int32_t c : plp.projected()) added_behind[adaptive] += !before.count(c) && behind(c);
+      EXPECT_EQ(render(plp.draw_nodes()).id, exact.id) << adaptive << " " << int(method);
+    }
+    EXPECT_GT(added_behind[0], 20) << int(method);  // 1-pixel depth: the holes let them in
+    EXPECT_EQ(added_behind[1], 0) << int(method);
+  }
+}
+
 }  // namespace
 }  // namespace pw::visibility
