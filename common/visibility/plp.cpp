@@ -171,12 +171,13 @@ CplpStats Plp::Conservative(const Projector& proj, int margin, DepthIdBuffer& de
                             const DrawNodeFn& draw_node, CplpMethod method) {
   CplpStats st;
   depth.Resize(proj.width(), proj.height());  // cleared: starts from this frame's visible set
+  std::vector<int32_t> front_cells = front();
+  if (front_cells.empty()) return st;  // PLP finished the frustum: nothing to query, no depth
   auto draw_new_depth = [&] {
     for (; depth_drawn_ < draw_nodes_.size(); ++depth_drawn_)
       draw_node(draw_nodes_[depth_drawn_], depth);
   };
   draw_new_depth();
-  std::vector<int32_t> front_cells = front();
   heap_ = {};
   // One pass over the front: the cells that show go to `shown`, the others to `rest`, both in
   // front order.

@@ -53,8 +53,8 @@ class Plp {
   // and simply projects more cells).
   using DrawNodeFn = std::function<void(int32_t node, DepthIdBuffer& depth)>;
   // cPLP after Run: draws the depth of the visible set, then ID passes over the front until
-  // no front cell shows. `depth` is cleared first. `margin` grows box rectangles (>= the splat
-  // radius in pixels + 1).
+  // no front cell shows (nothing, when PLP left no front). `depth` is cleared first. `margin` grows
+  // box rectangles (>= the splat radius in pixels + 1).
   CplpStats Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
                          const DrawNodeFn& draw_node, CplpMethod method = CplpMethod::kQueries);
 

@@ -436,8 +436,8 @@ int Run(int argc, char** argv) {
   std::printf(
       "| visibility | budget | frame ms (median) | points drawn | nodes drawn | cPLP passes | "
       "accuracy | accuracy (foreground) | surface accuracy | surface accuracy (foreground) | "
-      "colour PSNR dB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "colour PSNR dB | visibility ms | draw ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Mode& m : modes) {
     viewer::RenderSettings s = base;
     s.visibility = m.visibility;
@@ -448,11 +448,11 @@ int Run(int argc, char** argv) {
       std::fprintf(stderr, "viewer_bench: %s\n", r.error().message.c_str());
       return 1;
     }
-    std::vector<double> ms, pts, nodes, passes, acc, accf, surf, surff, psnr;
+    std::vector<double> ms, pts, nodes, passes, acc, accf, surf, surff, psnr, vis_ms, draw_ms;
     for (size_t k = 0; k < vs.size(); ++k) {
       std::fprintf(stderr, "\rviewer_bench: %s %llu, view %zu/%zu   ", m.name.c_str(),
                    (unsigned long long)m.budget, k + 1, vs.size());
-      double best = 1e300;
+      double best = 1e300, best_vis = 0, best_draw = 0;
       viewer::FrameStats last;
       for (int rep = 0; rep < reps; ++rep) {
         // The last repetition also renders the exact frame and compares (after its own time).
@@ -462,10 +462,16 @@ int Run(int argc, char** argv) {
           std::fprintf(stderr, "\nviewer_bench: %s\n", f.error().message.c_str());
           return 1;
         }
-        best = std::min(best, f->frame_ms);
+        if (f->frame_ms < best) {
+          best = f->frame_ms;
+          best_vis = f->visibility_ms;
+          best_draw = f->draw_ms;
+        }
         last = *f;
       }
       ms.push_back(best);
+      vis_ms.push_back(best_vis);
+      draw_ms.push_back(best_draw);
       pts.push_back(double(last.points_drawn));
       nodes.push_back(double(last.nodes_drawn));
       passes.push_back(last.cplp_passes);
@@ -477,10 +483,12 @@ int Run(int argc, char** argv) {
     }
     std::fprintf(stderr, "\n");
     const std::string budget = m.visibility == "frustum" ? "-" : std::to_string(m.budget);
-    std::printf("| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f | %.4f | %.4f | %.1f |\n",
-                m.name.c_str(), budget.c_str(), Median(ms), Median(pts), Median(nodes),
-                Median(passes), Median(acc), Median(accf), Median(surf), Median(surff),
-                Median(psnr));
+    std::printf(
+        "| %s | %s | %.1f | %.0f | %.0f | %.0f | %.4f | %.4f | %.4f | %.4f | %.1f | %.1f | %.1f "
+        "|\n",
+        m.name.c_str(), budget.c_str(), Median(ms), Median(pts), Median(nodes), Median(passes),
+        Median(acc), Median(accf), Median(surf), Median(surff), Median(psnr), Median(vis_ms),
+        Median(draw_ms));
     std::fflush(stdout);
     rows.push_back({{"mode", m.name},
                     {"visibility", m.visibility},
@@ -498,6 +506,8 @@ int Run(int argc, char** argv) {
                     {"accuracy_surface_foreground_median", Median(surff)},
                     {"accuracy_surface", surf},
                     {"color_psnr_median", Median(psnr)},
+                    {"visibility_ms_median", Median(vis_ms)},
+                    {"draw_ms_median", Median(draw_ms)},
                     {"points_drawn", pts}});
   }
   if (!bare_ms.empty()) {

@@ -23,7 +23,7 @@ pw_add_test(e2e_convert_test SOURCES convert_e2e_test.cpp
             DEPS pw::io nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 120)
 add_dependencies(e2e_convert_test pw-prep)
 # End-to-end tests/bench/building_gen: a tiny building read back by the LAS reader (counts,
-# bounds, closed floors, determinism, bad arguments).
+# bounds, closed floors, determinism, views inside rooms, bad arguments).
 pw_add_test(e2e_building_gen_test SOURCES building_gen_e2e_test.cpp
-            DEPS pw::io nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 120)
+            DEPS pw::io pw::viewer nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 120)
 add_dependencies(e2e_building_gen_test building_gen)

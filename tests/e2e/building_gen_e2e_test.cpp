@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/reader.h"
+#include "viewer/camera_path.h"
 
 namespace pw::io {
 namespace {
@@ -132,9 +133,29 @@ TEST_F(BuildingGen, DeterministicForASeed) {
   EXPECT_LT(same_ac, a->size() / 100);
 }
 
+TEST_F(BuildingGen, ViewsAreInsideRooms) {
+  std::string err;
+  ASSERT_EQ(Gen("--dry-run --floors 3 --rooms 12 --views 30 " + dir_ + "/v.path", nullptr, &err), 0)
+      << err;
+  auto path = viewer::ReadCameraPath(dir_ + "/v.path");
+  ASSERT_TRUE(path.ok()) << path.error().message;
+  ASSERT_EQ(path->keys.size(), 30u);
+  for (const auto& k : path->keys) {
+    const core::Vec3d& p = k.position;
+    // Two rows of 2 rooms (4 x 5 m) per floor either side of the 2 m corridor (y 5-7).
+    EXPECT_GT(p.x, 0.5);
+    EXPECT_LT(p.x, 2 * 4.0 - 0.5);
+    EXPECT_TRUE((p.y > 0.5 && p.y < 4.5) || (p.y > 7.5 && p.y < 11.5)) << p.y;
+    const double above = std::fmod(p.z, 3.2);
+    EXPECT_GE(above, 1.3 - 1e-9);
+    EXPECT_LE(above, 1.8 + 1e-9);
+    EXPECT_LT(p.z, 3 * 3.2);
+  }
+}
+
 TEST_F(BuildingGen, BadArgumentsGiveOneLineAndExit2) {
   for (const char* args : {"x.las --spacing 0", "x.las --floors two", "x.las --rooms 1",
-                           "x.las --bogus", "", "x.las --spacing"}) {
+                           "x.las --bogus", "", "x.las --spacing", "x.las --views 3"}) {
     std::string err;
     EXPECT_EQ(Gen(args, nullptr, &err), 2) << args;
     EXPECT_NE(err.find("building_gen: "), std::string::npos) << args << ": " << err;

@@ -698,5 +698,31 @@ TEST(Plp, AdaptiveDepthSplatsLetASparseWallOcclude) {
   }
 }
 
+// cPLP after a PLP that finished the frustum (empty front) draws no depth and runs no pass;
+// with a front left it draws the visible set first.
+TEST(Plp, ConservativeWithoutFrontDrawsNothing) {
+  auto m = Grid(3, 20);
+  auto cells = Cells::Build(m.nodes).value();
+  Plp plp(cells);
+  auto v = MakeView({4, 4, 4}, {8, 7, 6});
+  Projector proj(v, v.frustum(), 64, 48);
+  int drawn = 0;
+  auto count = [&](int32_t, DepthIdBuffer&) { ++drawn; };
+  DepthIdBuffer depth;
+  plp.Run(v, v.frustum(), {~0ull, 1.0, Priority::kSolidity});
+  ASSERT_TRUE(plp.front().empty());
+  const auto nodes = plp.draw_nodes();
+  CplpStats st = plp.Conservative(proj, 1, depth, count);
+  EXPECT_EQ(st.passes, 0);
+  EXPECT_EQ(drawn, 0);
+  EXPECT_EQ(plp.draw_nodes(), nodes);
+  EXPECT_EQ(depth.width, 64);  // cleared to the frame's size all the same
+  plp.Run(v, v.frustum(), {200, 1.0, Priority::kSolidity});
+  ASSERT_FALSE(plp.front().empty());
+  st = plp.Conservative(proj, 1, depth, count);
+  EXPECT_GE(st.passes, 1);
+  EXPECT_EQ(drawn, int(plp.draw_nodes().size()));
+}
+
 }  // namespace
 }  // namespace pw::visibility
