@@ -125,7 +125,9 @@ def scale_page(out_md, out_png, load, runs):
         "",
         f"- machine: {machine()}",
         f"- date: {datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
-        f"- load average (1, 5, 15 min) at the start of each run: {load or 'not recorded'}",
+        f"- load average (1, 5, 15 min) at the start of each run: "
+        f"{'; '.join(load.split(';')) if load else 'not recorded'} (a shared machine: frame "
+        "times vary with the load; compare rows of the same run)",
         "",
     ]
     for r in runs:
