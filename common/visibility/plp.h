@@ -53,8 +53,8 @@ class Plp {
   // and simply projects more cells).
   using DrawNodeFn = std::function<void(int32_t node, DepthIdBuffer& depth)>;
   // cPLP after Run: draws the depth of the visible set, then ID passes over the front until
-  // no front cell shows. `depth` is cleared first. `margin` grows box rectangles (>= the splat
-  // radius in pixels + 1).
+  // no front cell shows (nothing, when PLP left no front). `depth` is cleared first. `margin` grows
+  // box rectangles (>= the splat radius in pixels + 1).
   CplpStats Conservative(const Projector& proj, int margin, DepthIdBuffer& depth,
                          const DrawNodeFn& draw_node, CplpMethod method = CplpMethod::kQueries);
 
@@ -83,9 +83,10 @@ class Plp {
   FrustumCuller culler_;
   PlpOptions opt_;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap_;
-  std::vector<uint8_t> state_;
-  std::vector<int> layer_;
-  std::vector<double> acc_;
+  std::vector<uint8_t> state_;    // kClean except for the cells in touched_
+  std::vector<int32_t> touched_;  // cells whose state this frame set (reset by the next Run)
+  std::vector<int> layer_;        // valid where state_ is not kClean
+  std::vector<double> acc_;       // valid where state_ is not kClean
   std::vector<uint32_t> node_mark_;
   uint32_t epoch_ = 0;
   uint64_t stamp_ = 0, cost_ = 0;
