@@ -383,14 +383,19 @@ class LasWriter final : public PointWriter {
   core::Status CloseLaz() {
     if (count_ > UINT32_MAX)
       return core::Fail(sink_->path(), ": LAZ output (LAS 1.2) holds at most 2^32 - 1 points");
-    uint8_t h[227];
-    double scale[3] = {opts_.las_scale, opts_.las_scale, opts_.las_scale}, mn[3], mx[3];
+    LazHeader f;
+    f.point_format = color_ ? 2 : 0;
+    f.record_length = static_cast<uint16_t>(RecordLength());
+    f.point_offset = point_offset_;
+    f.points = count_;
     for (int a = 0; a < 3; ++a) {
-      mx[a] = count_ ? hi_[a] * opts_.las_scale + offset_[a] : 0;
-      mn[a] = count_ ? lo_[a] * opts_.las_scale + offset_[a] : 0;
+      f.scale[a] = opts_.las_scale;
+      f.offset[a] = offset_[a];
+      f.max[a] = count_ ? hi_[a] * opts_.las_scale + offset_[a] : 0;
+      f.min[a] = count_ ? lo_[a] * opts_.las_scale + offset_[a] : 0;
     }
-    FillLazHeader(h, color_ ? 2 : 0, static_cast<uint16_t>(RecordLength()), point_offset_, count_,
-                  scale, offset_, mn, mx);
+    uint8_t h[227];
+    FillLazHeader(h, f);
     PW_TRY(sink_->WriteAt(0, h, sizeof h));
     return sink_->Commit();
   }

@@ -1,7 +1,7 @@
 // Internal to pw::io: LAZ (LASzip-compressed LAS) point records, docs/formats/laz.md.
 // LazDecoder turns the compressed point data of a LAZ file back into the uncompressed LAS point
-// records, chunk by chunk and with bounded memory; LazRecordWriter writes LAS 1.2 point records
-// (formats 0-3 plus extra bytes) as LAZ with compressor 2.
+// records, chunk by chunk and with bounded memory; LazRecordWriter writes LAS point records as
+// LAZ (formats 0-3 with compressor 2, 6-8 with compressor 3).
 #pragma once
 
 #include <cstdint>
@@ -119,19 +119,28 @@ class LazDecoder {
   std::deque<std::future<ChunkOut>> jobs_;  // last: destroyed (waited for) first
 };
 
-// Writes LAS point records (formats 0-3, record = items POINT10 [GPSTIME11] [RGB12] [BYTE])
-// compressed with compressor 2 into a sink, from the current sink position on.
+// Writes LAS point records compressed into a sink, from the current sink position on: formats
+// 0-3 (items POINT10 [GPSTIME11] [RGB12] [BYTE] v2) with compressor 2, formats 6-8 (POINT14
+// [RGB14 | RGBNIR14] [BYTE14] v3) with compressor 3. A chunk ends after chunk_size records or,
+// with chunk_size = kLazVariableChunks, only at EndChunk (COPC: one chunk per node).
 class LazRecordWriter {
  public:
   LazRecordWriter(Sink& sink, int point_format, uint16_t record_length, uint32_t chunk_size);
+  ~LazRecordWriter();
   // Empty when the format/length pair can be written, else why not.
   static std::string Problem(int point_format, uint16_t record_length);
   LazVlr vlr() const;
   // Starts the point data (the 8-byte chunk table offset is written as a placeholder).
   core::Status Begin();
   core::Status Write(const uint8_t* records, size_t n);
+  // Ends the current chunk (nothing when it is empty).
+  core::Status EndChunk();
   // Flushes the last chunk and writes the chunk table.
   core::Status Finish();
+  // The chunks written so far: the first starts at first_chunk_offset(), each follows the last.
+  uint64_t first_chunk_offset() const { return data_start_ + 8; }
+  const std::vector<uint32_t>& chunk_bytes() const { return chunk_bytes_; }
+  const std::vector<uint32_t>& chunk_counts() const { return chunk_counts_; }
 
  private:
   core::Status FlushChunk();
@@ -141,6 +150,8 @@ class LazRecordWriter {
   uint32_t chunk_size_;
   std::vector<laz::Item> items_;
   std::vector<std::unique_ptr<laz::PointwiseItem>> coders_;
+  std::unique_ptr<laz::LayeredEncoder> layered_;
+  std::vector<uint8_t> pending_;  // layered: the records of the current chunk
   std::vector<size_t> offsets_;
   std::vector<uint8_t> out_;
   laz::Encoder enc_;
@@ -169,15 +180,30 @@ class LasRecordReader {
 };
 core::Result<std::unique_ptr<LasRecordReader>> OpenLasRecordReader(std::unique_ptr<Source> src);
 
-// The start of a LAZ file written by pointwall: a 227-byte LAS 1.2 header (zeros, filled by
-// FillLazHeader at the end) and the LASzip VLR. Returns the offset to the point data.
-core::Result<uint32_t> WriteLazPreamble(Sink& sink, const LazVlr& vlr);
-// The LAS 1.2 header of such a file; bounds as min/max x, y, z.
-void FillLazHeader(uint8_t* h, int point_format, uint16_t record_length, uint32_t point_offset,
-                   uint64_t points, const double* scale, const double* offset, const double* min,
-                   const double* max);
-// Writes LAS point records (formats 0-3) as a LAZ file (compressor 2) with the given scale and
-// offset; the header bounds are those of the records.
+// One VLR record (54-byte header + payload).
+std::vector<uint8_t> MakeLasVlr(const char* user_id, uint16_t record_id, const char* description,
+                                const std::vector<uint8_t>& payload);
+// The start of a LAZ file written by pointwall: a header of zeros (227 bytes for LAS 1.2, 375
+// for LAS 1.4; filled by FillLazHeader at the end), the VLRs `before` (whole records, from
+// MakeLasVlr) and the LASzip VLR. Returns the offset to the point data.
+core::Result<uint32_t> WriteLazPreamble(Sink& sink, const LazVlr& vlr, uint16_t header_size = 227,
+                                        const std::vector<std::vector<uint8_t>>& before = {});
+// The header fields of such a file. Point formats 0-5 get a LAS 1.2 header (227 bytes), 6-10 a
+// LAS 1.4 one (375 bytes, 64-bit counts, the EVLR fields).
+struct LazHeader {
+  int point_format = 0;
+  uint16_t record_length = 0;
+  uint32_t point_offset = 0, vlr_count = 1;
+  uint64_t points = 0;
+  double scale[3] = {1, 1, 1}, offset[3] = {0, 0, 0}, min[3] = {0, 0, 0}, max[3] = {0, 0, 0};
+  uint64_t evlr_offset = 0;
+  uint32_t evlr_count = 0;
+  uint16_t header_size() const { return point_format >= 6 ? 375 : 227; }
+};
+// Writes header_size() bytes at h; bounds as min/max x, y, z.
+void FillLazHeader(uint8_t* h, const LazHeader& f);
+// Writes LAS point records (formats 0-3 with compressor 2, 6-8 with compressor 3) as a LAZ file
+// with the given scale and offset; the header bounds are those of the records.
 core::Status WriteLazFile(const std::string& path, const LasRecordInfo& info,
                           const uint8_t* records, uint64_t count, uint32_t chunk_size = 50000);
 

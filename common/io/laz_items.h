@@ -85,4 +85,18 @@ class LayeredDecoder {
   size_t layer_count_ = 0;
 };
 
+// The layered LAS 1.4 point encoder (the decoder's mirror), items as for LayeredDecoder.
+class LayeredEncoder {
+ public:
+  explicit LayeredEncoder(const std::vector<Item>& items);
+  ~LayeredEncoder();
+  // Appends one chunk of n >= 1 records: the raw first record, n, the layer sizes, the layers.
+  // Layers whose field is the same in all n records stay empty.
+  void EncodeChunk(const uint8_t* records, size_t n, std::vector<uint8_t>& out);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 }  // namespace pw::io::laz

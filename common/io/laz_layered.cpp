@@ -1,5 +1,5 @@
-// The layered LAS 1.4 decoder of compressor 3: POINT14 v3, RGB14 v3, RGBNIR14 v3, BYTE14 v3
-// (docs/formats/laz.md, "Layered items").
+// The layered LAS 1.4 decoder and encoder of compressor 3: POINT14 v3, RGB14 v3, RGBNIR14 v3,
+// BYTE14 v3 (docs/formats/laz.md, "Layered items").
 #include <array>
 #include <string>
 
@@ -90,9 +90,9 @@ enum Layer { kXY, kZ, kClass, kFlags, kIntensity, kScanAngle, kUserData, kPointS
 
 class Lazy {
  public:
-  Lazy(size_t n, uint32_t symbols) : m_(n), symbols_(symbols) {}
+  Lazy(size_t n, uint32_t symbols, bool dec) : m_(n), symbols_(symbols), dec_(dec) {}
   SymbolModel& operator[](size_t i) {
-    if (!m_[i]) m_[i] = std::make_unique<SymbolModel>(symbols_, true);
+    if (!m_[i]) m_[i] = std::make_unique<SymbolModel>(symbols_, dec_);
     return *m_[i];
   }
   void Init() {
@@ -103,35 +103,36 @@ class Lazy {
  private:
   std::vector<std::unique_ptr<SymbolModel>> m_;
   uint32_t symbols_;
+  bool dec_;
 };
 
 // Models and state of one scanner channel.
 struct Context {
-  explicit Context(size_t nbytes)
-      : changed{SymbolModel(128, true), SymbolModel(128, true), SymbolModel(128, true),
-                SymbolModel(128, true), SymbolModel(128, true), SymbolModel(128, true),
-                SymbolModel(128, true), SymbolModel(128, true)},
-        scanner_channel(3, true),
-        number_of_returns(16, 16),
-        return_number(16, 16),
-        return_number_gps_same(13, true),
-        ic_dx(true, 32, 2),
-        ic_dy(true, 32, 22),
-        ic_z(true, 32, 20),
-        classification(64, 256),
-        flags(64, 64),
-        user_data(64, 256),
-        ic_intensity(true, 16, 4),
-        ic_scan_angle(true, 16, 2),
-        ic_psid(true, 16),
-        gps_multi(kMultiTotal, true),
-        gps_zero(5, true),
-        ic_gps(true, 32, 9),
-        rgb(true),
-        nir_used(4, true),
-        nir_diff{SymbolModel(256, true), SymbolModel(256, true)},
+  Context(size_t nbytes, bool dec)
+      : changed{SymbolModel(128, dec), SymbolModel(128, dec), SymbolModel(128, dec),
+                SymbolModel(128, dec), SymbolModel(128, dec), SymbolModel(128, dec),
+                SymbolModel(128, dec), SymbolModel(128, dec)},
+        scanner_channel(3, dec),
+        number_of_returns(16, 16, dec),
+        return_number(16, 16, dec),
+        return_number_gps_same(13, dec),
+        ic_dx(dec, 32, 2),
+        ic_dy(dec, 32, 22),
+        ic_z(dec, 32, 20),
+        classification(64, 256, dec),
+        flags(64, 64, dec),
+        user_data(64, 256, dec),
+        ic_intensity(dec, 16, 4),
+        ic_scan_angle(dec, 16, 2),
+        ic_psid(dec, 16),
+        gps_multi(kMultiTotal, dec),
+        gps_zero(5, dec),
+        ic_gps(dec, 32, 9),
+        rgb(dec),
+        nir_used(4, dec),
+        nir_diff{SymbolModel(256, dec), SymbolModel(256, dec)},
         last_bytes(nbytes) {
-    for (size_t i = 0; i < nbytes; ++i) bytes.emplace_back(256, true);
+    for (size_t i = 0; i < nbytes; ++i) bytes.emplace_back(256, dec);
   }
 
   void Init(const P14& p, const uint16_t* rgbn, const uint8_t* extra) {
@@ -211,7 +212,7 @@ struct LayeredDecoder::Impl {
   uint32_t cur = 0;
 
   Context& Ensure(uint32_t c) {
-    if (!ctx[c]) ctx[c] = std::make_unique<Context>(nbytes);
+    if (!ctx[c]) ctx[c] = std::make_unique<Context>(nbytes, true);
     return *ctx[c];
   }
 
@@ -412,6 +413,255 @@ struct LayeredDecoder::Impl {
   }
 };
 
+struct LayeredEncoder::Impl {
+  int rgb_layers = 0;
+  size_t rgb_off = 0, bytes_off = 0, nbytes = 0, record = 0, layers = 0;
+  std::vector<std::vector<uint8_t>> buf;
+  std::vector<Encoder> enc;
+  std::vector<bool> changed;
+  std::vector<std::unique_ptr<Context>> ctx;
+  uint32_t cur = 0;
+
+  Context& Ensure(uint32_t c) {
+    if (!ctx[c]) ctx[c] = std::make_unique<Context>(nbytes, false);
+    return *ctx[c];
+  }
+
+  // Starts a new time sequence with t (the mirror of the decoder's Full).
+  void Full(Context& c, Encoder& e, int64_t t) {
+    auto hi = [](int64_t v) {
+      return static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(v) >> 32));
+    };
+    c.ic_gps.Compress(e, hi(c.g_time[c.g_last]), hi(t), 8);
+    e.WriteInt(static_cast<uint32_t>(static_cast<uint64_t>(t)));
+    c.g_next = (c.g_next + 1) & 3;
+    c.g_last = c.g_next;
+    c.g_time[c.g_last] = t;
+    c.g_diff[c.g_last] = 0;
+    c.g_extreme[c.g_last] = 0;
+  }
+
+  void EncodeGps(Context& c, int64_t t) {
+    Encoder& e = enc[kGps];
+    auto diff_to = [&](uint32_t seq, int32_t* d) {
+      auto d64 =
+          static_cast<int64_t>(static_cast<uint64_t>(t) - static_cast<uint64_t>(c.g_time[seq]));
+      *d = static_cast<int32_t>(d64);
+      return d64 == *d;
+    };
+    auto other = [&](int32_t* d) -> uint32_t {
+      for (uint32_t i = 1; i < 4; ++i)
+        if (diff_to((c.g_last + i) & 3, d)) return i;
+      return 0;
+    };
+    for (int hop = 0; hop < 4; ++hop) {
+      uint32_t& last = c.g_last;
+      int32_t d = 0;
+      bool fits = diff_to(last, &d);
+      if (c.g_diff[last] == 0) {
+        if (fits) {
+          e.EncodeSymbol(c.gps_zero, 0);
+          c.ic_gps.Compress(e, 0, d, 0);
+          c.g_diff[last] = d;
+          c.g_extreme[last] = 0;
+          c.g_time[last] = t;
+          return;
+        }
+        int32_t od = 0;
+        if (uint32_t i = other(&od); i && hop < 3) {
+          e.EncodeSymbol(c.gps_zero, i + 1);
+          last = (last + i) & 3;
+          continue;
+        }
+        e.EncodeSymbol(c.gps_zero, 1);
+        Full(c, e, t);
+        return;
+      }
+      if (fits) {
+        double q = static_cast<double>(d) / static_cast<double>(c.g_diff[last]);
+        q = q >= 0 ? q + 0.5 : q - 0.5;
+        q = q > 1e6 ? 1e6 : (q < -1e6 ? -1e6 : q);
+        auto multi = static_cast<int32_t>(q);
+        auto extreme = [&] {
+          if (++c.g_extreme[last] > 3) {
+            c.g_diff[last] = d;
+            c.g_extreme[last] = 0;
+          }
+        };
+        int32_t gd = c.g_diff[last];
+        if (multi == 1) {
+          e.EncodeSymbol(c.gps_multi, 1);
+          c.ic_gps.Compress(e, gd, d, 1);
+          c.g_extreme[last] = 0;
+        } else if (multi > 0 && multi < kMulti) {
+          e.EncodeSymbol(c.gps_multi, static_cast<uint32_t>(multi));
+          c.ic_gps.Compress(e, MulWrap(multi, gd), d, multi < 10 ? 2 : 3);
+        } else if (multi >= kMulti) {
+          e.EncodeSymbol(c.gps_multi, static_cast<uint32_t>(kMulti));
+          c.ic_gps.Compress(e, MulWrap(kMulti, gd), d, 4);
+          extreme();
+        } else if (multi < 0 && multi > kMultiMinus) {
+          e.EncodeSymbol(c.gps_multi, static_cast<uint32_t>(kMulti - multi));
+          c.ic_gps.Compress(e, MulWrap(multi, gd), d, 5);
+        } else if (multi < 0) {
+          e.EncodeSymbol(c.gps_multi, static_cast<uint32_t>(kMulti - kMultiMinus));
+          c.ic_gps.Compress(e, MulWrap(kMultiMinus, gd), d, 6);
+          extreme();
+        } else {
+          e.EncodeSymbol(c.gps_multi, 0);
+          c.ic_gps.Compress(e, 0, d, 7);
+          extreme();
+        }
+        c.g_time[last] = t;
+        return;
+      }
+      int32_t od = 0;
+      if (uint32_t i = other(&od); i && hop < 3) {
+        e.EncodeSymbol(c.gps_multi, kMultiCodeFull + i);
+        last = (last + i) & 3;
+        continue;
+      }
+      e.EncodeSymbol(c.gps_multi, kMultiCodeFull);
+      Full(c, e, t);
+      return;
+    }
+  }
+
+  void Encode(const uint8_t* rec) {
+    P14 np;
+    np.FromRaw(rec);
+    Context* c = ctx[cur].get();
+    Encoder& exy = enc[kXY];
+    const P14& lp = c->last;
+    uint32_t lpr = (lp.ret == 1 ? 1 : 0) + (lp.ret >= lp.nret ? 2 : 0) + (lp.gps_change ? 4 : 0);
+    // The decoder switches the context before it reads the other changes: compare with the
+    // record of the channel's context.
+    const uint32_t ch = np.channel;
+    const bool ch_change = ch != cur;
+    Context* nc = c;
+    if (ch_change) {
+      Context& n = Ensure(ch);
+      if (n.unused) n.Init(c->last, c->last_rgb, c->last_bytes.data());
+      nc = &n;
+    }
+    P14& p = nc->last;
+    const bool psid_change = np.psid != p.psid;
+    const bool gps_change = np.gps != p.gps;
+    const bool angle_change = np.scan_angle != p.scan_angle;
+    const uint32_t last_n = p.nret, last_r = p.ret, n = np.nret, r = np.ret;
+    uint32_t cv = (uint32_t{ch_change} << 6) | (uint32_t{psid_change} << 5) |
+                  (uint32_t{gps_change} << 4) | (uint32_t{angle_change} << 3) |
+                  (uint32_t{n != last_n} << 2);
+    if (r != last_r) cv |= r == (last_r + 1) % 16 ? 1 : (r == (last_r + 15) % 16 ? 2 : 3);
+    exy.EncodeSymbol(c->changed[lpr], cv);
+    if (ch_change) exy.EncodeSymbol(c->scanner_channel, (ch + 3 - cur) % 4);
+    cur = ch;
+    c = nc;
+    if (cv & 4) exy.EncodeSymbol(c->number_of_returns[last_n], n);
+    if ((cv & 3) == 3) {
+      if (gps_change)
+        exy.EncodeSymbol(c->return_number[last_r], r);
+      else
+        exy.EncodeSymbol(c->return_number_gps_same, (r + 32 - last_r - 2) % 16);
+    }
+    uint32_t m = kMap6[n][r];
+    uint32_t l = Level8(n, r);
+    uint32_t cpr = (r == 1 ? 2 : 0) + (r >= n ? 1 : 0);
+    uint32_t g = gps_change ? 1 : 0;
+
+    auto dx = static_cast<int32_t>(static_cast<uint32_t>(np.x) - static_cast<uint32_t>(p.x));
+    c->ic_dx.Compress(exy, c->mx[(m << 1) | g].Get(), dx, n == 1);
+    c->mx[(m << 1) | g].Add(dx);
+    uint32_t k = c->ic_dx.k();
+    auto dy = static_cast<int32_t>(static_cast<uint32_t>(np.y) - static_cast<uint32_t>(p.y));
+    c->ic_dy.Compress(exy, c->my[(m << 1) | g].Get(), dy, (n == 1) + (k < 20 ? ZeroBit0(k) : 20));
+    c->my[(m << 1) | g].Add(dy);
+
+    if (changed[kZ]) {
+      k = (c->ic_dx.k() + c->ic_dy.k()) / 2;
+      c->ic_z.Compress(enc[kZ], c->last_z[l], np.z, (n == 1) + (k < 18 ? ZeroBit0(k) : 18));
+      c->last_z[l] = np.z;
+    }
+    if (changed[kClass]) {
+      uint32_t ccc = ((p.classification & 0x1F) << 1) + (cpr == 3 ? 1 : 0);
+      enc[kClass].EncodeSymbol(c->classification[ccc], np.classification);
+    }
+    if (changed[kFlags]) {
+      uint32_t lf = (p.edge << 5) | (p.scan_dir << 4) | p.class_flags;
+      enc[kFlags].EncodeSymbol(c->flags[lf], (np.edge << 5) | (np.scan_dir << 4) | np.class_flags);
+    }
+    if (changed[kIntensity]) {
+      uint32_t idx = (cpr << 1) | g;
+      c->ic_intensity.Compress(enc[kIntensity], c->last_intensity[idx], np.intensity, cpr);
+      c->last_intensity[idx] = np.intensity;
+    }
+    if (changed[kScanAngle] && angle_change)
+      c->ic_scan_angle.Compress(enc[kScanAngle], p.scan_angle, np.scan_angle, g);
+    if (changed[kUserData])
+      enc[kUserData].EncodeSymbol(c->user_data[p.user_data / 4], np.user_data);
+    if (changed[kPointSource] && psid_change)
+      c->ic_psid.Compress(enc[kPointSource], p.psid, np.psid);
+    if (changed[kGps] && gps_change) EncodeGps(*c, np.gps);
+    p = np;
+    p.gps_change = gps_change;
+
+    if (rgb_layers) {
+      const size_t L = 9;
+      uint16_t now[4] = {0, 0, 0, 0};
+      std::memcpy(now, rec + rgb_off, rgb_layers == 2 ? 8 : 6);
+      if (changed[L]) {
+        c->rgb.Encode(enc[L], c->last_rgb, now);
+        std::memcpy(c->last_rgb, now, 6);
+      }
+      if (rgb_layers == 2 && changed[L + 1]) {
+        Encoder& e = enc[L + 1];
+        uint16_t last = c->last_rgb[3], v = now[3];
+        uint32_t sym =
+            ((last & 0xFF) != (v & 0xFF) ? 1u : 0u) | ((last >> 8) != (v >> 8) ? 2u : 0u);
+        e.EncodeSymbol(c->nir_used, sym);
+        if (sym & 1) e.EncodeSymbol(c->nir_diff[0], Fold((v & 255) - (last & 255)));
+        if (sym & 2) e.EncodeSymbol(c->nir_diff[1], Fold((v >> 8) - (last >> 8)));
+        c->last_rgb[3] = v;
+      }
+    }
+    const size_t B = 9 + static_cast<size_t>(rgb_layers);
+    for (size_t i = 0; i < nbytes; ++i) {
+      if (!changed[B + i]) continue;
+      uint8_t v = rec[bytes_off + i];
+      enc[B + i].EncodeSymbol(c->bytes[i], Fold(v - c->last_bytes[i]));
+      c->last_bytes[i] = v;
+    }
+  }
+
+  // Which layers vary within the chunk: a layer whose field has the value of the first record
+  // in every record stays empty (the decoder then keeps that value).
+  void FindChanged(const uint8_t* recs, size_t n) {
+    auto varies = [&](size_t off, size_t len, uint8_t mask = 0xFF) {
+      for (size_t i = 1; i < n; ++i) {
+        const uint8_t* a = recs + off;
+        const uint8_t* b = recs + i * record + off;
+        for (size_t j = 0; j < len; ++j)
+          if ((a[j] ^ b[j]) & mask) return true;
+      }
+      return false;
+    };
+    changed.assign(layers, false);
+    changed[kXY] = true;
+    changed[kZ] = varies(8, 4);
+    changed[kClass] = varies(16, 1);
+    changed[kFlags] = varies(15, 1, 0xCF);
+    changed[kIntensity] = varies(12, 2);
+    changed[kScanAngle] = varies(18, 2);
+    changed[kUserData] = varies(17, 1);
+    changed[kPointSource] = varies(20, 2);
+    changed[kGps] = varies(22, 8);
+    if (rgb_layers) changed[9] = varies(rgb_off, 6);
+    if (rgb_layers == 2) changed[10] = varies(rgb_off + 6, 2);
+    for (size_t i = 0; i < nbytes; ++i)
+      changed[9 + size_t(rgb_layers) + i] = varies(bytes_off + i, 1);
+  }
+};
+
 std::string LayeredDecoder::Problem(const std::vector<Item>& items) {
   auto bad = [](const Item& it, const std::string& why) {
     return "item type " + std::to_string(it.type) + " size " + std::to_string(it.size) +
@@ -493,6 +743,57 @@ bool LayeredDecoder::overrun() const {
   for (const auto& i : impl_->in)
     if (i.overrun()) return true;
   return false;
+}
+
+LayeredEncoder::LayeredEncoder(const std::vector<Item>& items) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.record = 30;
+  for (size_t i = 1; i < items.size(); ++i) {
+    if (items[i].type == kRgb14 || items[i].type == kRgbNir14) {
+      m.rgb_layers = items[i].type == kRgb14 ? 1 : 2;
+      m.rgb_off = m.record;
+    } else if (items[i].type == kByte14) {
+      m.nbytes = items[i].size;
+      m.bytes_off = m.record;
+    }
+    m.record += items[i].size;
+  }
+  m.layers = 9 + static_cast<size_t>(m.rgb_layers) + m.nbytes;
+  m.buf.resize(m.layers);
+  m.enc.reserve(m.layers);
+  for (size_t i = 0; i < m.layers; ++i) m.enc.emplace_back(&m.buf[i]);
+  m.ctx.resize(4);
+}
+
+LayeredEncoder::~LayeredEncoder() = default;
+
+void LayeredEncoder::EncodeChunk(const uint8_t* records, size_t n, std::vector<uint8_t>& out) {
+  Impl& m = *impl_;
+  m.FindChanged(records, n);
+  for (size_t i = 0; i < m.layers; ++i) {
+    m.buf[i].clear();
+    if (m.changed[i]) m.enc[i].Init();
+  }
+  P14 p;
+  p.FromRaw(records);
+  uint16_t rgbn[4] = {0, 0, 0, 0};
+  if (m.rgb_layers) std::memcpy(rgbn, records + m.rgb_off, m.rgb_layers == 2 ? 8 : 6);
+  for (auto& c : m.ctx)
+    if (c) c->unused = true;
+  m.cur = p.channel;
+  m.Ensure(m.cur).Init(p, rgbn, records + m.bytes_off);
+  for (size_t i = 1; i < n; ++i) m.Encode(records + i * m.record);
+  for (size_t i = 0; i < m.layers; ++i)
+    if (m.changed[i]) m.enc[i].Done();
+  out.insert(out.end(), records, records + m.record);
+  auto put32 = [&](uint32_t v) {
+    uint8_t b[4];
+    St(b, v);
+    out.insert(out.end(), b, b + 4);
+  };
+  put32(static_cast<uint32_t>(n));
+  for (size_t i = 0; i < m.layers; ++i) put32(static_cast<uint32_t>(m.buf[i].size()));
+  for (size_t i = 0; i < m.layers; ++i) out.insert(out.end(), m.buf[i].begin(), m.buf[i].end());
 }
 
 }  // namespace pw::io::laz

@@ -1,6 +1,7 @@
 // Streaming point writers: binary PLY, LAS 1.4, rtpi (and ASCII PLY/XYZ for people).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -31,5 +32,20 @@ class PointWriter {
 // Chooses the format from the extension: .ply, .las, .rtpi, .xyz.
 core::Result<std::unique_ptr<PointWriter>> CreatePointWriter(const std::string& path,
                                                              const WriterOptions& options);
+
+// The point records of a LAS or LAZ file written as LAZ, bit for bit: formats 0-3 with LAZ
+// compressor 2 (LAS 1.2 header), 6-8 with compressor 3 (LAS 1.4 header). Scale, offset, bounds,
+// global encoding, return counts and the VLRs (except the LASzip and COPC ones) are copied,
+// EVLRs are not.
+// Empty when `in` can be copied so (a LAS/LAZ file of those formats), else why not.
+std::string LasToLazProblem(const std::string& in);
+struct LasToLazSummary {
+  uint64_t points = 0;
+  int point_format = 0;
+  int compressor = 0;
+  uint32_t vlrs_copied = 0;
+};
+core::Result<LasToLazSummary> CopyLasToLaz(const std::string& in, const std::string& out,
+                                           const std::function<void(uint64_t done)>& progress = {});
 
 }  // namespace pw::io

@@ -1,4 +1,5 @@
 // info and convert: any scan file or model (docs/tools/pw-prep.md).
+#include <cctype>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -46,6 +47,40 @@ std::string BoxText(const core::Box3d& b) {
   std::snprintf(s, sizeof s, "(%.6f, %.6f, %.6f) .. (%.6f, %.6f, %.6f)", b.min.x, b.min.y, b.min.z,
                 b.max.x, b.max.y, b.max.z);
   return s;
+}
+
+bool IsLaz(const std::string& path) {
+  if (path.size() < 4) return false;
+  std::string ext = path.substr(path.size() - 4);
+  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return ext == ".laz";
+}
+
+// LAS/LAZ to LAZ: the point records are kept bit for bit (formats 0-3: compressor 2, 6-8:
+// compressor 3), with the input's scale and offset.
+int CopyLasRecords(const ConvertOpts& o) {
+  core::ProgressLine line(o.progress);
+  auto sum = io::CopyLasToLaz(o.input, o.output, [&](uint64_t done) {
+    line({"converting", done, 0, "points"});
+  });
+  line.Finish();
+  if (!sum.ok()) return ReportError(sum.error());
+  if (o.json) {
+    nlohmann::json j = {{"input", o.input},
+                        {"output", o.output},
+                        {"points", sum->points},
+                        {"records", "copied"},
+                        {"point_format", sum->point_format},
+                        {"laz_compressor", sum->compressor},
+                        {"vlrs_copied", sum->vlrs_copied}};
+    std::printf("%s\n", j.dump().c_str());
+    return 0;
+  }
+  std::printf(
+      "convert: %s -> %s: %llu points (point format %d records copied, LAZ compressor %d)\n",
+      o.input.c_str(), o.output.c_str(), (unsigned long long)sum->points, sum->point_format,
+      sum->compressor);
+  return 0;
 }
 
 int ModelInfo(const InfoOpts& o) {
@@ -226,7 +261,9 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
       app, run, "convert", "Convert between point formats; a model is exported with all its points",
       [](CLI::App& c, ConvertOpts& o) {
         c.add_option("input", o.input, "A scan file or a model directory")->required();
-        c.add_option("-o,--output", o.output, "Output file: .ply, .las, .xyz, .rtpi (by extension)")
+        c.add_option("-o,--output", o.output,
+                     "Output file: .ply, .las, .laz, .xyz, .rtpi (by extension); LAS/LAZ to .laz "
+                     "keeps the point records (formats 0-3: LAZ compressor 2, 6-8: compressor 3)")
             ->required();
         c.add_flag("--ascii", o.ascii, "PLY: write ascii instead of binary");
         c.add_option("--las-scale", o.las_scale, "LAS: coordinate step in metres")
@@ -243,6 +280,9 @@ void RegisterScanCommands(CLI::App& app, RunFn& run) {
         if (o.max_level >= 0 && !octree::IsModelDir(o.input))
           return ReportError(
               {"convert: " + o.input + ": --max-level needs a model directory as input"});
+        if (o.max_level < 0 && IsLaz(o.output) && !octree::IsModelDir(o.input) &&
+            io::LasToLazProblem(o.input).empty())
+          return CopyLasRecords(o);
         auto reader = o.max_level >= 0 ? octree::OpenModelReader(o.input, o.max_level)
                                        : octree::OpenAnyReader(o.input);
         if (!reader.ok()) return ReportError(reader.error());

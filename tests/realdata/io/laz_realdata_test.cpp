@@ -13,6 +13,7 @@
 
 #include "io/laz.h"
 #include "io/reader.h"
+#include "io/writer.h"
 
 namespace pw::io {
 namespace {
@@ -251,6 +252,60 @@ std::vector<ExtraDim> ExtraDims(const std::string& path) {
     p += 54 + len;
   }
   return dims;
+}
+
+// Compressor 3: the LAS 1.4 records (formats 6, 7, 8 with extra bytes; from LAS and from LAZ)
+// written by CopyLasToLaz and decoded again are the source's records, byte for byte; fixed and
+// variable chunks through WriteLazFile too.
+void ExpectCopySame(const std::string& in, int fmt) {
+  auto a = ReadRecords(in);
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  ASSERT_EQ(a->info.point_format, fmt);
+  std::string out = std::filesystem::temp_directory_path() /
+                    ("pw_laz_copy_" + std::to_string(::getpid()) + ".laz");
+  auto sum = CopyLasToLaz(in, out);
+  ASSERT_TRUE(sum.ok()) << sum.error().message;
+  EXPECT_EQ(sum->compressor, 3);
+  EXPECT_EQ(sum->points, a->info.points);
+  auto c = ReadRecords(out);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_NE(c->scan.format_version.find("compressor 3"), std::string::npos);
+  EXPECT_EQ(c->info.version_minor, 4);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(c->info.scale[k], a->info.scale[k]);
+    EXPECT_EQ(c->info.offset[k], a->info.offset[k]);
+  }
+  ASSERT_EQ(c->bytes.size(), a->bytes.size());
+  EXPECT_EQ(FirstDiff(*c, *a), -1) << in;
+  if (fmt == 8) {
+    EXPECT_EQ(ExtraDims(out).size(), ExtraDims(in).size());
+  }
+  // Compressed: under half the uncompressed records (under their size for the small file).
+  EXPECT_LT(std::filesystem::file_size(out), a->bytes.size() / (a->info.points > 10000 ? 2 : 1));
+  std::filesystem::remove(out);
+  auto st = WriteLazFile(out, a->info, a->bytes.data(), a->info.points, 1000);
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  c = ReadRecords(out);
+  std::filesystem::remove(out);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(FirstDiff(*c, *a), -1) << in << " in chunks of 1000";
+}
+
+TEST(LazRealData, Compressor3Format6FromLas) {
+  NEED(las, "laz/test1_4.las");
+  ExpectCopySame(las, 6);
+}
+TEST(LazRealData, Compressor3Format7FromLas) {
+  NEED(las, "laz/autzen_trim_7.las");
+  ExpectCopySame(las, 7);
+}
+TEST(LazRealData, Compressor3Format7FromCopc) {
+  NEED(laz, "laz/1.2-with-color.copc.laz");
+  ExpectCopySame(laz, 7);
+}
+TEST(LazRealData, Compressor3Format8ExtraBytes) {
+  NEED(laz, "laz/las_with_several_extra_byte_bloc.laz");
+  ExpectCopySame(laz, 8);
 }
 
 TEST(LazRealData, Format8ExtraBytes) {

@@ -294,6 +294,190 @@ TEST(LazRoundTrip, PointWriterMatchesLasWriter) {
   }
 }
 
+// ---- compressor 3 (LAS 1.4 formats 6-8, layered) ---------------------------------------------
+
+// Records of formats 6-8 with `extra` extra bytes. constant = true keeps most fields fixed (their
+// layers are empty) and changes a few of them only in the last record of each chunk of `chunk`.
+std::vector<uint8_t> MakeRecords14(int fmt, int extra, size_t n, uint16_t& rl, uint32_t seed,
+                                   bool constant = false, uint32_t chunk = 0) {
+  const uint16_t base = fmt == 6 ? 30 : (fmt == 7 ? 36 : 38);
+  rl = static_cast<uint16_t>(base + extra);
+  std::vector<uint8_t> out(n * rl, 0);
+  std::mt19937 rng(seed);
+  int32_t x = 1000, y = -5000, z = 300;
+  double t = 4.5e8, older = 100.25;
+  uint32_t channel = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint8_t* r = out.data() + i * rl;
+    const bool last_of_chunk = chunk && (i % chunk == chunk - 1 || i + 1 == n);
+    int mode = static_cast<int>(i / 500 % 4);
+    x += static_cast<int32_t>(rng() % (mode == 3 ? 2000000 : 200)) - (mode == 3 ? 1000000 : 100);
+    y += static_cast<int32_t>(rng() % 300) - 120;
+    if (!constant) z += static_cast<int32_t>(rng() % 41) - 20;
+    if (i % 997 == 0) x = static_cast<int32_t>(rng());  // wild jumps
+    Put(r, x);
+    Put(r + 4, y);
+    Put(r + 8, constant && last_of_chunk ? z + 7 : z);
+    Put<uint16_t>(r + 12,
+                  constant ? 77 : static_cast<uint16_t>(rng() % 4 == 0 ? rng() : 300 + i % 7));
+    uint32_t nret = 1 + rng() % 7, ret = 1 + rng() % nret;
+    if (rng() % 40 == 0) ret = rng() % 16, nret = rng() % 16;  // malformed combinations
+    if (constant) ret = nret = 1;
+    r[14] = static_cast<uint8_t>(ret | (nret << 4));
+    if (!constant && rng() % 50 == 0) channel = rng() % 4;  // scanner channel switches
+    uint32_t flags = constant ? 0 : (rng() % 10 == 0 ? rng() % 16 : 2);
+    uint32_t dir = constant ? 1 : (i / 300) % 2, edge = constant ? 0 : rng() % 50 == 0;
+    r[15] = static_cast<uint8_t>(flags | (channel << 4) | (dir << 6) | (edge << 7));
+    r[16] = static_cast<uint8_t>(constant ? 2 : (rng() % 10 == 0 ? rng() : 2 + i % 3));
+    r[17] = static_cast<uint8_t>(constant ? 9 : (rng() % 20 == 0 ? rng() : 7));
+    Put<int16_t>(r + 18, static_cast<int16_t>(constant ? (last_of_chunk ? -300 : 0)
+                                                       : static_cast<int>(i % 900) - 450));
+    Put<uint16_t>(r + 20,
+                  static_cast<uint16_t>(constant ? 5 : i / 700 + (rng() % 100 == 0 ? rng() : 0)));
+    if (!constant) {
+      int k = static_cast<int>(rng() % 20);
+      if (k < 10)
+        t += 1e-5;
+      else if (k < 13) {
+      } else if (k < 15)
+        t += 1e-5 * (2 + rng() % 30);
+      else if (k < 16)
+        t -= 3e-5;
+      else if (k < 17)
+        t += 1e-5 * 700;
+      else if (k < 18)
+        std::swap(t, older);
+      else if (k < 19)
+        t += 1e4 * (1 + rng() % 5);
+      else
+        t += 1e-9;
+    }
+    Put(r + 22, t);
+    size_t o = 30;
+    if (fmt >= 7) {
+      uint16_t c[4];
+      if (constant) {
+        c[0] = 1000, c[1] = 2000, c[2] = 3000, c[3] = static_cast<uint16_t>(last_of_chunk ? 9 : 4);
+      } else if (rng() % 3 == 0) {
+        c[0] = c[1] = c[2] = static_cast<uint16_t>((i % 256) * 257);
+        c[3] = static_cast<uint16_t>(rng());
+      } else {
+        for (auto& v : c) v = static_cast<uint16_t>(rng() % 4 == 0 ? rng() : (i * 97) % 65536);
+      }
+      std::memcpy(r + o, c, fmt == 8 ? 8 : 6);
+      o += fmt == 8 ? 8 : 6;
+    }
+    for (int e = 0; e < extra; ++e)
+      r[o + e] = static_cast<uint8_t>(constant ? (e == 0 && last_of_chunk ? 1 : 0)
+                                               : (e == 0 ? i % 256 : rng()));
+  }
+  return out;
+}
+
+void ExpectRoundTrip14(int fmt, int extra, size_t n, uint32_t chunk, bool constant = false) {
+  TempDir dir;
+  uint16_t rl = 0;
+  auto rec = MakeRecords14(fmt, extra, n, rl, static_cast<uint32_t>(fmt * 100 + extra + n),
+                           constant, chunk);
+  std::string path = dir.File("r14.laz");
+  auto st = WriteLazFile(path, Info(fmt, rl), rec.data(), n, chunk);
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  auto d = Decode(path);
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_TRUE(d->info.compressed);
+  EXPECT_EQ(d->info.point_format, fmt);
+  EXPECT_EQ(d->info.version_minor, 4);
+  EXPECT_EQ(d->info.record_length, rl);
+  ASSERT_EQ(d->info.points, n);
+  EXPECT_NE(d->scan.format_version.find("compressor 3"), std::string::npos)
+      << d->scan.format_version;
+  ASSERT_EQ(d->bytes.size(), rec.size());
+  for (size_t i = 0; i < n; ++i)
+    ASSERT_EQ(0, std::memcmp(d->bytes.data() + i * rl, rec.data() + i * rl, rl))
+        << "format " << fmt << " record " << i;
+  EXPECT_TRUE(d->scan.warnings.empty());
+  if (n > 1000) {
+    EXPECT_LT(std::filesystem::file_size(path), rec.size());
+  }
+}
+
+TEST(LazRoundTrip14, Format6) { ExpectRoundTrip14(6, 0, 5000, 50000); }
+TEST(LazRoundTrip14, Format7SeveralChunks) { ExpectRoundTrip14(7, 0, 5000, 777); }
+TEST(LazRoundTrip14, Format8ExtraBytes) { ExpectRoundTrip14(8, 3, 6001, 1000); }
+TEST(LazRoundTrip14, Format6ExtraBytesOnePointChunks) { ExpectRoundTrip14(6, 2, 40, 1); }
+TEST(LazRoundTrip14, SinglePointAndEmpty) {
+  ExpectRoundTrip14(7, 0, 1, 50000);
+  ExpectRoundTrip14(8, 0, 0, 50000);
+}
+// Fields that do not change within a chunk leave their layers empty; a field that changes only
+// in a chunk's last record must still get its layer.
+TEST(LazRoundTrip14, ConstantFieldsAndLateChanges) {
+  ExpectRoundTrip14(8, 2, 3000, 1000, true);
+  ExpectRoundTrip14(7, 1, 999, 1000, true);
+}
+
+TEST(LazRoundTrip14, ConstantChunkIsSmallerThanVaryingOne) {
+  TempDir dir;
+  uint16_t rl = 0;
+  auto vary = MakeRecords14(8, 2, 3000, rl, 5, false, 1000);
+  auto flat = MakeRecords14(8, 2, 3000, rl, 5, true, 1000);
+  ASSERT_TRUE(WriteLazFile(dir.File("v.laz"), Info(8, rl), vary.data(), 3000, 1000).ok());
+  ASSERT_TRUE(WriteLazFile(dir.File("f.laz"), Info(8, rl), flat.data(), 3000, 1000).ok());
+  EXPECT_LT(2 * std::filesystem::file_size(dir.File("f.laz")),
+            std::filesystem::file_size(dir.File("v.laz")));
+}
+
+// Variable chunks (as COPC writes them: one chunk per node) through LazRecordWriter::EndChunk.
+TEST(LazRoundTrip14, VariableChunks) {
+  TempDir dir;
+  uint16_t rl = 0;
+  const size_t n = 4000;
+  auto rec = MakeRecords14(7, 0, n, rl, 99);
+  const std::string path = dir.File("var.laz");
+  const std::vector<size_t> sizes = {1, 1500, 2, 997, 1500};
+  {
+    auto sink = Sink::Create(path);
+    ASSERT_TRUE(sink.ok());
+    LazRecordWriter w(**sink, 7, rl, kLazVariableChunks);
+    LazHeader f;
+    f.point_format = 7;
+    f.record_length = rl;
+    f.points = n;
+    auto off = WriteLazPreamble(**sink, w.vlr(), f.header_size());
+    ASSERT_TRUE(off.ok());
+    f.point_offset = *off;
+    ASSERT_TRUE(w.Begin().ok());
+    size_t at = 0;
+    for (size_t s : sizes) {
+      ASSERT_TRUE(w.Write(rec.data() + at * rl, s).ok());
+      ASSERT_TRUE(w.EndChunk().ok());
+      at += s;
+    }
+    ASSERT_TRUE(w.EndChunk().ok());  // empty: no chunk
+    ASSERT_TRUE(w.Finish().ok());
+    ASSERT_EQ(w.chunk_counts().size(), sizes.size());
+    for (size_t k = 0; k < sizes.size(); ++k) EXPECT_EQ(w.chunk_counts()[k], sizes[k]);
+    std::vector<uint8_t> h(f.header_size());
+    FillLazHeader(h.data(), f);
+    ASSERT_TRUE((*sink)->WriteAt(0, h.data(), h.size()).ok());
+    ASSERT_TRUE((*sink)->Commit().ok());
+  }
+  for (int t : {1, 2}) {
+    LazDecoder::SetThreads(t);
+    auto d = Decode(path, 701);
+    ASSERT_TRUE(d.ok()) << d.error().message;
+    ASSERT_EQ(d->bytes.size(), rec.size());
+    EXPECT_EQ(0, std::memcmp(d->bytes.data(), rec.data(), rec.size())) << t << " threads";
+  }
+  LazDecoder::SetThreads(0);
+}
+
+TEST(LazRoundTrip14, RefusesWaveformFormats) {
+  for (int fmt : {4, 5, 9, 10}) EXPECT_FALSE(LazRecordWriter::Problem(fmt, 100).empty()) << fmt;
+  EXPECT_FALSE(LazRecordWriter::Problem(7, 35).empty());
+  EXPECT_TRUE(LazRecordWriter::Problem(8, 40).empty());
+}
+
 // ---- corrupted copies ------------------------------------------------------------------------
 
 class LazDamage : public ::testing::Test {
