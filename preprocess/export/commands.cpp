@@ -1,4 +1,5 @@
-// export-potree: a model as a Potree 2.0 point cloud (docs/tools/pw-prep.md, docs/interop.md).
+// export-potree and export-copc: a model as a Potree 2.0 point cloud or a COPC 1.0 file
+// (docs/tools/pw-prep.md, docs/interop.md).
 #include <cstdio>
 #include <string>
 
@@ -6,6 +7,7 @@
 
 #include "command.h"
 #include "core/progress.h"
+#include "export/copc.h"
 #include "export/potree.h"
 #include "octree/model.h"
 
@@ -56,6 +58,42 @@ int RunExportPotree(const PotreeOpts& o) {
   return 0;
 }
 
+struct CopcOpts {
+  std::string model;
+  std::string output;
+  bool json = false;
+  bool progress = false;
+};
+
+int RunExportCopc(const CopcOpts& o) {
+  auto model = octree::Model::Open(o.model);
+  if (!model.ok()) return ReportError(model.error());
+  core::ProgressLine line(o.progress);
+  exporter::CopcExportOptions opt;
+  opt.progress = line.fn();
+  auto sum = exporter::ExportCopc(*model, o.output, opt);
+  line.Finish();
+  if (!sum.ok()) return ReportError(sum.error());
+  if (o.json) {
+    nlohmann::json j = {{"model", o.model},
+                        {"output", o.output},
+                        {"format", "copc-1.0"},
+                        {"point_format", sum->point_format},
+                        {"laz_compressor", 3},
+                        {"points", sum->points},
+                        {"nodes", sum->nodes},
+                        {"depth", sum->depth},
+                        {"hierarchy_bytes", sum->hierarchy_bytes},
+                        {"bytes", sum->bytes}};
+    std::printf("%s\n", j.dump().c_str());
+    return 0;
+  }
+  std::printf("export-copc: %s -> %s: %llu points, %llu nodes (depth %d), %llu bytes\n",
+              o.model.c_str(), o.output.c_str(), (unsigned long long)sum->points,
+              (unsigned long long)sum->nodes, sum->depth, (unsigned long long)sum->bytes);
+  return 0;
+}
+
 }  // namespace
 
 void RegisterExportCommands(CLI::App& app, RunFn& run) {
@@ -75,6 +113,17 @@ void RegisterExportCommands(CLI::App& app, RunFn& run) {
                    "Draw the progress line even when stderr is not a terminal");
       },
       [](PotreeOpts& o) { return RunExportPotree(o); });
+  AddCommand<CopcOpts>(
+      app, run, "export-copc",
+      "Write a model as a COPC 1.0 file (LAZ 1.4, one chunk per node, the COPC hierarchy)",
+      [](CLI::App& c, CopcOpts& o) {
+        c.add_option("model", o.model, "A model directory")->required();
+        c.add_option("-o,--output", o.output, "Output file (.copc.laz)")->required();
+        c.add_flag("--json", o.json, "Print a one-line JSON summary");
+        c.add_flag("--progress", o.progress,
+                   "Draw the progress line even when stderr is not a terminal");
+      },
+      [](CopcOpts& o) { return RunExportCopc(o); });
 }
 
 }  // namespace pw::prep
