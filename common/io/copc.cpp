@@ -245,6 +245,12 @@ core::Result<CopcSummary> CopcWriter::Finish() {
 
 core::Result<CopcFile> ReadCopcHierarchy(const std::string& path) {
   PW_TRY_ASSIGN(auto src, Source::OpenFile(path));
+  return ReadCopcHierarchy(*src);
+}
+
+core::Result<CopcFile> ReadCopcHierarchy(Source& file) {
+  Source* src = &file;
+  const std::string& path = file.name();
   uint8_t h[kHeader14] = {};
   size_t got = src->ReadSome(h, sizeof h);
   if (got < 4 || std::memcmp(h, "LASF", 4) != 0)

@@ -12,6 +12,8 @@
 
 namespace pw::io {
 
+class Source;
+
 inline constexpr size_t kCopcInfoBytes = 160;
 inline constexpr size_t kCopcEntryBytes = 32;
 
@@ -87,5 +89,6 @@ struct CopcFile {
   uint64_t pages = 0;
 };
 core::Result<CopcFile> ReadCopcHierarchy(const std::string& path);
+core::Result<CopcFile> ReadCopcHierarchy(Source& src);
 
 }  // namespace pw::io

@@ -28,3 +28,6 @@ endforeach()
 # The LAZ decoder (tests/fuzz/io/laz_fuzzer.cpp); seeds: tests/fuzz/corpus/fuzz_io_laz (small
 # files from pw::io's LAZ writer, and layered files of one-point chunks).
 pw_add_fuzzer(fuzz_io_laz SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/io/laz_fuzzer.cpp DEPS pw_io_fuzz)
+# The COPC reader (tests/fuzz/io/copc_fuzzer.cpp); seeds: tests/fuzz/corpus/fuzz_io_copc (small
+# files from export-copc).
+pw_add_fuzzer(fuzz_io_copc SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/io/copc_fuzzer.cpp DEPS pw_io_fuzz)

@@ -4,3 +4,6 @@
 pw_add_test(interop_potree_browser_test SOURCES potree_browser_test.cpp
             DEPS pw::io pw::image pw::core nlohmann_json::nlohmann_json LABELS interop TIMEOUT 600)
 add_dependencies(interop_potree_browser_test pw-prep pw-server)
+pw_add_test(interop_copc_test SOURCES copc_test.cpp
+            DEPS pw::io pw::octree pw::core nlohmann_json::nlohmann_json LABELS interop TIMEOUT 600)
+add_dependencies(interop_copc_test pw-prep)
