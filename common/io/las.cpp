@@ -255,10 +255,7 @@ class LasReader final : public PointReader, public LasRecordReader {
   std::vector<unsigned char> buf_;
 };
 
-template <class T>
-void PutAt(unsigned char* p, T v) {
-  std::memcpy(p, &v, sizeof v);
-}
+using core::StoreLE;
 
 class LasWriter final : public PointWriter {
  public:
@@ -286,8 +283,8 @@ class LasWriter final : public PointWriter {
       // LAS records always have an intensity field; this VLR says that ours holds none.
       unsigned char v[54] = {};
       std::memcpy(v + 2, kPointwallVlrUser, std::strlen(kPointwallVlrUser));
-      PutAt<uint16_t>(v + 18, kAttributesVlrId);
-      PutAt<uint16_t>(v + 20, static_cast<uint16_t>(std::strlen(kNoIntensity)));
+      StoreLE<uint16_t>(v + 18, kAttributesVlrId);
+      StoreLE<uint16_t>(v + 20, static_cast<uint16_t>(std::strlen(kNoIntensity)));
       std::memcpy(v + 22, "attributes", 10);
       PW_TRY(sink_->Write(v, sizeof v));
       PW_TRY(sink_->Write(kNoIntensity, std::strlen(kNoIntensity)));
@@ -322,20 +319,20 @@ class LasWriter final : public PointWriter {
                             " (int32 overflow); use a coarser las_scale");
         }
         int32_t v = static_cast<int32_t>(q);
-        PutAt(r + 4 * a, v);
+        StoreLE(r + 4 * a, v);
         lo_[a] = std::min(lo_[a], v);
         hi_[a] = std::max(hi_[a], v);
       }
       double in = c.has(kIntensity) ? c.intensity[i] : 0.0;
       if (!(in >= 0)) in = 0;
-      PutAt<uint16_t>(r + 12, static_cast<uint16_t>(std::lround(std::min(in, 1.0) * 65535.0)));
+      StoreLE<uint16_t>(r + 12, static_cast<uint16_t>(std::lround(std::min(in, 1.0) * 65535.0)));
       r[14] = laz_ ? 0x09 : 0x11;  // return 1 of 1 (3 + 3 bits in formats 0-5, 4 + 4 in 6-10)
       if (color_) {
         Rgb16 k = c.has(kColor) ? c.color[i] : Rgb16{};
         size_t o = laz_ ? 20 : 30;
-        PutAt(r + o, k.r);
-        PutAt(r + o + 2, k.g);
-        PutAt(r + o + 4, k.b);
+        StoreLE(r + o, k.r);
+        StoreLE(r + o + 2, k.g);
+        StoreLE(r + o + 4, k.b);
       }
     }
     if (laz_)
@@ -355,7 +352,7 @@ class LasWriter final : public PointWriter {
     }
     unsigned char h[375] = {};
     std::memcpy(h, "LASF", 4);
-    PutAt<uint16_t>(h + 6, 0x10);  // global encoding: WKT coordinate system bit (formats 6-10)
+    StoreLE<uint16_t>(h + 6, 0x10);  // global encoding: WKT coordinate system bit (formats 6-10)
     h[24] = 1;
     h[25] = 4;
     std::memcpy(h + 26, "pointwall", 9);
@@ -363,17 +360,17 @@ class LasWriter final : public PointWriter {
     std::time_t now = std::time(nullptr);
     std::tm tm{};
     gmtime_r(&now, &tm);
-    PutAt<uint16_t>(h + 90, static_cast<uint16_t>(tm.tm_yday + 1));
-    PutAt<uint16_t>(h + 92, static_cast<uint16_t>(tm.tm_year + 1900));
-    PutAt<uint16_t>(h + 94, 375);
-    PutAt<uint32_t>(h + 96, vlrs_ ? point_offset_ : 375);
-    PutAt<uint32_t>(h + 100, vlrs_);
+    StoreLE<uint16_t>(h + 90, static_cast<uint16_t>(tm.tm_yday + 1));
+    StoreLE<uint16_t>(h + 92, static_cast<uint16_t>(tm.tm_year + 1900));
+    StoreLE<uint16_t>(h + 94, 375);
+    StoreLE<uint32_t>(h + 96, vlrs_ ? point_offset_ : 375);
+    StoreLE<uint32_t>(h + 100, vlrs_);
     h[104] = color_ ? 7 : 6;
-    PutAt<uint16_t>(h + 105, color_ ? 36 : 30);
-    PutAt<uint32_t>(h + 107, 0);  // legacy count: 0 for formats 6-10
+    StoreLE<uint16_t>(h + 105, color_ ? 36 : 30);
+    StoreLE<uint32_t>(h + 107, 0);  // legacy count: 0 for formats 6-10
     FillScaleAndBounds(h);
-    PutAt<uint64_t>(h + 247, count_);
-    PutAt<uint64_t>(h + 255, count_);  // all points are first returns
+    StoreLE<uint64_t>(h + 247, count_);
+    StoreLE<uint64_t>(h + 255, count_);  // all points are first returns
     PW_TRY(sink_->WriteAt(0, h, sizeof h));
     return sink_->Commit();
   }
@@ -403,12 +400,12 @@ class LasWriter final : public PointWriter {
   // Scale, offset and bounds at 131-226 (the same in every LAS version).
   void FillScaleAndBounds(unsigned char* h) const {
     for (int a = 0; a < 3; ++a) {
-      PutAt<double>(h + 131 + 8 * a, opts_.las_scale);
-      PutAt<double>(h + 155 + 8 * a, offset_[a]);
+      StoreLE<double>(h + 131 + 8 * a, opts_.las_scale);
+      StoreLE<double>(h + 155 + 8 * a, offset_[a]);
       double mx = count_ ? hi_[a] * opts_.las_scale + offset_[a] : 0;
       double mn = count_ ? lo_[a] * opts_.las_scale + offset_[a] : 0;
-      PutAt<double>(h + 179 + 16 * a, mx);
-      PutAt<double>(h + 187 + 16 * a, mn);
+      StoreLE<double>(h + 179 + 16 * a, mx);
+      StoreLE<double>(h + 187 + 16 * a, mn);
     }
   }
 

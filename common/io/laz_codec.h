@@ -9,18 +9,18 @@
 #include <memory>
 #include <vector>
 
+#include "core/bytes.h"
+
 namespace pw::io::laz {
 
-// Little-endian loads and stores of record fields (the host is little-endian, as LAS is).
+// Little-endian loads and stores of record fields (core/bytes.h).
 template <class T>
-T Ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
+inline T Ld(const uint8_t* p) {
+  return core::LoadLE<T>(p);
 }
 template <class T>
-void St(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof v);
+inline void St(uint8_t* p, T v) {
+  core::StoreLE(p, v);
 }
 
 constexpr uint32_t kMinLength = 0x01000000u;

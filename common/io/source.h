@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/bytes.h"
 #include "core/result.h"
 #include "io/reader.h"
 
@@ -61,13 +62,7 @@ class Source {
   size_t len_ = 0, pos_ = 0;
 };
 
-// Little-endian loads.
-template <class T>
-inline T LoadLE(const void* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
+using core::LoadLE;  // core/bytes.h
 
 // The readers (one per format), over any source.
 core::Result<std::unique_ptr<PointReader>> OpenPlyReader(std::unique_ptr<Source> src);

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 
+#include "core/bytes.h"
 #include "io/copc.h"
 #include "io/point_chunk.h"
 #include "octree/format.h"
@@ -14,16 +15,8 @@ namespace pw::exporter {
 
 namespace {
 
-template <class T>
-T Load(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-template <class T>
-void Store(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof v);
-}
+using core::LoadLE;
+using core::StoreLE;
 
 }  // namespace
 
@@ -75,12 +68,12 @@ core::Result<CopcExportSummary> ExportCopc(const octree::Model& model, const std
       uint8_t* o = out.data() + k * p.record_length;
       std::memcpy(o, r, 12);  // int32 x, y, z: world = origin + q * resolution = offset + q * scale
       if (intensity) {
-        const float f = Load<float>(r + in.intensity);
+        const float f = LoadLE<float>(r + in.intensity);
         const double v = std::isfinite(f) ? std::clamp(double(f), 0.0, 1.0) : 0.0;
-        Store(o + 12, uint16_t(std::lround(v * 65535.0)));
+        StoreLE(o + 12, uint16_t(std::lround(v * 65535.0)));
       }
-      o[14] = 0x11;                                          // return 1 of 1
-      if (scan) Store(o + 20, Load<uint16_t>(r + in.scan));  // point source id
+      o[14] = 0x11;                                              // return 1 of 1
+      if (scan) StoreLE(o + 20, LoadLE<uint16_t>(r + in.scan));  // point source id
       if (color) std::memcpy(o + 30, r + in.color, 6);
     }
     const io::CopcKey key{int32_t(n.key.level), int32_t(n.key.x), int32_t(n.key.y),

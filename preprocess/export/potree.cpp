@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/bytes.h"
 #include "io/point_chunk.h"
 
 namespace pw::exporter {
@@ -35,16 +36,8 @@ ModelLayout LayoutOf(uint32_t attributes) {
   return l;
 }
 
-template <class T>
-T Load(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-template <class T>
-void Store(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof v);
-}
+using core::LoadLE;
+using core::StoreLE;
 
 // One hierarchy chunk: its nodes (model indices) in breadth-first order, children in Potree's
 // index order; the chunk's root first. `proxy` marks nodes written as proxies of later chunks.
@@ -195,23 +188,23 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
         uint8_t* o = out.data() + p * out_bytes;
         std::memcpy(o, r, 12);  // int32 x, y, z: world = offset + q * scale
         if (out_intensity >= 0) {
-          const float f = Load<float>(r + in.intensity);
+          const float f = LoadLE<float>(r + in.intensity);
           const double v = std::isfinite(f) ? std::clamp(double(f), 0.0, 1.0) : 0.0;
           const auto u = uint16_t(std::lround(v * 65535.0));
           intensity_min = std::min<uint64_t>(intensity_min, u);
           intensity_max = std::max<uint64_t>(intensity_max, u);
-          Store(o + out_intensity, u);
+          StoreLE(o + out_intensity, u);
         }
         if (out_source >= 0) {
-          const auto s = Load<uint16_t>(r + in.scan);
+          const auto s = LoadLE<uint16_t>(r + in.scan);
           source_min = std::min<uint64_t>(source_min, s);
           source_max = std::max<uint64_t>(source_max, s);
-          Store(o + out_source, s);
+          StoreLE(o + out_source, s);
         }
         if (out_rgb >= 0) {
           std::memcpy(o + out_rgb, r + in.color, 6);
           for (int ch = 0; ch < 3; ++ch) {
-            const auto v = Load<uint16_t>(r + in.color + 2 * ch);
+            const auto v = LoadLE<uint16_t>(r + in.color + 2 * ch);
             rgb_min[ch] = std::min<uint64_t>(rgb_min[ch], v);
             rgb_max[ch] = std::max<uint64_t>(rgb_max[ch], v);
           }
@@ -252,9 +245,9 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
       }
       r[0] = type;
       r[1] = mask;
-      Store(r + 2, uint32_t(n.point_count));
-      Store(r + 6, offset);
-      Store(r + 14, bytes);
+      StoreLE(r + 2, uint32_t(n.point_count));
+      StoreLE(r + 6, offset);
+      StoreLE(r + 14, bytes);
     }
   }
   TmpFile hierarchy_bin;
