@@ -23,7 +23,14 @@ mkdir -p "$WORK"
 echo "bench laz: making a format-1 LAZ with pw::io's writer" >&2
 "$BENCH" --repeat 1 --make-format1 "$DATA/laz/autzen_trim.laz" "$WORK/autzen_trim_f1.laz" \
   >> "$WORK/results.jsonl"
+echo "bench laz: writing autzen_trim_7.las as LAZ compressor 3 with pw-prep convert" >&2
+t0=$(date +%s.%N)
+"$PREP" convert "$DATA/laz/autzen_trim_7.las" -o "$WORK/autzen_trim_7.laz" > /dev/null
+t1=$(date +%s.%N)
+echo "{\"encode3\": \"autzen_trim_7.laz\", \"points\": 110000, \"seconds\": $(echo "$t1 - $t0" | bc)}" \
+  >> "$WORK/results.jsonl"
 FILES=("$DATA/laz/autzen_trim.laz" "$WORK/autzen_trim_f1.laz" "$DATA/autzen-las/autzen_trim.las"
+       "$WORK/autzen_trim_7.laz" "$DATA/laz/autzen_trim_7.las"
        "$DATA/laz/las_with_several_extra_byte_bloc.laz" "$DATA/laz/1.2-with-color.copc.laz"
        "$DATA/laz/simple.laz")
 echo "bench laz: decoding (${REPEAT} runs each), one thread" >&2
@@ -96,6 +103,13 @@ JS
     "$BENCH" --repeat 1 --dump "$WORK/autzen_trim_f1.laz" "$WORK/f1.pw.bin" > /dev/null
     if cmp -s "$WORK/f1.lazperf.bin" "$WORK/f1.pw.bin"; then same=true; else same=false; fi
     echo "{\"interop\": \"autzen_trim_f1.laz\", \"same\": $same}" >> "$WORK/results.jsonl"
+    # The same for the compressor-3 file, against the records of the LAS file it was made from.
+    rm -f "$WORK/f7.lazperf.bin"
+    LAZPERF_DUMP="$WORK/f7.lazperf.bin" LAZPERF_DUMP_NAME=autzen_trim_7.laz \
+      node "$BUILD/lazperf/bench.js" 1 "$(realpath "$WORK/autzen_trim_7.laz")" > /dev/null
+    "$BENCH" --repeat 1 --dump "$DATA/laz/autzen_trim_7.las" "$WORK/f7.las.bin" > /dev/null
+    if cmp -s "$WORK/f7.lazperf.bin" "$WORK/f7.las.bin"; then same=true; else same=false; fi
+    echo "{\"interop\": \"autzen_trim_7.laz\", \"same\": $same}" >> "$WORK/results.jsonl"
   fi
 fi
 
@@ -137,7 +151,8 @@ L.append("Median of %s runs; *CPU* is the thread's CPU time (`CLOCK_THREAD_CPUTI
          "them (LAS); *points*: `OpenPointReader` + `Read`, i.e. also converting to positions, "
          "intensity and colour (what every tool does). `autzen_trim_f1.laz` is autzen_trim written "
          "as point format 1 by pw::io's LAZ writer; `autzen_trim.las` is the uncompressed baseline "
-         "of the same 110,000 points.\n" % repeat)
+         "of the same 110,000 points; `autzen_trim_7.laz` is `autzen_trim_7.las` (point format 7) "
+         "written by `pw-prep convert` with LAZ compressor 3 (records copied).\n" % repeat)
 L.append("| file | format | LAZ | points | records CPU s | records M pts/s CPU | records M pts/s wall | points CPU s | points M pts/s CPU | points M pts/s wall |")
 L.append("|---|---|---|---|---|---|---|---|---|---|")
 mp = lambda n, s: n / s / 1e6 if s > 0 else float("nan")
@@ -148,6 +163,10 @@ for r in res:
             name(r["file"]), r["format"], "yes" if r["compressed"] else "no", n,
             r["records_cpu"], mp(n, r["records_cpu"]), mp(n, r["records_seconds"]),
             r["points_cpu"], mp(n, r["points_cpu"]), mp(n, r["points_seconds"])))
+for r in [r for r in res if "encode3" in r]:
+    L.append("\nEncoding `%s` (%d points, format 7, compressor 3; `pw-prep convert` from the LAS "
+             "file, whole process, wall): %.3f s, %.2f M points/s (one run).\n" % (
+                 r["encode3"], r["points"], r["seconds"], r["points"] / r["seconds"] / 1e6))
 enc = [r for r in res if "encode" in r]
 for r in enc:
     L.append("\nEncoding `%s` (%d points, format 1, compressor 2): %.4f s, %.2f M points/s (one run).\n" % (
@@ -187,8 +206,9 @@ if lazperf and lp:
     L.append("")
     for r in res:
         if "interop" in r:
-            L.append("laz-perf decodes `%s` (written by pw::io's LAZ writer) to %s records as pw::io's "
-                     "decoder (compared byte for byte in this run).\n" % (
+            L.append("laz-perf decodes `%s` (written by pw::io's LAZ writer) to %s records as pw::io "
+                     "(its decoder, or the LAS file it was made from; compared byte for byte in "
+                     "this run).\n" % (
                          r["interop"], "the same" if r["same"] else "**different**"))
 oc = [r for r in res if "octgen" in r]
 if oct and oc:
