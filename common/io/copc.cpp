@@ -23,6 +23,11 @@ constexpr uint16_t kCopcInfoId = 1, kCopcHierarchyId = 1000;
 constexpr uint16_t kHeader14 = 375;
 constexpr size_t kEvlrHeader = 60;
 
+std::string KeyText(const CopcKey& k) {
+  return std::to_string(k.level) + "-" + std::to_string(k.x) + "-" + std::to_string(k.y) + "-" +
+         std::to_string(k.z);
+}
+
 }  // namespace
 
 std::vector<uint8_t> EncodeCopcInfo(const CopcInfo& i) {
@@ -39,7 +44,8 @@ std::vector<uint8_t> EncodeCopcInfo(const CopcInfo& i) {
 
 core::Result<CopcInfo> ParseCopcInfo(const uint8_t* d, size_t size, const std::string& where) {
   if (size != kCopcInfoBytes)
-    return core::Fail(where, ": COPC info VLR has ", size, " bytes, not ", kCopcInfoBytes);
+    return core::Fail(where, ": COPC info VLR has ", std::to_string(size), " bytes, not ",
+                      std::to_string(kCopcInfoBytes));
   CopcInfo i;
   for (int a = 0; a < 3; ++a) i.center[a] = Ld<double>(d + 8 * a);
   i.halfsize = Ld<double>(d + 24);
@@ -76,8 +82,8 @@ std::vector<uint8_t> EncodeCopcPage(const std::vector<CopcEntry>& entries) {
 core::Result<std::vector<CopcEntry>> ParseCopcPage(const uint8_t* d, size_t size,
                                                    const std::string& where) {
   if (size % kCopcEntryBytes != 0)
-    return core::Fail(where, ": COPC hierarchy page of ", size, " bytes is not a multiple of ",
-                      kCopcEntryBytes);
+    return core::Fail(where, ": COPC hierarchy page of ", std::to_string(size),
+                      " bytes is not a multiple of ", kCopcEntryBytes);
   std::vector<CopcEntry> out(size / kCopcEntryBytes);
   for (size_t k = 0; k < out.size(); ++k) {
     const uint8_t* p = d + k * kCopcEntryBytes;
@@ -91,11 +97,11 @@ core::Result<std::vector<CopcEntry>> ParseCopcPage(const uint8_t* d, size_t size
                   (int64_t{q.x} >> q.level) == 0 && (int64_t{q.y} >> q.level) == 0 &&
                   (int64_t{q.z} >> q.level) == 0;
     if (!key_ok)
-      return core::Fail(where, ": COPC hierarchy entry ", k, ": invalid voxel key ", q.level, "-",
-                        q.x, "-", q.y, "-", q.z);
+      return core::Fail(where, ": COPC hierarchy entry ", std::to_string(k), ": invalid voxel key ",
+                        KeyText(q));
     if (e.point_count < -1 || e.bytes < 0)
-      return core::Fail(where, ": COPC hierarchy entry ", k, ": negative byte size or point count ",
-                        e.point_count);
+      return core::Fail(where, ": COPC hierarchy entry ", std::to_string(k),
+                        ": negative byte size or point count ", std::to_string(e.point_count));
   }
   return out;
 }
@@ -120,7 +126,8 @@ CopcWriter::~CopcWriter() = default;
 core::Result<std::unique_ptr<CopcWriter>> CopcWriter::Create(const std::string& path,
                                                              const CopcParams& p) {
   if (p.point_format < 6 || p.point_format > 8)
-    return core::Fail(path, ": COPC uses point formats 6, 7 and 8, not ", p.point_format);
+    return core::Fail(path, ": COPC uses point formats 6, 7 and 8, not ",
+                      std::to_string(p.point_format));
   std::string why = LazRecordWriter::Problem(p.point_format, p.record_length);
   if (!why.empty()) return core::Fail(path, ": ", why);
   if (!(p.halfsize > 0) || !std::isfinite(p.halfsize))
@@ -148,13 +155,12 @@ core::Status CopcWriter::AddNode(const CopcKey& key, const uint8_t* records, siz
                 (int64_t{key.x} >> key.level) == 0 && (int64_t{key.y} >> key.level) == 0 &&
                 (int64_t{key.z} >> key.level) == 0;
   if (!key_ok)
-    return core::Fail(path, ": voxel key ", key.level, "-", key.x, "-", key.y, "-", key.z,
+    return core::Fail(path, ": voxel key ", KeyText(key),
                       " is outside COPC's range (levels 0-31, cells within the level)");
   if (!m.keys.insert({key.level, key.x, key.y, key.z}).second)
-    return core::Fail(path, ": voxel key ", key.level, "-", key.x, "-", key.y, "-", key.z,
-                      " given twice");
+    return core::Fail(path, ": voxel key ", KeyText(key), " given twice");
   if (n > static_cast<size_t>(INT32_MAX))
-    return core::Fail(path, ": node ", key.level, "-", key.x, "-", key.y, "-", key.z, " holds ", n,
+    return core::Fail(path, ": node ", KeyText(key), " holds ", std::to_string(n),
                       " points, more than COPC's 32-bit count");
   CopcEntry e;
   e.key = key;
@@ -176,8 +182,7 @@ core::Status CopcWriter::AddNode(const CopcKey& key, const uint8_t* records, siz
     PW_TRY(m.laz->EndChunk());
     const uint32_t bytes = m.laz->chunk_bytes().back();
     if (bytes > static_cast<uint32_t>(INT32_MAX))
-      return core::Fail(path, ": node ", key.level, "-", key.x, "-", key.y, "-", key.z,
-                        " compresses to more than 2 GiB");
+      return core::Fail(path, ": node ", KeyText(key), " compresses to more than 2 GiB");
     e.offset = m.next_chunk;
     e.bytes = static_cast<int32_t>(bytes);
     e.point_count = static_cast<int32_t>(n);
@@ -261,15 +266,16 @@ core::Result<CopcFile> ReadCopcHierarchy(Source& file) {
   out.point_format = h[104] & 0x3F;
   if ((h[104] & 0xC0) == 0 || out.point_format < 6 || out.point_format > 8)
     return core::Fail(path, ": offset 104: COPC needs LAZ point format 6, 7 or 8 (byte is ",
-                      int(h[104]), ")");
+                      std::to_string(int(h[104])), ")");
   out.record_length = Ld<uint16_t>(h + 105);
   out.points = Ld<uint64_t>(h + 247);
   const uint32_t point_offset = Ld<uint32_t>(h + 96);
   const uint16_t header_size = Ld<uint16_t>(h + 94);
   if (header_size != kHeader14 || point_offset < kHeader14 + 54 + kCopcInfoBytes ||
       point_offset > src->size())
-    return core::Fail(path, ": offset 94: header size ", header_size, " / offset to point data ",
-                      point_offset, " leave no room for the COPC info VLR");
+    return core::Fail(path, ": offset 94: header size ", std::to_string(header_size),
+                      " / offset to point data ", std::to_string(point_offset),
+                      " leave no room for the COPC info VLR");
   uint8_t v[54 + kCopcInfoBytes];
   PW_TRY(src->ReadAt(kHeader14, v, sizeof v, "COPC info VLR"));
   if (std::memcmp(v + 2, "copc\0", 5) != 0 || Ld<uint16_t>(v + 18) != kCopcInfoId ||
@@ -289,8 +295,8 @@ core::Result<CopcFile> ReadCopcHierarchy(Source& file) {
     todo.pop_front();
     const std::string where = path + ": hierarchy page at offset " + std::to_string(off);
     if (off < point_offset || off > src->size() || size > src->size() - off)
-      return core::Fail(where, ": ", size, " bytes do not fit in the file (", src->size(),
-                        " bytes)");
+      return core::Fail(where, ": ", std::to_string(size), " bytes do not fit in the file (",
+                        std::to_string(src->size()), " bytes)");
     if (!seen.insert(off).second) return core::Fail(where, ": page referenced twice");
     total += size;
     if (total > src->size()) return core::Fail(where, ": pages larger than the file");
@@ -305,9 +311,8 @@ core::Result<CopcFile> ReadCopcHierarchy(Source& file) {
       }
       if (e.point_count > 0 && (e.offset < point_offset || e.offset > src->size() ||
                                 static_cast<uint64_t>(e.bytes) > src->size() - e.offset))
-        return core::Fail(where, ": node ", e.key.level, "-", e.key.x, "-", e.key.y, "-", e.key.z,
-                          ": chunk at ", e.offset, " (", e.bytes,
-                          " bytes) lies outside the point data");
+        return core::Fail(where, ": node ", KeyText(e.key), ": chunk at ", std::to_string(e.offset),
+                          " (", std::to_string(e.bytes), " bytes) lies outside the point data");
       out.nodes.push_back(e);
     }
   }

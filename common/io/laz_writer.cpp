@@ -286,7 +286,8 @@ core::Result<LasPreamble> ReadLasPreamble(const std::string& path) {
     PW_TRY(src->ReadExact(v.data(), 54, "VLR header"));
     uint16_t id = Ld<uint16_t>(v.data() + 18), len = Ld<uint16_t>(v.data() + 20);
     if (at + 54 + len > offset)
-      return core::Fail(path, ": offset ", at, ": VLR ", i, " runs past the point data");
+      return core::Fail(path, ": offset ", std::to_string(at), ": VLR ", std::to_string(i),
+                        " runs past the point data");
     v.resize(54 + size_t{len});
     PW_TRY(src->ReadExact(v.data() + 54, len, "VLR"));
     bool laszip = id == kLazVlrRecordId &&
@@ -324,7 +325,7 @@ core::Result<LasToLazSummary> CopyLasToLaz(const std::string& in, const std::str
   why = LazRecordWriter::Problem(info.point_format, info.record_length);
   if (!why.empty()) return core::Fail(in, ": ", why);
   if (info.point_format < 6 && info.points > UINT32_MAX)
-    return core::Fail(in, ": ", info.points,
+    return core::Fail(in, ": ", std::to_string(info.points),
                       " points do not fit the LAS 1.2 header of LAZ compressor 2");
   PW_TRY_ASSIGN(auto sink, Sink::Create(out));
   LazRecordWriter w(*sink, info.point_format, info.record_length, 50000);
@@ -344,7 +345,8 @@ core::Result<LasToLazSummary> CopyLasToLaz(const std::string& in, const std::str
     if (progress) progress(done);
   }
   if (done != info.points)
-    return core::Fail(in, ": read ", done, " of the header's ", info.points, " points");
+    return core::Fail(in, ": read ", std::to_string(done), " of the header's ",
+                      std::to_string(info.points), " points");
   PW_TRY(w.Finish());
   f.points = done;
   const uint8_t* h = pre.header.data();

@@ -28,8 +28,8 @@ core::Result<CopcExportSummary> ExportCopc(const octree::Model& model, const std
     return core::Fail(model.path(), ": the model holds no points; nothing to export");
   const octree::RecordLayout in = octree::RecordLayout::For(m.attributes);
   if (in.bytes != m.record_bytes)
-    return core::Fail(model.path(), ": record size ", m.record_bytes,
-                      " does not match the attributes' ", in.bytes);
+    return core::Fail(model.path(), ": record size ", std::to_string(m.record_bytes),
+                      " does not match the attributes' ", std::to_string(in.bytes));
   const bool color = m.attributes & io::kColor;
   const bool intensity = m.attributes & io::kIntensity;
   const bool scan = m.attributes & io::kScanIndex;
@@ -60,8 +60,9 @@ core::Result<CopcExportSummary> ExportCopc(const octree::Model& model, const std
     if (!raw.ok()) return raw.error();
     const size_t count = size_t(n.point_count);
     if (raw->size() != count * m.record_bytes)
-      return core::Fail(model.path(), ": node ", octree::ToString(n.key), ": ", raw->size(),
-                        " bytes for ", count, " points");
+      return core::Fail(model.path(), ": node ", octree::ToString(n.key), ": ",
+                        std::to_string(raw->size()), " bytes for ", std::to_string(count),
+                        " points");
     out.assign(count * p.record_length, 0);
     for (size_t k = 0; k < count; ++k) {
       const uint8_t* r = raw->data() + k * m.record_bytes;
@@ -83,8 +84,8 @@ core::Result<CopcExportSummary> ExportCopc(const octree::Model& model, const std
     if (options.progress) options.progress({"writing COPC nodes", done, m.total_points, "points"});
   }
   if (done != m.total_points)
-    return core::Fail(model.path(), ": the nodes hold ", done, " points but model.json says ",
-                      m.total_points);
+    return core::Fail(model.path(), ": the nodes hold ", std::to_string(done),
+                      " points but model.json says ", std::to_string(m.total_points));
   PW_TRY_ASSIGN(io::CopcSummary s, w->Finish());
   sum.points = s.points;
   sum.nodes = s.nodes;

@@ -104,7 +104,7 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
     return core::Fail(model.path(), ": the model holds no points; nothing to export");
   if (options.hierarchy_step < 1 || options.hierarchy_step > 16)
     return core::Fail("export-potree: hierarchy step must be in [1, 16], got ",
-                      options.hierarchy_step);
+                      std::to_string(options.hierarchy_step));
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return core::Fail(dir, ": cannot create the directory: ", ec.message());
@@ -177,7 +177,8 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
       const octree::Node& n = nodes[i];
       if (n.point_count > std::numeric_limits<uint32_t>::max())
         return core::Fail(model.path(), ": node ", octree::ToString(n.key), " holds ",
-                          n.point_count, " points, more than Potree's 32-bit count");
+                          std::to_string(n.point_count),
+                          " points, more than Potree's 32-bit count");
       sum.depth = std::max(sum.depth, int(n.key.level));
       auto raw = model.ReadNodeRaw(i);
       if (!raw.ok()) return raw.error();
@@ -222,8 +223,8 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
     }
   }
   if (sum.points != m.total_points)
-    return core::Fail(model.path(), ": the nodes hold ", sum.points, " points but model.json says ",
-                      m.total_points);
+    return core::Fail(model.path(), ": the nodes hold ", std::to_string(sum.points),
+                      " points but model.json says ", std::to_string(m.total_points));
 
   // hierarchy.bin: 22 bytes per node: type, child mask, point count, byte offset, byte size.
   std::vector<uint8_t> hier(size_t(sum.hierarchy_bytes), 0);

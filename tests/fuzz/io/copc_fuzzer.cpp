@@ -3,6 +3,7 @@
 // decoder. Errors must be one line; every node's chunk must lie within the input.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <vector>
 
 #include "io/copc.h"
@@ -13,7 +14,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto src = Source::OpenMemory(data, size, "fuzz-input");
   auto f = ReadCopcHierarchy(*src);
   if (!f.ok()) {
-    if (f.error().message.find('\n') != std::string::npos) __builtin_trap();  // one line
+    if (f.error().message.find('\n') != std::string::npos) {  // one line
+      std::fprintf(stderr, "multi-line error: %s\n", f.error().message.c_str());
+      __builtin_trap();
+    }
     return 0;
   }
   for (const CopcEntry& e : f->nodes)

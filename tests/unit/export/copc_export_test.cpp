@@ -185,8 +185,21 @@ TEST(CopcExport, DamagedFilesAreOneLineErrors) {
   std::memcpy(&b[hier + 16], &off, 8);
   expect_error(b, "chunk offset");
   b = good;
-  b[104] = 3;
+  b[104] = 10;  // numbers in messages are written as digits (10 is not a line feed)
   expect_error(b, "point format");
+  auto r = io::ReadCopcHierarchy(t / "bad.copc.laz");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("(byte is 10)"), std::string::npos) << r.error().message;
+  b = good;
+  level = 2;
+  int32_t x = 9;  // outside level 2
+  std::memcpy(&b[hier], &level, 4);
+  std::memcpy(&b[hier + 4], &x, 4);
+  Spill(t / "bad.copc.laz", b);
+  r = io::ReadCopcHierarchy(t / "bad.copc.laz");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("invalid voxel key 2-9-0-0"), std::string::npos)
+      << r.error().message;
 }
 
 TEST(CopcWriter, RejectsBadKeysAndMissingRoot) {
