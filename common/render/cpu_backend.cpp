@@ -1,8 +1,11 @@
-// The cpu backend: a multi-threaded software rasteriser. Each thread draws a contiguous share of
-// the frame's points (by draw index) into its own buffer of 64-bit keys (depth bits << 32 |
-// draw index), so no atomics are shared; the buffers are then merged by minimum per pixel and the
-// winning point's colour is computed per pixel (work per pixel, not per point).
+// The cpu backend: a multi-threaded software rasteriser (docs/architecture-render.md, "The cpu
+// backend"). Worker threads take slices of the frame's points, project them in SIMD blocks and
+// bin 64-bit keys (depth bits << 32 | draw index) into screen tiles in their own bins (no shared
+// atomics but the work counters); then they take tiles, draw every bin's entries into a key
+// buffer of one tile that stays in cache (minimum per pixel) and compute the winner's colour per
+// pixel (work per pixel, not per point).
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <chrono>
 #include <cmath>
@@ -13,6 +16,7 @@
 
 #include "gfx/context.h"
 #include "render/backend.h"
+#include "render/cpu_raster.h"
 #include "render/gl_display.h"
 #include "render/quads.h"
 #include "render/raster.h"
@@ -21,7 +25,7 @@ namespace pw::render {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr uint64_t kEmpty = std::numeric_limits<uint64_t>::max();
+constexpr uint64_t kEmpty = detail::kEmptyKey;
 
 template <class F>
 void RunParallel(int n, F&& f) {
@@ -43,82 +47,8 @@ struct Record {
   int splat = 1;    // fixed splat side (scale == 0)
   float scale = 0;  // adaptive splats: side = AdaptiveSplatSize(scale, 1/w, max_splat)
   int max_splat = 1;
-  bool round = false;
   uint64_t start = 0;  // draw index of the batch's first point
 };
-
-static_assert(sizeof(core::Vec3f) == 3 * sizeof(float), "Vec3f must be three packed floats");
-
-// (px0, py0): the framebuffer's window pixel offset in the canvas (0, 0 without a canvas).
-void RasterRange(const Record& r, size_t i0, size_t i1, int w, int h, int px0, int py0,
-                 uint64_t* buf) {
-  const detail::BatchTransform& t = r.transform;
-  const core::Vec3f* p = r.batch.local.data();
-  const float fx0 = float(px0), fy0 = float(py0), fw = float(px0 + w), fh = float(py0 + h);
-  const uint64_t start = r.start;
-  if (r.splat == 1 && r.scale == 0) {
-    // Blocks of kBlock points: a branch-free projection loop the compiler vectorises, then the
-    // depth test. Points outside the view go to the spare slot buf[w * h].
-    constexpr size_t kBlock = 256;
-    alignas(64) int32_t ox[kBlock];
-    alignas(64) int32_t oy[kBlock];
-    alignas(64) uint32_t depth[kBlock];
-    const size_t spare = size_t(w) * size_t(h);
-    const float* m = t.m.data();
-    const float m0 = m[0], m1 = m[1], m2 = m[2], m3 = m[3], m4 = m[4], m5 = m[5], m6 = m[6],
-                m7 = m[7], m8 = m[8], m9 = m[9], m10 = m[10], m11 = m[11], m12 = m[12], m13 = m[13],
-                m14 = m[14], m15 = m[15];
-    for (size_t b0 = i0; b0 < i1; b0 += kBlock) {
-      const size_t nb = std::min(kBlock, i1 - b0);
-      // Vec3f is three packed floats (static_assert above): read them as one float array.
-      const float* pf = reinterpret_cast<const float*>(p + b0);
-      for (size_t j = 0; j < nb; ++j) {
-        // The same operations in the same order as detail::Project(); no branches and no
-        // 32-bit vector multiply (SSE2 has none), so that it vectorises.
-        const float x = pf[3 * j], y = pf[3 * j + 1], z = pf[3 * j + 2];
-        const float cx = m0 * x + m4 * y + m8 * z + m12;
-        const float cy = m1 * x + m5 * y + m9 * z + m13;
-        const float cz = m2 * x + m6 * y + m10 * z + m14;
-        const float cw = m3 * x + m7 * y + m11 * z + m15;
-        const float inv = 1.0f / cw;
-        const float xw = cx * inv, yw = cy * inv;
-        const int keep = (cw > 0.0f) & (cz >= -cw) & (cz <= cw) & (xw >= fx0) & (xw < fw) &
-                         (yw >= fy0) & (yw < fh);
-        ox[j] = int32_t(keep ? xw : fx0 - 1.0f) - px0;  // -1: not kept
-        oy[j] = int32_t(keep ? yw : fy0) - py0;
-        depth[j] = std::bit_cast<uint32_t>(cw);
-      }
-      const uint64_t first = start + b0;
-      for (size_t j = 0; j < nb; ++j) {
-        const uint64_t key = (uint64_t(depth[j]) << 32) | (first + j);
-        const size_t slot = ox[j] >= 0 ? size_t(oy[j]) * size_t(w) + size_t(ox[j]) : spare;
-        uint64_t& k = buf[slot];
-        // Branch-free minimum: a mispredicted compare after a cache miss would serialise the
-        // loop's independent random accesses.
-        k = std::min(k, key);
-      }
-    }
-    return;
-  }
-  for (size_t i = i0; i < i1; ++i) {
-    detail::Projected q = detail::Project(t, p[i]);
-    if (!q.keep) continue;
-    const int n = r.scale > 0 ? detail::AdaptiveSplatSize(r.scale, q.inv, r.max_splat) : r.splat;
-    const float fn = float(n);
-    if (!(q.xw > fx0 - fn && q.xw < fw + fn && q.yw > fy0 - fn && q.yw < fh + fn)) continue;
-    int x0 = detail::SplatStart(q.xw, n) - px0, y0 = detail::SplatStart(q.yw, n) - py0;
-    int xa = std::max(x0, 0), xb = std::min(x0 + n, w);
-    int ya = std::max(y0, 0), yb = std::min(y0 + n, h);
-    uint64_t key = (uint64_t(q.depth_bits) << 32) | (start + i);
-    for (int y = ya; y < yb; ++y) {
-      uint64_t* row = buf + size_t(y) * size_t(w);
-      for (int x = xa; x < xb; ++x) {
-        if (r.round && !detail::RoundSplatCovers(x - x0, y - y0, n)) continue;
-        if (key < row[x]) row[x] = key;
-      }
-    }
-  }
-}
 
 class CpuBackend final : public Backend {
  public:
@@ -128,7 +58,8 @@ class CpuBackend final : public Backend {
   }
   const char* name() const override { return "cpu"; }
   std::string description() const override {
-    return "cpu (" + std::to_string(threads_) + " threads)";
+    return "cpu (" + std::to_string(threads_) + " threads, " + detail::ToString(simd_) + ", " +
+           std::to_string(detail::kTileW) + "x" + std::to_string(detail::kTileH) + " tiles)";
   }
 
   core::Status Begin(const FrameParams& f) override {
@@ -144,8 +75,6 @@ class CpuBackend final : public Backend {
     color_params_ = detail::MakeColorParams(f);
     quads_.Begin(f);
     size_t px = size_t(f.width) * size_t(f.height);
-    if (keys_.size() != size_t(threads_)) keys_.assign(size_t(threads_), {});
-    for (auto& k : keys_) k.resize(px + 1);  // + the spare slot; cleared in parallel by End()
     color_.resize(px);
     ids_.resize(px);
     depth_.resize(px);
@@ -168,7 +97,6 @@ class CpuBackend final : public Backend {
     r.splat = detail::SplatSize(b.point_size, frame_.settings.point_size);
     if (b.spacing > 0) r.scale = detail::AdaptiveSplatScale(frame_, b.spacing);
     r.max_splat = detail::MaxAdaptiveSplat(frame_.settings);
-    r.round = frame_.settings.splat_shape == SplatShape::kRound;
     r.start = total_;
     total_ += b.count;
     records_.push_back(r);
@@ -194,19 +122,38 @@ class CpuBackend final : public Backend {
     const int cvx = canvas ? frame_.canvas_x : 0, cvy = canvas ? frame_.canvas_y : 0;
     const size_t px = size_t(w) * size_t(h);
     const int nt = threads_;
-    // 1. Each thread clears its buffer and draws its share of the draw indices.
+    // 1. Workers take slices of kSlice points, project them and bin their keys into tiles.
+    const detail::TileGrid grid = detail::MakeTileGrid(w, h, cvx, cvy);
+    const size_t tiles = grid.tiles();
+    if (bins_.size() != size_t(nt)) bins_.resize(size_t(nt));
+    constexpr uint64_t kSlice = 1u << 15;
+    std::vector<uint64_t> slice_start(records_.size() + 1, 0);  // first slice of each record
+    for (size_t i = 0; i < records_.size(); ++i)
+      slice_start[i + 1] = slice_start[i] + (records_[i].batch.count + kSlice - 1) / kSlice;
+    const uint64_t slices = slice_start.back();
+    std::atomic<uint64_t> next_slice{0};
+    const detail::Simd simd = simd_;
     RunParallel(nt, [&](int k) {
-      uint64_t* buf = keys_[size_t(k)].data();
-      std::fill(buf, buf + px + 1, kEmpty);
-      uint64_t lo = total_ * uint64_t(k) / uint64_t(nt),
-               hi = total_ * uint64_t(k + 1) / uint64_t(nt);
-      for (const Record& r : records_) {
-        uint64_t a = std::max(lo, r.start), b = std::min(hi, r.start + r.batch.count);
-        if (a >= b) continue;
-        RasterRange(r, size_t(a - r.start), size_t(b - r.start), w, h, cvx, cvy, buf);
+      detail::TileBins& bins = bins_[size_t(k)];
+      bins.Reset(tiles);
+      size_t r = 0;
+      for (uint64_t s; (s = next_slice.fetch_add(1, std::memory_order_relaxed)) < slices;) {
+        while (slice_start[r + 1] <= s) ++r;
+        const Record& rec = records_[r];
+        const uint64_t a = (s - slice_start[r]) * kSlice;
+        const uint64_t b = std::min<uint64_t>(a + kSlice, rec.batch.count);
+        detail::PointPass pass;
+        pass.transform = &rec.transform;
+        pass.local = rec.batch.local.data();
+        pass.start = rec.start;
+        pass.splat = rec.splat;
+        pass.scale = rec.scale;
+        pass.max_splat = rec.max_splat;
+        detail::BinPoints(pass, size_t(a), size_t(b), grid, simd, bins);
       }
     });
-    // 2. Merge by minimum and resolve colour, id and depth per pixel (split by rows).
+    // 2. Workers take tiles: draw the bins into the tile's key buffer, then resolve colour, id and
+    // depth per pixel.
     std::vector<uint64_t> starts(records_.size());
     for (size_t i = 0; i < records_.size(); ++i) starts[i] = records_[i].start;
     const auto& bg = frame_.settings.background;
@@ -214,54 +161,67 @@ class CpuBackend final : public Backend {
     const bool edl = frame_.settings.eye_dome_lighting;
     if (edl) log_depth_.resize(px);
     const ColorMode mode = frame_.settings.color_mode;
+    const bool round = frame_.settings.splat_shape == SplatShape::kRound;
+    if (tile_keys_.size() != size_t(nt)) tile_keys_.resize(size_t(nt));
+    std::atomic<size_t> next_tile{0};
     RunParallel(nt, [&](int k) {
-      size_t y0 = size_t(h) * size_t(k) / size_t(nt), y1 = size_t(h) * size_t(k + 1) / size_t(nt);
-      // Blocks of pixels: first find each winner and prefetch its attributes (random reads
-      // into the batches), then compute the colours, so that the reads overlap.
-      constexpr size_t kBlock = 64;
-      uint64_t keys[kBlock];
-      uint32_t rec_of[kBlock];
-      const size_t p_end = y1 * size_t(w);
-      for (size_t p0 = y0 * size_t(w); p0 < p_end; p0 += kBlock) {
-        const size_t nb = std::min(kBlock, p_end - p0);
-        for (size_t j = 0; j < nb; ++j) {
-          const size_t p = p0 + j;
-          uint64_t key = keys_[0][p];
-          for (int t = 1; t < nt; ++t) key = std::min(key, keys_[size_t(t)][p]);
-          keys[j] = key;
-          if (key == kEmpty) continue;
-          const uint64_t index = key & 0xFFFFFFFFull;
-          const size_t r =
-              size_t(std::upper_bound(starts.begin(), starts.end(), index) - starts.begin()) - 1;
-          rec_of[j] = uint32_t(r);
-          const DrawBatch& bt = records_[r].batch;
-          const size_t i = size_t(index - records_[r].start);
-          if (!bt.rgb16.empty())
-            __builtin_prefetch(&bt.rgb16[i]);
-          else if (!bt.rgba8.empty())
-            __builtin_prefetch(&bt.rgba8[i]);
-          if (!bt.intensity.empty() && mode != ColorMode::kElevation)
-            __builtin_prefetch(&bt.intensity[i]);
-          if (mode == ColorMode::kElevation) __builtin_prefetch(&bt.local[i]);
-          if (mode == ColorMode::kNormal && !bt.normal.empty()) __builtin_prefetch(&bt.normal[i]);
-        }
-        for (size_t j = 0; j < nb; ++j) {
-          const size_t p = p0 + j;
-          const uint64_t key = keys[j];
-          if (key == kEmpty) {
-            color_[p] = background;
-            ids_[p] = 0;
-            depth_[p] = 0;
-            if (edl) log_depth_[p] = 0;
-            continue;
+      std::vector<uint64_t>& tk = tile_keys_[size_t(k)];
+      tk.resize(size_t(detail::kTileW) * detail::kTileH);
+      uint64_t* buf = tk.data();
+      uint32_t rec_of[detail::kTileW];
+      for (size_t t; (t = next_tile.fetch_add(1, std::memory_order_relaxed)) < tiles;) {
+        std::fill(tk.begin(), tk.end(), kEmpty);
+        detail::DrawTile(bins_, t, grid, round, buf);
+        const int tx = int(t % size_t(grid.tiles_x)) * detail::kTileW;
+        const int ty = int(t / size_t(grid.tiles_x)) * detail::kTileH;
+        const int tw = std::min(detail::kTileW, w - tx), th = std::min(detail::kTileH, h - ty);
+        for (int ly = 0; ly < th; ++ly) {
+          // One tile row at a time: first find each winner and prefetch its attributes (random
+          // reads into the batches), then compute the colours, so that the reads overlap.
+          const uint64_t* keys = buf + size_t(ly) * size_t(detail::kTileW);
+          for (int j = 0; j < tw; ++j) {
+            const uint64_t key = keys[j];
+            if (key == kEmpty) continue;
+            const uint64_t index = key & 0xFFFFFFFFull;
+            // The record holding draw index `index`: the last start <= index, by a branch-free
+            // binary search (random winners make a branching one mispredict).
+            size_t r = 0;
+            for (size_t n = starts.size(); n > 1;) {
+              const size_t half = n / 2;
+              r = starts[r + half] <= index ? r + half : r;
+              n -= half;
+            }
+            rec_of[j] = uint32_t(r);
+            const DrawBatch& bt = records_[r].batch;
+            const size_t i = size_t(index - records_[r].start);
+            if (!bt.rgb16.empty())
+              __builtin_prefetch(&bt.rgb16[i]);
+            else if (!bt.rgba8.empty())
+              __builtin_prefetch(&bt.rgba8[i]);
+            if (!bt.intensity.empty() && mode != ColorMode::kElevation)
+              __builtin_prefetch(&bt.intensity[i]);
+            if (mode == ColorMode::kElevation) __builtin_prefetch(&bt.local[i]);
+            if (mode == ColorMode::kNormal && !bt.normal.empty()) __builtin_prefetch(&bt.normal[i]);
           }
-          const Record& rec = records_[rec_of[j]];
-          color_[p] = detail::PointColor(color_params_, rec.elevation, rec.batch,
-                                         size_t((key & 0xFFFFFFFFull) - rec.start));
-          ids_[p] = rec.batch.id;
-          const float d = std::bit_cast<float>(uint32_t(key >> 32));
-          depth_[p] = d;
-          if (edl) log_depth_[p] = std::log2(d);
+          const size_t p0 = size_t(ty + ly) * size_t(w) + size_t(tx);
+          for (int j = 0; j < tw; ++j) {
+            const size_t p = p0 + size_t(j);
+            const uint64_t key = keys[j];
+            if (key == kEmpty) {
+              color_[p] = background;
+              ids_[p] = 0;
+              depth_[p] = 0;
+              if (edl) log_depth_[p] = 0;
+              continue;
+            }
+            const Record& rec = records_[rec_of[j]];
+            color_[p] = detail::PointColor(color_params_, rec.elevation, rec.batch,
+                                           size_t((key & 0xFFFFFFFFull) - rec.start));
+            ids_[p] = rec.batch.id;
+            const float d = std::bit_cast<float>(uint32_t(key >> 32));
+            depth_[p] = d;
+            if (edl) log_depth_[p] = std::log2(d);
+          }
         }
       }
     });
@@ -354,8 +314,10 @@ class CpuBackend final : public Backend {
   FrameCounters counters_;
   detail::ColorParams color_params_;
   detail::QuadRasterizer quads_;
-  std::vector<std::vector<uint64_t>> keys_;
-  std::vector<uint32_t> color_, ids_, edl_out_;  // rows bottom-up (window coordinates)
+  detail::Simd simd_ = detail::BestSimd();
+  std::vector<detail::TileBins> bins_;            // one per worker thread
+  std::vector<std::vector<uint64_t>> tile_keys_;  // one tile's keys per worker thread
+  std::vector<uint32_t> color_, ids_, edl_out_;   // rows bottom-up (window coordinates)
   std::vector<float> depth_, log_depth_;
   std::unique_ptr<detail::GlDisplay> display_;
 };

@@ -45,3 +45,8 @@ set_tests_properties(gl_render_tiles_test PROPERTIES
 
 # Textured quads (paper 001) on the cpu backend: no GL context needed.
 pw_add_test(render_quads_test SOURCES quads_test.cpp DEPS pw::render LABELS unit TIMEOUT 60)
+
+# The cpu backend's fast point path (SIMD kernels, screen-tile bins, threads) against a
+# straightforward reference of the pixel rules: no GL context needed.
+pw_add_test(render_cpu_raster_test SOURCES cpu_raster_test.cpp DEPS pw::render LABELS unit
+            TIMEOUT 120)
