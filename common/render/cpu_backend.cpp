@@ -122,38 +122,23 @@ class CpuBackend final : public Backend {
     const int cvx = canvas ? frame_.canvas_x : 0, cvy = canvas ? frame_.canvas_y : 0;
     const size_t px = size_t(w) * size_t(h);
     const int nt = threads_;
-    // 1. Workers take slices of kSlice points, project them and bin their keys into tiles.
+    // Points go in passes of at most kPassSlices slices, so that the bins hold at most about
+    // kPassSlices * kSlice entries (12 bytes each; splats across tile borders add some) whatever
+    // the frame's size. Each pass: 1. workers take slices of kSlice points, project them and bin
+    // their keys into tiles; 2. workers take tiles and draw the bins into the tile's part of the
+    // frame's key buffer (tile-major, so that one tile's keys are 32 KiB in a row and stay in
+    // cache); after the last pass they resolve colour, id and depth per pixel of the tile.
     const detail::TileGrid grid = detail::MakeTileGrid(w, h, cvx, cvy);
     const size_t tiles = grid.tiles();
+    constexpr size_t kTilePixels = size_t(detail::kTileW) * detail::kTileH;
     if (bins_.size() != size_t(nt)) bins_.resize(size_t(nt));
-    constexpr uint64_t kSlice = 1u << 15;
+    tile_keys_.resize(tiles * kTilePixels);
+    constexpr uint64_t kSlice = 1u << 15, kPassSlices = 128;
     std::vector<uint64_t> slice_start(records_.size() + 1, 0);  // first slice of each record
     for (size_t i = 0; i < records_.size(); ++i)
       slice_start[i + 1] = slice_start[i] + (records_[i].batch.count + kSlice - 1) / kSlice;
     const uint64_t slices = slice_start.back();
-    std::atomic<uint64_t> next_slice{0};
     const detail::Simd simd = simd_;
-    RunParallel(nt, [&](int k) {
-      detail::TileBins& bins = bins_[size_t(k)];
-      bins.Reset(tiles);
-      size_t r = 0;
-      for (uint64_t s; (s = next_slice.fetch_add(1, std::memory_order_relaxed)) < slices;) {
-        while (slice_start[r + 1] <= s) ++r;
-        const Record& rec = records_[r];
-        const uint64_t a = (s - slice_start[r]) * kSlice;
-        const uint64_t b = std::min<uint64_t>(a + kSlice, rec.batch.count);
-        detail::PointPass pass;
-        pass.transform = &rec.transform;
-        pass.local = rec.batch.local.data();
-        pass.start = rec.start;
-        pass.splat = rec.splat;
-        pass.scale = rec.scale;
-        pass.max_splat = rec.max_splat;
-        detail::BinPoints(pass, size_t(a), size_t(b), grid, simd, bins);
-      }
-    });
-    // 2. Workers take tiles: draw the bins into the tile's key buffer, then resolve colour, id and
-    // depth per pixel.
     std::vector<uint64_t> starts(records_.size());
     for (size_t i = 0; i < records_.size(); ++i) starts[i] = records_[i].start;
     const auto& bg = frame_.settings.background;
@@ -162,69 +147,94 @@ class CpuBackend final : public Backend {
     if (edl) log_depth_.resize(px);
     const ColorMode mode = frame_.settings.color_mode;
     const bool round = frame_.settings.splat_shape == SplatShape::kRound;
-    if (tile_keys_.size() != size_t(nt)) tile_keys_.resize(size_t(nt));
-    std::atomic<size_t> next_tile{0};
-    RunParallel(nt, [&](int k) {
-      std::vector<uint64_t>& tk = tile_keys_[size_t(k)];
-      tk.resize(size_t(detail::kTileW) * detail::kTileH);
-      uint64_t* buf = tk.data();
-      uint32_t rec_of[detail::kTileW];
-      for (size_t t; (t = next_tile.fetch_add(1, std::memory_order_relaxed)) < tiles;) {
-        std::fill(tk.begin(), tk.end(), kEmpty);
-        detail::DrawTile(bins_, t, grid, round, buf);
-        const int tx = int(t % size_t(grid.tiles_x)) * detail::kTileW;
-        const int ty = int(t / size_t(grid.tiles_x)) * detail::kTileH;
-        const int tw = std::min(detail::kTileW, w - tx), th = std::min(detail::kTileH, h - ty);
-        for (int ly = 0; ly < th; ++ly) {
-          // One tile row at a time: first find each winner and prefetch its attributes (random
-          // reads into the batches), then compute the colours, so that the reads overlap.
-          const uint64_t* keys = buf + size_t(ly) * size_t(detail::kTileW);
-          for (int j = 0; j < tw; ++j) {
-            const uint64_t key = keys[j];
-            if (key == kEmpty) continue;
-            const uint64_t index = key & 0xFFFFFFFFull;
-            // The record holding draw index `index`: the last start <= index, by a branch-free
-            // binary search (random winners make a branching one mispredict).
-            size_t r = 0;
-            for (size_t n = starts.size(); n > 1;) {
-              const size_t half = n / 2;
-              r = starts[r + half] <= index ? r + half : r;
-              n -= half;
+    uint64_t s0 = 0;
+    do {
+      const uint64_t s1 = std::min(slices, s0 + kPassSlices);
+      const bool first = s0 == 0, last = s1 == slices;
+      std::atomic<uint64_t> next_slice{s0};
+      RunParallel(nt, [&](int k) {
+        detail::TileBins& bins = bins_[size_t(k)];
+        bins.Reset(tiles);
+        size_t r = 0;
+        for (uint64_t s; (s = next_slice.fetch_add(1, std::memory_order_relaxed)) < s1;) {
+          while (slice_start[r + 1] <= s) ++r;
+          const Record& rec = records_[r];
+          const uint64_t a = (s - slice_start[r]) * kSlice;
+          const uint64_t b = std::min<uint64_t>(a + kSlice, rec.batch.count);
+          detail::PointPass pass;
+          pass.transform = &rec.transform;
+          pass.local = rec.batch.local.data();
+          pass.start = rec.start;
+          pass.splat = rec.splat;
+          pass.scale = rec.scale;
+          pass.max_splat = rec.max_splat;
+          detail::BinPoints(pass, size_t(a), size_t(b), grid, simd, bins);
+        }
+      });
+      std::atomic<size_t> next_tile{0};
+      RunParallel(nt, [&](int) {
+        uint32_t rec_of[detail::kTileW];
+        for (size_t t; (t = next_tile.fetch_add(1, std::memory_order_relaxed)) < tiles;) {
+          uint64_t* buf = tile_keys_.data() + t * kTilePixels;
+          if (first) std::fill(buf, buf + kTilePixels, kEmpty);
+          detail::DrawTile(bins_, t, grid, round, simd, buf);
+          if (!last) continue;
+          const int tx = int(t % size_t(grid.tiles_x)) * detail::kTileW;
+          const int ty = int(t / size_t(grid.tiles_x)) * detail::kTileH;
+          const int tw = std::min(detail::kTileW, w - tx), th = std::min(detail::kTileH, h - ty);
+          for (int ly = 0; ly < th; ++ly) {
+            // One tile row at a time: first find each winner and prefetch its attributes (random
+            // reads into the batches), then compute the colours, so that the reads overlap.
+            const uint64_t* keys = buf + size_t(ly) * size_t(detail::kTileW);
+            for (int j = 0; j < tw; ++j) {
+              const uint64_t key = keys[j];
+              if (key == kEmpty) continue;
+              const uint64_t index = key & 0xFFFFFFFFull;
+              // The record holding draw index `index`: the last start <= index, by a branch-free
+              // binary search (random winners make a branching one mispredict).
+              size_t r = 0;
+              for (size_t n = starts.size(); n > 1;) {
+                const size_t half = n / 2;
+                r = starts[r + half] <= index ? r + half : r;
+                n -= half;
+              }
+              rec_of[j] = uint32_t(r);
+              const DrawBatch& bt = records_[r].batch;
+              const size_t i = size_t(index - records_[r].start);
+              if (!bt.rgb16.empty())
+                __builtin_prefetch(&bt.rgb16[i]);
+              else if (!bt.rgba8.empty())
+                __builtin_prefetch(&bt.rgba8[i]);
+              if (!bt.intensity.empty() && mode != ColorMode::kElevation)
+                __builtin_prefetch(&bt.intensity[i]);
+              if (mode == ColorMode::kElevation) __builtin_prefetch(&bt.local[i]);
+              if (mode == ColorMode::kNormal && !bt.normal.empty())
+                __builtin_prefetch(&bt.normal[i]);
             }
-            rec_of[j] = uint32_t(r);
-            const DrawBatch& bt = records_[r].batch;
-            const size_t i = size_t(index - records_[r].start);
-            if (!bt.rgb16.empty())
-              __builtin_prefetch(&bt.rgb16[i]);
-            else if (!bt.rgba8.empty())
-              __builtin_prefetch(&bt.rgba8[i]);
-            if (!bt.intensity.empty() && mode != ColorMode::kElevation)
-              __builtin_prefetch(&bt.intensity[i]);
-            if (mode == ColorMode::kElevation) __builtin_prefetch(&bt.local[i]);
-            if (mode == ColorMode::kNormal && !bt.normal.empty()) __builtin_prefetch(&bt.normal[i]);
-          }
-          const size_t p0 = size_t(ty + ly) * size_t(w) + size_t(tx);
-          for (int j = 0; j < tw; ++j) {
-            const size_t p = p0 + size_t(j);
-            const uint64_t key = keys[j];
-            if (key == kEmpty) {
-              color_[p] = background;
-              ids_[p] = 0;
-              depth_[p] = 0;
-              if (edl) log_depth_[p] = 0;
-              continue;
+            const size_t p0 = size_t(ty + ly) * size_t(w) + size_t(tx);
+            for (int j = 0; j < tw; ++j) {
+              const size_t p = p0 + size_t(j);
+              const uint64_t key = keys[j];
+              if (key == kEmpty) {
+                color_[p] = background;
+                ids_[p] = 0;
+                depth_[p] = 0;
+                if (edl) log_depth_[p] = 0;
+                continue;
+              }
+              const Record& rec = records_[rec_of[j]];
+              color_[p] = detail::PointColor(color_params_, rec.elevation, rec.batch,
+                                             size_t((key & 0xFFFFFFFFull) - rec.start));
+              ids_[p] = rec.batch.id;
+              const float d = std::bit_cast<float>(uint32_t(key >> 32));
+              depth_[p] = d;
+              if (edl) log_depth_[p] = std::log2(d);
             }
-            const Record& rec = records_[rec_of[j]];
-            color_[p] = detail::PointColor(color_params_, rec.elevation, rec.batch,
-                                           size_t((key & 0xFFFFFFFFull) - rec.start));
-            ids_[p] = rec.batch.id;
-            const float d = std::bit_cast<float>(uint32_t(key >> 32));
-            depth_[p] = d;
-            if (edl) log_depth_[p] = std::log2(d);
           }
         }
-      }
-    });
+      });
+      s0 = s1;
+    } while (s0 < slices);
     // 3. Quads (rasterised on the CPU), where strictly nearer than the point.
     if (!quads_.empty()) {
       quads_.Run(nt);
@@ -315,9 +325,9 @@ class CpuBackend final : public Backend {
   detail::ColorParams color_params_;
   detail::QuadRasterizer quads_;
   detail::Simd simd_ = detail::BestSimd();
-  std::vector<detail::TileBins> bins_;            // one per worker thread
-  std::vector<std::vector<uint64_t>> tile_keys_;  // one tile's keys per worker thread
-  std::vector<uint32_t> color_, ids_, edl_out_;   // rows bottom-up (window coordinates)
+  std::vector<detail::TileBins> bins_;           // one per worker thread
+  std::vector<uint64_t> tile_keys_;              // the frame's keys, tile after tile
+  std::vector<uint32_t> color_, ids_, edl_out_;  // rows bottom-up (window coordinates)
   std::vector<float> depth_, log_depth_;
   std::unique_ptr<detail::GlDisplay> display_;
 };

@@ -192,8 +192,10 @@ TileGrid MakeTileGrid(int width, int height, int px0, int py0) {
   return g;
 }
 
-void BinPoints(const PointPass& pass, size_t i0, size_t i1, const TileGrid& grid, Simd simd,
-               TileBins& bins) {
+namespace {
+
+[[gnu::always_inline]] inline void BinPointsBody(const PointPass& pass, size_t i0, size_t i1,
+                                                 const TileGrid& grid, Simd simd, TileBins& bins) {
   const int w = grid.width, h = grid.height, px0 = grid.px0, py0 = grid.py0;
   const float fx0 = float(px0), fy0 = float(py0), fw = float(px0 + w), fh = float(py0 + h);
   const size_t tx_count = size_t(grid.tiles_x);
@@ -235,8 +237,24 @@ void BinPoints(const PointPass& pass, size_t i0, size_t i1, const TileGrid& grid
   }
 }
 
-void DrawTile(const std::vector<TileBins>& bins, size_t tile, const TileGrid& grid, bool round,
-              uint64_t* buf) {
+void BinPointsGeneric(const PointPass& pass, size_t i0, size_t i1, const TileGrid& grid, Simd simd,
+                      TileBins& bins) {
+  BinPointsBody(pass, i0, i1, grid, simd, bins);
+}
+#ifdef PW_RENDER_X86
+__attribute__((target("avx2"))) void BinPointsAvx2(const PointPass& pass, size_t i0, size_t i1,
+                                                   const TileGrid& grid, Simd simd,
+                                                   TileBins& bins) {
+  BinPointsBody(pass, i0, i1, grid, simd, bins);
+}
+#endif
+
+// Minimum of two keys as signed integers (kEmptyKey): the same order as unsigned for keys.
+[[gnu::always_inline]] inline void MinInto(int64_t& k, int64_t key) { k = std::min(k, key); }
+
+[[gnu::always_inline]] inline void DrawTileBody(const std::vector<TileBins>& bins, size_t tile,
+                                                const TileGrid& grid, bool round, uint64_t* ubuf) {
+  int64_t* buf = reinterpret_cast<int64_t*>(ubuf);
   const int tx = int(tile % size_t(grid.tiles_x)), ty = int(tile / size_t(grid.tiles_x));
   const int tw = std::min(kTileW, grid.width - (tx << kTileShiftX));
   const int th = std::min(kTileH, grid.height - (ty << kTileShiftY));
@@ -244,10 +262,10 @@ void DrawTile(const std::vector<TileBins>& bins, size_t tile, const TileGrid& gr
     b.ForEach(tile, [&](const uint64_t* keys, const uint32_t* aux, uint32_t n) {
       for (uint32_t e = 0; e < n; ++e) {
         const uint32_t a = aux[e];
-        const uint64_t key = keys[e];
+        const int64_t key = int64_t(keys[e]);
         if (a < 0x80000000u) {
           // Branch-free minimum: the entries' pixels are random within the tile.
-          buf[a] = std::min(buf[a], key);
+          MinInto(buf[a], key);
           continue;
         }
         const int sn = int((a >> 24) & 127u);
@@ -255,17 +273,48 @@ void DrawTile(const std::vector<TileBins>& bins, size_t tile, const TileGrid& gr
         const int xa = std::max(x0, 0), xb = std::min(x0 + sn, tw);
         const int ya = std::max(y0, 0), yb = std::min(y0 + sn, th);
         for (int y = ya; y < yb; ++y) {
-          uint64_t* row = buf + size_t(y) * size_t(kTileW);
+          int64_t* row = buf + size_t(y) * size_t(kTileW);
           if (round) {
             for (int x = xa; x < xb; ++x)
-              if (RoundSplatCovers(x - x0, y - y0, sn)) row[x] = std::min(row[x], key);
+              if (RoundSplatCovers(x - x0, y - y0, sn)) MinInto(row[x], key);
           } else {
-            for (int x = xa; x < xb; ++x) row[x] = std::min(row[x], key);
+            for (int x = xa; x < xb; ++x) MinInto(row[x], key);
           }
         }
       }
     });
   }
+}
+
+void DrawTileGeneric(const std::vector<TileBins>& bins, size_t tile, const TileGrid& grid,
+                     bool round, uint64_t* buf) {
+  DrawTileBody(bins, tile, grid, round, buf);
+}
+#ifdef PW_RENDER_X86
+__attribute__((target("avx2"))) void DrawTileAvx2(const std::vector<TileBins>& bins, size_t tile,
+                                                  const TileGrid& grid, bool round, uint64_t* buf) {
+  DrawTileBody(bins, tile, grid, round, buf);
+}
+#endif
+
+}  // namespace
+
+void BinPoints(const PointPass& pass, size_t i0, size_t i1, const TileGrid& grid, Simd simd,
+               TileBins& bins) {
+#ifdef PW_RENDER_X86
+  if (simd == Simd::kAvx2 && BestSimd() == Simd::kAvx2)
+    return BinPointsAvx2(pass, i0, i1, grid, simd, bins);
+#endif
+  BinPointsGeneric(pass, i0, i1, grid, simd, bins);
+}
+
+void DrawTile(const std::vector<TileBins>& bins, size_t tile, const TileGrid& grid, bool round,
+              Simd simd, uint64_t* buf) {
+#ifdef PW_RENDER_X86
+  if (simd == Simd::kAvx2 && BestSimd() == Simd::kAvx2)
+    return DrawTileAvx2(bins, tile, grid, round, buf);
+#endif
+  DrawTileGeneric(bins, tile, grid, round, buf);
 }
 
 }  // namespace pw::render::detail

@@ -38,7 +38,10 @@ void ProjectBlock(const BatchTransform& t, const core::Vec3f* p, size_t n, Simd 
 // Screen tiles of kTileW x kTileH pixels; a tile's key buffer (32 KiB) stays in L1/L2.
 constexpr int kTileShiftX = 6, kTileShiftY = 6;
 constexpr int kTileW = 1 << kTileShiftX, kTileH = 1 << kTileShiftY;
-constexpr uint64_t kEmptyKey = ~uint64_t(0);
+// No point: above every key (depth bits of a kept point are those of a positive finite or
+// infinite float, so keys are below 2^63 and compare alike as signed integers; 0x7FFFFFFF is a
+// NaN's bits, never kept).
+constexpr uint64_t kEmptyKey = 0x7FFFFFFFFFFFFFFFull;
 
 // One bin entry: a key and where it goes in the tile. `aux` < 2^31: a one-pixel point at tile
 // pixel aux (y * kTileW + x); otherwise a splat: bit 31 set, side N in bits 24..30, its first
@@ -108,14 +111,16 @@ struct TileGrid {
 };
 TileGrid MakeTileGrid(int width, int height, int px0, int py0);
 
-// Projects points [i0, i1) of a batch and adds their keys to the bins of every tile they cover.
+// Projects points [i0, i1) of a batch and adds their keys to the bins of every tile they cover
+// (`simd` also picks the instruction set of the binning code itself).
 void BinPoints(const PointPass& pass, size_t i0, size_t i1, const TileGrid& grid, Simd simd,
                TileBins& bins);
 
 // Draws the entries of tile `tile` from every worker's bins into `buf` (kTileW * kTileH keys,
 // row stride kTileW, filled with kEmptyKey by the caller): per pixel the minimum key. Round
-// splats keep the pixels RoundSplatCovers() keeps.
+// splats keep the pixels RoundSplatCovers() keeps. kAvx2 runs the same code compiled for AVX2
+// (splat rows as vectors of signed 64-bit minima).
 void DrawTile(const std::vector<TileBins>& bins, size_t tile, const TileGrid& grid, bool round,
-              uint64_t* buf);
+              Simd simd, uint64_t* buf);
 
 }  // namespace pw::render::detail

@@ -47,7 +47,7 @@ struct Points {
 // (x, y window coordinates integral), behind the eye, at the eye, on and just past the near and far
 // planes, far outside the view, non-finite coordinates, and repeated points (equal depths on the
 // same pixels) at draw indices far apart, so that different worker slices hold them.
-Points MakePoints(size_t random, uint32_t seed, int w, int h) {
+Points MakePoints(size_t random, uint32_t seed, int w, int h, size_t batch = 25000) {
   Points p;
   std::mt19937 rng(seed);
   // Random points over 1.2 times the view's width and height at depths 1..6.
@@ -91,12 +91,15 @@ Points MakePoints(size_t random, uint32_t seed, int w, int h) {
   p.batch_end.push_back(p.local.size());
   for (size_t i = 0; i < random; ++i) {
     add(random_point());
-    if (i % 25000 == 24999) p.batch_end.push_back(p.local.size());
+    if (i % batch == batch - 1) p.batch_end.push_back(p.local.size());
   }
   // The special points again, twice, after more than a worker slice (1 << 15) of points:
   // equal depths on the same pixels, drawn later, must lose.
   for (int rep = 0; rep < 2; ++rep) {
-    for (size_t i = 0; i < 40000; ++i) add(random_point());
+    for (size_t i = 0; i < 40000; ++i) {
+      add(random_point());
+      if (i % batch == batch - 1) p.batch_end.push_back(p.local.size());
+    }
     for (const auto& q : special) add(q);
     p.batch_end.push_back(p.local.size());
   }
@@ -278,6 +281,8 @@ TEST(CpuRaster, EdgePointsLieExactlyOnPixelEdges) {
 
 struct Case {
   const char* name;
+  size_t batch;  // points per batch (each batch takes at least one worker slice, so small
+                 // batches make frames of several passes)
   int w, h;
   float point_size;  // 0 with spacing > 0: adaptive
   double spacing;
@@ -287,14 +292,14 @@ struct Case {
 
 TEST(CpuRaster, FastPathEqualsTheReference) {
   const Case cases[] = {
-      {"one pixel", 256, 192, 1, 0, SplatShape::kSquare, 16},
-      {"one pixel, odd size", 201, 131, 1, 0, SplatShape::kSquare, 16},
-      {"two pixels", 256, 192, 2, 0, SplatShape::kSquare, 16},
-      {"three pixels round", 200, 130, 3, 0, SplatShape::kRound, 16},
-      {"sixteen pixels", 256, 192, 16, 0, SplatShape::kSquare, 16},
-      {"adaptive 1..16", 256, 192, 0, 0.01, SplatShape::kSquare, 16},
-      {"adaptive 1..16 round", 193, 97, 0, 0.01, SplatShape::kRound, 16},
-      {"adaptive up to 64", 130, 70, 0, 0.05, SplatShape::kSquare, 64},
+      {"one pixel", 25000, 256, 192, 1, 0, SplatShape::kSquare, 16},
+      {"one pixel, odd size, 1500 batches", 100, 201, 131, 1, 0, SplatShape::kSquare, 16},
+      {"two pixels", 25000, 256, 192, 2, 0, SplatShape::kSquare, 16},
+      {"three pixels round", 25000, 200, 130, 3, 0, SplatShape::kRound, 16},
+      {"sixteen pixels", 25000, 256, 192, 16, 0, SplatShape::kSquare, 16},
+      {"adaptive 1..16", 25000, 256, 192, 0, 0.01, SplatShape::kSquare, 16},
+      {"adaptive 1..16 round, 600 batches", 250, 193, 97, 0, 0.01, SplatShape::kRound, 16},
+      {"adaptive up to 64", 25000, 130, 70, 0, 0.05, SplatShape::kSquare, 64},
   };
   for (const Case& c : cases) {
     DrawSettings s;
@@ -302,7 +307,7 @@ TEST(CpuRaster, FastPathEqualsTheReference) {
     s.splat_shape = c.shape;
     s.max_point_size = c.max_point_size;
     const FrameParams f = Frame(c.w, c.h, s);
-    const Points p = MakePoints(60000, 7, c.w, c.h);
+    const Points p = MakePoints(60000, 7, c.w, c.h, c.batch);
     const Image want = Reference(f, p, c.spacing, c.point_size > 0 ? c.point_size : 0);
     size_t drawn = 0;
     for (uint32_t id : want.ids) drawn += id != 0;
