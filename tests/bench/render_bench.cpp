@@ -8,6 +8,8 @@
 //   cpu1            the cpu backend on one thread
 //   pipeline        the viewer's frame renderer with the cpu backend on a model built from the
 //                   same points (frustum visibility, complete frames, one-pixel points)
+//   cpu-nodes       the cpu backend drawing that model's nodes (read beforehand), one batch per
+//                   node: the pipeline's draw without visibility and cache
 //   naive-adaptive  the naive loop with adaptive splats of 1..16 pixels (batch k: spacing
 //                   0.002 (1 + k % 16), 1 to 16 pixels at depth 2, 1 to 3 at depth 10)
 //   cpu-adaptive    the cpu backend with the same splats
@@ -36,7 +38,9 @@
 #include <vector>
 
 #include "gfx/context.h"
+#include "octree/model.h"
 #include "render/backend.h"
+#include "render/node_batch.h"
 #include "render/raster.h"
 #include "scene.h"
 #include "viewer/frame_renderer.h"
@@ -54,18 +58,19 @@ double ProcessCpuMs() {
 struct Options {
   size_t points = 5'000'000;
   int frames = 7, width = 1024, height = 768, batch = 100'000;
-  std::vector<std::string> modes = {"naive",          "cpu",         "cpu1", "pipeline",
-                                    "naive-adaptive", "cpu-adaptive"};
+  std::vector<std::string> modes = {
+      "naive", "cpu", "cpu1", "pipeline", "cpu-nodes", "naive-adaptive", "cpu-adaptive"};
   bool json = false, markdown = false;
   int threads = 0;
 };
 
 int Usage(const char* argv0, int rc) {
-  std::fprintf(rc ? stderr : stdout,
-               "usage: %s [--points N] [--frames F] [--width W] [--height H] [--batch B] "
-               "[--threads T] [--modes naive,cpu,cpu1,pipeline,naive-adaptive,cpu-adaptive,"
-               "gl-compute,gl-points] [--json | --markdown]\n",
-               argv0);
+  std::fprintf(
+      rc ? stderr : stdout,
+      "usage: %s [--points N] [--frames F] [--width W] [--height H] [--batch B] "
+      "[--threads T] [--modes naive,cpu,cpu1,pipeline,cpu-nodes,naive-adaptive,cpu-adaptive,"
+      "gl-compute,gl-points] [--json | --markdown]\n",
+      argv0);
   return rc;
 }
 
@@ -183,6 +188,8 @@ struct Mode {
   std::unique_ptr<render::Backend> backend;
   std::unique_ptr<viewer::FrameRenderer> pipeline;
   bool naive = false, adaptive = false;
+  std::vector<octree::NodePoints> nodes;  // cpu-nodes: the model's nodes
+  std::vector<uint32_t> node_ids;
   std::vector<double> ms, cpu_ms;
   Image last;  // naive modes: the last frame
   uint64_t points = 0;
@@ -296,19 +303,51 @@ int main(int argc, char** argv) {
       m.backend = std::move(b).value();
       m.adaptive = name == "cpu-adaptive";
       m.path = m.backend->description();
-    } else if (name == "pipeline") {
-      model_dir = test::TempDir("render_bench");
-      std::fprintf(stderr, "render_bench: building a model of the %zu points\n", o.points);
-      io::PointChunk chunk;
-      chunk.attributes = io::kColor;
-      chunk.position.reserve(o.points);
-      for (const auto& p : scene.pos) chunk.position.push_back({p.x, p.y, p.z});
-      chunk.color = scene.col;
-      auto built = test::BuildScene(model_dir + "/model", std::move(chunk), 20000, 1024ull << 20);
-      if (!built.ok()) {
-        std::fprintf(stderr, "render_bench: %s\n", built.error().message.c_str());
+    } else if (name == "pipeline" || name == "cpu-nodes") {
+      if (model_dir.empty()) {
+        model_dir = test::TempDir("render_bench");
+        std::fprintf(stderr, "render_bench: building a model of the %zu points\n", o.points);
+        io::PointChunk chunk;
+        chunk.attributes = io::kColor;
+        chunk.position.reserve(o.points);
+        for (const auto& p : scene.pos) chunk.position.push_back({p.x, p.y, p.z});
+        chunk.color = scene.col;
+        auto built = test::BuildScene(model_dir + "/model", std::move(chunk), 20000, 1024ull << 20);
+        if (!built.ok()) {
+          std::fprintf(stderr, "render_bench: %s\n", built.error().message.c_str());
+          return 1;
+        }
+      }
+    } else {
+      std::fprintf(stderr, "render_bench: unknown mode \"%s\"\n", name.c_str());
+      return Usage(argv[0], 2);
+    }
+    if (name == "cpu-nodes") {
+      auto model = octree::Model::Open(model_dir + "/model");
+      if (!model.ok()) {
+        std::fprintf(stderr, "render_bench: %s\n", model.error().message.c_str());
         return 1;
       }
+      for (size_t n = 0; n < model->nodes().size(); ++n) {
+        auto r = model->ReadNode(n);
+        if (!r.ok()) {
+          std::fprintf(stderr, "render_bench: %s\n", r.error().message.c_str());
+          return 1;
+        }
+        if (r->size() == 0) continue;
+        m.nodes.push_back(std::move(r).value());
+        m.node_ids.push_back(uint32_t(n + 1));
+      }
+      auto b = render::CreateBackend("cpu", nullptr, {.threads = o.threads});
+      if (!b.ok()) {
+        std::fprintf(stderr, "render_bench: %s\n", b.error().message.c_str());
+        return 1;
+      }
+      m.backend = std::move(b).value();
+      m.points = 0;
+      for (const auto& n : m.nodes) m.points += n.size();
+      m.path = m.backend->description() + ", " + std::to_string(m.nodes.size()) + " nodes";
+    } else if (name == "pipeline") {
       viewer::RenderSettings s;
       s.backend = "cpu";
       s.width = o.width;
@@ -328,9 +367,6 @@ int main(int argc, char** argv) {
       }
       m.pipeline = std::move(r).value();
       m.path = "frame renderer, cpu backend, frustum visibility";
-    } else {
-      std::fprintf(stderr, "render_bench: unknown mode \"%s\"\n", name.c_str());
-      return Usage(argv[0], 2);
     }
     modes.push_back(std::move(m));
   }
@@ -358,7 +394,14 @@ int main(int argc, char** argv) {
                        st.error().message.c_str());
           return 1;
         }
-        for (size_t k = 0; k < scene.batches(); ++k) {
+        for (size_t k = 0; k < m.nodes.size(); ++k) {
+          const auto& n = m.nodes[k];
+          if (auto st = b.Draw(render::BatchFromNode(n, m.node_ids[k], n.size())); !st.ok()) {
+            std::fprintf(stderr, "\nrender_bench: %s\n", st.error().message.c_str());
+            return 1;
+          }
+        }
+        for (size_t k = 0; m.nodes.empty() && k < scene.batches(); ++k) {
           if (auto st = b.Draw(scene.Batch(k, m.adaptive)); !st.ok()) {
             std::fprintf(stderr, "\nrender_bench: %s\n", st.error().message.c_str());
             return 1;
@@ -386,7 +429,8 @@ int main(int argc, char** argv) {
   for (const Mode& n : modes) {
     if (!n.naive) continue;
     for (const Mode& m : modes) {
-      if (!m.backend || std::string(m.backend->name()) != "cpu" || m.adaptive != n.adaptive)
+      if (!m.backend || std::string(m.backend->name()) != "cpu" || m.adaptive != n.adaptive ||
+          !m.nodes.empty())
         continue;
       auto img = ReadBack(*m.backend, o.width, o.height);
       if (!img.ok()) {
@@ -410,6 +454,7 @@ int main(int argc, char** argv) {
   };
   const double cpu_vs_naive = ratio("cpu", "naive"), cpu1_vs_naive = ratio("cpu1", "naive");
   const double pipeline_vs_cpu = ratio("pipeline", "cpu");
+  const double pipeline_vs_nodes = ratio("pipeline", "cpu-nodes");
   const double adaptive_vs_naive = ratio("cpu-adaptive", "naive-adaptive");
   if (o.json) {
     std::printf("{\"width\": %d, \"height\": %d, \"points\": %zu, \"frames\": %d, \"results\": [",
@@ -425,8 +470,8 @@ int main(int argc, char** argv) {
     }
     std::printf(
         "], \"cpu_over_naive\": %.3f, \"cpu1_over_naive\": %.3f, \"pipeline_over_cpu\": %.3f, "
-        "\"cpu_adaptive_over_naive_adaptive\": %.3f}\n",
-        cpu_vs_naive, cpu1_vs_naive, pipeline_vs_cpu, adaptive_vs_naive);
+        "\"pipeline_over_cpu_nodes\": %.3f, \"cpu_adaptive_over_naive_adaptive\": %.3f}\n",
+        cpu_vs_naive, cpu1_vs_naive, pipeline_vs_cpu, pipeline_vs_nodes, adaptive_vs_naive);
     return rc;
   }
   if (o.markdown) {
@@ -456,8 +501,13 @@ int main(int argc, char** argv) {
   if (pipeline_vs_cpu > 0)
     std::printf("%spipeline / cpu: %.2f (target >= 0.80)\n", o.markdown ? "- " : "",
                 pipeline_vs_cpu);
+  if (pipeline_vs_nodes > 0)
+    std::printf("%spipeline / cpu-nodes (the same batches): %.2f\n", o.markdown ? "- " : "",
+                pipeline_vs_nodes);
   if (adaptive_vs_naive > 0)
     std::printf("%scpu-adaptive / naive-adaptive: %.2fx\n", o.markdown ? "- " : "",
                 adaptive_vs_naive);
+  if (ctx)
+    std::printf("%sGL renderer: %s\n", o.markdown ? "- " : "", ctx->info().gl_renderer.c_str());
   return rc;
 }

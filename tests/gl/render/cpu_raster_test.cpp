@@ -262,6 +262,43 @@ TEST(CpuRaster, SimdKernelsGiveTheScalarBits) {
   std::printf("best SIMD kernel on this machine: %s\n", detail::ToString(detail::BestSimd()));
 }
 
+TEST(CpuRaster, BinningAndTilesGiveTheSameKeysWithEveryKernel) {
+  // BinPoints and DrawTile compiled for each instruction set, on one-pixel points, fixed and
+  // adaptive splats, square and round: every tile's keys equal the scalar code's.
+  const int w = 200, h = 130;
+  const Points p = MakePoints(30000, 5, w, h);
+  for (int variant = 0; variant < 4; ++variant) {
+    DrawSettings s;
+    s.splat_shape = variant == 3 ? SplatShape::kRound : SplatShape::kSquare;
+    const FrameParams f = Frame(w, h, s);
+    const detail::BatchTransform t = detail::MakeBatchTransform(f, {0, 0, 0});
+    detail::PointPass pass;
+    pass.transform = &t;
+    pass.local = p.local.data();
+    pass.splat = variant == 1 ? 5 : 1;
+    pass.scale = variant >= 2 ? detail::AdaptiveSplatScale(f, 0.02) : 0.0f;
+    pass.max_splat = 16;
+    const detail::TileGrid grid = detail::MakeTileGrid(w, h, 0, 0);
+    std::vector<std::vector<uint64_t>> keys;
+    for (Simd simd : {Simd::kScalar, Simd::kSse2, Simd::kAvx2}) {
+      if (simd > detail::BestSimd()) continue;
+      std::vector<detail::TileBins> bins(2);
+      for (auto& b : bins) b.Reset(grid.tiles());
+      detail::BinPoints(pass, 0, p.local.size() / 2, grid, simd, bins[0]);
+      detail::BinPoints(pass, p.local.size() / 2, p.local.size(), grid, simd, bins[1]);
+      std::vector<uint64_t> k(grid.tiles() * detail::kTileW * detail::kTileH, detail::kEmptyKey);
+      for (size_t tile = 0; tile < grid.tiles(); ++tile)
+        detail::DrawTile(bins, tile, grid, variant == 3, simd,
+                         k.data() + tile * detail::kTileW * detail::kTileH);
+      keys.push_back(std::move(k));
+    }
+    size_t drawn = 0;
+    for (uint64_t k : keys[0]) drawn += k != detail::kEmptyKey;
+    EXPECT_GT(drawn, size_t(w * h) / 2) << variant;
+    for (size_t i = 1; i < keys.size(); ++i) EXPECT_EQ(keys[i], keys[0]) << variant << " " << i;
+  }
+}
+
 TEST(CpuRaster, EdgePointsLieExactlyOnPixelEdges) {
   // The premise of the edge cases below: MakePoints' edge points project to integral window
   // coordinates, some of them on tile corners.
