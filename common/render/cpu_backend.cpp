@@ -9,7 +9,10 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <functional>
 #include <limits>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -27,18 +30,68 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr uint64_t kEmpty = detail::kEmptyKey;
 
-template <class F>
-void RunParallel(int n, F&& f) {
-  if (n <= 1) {
-    f(0);
-    return;
+// Worker threads kept for the backend's lifetime. Run(f) calls f(k) on the calling thread
+// (k = 0) and on every helper (k = 1..n-1) that wakes up while the job is posted, and returns
+// when the calling thread's f and the helpers' that started have returned. The jobs share
+// their work through atomic counters, so a helper that the machine's load keeps from running
+// costs nothing: the others take its share, and Run does not wait for it to start.
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads) {
+    for (int i = 1; i < threads; ++i) helpers_.emplace_back([this, i]() { Loop(i); });
   }
-  std::vector<std::thread> pool;
-  pool.reserve(size_t(n - 1));
-  for (int i = 1; i < n; ++i) pool.emplace_back([&f, i]() { f(i); });
-  f(0);
-  for (auto& t : pool) t.join();
-}
+  ~WorkerPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& t : helpers_) t.join();
+  }
+  template <class F>
+  void Run(F&& f) {
+    if (helpers_.empty()) {
+      f(0);
+      return;
+    }
+    std::function<void(int)> job(std::ref(f));
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ = &job;
+      ++generation_;
+    }
+    wake_.notify_all();
+    f(0);
+    std::unique_lock<std::mutex> lock(mutex_);
+    job_ = nullptr;  // helpers that wake from now on skip this job
+    done_.wait(lock, [this]() { return active_ == 0; });
+  }
+
+ private:
+  void Loop(int k) {
+    uint64_t seen = 0;
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&]() { return stop_ || (job_ && generation_ != seen); });
+      if (stop_) return;
+      seen = generation_;
+      const std::function<void(int)>* job = job_;
+      ++active_;
+      lock.unlock();
+      (*job)(k);
+      lock.lock();
+      if (--active_ == 0) done_.notify_all();
+    }
+  }
+
+  std::vector<std::thread> helpers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(int)>* job_ = nullptr;
+  uint64_t generation_ = 0;
+  int active_ = 0;
+  bool stop_ = false;
+};
 
 struct Record {
   DrawBatch batch;
@@ -55,6 +108,7 @@ class CpuBackend final : public Backend {
   explicit CpuBackend(const BackendOptions& o) : options_(o) {
     threads_ = o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()));
     threads_ = std::min(threads_, 64);
+    pool_ = std::make_unique<WorkerPool>(threads_);
   }
   const char* name() const override { return "cpu"; }
   std::string description() const override {
@@ -133,7 +187,7 @@ class CpuBackend final : public Backend {
     constexpr size_t kTilePixels = size_t(detail::kTileW) * detail::kTileH;
     if (bins_.size() != size_t(nt)) bins_.resize(size_t(nt));
     tile_keys_.resize(tiles * kTilePixels);
-    constexpr uint64_t kSlice = 1u << 15, kPassSlices = 128;
+    constexpr uint64_t kSlice = 1u << 15, kPassSlices = 32;
     std::vector<uint64_t> slice_start(records_.size() + 1, 0);  // first slice of each record
     for (size_t i = 0; i < records_.size(); ++i)
       slice_start[i + 1] = slice_start[i] + (records_[i].batch.count + kSlice - 1) / kSlice;
@@ -152,9 +206,11 @@ class CpuBackend final : public Backend {
       const uint64_t s1 = std::min(slices, s0 + kPassSlices);
       const bool first = s0 == 0, last = s1 == slices;
       std::atomic<uint64_t> next_slice{s0};
-      RunParallel(nt, [&](int k) {
+      // Every worker's bins are emptied here: a helper that does not run this pass leaves its
+      // bins empty for the tile pass.
+      for (auto& b : bins_) b.Reset(tiles);
+      pool_->Run([&](int k) {
         detail::TileBins& bins = bins_[size_t(k)];
-        bins.Reset(tiles);
         size_t r = 0;
         for (uint64_t s; (s = next_slice.fetch_add(1, std::memory_order_relaxed)) < s1;) {
           while (slice_start[r + 1] <= s) ++r;
@@ -172,7 +228,7 @@ class CpuBackend final : public Backend {
         }
       });
       std::atomic<size_t> next_tile{0};
-      RunParallel(nt, [&](int) {
+      pool_->Run([&](int) {
         uint32_t rec_of[detail::kTileW];
         for (size_t t; (t = next_tile.fetch_add(1, std::memory_order_relaxed)) < tiles;) {
           uint64_t* buf = tile_keys_.data() + t * kTilePixels;
@@ -254,10 +310,12 @@ class CpuBackend final : public Backend {
     // 4. Eye-dome lighting.
     if (edl) {
       edl_out_.resize(px);
-      RunParallel(nt, [&](int k) {
-        int y0 = int(int64_t(h) * k / nt), y1 = int(int64_t(h) * (k + 1) / nt);
-        detail::EyeDomeLighting(color_.data(), depth_.data(), log_depth_.data(), w, h,
-                                frame_.settings, edl_out_.data(), y0, y1);
+      constexpr int kRows = 16;
+      std::atomic<int> next_row{0};
+      pool_->Run([&](int) {
+        for (int y0; (y0 = next_row.fetch_add(kRows, std::memory_order_relaxed)) < h;)
+          detail::EyeDomeLighting(color_.data(), depth_.data(), log_depth_.data(), w, h,
+                                  frame_.settings, edl_out_.data(), y0, std::min(h, y0 + kRows));
       });
       color_.swap(edl_out_);
     }
@@ -324,6 +382,7 @@ class CpuBackend final : public Backend {
   FrameCounters counters_;
   detail::ColorParams color_params_;
   detail::QuadRasterizer quads_;
+  std::unique_ptr<WorkerPool> pool_;
   detail::Simd simd_ = detail::BestSimd();
   std::vector<detail::TileBins> bins_;           // one per worker thread
   std::vector<uint64_t> tile_keys_;              // the frame's keys, tile after tile

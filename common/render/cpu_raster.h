@@ -54,7 +54,7 @@ inline uint32_t SplatAux(int n, int x0, int y0) {
 // (kept between frames, so that a steady frame allocates nothing).
 class TileBins {
  public:
-  static constexpr uint32_t kChunk = 2048;
+  static constexpr uint32_t kChunk = 512;
   struct Chunk {
     uint64_t key[kChunk];
     uint32_t aux[kChunk];

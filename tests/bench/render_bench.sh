@@ -14,7 +14,7 @@ if [ ! -x "$BENCH" ]; then
 fi
 ARGS=("$@")
 if [ ${#ARGS[@]} -eq 0 ]; then
-  ARGS=(--frames 7 --modes naive,cpu,cpu1,pipeline,naive-adaptive,cpu-adaptive,gl-compute,gl-points)
+  ARGS=(--frames 7 --modes naive,cpu,cpu1,pipeline,cpu-nodes,naive-adaptive,cpu-adaptive,gl-compute,gl-points)
 fi
 export EGL_PLATFORM=${EGL_PLATFORM:-surfaceless} LP_NUM_THREADS=${LP_NUM_THREADS:-2}
 OUT=docs/benchmarks.md
@@ -35,7 +35,8 @@ SECTION=$(
   echo "colour, id and depth). \`cpu\` is the bare cpu backend (Begin, 50 Draw, End), \`cpu1\` the"
   echo "same on one thread, \`pipeline\` the viewer's frame renderer with the cpu backend on a model"
   echo "built from the same points (frustum visibility, complete frames, warm cache, one-pixel"
-  echo "points). The adaptive modes draw splats of 1 to 16 pixels (batch k: spacing 0.002 (1 + k %"
+  echo "points), \`cpu-nodes\` the bare cpu backend drawing that model's nodes (one batch per node,"
+  echo "read beforehand: the pipeline's draw without visibility and cache). The adaptive modes draw splats of 1 to 16 pixels (batch k: spacing 0.002 (1 + k %"
   echo "16)). \"equals\": every pixel of the last frame is the same in colour, id and depth as the"
   echo "naive loop's (the run fails otherwise). M points/s = points / median wall-clock frame time."
   echo
