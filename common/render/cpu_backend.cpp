@@ -112,8 +112,9 @@ class CpuBackend final : public Backend {
   }
   const char* name() const override { return "cpu"; }
   std::string description() const override {
-    return "cpu (" + std::to_string(threads_) + " threads, " + detail::ToString(simd_) + ", " +
-           std::to_string(detail::kTileW) + "x" + std::to_string(detail::kTileH) + " tiles)";
+    return "cpu (" + std::to_string(threads_) + (threads_ == 1 ? " thread, " : " threads, ") +
+           detail::ToString(simd_) + ", " + std::to_string(detail::kTileW) + "x" +
+           std::to_string(detail::kTileH) + " tiles)";
   }
 
   core::Status Begin(const FrameParams& f) override {
