@@ -447,10 +447,17 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::map<std::string, double> med;
-  for (const Mode& m : modes) med[m.name] = Median(m.ms);
+  std::map<std::string, double> med, med_cpu;
+  for (const Mode& m : modes) {
+    med[m.name] = Median(m.ms);
+    med_cpu[m.name] = Median(m.cpu_ms);
+  }
   auto ratio = [&](const char* a, const char* b) {
     return med.count(a) && med.count(b) && med[a] > 0 ? med[b] / med[a] : 0.0;
+  };
+  // The same ratio of the process CPU times per frame (less sensitive to the machine's load).
+  auto cpu_ratio = [&](const char* a, const char* b) {
+    return med_cpu.count(a) && med_cpu.count(b) && med_cpu[a] > 0 ? med_cpu[b] / med_cpu[a] : 0.0;
   };
   const double cpu_vs_naive = ratio("cpu", "naive"), cpu1_vs_naive = ratio("cpu1", "naive");
   const double pipeline_vs_cpu = ratio("pipeline", "cpu");
@@ -494,19 +501,18 @@ int main(int argc, char** argv) {
   }
   const char* sep = o.markdown ? "\n" : "";
   std::printf("%s", sep);
-  if (cpu_vs_naive > 0)
-    std::printf("%scpu / naive: %.2fx (target >= 1.5x)\n", o.markdown ? "- " : "", cpu_vs_naive);
-  if (cpu1_vs_naive > 0)
-    std::printf("%scpu on one thread / naive: %.2fx\n", o.markdown ? "- " : "", cpu1_vs_naive);
-  if (pipeline_vs_cpu > 0)
-    std::printf("%spipeline / cpu: %.2f (target >= 0.80)\n", o.markdown ? "- " : "",
-                pipeline_vs_cpu);
-  if (pipeline_vs_nodes > 0)
-    std::printf("%spipeline / cpu-nodes (the same batches): %.2f\n", o.markdown ? "- " : "",
-                pipeline_vs_nodes);
-  if (adaptive_vs_naive > 0)
-    std::printf("%scpu-adaptive / naive-adaptive: %.2fx\n", o.markdown ? "- " : "",
-                adaptive_vs_naive);
+  const char* dash = o.markdown ? "- " : "";
+  auto line = [&](const char* what, const char* a, const char* b, const char* target) {
+    const double r = ratio(a, b);
+    if (r > 0)
+      std::printf("%s%s: %.2f%s (process CPU time per frame: %.2f)\n", dash, what, r, target,
+                  cpu_ratio(a, b));
+  };
+  line("cpu / naive", "cpu", "naive", " (target >= 1.5)");
+  line("cpu on one thread / naive", "cpu1", "naive", "");
+  line("pipeline / cpu", "pipeline", "cpu", " (target >= 0.80)");
+  line("pipeline / cpu-nodes (the same batches)", "pipeline", "cpu-nodes", "");
+  line("cpu-adaptive / naive-adaptive", "cpu-adaptive", "naive-adaptive", "");
   if (ctx)
     std::printf("%sGL renderer: %s\n", o.markdown ? "- " : "", ctx->info().gl_renderer.c_str());
   return rc;

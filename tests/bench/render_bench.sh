@@ -14,7 +14,7 @@ if [ ! -x "$BENCH" ]; then
 fi
 ARGS=("$@")
 if [ ${#ARGS[@]} -eq 0 ]; then
-  ARGS=(--frames 7 --modes naive,cpu,cpu1,pipeline,cpu-nodes,naive-adaptive,cpu-adaptive,gl-compute,gl-points)
+  ARGS=(--frames 11 --modes naive,cpu,cpu1,pipeline,cpu-nodes,naive-adaptive,cpu-adaptive,gl-compute,gl-points)
 fi
 export EGL_PLATFORM=${EGL_PLATFORM:-surfaceless} LP_NUM_THREADS=${LP_NUM_THREADS:-2}
 OUT=docs/benchmarks.md
