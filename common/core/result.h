@@ -4,8 +4,11 @@
 #include <cassert>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <variant>
+
+#include "core/format.h"
 
 namespace pw::core {
 
@@ -65,11 +68,23 @@ using Status = Result<void>;
 
 inline Status Ok() { return {}; }
 
-// Builds an Error from pieces: Fail("model/hierarchy.bin", ": node 7: ", "bad checksum").
+namespace detail {
+// A piece of an error message: text as it is, a number (other than a char) as its digits.
+template <class T>
+void AppendPart(std::string& s, T&& part) {
+  using D = std::remove_cvref_t<T>;
+  if constexpr (std::is_arithmetic_v<D> && !std::is_same_v<D, char>)
+    AppendNumber(s, part);
+  else
+    s += std::forward<T>(part);
+}
+}  // namespace detail
+
+// Builds an Error from pieces: Fail("model/hierarchy.bin", ": node ", 7, ": bad checksum").
 template <class... Parts>
 Error Fail(Parts&&... parts) {
   std::string s;
-  ((s += std::forward<Parts>(parts)), ...);
+  (detail::AppendPart(s, std::forward<Parts>(parts)), ...);
   return Error{std::move(s)};
 }
 

@@ -27,6 +27,15 @@ TEST(Result, PropagatesTheFirstError) {
   EXPECT_EQ(r.error().message, "half: 3 is odd");
 }
 
+// Numbers in a message are digits, whatever their type; a char stays a character.
+TEST(Result, FailWritesNumbersAsDigits) {
+  const uint8_t format = 10;
+  EXPECT_EQ(Fail("f.las: point format ", format, ", version ", 1.5, ", node ", int64_t(-7), ' ',
+                 size_t(3), "!")
+                .message,
+            "f.las: point format 10, version 1.5, node -7 3!");
+}
+
 TEST(Box, EmptyUntilExtended) {
   Box3d b;
   EXPECT_TRUE(b.empty());
