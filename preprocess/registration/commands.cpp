@@ -226,6 +226,11 @@ int RunRegister(RegisterOpts& o) {
     auto r = io::ReadAll(s);
     if (!r.ok()) return ReportError(r.error());
     if (r->size() < 10) return Report(s + ": fewer than 10 points, nothing to register");
+    for (size_t i = 0; i < r->position.size(); ++i) {
+      const Vec3d& q = r->position[i];
+      if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z))
+        return Report(s + ": point " + std::to_string(i) + " has a non-finite coordinate");
+    }
     pts.push_back(std::move(r->position));
     nrm.emplace_back();
     if (r->has(io::kNormal))

@@ -22,3 +22,8 @@ add_dependencies(e2e_soi_capture_test pw-prep)
 pw_add_test(e2e_convert_test SOURCES convert_e2e_test.cpp
             DEPS pw::io nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 120)
 add_dependencies(e2e_convert_test pw-prep)
+# End-to-end pw-prep rtpi-register on synthetic xyz scans: exit codes 0/2/1, --accept-doubtful,
+# the --json fields, bad inputs (missing file, NaN, empty scan).
+pw_add_test(e2e_registration_cli_test SOURCES registration_cli_e2e_test.cpp
+            DEPS pw::prep_registration nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 300)
+add_dependencies(e2e_registration_cli_test pw-prep)
