@@ -4,7 +4,8 @@
 # baseline pw-prep in the same run. The baseline is built from `main` in a temporary git worktree
 # (its own build folder), unless `--baseline PATH` names a pw-prep binary.
 # Environment: PW_BUILD (default build; needs its bin/pw-prep), PW_BENCH_DIR (scratch).
-# Usage: tests/bench/registration_bench.sh [--baseline PATH]
+# Usage: tests/bench/registration_bench.sh [--baseline PATH [--label NAME]]
+# (--label names the baseline in the table, e.g. main for a pw-prep built from main elsewhere.)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -12,9 +13,11 @@ PREP=$BUILD/bin/pw-prep
 WORK=${PW_BENCH_DIR:-$BUILD/registration-bench}
 BASE=""
 LABEL=main
+LABEL_SET=0
 while [ $# -gt 0 ]; do
   case "$1" in
-    --baseline) BASE=$2; LABEL=baseline; shift 2 ;;
+    --baseline) BASE=$2; [ "$LABEL_SET" = 1 ] || LABEL=baseline; shift 2 ;;
+    --label) LABEL=$2; LABEL_SET=1; shift 2 ;;
     *) echo "registration_bench.sh: unknown argument $1" >&2; exit 1 ;;
   esac
 done
