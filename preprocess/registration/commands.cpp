@@ -181,7 +181,7 @@ struct RegisterOpts {
   std::string output, picks, initial;
   bool no_icp = false, no_auto = false, auto_start = false, point_to_plane = false, global = false;
   bool json = false, svd = false, levelled = false, accept_doubtful = false;
-  std::vector<double> up = {0, 0, 1};
+  std::vector<double> up;            // empty: 0 0 1, or with --levelled the vertical from the data
   std::vector<std::string> origins;  // NAME=X,Y,Z
   double max_distance = 0, initial_error = 0, voxel = 0, min_overlap = 0.05, max_tilt = 0;
   int iterations = 30, rounds = 3;
@@ -259,8 +259,11 @@ int RunRegister(RegisterOpts& o) {
     if (!found)
       return Report("rtpi-register: --origin names " + nm + ", which is not a given scan");
   }
-  if (o.up.size() != 3 || !(std::hypot(o.up[0], o.up[1], o.up[2]) > 0))
-    return Report("rtpi-register: --up needs three numbers, not all zero");
+  const bool up_given = !o.up.empty();
+  if (!up_given) o.up = {0, 0, 1};
+  if (o.up.size() != 3 || !(std::hypot(o.up[0], o.up[1], o.up[2]) > 0) || !std::isfinite(o.up[0]) ||
+      !std::isfinite(o.up[1]) || !std::isfinite(o.up[2]))
+    return Report("rtpi-register: --up needs three finite numbers, not all zero");
   std::vector<reg::RigidPose> initial(pts.size());
   bool have_initial = false;
   if (!o.initial.empty()) {
@@ -330,6 +333,24 @@ int RunRegister(RegisterOpts& o) {
       po.fixed_normals = po.features.target_normals;
       po.moving_origin = use_picks ? origin[k] : place(origin[k], poses[k]);
       po.fixed_origin = place(origin[k - 1], poses[k - 1]);
+      std::optional<Eigen::Vector3d> data_up;
+      if (o.levelled && !up_given && !use_picks && coarse_search) {
+        // The vertical from the data (the fixed scan as placed), and the moving scan must agree:
+        // levelled scans share it.
+        const Eigen::Vector3d z(0, 0, 1);
+        auto uf = reg::DominantUp(reg::ScanModel(fixed), z);
+        if (!uf.ok()) return Report(o.scans[k - 1] + ": " + uf.error().message);
+        auto um = reg::DominantUp(reg::ScanModel(moving), z);
+        if (!um.ok()) return Report(o.scans[k] + ": " + um.error().message);
+        const double a = std::acos(std::clamp(uf->dot(*um), -1.0, 1.0)) * 180 / M_PI;
+        if (a > 2)
+          return Report(o.scans[k] + " -> " + o.scans[k - 1] + ": the verticals found in the " +
+                        "data differ by " + std::to_string(a) +
+                        " degrees, so the scans are not both levelled; give --up or drop " +
+                        "--levelled");
+        data_up = (*uf + *um).normalized();
+        po.features.up = {data_up->x(), data_up->y(), data_up->z()};
+      }
       line.fn()({"registering " + BaseName(o.scans[k]), k - 1, pts.size() - 1, "pairs"});
       auto r = reg::AlignPair(use_picks ? pts[k] : moving, fixed, use_picks ? &pp.a : nullptr,
                               use_picks ? &pp.b : nullptr, use_picks ? &pp.w : nullptr,
@@ -354,6 +375,8 @@ int RunRegister(RegisterOpts& o) {
                           {"fitness", r->features.fitness},
                           {"seconds", r->features.seconds},
                           {"levelled", o.levelled},
+                          {"up", {po.features.up.x, po.features.up.y, po.features.up.z}},
+                          {"up_from", up_given ? "--up" : (o.levelled ? "data" : "default")},
                           {"hypotheses", r->features.hypotheses},
                           {"tilt_deg", r->features.tilt_deg},
                           {"voxel", r->features.voxel}};
@@ -720,9 +743,10 @@ void RegisterRegistrationCommands(CLI::App& app, RunFn& run) {
         s.add_option(
             "--max-tilt", o.max_tilt,
             "6-DOF automatic start: refuse results that tip --up by more degrees (0: off)");
-        s.add_option("--up", o.up, "the vertical of --levelled, x y z")
-            ->expected(3)
-            ->capture_default_str();
+        s.add_option("--up", o.up,
+                     "the vertical of --levelled, x y z (default: found in the data, the "
+                     "dominant normal near 0 0 1)")
+            ->expected(3);
         s.add_option("--rounds", o.rounds, "global rounds (distance halves each round)")
             ->capture_default_str();
         s.add_option("--min-overlap", o.min_overlap, "pairs below this overlap are not edges")

@@ -146,6 +146,35 @@ double ScanModel::Scatter(size_t i) const {
   return double(scatter_[i]);
 }
 
+core::Result<Eigen::Vector3d> DominantUp(const ScanModel& scan, const Eigen::Vector3d& approx,
+                                         double window_deg) {
+  if (!(approx.norm() > 0) || !approx.allFinite())
+    return core::Fail("vertical from the data: the approximate up vector is zero or not finite");
+  const auto idx = RandomSubset(scan.points().size(), 2000, 5);
+  Eigen::Vector3d up = approx.normalized();
+  size_t used = 0;
+  for (int pass = 0; pass < 3; ++pass) {
+    const double c = std::cos((pass == 0 ? window_deg : 5.0) * M_PI / 180);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    used = 0;
+    for (size_t i : idx) {
+      const Eigen::Vector3d& n = scan.Normal(i);
+      if (n.squaredNorm() == 0) continue;
+      const double d = n.dot(up);
+      if (std::abs(d) < c) continue;
+      sum += d < 0 ? Eigen::Vector3d(-n) : n;
+      ++used;
+    }
+    if (used == 0 || double(used) < 0.05 * double(idx.size()))
+      return core::Fail("vertical from the data: only ", std::to_string(used), " of ",
+                        std::to_string(idx.size()), " sampled normals lie within ",
+                        std::to_string(pass == 0 ? window_deg : 5.0),
+                        " degrees of the vertical (no floor or ceiling); give --up");
+    up = sum.normalized();
+  }
+  return up;
+}
+
 core::Result<RobustIcpResult> RobustIcp(const ScanModel& moving_model, const ScanModel& fixed,
                                         const Eigen::Matrix4d& initial, const RobustIcpOptions& o) {
   const std::vector<core::Vec3d>& moving = moving_model.points();

@@ -71,6 +71,15 @@ class ScanModel {
   Eigen::Vector3d centre_ = Eigen::Vector3d::Zero();
 };
 
+// The vertical of a levelled scan from its data: the dominant normal direction near `approx`.
+// The unit normals of a random sample (2000 points) within `window_deg` of +-approx are averaged
+// (each on approx's side), then twice more within 5 degrees of that mean; floors, ceilings and
+// table tops are horizontal, so their normals give the vertical to a fraction of a degree.
+// An error when fewer than 5% of the sample's normals lie within the window (no horizontal
+// surface to go by).
+core::Result<Eigen::Vector3d> DominantUp(const ScanModel& scan, const Eigen::Vector3d& approx,
+                                         double window_deg = 20);
+
 struct RobustIcpOptions {
   double start_distance = 0;  // first correspondence distance (m); required > 0
   double final_distance = 0;  // last one (m); 0: 3 spacings of the fixed scan

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -170,6 +171,31 @@ TEST_F(RegisterCli, DoubtfulPairExitsTwoUnlessAccepted) {
   ASSERT_EQ(Run(args + " --accept-doubtful"), 0) << err_;
   j = nlohmann::json::parse(out_);
   EXPECT_EQ(j["verdict"], "doubtful");  // accepted, not changed
+}
+
+TEST_F(RegisterCli, LevelledSearchFindsTheVerticalInTheData) {
+  const std::string f = dir_ + "/fixed.xyz", o = " -o " + dir_ + "/lev.transforms --json";
+  // No start: the levelled automatic search, with the vertical from the floor and ceiling.
+  const int rc = Run(f + " " + dir_ + "/moving.xyz --levelled" + o);
+  ASSERT_TRUE(rc == 0 || rc == 2) << err_;
+  const auto j = nlohmann::json::parse(out_);
+  const auto& ft = j["pairs"][0]["features"];
+  EXPECT_EQ(ft["up_from"], "data");
+  ASSERT_EQ(ft["up"].size(), 3u);
+  const Eigen::Vector3d up(ft["up"][0].get<double>(), ft["up"][1].get<double>(),
+                           ft["up"][2].get<double>());
+  // The fixed room is level, the moving one turned by 1 degree: their mean vertical is within.
+  EXPECT_LT(std::acos(std::min(1.0, up.z())) * 180 / M_PI, 1.0) << up.transpose();
+  // --up given: used as it is.
+  ASSERT_NE(Run(f + " " + dir_ + "/moving.xyz --levelled --up 0 0 1" + o), 1) << err_;
+  EXPECT_EQ(nlohmann::json::parse(out_)["pairs"][0]["features"]["up_from"], "--up");
+  // A moving scan tilted by 5 degrees is not levelled like the fixed one: an error naming both.
+  Eigen::Isometry3d tilt = Eigen::Isometry3d::Identity();
+  tilt.rotate(Eigen::AngleAxisd(5 * M_PI / 180, Eigen::Vector3d::UnitX()));
+  WriteXyz(dir_ + "/tilted.xyz", Room(3), tilt);
+  EXPECT_EQ(Run(f + " " + dir_ + "/tilted.xyz --levelled" + o), 1);
+  ExpectOneLineError("tilted.xyz");
+  EXPECT_NE(err_.find("not both levelled"), std::string::npos) << err_;
 }
 
 TEST_F(RegisterCli, BadInputsExitOneNamingTheFile) {

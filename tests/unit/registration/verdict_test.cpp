@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -177,6 +178,48 @@ TEST(Defaults, SpacingAndVoxelIgnoreFarReturns) {
   EXPECT_LT(clean.spacing(), 0.008);
   EXPECT_DOUBLE_EQ(DefaultVoxel(p, p, dirty.spacing()) > 0, true);
   EXPECT_NEAR(DefaultVoxel(p, p, dirty.spacing()), v_clean, 0.3 * v_clean);
+}
+
+// A room's floor and ceiling give the vertical of a levelled scan: tilted by 4 degrees, the
+// dominant normal near +z is the tilted vertical; a scan of walls only has none, and says so.
+TEST(Defaults, DominantUpFromFloorAndCeiling) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> noise(0, 0.003);
+  const Eigen::Matrix3d tilt =
+      Eigen::AngleAxisd(4 * M_PI / 180, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  std::vector<Vec3d> room, walls;
+  auto add = [&](std::vector<Vec3d>& p, const Eigen::Vector3d& o, const Eigen::Vector3d& a,
+                 const Eigen::Vector3d& b, int n) {
+    const Eigen::Vector3d nrm = a.cross(b).normalized();
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d x = tilt * (o + u(rng) * a + u(rng) * b + noise(rng) * nrm);
+      p.push_back({x.x(), x.y(), x.z()});
+    }
+  };
+  const Eigen::Vector3d X(5, 0, 0), Y(0, 4, 0), Z(0, 0, 2.5), O(0, 0, 0);
+  for (auto* p : {&room, &walls}) {
+    add(*p, O, X, Z, 6000);
+    add(*p, Y, X, Z, 6000);
+    add(*p, O, Y, Z, 5000);
+    add(*p, X, Y, Z, 5000);
+  }
+  add(room, O, X, Y, 8000);
+  add(room, Z, X, Y, 8000);
+  auto up = DominantUp(ScanModel(room), Eigen::Vector3d::UnitZ());
+  ASSERT_TRUE(up.ok()) << up.error().message;
+  const double err =
+      std::acos(std::clamp(up->dot(tilt * Eigen::Vector3d::UnitZ()), -1.0, 1.0)) * 180 / M_PI;
+  EXPECT_LT(err, 0.2) << "found " << up->transpose();
+  // Upside-down hint: the same axis, on the hint's side.
+  auto down = DominantUp(ScanModel(room), -Eigen::Vector3d::UnitZ());
+  ASSERT_TRUE(down.ok());
+  EXPECT_NEAR(down->dot(*up), -1.0, 1e-9);
+  // Walls only: nothing horizontal to go by.
+  auto none = DominantUp(ScanModel(walls), Eigen::Vector3d::UnitZ());
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.error().message.find("--up"), std::string::npos) << none.error().message;
+  EXPECT_FALSE(DominantUp(ScanModel(room), Eigen::Vector3d::Zero()).ok());
 }
 
 }  // namespace
