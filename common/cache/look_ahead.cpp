@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_set>
+#include <unordered_map>
 
 namespace pw::cache {
 
@@ -77,12 +77,17 @@ void LookAhead::Loop() {
     std::vector<ViewSample> hist = history_;
     lk.unlock();
     std::vector<core::View> views = PredictViews(hist, opt_);
-    std::vector<int32_t> nodes;
-    std::unordered_set<int32_t> have;
+    std::vector<NodeRequest> nodes;
+    std::unordered_map<int32_t, size_t> have;  // node -> its place in `nodes`
     for (const core::View& v : views)
-      for (int32_t n : nodes_for_(v))
-        if (have.insert(n).second) nodes.push_back(n);
-    cache_.SetPrefetch(nodes);
+      for (const NodeRequest& r : nodes_for_(v)) {
+        auto [it, fresh] = have.emplace(r.node, nodes.size());
+        if (fresh)
+          nodes.push_back(r);
+        else
+          nodes[it->second].points = std::max(nodes[it->second].points, r.points);
+      }
+    cache_.SetPrefetch(std::span<const NodeRequest>(nodes));
     lk.lock();
     predictions_ += views.size();
     processed_ = seen;

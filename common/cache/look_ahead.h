@@ -34,8 +34,9 @@ std::vector<core::View> PredictViews(const std::vector<ViewSample>& history,
 
 class LookAhead {
  public:
-  // Called on the look-ahead thread only: the nodes a view needs, most important first.
-  using NodesFn = std::function<std::vector<int32_t>(const core::View&)>;
+  // Called on the look-ahead thread only: the nodes a view needs (and how many of their
+  // points), most important first.
+  using NodesFn = std::function<std::vector<NodeRequest>(const core::View&)>;
   LookAhead(NodeCache& cache, NodesFn nodes_for, const LookAheadOptions& opt);
   ~LookAhead();
   LookAhead(const LookAhead&) = delete;

@@ -4,7 +4,29 @@
 
 namespace pw::cache {
 
+namespace {
+// The points a request asks for, given what a node's data holds.
+bool Enough(const NodeData& d, uint64_t points) {
+  return d.complete || (d.points && d.points->size() >= points);
+}
+void Unqueue(std::deque<int32_t>& q, int32_t node) {
+  auto it = std::find(q.begin(), q.end(), node);
+  if (it != q.end()) q.erase(it);
+}
+}  // namespace
+
 NodeCache::NodeCache(const CacheOptions& opt, Loader loader)
+    : NodeCache(opt, PrefixLoader([whole = std::move(loader)](int32_t node, const NodeData*,
+                                                              uint64_t, LoadKind kind) {
+                  core::Result<NodeData> r = whole(node, kind);
+                  if (r.ok()) {
+                    r.value().complete = true;
+                    if (r.value().disk_bytes == 0) r.value().disk_bytes = r.value().bytes;
+                  }
+                  return r;
+                })) {}
+
+NodeCache::NodeCache(const CacheOptions& opt, PrefixLoader loader)
     : opt_(opt), loader_(std::move(loader)) {
   for (int i = 0; i < std::max(1, opt_.fetch_threads); ++i)
     threads_.emplace_back([this] { FetchLoop(); });
@@ -28,26 +50,47 @@ NodeCache::~NodeCache() {
   for (auto& t : threads_) t.join();
 }
 
-std::shared_ptr<const octree::NodePoints> NodeCache::Get(int32_t node) {
+bool NodeCache::Satisfied(int32_t node, uint64_t points) const {
+  auto it = entries_.find(node);
+  return it != entries_.end() && Enough(it->second.data, points);
+}
+
+bool NodeCache::Loading(int32_t node, uint64_t points) const {
+  auto it = in_flight_.find(node);
+  return it != in_flight_.end() && it->second.points >= points;
+}
+
+void NodeCache::QueueFetch(int32_t node, uint64_t points) {
+  auto q = fetch_queued_.find(node);
+  if (q != fetch_queued_.end()) {
+    q->second = std::max(q->second, points);
+    return;
+  }
+  if (in_flight_.count(node) || Blocked(node)) return;
+  if (prefetch_queued_.erase(node)) Unqueue(prefetch_queue_, node);
+  fetch_queue_.push_back(node);
+  fetch_queued_.emplace(node, points);
+  fetch_cv_.notify_one();
+}
+
+std::shared_ptr<const octree::NodePoints> NodeCache::Get(int32_t node, uint64_t points) {
   std::lock_guard<std::mutex> lk(mu_);
   auto it = entries_.find(node);
   if (it != entries_.end()) {
-    ++stats_.hits;
     Entry& e = it->second;
     if (e.prefetched && !e.used) ++stats_.prefetch_hits;
     e.used = true;
     lru_.splice(lru_.begin(), lru_, e.lru);
+    if (Enough(e.data, points)) {
+      ++stats_.hits;
+    } else {
+      ++stats_.partial_hits;
+      QueueFetch(node, points);
+    }
     return e.data.points;
   }
   ++stats_.misses;
-  if (!fetch_queued_.count(node) && !in_flight_.count(node) && !Blocked(node)) {
-    if (prefetch_queued_.erase(node)) {
-      prefetch_queue_.erase(std::find(prefetch_queue_.begin(), prefetch_queue_.end(), node));
-    }
-    fetch_queue_.push_back(node);
-    fetch_queued_.insert(node);
-    fetch_cv_.notify_one();
-  }
+  QueueFetch(node, points);
   return nullptr;
 }
 
@@ -56,20 +99,48 @@ bool NodeCache::Resident(int32_t node) const {
   return entries_.count(node) > 0;
 }
 
-void NodeCache::RequestFrame(std::span<const int32_t> nodes) {
+uint64_t NodeCache::ResidentPoints(int32_t node) const {
   std::lock_guard<std::mutex> lk(mu_);
-  std::unordered_set<int32_t> want;
+  auto it = entries_.find(node);
+  return it == entries_.end() || !it->second.data.points ? 0 : it->second.data.points->size();
+}
+
+namespace {
+std::vector<NodeRequest> Whole(std::span<const int32_t> nodes) {
+  std::vector<NodeRequest> r;
+  r.reserve(nodes.size());
+  for (int32_t n : nodes) r.push_back({n, kWholeNode});
+  return r;
+}
+}  // namespace
+
+void NodeCache::RequestFrame(std::span<const int32_t> nodes) { RequestFrame(Whole(nodes)); }
+void NodeCache::SetPrefetch(std::span<const int32_t> nodes) { SetPrefetch(Whole(nodes)); }
+
+void NodeCache::RequestFrame(std::span<const NodeRequest> nodes) {
+  std::lock_guard<std::mutex> lk(mu_);
+  std::unordered_map<int32_t, uint64_t> want;
   std::deque<int32_t> q;
-  for (int32_t n : nodes) {
-    if (!want.insert(n).second) continue;
-    if (entries_.count(n) || in_flight_.count(n) || Blocked(n)) continue;
-    q.push_back(n);
+  for (const NodeRequest& r : nodes) {
+    auto [it, fresh] = want.emplace(r.node, r.points);
+    if (!fresh) {
+      it->second = std::max(it->second, r.points);
+      continue;
+    }
+    q.push_back(r.node);
+  }
+  std::deque<int32_t> kept;
+  std::unordered_map<int32_t, uint64_t> queued;
+  for (int32_t n : q) {
+    const uint64_t p = want[n];
+    if (Satisfied(n, p) || Loading(n, p) || in_flight_.count(n) || Blocked(n)) continue;
+    kept.push_back(n);
+    queued.emplace(n, p);
   }
   for (int32_t n : fetch_queue_)
-    if (!want.count(n)) ++stats_.cancelled;
-  fetch_queue_.swap(q);
-  fetch_queued_.clear();
-  fetch_queued_.insert(fetch_queue_.begin(), fetch_queue_.end());
+    if (!queued.count(n)) ++stats_.cancelled;
+  fetch_queue_.swap(kept);
+  fetch_queued_.swap(queued);
   // A node now fetched is no longer a prefetch.
   if (!prefetch_queue_.empty()) {
     std::deque<int32_t> pq;
@@ -83,20 +154,30 @@ void NodeCache::RequestFrame(std::span<const int32_t> nodes) {
   if (!fetch_queue_.empty()) fetch_cv_.notify_all();
 }
 
-void NodeCache::SetPrefetch(std::span<const int32_t> nodes) {
+void NodeCache::SetPrefetch(std::span<const NodeRequest> nodes) {
   std::lock_guard<std::mutex> lk(mu_);
-  std::unordered_set<int32_t> want;
+  std::unordered_map<int32_t, uint64_t> want;
   std::deque<int32_t> q;
-  for (int32_t n : nodes) {
-    if (!want.insert(n).second) continue;
-    if (entries_.count(n) || in_flight_.count(n) || Blocked(n) || fetch_queued_.count(n)) continue;
-    q.push_back(n);
+  for (const NodeRequest& r : nodes) {
+    auto [it, fresh] = want.emplace(r.node, r.points);
+    if (!fresh) {
+      it->second = std::max(it->second, r.points);
+      continue;
+    }
+    q.push_back(r.node);
+  }
+  std::deque<int32_t> kept;
+  std::unordered_map<int32_t, uint64_t> queued;
+  for (int32_t n : q) {
+    const uint64_t p = want[n];
+    if (Satisfied(n, p) || in_flight_.count(n) || Blocked(n) || fetch_queued_.count(n)) continue;
+    kept.push_back(n);
+    queued.emplace(n, p);
   }
   for (int32_t n : prefetch_queue_)
-    if (!want.count(n)) ++stats_.cancelled;
-  prefetch_queue_.swap(q);
-  prefetch_queued_.clear();
-  prefetch_queued_.insert(prefetch_queue_.begin(), prefetch_queue_.end());
+    if (!queued.count(n)) ++stats_.cancelled;
+  prefetch_queue_.swap(kept);
+  prefetch_queued_.swap(queued);
   if (!prefetch_queue_.empty()) prefetch_cv_.notify_all();
 }
 
@@ -127,11 +208,12 @@ void NodeCache::Drain() {
   });
 }
 
-core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t node) {
+core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t node,
+                                                                        uint64_t points) {
   std::unique_lock<std::mutex> lk(mu_);
   for (;;) {
     auto it = entries_.find(node);
-    if (it != entries_.end()) {
+    if (it != entries_.end() && Enough(it->second.data, points)) {
       ++stats_.hits;
       Entry& e = it->second;
       if (e.prefetched && !e.used) ++stats_.prefetch_hits;
@@ -148,18 +230,20 @@ core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t 
       continue;
     }
     done_cv_.wait(lk);  // loading on another thread: it lands in the cache (or failed_)
-    if (!entries_.count(node) && !failed_.count(node) && !in_flight_.count(node)) break;  // too big
+    if (!in_flight_.count(node) && !failed_.count(node) && !Satisfied(node, points))
+      break;  // too big to be cached, or a shorter prefix than needed: load it here
   }
   ++stats_.misses;
-  if (fetch_queued_.erase(node))
-    fetch_queue_.erase(std::find(fetch_queue_.begin(), fetch_queue_.end(), node));
-  if (prefetch_queued_.erase(node))
-    prefetch_queue_.erase(std::find(prefetch_queue_.begin(), prefetch_queue_.end(), node));
-  in_flight_[node] = LoadKind::kWait;
+  if (fetch_queued_.erase(node)) Unqueue(fetch_queue_, node);
+  if (prefetch_queued_.erase(node)) Unqueue(prefetch_queue_, node);
+  NodeData have;
+  if (auto it = entries_.find(node); it != entries_.end()) have = it->second.data;
+  in_flight_[node] = {LoadKind::kWait, points};
   NoteAttempt(node);
   ++in_flight_fetches_;  // a blocking load is a pending fetch: prefetch threads keep off the disk
   lk.unlock();
-  core::Result<NodeData> r = loader_(node, LoadKind::kWait);
+  core::Result<NodeData> r = loader_(node, have.points ? &have : nullptr, points, LoadKind::kWait);
+  if (r.ok()) Throttle(r.value().disk_bytes);
   lk.lock();
   std::shared_ptr<const octree::NodePoints> out;
   if (r.ok()) out = r.value().points;
@@ -168,7 +252,7 @@ core::Result<std::shared_ptr<const octree::NodePoints>> NodeCache::Wait(int32_t 
     auto f = failed_.find(node);
     if (f == failed_.end() || f->second.gave_up) return r.error();
     lk.unlock();
-    return Wait(node);  // bounded: every failure brings it closer to giving up
+    return Wait(node, points);  // bounded: every failure brings it closer to giving up
   }
   return out;
 }
@@ -181,6 +265,20 @@ bool NodeCache::Blocked(int32_t node) const {
 
 void NodeCache::NoteAttempt(int32_t node) {
   if (failed_.count(node)) ++stats_.retries;
+}
+
+void NodeCache::Throttle(uint64_t disk_bytes) {
+  if (opt_.read_bytes_per_second == 0 || disk_bytes == 0) return;
+  std::chrono::steady_clock::time_point until;
+  {
+    std::lock_guard<std::mutex> g(disk_mu_);
+    const auto now = std::chrono::steady_clock::now();
+    const auto busy = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(double(disk_bytes) / double(opt_.read_bytes_per_second)));
+    disk_free_ = std::max(disk_free_, now) + busy;
+    until = disk_free_;
+  }
+  std::this_thread::sleep_until(until);
 }
 
 void NodeCache::Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r) {
@@ -200,11 +298,15 @@ void NodeCache::Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r) {
   } else {
     if (failed_.erase(node)) ++stats_.recovered;
     NodeData& d = r.value();
-    stats_.bytes_read += d.bytes;
+    auto old = entries_.find(node);
+    const uint64_t before = old == entries_.end() ? 0 : old->second.data.bytes;
+    stats_.bytes_read += d.bytes > before ? d.bytes - before : 0;
+    stats_.disk_bytes += d.disk_bytes;
+    if (old != entries_.end()) ++stats_.grown;
     if (kind == LoadKind::kFetch) ++stats_.fetched;
     if (kind == LoadKind::kPrefetch) {
       ++stats_.prefetched;
-      prefetch_bytes_frame_ += d.bytes;
+      prefetch_bytes_frame_ += d.disk_bytes;
     }
     if (kind == LoadKind::kWait) ++stats_.waited;
     Insert(node, d, kind == LoadKind::kPrefetch);
@@ -214,7 +316,31 @@ void NodeCache::Finish(int32_t node, LoadKind kind, core::Result<NodeData>& r) {
 }
 
 void NodeCache::Insert(int32_t node, NodeData data, bool prefetched) {
-  if (entries_.count(node)) return;
+  auto old = entries_.find(node);
+  if (old != entries_.end()) {
+    const NodeData& o = old->second.data;
+    const uint64_t have = o.points ? o.points->size() : 0;
+    if (o.complete || !data.points || data.points->size() <= have) return;  // nothing new
+    if (data.bytes > opt_.capacity_bytes) {
+      ++stats_.uncacheable;
+      return;  // the shorter prefix stays
+    }
+    stats_.resident_bytes -= o.bytes;
+    old->second.data = std::move(data);
+    stats_.resident_bytes += old->second.data.bytes;
+    lru_.splice(lru_.begin(), lru_, old->second.lru);
+    // Evict others (never the grown entry, now at the front) until it fits.
+    while (stats_.resident_bytes > opt_.capacity_bytes && lru_.size() > 1) {
+      int32_t victim = lru_.back();
+      lru_.pop_back();
+      auto it = entries_.find(victim);
+      stats_.resident_bytes -= it->second.data.bytes;
+      entries_.erase(it);
+      ++stats_.evictions;
+    }
+    stats_.peak_resident_bytes = std::max(stats_.peak_resident_bytes, stats_.resident_bytes);
+    return;
+  }
   if (data.bytes > opt_.capacity_bytes) {
     ++stats_.uncacheable;
     return;
@@ -237,6 +363,20 @@ void NodeCache::Insert(int32_t node, NodeData data, bool prefetched) {
   stats_.peak_resident_bytes = std::max(stats_.peak_resident_bytes, stats_.resident_bytes);
 }
 
+void NodeCache::Load(std::unique_lock<std::mutex>& lk, int32_t node, uint64_t points,
+                     LoadKind kind) {
+  NodeData have;
+  if (auto it = entries_.find(node); it != entries_.end()) have = it->second.data;
+  in_flight_[node] = {kind, points};
+  NoteAttempt(node);
+  if (kind != LoadKind::kPrefetch) ++in_flight_fetches_;
+  lk.unlock();
+  core::Result<NodeData> r = loader_(node, have.points ? &have : nullptr, points, kind);
+  if (r.ok()) Throttle(r.value().disk_bytes);
+  lk.lock();
+  Finish(node, kind, r);
+}
+
 void NodeCache::FetchLoop() {
   std::unique_lock<std::mutex> lk(mu_);
   for (;;) {
@@ -244,15 +384,11 @@ void NodeCache::FetchLoop() {
     if (stop_) return;
     int32_t node = fetch_queue_.front();
     fetch_queue_.pop_front();
-    fetch_queued_.erase(node);
-    if (entries_.count(node) || in_flight_.count(node) || Blocked(node)) continue;
-    in_flight_[node] = LoadKind::kFetch;
-    NoteAttempt(node);
-    ++in_flight_fetches_;
-    lk.unlock();
-    core::Result<NodeData> r = loader_(node, LoadKind::kFetch);
-    lk.lock();
-    Finish(node, LoadKind::kFetch, r);
+    auto q = fetch_queued_.find(node);
+    const uint64_t points = q == fetch_queued_.end() ? kWholeNode : q->second;
+    if (q != fetch_queued_.end()) fetch_queued_.erase(q);
+    if (Satisfied(node, points) || in_flight_.count(node) || Blocked(node)) continue;
+    Load(lk, node, points, LoadKind::kFetch);
   }
 }
 
@@ -266,14 +402,11 @@ void NodeCache::PrefetchLoop() {
     if (stop_) return;
     int32_t node = prefetch_queue_.front();
     prefetch_queue_.pop_front();
-    prefetch_queued_.erase(node);
-    if (entries_.count(node) || in_flight_.count(node) || Blocked(node)) continue;
-    in_flight_[node] = LoadKind::kPrefetch;
-    NoteAttempt(node);
-    lk.unlock();
-    core::Result<NodeData> r = loader_(node, LoadKind::kPrefetch);
-    lk.lock();
-    Finish(node, LoadKind::kPrefetch, r);
+    auto q = prefetch_queued_.find(node);
+    const uint64_t points = q == prefetch_queued_.end() ? kWholeNode : q->second;
+    if (q != prefetch_queued_.end()) prefetch_queued_.erase(q);
+    if (Satisfied(node, points) || in_flight_.count(node) || Blocked(node)) continue;
+    Load(lk, node, points, LoadKind::kPrefetch);
   }
 }
 

@@ -1,4 +1,4 @@
-# pw::octree: the model format (version 2; version 1 still read) (docs/formats/model.md), its reader, builder (oct-gen),
+# pw::octree: the model format (version 3; versions 1-2 still read) (docs/formats/model.md), its reader, builder (oct-gen),
 # incremental update (oct-add) and verifier (oct-verify).
 pw_add_library(octree
   SOURCES model.h model.cpp format.h format.cpp store.h store.cpp

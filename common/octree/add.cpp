@@ -361,24 +361,29 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
   auto fd_of = [&](uint32_t file) { return file == pack.index() ? pack.fd() : fds.at(file); };
   uint64_t garbage = m.garbage_bytes;
 
-  // The intensity histogram of the model so far; a version 1 model has none and no measured
-  // spacings: every node is read once to compute both (the upgrade to the current version).
+  // The intensity histogram of the model so far. A version 1 model has none and no measured
+  // spacings, a version 2 one no block checksums: every node is read once to compute them (the
+  // upgrade to the current version).
   IntensityHistogram intensities;
-  if (m.version < 2) {
+  const bool rechecksum = m.version < 3 || m.block_records != kBlockRecords;
+  if (m.version < 2 || rechecksum) {
     for (size_t k = 0; k < nodes.size(); ++k) {
       Node& nd = nodes[k];
       if (nd.bytes == 0) {
-        nd.spacing = 0;
+        if (m.version < 2) nd.spacing = 0;
+        nd.block_crc.clear();
         continue;
       }
       PW_TRY_ASSIGN(auto recs, ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file)));
-      nd.spacing = NodeSpacing(g, nd.key, recs.data(), nd.point_count, R);
-      AddRecordIntensities(layout, recs.data(), size_t(nd.point_count), intensities);
+      if (m.version < 2) {
+        nd.spacing = NodeSpacing(g, nd.key, recs.data(), nd.point_count, R);
+        AddRecordIntensities(layout, recs.data(), size_t(nd.point_count), intensities);
+      }
+      if (rechecksum) nd.block_crc = BlockChecksums::Of(recs.data(), nd.point_count, R);
       if (opt.progress) opt.progress({"upgrading", k + 1, nodes.size(), "nodes"});
     }
-  } else {
-    AddIntensityStats(m, intensities);
   }
+  if (m.version >= 2) AddIntensityStats(m, intensities);
 
   // 4. Batches of new points, each routed and applied.
   const uint64_t batch_limit =

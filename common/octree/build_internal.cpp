@@ -119,6 +119,7 @@ core::Status NodeSink::EmitDense(const NodeKey& key, const uint8_t* recs, size_t
   node.bytes = n * R;
   node.file = pack_.index();
   node.checksum = core::Crc32c(recs, n * R);
+  node.block_crc = BlockChecksums::Of(recs, n, R);
   if (n > 0) {
     PW_TRY_ASSIGN(node.offset, pack_.Append(recs, n * R));
   }
@@ -139,6 +140,7 @@ core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece,
   node.file = pack_.index();
   node.offset = n > 0 ? pack_.Reserve(n * R) : 0;
   uint32_t crc = 0;
+  BlockChecksums blocks(R);
   // The first records measure the spacing (MeasureSpacing), whatever the piece size.
   std::vector<uint8_t> sample(static_cast<size_t>(std::min<uint64_t>(n, kSpacingSample)) * R);
   for (uint64_t first = 0; first < n;) {
@@ -149,10 +151,12 @@ core::Status NodeSink::EmitStream(const NodeKey& key, uint64_t n, size_t piece,
                   std::min<size_t>(count * R, sample.size() - size_t(first) * R));
     b.Add(buf.data(), count, R);
     crc = core::Crc32c(buf.data(), count * R, crc);
+    blocks.Add(buf.data(), count * R);
     PW_TRY(pack_.WriteAt(node.offset + first * R, buf.data(), count * R));
     first += count;
   }
   node.checksum = crc;
+  node.block_crc = blocks.Take();
   Finish(node, b.lo, b.hi, sample.data());
   return core::Ok();
 }

@@ -397,7 +397,12 @@ core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& w
     uint64_t crc = U64(Field(h, "crc32c"), "hierarchy.crc32c");
     if (crc > 0xFFFFFFFFull) return Fail(where, ": hierarchy.crc32c out of range");
     m.hierarchy_crc = static_cast<uint32_t>(crc);
-    if (m.hierarchy_bytes != kHierarchyHeaderBytes + m.node_count * kNodeRecordBytes)
+    if (m.node_count > (uint64_t{1} << 48))
+      return Fail(where, ": node_count ", std::to_string(m.node_count), " is out of range");
+    // Version 3 appends the block checksums (4 bytes each) to the node records.
+    const uint64_t records_end = kHierarchyHeaderBytes + m.node_count * kNodeRecordBytes;
+    if (m.version < 3 ? m.hierarchy_bytes != records_end
+                      : m.hierarchy_bytes < records_end || (m.hierarchy_bytes - records_end) % 4)
       return Fail(where, ": hierarchy.bytes ", std::to_string(m.hierarchy_bytes),
                   " does not match ", std::to_string(m.node_count), " nodes");
     const json& packs = Field(j, "packs");
@@ -482,8 +487,44 @@ T Get(const uint8_t* p, size_t off) {
 }
 }  // namespace
 
-std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t generation) {
-  std::vector<uint8_t> out(kHierarchyHeaderBytes + nodes.size() * kNodeRecordBytes, 0);
+void BlockChecksums::Add(const void* data, size_t n) {
+  auto p = static_cast<const uint8_t*>(data);
+  while (n > 0) {
+    const size_t take = size_t(std::min<uint64_t>(n, block_bytes_ - in_block_));
+    crc_ = core::Crc32c(p, take, crc_);
+    in_block_ += take;
+    p += take;
+    n -= take;
+    if (in_block_ == block_bytes_) {
+      out_.push_back(crc_);
+      crc_ = 0;
+      in_block_ = 0;
+    }
+  }
+}
+
+std::vector<uint32_t> BlockChecksums::Take() {
+  if (in_block_ > 0) out_.push_back(crc_);
+  crc_ = 0;
+  in_block_ = 0;
+  return std::move(out_);
+}
+
+std::vector<uint32_t> BlockChecksums::Of(const uint8_t* recs, uint64_t n, size_t record_bytes,
+                                         uint32_t block_records) {
+  BlockChecksums b(record_bytes, block_records);
+  b.Add(recs, size_t(n * record_bytes));
+  return b.Take();
+}
+
+std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t generation,
+                                     int version, uint32_t block_records) {
+  const bool blocks = version >= 3;
+  uint64_t block_count = 0;
+  if (blocks)
+    for (const Node& n : nodes) block_count += n.block_crc.size();
+  std::vector<uint8_t> out(size_t(HierarchyBytes(nodes.size(), block_count)), 0);
+  uint8_t* table = out.data() + kHierarchyHeaderBytes + nodes.size() * kNodeRecordBytes;
   for (size_t i = 0; i < nodes.size(); ++i) {
     const Node& n = nodes[i];
     uint8_t* r = out.data() + kHierarchyHeaderBytes + i * kNodeRecordBytes;
@@ -503,12 +544,20 @@ std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t ge
       Put<double>(r, 80 + 8 * a, n.tight.max[a]);
     }
     Put<double>(r, 104, n.spacing);
+    if (blocks && !n.block_crc.empty()) {
+      std::memcpy(table, n.block_crc.data(), 4 * n.block_crc.size());
+      table += 4 * n.block_crc.size();
+    }
   }
   uint8_t* h = out.data();
   std::memcpy(h, kHierarchyMagic, 8);
-  Put<uint32_t>(h, 8, static_cast<uint32_t>(kFormatVersion));
+  Put<uint32_t>(h, 8, static_cast<uint32_t>(version));
   Put<uint32_t>(h, 12, static_cast<uint32_t>(kHierarchyHeaderBytes));
   Put<uint32_t>(h, 16, static_cast<uint32_t>(kNodeRecordBytes));
+  if (blocks) {
+    Put<uint32_t>(h, 20, block_records);
+    Put<uint64_t>(h, 48, block_count);
+  }
   Put<uint64_t>(h, 24, static_cast<uint64_t>(nodes.size()));
   Put<uint64_t>(h, 32, generation);
   Put<uint32_t>(
@@ -519,7 +568,7 @@ std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t ge
 
 core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
                                                const std::string& where, uint64_t* generation,
-                                               int* version_out) {
+                                               int* version_out, uint32_t* block_records_out) {
   if (size < kHierarchyHeaderBytes)
     return Fail(where, ": offset 0: file of ", std::to_string(size),
                 " bytes is shorter than the 64-byte header");
@@ -534,11 +583,24 @@ core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
       Get<uint32_t>(data, 16) != kNodeRecordBytes)
     return Fail(where, ": offset 12: unexpected header or record size");
   uint64_t count = Get<uint64_t>(data, 24);
+  const bool blocks = version >= 3;
+  uint32_t block_records = 0;
+  uint64_t block_count = 0;
+  if (blocks) {
+    block_records = Get<uint32_t>(data, 20);
+    block_count = Get<uint64_t>(data, 48);
+    if (block_records == 0 || block_records > kMaxBlockRecords)
+      return Fail(where, ": offset 20: block size of ", std::to_string(block_records),
+                  " records is outside 1..", std::to_string(kMaxBlockRecords));
+  }
+  if (block_records_out) *block_records_out = block_records;
   if (count > (size - kHierarchyHeaderBytes) / kNodeRecordBytes ||
-      kHierarchyHeaderBytes + count * kNodeRecordBytes != size)
-    return Fail(where, ": header claims ", std::to_string(count), " nodes (",
-                std::to_string(kHierarchyHeaderBytes + count * kNodeRecordBytes),
-                " bytes) but the file holds ", std::to_string(size), " bytes");
+      block_count > (size - kHierarchyHeaderBytes - count * kNodeRecordBytes) / 4 ||
+      HierarchyBytes(count, block_count) != size)
+    return Fail(where, ": header claims ", std::to_string(count), " nodes",
+                blocks ? " and " + std::to_string(block_count) + " block checksums" : "", " (",
+                std::to_string(HierarchyBytes(count, block_count)), " bytes) but the file holds ",
+                std::to_string(size), " bytes");
   uint32_t crc = core::Crc32c(data + kHierarchyHeaderBytes, size - kHierarchyHeaderBytes);
   if (Get<uint32_t>(data, 40) != crc) return Fail(where, ": node records checksum mismatch");
   if (generation) *generation = Get<uint64_t>(data, 32);
@@ -562,6 +624,23 @@ core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
       n.tight.max[a] = Get<double>(r, 80 + 8 * a);
     }
     n.spacing = Get<double>(r, 104);
+  }
+  if (blocks) {
+    // The table holds each node's blocks in file order: their number follows from the counts.
+    uint64_t at = 0;
+    const uint8_t* table = data + kHierarchyHeaderBytes + count * kNodeRecordBytes;
+    for (Node& n : nodes) {
+      const uint64_t b = BlockCount(n.point_count, block_records);
+      if (b > block_count - at)
+        return Fail(where, ": node ", ToString(n.key), ": its ", std::to_string(n.point_count),
+                    " points need block checksums past the table's ", std::to_string(block_count));
+      n.block_crc.resize(size_t(b));
+      if (b) std::memcpy(n.block_crc.data(), table + 4 * at, size_t(4 * b));
+      at += b;
+    }
+    if (at != block_count)
+      return Fail(where, ": the nodes have ", std::to_string(at), " blocks but the table holds ",
+                  std::to_string(block_count), " block checksums");
   }
   return nodes;
 }

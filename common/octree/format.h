@@ -1,4 +1,4 @@
-// The on-disk model format v1 (docs/formats/model.md): file names, the point record layout, the
+// The on-disk model format v3 (docs/formats/model.md): file names, the point record layout, the
 // integer grid that places points in nodes, and the metadata and hierarchy codecs.
 #pragma once
 
@@ -26,6 +26,10 @@ inline constexpr size_t kNodeRecordBytes = 128;
 inline constexpr char kHierarchyMagic[8] = {'P', 'W', 'M', 'H', 'I', 'E', 'R', '\0'};
 inline constexpr uint64_t kPackLimitBytes = 4ull << 30;  // a pack file is not appended past this
 inline constexpr double kCompactGarbageFraction = 0.5;   // compact when garbage exceeds this
+// Version 3: records per checksummed block of node data as the writers choose it (the reader
+// takes the value in the hierarchy header, 1..kMaxBlockRecords).
+inline constexpr uint32_t kBlockRecords = 1024;
+inline constexpr uint32_t kMaxBlockRecords = 1u << 24;
 inline constexpr uint32_t kStoredAttributes =
     io::kIntensity | io::kColor | io::kNormal | io::kRowCol | io::kScanIndex;
 
@@ -88,6 +92,30 @@ struct RecordLayout {
   void DecodeAppend(const uint8_t* rec, const Grid& g, io::PointChunk& out) const;
 };
 
+// Blocks of a node of n records: ceil(n / block_records).
+inline uint64_t BlockCount(uint64_t n, uint32_t block_records) {
+  return n / block_records + (n % block_records != 0);
+}
+
+// The block checksums of a node's records (version 3), fed with its bytes in order in pieces
+// of any size: CRC-32C of every block_records records, the last block possibly shorter.
+class BlockChecksums {
+ public:
+  explicit BlockChecksums(size_t record_bytes, uint32_t block_records = kBlockRecords)
+      : block_bytes_(uint64_t(record_bytes) * block_records) {}
+  void Add(const void* data, size_t n);
+  // The checksums of everything added (a started block included).
+  std::vector<uint32_t> Take();
+  // All at once.
+  static std::vector<uint32_t> Of(const uint8_t* recs, uint64_t n, size_t record_bytes,
+                                  uint32_t block_records = kBlockRecords);
+
+ private:
+  uint64_t block_bytes_ = 0, in_block_ = 0;
+  uint32_t crc_ = 0;
+  std::vector<uint32_t> out_;
+};
+
 // Metadata (model.json). ParseMetadata never throws; `where` names the file in errors.
 std::string EncodeMetadata(const Metadata& m);
 core::Result<Metadata> ParseMetadata(std::string_view text, const std::string& where);
@@ -101,14 +129,24 @@ void AddIntensityStats(const Metadata& m, IntensityHistogram& h);
 void AddRecordIntensities(const RecordLayout& l, const uint8_t* recs, size_t n,
                           IntensityHistogram& h);
 
-// Hierarchy file: a 64-byte header, then one 128-byte record per node (file order).
-std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t generation);
-// Parses records (keys, counts, locations, tight bounds, spacing, masks); links nothing.
-// Versions kOldestFormatVersion..kFormatVersion; `version` receives the file's.
+// Hierarchy file: a 64-byte header, one 128-byte record per node (file order), and in version 3
+// the block checksum table (every node's block_crc in file order; each node must hold
+// BlockCount(point_count, block_records) of them). Versions 1-2 are written for tests only.
+std::vector<uint8_t> EncodeHierarchy(const std::vector<Node>& nodes, uint64_t generation,
+                                     int version = kFormatVersion,
+                                     uint32_t block_records = kBlockRecords);
+// The size of a version 3 hierarchy file of nodes holding `blocks` block checksums.
+inline uint64_t HierarchyBytes(uint64_t nodes, uint64_t blocks) {
+  return kHierarchyHeaderBytes + nodes * kNodeRecordBytes + 4 * blocks;
+}
+// Parses records (keys, counts, locations, tight bounds, spacing, masks, block checksums);
+// links nothing. Versions kOldestFormatVersion..kFormatVersion; `version` receives the file's,
+// `block_records` its block size (0 before version 3).
 core::Result<std::vector<Node>> ParseHierarchy(const uint8_t* data, size_t size,
                                                const std::string& where,
                                                uint64_t* generation = nullptr,
-                                               int* version = nullptr);
+                                               int* version = nullptr,
+                                               uint32_t* block_records = nullptr);
 // A node's spacing as the writers compute it from its stored records (stats.h MeasureSpacing),
 // and as version 1 readers estimate it from its size and point count.
 double NodeSpacing(const Grid& g, const NodeKey& k, const uint8_t* records, uint64_t n,

@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <map>
@@ -22,6 +23,13 @@ size_t NodePoints::bytes() const {
          normal.capacity() * sizeof(core::Vec3f);
 }
 
+void NodePoints::Append(const NodePoints& tail) {
+  local.insert(local.end(), tail.local.begin(), tail.local.end());
+  intensity.insert(intensity.end(), tail.intensity.begin(), tail.intensity.end());
+  color.insert(color.end(), tail.color.begin(), tail.color.end());
+  normal.insert(normal.end(), tail.normal.begin(), tail.normal.end());
+}
+
 struct Model::Impl {
   std::string dir;
   Metadata meta;
@@ -30,6 +38,7 @@ struct Model::Impl {
   Grid grid;
   std::map<uint32_t, int> fds;  // pack index -> fd
   std::unordered_map<NodeKey, int32_t, NodeKeyHash> index;
+  mutable std::atomic<uint64_t> bytes_read{0};
   ~Impl() {
     for (auto& [i, fd] : fds) ::close(fd);
   }
@@ -66,7 +75,8 @@ core::Result<Model> Model::OpenCommitted(const std::string& dir, const std::stri
   auto hdata = reinterpret_cast<const uint8_t*>(hbytes.data());
   uint64_t gen = 0;
   int hversion = 0;
-  PW_TRY_ASSIGN(impl->nodes, ParseHierarchy(hdata, hbytes.size(), hpath, &gen, &hversion));
+  PW_TRY_ASSIGN(impl->nodes,
+                ParseHierarchy(hdata, hbytes.size(), hpath, &gen, &hversion, &m.block_records));
   if (hversion != m.version)
     return Fail(hpath, ": version ", std::to_string(hversion), " but ", kMetadataFile,
                 " is version ", std::to_string(m.version));
@@ -134,19 +144,51 @@ core::Result<std::vector<uint8_t>> Model::ReadNodeRaw(size_t i) const {
     return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
   const Node& n = impl_->nodes[i];
   if (n.bytes == 0) return std::vector<uint8_t>{};
+  impl_->bytes_read += n.bytes;
   return ReadNodeBytes(impl_->fds.at(n.file), n, impl_->PackPath(n.file));
 }
 
+uint64_t Model::VerifiedPrefix(size_t i, uint64_t k) const {
+  if (i >= impl_->nodes.size()) return 0;
+  const uint64_t n = impl_->nodes[i].point_count;
+  const uint32_t b = impl_->meta.block_records;
+  if (b == 0) return n;  // versions 1-2: one checksum over the whole node
+  k = std::min(k, n);
+  return std::min(n, BlockCount(k, b) * b);
+}
+
+uint64_t Model::bytes_read() const { return impl_->bytes_read.load(); }
+
 core::Result<NodePoints> Model::ReadNode(size_t i, size_t max_points) const {
+  return ReadNodeRange(i, 0, max_points);
+}
+
+core::Result<NodePoints> Model::ReadNodeRange(size_t i, uint64_t first, uint64_t count,
+                                              uint64_t* read) const {
+  if (read) *read = 0;
   if (i >= impl_->nodes.size())
     return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
   const Node& n = impl_->nodes[i];
   const RecordLayout& L = impl_->layout;
-  uint64_t count = std::min<uint64_t>(n.point_count, max_points);
+  first = std::min(first, n.point_count);
+  count = std::min(count, n.point_count - first);
   std::vector<uint8_t> raw;
+  uint64_t raw_first = 0;  // the record raw starts with
   if (count > 0) {
-    PW_TRY_ASSIGN(raw, ReadNodeBytes(impl_->fds.at(n.file), n, impl_->PackPath(n.file), true,
-                                     count * L.bytes));
+    const uint32_t B = impl_->meta.block_records;
+    const int fd = impl_->fds.at(n.file);
+    if (B == 0) {  // versions 1-2: the whole node, its checksum verified
+      PW_TRY_ASSIGN(raw, ReadNodeBytes(fd, n, impl_->PackPath(n.file)));
+      impl_->bytes_read += n.bytes;
+      if (read) *read = n.bytes;
+    } else {  // the blocks that hold the range, each verified
+      raw_first = first / B * B;
+      const uint64_t end = std::min(n.point_count, BlockCount(first + count, B) * B);
+      PW_TRY_ASSIGN(raw, ReadNodeBlocks(fd, n, impl_->PackPath(n.file), B, L.bytes, raw_first,
+                                        end - raw_first));
+      impl_->bytes_read += raw.size();
+      if (read) *read = raw.size();
+    }
   }
   NodePoints out;
   out.origin = n.box.min;
@@ -157,7 +199,7 @@ core::Result<NodePoints> Model::ReadNode(size_t i, size_t max_points) const {
   if (L.attributes & io::kColor) out.color.resize(count);
   if (L.attributes & io::kNormal) out.normal.resize(count);
   for (size_t k = 0; k < count; ++k) {
-    const uint8_t* r = raw.data() + k * L.bytes;
+    const uint8_t* r = raw.data() + (first - raw_first + k) * L.bytes;
     IVec3 q = RecordLayout::Q(r);
     out.local[k] = {static_cast<float>(base.x + double(q[0]) * g.resolution),
                     static_cast<float>(base.y + double(q[1]) * g.resolution),

@@ -17,9 +17,10 @@
 
 namespace pw::octree {
 
-inline constexpr int kFormatVersion = 2;  // written
-inline constexpr int kOldestFormatVersion =
-    1;  // still read (spacing estimated, no intensity range)
+inline constexpr int kFormatVersion = 3;  // written
+// Still read: 1 (spacing estimated, no intensity range), 2 (one checksum per node: whole-node
+// reads only).
+inline constexpr int kOldestFormatVersion = 1;
 
 // A node's place in the tree: its level (root = 0) and integer cell coordinates at that level.
 struct NodeKey {
@@ -44,6 +45,9 @@ struct Node {
   uint32_t file = 0;
   uint64_t offset = 0, bytes = 0;
   uint32_t checksum = 0;
+  // Version 3: CRC-32C of each block of block_records records (the last block may be shorter),
+  // so that a prefix of the node is verified without reading the rest. Empty in versions 1-2.
+  std::vector<uint32_t> block_crc;
   bool is_leaf() const { return child_mask == 0; }
 };
 
@@ -79,6 +83,7 @@ struct Metadata {
   std::vector<PackFile> packs;
   uint64_t garbage_bytes = 0;  // pack bytes no node refers to (freed by compaction)
   uint64_t seed = 0;           // build parameter: random seed of the sampling
+  uint32_t block_records = 0;  // version 3: records per checksummed block (hierarchy header)
   uint64_t memory_budget = 0;  // build parameter: --memory of the last build/update
   // Version 2, with the intensity attribute: the histogram of all stored intensities
   // (IntensityHistogram::Sparse(): lowest 16-bit value of each non-empty bin, count) and its
@@ -98,6 +103,8 @@ struct NodePoints {
   std::vector<core::Vec3f> normal;  // when io::kNormal
   size_t size() const { return local.size(); }
   size_t bytes() const;  // memory held, for cache accounting
+  // Appends the points of `tail` (read from the same node: the same origin and attributes).
+  void Append(const NodePoints& tail);
 };
 
 class Model {
@@ -114,10 +121,20 @@ class Model {
   const std::vector<Node>& nodes() const;  // nodes()[0] is the root
 
   // The first min(max_points, point_count) points of node i: a uniform random subsample,
-  // because points are shuffled within each node. The checksum is verified when the whole
-  // node is read.
+  // because points are shuffled within each node. Version 3 reads the blocks that hold them
+  // and verifies each; versions 1-2 read and verify the whole node.
   core::Result<NodePoints> ReadNode(size_t i,
                                     size_t max_points = std::numeric_limits<size_t>::max()) const;
+  // Points [first, first + count) of node i (clamped to the node), verified as ReadNode does:
+  // a prefix grows by reading only the records after it.
+  // `read` (optional) receives the bytes read from the pack file.
+  core::Result<NodePoints> ReadNodeRange(size_t i, uint64_t first, uint64_t count,
+                                         uint64_t* read = nullptr) const;
+  // How many points a read of the first k points of node i verifies anyway: k rounded up to
+  // whole blocks (version 3) or the whole node (versions 1-2), at most point_count.
+  uint64_t VerifiedPrefix(size_t i, uint64_t k) const;
+  // Bytes read from pack files by this object so far (all threads).
+  uint64_t bytes_read() const;
   // All points of node i with exact double positions and every stored attribute.
   core::Result<io::PointChunk> ReadNodeExact(size_t i) const;
   // The stored records of node i (record_bytes each, docs/formats/model.md), checksum verified.

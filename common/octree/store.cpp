@@ -104,6 +104,47 @@ core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const st
   return buf;
 }
 
+core::Result<std::vector<uint8_t>> ReadNodeBlocks(int fd, const Node& n, const std::string& where,
+                                                  uint32_t block_records, size_t record_bytes,
+                                                  uint64_t first, uint64_t count) {
+  const uint64_t end = first + count;
+  if (block_records == 0 || first % block_records != 0 ||
+      (end % block_records != 0 && end != n.point_count) || end > n.point_count ||
+      n.block_crc.size() != BlockCount(n.point_count, block_records))
+    return Fail(where, ": node ", ToString(n.key), ": records [", std::to_string(first), ", ",
+                std::to_string(end), ") are not whole blocks of the node");
+  std::vector<uint8_t> buf(size_t(count * record_bytes));
+  const uint64_t start = n.offset + first * record_bytes;
+  uint64_t done = 0;
+  while (done < buf.size()) {
+    ssize_t r = ::pread(fd, buf.data() + done, buf.size() - done, static_cast<off_t>(start + done));
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      return Fail(where, ": node ", ToString(n.key), ": read at offset ",
+                  std::to_string(start + done), " failed: ", Errno());
+    }
+    if (r == 0)
+      return Fail(where, ": node ", ToString(n.key), ": file ends at offset ",
+                  std::to_string(start + done), ", before the node's ", std::to_string(n.bytes),
+                  " bytes at offset ", std::to_string(n.offset));
+    done += static_cast<uint64_t>(r);
+  }
+  const uint64_t block_bytes = uint64_t(block_records) * record_bytes;
+  for (uint64_t b = first / block_records, at = 0; at < buf.size(); ++b, at += block_bytes) {
+    const size_t len = size_t(std::min<uint64_t>(block_bytes, buf.size() - at));
+    const uint32_t crc = core::Crc32c(buf.data() + at, len);
+    if (crc != n.block_crc[size_t(b)]) {
+      char s[64];
+      std::snprintf(s, sizeof s, " (stored %08x, data %08x)", n.block_crc[size_t(b)], crc);
+      const uint64_t r0 = b * block_records;
+      return Fail(where, ": node ", ToString(n.key), ": block ", std::to_string(b), " (records ",
+                  std::to_string(r0), "..", std::to_string(r0 + len / record_bytes - 1),
+                  "): checksum mismatch", s);
+    }
+  }
+  return buf;
+}
+
 core::Result<ModelLock> ModelLock::Acquire(const std::string& dir) {
   std::string path = dir + "/" + kLockFile;
   int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -183,6 +224,12 @@ void CommitFaultPoint(const char* step) {
 
 core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::vector<Node>& nodes) {
   m.version = kFormatVersion;  // EncodeHierarchy writes this version
+  m.block_records = kBlockRecords;
+  for (const Node& n : nodes)
+    if (n.block_crc.size() != BlockCount(n.point_count, kBlockRecords))
+      return Fail(dir, ": node ", ToString(n.key), " has ", std::to_string(n.block_crc.size()),
+                  " block checksums for ", std::to_string(n.point_count),
+                  " points (a writer did not compute them)");
   std::vector<uint8_t> h = EncodeHierarchy(nodes, m.generation);
   m.hierarchy_file = HierarchyName(m.generation);
   m.hierarchy_bytes = h.size();

@@ -22,6 +22,13 @@ core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const st
                                                  bool check = true,
                                                  uint64_t max_bytes = UINT64_MAX);
 
+// Version 3: reads records [first, first + count) of a node (first and the end at block
+// boundaries or the node's end) and checks the CRC-32C of each block. A damaged block is an
+// error naming the file, the node and the block.
+core::Result<std::vector<uint8_t>> ReadNodeBlocks(int fd, const Node& n, const std::string& where,
+                                                  uint32_t block_records, size_t record_bytes,
+                                                  uint64_t first, uint64_t count);
+
 // An exclusive advisory lock on <dir>/lock, held for the life of the object.
 class ModelLock {
  public:

@@ -49,8 +49,9 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     problem(hpath + ": checksum differs from the one in " + kMetadataFile);
   uint64_t gen = 0;
   int hversion = 0;
+  uint32_t block_records = 0;
   auto parsed = ParseHierarchy(reinterpret_cast<const uint8_t*>(hbytes->data()), hbytes->size(),
-                               hpath, &gen, &hversion);
+                               hpath, &gen, &hversion, &block_records);
   if (!parsed.ok()) {
     problem(parsed.error().message);
     return rep;
@@ -142,10 +143,35 @@ VerifyReport VerifyModel(const std::string& dir, const core::ProgressFn& progres
     extents.emplace_back(n.file, n.offset, n.bytes, i);
     auto fd = fds.find(n.file);
     if (fd == fds.end()) continue;
-    auto data = ReadNodeBytes(fd->second, n, dir + "/" + PackName(n.file), true);
+    // Version 3: each block's checksum, so that a damaged block is named; then the node's.
+    const std::string pack_path = dir + "/" + PackName(n.file);
+    auto data = ReadNodeBytes(fd->second, n, pack_path, block_records == 0);
     if (!data.ok()) {
       problem(data.error().message);
       continue;
+    }
+    if (block_records > 0) {
+      const std::vector<uint32_t> crcs =
+          BlockChecksums::Of(data->data(), n.point_count, L.bytes, block_records);
+      bool damaged = false;
+      for (size_t b = 0; b < crcs.size() && b < n.block_crc.size(); ++b)
+        if (crcs[b] != n.block_crc[b]) {
+          const uint64_t r0 = uint64_t(b) * block_records;
+          const uint64_t r1 = std::min<uint64_t>(r0 + block_records, n.point_count) - 1;
+          char crc_text[64];
+          std::snprintf(crc_text, sizeof crc_text, " (stored %08x, data %08x)", n.block_crc[b],
+                        crcs[b]);
+          problem(pack_path + ": " + where + ": block " + std::to_string(b) + " (records " +
+                  std::to_string(r0) + ".." + std::to_string(r1) + "): checksum mismatch" +
+                  crc_text);
+          damaged = true;
+          break;
+        }
+      if (damaged) continue;
+      if (core::Crc32c(data->data(), data->size()) != n.checksum) {
+        problem(pack_path + ": " + where + ": checksum mismatch (its blocks' checksums agree)");
+        continue;
+      }
     }
     IVec3 lo{INT64_MAX, INT64_MAX, INT64_MAX}, hi{INT64_MIN, INT64_MIN, INT64_MIN};
     uint64_t outside = 0;

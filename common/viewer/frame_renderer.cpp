@@ -108,15 +108,29 @@ class OutOfCoreRenderer final : public FrameRenderer {
     co.fetch_threads = s.fetch_threads;
     co.prefetch_threads = s.prefetch_threads;
     co.prefetch_bytes_per_frame = s.prefetch_bytes_per_frame;
+    co.read_bytes_per_second = s.read_bytes_per_second;
     const octree::Model* model = r->model_.get();
+    // Prefix reads: the first points a frame draws (whole blocks of a version 3 model, whole
+    // nodes before), grown by reading only the points after the resident prefix.
     r->cache_ = std::make_unique<cache::NodeCache>(
-        co, [model](int32_t node, cache::LoadKind) -> core::Result<cache::NodeData> {
-          PW_TRY_ASSIGN(octree::NodePoints p, model->ReadNode(size_t(node)));
+        co, cache::PrefixLoader([model](int32_t node, const cache::NodeData* have, uint64_t points,
+                                        cache::LoadKind) -> core::Result<cache::NodeData> {
+          const size_t i = size_t(node);
+          const uint64_t from = have && have->points ? have->points->size() : 0;
+          const uint64_t want = std::max(model->VerifiedPrefix(i, points), from);
           cache::NodeData d;
+          PW_TRY_ASSIGN(octree::NodePoints p,
+                        model->ReadNodeRange(i, from, want - from, &d.disk_bytes));
+          if (from > 0) {
+            octree::NodePoints all = *have->points;
+            all.Append(p);
+            p = std::move(all);
+          }
+          d.complete = p.size() >= model->nodes()[i].point_count;
           d.bytes = p.bytes();
           d.points = std::make_shared<const octree::NodePoints>(std::move(p));
           return d;
-        });
+        }));
     if (s.look_ahead_frames > 0 && s.prefetch_threads > 0) {
       r->plp_la_ = std::make_unique<visibility::Plp>(*r->cells_);
       cache::LookAheadOptions lo;
@@ -190,11 +204,12 @@ class OutOfCoreRenderer final : public FrameRenderer {
         auto st = plp_->Conservative(
             proj, margin, depth_,
             [&](int32_t n, visibility::DepthIdBuffer& d) {
-              auto pts = s.complete ? WaitNode(n) : cache_->Get(n);
+              const uint64_t want =
+                  visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod);
+              auto pts = s.complete ? WaitNode(n, want) : cache_->Get(n, want);
               if (pts)
-                visibility::SplatPoints(
-                    proj, *pts, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod),
-                    uint32_t(n + 1), d);
+                visibility::SplatPoints(proj, *pts, std::min<uint64_t>(want, pts->size()),
+                                        uint32_t(n + 1), d);
             },
             s.cplp_method == "ids" ? visibility::CplpMethod::kIdBuffer
                                    : visibility::CplpMethod::kQueries);
@@ -223,7 +238,13 @@ class OutOfCoreRenderer final : public FrameRenderer {
     }
     fs.nodes_visible = nodes.size();
     fs.visibility_ms = Ms(Clock::now() - t0);
-    if (!hybrid_) cache_->RequestFrame(nodes);
+    if (!hybrid_) {
+      std::vector<cache::NodeRequest> wanted;
+      wanted.reserve(nodes.size());
+      for (int32_t n : nodes)
+        wanted.push_back({n, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, lod)});
+      cache_->RequestFrame(std::span<const cache::NodeRequest>(wanted));
+    }
     // Draw in node order: the image does not depend on the visibility order (depth ties).
     std::sort(nodes.begin(), nodes.end());
     auto td = Clock::now();
@@ -234,7 +255,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       fs.quads_drawn = drawn.quads;
     } else {
       PW_TRY_ASSIGN(auto drawn, DrawNodes(view, tile, cull, nodes, lod, s.complete, partial,
-                                          &fs.nodes_missing));
+                                          &fs.nodes_missing, &fs.nodes_partial));
       fs.nodes_drawn = drawn.nodes;
       fs.points_drawn = drawn.points;
     }
@@ -244,6 +265,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
     const cache::CacheStats after = cache_->stats();
     fs.cache_hits = after.hits - before.hits;
     fs.bytes_read = after.bytes_read - before.bytes_read;
+    fs.disk_bytes_read = after.disk_bytes - before.disk_bytes;
     fs.prefetch_hits = after.prefetch_hits - before.prefetch_hits;
     fs.prefetched = after.prefetched - before.prefetched;
     fs.cache_evictions = after.evictions - before.evictions;
@@ -261,7 +283,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
       auto all = visibility::NodesOfCells(*cells_, visibility::FrustumCells(*cells_, cul));
       std::sort(all.begin(), all.end());
       uint64_t ignore = 0;
-      PW_TRY(DrawNodes(view, tile, cull, all, lod, true, false, &ignore));
+      PW_TRY(DrawNodes(view, tile, cull, all, lod, true, false, &ignore, &ignore));
       held_.clear();
       PW_TRY_ASSIGN(render::IdImage exact, backend_->ReadIds());
       PW_TRY_ASSIGN(image::FloatImage exact_depth, backend_->ReadDepth());
@@ -358,8 +380,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
     return double(std::clamp(settings_.max_point_size, 1, 64));
   }
 
-  std::shared_ptr<const octree::NodePoints> WaitNode(int32_t n) {
-    auto r = cache_->Wait(n);
+  std::shared_ptr<const octree::NodePoints> WaitNode(int32_t n, uint64_t points) {
+    auto r = cache_->Wait(n, points);
     if (!r.ok()) {
       last_error_ = r.error().message;
       return nullptr;
@@ -463,7 +485,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
 
   core::Result<Drawn> DrawNodes(const core::View& view, const core::Frustum& tile,
                                 const core::Frustum& cull, const std::vector<int32_t>& nodes,
-                                double lod, bool complete, bool partial, uint64_t* missing) {
+                                double lod, bool complete, bool partial, uint64_t* missing,
+                                uint64_t* short_nodes) {
     const RenderSettings& s = settings_;
     PW_TRY(CheckSettings(s));  // settings may change between frames
     const bool adaptive = !(s.point_size > 0);
@@ -476,7 +499,9 @@ class OutOfCoreRenderer final : public FrameRenderer {
     for (int32_t n : nodes) {
       const octree::Node& node = model_->nodes()[size_t(n)];
       if (node.point_count == 0) continue;
-      std::shared_ptr<const octree::NodePoints> pts = complete ? WaitNode(n) : cache_->Get(n);
+      const uint64_t want = visibility::LodPoints(node.point_count, lod);
+      std::shared_ptr<const octree::NodePoints> pts =
+          complete ? WaitNode(n, want) : cache_->Get(n, want);
       if (!pts) {
         std::string err = cache_->error(n);
         if (!err.empty()) return core::Fail(err);  // a broken node is an error, not a gap
@@ -484,7 +509,8 @@ class OutOfCoreRenderer final : public FrameRenderer {
         ++missed;
         continue;
       }
-      drawn.push_back({n, visibility::LodPoints(pts->size(), lod)});
+      if (pts->size() < want) ++*short_nodes;
+      drawn.push_back({n, std::min<uint64_t>(want, pts->size())});
       held_.push_back(std::move(pts));
     }
     std::vector<double> spacing;
@@ -513,7 +539,7 @@ class OutOfCoreRenderer final : public FrameRenderer {
   }
 
   // Look-ahead thread: the nodes PLP (budgeted, geometry-free) wants for a predicted view.
-  std::vector<int32_t> PredictNodes(const core::View& v) {
+  std::vector<cache::NodeRequest> PredictNodes(const core::View& v) {
     core::Frustum fr;
     visibility::PlpOptions po;
     {
@@ -523,7 +549,10 @@ class OutOfCoreRenderer final : public FrameRenderer {
       po.lod = la_lod_;
     }
     plp_la_->Run(v, fr, po);
-    return plp_la_->draw_nodes();
+    std::vector<cache::NodeRequest> out;
+    for (int32_t n : plp_la_->draw_nodes())
+      out.push_back({n, visibility::LodPoints(model_->nodes()[size_t(n)].point_count, po.lod)});
+    return out;
   }
 
   RenderSettings settings_;

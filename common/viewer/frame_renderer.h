@@ -46,6 +46,8 @@ struct RenderSettings {
   std::string priority = "solidity";    // PLP order: "solidity" or "layer"
   std::string cplp_method = "queries";  // cPLP: "queries" (occlusion queries) or "ids" (ID buffer)
   uint64_t prefetch_bytes_per_frame = 32ull << 20;
+  // Node reads emulate a disk of this many bytes per second (cache::CacheOptions; 0 = off).
+  uint64_t read_bytes_per_second = 0;
   int look_ahead_frames = 8;   // predicted views per frame (0: no look-ahead thread)
   double frame_dt = 1.0 / 30;  // seconds between predicted views
   double reference_speed = 0;  // adaptive LOD halves per doubling of 1 + speed / this;
@@ -67,6 +69,9 @@ struct FrameStats {
   uint64_t quads_drawn = 0;  // hybrid
   uint64_t nodes_visible = 0, nodes_drawn = 0, nodes_missing = 0;
   uint64_t cache_hits = 0, bytes_read = 0, prefetch_hits = 0;
+  uint64_t disk_bytes_read = 0;  // read from the model's pack files (prefix reads: a node's
+                                 // first points only, grown when the level of detail rises)
+  uint64_t nodes_partial = 0;    // drawn with fewer points than wanted (its prefix is growing)
   double accuracy = -1, accuracy_foreground = -1;  // when measured (-1 otherwise)
   double accuracy_surface = -1;  // depth-based: visibility::SurfaceAccuracy (when measured)
   // Visibility and level of detail of the frame:

@@ -5,8 +5,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <numbers>
 #include <random>
+#include <span>
 #include <thread>
 
 #include "cache/look_ahead.h"
@@ -303,6 +305,144 @@ core::View ViewAt(core::Vec3d p, double yaw) {
   return v;
 }
 
+// A node of `n` points whose point k sits at x = k: a prefix loader that appends points
+// [have, points) to `have` and records every call.
+struct PrefixCall {
+  uint64_t from = 0, to = 0;
+};
+PrefixLoader CountingLoader(uint64_t n, std::vector<PrefixCall>& calls, std::mutex& mu) {
+  return [n, &calls, &mu](int32_t, const NodeData* have, uint64_t points,
+                          LoadKind) -> core::Result<NodeData> {
+    const uint64_t from = have ? have->points->size() : 0;
+    const uint64_t to = std::max(from, std::min(points, n));
+    auto p = std::make_shared<octree::NodePoints>();
+    if (have) *p = *have->points;
+    for (uint64_t k = from; k < to; ++k) p->local.push_back({float(k), 0, 0});
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      calls.push_back({from, to});
+    }
+    NodeData d;
+    d.bytes = 16 * to;
+    d.disk_bytes = 10 * (to - from);
+    d.complete = to == n;
+    d.points = std::move(p);
+    return d;
+  };
+}
+
+TEST(NodeCache, PrefixIsReadAndGrownWhenMorePointsAreWanted) {
+  CacheOptions o;
+  o.capacity_bytes = 1 << 20;
+  o.prefetch_threads = 0;
+  std::vector<PrefixCall> calls;
+  std::mutex mu;
+  NodeCache c(o, CountingLoader(1000, calls, mu));
+  EXPECT_EQ(c.Get(5, 100), nullptr);
+  c.Drain();
+  auto p = c.Get(5, 100);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(p->size(), 100u);
+  EXPECT_EQ(c.stats().hits, 1u);
+  EXPECT_EQ(c.stats().resident_bytes, 1600u);
+  // Fewer points than resident: a hit, nothing loaded.
+  EXPECT_EQ(c.Get(5, 50)->size(), 100u);
+  // More: the resident prefix now (a partial hit), and a grow is queued.
+  auto short_one = c.Get(5, 400);
+  ASSERT_NE(short_one, nullptr);
+  EXPECT_EQ(short_one->size(), 100u);
+  EXPECT_EQ(c.stats().partial_hits, 1u);
+  c.Drain();
+  auto grown = c.Get(5, 400);
+  ASSERT_NE(grown, nullptr);
+  ASSERT_EQ(grown->size(), 400u);
+  for (size_t k = 0; k < grown->size(); ++k) ASSERT_EQ(grown->local[k].x, float(k));
+  EXPECT_EQ(short_one->size(), 100u);  // data handed out before is unchanged
+  // The whole node, through Wait.
+  auto all = c.Wait(5);
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ((*all)->size(), 1000u);
+  {
+    std::lock_guard<std::mutex> lk(mu);
+    ASSERT_EQ(calls.size(), 3u);
+    EXPECT_EQ(calls[0].from, 0u);
+    EXPECT_EQ(calls[0].to, 100u);
+    EXPECT_EQ(calls[1].from, 100u);  // only the records after the prefix
+    EXPECT_EQ(calls[1].to, 400u);
+    EXPECT_EQ(calls[2].from, 400u);
+    EXPECT_EQ(calls[2].to, 1000u);
+  }
+  CacheStats s = c.stats();
+  EXPECT_EQ(s.disk_bytes, 10u * 1000);  // every point read once
+  EXPECT_EQ(s.grown, 2u);
+  EXPECT_EQ(s.resident_bytes, 16000u);
+  EXPECT_EQ(s.resident_nodes, 1u);
+  EXPECT_EQ(c.ResidentPoints(5), 1000u);
+  // Complete: any request is a hit now, and nothing more is read.
+  EXPECT_EQ(c.Get(5, kWholeNode)->size(), 1000u);
+  c.Drain();
+  std::lock_guard<std::mutex> lk(mu);
+  EXPECT_EQ(calls.size(), 3u);
+}
+
+TEST(NodeCache, RequestFrameQueuesOnlyNodesShortOfTheirPoints) {
+  CacheOptions o;
+  o.prefetch_threads = 0;
+  std::vector<PrefixCall> calls;
+  std::mutex mu;
+  NodeCache c(o, CountingLoader(1000, calls, mu));
+  std::vector<NodeRequest> frame{{1, 200}, {2, 300}, {1, 250}};  // node 1 twice: the larger
+  c.RequestFrame(std::span<const NodeRequest>(frame));
+  c.Drain();
+  EXPECT_EQ(c.ResidentPoints(1), 250u);
+  EXPECT_EQ(c.ResidentPoints(2), 300u);
+  std::vector<NodeRequest> again{{1, 250}, {2, 900}};
+  c.RequestFrame(std::span<const NodeRequest>(again));
+  c.Drain();
+  EXPECT_EQ(c.ResidentPoints(2), 900u);
+  std::lock_guard<std::mutex> lk(mu);
+  EXPECT_EQ(calls.size(), 3u);  // node 1 was not read again
+}
+
+TEST(NodeCache, GrowingANodeEvictsOthersButNeverItself) {
+  CacheOptions o;
+  o.capacity_bytes = 16 * 1000;  // one whole node of 1000 points
+  o.prefetch_threads = 0;
+  std::vector<PrefixCall> calls;
+  std::mutex mu;
+  NodeCache c(o, CountingLoader(1000, calls, mu));
+  ASSERT_TRUE(c.Wait(1, 300).ok());
+  ASSERT_TRUE(c.Wait(2, 300).ok());
+  ASSERT_TRUE(c.Wait(2, 1000).ok());  // 16000 bytes: node 1 goes
+  EXPECT_FALSE(c.Resident(1));
+  EXPECT_EQ(c.ResidentPoints(2), 1000u);
+  EXPECT_LE(c.stats().resident_bytes, o.capacity_bytes);
+  EXPECT_LE(c.stats().peak_resident_bytes, o.capacity_bytes);
+}
+
+// The disk emulation holds each load until a disk of the configured speed, shared by all
+// loading threads, would have delivered it: a lower bound on the time, whatever the machine.
+TEST(NodeCache, DiskEmulationDeliversNoFasterThanItsBandwidth) {
+  CacheOptions o;
+  o.fetch_threads = 4;
+  o.prefetch_threads = 0;
+  o.read_bytes_per_second = 10'000'000;  // 10 MB/s
+  NodeCache c(o, [](int32_t n, LoadKind) -> core::Result<NodeData> {
+    NodeData d = MakeData(n, 100);
+    d.disk_bytes = 100'000;  // 10 ms each at 10 MB/s
+    return d;
+  });
+  std::vector<int32_t> nodes;
+  for (int32_t n = 0; n < 20; ++n) nodes.push_back(n);
+  const auto t0 = std::chrono::steady_clock::now();
+  c.RequestFrame(nodes);
+  c.Drain();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(s, 20 * 100'000 / 10e6 - 1e-3);  // 2 MB through one 10 MB/s disk: >= 0.2 s
+  for (int32_t n : nodes) EXPECT_TRUE(c.Resident(n));
+  EXPECT_EQ(c.stats().disk_bytes, 2'000'000u);
+}
+
 TEST(LookAhead, PredictsFromPositionAndVelocity) {
   LookAheadOptions o;
   o.frames = 4;
@@ -335,7 +475,9 @@ TEST(LookAhead, PrefetchesWhereTheViewerIsGoing) {
   // Node i covers x in [i, i + 1).
   LookAhead la(
       c,
-      [](const core::View& v) { return std::vector<int32_t>{int32_t(std::floor(v.position.x))}; },
+      [](const core::View& v) {
+        return std::vector<NodeRequest>{{int32_t(std::floor(v.position.x)), kWholeNode}};
+      },
       lo);
   c.BeginFrame();
   la.Update(ViewAt({0.5, 0, 0}, 0), 0.0);

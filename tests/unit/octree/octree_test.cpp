@@ -271,7 +271,9 @@ TEST(Format, HierarchyRoundTrip) {
   const auto& nodes = m->nodes();
   ASSERT_GT(nodes.size(), 20u);
   auto bytes = EncodeHierarchy(nodes, 7);
-  EXPECT_EQ(bytes.size(), kHierarchyHeaderBytes + nodes.size() * kNodeRecordBytes);
+  uint64_t blocks = 0;
+  for (const Node& n : nodes) blocks += n.block_crc.size();
+  EXPECT_EQ(bytes.size(), HierarchyBytes(nodes.size(), blocks));
   uint64_t gen = 0;
   auto back = ParseHierarchy(bytes.data(), bytes.size(), "x", &gen);
   ASSERT_TRUE(back.ok()) << back.error().message;
@@ -294,10 +296,11 @@ TEST(Format, HierarchyRoundTrip) {
     EXPECT_EQ(a.offset, b.offset);
     EXPECT_EQ(a.bytes, b.bytes);
     EXPECT_EQ(a.checksum, b.checksum);
+    EXPECT_EQ(a.block_crc, b.block_crc);
   }
-  // The file on disk is exactly header + records.
+  // The file on disk is exactly header + records + block checksums.
   EXPECT_EQ(std::filesystem::file_size(t / ("m/" + m->metadata().hierarchy_file)),
-            kHierarchyHeaderBytes + nodes.size() * kNodeRecordBytes);
+            HierarchyBytes(nodes.size(), blocks));
   // Metadata round trip.
   auto meta = ParseMetadata(EncodeMetadata(m->metadata()), "meta");
   ASSERT_TRUE(meta.ok()) << meta.error().message;
@@ -504,8 +507,10 @@ TEST(OctVerify, DetectsCorruption) {
   FlipByte(d1 + "/" + PackName(nodes[3].file), nodes[3].offset + 5);
   auto r1 = VerifyModel(d1);
   EXPECT_FALSE(r1.ok());
-  EXPECT_TRUE(Mentions(r1, "node " + ToString(nodes[3].key) + ": checksum mismatch"))
+  EXPECT_TRUE(Mentions(
+      r1, PackName(nodes[3].file) + ": node " + ToString(nodes[3].key) + ": block 0 (records 0.."))
       << Problems(r1);
+  EXPECT_TRUE(Mentions(r1, "checksum mismatch")) << Problems(r1);
   auto m1 = Model::Open(d1);
   ASSERT_TRUE(m1.ok());  // opening reads only the hierarchy
   auto bad = m1->ReadNodeExact(3);
@@ -560,6 +565,7 @@ TEST(OctVerify, DetectsCorruption) {
     std::memcpy(raw.data(), &x, 4);
     std::vector<Node> n5 = nodes;
     n5[leaf].checksum = core::Crc32c(raw.data(), raw.size());
+    n5[leaf].block_crc = BlockChecksums::Of(raw.data(), n5[leaf].point_count, meta.record_bytes);
     int fd = ::open((d5 + "/" + PackName(nodes[leaf].file)).c_str(), O_WRONLY);
     ASSERT_GE(fd, 0);
     ASSERT_EQ(::pwrite(fd, raw.data(), raw.size(), off_t(nodes[leaf].offset)), ssize_t(raw.size()));
@@ -578,12 +584,12 @@ TEST(OctVerify, DetectsCorruption) {
   std::string d6 = copy("magic");
   FlipByte(d6 + "/" + meta.hierarchy_file, 0);
   EXPECT_TRUE(Mentions(VerifyModel(d6), "magic") || Mentions(VerifyModel(d6), "checksum"));
-  auto v3 =
+  auto v4 =
       ParseMetadata(std::string(EncodeMetadata(meta))
-                        .replace(EncodeMetadata(meta).find("\"version\": 2"), 12, "\"version\": 3"),
+                        .replace(EncodeMetadata(meta).find("\"version\": 3"), 12, "\"version\": 4"),
                     "m.json");
-  ASSERT_FALSE(v3.ok());
-  EXPECT_NE(v3.error().message.find("unsupported model version 3"), std::string::npos);
+  ASSERT_FALSE(v4.ok());
+  EXPECT_NE(v4.error().message.find("unsupported model version 4"), std::string::npos);
 }
 
 TEST(OctGen, RejectsNonFiniteInputWithFileAndIndex) {

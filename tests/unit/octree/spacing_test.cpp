@@ -123,29 +123,7 @@ TEST(IntensityHistogram, RangeIsTheFirstAndNinetyNinthPercentile) {
   EXPECT_EQ(one.Range(), std::make_pair(300.0 / 65535, 300.0 / 65535));
 }
 
-// A version 1 model written from a version 2 one: the hierarchy's version field (and its
-// header checksum), the metadata version, no intensity fields.
-void DowngradeToVersion1(const std::string& dir) {
-  auto text = ReadWholeFile(dir + "/model.json");
-  ASSERT_TRUE(text.ok());
-  auto meta = ParseMetadata(*text, "m");
-  ASSERT_TRUE(meta.ok());
-  Metadata m = *meta;
-  auto hb = ReadWholeFile(dir + "/" + m.hierarchy_file);
-  ASSERT_TRUE(hb.ok());
-  std::string h = *hb;
-  uint32_t one = 1;
-  std::memcpy(h.data() + 8, &one, 4);
-  uint32_t crc = core::Crc32c(h.data(), 44);
-  std::memcpy(h.data() + 44, &crc, 4);
-  ASSERT_TRUE(WriteFileDurable(dir + "/" + m.hierarchy_file, h.data(), h.size()).ok());
-  m.hierarchy_crc = core::Crc32c(h.data(), h.size());
-  m.version = 1;
-  m.has_intensity_range = false;
-  m.intensity_histogram.clear();
-  std::string out = EncodeMetadata(m);
-  ASSERT_TRUE(WriteFileDurable(dir + "/model.json", out.data(), out.size()).ok());
-}
+void DowngradeToVersion1(const std::string& dir) { test::RewriteAsVersion(dir, 1); }
 
 TEST(SpacingModel, RoundTripAndVerify) {
   TempDir t;
@@ -154,7 +132,7 @@ TEST(SpacingModel, RoundTripAndVerify) {
   ASSERT_TRUE(r.ok()) << r.error().message;
   auto m = Model::Open(t / "m");
   ASSERT_TRUE(m.ok()) << m.error().message;
-  EXPECT_EQ(m->metadata().version, 2);
+  EXPECT_EQ(m->metadata().version, kFormatVersion);
   const Grid g = Grid::Of(m->metadata());
   size_t checked = 0;
   for (size_t i = 0; i < m->nodes().size(); ++i) {
@@ -233,13 +211,14 @@ TEST(SpacingModel, VersionOneModelOpensWithTheEstimateAndOctAddUpgradesIt) {
     VerifyReport v = VerifyModel(t / "m");
     EXPECT_TRUE(v.ok()) << Problems(v);
   }
-  // oct-add writes version 2: every node measured, the histogram of old and new points.
+  // oct-add writes the current version: every node measured, the histogram of old and new
+  // points.
   auto b = RandomPoints(3000, 2, 8, 7);
   auto r = AddToModel(t / "m", {ChunkInput("b", b)}, SmallOptions(700));
   ASSERT_TRUE(r.ok()) << r.error().message;
   auto m = Model::Open(t / "m");
   ASSERT_TRUE(m.ok());
-  EXPECT_EQ(m->metadata().version, 2);
+  EXPECT_EQ(m->metadata().version, kFormatVersion);
   ASSERT_TRUE(m->metadata().has_intensity_range);
   IntensityHistogram h;
   for (float v : a.intensity) h.Add(v);
@@ -299,7 +278,7 @@ TEST(SpacingModel, MetadataRejectsABrokenIntensityRange) {
   EXPECT_NE(bad("\"intensity_histogram\": [", "\"intensity_histogram\": [[3, 0], ")
                 .find("intensity_histogram"),
             std::string::npos);
-  EXPECT_NE(bad("\"version\": 2", "\"version\": 3").find("unsupported model version 3"),
+  EXPECT_NE(bad("\"version\": 3", "\"version\": 4").find("unsupported model version 4"),
             std::string::npos);
 }
 

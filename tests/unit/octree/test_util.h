@@ -14,10 +14,12 @@
 
 #include <gtest/gtest.h>
 
+#include "core/crc32c.h"
 #include "io/point_chunk.h"
 #include "octree/builder.h"
 #include "octree/format.h"
 #include "octree/model.h"
+#include "octree/store.h"
 
 namespace pw::octree::test {
 
@@ -136,6 +138,32 @@ inline Model OpenOrDie(const std::string& dir) {
   auto m = Model::Open(dir);
   if (!m.ok()) ADD_FAILURE() << m.error().message;
   return std::move(m).value();
+}
+
+// Rewrites a model's committed generation as an older format version (1 or 2), as the writers
+// of that version stored it: the hierarchy without block checksums, and for version 1 no
+// intensity fields in model.json. Fails the test on any error.
+inline void RewriteAsVersion(const std::string& dir, int version) {
+  auto text = ReadWholeFile(dir + "/model.json");
+  ASSERT_TRUE(text.ok());
+  auto meta = ParseMetadata(*text, "m");
+  ASSERT_TRUE(meta.ok()) << meta.error().message;
+  Metadata m = *meta;
+  auto hb = ReadWholeFile(dir + "/" + m.hierarchy_file);
+  ASSERT_TRUE(hb.ok());
+  auto nodes = ParseHierarchy(reinterpret_cast<const uint8_t*>(hb->data()), hb->size(), "h");
+  ASSERT_TRUE(nodes.ok()) << nodes.error().message;
+  std::vector<uint8_t> h = EncodeHierarchy(*nodes, m.generation, version);
+  ASSERT_TRUE(WriteFileDurable(dir + "/" + m.hierarchy_file, h.data(), h.size()).ok());
+  m.hierarchy_crc = core::Crc32c(h.data(), h.size());
+  m.hierarchy_bytes = h.size();
+  m.version = version;
+  if (version < 2) {
+    m.has_intensity_range = false;
+    m.intensity_histogram.clear();
+  }
+  std::string out = EncodeMetadata(m);
+  ASSERT_TRUE(WriteFileDurable(dir + "/model.json", out.data(), out.size()).ok());
 }
 
 }  // namespace pw::octree::test
