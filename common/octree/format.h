@@ -28,7 +28,7 @@ inline constexpr uint64_t kPackLimitBytes = 4ull << 30;  // a pack file is not a
 inline constexpr double kCompactGarbageFraction = 0.5;   // compact when garbage exceeds this
 // Version 3: records per checksummed block of node data as the writers choose it (the reader
 // takes the value in the hierarchy header, 1..kMaxBlockRecords).
-inline constexpr uint32_t kBlockRecords = 1024;
+inline constexpr uint32_t kBlockRecords = 256;
 inline constexpr uint32_t kMaxBlockRecords = 1u << 24;
 inline constexpr uint32_t kStoredAttributes =
     io::kIntensity | io::kColor | io::kNormal | io::kRowCol | io::kScanIndex;

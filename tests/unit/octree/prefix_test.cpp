@@ -43,7 +43,7 @@ void FlipByte(const std::string& path, uint64_t offset) {
   f.write(&c, 1);
 }
 
-// A model whose root holds 5000 points (five blocks: 4 x 1024 + 904).
+// A model whose root holds 5000 points (20 blocks of 256: 19 x 256 + 136).
 void BuildFiveBlockModel(const std::string& dir) {
   auto r = BuildModel({ChunkInput("a", RandomPoints(20000, 0, 10, 21))}, dir, SmallOptions(5000));
   ASSERT_TRUE(r.ok()) << r.error().message;
@@ -77,22 +77,22 @@ TEST(PrefixReads, WritersStoreOneChecksumPerBlock) {
     }
   }
   ASSERT_EQ(m.nodes()[0].point_count, 5000u);
-  EXPECT_EQ(m.nodes()[0].block_crc.size(), 5u);
+  EXPECT_EQ(m.nodes()[0].block_crc.size(), 20u);
 }
 
 TEST(PrefixReads, APrefixReadsOnlyItsBlocks) {
   TempDir t;
   BuildFiveBlockModel(t / "m");
   Model m = test::OpenOrDie(t / "m");
-  const uint64_t R = m.metadata().record_bytes;
+  const uint64_t R = m.metadata().record_bytes, B = kBlockRecords;
   auto whole = m.ReadNode(0);
   ASSERT_TRUE(whole.ok());
   EXPECT_EQ(m.bytes_read(), 5000 * R);
   struct Case {
     uint64_t k, blocks_bytes;
   };
-  for (Case c : {Case{1, 1024 * R}, Case{1024, 1024 * R}, Case{1025, 2048 * R},
-                 Case{4097, 5000 * R}, Case{5000, 5000 * R}, Case{99999, 5000 * R}}) {
+  for (Case c : {Case{1, B * R}, Case{B, B * R}, Case{B + 1, 2 * B * R}, Case{1000, 4 * B * R},
+                 Case{19 * B + 1, 5000 * R}, Case{5000, 5000 * R}, Case{99999, 5000 * R}}) {
     const uint64_t before = m.bytes_read();
     uint64_t read = 0;
     auto p = m.ReadNodeRange(0, 0, c.k, &read);
@@ -110,14 +110,14 @@ TEST(PrefixReads, APrefixGrowsByReadingTheRest) {
   TempDir t;
   BuildFiveBlockModel(t / "m");
   Model m = test::OpenOrDie(t / "m");
-  const uint64_t R = m.metadata().record_bytes;
+  const uint64_t R = m.metadata().record_bytes, B = kBlockRecords;
   auto whole = m.ReadNode(0);
   ASSERT_TRUE(whole.ok());
   const uint64_t start = m.bytes_read();
-  auto p = m.ReadNodeRange(0, 0, 1024);
+  auto p = m.ReadNodeRange(0, 0, B);
   ASSERT_TRUE(p.ok());
   NodePoints grown = std::move(p).value();
-  for (uint64_t to : {2048u, 3072u, 5000u}) {
+  for (uint64_t to : {2 * B, 7 * B, uint64_t{5000}}) {
     auto tail = m.ReadNodeRange(0, grown.size(), to - grown.size());
     ASSERT_TRUE(tail.ok()) << tail.error().message;
     grown.Append(*tail);
@@ -130,7 +130,7 @@ TEST(PrefixReads, APrefixGrowsByReadingTheRest) {
   uint64_t read = 0;
   auto mid = m.ReadNodeRange(0, 1500, 10, &read);
   ASSERT_TRUE(mid.ok());
-  EXPECT_EQ(read, 1024 * R);
+  EXPECT_EQ(read, (1510 / B == 1500 / B ? 1 : 2) * B * R);
   ASSERT_EQ(mid->size(), 10u);
   for (size_t k = 0; k < 10; ++k)
     EXPECT_EQ(std::memcmp(&mid->local[k], &whole->local[1500 + k], sizeof mid->local[k]), 0);
@@ -151,30 +151,28 @@ TEST(PrefixReads, ADamagedBlockIsNamedByFileNodeAndBlock) {
     meta = m.metadata();
     root = m.nodes()[0];
   }
-  const uint64_t R = meta.record_bytes;
+  const uint64_t R = meta.record_bytes, B = kBlockRecords;
   const std::string pack = t / ("m/" + PackName(root.file));
-  FlipByte(pack, root.offset + 2 * 1024 * R + 7);  // in block 2
+  FlipByte(pack, root.offset + 2 * B * R + 7);  // in block 2
+  const std::string named = "node 0-0-0-0: block 2 (records " + std::to_string(2 * B) + ".." +
+                            std::to_string(3 * B - 1) + "): checksum mismatch";
   Model m = test::OpenOrDie(t / "m");
-  EXPECT_TRUE(m.ReadNode(0, 2048).ok());  // blocks 0 and 1 are sound
-  auto bad = m.ReadNode(0, 2049);
+  EXPECT_TRUE(m.ReadNode(0, 2 * B).ok());  // blocks 0 and 1 are sound
+  auto bad = m.ReadNode(0, 2 * B + 1);
   ASSERT_FALSE(bad.ok());
   const std::string& e = bad.error().message;
   EXPECT_NE(e.find(pack), std::string::npos) << e;
-  EXPECT_NE(e.find("node 0-0-0-0: block 2 (records 2048..3071): checksum mismatch"),
-            std::string::npos)
-      << e;
+  EXPECT_NE(e.find(named), std::string::npos) << e;
   EXPECT_EQ(e.find('\n'), std::string::npos) << e;
   EXPECT_FALSE(m.ReadNode(0).ok());
   EXPECT_FALSE(m.ReadNodeExact(0).ok());
-  auto tail = m.ReadNodeRange(0, 3072, 2000);  // blocks 3 and 4
+  auto tail = m.ReadNodeRange(0, 3 * B, 5000);  // the blocks after it
   EXPECT_TRUE(tail.ok());
   VerifyReport v = VerifyModel(t / "m");
   EXPECT_FALSE(v.ok());
-  bool named = false;
-  for (const auto& p : v.problems)
-    named |= p.find(pack + ": node 0-0-0-0: block 2 (records 2048..3071): checksum mismatch") !=
-             std::string::npos;
-  EXPECT_TRUE(named) << Problems(v);
+  bool found = false;
+  for (const auto& p : v.problems) found |= p.find(pack + ": " + named) != std::string::npos;
+  EXPECT_TRUE(found) << Problems(v);
 }
 
 TEST(PrefixReads, TheLastShortBlockIsChecked) {
@@ -189,10 +187,13 @@ TEST(PrefixReads, TheLastShortBlockIsChecked) {
   }
   FlipByte(t / ("m/" + PackName(root.file)), root.offset + 5000 * R - 1);  // the last byte
   Model m = test::OpenOrDie(t / "m");
-  EXPECT_TRUE(m.ReadNode(0, 4096).ok());
-  auto bad = m.ReadNode(0, 4097);
+  const uint64_t B = kBlockRecords, last = 4999 / B;
+  EXPECT_TRUE(m.ReadNode(0, last * B).ok());
+  auto bad = m.ReadNode(0, last * B + 1);
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.error().message.find("block 4 (records 4096..4999)"), std::string::npos)
+  EXPECT_NE(bad.error().message.find("block " + std::to_string(last) + " (records " +
+                                     std::to_string(last * B) + "..4999)"),
+            std::string::npos)
       << bad.error().message;
 }
 
