@@ -39,7 +39,7 @@ using namespace pw;
 namespace fs = std::filesystem;
 
 struct Options {
-  std::string model, work = "/tmp/pw-bench-walk", json;
+  std::string model, work = "/tmp/pw-bench-walk", json, only;
   uint64_t points = 4'000'000;  // own model
   int frames = 300, lod_frames = 120, warmup = 15;
   int width = 1024, height = 768;
@@ -212,7 +212,7 @@ core::Result<RunResult> RunWalk(const std::string& model, viewer::RenderSettings
   return out;
 }
 
-int Fail(const core::Error& e) {
+int Report(const core::Error& e) {
   std::fprintf(stderr, "walk_bench: %s\n", e.message.c_str());
   return 1;
 }
@@ -252,6 +252,8 @@ int main(int argc, char** argv) {
       o.read_mbps = std::atof(next("--read-mbps"));
     else if (a == "--cache-fraction")
       o.cache_fraction = std::atof(next("--cache-fraction"));
+    else if (a == "--only")
+      o.only = next("--only");
     else if (a == "--help" || a == "-h") {
       std::printf(
           "walk_bench: prefix reads and prefetching on a walk (docs/benchmarks-walk.md)\n"
@@ -264,6 +266,7 @@ int main(int argc, char** argv) {
           "  --budget N           PLP point budget (1000000)\n"
           "  --read-mbps R        emulated disk speed of the prefetch walks, MB/s (200)\n"
           "  --cache-fraction F   cache size of the prefetch walks, fraction of the model (0.05)\n"
+          "  --only lod|prefetch  run only part (a) or part (b)\n"
           "  --json FILE          also write the results as JSON\n");
       return 0;
     } else {
@@ -272,7 +275,8 @@ int main(int argc, char** argv) {
     }
   }
   if (o.frames <= o.warmup || o.lod_frames < 2 || o.width < 1 || o.height < 1 ||
-      !(o.read_mbps > 0) || !(o.cache_fraction > 0)) {
+      !(o.read_mbps > 0) || !(o.cache_fraction > 0) ||
+      (!o.only.empty() && o.only != "lod" && o.only != "prefetch")) {
     std::fprintf(stderr, "walk_bench: bad option values (see --help)\n");
     return 2;
   }
@@ -287,41 +291,41 @@ int main(int argc, char** argv) {
       b.capacity = 4000;
       b.overwrite = true;
       auto built = octree::BuildModel({octree::ChunkInput("rooms", Rooms(o.points, 10, 4))}, v3, b);
-      if (!built.ok()) return Fail(built.error());
+      if (!built.ok()) return Report(built.error());
     }
   }
   core::Box3d bounds;
   uint64_t total_points = 0;
   {
     auto m = octree::Model::Open(v3);
-    if (!m.ok()) return Fail(m.error());
+    if (!m.ok()) return Report(m.error());
     if (m->metadata().version < 3)
-      return Fail(
+      return Report(
           core::Error{v3 + ": a version " + std::to_string(m->metadata().version) +
                       " model has no block checksums (run pw-prep oct-rebalance on a copy)"});
     bounds = m->metadata().bounds;
     total_points = m->metadata().total_points;
   }
   const std::string v2 = o.work + "/v2-view";
-  if (auto st = MakeVersionTwoView(v3, v2); !st.ok()) return Fail(st.error());
+  if (auto st = MakeVersionTwoView(v3, v2); !st.ok()) return Report(st.error());
   const uint64_t model_bytes = PackBytes(v3);
   char host[256] = "?";
   if (FILE* f = std::fopen("/proc/sys/kernel/hostname", "r")) {
     if (std::fgets(host, sizeof host, f)) host[std::strcspn(host, "\n")] = 0;
     std::fclose(f);
   }
+  // The model by its directory's name (the benchmark's page names no machine paths).
+  const std::string model_name = o.model.empty()
+                                     ? std::string("own floor of rooms (10 x 4 rooms)")
+                                     : fs::path(v3).lexically_normal().filename().string();
   std::printf(
-      "model: %s, %llu points, %.1f MiB of node data; cpu backend, %dx%d, PLP budget %llu\n",
-      o.model.empty() ? "own floor of rooms" : v3.c_str(), (unsigned long long)total_points,
-      double(model_bytes) / 1048576.0, o.width, o.height, (unsigned long long)o.budget);
-  nlohmann::json j = {{"model", o.model.empty() ? "rooms" : v3},
-                      {"points", total_points},
-                      {"model_bytes", model_bytes},
-                      {"width", o.width},
-                      {"height", o.height},
-                      {"budget", o.budget}};
+      "model: %s, version 3, %llu points, %.1f MiB of node data; cpu backend, %dx%d, PLP budget "
+      "%llu\n",
+      model_name.c_str(), (unsigned long long)total_points, double(model_bytes) / 1048576.0,
+      o.width, o.height, (unsigned long long)o.budget);
+  nlohmann::json j = {{"model", model_name}, {"points", total_points}, {"model_bytes", model_bytes},
+                      {"width", o.width},    {"height", o.height},     {"budget", o.budget}};
 
-  // (a) Bytes read against LOD.
   viewer::RenderSettings base;
   base.backend = "cpu";
   base.width = o.width;
@@ -332,45 +336,53 @@ int main(int argc, char** argv) {
   base.prefetch_threads = 0;
   base.complete = true;
   base.cache_bytes = std::max<uint64_t>(64ull << 20, model_bytes / 4);
-  std::printf(
-      "\n(a) bytes read on a %d-frame walk (%.1f m), every visible node waited for, cache "
-      "%.0f MiB\n",
-      o.lod_frames, o.speed * o.lod_frames / 30.0, double(base.cache_bytes) / 1048576.0);
-  std::printf(
-      "| LOD | points drawn per frame (median) | MiB read, whole nodes (v2) | MiB read, "
-      "prefix reads (v3) | prefix / whole |\n|---|---|---|---|---|\n");
-  nlohmann::json lod_rows = nlohmann::json::array();
-  struct LodCase {
-    const char* name;
-    double lod;
-    bool adaptive, stops;
-  };
-  for (const LodCase& c : {LodCase{"1", 1, false, false}, LodCase{"1/2", 0.5, false, false},
-                           LodCase{"1/4", 0.25, false, false}, LodCase{"1/8", 0.125, false, false},
-                           LodCase{"adaptive, walk with stops", 1, true, true}}) {
-    viewer::RenderSettings s = base;
-    s.lod = c.lod;
-    s.adaptive_lod = c.adaptive;
-    s.reference_speed = 0.5;  // adaptive: LOD 1/2 at 0.5 m/s, 1/4 at 1.5 m/s
-    Walk w{bounds, o.speed, c.stops};
-    double mib[2] = {0, 0};
-    double pts = 0;
-    for (int prefix = 0; prefix < 2; ++prefix) {
-      auto r = RunWalk(prefix ? v3 : v2, s, w, o.lod_frames, 0, false,
-                       (std::string("LOD ") + c.name + (prefix ? ", prefix" : ", whole")).c_str());
-      if (!r.ok()) return Fail(r.error());
-      mib[prefix] = double(r->disk_bytes) / 1048576.0;
-      pts = double(r->points) / double(r->ms.size());
+  if (o.only != "prefetch") {  // (a) Bytes read against LOD.
+    std::printf(
+        "\n(a) bytes read on a %d-frame walk (%.1f m), every visible node waited for, cache "
+        "%.0f MiB\n",
+        o.lod_frames, o.speed * o.lod_frames / 30.0, double(base.cache_bytes) / 1048576.0);
+    std::printf(
+        "| LOD | points drawn per frame (median) | MiB read, whole nodes (v2) | MiB read, "
+        "prefix reads (v3) | prefix / whole |\n|---|---|---|---|---|\n");
+    nlohmann::json lod_rows = nlohmann::json::array();
+    struct LodCase {
+      const char* name;
+      double lod;
+      bool adaptive, stops;
+    };
+    for (const LodCase& c :
+         {LodCase{"1", 1, false, false}, LodCase{"1/2", 0.5, false, false},
+          LodCase{"1/4", 0.25, false, false}, LodCase{"1/8", 0.125, false, false},
+          LodCase{"adaptive, walk with stops", 1, true, true}}) {
+      viewer::RenderSettings s = base;
+      s.lod = c.lod;
+      s.adaptive_lod = c.adaptive;
+      s.reference_speed = 0.5;  // adaptive: LOD 1/2 at 0.5 m/s, 1/4 at 1.5 m/s
+      Walk w{bounds, o.speed, c.stops};
+      double mib[2] = {0, 0};
+      double pts = 0;
+      for (int prefix = 0; prefix < 2; ++prefix) {
+        auto r =
+            RunWalk(prefix ? v3 : v2, s, w, o.lod_frames, 0, false,
+                    (std::string("LOD ") + c.name + (prefix ? ", prefix" : ", whole")).c_str());
+        if (!r.ok()) return Report(r.error());
+        mib[prefix] = double(r->disk_bytes) / 1048576.0;
+        pts = double(r->points) / double(r->ms.size());
+      }
+      std::printf("| %s | %.0f | %.1f | %.1f | %.2f |\n", c.name, pts, mib[0], mib[1],
+                  mib[0] > 0 ? mib[1] / mib[0] : 0.0);
+      std::fflush(stdout);
+      lod_rows.push_back({{"lod", c.name},
+                          {"points_per_frame", pts},
+                          {"mib_whole", mib[0]},
+                          {"mib_prefix", mib[1]}});
     }
-    std::printf("| %s | %.0f | %.1f | %.1f | %.2f |\n", c.name, pts, mib[0], mib[1],
-                mib[0] > 0 ? mib[1] / mib[0] : 0.0);
-    std::fflush(stdout);
-    lod_rows.push_back({{"lod", c.name},
-                        {"points_per_frame", pts},
-                        {"mib_whole", mib[0]},
-                        {"mib_prefix", mib[1]}});
+    j["bytes_against_lod"] = lod_rows;
   }
-  j["bytes_against_lod"] = lod_rows;
+  if (o.only == "lod") {
+    if (!o.json.empty()) std::ofstream(o.json) << j.dump(2) << "\n";
+    return 0;
+  }
 
   // (b) Prefetching with a small cache and a disk-speed read path.
   const uint64_t cache =
@@ -402,7 +414,7 @@ int main(int argc, char** argv) {
     const std::string label =
         std::string(c.prefix ? "prefix" : "whole") + (c.prefetch ? ", prefetch" : ", no prefetch");
     auto r = RunWalk(c.prefix ? v3 : v2, s, w, o.frames, o.warmup, true, label.c_str());
-    if (!r.ok()) return Fail(r.error());
+    if (!r.ok()) return Report(r.error());
     const double med = Median(r->ms), p99 = Quantile(r->ms, 0.99);
     const double miss = double(r->frames_missing) / double(r->ms.size());
     std::printf("| %s | %s | %d of %zu (%.1f%%) | %d | %.1f | %.1f | %.2f | %.1f |\n",

@@ -16,10 +16,19 @@ mkdir -p "$W"
 started=$(date -u '+%Y-%m-%d %H:%M UTC')
 load_before=$(cut -d' ' -f1-3 /proc/loadavg)
 tables=$("$B" --work "$W" --json "$W/walk.json" "$@")
+# Part (b) again at a quarter of the point budget: frames nearer 30 per second on a slow or
+# loaded machine (a frame slower than 1/30 s gives the emulated disk more time per frame).
+small=$("$B" --work "$W" --json "$W/walk-small-budget.json" "$@" --only prefetch --budget 250000)
 load_after=$(cut -d' ' -f1-3 /proc/loadavg)
 cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')
 mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
-args="$*"
+# The command line as run, with absolute paths shortened to their last component.
+args=""
+for a in "$@"; do
+  case "$a" in /*) a=$(basename "$a") ;; esac
+  args="$args $a"
+done
+args=${args# }
 {
   echo "# Benchmark: prefix reads and prefetching on a walk"
   echo
@@ -50,5 +59,10 @@ args="$*"
   echo "growing node\" drew a node with fewer points than its LOD wanted while its prefix grew."
   echo
   echo "$tables"
+  echo
+  echo "The same walks of (b) at a PLP budget of 250000 points (\`--budget 250000\`):"
+  echo
+  echo "$small" | grep -v '^model:'
+
 } > "$OUT"
 echo "walk_bench.sh: wrote $OUT" >&2
