@@ -21,10 +21,15 @@ tests/bench/soi_bench.sh
 # into docs/benchmarks.md together with the date and the machine).
 echo "== io"
 build/bench/io_bench --points 2000000
-echo "== render backends (1024x768, 5M points, median of 5 frames)"
-EGL_PLATFORM=surfaceless build/tests/bench/render_bench
+# The draw backends against a naive point loop of the same run (docs/benchmarks.md).
+tests/bench/render_bench.sh
 echo "== display wall (synthetic scene; then the real-model renderer)"
 tests/bench/wall_bench.sh
 tests/bench/wall_model_bench.sh
 echo "== visibility against time (exact, PLP, cPLP; docs/architecture-viewer.md)"
 tests/bench/viewer_bench.sh
+# Prefix reads and prefetching on a walk (docs/benchmarks-walk.md).
+tests/bench/walk_bench.sh
+# The renderer at scale: the 105M-point building against the 3M-point scenes
+# (docs/benchmarks-scale.md; about 4 GB of temporary disk, half an hour).
+tests/bench/scale_bench.sh

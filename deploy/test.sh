@@ -37,7 +37,7 @@ SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_te
            e57_test io_laz_test io_ptx_test net_messages_test net_transport_test wall_geometry_test
            wall_config_test octree_test octree_spacing_test visibility_test cache_test image_test
            raster_test io_mesh_test io_pcd_writer_test io_vtk_test soi_camera_test soi_file_test
-           viewer_camera_path_test)
+           viewer_camera_path_test octree_prefix_test export_copc_test render_cpu_raster_test)
 echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
 cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
@@ -49,8 +49,9 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:fast_unwind_on_malloc=0 LSAN_OPTION
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/asan --output-on-failure --no-tests=error -j 2 \
         -R "^($(IFS='|'; echo "${SAN_TESTS[*]}"))\$"
-echo "== cache threads and LAZ chunk threads under TSan"
+echo "== cache threads, LAZ chunk threads and the cpu backend's workers under TSan"
 cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=thread >/dev/null
-cmake --build build/tsan -j "$JOBS" --target cache_test io_laz_test
+cmake --build build/tsan -j "$JOBS" --target cache_test io_laz_test render_cpu_raster_test
 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
-  ctest --test-dir build/tsan --output-on-failure --no-tests=error -R '^(cache_test|io_laz_test)$'
+  ctest --test-dir build/tsan --output-on-failure --no-tests=error \
+        -R '^(cache_test|io_laz_test|render_cpu_raster_test)$'

@@ -54,6 +54,8 @@ nlohmann::json StatsJson(const viewer::FrameStats& s, double t) {
                       {"nodes_missing", s.nodes_missing},
                       {"cache_hits", s.cache_hits},
                       {"bytes_read", s.bytes_read},
+                      {"disk_bytes_read", s.disk_bytes_read},
+                      {"nodes_partial", s.nodes_partial},
                       {"prefetch_hits", s.prefetch_hits},
                       {"prefetched", s.prefetched},
                       {"cache_resident_bytes", s.cache_resident_bytes},
@@ -66,6 +68,8 @@ nlohmann::json StatsJson(const viewer::FrameStats& s, double t) {
     j["accuracy"] = s.accuracy;
     j["accuracy_foreground"] = s.accuracy_foreground;
     j["accuracy_surface"] = s.accuracy_surface;
+    j["accuracy_surface_foreground"] = s.accuracy_surface_foreground;
+    j["color_psnr"] = s.color_psnr;
   }
   return j;
 }

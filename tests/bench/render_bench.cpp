@@ -360,6 +360,7 @@ int main(int argc, char** argv) {
       s.point_size = 1;
       s.look_ahead_frames = 0;
       s.prefetch_threads = 0;
+      s.cpu_threads = o.threads;  // the bare backend's threads
       auto r = viewer::CreateFrameRenderer(model_dir + "/model", s);
       if (!r.ok()) {
         std::fprintf(stderr, "render_bench: %s\n", r.error().message.c_str());
