@@ -19,8 +19,10 @@ test -f "$prefix/lib/libpw_image_oiio.so" || { echo "install_test: image module 
 test -f "$prefix/share/pointwall/config/scenes/office.toml" || { echo "install_test: configs not installed"; exit 1; }
 test -f "$prefix/share/doc/pointwall/formats/model.md" || { echo "install_test: docs not installed"; exit 1; }
 
+version=$(sed -n 's/^CMAKE_PROJECT_VERSION:STATIC=//p' "$build/CMakeCache.txt")
+[ -n "$version" ] || { echo "install_test: no CMAKE_PROJECT_VERSION in $build/CMakeCache.txt"; exit 1; }
 cmake -S "$src/tests/install/consumer" -B "$work/consumer" -G Ninja -DCMAKE_BUILD_TYPE=Release \
-  -DCMAKE_PREFIX_PATH="$prefix" >"$work/consumer-configure.log" 2>&1 ||
+  -DCMAKE_PREFIX_PATH="$prefix" -DPW_EXPECTED_VERSION="$version" >"$work/consumer-configure.log" 2>&1 ||
   { cat "$work/consumer-configure.log"; echo "install_test: the consumer does not configure"; exit 1; }
 cmake --build "$work/consumer" >"$work/consumer-build.log" 2>&1 ||
   { tail -40 "$work/consumer-build.log"; echo "install_test: the consumer does not build"; exit 1; }

@@ -8,6 +8,9 @@ set -euo pipefail
 dest=${1:?usage: npm_install.sh DEST}
 PACKAGES=(potree-core@2.0.15 three@0.187.0 copc@0.0.8 laz-perf@0.0.7)
 mkdir -p "$dest"
+# The interop tests run in parallel and share this folder: one npm install at a time.
+exec 9>"$dest/.install.lock"
+flock 9
 stamp="$dest/installed.txt"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "${PACKAGES[*]}" ] && [ -d "$dest/node_modules" ]; then
   exit 0

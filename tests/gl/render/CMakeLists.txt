@@ -17,7 +17,7 @@ set_tests_properties(gl_gfx_context_test PROPERTIES
 find_program(PW_XVFB_RUN xvfb-run)
 if(PW_XVFB_RUN)
   add_test(NAME gl_gfx_window_test
-           COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
+           COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24 -noreset"
                    $<TARGET_FILE:gl_gfx_context_test> --gtest_filter=GlfwContext.*
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   # RESOURCE_LOCK xvfb: `xvfb-run -a` picks its display number racily, so tests that start a

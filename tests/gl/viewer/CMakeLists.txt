@@ -19,7 +19,7 @@ pw_add_test(gl_viewer_window_test SOURCES window_test.cpp scene.h
 find_program(PW_XVFB_RUN xvfb-run)
 if(PW_XVFB_RUN)
   add_test(NAME gl_viewer_window_xvfb_test
-           COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24" $<TARGET_FILE:gl_viewer_window_test>
+           COMMAND ${PW_XVFB_RUN} -a -s "-screen 0 1280x1024x24 -noreset" $<TARGET_FILE:gl_viewer_window_test>
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 else()
   add_test(NAME gl_viewer_window_xvfb_test

@@ -500,8 +500,9 @@ TEST(WallModel, TwoRanksInWindowsUnderXvfb) {
       << Bin("pw-client") << " --config " << cfg << " --orbit-center 0 0 0 --paced --frames 1 "
       << "--quit --connect-timeout 60 > " << (dir / "client2.log").string() << " 2>&1\n"
       << "wait $srv\n";
-  Child run({"/bin/sh", "-c", "exec xvfb-run -a -s '-screen 0 800x600x24' /bin/sh " + script},
-            (dir / "run.log").string());
+  Child run(
+      {"/bin/sh", "-c", "exec xvfb-run -a -s '-screen 0 800x600x24 -noreset' /bin/sh " + script},
+      (dir / "run.log").string());
   int rc = run.Wait(300);
   auto read = [](const fs::path& f) {
     std::ifstream in(f);

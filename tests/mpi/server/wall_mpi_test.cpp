@@ -545,8 +545,8 @@ TEST_F(WallMpi, InteractiveClientReportsLatency) {
   client_ = std::move(*c);
   auto server = StartServer(4, Config("local-2x2.toml"), {}, false, 5000);
   client_.reset();
-  Child ui({xvfb, "-a", PW_CLIENT_BIN, "--interactive", "--view-endpoint", ve, "--stats-endpoint",
-            se, "--rate", "30", "--window-frames", "90", "--quit"},
+  Child ui({xvfb, "-a", "-s", "-noreset", PW_CLIENT_BIN, "--interactive", "--view-endpoint", ve,
+            "--stats-endpoint", se, "--rate", "30", "--window-frames", "90", "--quit"},
            (dir_ / "interactive.log").string());
   int rc = ui.Wait(120);
   std::string out = ui.Output();
