@@ -4,11 +4,11 @@
 # unless it is already complete, then runs viewer_bench --model on it and on the 3 M point
 # scenes (exact, PLP budgets, cPLP; ID and surface accuracy, colour PSNR), writes
 # docs/benchmarks-scale.md and the plot docs/benchmarks-scale.png. Builds nothing (needs
-# pw-prep, building_gen and viewer_bench built). Work dir: ${PW_BENCH_DIR:-/work/big}.
+# pw-prep, building_gen and viewer_bench built). Work dir: ${PW_BENCH_DIR:-/tmp/pw-bench-scale}.
 # --model-only: stop after the model is built.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-W=${PW_BENCH_DIR:-/work/big}
+W=${PW_BENCH_DIR:-/tmp/pw-bench-scale}
 B=build/tests/bench
 VIEWS=${PW_SCALE_VIEWS:-24}
 mkdir -p "$W"
