@@ -23,58 +23,6 @@ namespace {
 std::string Errno() { return std::strerror(errno); }
 }  // namespace
 
-core::Result<std::string> ReadWholeFile(const std::string& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Fail(path, ": cannot open: ", Errno());
-  std::string s;
-  char buf[1 << 16];
-  for (;;) {
-    ssize_t r = ::read(fd, buf, sizeof buf);
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      return Fail(path, ": read failed: ", Errno());
-    }
-    if (r == 0) break;
-    s.append(buf, static_cast<size_t>(r));
-  }
-  ::close(fd);
-  return s;
-}
-
-core::Status WriteFileDurable(const std::string& path, const void* data, size_t n) {
-  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return Fail(path, ": cannot create: ", Errno());
-  auto p = static_cast<const char*>(data);
-  while (n > 0) {
-    ssize_t w = ::write(fd, p, n);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      std::string e = Errno();
-      ::close(fd);
-      return Fail(path, ": write failed: ", e);
-    }
-    p += w;
-    n -= static_cast<size_t>(w);
-  }
-  if (::fsync(fd) != 0) {
-    std::string e = Errno();
-    ::close(fd);
-    return Fail(path, ": fsync failed: ", e);
-  }
-  if (::close(fd) != 0) return Fail(path, ": close failed: ", Errno());
-  return core::Ok();
-}
-
-core::Status FsyncDir(const std::string& dir) {
-  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return Fail(dir, ": cannot open directory: ", Errno());
-  int r = ::fsync(fd);
-  ::close(fd);
-  if (r != 0) return Fail(dir, ": fsync of the directory failed: ", Errno());
-  return core::Ok();
-}
-
 core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const std::string& where,
                                                  bool check, uint64_t max_bytes) {
   uint64_t want = std::min<uint64_t>(n.bytes, max_bytes);

@@ -7,15 +7,16 @@
 #include <string>
 #include <vector>
 
+#include "core/file.h"
 #include "core/result.h"
 #include "octree/model.h"
 
 namespace pw::octree {
 
-core::Result<std::string> ReadWholeFile(const std::string& path);
-// Writes the file and fsyncs it (not its directory).
-core::Status WriteFileDurable(const std::string& path, const void* data, size_t n);
-core::Status FsyncDir(const std::string& dir);
+// Whole-file reads and durable writes are core's (core/file.h), used here by name.
+using core::FsyncDir;
+using core::ReadWholeFile;
+using core::WriteFileDurable;
 
 // Reads a node's bytes from an open pack file and checks their CRC-32C.
 core::Result<std::vector<uint8_t>> ReadNodeBytes(int fd, const Node& n, const std::string& where,
