@@ -37,20 +37,35 @@ core::Status Validate(const OmniCamera& cam) {
 // Catadioptric: a parabolic mirror seen orthographically images zenith angle theta at radius
 // r = R tan(theta / 2) / tan(max_zenith / 2), R = half the shorter image side; the heading is
 // image-up and +y (left) is image-left.
-std::optional<Pixel> Project(const OmniCamera& cam, const core::Vec3d& d) {
-  const double n = core::Norm(d);
-  if (!(n > 0) || !std::isfinite(n)) return std::nullopt;
-  const core::Vec3d u = d / n;
-  const double lambda = std::atan2(u.y, u.x);
-  if (cam.model == OmniModel::kEquirectangular) {
-    const double phi = std::asin(std::clamp(u.z, -1.0, 1.0));
-    return Pixel{cam.width * (0.5 - lambda / (2 * kPi)), cam.height * (0.5 - phi / kPi)};
+Projector::Projector(const OmniCamera& cam) : cam_(cam) {
+  if (cam.model == OmniModel::kCatadioptric) {
+    cos_max_zenith_ = std::cos(cam.max_zenith);
+    scale_ = 0.5 * std::min(cam.width, cam.height) / std::tan(0.5 * cam.max_zenith);
   }
-  const double theta = std::acos(std::clamp(u.z, -1.0, 1.0));
-  if (theta > cam.max_zenith) return std::nullopt;
-  const double big_r = 0.5 * std::min(cam.width, cam.height);
-  const double r = big_r * std::tan(0.5 * theta) / std::tan(0.5 * cam.max_zenith);
-  return Pixel{0.5 * cam.width - r * std::sin(lambda), 0.5 * cam.height - r * std::cos(lambda)};
+}
+
+bool Projector::operator()(const core::Vec3d& d, Pixel& px) const {
+  const double n2 = core::Dot(d, d);
+  if (!(n2 > 0) || !std::isfinite(n2)) return false;
+  const core::Vec3d u = d / std::sqrt(n2);
+  if (cam_.model == OmniModel::kEquirectangular) {
+    const double lambda = std::atan2(u.y, u.x);
+    const double phi = std::asin(std::clamp(u.z, -1.0, 1.0));
+    px = {cam_.width * (0.5 - lambda / (2 * kPi)), cam_.height * (0.5 - phi / kPi)};
+    return true;
+  }
+  // Zenith angle theta <= max_zenith, i.e. z >= cos(max_zenith); r sin(lambda) and r cos(lambda)
+  // are scale * y / (1 + z) and scale * x / (1 + z).
+  if (!(u.z >= cos_max_zenith_)) return false;
+  const double k = scale_ / (1 + u.z);
+  px = {0.5 * cam_.width - k * u.y, 0.5 * cam_.height - k * u.x};
+  return true;
+}
+
+std::optional<Pixel> Project(const OmniCamera& cam, const core::Vec3d& d) {
+  Pixel px;
+  if (!Projector(cam)(d, px)) return std::nullopt;
+  return px;
 }
 
 std::optional<core::Vec3d> Unproject(const OmniCamera& cam, const Pixel& px) {

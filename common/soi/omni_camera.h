@@ -34,6 +34,20 @@ core::Status Validate(const OmniCamera& cam);
 
 // Unit direction in the camera frame -> image position; nullopt where the model does not see it.
 std::optional<Pixel> Project(const OmniCamera& cam, const core::Vec3d& dir_camera);
+
+// Project with the camera's constants computed once, for per-pixel loops: the catadioptric model
+// then needs no trigonometry (tan(theta / 2) = sqrt(x^2 + y^2) / (1 + z) for a unit direction).
+// Project is this.
+class Projector {
+ public:
+  explicit Projector(const OmniCamera& cam);
+  // Direction (any length > 0) in the camera frame -> image position; false where not seen.
+  bool operator()(const core::Vec3d& dir_camera, Pixel& px) const;
+
+ private:
+  OmniCamera cam_;
+  double cos_max_zenith_ = 0, scale_ = 0;  // catadioptric: R / tan(max_zenith / 2)
+};
 // Image position -> unit direction in the camera frame; nullopt outside the image (or its disc).
 std::optional<core::Vec3d> Unproject(const OmniCamera& cam, const Pixel& px);
 

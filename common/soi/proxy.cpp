@@ -49,6 +49,14 @@ core::Result<Proxy> Proxy::Build(std::vector<core::Vec3d> vertices,
   p.vertices_ = std::move(vertices);
   p.faces_ = std::move(faces);
   const size_t n = p.faces_.size();
+  p.normal_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const auto& f = p.faces_[i];
+    const core::Vec3d c =
+        core::Cross(p.vertices_[f[1]] - p.vertices_[f[0]], p.vertices_[f[2]] - p.vertices_[f[0]]);
+    const double len = core::Norm(c);
+    p.normal_[i] = len > 0 ? c / len : core::Vec3d{0, 0, 0};
+  }
   p.order_.resize(n);
   for (size_t i = 0; i < n; ++i) p.order_[i] = uint32_t(i);
   if (n == 0) return p;
@@ -80,6 +88,7 @@ core::Result<Proxy> Proxy::Build(std::vector<core::Vec3d> vertices,
     BvhNode& node = p.bvh_[size_t(j.node)];
     node.lo = lo;
     node.hi = hi;
+    if (j.node == 0) p.extent_ = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
     if (j.count <= 4) {
       node.first = j.first;
       node.count = j.count;
@@ -104,9 +113,32 @@ core::Result<Proxy> Proxy::Build(std::vector<core::Vec3d> vertices,
 
 std::optional<double> Proxy::Intersect(const core::Vec3d& o, const core::Vec3d& d,
                                        double t_min) const {
+  const auto hit = IntersectFace(o, d, t_min);
+  if (!hit) return std::nullopt;
+  return hit->t;
+}
+
+bool Proxy::Coplanar(uint32_t a, uint32_t b) const {
+  if (a == b) return true;
+  if (a >= faces_.size() || b >= faces_.size()) return false;
+  const core::Vec3d& na = normal_[a];
+  const core::Vec3d& nb = normal_[b];
+  if (core::Dot(na, na) == 0 || core::Dot(nb, nb) == 0) return false;
+  if (std::abs(core::Dot(na, nb)) < 1 - 1e-9) return false;
+  // All three of b's vertices on a's plane.
+  const double tol = 1e-9 * std::max(extent_, 1.0);
+  const core::Vec3d& pa = vertices_[faces_[a][0]];
+  for (uint32_t v : faces_[b])
+    if (std::abs(core::Dot(na, vertices_[v] - pa)) > tol) return false;
+  return true;
+}
+
+std::optional<Proxy::Hit> Proxy::IntersectFace(const core::Vec3d& o, const core::Vec3d& d,
+                                               double t_min) const {
   if (bvh_.empty()) return std::nullopt;
   const core::Vec3d inv{1.0 / d.x, 1.0 / d.y, 1.0 / d.z};
   double best = kInf;
+  uint32_t best_face = 0;
   int stack[64];
   int top = 0;
   stack[top++] = 0;
@@ -130,7 +162,10 @@ std::optional<double> Proxy::Intersect(const core::Vec3d& o, const core::Vec3d& 
         const double v = core::Dot(d, qv) * inv_det;
         if (v < -1e-12 || u + v > 1 + 1e-12) continue;
         const double t = core::Dot(e2, qv) * inv_det;
-        if (t > t_min && t < best) best = t;
+        if (t > t_min && t < best) {
+          best = t;
+          best_face = order_[k];
+        }
       }
       continue;
     }
@@ -140,7 +175,7 @@ std::optional<double> Proxy::Intersect(const core::Vec3d& o, const core::Vec3d& 
     }
   }
   if (best == kInf) return std::nullopt;
-  return best;
+  return Hit{best, best_face};
 }
 
 }  // namespace pw::soi

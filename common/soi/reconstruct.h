@@ -1,7 +1,9 @@
 // Novel views from the image tree (docs/algorithms.md section 8): the Delaunay triangle of the
 // cut's viewpoints around the eye (clamped to the hull outside it), each of its three images
-// warped to the novel view through the proxy (every output ray is cast against the proxy and the
-// hit projected into the source camera), blended with the barycentric weights.
+// warped to the novel view through the proxy (an output ray is cast against the proxy and the hit
+// projected into the source camera), blended with the barycentric weights. Like the paper's
+// feature-point morph, the mapping is computed exactly on a grid of output pixels and interpolated
+// in between, but only where that is exact to a tolerance (ReconstructOptions).
 #pragma once
 
 #include <array>
@@ -35,8 +37,30 @@ enum class WarpMode {
 // camera's image.
 bool OutputRay(const OutputView& view, int x, int y, core::Vec3d& dir);
 
-// Blends the sources (weights renormalised over the sources that see each point).
+struct ReconstructOptions {
+  WarpMode mode = WarpMode::kProxy;
+  // The output is cut into cells of `cell` x `cell` pixels. A cell whose corners and centre see
+  // one proxy plane (or all miss it), and whose centre's exact source position lies within
+  // `tolerance` source pixels of the bilinear interpolation of its corners' in every source, is
+  // filled by that interpolation; every other cell is mapped pixel by pixel. cell = 1 maps every
+  // pixel exactly.
+  int cell = 8;
+  double tolerance = 0.25;
+  int threads = 1;  // bands of cell rows, one per thread
+};
+
+struct ReconstructStats {
+  uint64_t cells = 0, interpolated_cells = 0;  // 0 / 0 when every pixel is mapped exactly
+  uint64_t exact_pixels = 0;                   // pixels mapped one by one
+  // Seconds in each stage, summed over the threads: the grid's exact mappings (vertices and
+  // centres), the interpolated cells, the cells mapped pixel by pixel.
+  double grid_seconds = 0, interpolated_seconds = 0, exact_seconds = 0;
+};
+
+// Blends the sources (weights renormalised over the sources that see each point). Sources
+// without an image or with a weight <= 0 are skipped.
 Pixels8 Reconstruct(const OmniCamera& cam, const Proxy& proxy, const OutputView& view,
-                    const std::vector<Source>& sources, WarpMode mode = WarpMode::kProxy);
+                    const std::vector<Source>& sources, const ReconstructOptions& options = {},
+                    ReconstructStats* stats = nullptr);
 
 }  // namespace pw::soi

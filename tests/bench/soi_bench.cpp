@@ -171,10 +171,11 @@ void LeaveOneOut(const Scene& s, int count) {
     view.pose = eye;
     const Pixels8& truth = s.images[size_t(h)];
     morph.push_back(Psnr(Reconstruct(s.cam, s.proxy, view, src), truth));
-    blend.push_back(Psnr(Reconstruct(s.cam, s.proxy, view, src, WarpMode::kUnwarped), truth));
+    blend.push_back(
+        Psnr(Reconstruct(s.cam, s.proxy, view, src, {.mode = WarpMode::kUnwarped}), truth));
     nearest.push_back(Psnr(
         Reconstruct(s.cam, s.proxy, view, {{s.poses[size_t(best)], &s.images[size_t(best)], 1.0}},
-                    WarpMode::kUnwarped),
+                    {.mode = WarpMode::kUnwarped}),
         truth));
   }
   auto mean = [](const std::vector<double>& v) {
@@ -197,6 +198,8 @@ void LeaveOneOut(const Scene& s, int count) {
       Fmt(gain) + " dB (target >= 1 dB): " + (gain >= 1.0 ? "met" : "missed"));
 }
 
+// One row per (source size, method): the exact per-pixel mapping (the baseline, cell 1) and the
+// grid with its tolerance, on one thread (CPU time) and on two (wall time), in the same run.
 void FrameRate(int size, int frames) {
   const test::Room room;
   const OmniCamera cam{OmniModel::kCatadioptric, size, size};
@@ -204,33 +207,48 @@ void FrameRate(int size, int frames) {
   const Pose a{{1.9, 1.4, 1.5}, 0.0}, b{{2.0, 1.4, 1.5}, 0.1}, c{{1.95, 1.5, 1.5}, -0.1};
   const Pixels8 ia = room.Render(cam, a), ib = room.Render(cam, b), ic = room.Render(cam, c);
   const std::vector<Source> src{{a, &ia, 0.4}, {b, &ib, 0.35}, {c, &ic, 0.25}};
-  std::vector<double> total, rays, wall;
-  for (int f = 0; f < frames; ++f) {
-    OutputView view;
-    view.pose = {{1.95, 1.43, 1.5}, 0.05 * f};
-    const double w0 = Now();
-    double t0 = Cpu();
-    const Pixels8 out = Reconstruct(cam, proxy, view, src);
-    total.push_back(Cpu() - t0);
-    wall.push_back(Now() - w0);
-    t0 = Cpu();
-    double sink = 0;
-    for (int y = 0; y < view.height; ++y)
-      for (int x = 0; x < view.width; ++x) {
-        core::Vec3d d;
-        OutputRay(view, x, y, d);
-        sink += proxy.Intersect(view.pose.position, d).value_or(0);
-      }
-    rays.push_back(Cpu() - t0);
-    if (sink < 0 || out.data.empty()) std::printf("?");
+  double exact_cpu = 0;
+  for (int cell : {1, 8}) {
+    std::vector<double> cpu, wall1, wall2, psnr, grid_s, interp_s, exact_s;
+    ReconstructStats st;
+    for (int f = 0; f < frames; ++f) {
+      OutputView view;
+      view.pose = {{1.95, 1.43, 1.5}, 0.05 * f};
+      double w0 = Now(), t0 = Cpu();
+      const Pixels8 out = Reconstruct(cam, proxy, view, src, {.cell = cell}, &st);
+      cpu.push_back(Cpu() - t0);
+      wall1.push_back(Now() - w0);
+      grid_s.push_back(st.grid_seconds);
+      interp_s.push_back(st.interpolated_seconds);
+      exact_s.push_back(st.exact_seconds);
+      w0 = Now();
+      const Pixels8 out2 = Reconstruct(cam, proxy, view, src, {.cell = cell, .threads = 2});
+      wall2.push_back(Now() - w0);
+      if (out2.data != out.data) std::printf("(two threads differ) ");
+      if (cell != 1 && f < 3)
+        psnr.push_back(Psnr(out, Reconstruct(cam, proxy, view, src, {.cell = 1})));
+    }
+    const double t = Median(cpu);
+    if (cell == 1) exact_cpu = t;
+    const double interp = st.cells ? 100.0 * double(st.interpolated_cells) / double(st.cells) : 0.0;
+    const std::string interp_text = cell == 1 ? "-" : Fmt(interp) + "%";
+    const std::string psnr_text = psnr.empty() ? "-" : Fmt(Median(psnr));
+    std::printf(
+        "| %dx%d | %s | %.1f | %.1f | %.1f / %.1f / %.1f | %.1f | %.1f | %.2f | %s | %s |\n", size,
+        size, cell == 1 ? "exact per pixel" : "grid 8 px, tolerance 0.25 px", 1000 * t, 1.0 / t,
+        1000 * Median(grid_s), 1000 * Median(interp_s), 1000 * Median(exact_s),
+        1000 * Median(wall1), 1000 * Median(wall2), Median(wall1) / Median(wall2),
+        interp_text.c_str(), psnr_text.c_str());
+    if (cell != 1) {
+      const double target = size >= 1024 ? 15 : 25;
+      if (size >= 512)
+        verdicts.push_back("frame rate from " + std::to_string(size) +
+                           "^2 images: " + Fmt(1.0 / t) +
+                           " fps on one thread's CPU time (target >= " + Fmt(target) +
+                           " fps): " + (1.0 / t >= target ? "met" : "missed") + "; " +
+                           Fmt(exact_cpu / t) + "x the exact mapping's rate");
+    }
   }
-  const double t = Median(total), r = Median(rays);
-  if (size >= 512)
-    verdicts.push_back(
-        "frame rate from " + std::to_string(size) + "^2 images: " + Fmt(1.0 / t) +
-        " fps on one thread's CPU time (target >= 25 fps): " + (1.0 / t >= 25 ? "met" : "missed"));
-  std::printf("| %dx%d | 640x480 planar | %.1f | %.1f | %.1f | %.1f | %.1f |\n", size, size,
-              1000 * t, 1000 * r, 1000 * std::max(0.0, t - r), 1.0 / t, 1000 * Median(wall));
 }
 
 }  // namespace
@@ -249,12 +267,17 @@ int main(int argc, char** argv) {
     LeaveOneOut(s, loo);
   }
   if (what == "all" || what == "all444" || what == "fps") {
-    std::printf("\n### Frame rate (one thread, medians of %d frames)\n\n", frames);
     std::printf(
-        "| source images | output | frame CPU (ms) | proxy rays CPU (ms) | projection, lookup and "
-        "blend CPU (ms) | fps from CPU time | frame wall (ms) |\n|---|---|---|---|---|---|---|\n");
+        "\n### Frame rate: 640x480 planar output from three images (medians of %d frames)\n\n",
+        frames);
+    std::printf(
+        "| source images | mapping | frame CPU, 1 thread (ms) | fps from CPU time | stages: grid / "
+        "interpolated cells / exact cells, wall (ms) | frame wall, 1 thread (ms) | frame wall, 2 "
+        "threads (ms) | 2-thread wall speed-up | cells interpolated | PSNR against exact (dB) "
+        "|\n|---|---|---|---|---|---|---|---|---|---|\n");
     FrameRate(256, frames);
     FrameRate(512, frames);
+    FrameRate(1024, frames);
   }
   std::printf("\n### Targets\n\n");
   for (const auto& v : verdicts) std::printf("- %s\n", v.c_str());

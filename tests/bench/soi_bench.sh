@@ -36,7 +36,11 @@ CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')
   echo "max zenith. The flat baseline is every image as JPEG at quality 75 through the same"
   echo "libturbojpeg wrapper and chroma setting, in the same run; the SOI bytes at the flat files'"
   echo "mean PSNR are interpolated linearly between the two qualities around it."
-  echo "Frame times are the thread's CPU time (the machine is shared), wall time beside them."
+  echo "Frame rate: the exact per-pixel mapping (every output ray cast against the proxy, the"
+  echo "baseline) and the grid (exact at cell corners and centres, interpolated where that is within"
+  echo "0.25 source pixels, docs/algorithms.md section 8) in the same run. fps comes from the one"
+  echo "thread's CPU time (the machine is shared); stage and frame wall times are beside it, and the"
+  echo "two-thread wall time shows what the second core adds under the machine's load."
   echo "$BODY"
 } > "$OUT"
 echo "soi_bench.sh: wrote $OUT" >&2

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <tuple>
 
 #include "soi/build.h"
 #include "soi/soi_file.h"
@@ -72,7 +74,8 @@ TEST(Reconstruct, ProxyMorphBeatsNearestAndUnwarpedBlendAtAHeldBackViewpoint) {
   view.omni = kCam;
   view.pose = novel;
   const double morph = Psnr(Reconstruct(kCam, proxy, view, three), truth);
-  const double blend = Psnr(Reconstruct(kCam, proxy, view, three, WarpMode::kUnwarped), truth);
+  const double blend =
+      Psnr(Reconstruct(kCam, proxy, view, three, {.mode = WarpMode::kUnwarped}), truth);
   int nearest_i = 0;
   double best = 1e9;
   for (int i = 0; i < 3; ++i) {
@@ -85,7 +88,7 @@ TEST(Reconstruct, ProxyMorphBeatsNearestAndUnwarpedBlendAtAHeldBackViewpoint) {
   Source nearest_src = three[size_t(nearest_i)];
   nearest_src.weight = 1;
   const double nearest =
-      Psnr(Reconstruct(kCam, proxy, view, {nearest_src}, WarpMode::kUnwarped), truth);
+      Psnr(Reconstruct(kCam, proxy, view, {nearest_src}, {.mode = WarpMode::kUnwarped}), truth);
   EXPECT_GT(morph, blend + 1.0) << morph << " vs " << blend;
   EXPECT_GT(morph, nearest + 1.0) << morph << " vs " << nearest;
 }
@@ -105,6 +108,160 @@ TEST(Reconstruct, PlanarAndCylindricalRaysLookAlongTheHeading) {
   v.hfov = 3.0;
   ASSERT_TRUE(OutputRay(v, 0, 24, d));
   EXPECT_NEAR(std::atan2(d.y, d.x), 0.5 + 1.5, 0.03);
+}
+
+// A planar and an omni view of the room from three sources, exact (cell 1) and on the grid.
+struct GridCase {
+  test::Room room;
+  Proxy proxy = room.MakeProxy();
+  OmniCamera cam{OmniModel::kCatadioptric, 128, 128};
+  Pose a{{1.9, 1.4, 1.5}, 0.0}, b{{2.1, 1.4, 1.5}, 0.2}, c{{2.0, 1.6, 1.5}, -0.2};
+  Pixels8 ia = room.Render(cam, a), ib = room.Render(cam, b), ic = room.Render(cam, c);
+  std::vector<Source> src{{a, &ia, 0.5}, {b, &ib, 0.3}, {c, &ic, 0.2}};
+};
+
+int MaxDiff(const Pixels8& x, const Pixels8& y) {
+  int m = 0;
+  for (size_t i = 0; i < x.data.size(); ++i)
+    m = std::max(m, std::abs(int(x.data[i]) - int(y.data[i])));
+  return m;
+}
+
+TEST(Reconstruct, TheGridInterpolationMatchesTheExactMappingToItsTolerance) {
+  const GridCase g;
+  OutputView planar;
+  planar.width = 160;
+  planar.height = 120;
+  planar.pose = {{2.0, 1.45, 1.5}, 0.7};  // looks into a corner: the grid must fall back there
+  OutputView omni;
+  omni.kind = OutputView::Kind::kOmni;
+  omni.omni = g.cam;
+  omni.pose = planar.pose;
+  for (const OutputView& view : {planar, omni}) {
+    const Pixels8 exact = Reconstruct(g.cam, g.proxy, view, g.src, {.cell = 1});
+    const Pixels8 grid = Reconstruct(g.cam, g.proxy, view, g.src, {.cell = 8});
+    ASSERT_EQ(exact.data.size(), grid.data.size());
+    EXPECT_GE(Psnr(exact, grid), 40.0);
+    // A quarter of a source pixel moves a bilinear lookup by at most a quarter of the largest
+    // neighbour difference; the room's texture keeps that well under half the range.
+    EXPECT_LE(MaxDiff(exact, grid), 128);
+    // Without tolerance every cell falls back to the exact mapping.
+    const Pixels8 strict = Reconstruct(g.cam, g.proxy, view, g.src, {.cell = 8, .tolerance = -1});
+    EXPECT_EQ(strict.data, exact.data);
+  }
+}
+
+TEST(Reconstruct, ThreadsGiveTheSameImageAsOneThread) {
+  const GridCase g;
+  OutputView view;
+  view.width = 131;  // not a multiple of the cell
+  view.height = 97;
+  view.pose = {{2.0, 1.45, 1.5}, -1.0};
+  for (int cell : {1, 8}) {
+    const Pixels8 one = Reconstruct(g.cam, g.proxy, view, g.src, {.cell = cell, .threads = 1});
+    const Pixels8 three = Reconstruct(g.cam, g.proxy, view, g.src, {.cell = cell, .threads = 3});
+    EXPECT_EQ(one.data, three.data) << "cell " << cell;
+  }
+}
+
+TEST(Reconstruct, TinyAndEmptyOutputsAndNoSources) {
+  const GridCase g;
+  OutputView view;
+  view.pose = {{2.0, 1.45, 1.5}, 0.0};
+  for (auto [w, h] : {std::pair{1, 1}, std::pair{1, 7}, std::pair{9, 1}, std::pair{2, 2}}) {
+    view.width = w;
+    view.height = h;
+    const Pixels8 exact = Reconstruct(g.cam, g.proxy, view, g.src, {.cell = 1});
+    const Pixels8 grid = Reconstruct(g.cam, g.proxy, view, g.src);
+    EXPECT_EQ(grid.data.size(), size_t(w) * size_t(h) * 3);
+    EXPECT_EQ(exact.data, grid.data) << w << "x" << h;  // cells this small are mapped exactly
+  }
+  view.width = 16;
+  view.height = 16;
+  const Pixels8 none = Reconstruct(g.cam, g.proxy, view, {});
+  EXPECT_EQ(none.data, std::vector<uint8_t>(16 * 16 * 3, 0));
+  view.width = 0;
+  EXPECT_TRUE(Reconstruct(g.cam, g.proxy, view, g.src).data.empty());
+}
+
+TEST(Reconstruct, MoreSourcesThanACellStoresAreBlendedExactly) {
+  const GridCase g;
+  std::vector<Source> five = g.src;
+  five.push_back({g.a, &g.ia, 0.1});
+  five.push_back({g.b, &g.ib, 0.1});
+  OutputView view;
+  view.width = 64;
+  view.height = 48;
+  view.pose = {{2.0, 1.45, 1.5}, 0.3};
+  EXPECT_EQ(Reconstruct(g.cam, g.proxy, view, five).data,
+            Reconstruct(g.cam, g.proxy, view, five, {.cell = 1}).data);
+}
+
+TEST(Proxy, CoplanarFacesAreTheTrianglesOfOneWall) {
+  const test::Room room;
+  const Proxy p = room.MakeProxy();
+  int coplanar_pairs = 0;
+  for (uint32_t i = 0; i < p.faces().size(); ++i) {
+    EXPECT_TRUE(p.Coplanar(i, i));
+    for (uint32_t j = i + 1; j < p.faces().size(); ++j) coplanar_pairs += p.Coplanar(i, j);
+  }
+  // Each wall of the box is split into coplanar triangles; no two walls share a plane.
+  std::map<std::tuple<long, long, long, long>, int> planes;
+  for (uint32_t i = 0; i < p.faces().size(); ++i) {
+    const auto& f = p.faces()[i];
+    const core::Vec3d n = core::Normalized(core::Cross(p.vertices()[f[1]] - p.vertices()[f[0]],
+                                                       p.vertices()[f[2]] - p.vertices()[f[0]]));
+    const double off = core::Dot(n, p.vertices()[f[0]]);
+    const double s = n.x + n.y + n.z < 0 ? -1 : 1;  // one orientation per plane
+    planes[{std::lround(s * n.x * 1e6), std::lround(s * n.y * 1e6), std::lround(s * n.z * 1e6),
+            std::lround(s * off * 1e6)}]++;
+  }
+  int expected = 0;
+  for (const auto& [key, count] : planes) expected += count * (count - 1) / 2;
+  EXPECT_EQ(coplanar_pairs, expected);
+  EXPECT_GE(planes.size(), 6u);
+  EXPECT_FALSE(p.Coplanar(0, uint32_t(p.faces().size())));  // out of range
+}
+
+TEST(Proxy, IntersectFaceNamesTheFaceItHits) {
+  const test::Room room;
+  const Proxy p = room.MakeProxy();
+  const auto hit = p.IntersectFace({2.0, 1.5, 1.5}, {0, 0, 2});  // up, not unit: t is halved
+  ASSERT_TRUE(hit);
+  const auto t = p.Intersect({2.0, 1.5, 1.5}, {0, 0, 1});
+  ASSERT_TRUE(t);
+  EXPECT_NEAR(hit->t * 2, *t, 1e-12);
+  const auto& f = p.faces()[hit->face];
+  for (uint32_t v : f) EXPECT_NEAR(p.vertices()[v].z, 1.5 + *t, 1e-12);  // the ceiling
+}
+
+TEST(Projector, CatadioptricWithoutTrigonometryEqualsTheZenithAngleFormula) {
+  const OmniCamera c{OmniModel::kCatadioptric, 200, 160, 1.7};
+  const Projector proj(c);
+  uint32_t seed = 12345;
+  auto rnd = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return double(seed >> 8) / double(1u << 24) * 2 - 1;
+  };
+  int seen = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const core::Vec3d d{rnd(), rnd(), rnd()};
+    if (core::Norm(d) < 1e-3) continue;
+    const core::Vec3d u = core::Normalized(d);
+    const double theta = std::acos(u.z), lambda = std::atan2(u.y, u.x);
+    const double r = 80.0 * std::tan(0.5 * theta) / std::tan(0.5 * c.max_zenith);
+    Pixel px;
+    const bool ok = proj(d * 3.0, px);
+    EXPECT_EQ(ok, theta <= c.max_zenith) << theta;
+    if (!ok || std::abs(theta - c.max_zenith) < 1e-9) continue;
+    ++seen;
+    EXPECT_NEAR(px.u, 100 - r * std::sin(lambda), 1e-9);
+    EXPECT_NEAR(px.v, 80 - r * std::cos(lambda), 1e-9);
+  }
+  EXPECT_GT(seen, 500);
+  Pixel px;
+  EXPECT_FALSE(proj({0, 0, 0}, px));
+  EXPECT_FALSE(proj({std::nan(""), 0, 1}, px));
 }
 
 }  // namespace
