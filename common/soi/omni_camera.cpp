@@ -54,9 +54,10 @@ bool Projector::operator()(const core::Vec3d& d, Pixel& px) const {
     px = {cam_.width * (0.5 - lambda / (2 * kPi)), cam_.height * (0.5 - phi / kPi)};
     return true;
   }
-  // Zenith angle theta <= max_zenith, i.e. z >= cos(max_zenith); r sin(lambda) and r cos(lambda)
+  // Zenith angle theta <= max_zenith, i.e. z >= cos(max_zenith) (a few ulps of slack: the
+  // normalisation rounds, and the rim itself is in the image); r sin(lambda) and r cos(lambda)
   // are scale * y / (1 + z) and scale * x / (1 + z).
-  if (!(u.z >= cos_max_zenith_)) return false;
+  if (!(u.z >= cos_max_zenith_ - 1e-14)) return false;
   const double k = scale_ / (1 + u.z);
   px = {0.5 * cam_.width - k * u.y, 0.5 * cam_.height - k * u.x};
   return true;
