@@ -2,9 +2,10 @@
 # renderer (--standalone: one process, offscreen frames or a window; --soi: Sea of Images).
 find_package(MPI REQUIRED COMPONENTS CXX)
 
-pw_add_library(server_wall SOURCES test_renderer.cpp wall_server.cpp test_renderer.h wall_server.h
+pw_add_library(server_wall SOURCES test_renderer.cpp wall_server.cpp wall_soi.cpp test_renderer.h
+               wall_server.h wall_soi.h
                DEPS pw::core pw::image pw::wall pw::net pw::viewer
-               PRIVATE_DEPS pw::gfx MPI::MPI_CXX nlohmann_json::nlohmann_json)
+               PRIVATE_DEPS pw::gfx pw::soi MPI::MPI_CXX nlohmann_json::nlohmann_json)
 # Server headers are included as "server/....h".
 target_include_directories(pw_server_wall PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 

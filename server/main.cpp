@@ -48,13 +48,18 @@ int main(int argc, char** argv) {
                  "deterministic point scene (tests, demo, overhead benchmarks)")
       ->check(CLI::IsMember({"model", "test"}))
       ->capture_default_str();
+  app.add_option("--soi", o.soi,
+                 "Instead of a model: a Sea of Images file that every rank opens at this path; "
+                 "each rank keeps its own cut cache (--cache-mb) and reconstructs its tile on "
+                 "the cpu (offscreen)");
   app.add_option("--backend", o.render.backend, "Draw backend: cpu, gl-points, gl-compute")
       ->capture_default_str();
   app.add_option("--lod", o.render.lod, "Fraction of each node's points")->capture_default_str();
   app.add_option("--budget", o.render.point_budget, "Point budget per frame and tile")
       ->capture_default_str();
   uint64_t cache_mb = o.render.cache_bytes >> 20;
-  app.add_option("--cache-mb", cache_mb, "Node cache per rank in MiB")->capture_default_str();
+  app.add_option("--cache-mb", cache_mb, "Node cache (--soi: cut cache) per rank in MiB")
+      ->capture_default_str();
   app.add_option("--visibility", o.render.visibility, "frustum, plp or cplp")
       ->capture_default_str();
   app.add_flag("--complete", o.render.complete,

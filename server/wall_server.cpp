@@ -22,6 +22,7 @@
 #include "image/image.h"
 #include "net/messages.h"
 #include "net/transport.h"
+#include "server/wall_soi.h"
 #include "wall/hang_timeout.h"
 #include "wall/wall_config.h"
 
@@ -57,8 +58,12 @@ struct TileReport {
   uint64_t view_fingerprint = 0;  // net::ViewFingerprint of the decoded view it rendered
   double accuracy = -1, accuracy_foreground = -1, accuracy_surface = -1;
   uint64_t foreground_pixels = 0;
+  // --soi: the rank's cut cache after this frame's update and the images it reconstructed from.
+  double soi_quality_ratio = -1;
+  uint64_t soi_cut_nodes = 0, soi_cache_bytes = 0, soi_fetched = 0;
+  uint64_t soi_sources = 0;  // soi::EyeSources::fingerprint
 };
-static_assert(std::is_trivially_copyable_v<TileReport> && sizeof(TileReport) == 80,
+static_assert(std::is_trivially_copyable_v<TileReport> && sizeof(TileReport) == 120,
               "docs/formats/protocol.md gives the report's size");
 
 constexpr int kTagReport = 17;
@@ -163,6 +168,7 @@ struct RankSetup {
   wall::WallConfig cfg;
   std::unique_ptr<gfx::Context> window;  // declared before the renderer: destroyed after it
   std::unique_ptr<viewer::FrameRenderer> renderer;
+  WallSoiRenderer* soi = nullptr;  // the renderer, when it is the Sea of Images
   std::unique_ptr<net::ServerLink> link;
 };
 
@@ -184,7 +190,7 @@ std::string Setup(const WallServerOptions& o, int rank, int size, int ranks_on_h
   const wall::TileConfig& tile = rs.cfg.tiles[size_t(rank)];
   if (!tile.display.empty()) setenv("DISPLAY", tile.display.c_str(), 1);
   std::string model = rs.cfg.ModelPathFor(rank);
-  if (o.check_model) {
+  if (o.check_model && o.soi.empty()) {
     if (model.empty())
       return o.wall_config + ": no model location for rank " + std::to_string(rank) +
              " (set [model] path, [model.local] or the tile's model_path)";
@@ -208,7 +214,9 @@ std::string Setup(const WallServerOptions& o, int rank, int size, int ranks_on_h
     return "unknown --present '" + o.present + "' (auto, window or offscreen)";
   }
   if (windows) {
-    if (o.renderer != "model") return "tiles in windows need --renderer model";
+    if (o.renderer != "model" || !o.soi.empty())
+      return "tiles in windows need --renderer model (--soi and the test scene draw offscreen: "
+             "--present offscreen)";
     gfx::ContextOptions co;
     co.backend = "glfw";
     co.width = s.width;
@@ -227,7 +235,12 @@ std::string Setup(const WallServerOptions& o, int rank, int size, int ranks_on_h
              "': " + c.error().message;
     rs.window = std::move(*c);
   }
-  if (o.renderer == "test") {
+  if (!o.soi.empty()) {
+    auto r = WallSoiRenderer::Create(o.soi, s.width, s.height, o.render.cache_bytes);
+    if (!r.ok()) return "host " + host + ": " + r.error().message;
+    rs.soi = r->get();
+    rs.renderer = std::move(*r);
+  } else if (o.renderer == "test") {
     rs.renderer = CreateTestSceneRenderer(s, o.test_scene);
   } else if (o.renderer == "model") {
     auto r = rs.window ? viewer::CreateFrameRenderer(model, s, rs.window.get())
@@ -317,6 +330,8 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
   uint64_t frames = 0, violations = 0, incoherent_frames = 0, failures = 0;
   double sum_wall = 0, sum_slowest = 0, acc_sum[3] = {0, 0, 0};
   uint64_t acc_frames = 0;
+  uint64_t soi_mismatches = 0, soi_frames = 0;
+  double soi_ratio_sum = 0;
   int render_errors_printed = 0, incoherence_printed = 0;
   const Faults faults = ReadFaults();
   std::optional<net::ViewMessage> previous_view;  // for the stale-view fault switch
@@ -427,6 +442,14 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
           rep.accuracy_surface = st->accuracy_surface;
           rep.foreground_pixels = st->accuracy_foreground_pixels;
         }
+        if (rs.soi) {
+          const WallSoiFrame& sf = rs.soi->last_frame();
+          rep.soi_quality_ratio = sf.quality_ratio;
+          rep.soi_cut_nodes = sf.cut_nodes;
+          rep.soi_cache_bytes = sf.cache_bytes;
+          rep.soi_fetched = sf.fetched;
+          rep.soi_sources = sf.sources_fingerprint;
+        }
       } else {
         render_error = st.error().message;
       }
@@ -533,6 +556,20 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
         acc_sum[2] += s.accuracy.surface;
         ++acc_frames;
       }
+      if (rs.soi && reports[0].ok) {
+        // Rank 0's cache stands for all: every rank's follows the same observer in the same
+        // steps. A tile that drew from other images than rank 0's is counted.
+        for (int r = 1; r < size; ++r)
+          if (reports[size_t(r)].ok && reports[size_t(r)].soi_sources != reports[0].soi_sources)
+            ++soi_mismatches;
+        s.soi.quality_ratio = reports[0].soi_quality_ratio;
+        s.soi.cut_nodes = reports[0].soi_cut_nodes;
+        s.soi.cache_bytes = reports[0].soi_cache_bytes;
+        s.soi.fetched = reports[0].soi_fetched;
+        s.soi.source_mismatches = soi_mismatches;
+        soi_ratio_sum += s.soi.quality_ratio;
+        ++soi_frames;
+      }
       if (incoherent) ++incoherent_frames;
       s.coherence_violations = violations;
       s.dropped_messages = rs.link->counters().dropped;
@@ -616,6 +653,12 @@ int RunWallServer(int argc, char** argv, const WallServerOptions& o) {
     j["mean_slowest_tile_ms"] = frames ? sum_slowest / double(frames) : 0.0;
     j["median_slowest_tile_ms"] = hang.median_ms();
     j["hang_timeout_s"] = hang.seconds();
+    if (rs.soi) {
+      j["soi_frames"] = soi_frames;
+      j["mean_quality_ratio"] = soi_frames ? soi_ratio_sum / double(soi_frames) : 0.0;
+      j["soi_source_mismatches"] = soi_mismatches;
+      j["soi_fetched"] = rs.soi->last_frame().fetched;
+    }
     if (acc_frames) {
       j["mean_accuracy"] = acc_sum[0] / double(acc_frames);
       j["mean_accuracy_foreground"] = acc_sum[1] / double(acc_frames);

@@ -17,7 +17,10 @@ namespace pw::server {
 struct WallServerOptions {
   std::string wall_config;
   std::string renderer = "model";  // "model" (viewer::CreateFrameRenderer) or "test"
-  viewer::RenderSettings render;   // width/height come from the wall config
+  // A Sea of Images file instead of a model (server/wall_soi.h): every rank opens this path and
+  // reconstructs its tile; the cut cache holds render.cache_bytes of decoded images per rank.
+  std::string soi;
+  viewer::RenderSettings render;  // width/height come from the wall config
   TestSceneOptions test_scene;
   std::string view_endpoint, stats_endpoint;  // override the config when set
   std::string write_tiles;                    // directory: each rank writes its tile per frame

@@ -25,6 +25,7 @@ constexpr size_t kViewPayload = 8 + 8 + 3 * 8 + 4 * 8 + 4 * 8;     // 104
 constexpr size_t kControlPayload = 8 + 4;                          // 12
 constexpr size_t kStatsFixed = 8 * 4 + 8 + 4 + 8 * 3 + 8 * 3 + 4;  // 96
 constexpr size_t kTileBytes = 4 + 4 + 8 + 8 + 8 + 8 + 8 * 3 + 8;   // 72
+constexpr size_t kSoiBytes = 8 * 5;                                // 40, after the tiles
 constexpr size_t kStatsAccuracyOffset = kHeaderBytes + 68;         // whole-wall accuracy
 constexpr size_t kViewFieldsOffset = kHeaderBytes + 16;            // position.x, then 10 doubles
 
@@ -178,7 +179,7 @@ std::vector<uint8_t> Encode(const Message& m) {
     w.Put(uint32_t(c->command));
   } else {
     const auto& s = std::get<StatsMessage>(m);
-    PutHeader(w, MessageType::kStats, kStatsFixed + kTileBytes * s.tiles.size());
+    PutHeader(w, MessageType::kStats, kStatsFixed + kTileBytes * s.tiles.size() + kSoiBytes);
     w.Put(s.frame);
     w.Put(s.view_seq);
     w.Put(s.send_time_us);
@@ -200,6 +201,11 @@ std::vector<uint8_t> Encode(const Message& m) {
       PutAccuracy(w, t.accuracy);
       w.Put(t.foreground_pixels);
     }
+    w.Put(s.soi.quality_ratio);
+    w.Put(s.soi.cut_nodes);
+    w.Put(s.soi.cache_bytes);
+    w.Put(s.soi.fetched);
+    w.Put(s.soi.source_mismatches);
   }
   return std::move(w.out);
 }
@@ -272,9 +278,9 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
       return Message(c);
     }
     case MessageType::kStats: {
-      if (payload < kStatsFixed)
+      if (payload < kStatsFixed + kSoiBytes)
         return bad(8, "stats payload of " + std::to_string(payload) + " bytes is shorter than " +
-                          std::to_string(kStatsFixed));
+                          std::to_string(kStatsFixed + kSoiBytes));
       StatsMessage s;
       s.frame = b.Get<uint64_t>();
       s.view_seq = b.Get<uint64_t>();
@@ -290,10 +296,11 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
       if (n > kMaxTiles)
         return bad(kHeaderBytes + kStatsFixed - 4,
                    "tile count " + std::to_string(n) + " exceeds " + std::to_string(kMaxTiles));
-      if (payload != kStatsFixed + size_t(n) * kTileBytes)
+      if (payload != kStatsFixed + size_t(n) * kTileBytes + kSoiBytes)
         return bad(8, "stats payload of " + std::to_string(payload) + " bytes does not hold " +
                           std::to_string(n) + " tiles (" +
-                          std::to_string(kStatsFixed + size_t(n) * kTileBytes) + " bytes)");
+                          std::to_string(kStatsFixed + size_t(n) * kTileBytes + kSoiBytes) +
+                          " bytes)");
       if (!std::isfinite(s.wall_ms) || s.wall_ms < 0)
         return bad(kHeaderBytes + 24, "frame times must be finite and non-negative (wall_ms)");
       if (!std::isfinite(s.slowest_tile_ms) || s.slowest_tile_ms < 0)
@@ -328,6 +335,18 @@ core::Result<Message> Decode(const void* data, size_t size, const std::string& p
           return bad(off + 40 + 8 * size_t(f),
                      "tile " + std::to_string(k) +
                          ": accuracy must be three fractions in [0, 1] or three -1 (not measured)");
+      }
+      const size_t soi_off = kHeaderBytes + b.pos();
+      s.soi.quality_ratio = b.Get<double>();
+      s.soi.cut_nodes = b.Get<uint64_t>();
+      s.soi.cache_bytes = b.Get<uint64_t>();
+      s.soi.fetched = b.Get<uint64_t>();
+      s.soi.source_mismatches = b.Get<uint64_t>();
+      if (s.soi.quality_ratio == -1) {
+        if (s.soi.cut_nodes || s.soi.cache_bytes || s.soi.fetched || s.soi.source_mismatches)
+          return bad(soi_off + 8, "soi figures without a quality ratio (it is -1: no soi)");
+      } else if (!std::isfinite(s.soi.quality_ratio) || s.soi.quality_ratio < 0) {
+        return bad(soi_off, "soi quality ratio must be finite and >= 0, or -1 (no soi)");
       }
       return Message(std::move(s));
     }

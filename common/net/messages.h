@@ -16,10 +16,10 @@
 namespace pw::net {
 
 inline constexpr uint8_t kMagic[4] = {'P', 'W', 'M', 'S'};
-inline constexpr uint16_t kVersion = 2;
+inline constexpr uint16_t kVersion = 3;
 inline constexpr size_t kHeaderBytes = 12;
 inline constexpr size_t kMaxMessageBytes = 64 * 1024;  // larger messages are dropped unread
-// Statistics of this many tiles still fit kMaxMessageBytes (12 + 96 + 900 x 72 bytes).
+// Statistics of this many tiles still fit kMaxMessageBytes (12 + 96 + 900 x 72 + 40 bytes).
 inline constexpr uint32_t kMaxTiles = 900;
 
 enum class MessageType : uint16_t { kView = 1, kControl = 2, kStats = 3 };
@@ -65,6 +65,21 @@ struct TileStats {
   bool operator==(const TileStats&) const = default;
 };
 
+// A Sea of Images wall (pw-server --wall --soi): the figures of rank 0's cut cache after this
+// frame's update (every rank's cache follows the same observer in the same steps), and how often
+// a tile reconstructed from other images than rank 0's. quality_ratio -1 (and the rest 0): the
+// wall renders no SOI.
+struct SoiStats {
+  double quality_ratio = -1;  // soi::CutCache::QualityRatio at the eye (>= 1 by definition)
+  uint64_t cut_nodes = 0;     // images in the cut
+  uint64_t cache_bytes = 0;   // decoded bytes the cache holds
+  uint64_t fetched = 0;       // images fetched (read and decoded) since start
+  // Since start: tiles whose three images or barycentric weights differed from rank 0's.
+  uint64_t source_mismatches = 0;
+  bool measured() const { return quality_ratio >= 0; }
+  bool operator==(const SoiStats&) const = default;
+};
+
 struct StatsMessage {
   uint64_t frame = 0;        // server frame counter
   uint64_t view_seq = 0;     // the view broadcast for this frame
@@ -78,6 +93,7 @@ struct StatsMessage {
   // The whole wall: the tiles' pixels together (foreground: their foreground pixels together).
   AccuracyStats accuracy;
   std::vector<TileStats> tiles;
+  SoiStats soi;  // after the tiles on the wire
   bool operator==(const StatsMessage&) const = default;
 };
 

@@ -7,5 +7,6 @@ pw_add_library(soi SOURCES omni_camera.h omni_camera.cpp capture.h capture.cpp
                delaunay.h delaunay.cpp tree.h tree.cpp proxy.h proxy.cpp
                deflate.h deflate.cpp coding.h coding.cpp soi_file.h soi_file.cpp
                build.h build.cpp reconstruct.h reconstruct.cpp cut_cache.h cut_cache.cpp
+               sources.h sources.cpp
                DEPS pw::core pw::image pw::io Threads::Threads
                PRIVATE_DEPS nlohmann_json::nlohmann_json CGAL::CGAL ZLIB::ZLIB)

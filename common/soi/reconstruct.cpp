@@ -12,14 +12,25 @@ bool OutputRay(const OutputView& view, int x, int y, core::Vec3d& dir) {
     if (!u) return false;
     d = *u;
   } else {
-    const double f = 0.5 * view.width / std::tan(0.5 * view.hfov);
-    const double sx = x + 0.5 - 0.5 * view.width, sy = y + 0.5 - 0.5 * view.height;
-    if (view.kind == OutputView::Kind::kPlanar) {
-      d = core::Normalized(core::Vec3d{f, -sx, -sy});
+    // The canvas and this pixel's place in it (the view itself when it is the whole canvas).
+    const bool part = view.canvas_width > 0;
+    const int cw = part ? view.canvas_width : view.width;
+    const int ch = part ? view.canvas_height : view.height;
+    const int cx = part ? view.canvas_x + x : x, cy = part ? view.canvas_y + y : y;
+    if (view.kind == OutputView::Kind::kPlanar && view.off_axis()) {
+      const double tx = view.tan_left + (cx + 0.5) / cw * (view.tan_right - view.tan_left);
+      const double ty = view.tan_top - (cy + 0.5) / ch * (view.tan_top - view.tan_bottom);
+      d = core::Normalized(core::Vec3d{1, -tx, ty});
     } else {
-      const double az = -sx / view.width * view.hfov;
-      const double fa = view.width / view.hfov;  // pixels per radian at the horizon
-      d = core::Normalized(core::Vec3d{std::cos(az), std::sin(az), -sy / fa});
+      const double f = 0.5 * cw / std::tan(0.5 * view.hfov);
+      const double sx = cx + 0.5 - 0.5 * cw, sy = cy + 0.5 - 0.5 * ch;
+      if (view.kind == OutputView::Kind::kPlanar) {
+        d = core::Normalized(core::Vec3d{f, -sx, -sy});
+      } else {
+        const double az = -sx / cw * view.hfov;
+        const double fa = cw / view.hfov;  // pixels per radian at the horizon
+        d = core::Normalized(core::Vec3d{std::cos(az), std::sin(az), -sy / fa});
+      }
     }
   }
   dir = CameraToWorld(view.pose.heading, d);

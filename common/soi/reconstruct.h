@@ -18,6 +18,16 @@ struct OutputView {
   double hfov = 1.5707963267948966;  // planar and cylindrical: horizontal field of view (radians)
   Pose pose;                         // eye and heading
   OmniCamera omni;                   // kOmni: the camera model (size from here, not width/height)
+  // Planar and cylindrical: the view is the width x height part of a larger canvas (a wall
+  // tile) whose top-left pixel is (canvas_x, canvas_y), x right and y down; hfov is then the
+  // canvas's. Pixel (x, y) gets exactly the ray of canvas pixel (canvas_x + x, canvas_y + y), so
+  // that tiles stitch to the canvas bit for bit. canvas_width 0: the view is the whole canvas.
+  int canvas_width = 0, canvas_height = 0, canvas_x = 0, canvas_y = 0;
+  // Planar: the canvas's off-axis window as tangents at unit distance in front of the eye
+  // (tan_left < tan_right, tan_bottom < tan_top; right and up positive), instead of the centred
+  // window of hfov with square pixels; used when tan_left < tan_right (the default is unused).
+  double tan_left = 0, tan_right = 0, tan_bottom = 0, tan_top = 0;
+  bool off_axis() const { return tan_left < tan_right && tan_bottom < tan_top; }
 };
 
 struct Source {
@@ -32,7 +42,8 @@ enum class WarpMode {
 };
 
 // The output view's ray through pixel (x, y) in world coordinates (unit), false outside an omni
-// camera's image.
+// camera's image. Pixel centres sample the canvas: planar (x + 0.5, y + 0.5) of the canvas maps
+// to the window linearly (the centred window: focal length width / 2 / tan(hfov / 2)).
 bool OutputRay(const OutputView& view, int x, int y, core::Vec3d& dir);
 
 // Blends the sources (weights renormalised over the sources that see each point).

@@ -74,6 +74,25 @@ TEST(Messages, RoundTrip) {
   auto de = Dec(Encode(s));
   ASSERT_TRUE(de.ok()) << de.error().message;
   EXPECT_EQ(std::get<StatsMessage>(*de), s);
+  // A SOI wall's block: after the tiles, five 8-byte fields at the offsets of protocol.md.
+  s = SampleStats();
+  s.soi = {1.375, 21, 7 << 20, 39, 1};
+  const auto bytes = Encode(s);
+  ASSERT_EQ(bytes.size(), kHeaderBytes + 96 + 4 * 72 + 40);
+  const size_t o = kHeaderBytes + 96 + 4 * 72;
+  double ratio = 0;
+  uint64_t cut = 0, mism = 0;
+  std::memcpy(&ratio, bytes.data() + o, 8);
+  std::memcpy(&cut, bytes.data() + o + 8, 8);
+  std::memcpy(&mism, bytes.data() + o + 32, 8);
+  EXPECT_EQ(ratio, 1.375);
+  EXPECT_EQ(cut, 21u);
+  EXPECT_EQ(mism, 1u);
+  auto dsoi = Dec(bytes);
+  ASSERT_TRUE(dsoi.ok()) << dsoi.error().message;
+  EXPECT_EQ(std::get<StatsMessage>(*dsoi), s);
+  EXPECT_TRUE(std::get<StatsMessage>(*dsoi).soi.measured());
+  EXPECT_FALSE(SampleStats().soi.measured());
 }
 
 TEST(Messages, HeaderLayoutIsPinned) {
@@ -106,8 +125,10 @@ TEST(Messages, RejectsGarbageTruncatedAndOversized) {
   longer.push_back(0);
   ExpectRejected(longer, "but 105 follow");
   auto ver = v;
-  ver[4] = 1;  // the previous version (statistics without accuracy) is rejected, not misread
-  ExpectRejected(ver, "protocol version 1, expected 2");
+  ver[4] = 1;  // the previous versions (statistics without accuracy, without the SOI block)
+  ExpectRejected(ver, "protocol version 1, expected 3");  // are rejected, not misread
+  ver[4] = 2;
+  ExpectRejected(ver, "protocol version 2, expected 3");
   auto type = v;
   type[6] = 9;
   ExpectRejected(type, "unknown message type 9");
@@ -255,8 +276,20 @@ TEST(Messages, RejectsBadStats) {
   s = SampleStats();
   s.accuracy = {-1, -1, 0.5};
   ExpectRejected(Encode(s), "wall accuracy must be three fractions");
+  // The SOI block after the tiles: -1 and zeros (no SOI), or a finite ratio >= 0.
+  s = SampleStats();
+  s.soi.quality_ratio = std::nan("");
+  ExpectRejected(Encode(s), "soi quality ratio must be finite");
+  s.soi.quality_ratio = -0.5;
+  ExpectRejected(Encode(s), "soi quality ratio must be finite");
+  s = SampleStats();
+  s.soi.fetched = 3;
+  EXPECT_EQ(Dec(Encode(s)).error().message,
+            "peer: offset " + std::to_string(kHeaderBytes + 96 + 4 * 72 + 8) +
+                ": soi figures without a quality ratio (it is -1: no soi)");
   // The largest wall that fits the message limit round-trips; one tile more is rejected.
   s = SampleStats();
+  s.soi = {1.25, 17, 123456, 40, 2};
   s.tiles.assign(kMaxTiles, s.tiles[0]);
   auto full = Encode(s);
   EXPECT_LE(full.size(), kMaxMessageBytes);

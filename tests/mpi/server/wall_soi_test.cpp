@@ -1,0 +1,286 @@
+// The Sea of Images on the display wall (pw-server --wall CONFIG --soi SOI): a tiny SOI built
+// here from the synthetic box room, four ranks on a 2x2 wall, and the stitched frames compared
+// with one standalone reconstruction of the whole canvas (pw-server --standalone --soi at the
+// canvas size, the same path). The tiles' rays are the canvas's pixel for pixel; the views reach
+// the wall through the wire (the orientation is normalised on receipt) and the wall's eye speed
+// comes from the send times, so the rays and the cut cache's scores may differ from the
+// standalone's in the last bits: a few pixels may differ by a rounding step, so the test asks
+// for max |d| <= 2 and PSNR >= 45 dB (and reports how many pixels differ at all).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "child_process.h"
+#include "image/image.h"
+#include "net/transport.h"
+#include "require.h"
+#include "soi/build.h"
+#include "soi/soi_file.h"
+#include "synthetic_room.h"
+#include "viewer/camera_path.h"
+
+namespace pw {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using test::Child;
+
+std::string Bin(const std::string& name) { return std::string(PW_BINARY_DIR) + "/bin/" + name; }
+
+std::vector<std::string> Mpirun(int n) {
+  return {PW_MPIEXEC, "-n",  std::to_string(n), "--oversubscribe", "--bind-to",          "none",
+          "--mca",    "btl", "self,vader",      "--mca",           "oob_tcp_if_include", "lo"};
+}
+
+struct Built {
+  fs::path dir;
+  std::string soi, error;
+};
+
+// 30 viewpoints (6 x 5, 15 cm apart) of 96 x 96 catadioptric images: 59 tree nodes of 27 KiB
+// decoded, more than the 1 MiB cut cache of the test holds, so the cache has to choose.
+const Built& Soi() {
+  static const Built b = [] {
+    Built r;
+    r.dir = fs::path(PW_BINARY_DIR) / "tests" / "mpi_wall_soi" / std::to_string(getpid());
+    fs::remove_all(r.dir);
+    fs::create_directories(r.dir);
+    const soi::test::Room room;
+    const soi::OmniCamera cam{soi::OmniModel::kCatadioptric, 96, 96};
+    const auto poses = soi::test::GridPoses(6, 5, 1.2, 1.0, 0.15);
+    std::vector<soi::Pixels8> images;
+    for (const auto& p : poses) images.push_back(room.Render(cam, p));
+    soi::SoiIndex index;
+    std::vector<std::vector<uint8_t>> frames;
+    auto s = soi::EncodeSoi(
+        cam, poses, [&](int v) -> core::Result<soi::Pixels8> { return images[size_t(v)]; },
+        room.MakeProxy(), soi::BuildOptions{}, index, frames);
+    if (!s.ok()) return r.error = s.error().message, r;
+    r.soi = (r.dir / "room.soi").string();
+    if (auto w = soi::WriteSoi(r.soi, index, frames); !w.ok()) r.error = w.error().message;
+    return r;
+  }();
+  return b;
+}
+
+// A walk across the viewpoints, turning, the last view outside their hull (clamped).
+viewer::CameraPath Path() {
+  viewer::CameraPath p;
+  const double xy[5][2] = {{1.3, 1.1}, {1.5, 1.25}, {1.7, 1.4}, {1.85, 1.55}, {2.1, 1.3}};
+  for (int k = 0; k < 5; ++k) {
+    viewer::PathKey key;
+    key.time = k;
+    key.position = {xy[k][0], xy[k][1], 1.5};
+    const double a = 0.3 + 0.9 * k;
+    key.orientation = core::LookRotation({std::cos(a), std::sin(a), -0.1}, {0, 0, 1});
+    key.fov_y = 50.0 * M_PI / 180.0;
+    p.keys.push_back(key);
+  }
+  return p;
+}
+
+std::string WallConfig(const fs::path& dir) {
+  const std::string cfg = (dir / "wall.toml").string();
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 2\ntile_width = 160\ntile_height = 120\n"
+                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
+                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\n"
+                        "[[tile]]\nrank = 2\ncolumn = 0\nrow = 1\n"
+                        "[[tile]]\nrank = 3\ncolumn = 1\nrow = 1\n";
+  return cfg;
+}
+
+TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
+  for (const char* b : {"pw-server"}) ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
+  const Built& built = Soi();
+  ASSERT_TRUE(built.error.empty()) << built.error;
+  const fs::path dir = built.dir / "stitch";
+  fs::create_directories(dir);
+  const std::string cfg = WallConfig(dir);
+  const int W = 320, H = 240;
+
+  const std::string path_file = (dir / "walk.path").string();
+  ASSERT_TRUE(viewer::WriteCameraPath(path_file, Path()).ok());
+  auto path = viewer::ReadCameraPath(path_file);
+  ASSERT_TRUE(path.ok()) << path.error().message;
+  const std::vector<double> times = path->FrameTimes(1);
+  ASSERT_EQ(times.size(), 5u);
+  const fs::path ref_dir = dir / "standalone";
+  {
+    Child sa({Bin("pw-server"), "--standalone", "--soi", built.soi, "--path", path_file, "--fps",
+              "1", "--width", std::to_string(W), "--height", std::to_string(H), "--cache-mb", "1",
+              "--out", ref_dir.string()},
+             (dir / "standalone.log").string());
+    ASSERT_EQ(sa.Wait(120), 0) << sa.Output();
+  }
+
+  auto link = net::ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*");
+  ASSERT_TRUE(link.ok()) << link.error().message;
+  auto& client = *link;
+  const fs::path wall_dir = dir / "wall";
+  std::vector<std::string> a = Mpirun(4);
+  for (const std::string& s :
+       {Bin("pw-server"), std::string("--wall"), cfg, std::string("--soi"), built.soi,
+        std::string("--cache-mb"), std::string("1"), std::string("--present"),
+        std::string("offscreen"), std::string("--view-endpoint"), client->view_endpoint(),
+        std::string("--stats-endpoint"), client->stats_endpoint(), std::string("--write-wall"),
+        wall_dir.string(), std::string("--json")})
+    a.push_back(s);
+  Child server(a, (dir / "server.log").string());
+  auto end = Clock::now() + std::chrono::seconds(60);
+  while (!client->WaitForSubscribers(1, 100)) {
+    ASSERT_FALSE(server.Poll()) << server.Output();
+    ASSERT_LT(Clock::now(), end) << "rank 0 never subscribed\n" << server.Output();
+  }
+  std::vector<net::StatsMessage> stats;
+  for (size_t i = 0; i < times.size(); ++i) {
+    // The send time is the path time (plus one second): the wall's eye speed is the
+    // standalone's.
+    const core::View v = path->ViewAt(times[i], double(W) / H, 0.05, 100);
+    const uint64_t seq = i + 1;
+    const int64_t send_us = int64_t(std::llround((times[i] + 1) * 1e6));
+    bool got = false;
+    auto deadline = Clock::now() + std::chrono::seconds(60);
+    bool sent = false;
+    while (!got && Clock::now() < deadline) {
+      // One send per view: a repeated view would step the cut cache once more than the
+      // standalone does. The wall subscribed already; resend only if nothing came back.
+      if (!sent || Clock::now() > deadline - std::chrono::seconds(30)) {
+        ASSERT_TRUE(client->Send(net::ViewMessage{seq, send_us, v}).ok());
+        sent = true;
+      }
+      auto s = client->ReceiveStats(200);
+      ASSERT_TRUE(s.ok()) << s.error().message;
+      if (*s && (*s)->view_seq == seq) {
+        got = true;
+        stats.push_back(**s);
+      }
+    }
+    ASSERT_TRUE(got) << "no statistics for view " << seq << "\n" << server.Output();
+  }
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(client->Send(net::ControlMessage{1000000, net::Command::kQuit}).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(server.Wait(60), 0) << server.Output();
+
+  // Statistics: the SOI block is there, the ranks agreed on the images, and the ratio is the
+  // standalone's (the same cut at the same eye).
+  std::ifstream sin(ref_dir / "stats.json");
+  const nlohmann::json ref_stats = nlohmann::json::parse(sin, nullptr, false);
+  ASSERT_EQ(stats.size(), times.size());
+  uint64_t fetched = 0;
+  for (size_t i = 0; i < stats.size(); ++i) {
+    const net::StatsMessage& s = stats[i];
+    EXPECT_EQ(s.coherence_violations, 0u);
+    ASSERT_EQ(s.tiles.size(), 4u);
+    for (const auto& t : s.tiles) EXPECT_EQ(t.ok, 1u) << "rank " << t.rank;
+    ASSERT_TRUE(s.soi.measured()) << "view " << i;
+    EXPECT_GE(s.soi.quality_ratio, 1.0);
+    EXPECT_GT(s.soi.cut_nodes, 0u);
+    EXPECT_GT(s.soi.cache_bytes, 0u);
+    EXPECT_LE(s.soi.cache_bytes, 1u << 20);
+    EXPECT_GE(s.soi.fetched, fetched);
+    fetched = s.soi.fetched;
+    EXPECT_EQ(s.soi.source_mismatches, 0u) << "view " << i;
+  }
+  EXPECT_GT(fetched, 0u);
+
+  uint64_t differing = 0;
+  for (size_t i = 0; i < times.size(); ++i) {
+    char rn[64], wn[64];
+    std::snprintf(rn, sizeof rn, "frame_%05zu.png", i);
+    std::snprintf(wn, sizeof wn, "frame_%06zu.png", i + 1);
+    auto ref = image::ReadImage((ref_dir / rn).string());
+    auto got = image::ReadImage((wall_dir / wn).string());
+    ASSERT_TRUE(ref.ok()) << ref.error().message;
+    ASSERT_TRUE(got.ok()) << got.error().message;
+    ASSERT_EQ(ref->width, W);
+    ASSERT_EQ(ref->height, H);
+    ASSERT_EQ(got->width, W);
+    ASSERT_EQ(got->height, H);
+    int max_d = 0, lit = 0;
+    double se = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        bool differs = false;
+        for (int c = 0; c < 3; ++c) {
+          const int d = std::abs(int(ref->at(x, y)[c]) - int(got->at(x, y)[c]));
+          max_d = std::max(max_d, d);
+          se += double(d) * d;
+          differs |= d != 0;
+        }
+        differing += differs;
+        lit += (ref->at(x, y)[0] | ref->at(x, y)[1] | ref->at(x, y)[2]) != 0;
+      }
+    const double mse = se / (3.0 * W * H);
+    const double psnr = mse > 0 ? 10 * std::log10(255.0 * 255.0 / mse) : 99;
+    EXPECT_LE(max_d, 2) << "view " << i;
+    EXPECT_GE(psnr, 45.0) << "view " << i;
+    EXPECT_GT(lit, W * H * 9 / 10) << "view " << i << ": the reference is mostly empty";
+    // The quality ratio equals the standalone's for this frame.
+    ASSERT_TRUE(ref_stats.is_array() && ref_stats.size() == times.size()) << ref_stats.dump();
+    EXPECT_NEAR(ref_stats[i].value("quality_ratio", -1.0), stats[i].soi.quality_ratio, 1e-9)
+        << "view " << i;
+  }
+  std::printf("pixels differing from the standalone canvas over %zu views: %llu of %d\n",
+              times.size(), (unsigned long long)differing, int(times.size()) * W * H);
+}
+
+// A bad SOI path or a truncated SOI: one line naming the file, and every rank exits non-zero at
+// start-up (no frame, no hang).
+TEST(WallSoi, BadSoiIsOneLineAndEveryRankExitsNonZero) {
+  ASSERT_TRUE(fs::exists(Bin("pw-server"))) << Bin("pw-server") << " is not built";
+  const Built& built = Soi();
+  ASSERT_TRUE(built.error.empty()) << built.error;
+  const fs::path dir = built.dir / "bad";
+  fs::create_directories(dir);
+  const std::string cfg = WallConfig(dir);
+  std::string bytes;
+  {
+    std::ifstream in(built.soi, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::string truncated = (dir / "truncated.soi").string();
+  std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  for (const std::string& soi : {(dir / "missing.soi").string(), truncated}) {
+    fs::remove_all(dir / "rc");
+    fs::create_directories(dir / "rc");
+    // Each rank's exit status, through a shell around it.
+    std::vector<std::string> a = Mpirun(4);
+    a.push_back("/bin/sh");
+    a.push_back("-c");
+    a.push_back(
+        "\"$0\" --wall \"$1\" --soi \"$2\" --present offscreen --view-endpoint "
+        "tcp://127.0.0.1:1 --stats-endpoint tcp://127.0.0.1:2; echo $? > "
+        "\"$3/rank$OMPI_COMM_WORLD_RANK\"");
+    for (const std::string& s : {Bin("pw-server"), cfg, soi, (dir / "rc").string()}) a.push_back(s);
+    Child server(a, (dir / "server.log").string());
+    const int rc = server.Wait(60);
+    ASSERT_NE(rc, -1) << "no exit within 60 s\n" << server.Output();
+    const std::string out = server.Output();
+    std::istringstream lines(out);
+    std::vector<std::string> ours;
+    for (std::string l; std::getline(lines, l);)
+      if (l.rfind("pw-server:", 0) == 0) ours.push_back(l);
+    ASSERT_EQ(ours.size(), 1u) << out;
+    EXPECT_NE(ours[0].find(soi), std::string::npos) << ours[0];
+    for (int r = 0; r < 4; ++r) {
+      std::ifstream in(dir / "rc" / ("rank" + std::to_string(r)));
+      int code = 0;
+      ASSERT_TRUE(in >> code) << "rank " << r << " wrote no exit status\n" << out;
+      EXPECT_NE(code, 0) << "rank " << r;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pw
