@@ -98,7 +98,7 @@ TEST(Messages, RoundTrip) {
 TEST(Messages, HeaderLayoutIsPinned) {
   auto b = Encode(ControlMessage{1, Command::kQuit});
   ASSERT_EQ(b.size(), 24u);
-  const uint8_t expect[] = {'P', 'W', 'M', 'S', 2, 0, 2, 0, 12, 0, 0, 0,
+  const uint8_t expect[] = {'P', 'W', 'M', 'S', 3, 0, 2, 0, 12, 0, 0, 0,
                             1,   0,   0,   0,   0, 0, 0, 0, 1,  0, 0, 0};
   EXPECT_EQ(std::memcmp(b.data(), expect, 24), 0);
 }

@@ -37,7 +37,9 @@ void ExpectTilesMatchCanvas(const OutputView& canvas, int columns, int rows, int
         for (int x = 0; x < w; ++x) {
           const core::Vec3d a = Ray(t, x, y), b = Ray(canvas, t.canvas_x + x, t.canvas_y + y);
           worst = std::max(worst, core::Norm(a - b));
-          if (exact) ASSERT_TRUE(a == b) << "tile " << i << "," << j << " pixel " << x << "," << y;
+          if (exact) {
+            ASSERT_TRUE(a == b) << "tile " << i << "," << j << " pixel " << x << "," << y;
+          }
         }
     }
   EXPECT_LE(worst, 1e-12);
