@@ -1,11 +1,10 @@
 // The Sea of Images on the display wall (pw-server --wall CONFIG --soi SOI): a tiny SOI built
 // here from the synthetic box room, four ranks on a 2x2 wall, and the stitched frames compared
 // with one standalone reconstruction of the whole canvas (pw-server --standalone --soi at the
-// canvas size, the same path). The tiles' rays are the canvas's pixel for pixel; the views reach
-// the wall through the wire (the orientation is normalised on receipt) and the wall's eye speed
-// comes from the send times, so the rays and the cut cache's scores may differ from the
-// standalone's in the last bits: a few pixels may differ by a rounding step, so the test asks
-// for max |d| <= 2 and PSNR >= 45 dB (and reports how many pixels differ at all).
+// canvas size, the same path). Each tile pixel casts the ray of its canvas pixel, computed by the
+// same expression, and every rank's cut cache takes the standalone's steps (eye speeds from the
+// send times, which are the path times), so the stitched frames must equal the standalone's
+// exactly, and the cache figures too.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -46,8 +45,9 @@ struct Built {
   std::string soi, error;
 };
 
-// 30 viewpoints (6 x 5, 15 cm apart) of 96 x 96 catadioptric images: 59 tree nodes of 27 KiB
-// decoded, more than the 1 MiB cut cache of the test holds, so the cache has to choose.
+// 30 viewpoints (6 x 5, 15 cm apart) of 128 x 128 catadioptric images, 48 KiB each decoded: the
+// 30 distinct images (59 tree nodes) need 1.4 MiB, more than the 1 MiB cut cache of the test
+// holds, so the cache has to evict and choose.
 const Built& Soi() {
   static const Built b = [] {
     Built r;
@@ -55,7 +55,7 @@ const Built& Soi() {
     fs::remove_all(r.dir);
     fs::create_directories(r.dir);
     const soi::test::Room room;
-    const soi::OmniCamera cam{soi::OmniModel::kCatadioptric, 96, 96};
+    const soi::OmniCamera cam{soi::OmniModel::kCatadioptric, 128, 128};
     const auto poses = soi::test::GridPoses(6, 5, 1.2, 1.0, 0.15);
     std::vector<soi::Pixels8> images;
     for (const auto& p : poses) images.push_back(room.Render(cam, p));
@@ -90,7 +90,7 @@ viewer::CameraPath Path() {
 
 std::string WallConfig(const fs::path& dir) {
   const std::string cfg = (dir / "wall.toml").string();
-  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 2\ntile_width = 160\ntile_height = 120\n"
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 2\ntile_width = 96\ntile_height = 72\n"
                         "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
                         "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\n"
                         "[[tile]]\nrank = 2\ncolumn = 0\nrow = 1\n"
@@ -105,7 +105,7 @@ TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
   const fs::path dir = built.dir / "stitch";
   fs::create_directories(dir);
   const std::string cfg = WallConfig(dir);
-  const int W = 320, H = 240;
+  const int W = 192, H = 144;
 
   const std::string path_file = (dir / "walk.path").string();
   ASSERT_TRUE(viewer::WriteCameraPath(path_file, Path()).ok());
@@ -194,7 +194,7 @@ TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
   }
   EXPECT_GT(fetched, 0u);
 
-  uint64_t differing = 0;
+  uint64_t differing = 0, evicted = 0;
   for (size_t i = 0; i < times.size(); ++i) {
     char rn[64], wn[64];
     std::snprintf(rn, sizeof rn, "frame_%05zu.png", i);
@@ -223,14 +223,20 @@ TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
       }
     const double mse = se / (3.0 * W * H);
     const double psnr = mse > 0 ? 10 * std::log10(255.0 * 255.0 / mse) : 99;
-    EXPECT_LE(max_d, 2) << "view " << i;
-    EXPECT_GE(psnr, 45.0) << "view " << i;
-    EXPECT_GT(lit, W * H * 9 / 10) << "view " << i << ": the reference is mostly empty";
-    // The quality ratio equals the standalone's for this frame.
+    EXPECT_EQ(max_d, 0) << "view " << i << ": PSNR " << psnr << " dB";
+    // The catadioptric images see down to 10 degrees below the horizon only: the lower part
+    // of these slightly downward views is black.
+    EXPECT_GT(lit, W * H * 6 / 10) << "view " << i << ": the reference is mostly empty";
+    // The cache took the standalone's steps: the same cut, bytes, fetches and quality ratio.
     ASSERT_TRUE(ref_stats.is_array() && ref_stats.size() == times.size()) << ref_stats.dump();
-    EXPECT_NEAR(ref_stats[i].value("quality_ratio", -1.0), stats[i].soi.quality_ratio, 1e-9)
-        << "view " << i;
+    const nlohmann::json& f = ref_stats[i];
+    EXPECT_NEAR(f.value("quality_ratio", -1.0), stats[i].soi.quality_ratio, 1e-9) << "view " << i;
+    EXPECT_EQ(f.value("cut", uint64_t(0)), stats[i].soi.cut_nodes) << "view " << i;
+    EXPECT_EQ(f.value("cache_bytes", uint64_t(0)), stats[i].soi.cache_bytes) << "view " << i;
+    EXPECT_EQ(f.value("fetched", uint64_t(0)), stats[i].soi.fetched) << "view " << i;
+    evicted = std::max(evicted, f.value("evicted", uint64_t(0)));
   }
+  EXPECT_GT(evicted, 0u) << "the cache never had to evict: the test proves less than it says";
   std::printf("pixels differing from the standalone canvas over %zu views: %llu of %d\n",
               times.size(), (unsigned long long)differing, int(times.size()) * W * H);
 }
