@@ -98,6 +98,56 @@ std::string WallConfig(const fs::path& dir) {
   return cfg;
 }
 
+// Runs `ranks` ranks of pw-server --wall CFG --soi SOI (1 MiB cut cache), sends each view once
+// (a repeated view would step the cut caches once more) with the path time plus one second as its
+// send time, and collects the statistics of each view.
+void RunWall(const fs::path& dir, const std::string& cfg, int ranks, const std::string& soi,
+             const std::vector<core::View>& views, const std::vector<double>& times,
+             const fs::path& wall_dir, std::vector<net::StatsMessage>& stats) {
+  auto link = net::ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*");
+  ASSERT_TRUE(link.ok()) << link.error().message;
+  auto& client = *link;
+  std::vector<std::string> a = Mpirun(ranks);
+  for (const std::string& s :
+       {Bin("pw-server"), std::string("--wall"), cfg, std::string("--soi"), soi,
+        std::string("--cache-mb"), std::string("1"), std::string("--present"),
+        std::string("offscreen"), std::string("--view-endpoint"), client->view_endpoint(),
+        std::string("--stats-endpoint"), client->stats_endpoint(), std::string("--write-wall"),
+        wall_dir.string(), std::string("--json")})
+    a.push_back(s);
+  Child server(a, (dir / "server.log").string());
+  auto end = Clock::now() + std::chrono::seconds(60);
+  while (!client->WaitForSubscribers(1, 100)) {
+    ASSERT_FALSE(server.Poll()) << server.Output();
+    ASSERT_LT(Clock::now(), end) << "rank 0 never subscribed\n" << server.Output();
+  }
+  for (size_t i = 0; i < views.size(); ++i) {
+    const uint64_t seq = i + 1;
+    const int64_t send_us = int64_t(std::llround((times[i] + 1) * 1e6));
+    bool got = false, sent = false;
+    auto deadline = Clock::now() + std::chrono::seconds(60);
+    while (!got && Clock::now() < deadline) {
+      // Resent only when nothing came back for half a minute (a lost first view).
+      if (!sent || Clock::now() > deadline - std::chrono::seconds(30)) {
+        ASSERT_TRUE(client->Send(net::ViewMessage{seq, send_us, views[i]}).ok());
+        sent = true;
+      }
+      auto s = client->ReceiveStats(200);
+      ASSERT_TRUE(s.ok()) << s.error().message;
+      if (*s && (*s)->view_seq == seq) {
+        got = true;
+        stats.push_back(**s);
+      }
+    }
+    ASSERT_TRUE(got) << "no statistics for view " << seq << "\n" << server.Output();
+  }
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(client->Send(net::ControlMessage{1000000, net::Command::kQuit}).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(server.Wait(60), 0) << server.Output();
+}
+
 TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
   for (const char* b : {"pw-server"}) ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
   const Built& built = Soi();
@@ -122,55 +172,12 @@ TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
     ASSERT_EQ(sa.Wait(120), 0) << sa.Output();
   }
 
-  auto link = net::ClientLink::Create("tcp://127.0.0.1:*", "tcp://127.0.0.1:*");
-  ASSERT_TRUE(link.ok()) << link.error().message;
-  auto& client = *link;
   const fs::path wall_dir = dir / "wall";
-  std::vector<std::string> a = Mpirun(4);
-  for (const std::string& s :
-       {Bin("pw-server"), std::string("--wall"), cfg, std::string("--soi"), built.soi,
-        std::string("--cache-mb"), std::string("1"), std::string("--present"),
-        std::string("offscreen"), std::string("--view-endpoint"), client->view_endpoint(),
-        std::string("--stats-endpoint"), client->stats_endpoint(), std::string("--write-wall"),
-        wall_dir.string(), std::string("--json")})
-    a.push_back(s);
-  Child server(a, (dir / "server.log").string());
-  auto end = Clock::now() + std::chrono::seconds(60);
-  while (!client->WaitForSubscribers(1, 100)) {
-    ASSERT_FALSE(server.Poll()) << server.Output();
-    ASSERT_LT(Clock::now(), end) << "rank 0 never subscribed\n" << server.Output();
-  }
+  std::vector<core::View> views;
+  for (double t : times) views.push_back(path->ViewAt(t, double(W) / H, 0.05, 100));
   std::vector<net::StatsMessage> stats;
-  for (size_t i = 0; i < times.size(); ++i) {
-    // The send time is the path time (plus one second): the wall's eye speed is the
-    // standalone's.
-    const core::View v = path->ViewAt(times[i], double(W) / H, 0.05, 100);
-    const uint64_t seq = i + 1;
-    const int64_t send_us = int64_t(std::llround((times[i] + 1) * 1e6));
-    bool got = false;
-    auto deadline = Clock::now() + std::chrono::seconds(60);
-    bool sent = false;
-    while (!got && Clock::now() < deadline) {
-      // One send per view: a repeated view would step the cut cache once more than the
-      // standalone does. The wall subscribed already; resend only if nothing came back.
-      if (!sent || Clock::now() > deadline - std::chrono::seconds(30)) {
-        ASSERT_TRUE(client->Send(net::ViewMessage{seq, send_us, v}).ok());
-        sent = true;
-      }
-      auto s = client->ReceiveStats(200);
-      ASSERT_TRUE(s.ok()) << s.error().message;
-      if (*s && (*s)->view_seq == seq) {
-        got = true;
-        stats.push_back(**s);
-      }
-    }
-    ASSERT_TRUE(got) << "no statistics for view " << seq << "\n" << server.Output();
-  }
-  for (int k = 0; k < 3; ++k) {
-    ASSERT_TRUE(client->Send(net::ControlMessage{1000000, net::Command::kQuit}).ok());
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_EQ(server.Wait(60), 0) << server.Output();
+  RunWall(dir, cfg, 4, built.soi, views, times, wall_dir, stats);
+  if (HasFatalFailure()) return;
 
   // Statistics: the SOI block is there, the ranks agreed on the images, and the ratio is the
   // standalone's (the same cut at the same eye).
@@ -239,6 +246,34 @@ TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
   EXPECT_GT(evicted, 0u) << "the cache never had to evict: the test proves less than it says";
   std::printf("pixels differing from the standalone canvas over %zu views: %llu of %d\n",
               times.size(), (unsigned long long)differing, int(times.size()) * W * H);
+}
+
+// A rank that draws another view (the fault switch PW_FAULT_STALE_VIEW_RANK: rank 1 renders the
+// previous view) picks other images: rank 0 counts the tile in every frame after the first.
+TEST(WallSoi, ATileWithOtherImagesIsCounted) {
+  ASSERT_TRUE(fs::exists(Bin("pw-server"))) << Bin("pw-server") << " is not built";
+  const Built& built = Soi();
+  ASSERT_TRUE(built.error.empty()) << built.error;
+  const fs::path dir = built.dir / "mismatch";
+  fs::create_directories(dir);
+  const std::string cfg = (dir / "wall.toml").string();
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 32\ntile_height = 24\n"
+                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
+                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\n";
+  const viewer::CameraPath path = Path();
+  const std::vector<double> times = {0, 1, 2};
+  std::vector<core::View> views;
+  for (double t : times) views.push_back(path.ViewAt(t, 64.0 / 24, 0.05, 100));
+  std::vector<net::StatsMessage> stats;
+  setenv("PW_FAULT_STALE_VIEW_RANK", "1", 1);
+  RunWall(dir, cfg, 2, built.soi, views, times, dir / "wall", stats);
+  unsetenv("PW_FAULT_STALE_VIEW_RANK");
+  if (HasFatalFailure()) return;
+  ASSERT_EQ(stats.size(), 3u);
+  for (size_t i = 0; i < stats.size(); ++i) {
+    EXPECT_EQ(stats[i].soi.source_mismatches, i) << "view " << i;
+    EXPECT_EQ(stats[i].coherence_violations, i) << "view " << i;
+  }
 }
 
 // A bad SOI path or a truncated SOI: one line naming the file, and every rank exits non-zero at
