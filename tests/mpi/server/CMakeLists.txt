@@ -20,7 +20,8 @@ set_tests_properties(wall_mpi_test wall_model_test PROPERTIES RESOURCE_LOCK xvfb
 
 # The Sea of Images on the wall: a tiny SOI built in the test, four ranks against the standalone.
 pw_add_test(wall_soi_test SOURCES wall_soi_test.cpp
-            DEPS pw::soi pw::net pw::image pw::viewer nlohmann_json::nlohmann_json LABELS mpi
+            DEPS pw::soi pw::net pw::image pw::viewer pw::wall pw::server_wall
+                 nlohmann_json::nlohmann_json LABELS mpi
             TIMEOUT 300)
 target_include_directories(wall_soi_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/soi)
 target_compile_definitions(wall_soi_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}")

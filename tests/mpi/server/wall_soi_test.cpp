@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -21,10 +22,12 @@
 #include "image/image.h"
 #include "net/transport.h"
 #include "require.h"
+#include "server/wall_soi.h"
 #include "soi/build.h"
 #include "soi/soi_file.h"
 #include "synthetic_room.h"
 #include "viewer/camera_path.h"
+#include "wall/geometry.h"
 
 namespace pw {
 namespace {
@@ -273,6 +276,55 @@ TEST(WallSoi, ATileWithOtherImagesIsCounted) {
   for (size_t i = 0; i < stats.size(); ++i) {
     EXPECT_EQ(stats[i].soi.source_mismatches, i) << "view " << i;
     EXPECT_EQ(stats[i].coherence_violations, i) << "view " << i;
+  }
+}
+
+// Each rank's renderer, without MPI: tiles placed on the canvas (bezel gaps included) equal the
+// crops of one render of the whole canvas, for the centred frustum of an fov wall and for the
+// off-axis frustum of a screen-mode wall (eye off the screen's centre), bit for bit.
+TEST(WallSoi, TileRenderersStitchForCentredAndOffAxisCanvases) {
+  const Built& built = Soi();
+  ASSERT_TRUE(built.error.empty()) << built.error;
+  wall::WallGeometry g;
+  g.columns = 2;
+  g.rows = 2;
+  g.tile_width = 40;
+  g.tile_height = 30;
+  g.bezel_x = 4;
+  g.bezel_y = 2;
+  const int W = g.total_width(), H = g.total_height();
+  const viewer::CameraPath path = Path();
+  const core::View view = path.ViewAt(1, double(W) / H, 0.05, 100);
+  const core::Frustum centred = wall::GlobalFrustumFromFov(g, view.fov_y, 0.05, 100);
+  const core::Frustum off_axis{-0.03, 0.09, -0.05, 0.02, 0.05, 100};
+  for (const core::Frustum& global : {centred, off_axis}) {
+    auto whole = server::WallSoiRenderer::Create(built.soi, W, H, 1u << 20);
+    ASSERT_TRUE(whole.ok()) << whole.error().message;
+    (*whole)->SetTime(1);
+    ASSERT_TRUE((*whole)->Render(view, global).ok());
+    const image::Image canvas = (*whole)->ReadColor().value();
+    int lit = 0;
+    for (size_t k = 0; k < canvas.rgba.size(); k += 4)
+      lit += (canvas.rgba[k] | canvas.rgba[k + 1] | canvas.rgba[k + 2]) != 0;
+    EXPECT_GT(lit, W * H / 4) << "the canvas is mostly black";
+    for (int j = 0; j < g.rows; ++j)
+      for (int i = 0; i < g.columns; ++i) {
+        auto tile =
+            server::WallSoiRenderer::Create(built.soi, g.tile_width, g.tile_height, 1u << 20);
+        ASSERT_TRUE(tile.ok()) << tile.error().message;
+        const wall::TileOrigin o = wall::TileOriginBottomUp(g, i, j);
+        (*tile)->SetCanvas({global, W, H, o.x0, o.y0});
+        (*tile)->SetTime(1);
+        ASSERT_TRUE((*tile)->Render(view, wall::TileFrustum(global, g, i, j)).ok());
+        const image::Image img = (*tile)->ReadColor().value();
+        const wall::CropRect c = wall::TileCropTopDown(g, i, j);
+        int differ = 0;
+        for (int y = 0; y < c.height; ++y)
+          for (int x = 0; x < c.width; ++x)
+            differ += std::memcmp(img.at(x, y), canvas.at(c.x + x, c.y + y), 4) != 0;
+        EXPECT_EQ(differ, 0) << "tile " << i << "," << j << " of the "
+                             << (global == centred ? "centred" : "off-axis") << " canvas";
+      }
   }
 }
 
