@@ -236,6 +236,7 @@ std::string Setup(const WallServerOptions& o, int rank, int size, int ranks_on_h
     rs.window = std::move(*c);
   }
   if (!o.soi.empty()) {
+    if (o.renderer == "test") return "--soi and --renderer test exclude each other";
     auto r = WallSoiRenderer::Create(o.soi, s.width, s.height, o.render.cache_bytes);
     if (!r.ok()) return "host " + host + ": " + r.error().message;
     rs.soi = r->get();
