@@ -24,8 +24,8 @@ struct OutputView {
   // that tiles stitch to the canvas bit for bit. canvas_width 0: the view is the whole canvas.
   int canvas_width = 0, canvas_height = 0, canvas_x = 0, canvas_y = 0;
   // Planar: the canvas's off-axis window as tangents at unit distance in front of the eye
-  // (tan_left < tan_right, tan_bottom < tan_top; right and up positive), instead of the centred
-  // window of hfov with square pixels; used when tan_left < tan_right (the default is unused).
+  // (right and up positive), instead of the centred window of hfov with square pixels; used
+  // when both ranges are non-empty (off_axis(); the all-zero default is not).
   double tan_left = 0, tan_right = 0, tan_bottom = 0, tan_top = 0;
   bool off_axis() const { return tan_left < tan_right && tan_bottom < tan_top; }
 };
