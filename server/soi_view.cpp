@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -27,6 +28,20 @@ int Fail(const std::string& msg) {
 
 }  // namespace
 
+SoiSources SourcesForEye(const std::vector<soi::CutEntry>& cut, double x, double y) {
+  soi::Delaunay dt;
+  for (size_t i = 0; i < cut.size(); ++i)
+    dt.Insert(cut[i].pose.position.x, cut[i].pose.position.y, int(i));
+  SoiSources out;
+  out.location = dt.Locate(x, y);
+  out.triangle = out.location.count == 3 && !out.location.clamped;
+  for (int k = 0; k < out.location.count; ++k) {
+    const auto& e = cut[size_t(out.location.id[size_t(k)])];
+    out.sources.push_back({e.pose, e.image.get(), out.location.weight[size_t(k)]});
+  }
+  return out;
+}
+
 int RunSoiView(const SoiViewOptions& o) {
   if (o.path.empty()) return Fail("--soi needs --path PATH");
   if (o.out.empty() && !o.no_png) return Fail("--out: an output directory is required");
@@ -34,12 +49,22 @@ int RunSoiView(const SoiViewOptions& o) {
   if (!reader.ok()) return Fail(reader.error().message);
   auto path = viewer::ReadCameraPath(o.path);
   if (!path.ok()) return Fail(path.error().message);
+  (*reader)->SetReadBytesPerSecond(o.read_bytes_per_second);
   soi::CutCacheOptions co;
   co.capacity_bytes = o.cache_mb << 20;
   auto cache = soi::CutCache::Create(**reader, co);
   if (!cache.ok()) return Fail(cache.error().message);
   std::vector<double> times = path->FrameTimes(o.fps);
   if (o.max_frames > 0 && times.size() > size_t(o.max_frames)) times.resize(size_t(o.max_frames));
+  auto observer = [&](const viewer::PathKey& key, const core::Vec3d& velocity) {
+    return soi::Observer{key.position, velocity, core::Rotate(key.orientation, {0, 0, -1})};
+  };
+  // The first view loads before the clock starts, as a viewer's first frame would.
+  if (!times.empty()) {
+    (*cache)->SetObserver(observer(path->Sample(times[0]), {}));
+    if (auto s = (*cache)->Fill(); !s) return Fail(s.error().message);
+  }
+  if (!o.sync) (*cache)->Start();
   if (!o.out.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
@@ -48,26 +73,34 @@ int RunSoiView(const SoiViewOptions& o) {
   const auto& header = (*reader)->index().header;
   nlohmann::json frames = nlohmann::json::array();
   double ratio_sum = 0, ms_sum = 0;
+  size_t without_triangle = 0, late = 0;
   core::ProgressLine progress;
   core::Vec3d last = path->Sample(times.empty() ? 0 : times[0]).position;
+  const auto clock0 = std::chrono::steady_clock::now();
   for (size_t f = 0; f < times.size(); ++f) {
+    if (!o.sync) {
+      // The frame clock: the cache thread gets the real time between frames.
+      const auto due = clock0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                    std::chrono::duration<double>(times[f] - times[0]));
+      if (std::chrono::steady_clock::now() > due)
+        late += f > 0;
+      else
+        std::this_thread::sleep_until(due);
+      if (auto s = (*cache)->ThreadStatus(); !s) return Fail(s.error().message);
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const viewer::PathKey key = path->Sample(times[f]);
-    const core::Vec3d fwd = core::Rotate(key.orientation, {0, 0, -1});
-    soi::Observer obs{key.position, (key.position - last) * o.fps, fwd};
+    const soi::Observer obs = observer(key, (key.position - last) * o.fps);
+    const core::Vec3d fwd = obs.view;
     last = key.position;
     (*cache)->SetObserver(obs);
-    if (auto s = (*cache)->Update(); !s) return Fail(s.error().message);
+    if (o.sync)
+      if (auto s = (*cache)->Update(); !s) return Fail(s.error().message);
     const auto cut = (*cache)->Cut();
-    soi::Delaunay dt;
-    for (size_t i = 0; i < cut.size(); ++i)
-      dt.Insert(cut[i].pose.position.x, cut[i].pose.position.y, int(i));
-    const soi::Location loc = dt.Locate(key.position.x, key.position.y);
-    std::vector<soi::Source> src;
-    for (int k = 0; k < loc.count; ++k) {
-      const auto& e = cut[size_t(loc.id[size_t(k)])];
-      src.push_back({e.pose, e.image.get(), loc.weight[size_t(k)]});
-    }
+    const SoiSources eye = SourcesForEye(cut, key.position.x, key.position.y);
+    const soi::Location& loc = eye.location;
+    const std::vector<soi::Source>& src = eye.sources;
+    without_triangle += !eye.triangle;
     soi::OutputView view;
     view.width = o.width;
     view.height = o.height;
@@ -84,12 +117,15 @@ int RunSoiView(const SoiViewOptions& o) {
                       {"ms", ms},
                       {"images", loc.count},
                       {"clamped", loc.clamped},
+                      {"triangle", eye.triangle},
                       {"quality_ratio", ratio},
                       {"cut", cut.size()},
                       {"cached_nodes", st.cached},
                       {"cache_bytes", st.bytes},
                       {"fetched", st.fetched},
-                      {"evicted", st.evicted}});
+                      {"evicted", st.evicted},
+                      {"frames_read", st.frames_read},
+                      {"bytes_read", st.bytes_read}});
     if (!o.no_png) {
       image::Image out(img.width, img.height);
       for (size_t i = 0; i < size_t(img.width) * size_t(img.height); ++i) {
@@ -104,6 +140,9 @@ int RunSoiView(const SoiViewOptions& o) {
     progress({"rendering", f + 1, times.size(), "frames"});
   }
   progress.Finish();
+  (*cache)->Stop();
+  if (auto s = (*cache)->ThreadStatus(); !s) return Fail(s.error().message);
+  const soi::CutStats final_stats = (*cache)->Stats();
   if (!o.out.empty()) {
     std::ofstream(std::filesystem::path(o.out) / "stats.json", std::ios::trunc)
         << frames.dump(1) << "\n";
@@ -113,12 +152,18 @@ int RunSoiView(const SoiViewOptions& o) {
     std::printf("%s\n", nlohmann::json{{"soi", o.soi},
                                        {"frames", times.size()},
                                        {"mean_ms", ms_sum / n},
-                                       {"mean_quality_ratio", ratio_sum / n}}
+                                       {"mean_quality_ratio", ratio_sum / n},
+                                       {"frames_without_triangle", without_triangle},
+                                       {"late_frames", late},
+                                       {"cache", o.sync ? "sync" : "thread"},
+                                       {"bytes_read", final_stats.bytes_read}}
                             .dump()
                             .c_str());
   else
-    std::printf("pw-server: %s: %zu frames, %.1f ms a frame, mean quality ratio %.3f\n",
-                o.soi.c_str(), times.size(), ms_sum / n, ratio_sum / n);
+    std::printf(
+        "pw-server: %s: %zu frames, %.1f ms a frame, mean quality ratio %.3f, %zu without a "
+        "cached triangle, %zu late\n",
+        o.soi.c_str(), times.size(), ms_sum / n, ratio_sum / n, without_triangle, late);
   return 0;
 }
 

@@ -1,11 +1,17 @@
 // pw-server --standalone --soi SOI --path P: Sea of Images walkthrough on the cpu (docs/tools/
-// pw-server.md): per frame the cut cache follows the path's eye, the Delaunay triangle of the cut
-// around it picks three images, and they are warped through the proxy and blended into a planar
-// frame (common/soi/reconstruct.h). Frames go to OUT/frame_NNNNN.png with OUT/stats.json.
+// pw-server.md): the cut cache follows the path's eye on its own thread (or, with `sync`, one
+// update per frame on the render thread), the Delaunay triangle of the cut around the eye picks
+// three images, and they are warped through the proxy and blended into a planar frame
+// (common/soi/reconstruct.h). Frames go to OUT/frame_NNNNN.png with OUT/stats.json.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
+
+#include "soi/cut_cache.h"
+#include "soi/delaunay.h"
+#include "soi/reconstruct.h"
 
 namespace pw::server {
 
@@ -16,7 +22,23 @@ struct SoiViewOptions {
   int max_frames = 0;
   uint64_t cache_mb = 512;
   bool no_png = false, json = false;
+  // One cache update per frame on the render thread and no frame clock: frames and statistics
+  // depend on the path alone (tests); otherwise the cache thread runs and frames keep to --fps.
+  bool sync = false;
+  uint64_t read_bytes_per_second = 0;  // disk-speed emulation of the frame reads (0 = off)
 };
+
+// The images for an eye at (x, y) from a cut: the Delaunay triangle of the cut's viewpoints
+// around it with barycentric weights. `triangle` is false when the cut has no triangle around
+// the eye (fewer than 3 viewpoints, or the eye outside their hull): the sources are then the 1
+// or 2 cut images at the hull point nearest the eye (Location's clamping). The sources point
+// into `cut`, which must outlive them.
+struct SoiSources {
+  std::vector<soi::Source> sources;
+  soi::Location location;
+  bool triangle = false;
+};
+SoiSources SourcesForEye(const std::vector<soi::CutEntry>& cut, double x, double y);
 
 // Prints one-line errors "pw-server: <where>: <what>" and returns the exit code.
 int RunSoiView(const SoiViewOptions& o);

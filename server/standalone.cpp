@@ -317,6 +317,13 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
   auto* model = app.add_option("--model", o.model, "Model directory");
   app.add_option("--soi", o.soi, "Instead of --model: a Sea of Images file (cpu, --path)")
       ->excludes(model);
+  app.add_flag("--soi-sync", o.soi_sync,
+               "--soi: one cut cache update per frame on the render thread, no frame clock "
+               "(reproducible frames; default: the cache thread and real-time frames)");
+  app.add_option("--soi-read-mbps", o.soi_read_mbps,
+                 "--soi: read frames no faster than a disk of this many MB/s (0: off)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
   auto* path = app.add_option("--path", o.path, "Camera path file (docs/formats/camera-path.md)");
   auto* orbit = app.add_option("--orbit", o.orbit,
                                "Instead of --path: N frames circling the model at eye height")
@@ -409,7 +416,7 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
 int RunStandalone(const StandaloneOptions& o) {
   if (!o.soi.empty())
     return RunSoiView({o.soi, o.path, o.out, o.render.width, o.render.height, o.fps, o.max_frames,
-                       o.cache_mb, o.no_png, o.json});
+                       o.cache_mb, o.no_png, o.json, o.soi_sync, uint64_t(o.soi_read_mbps * 1e6)});
   if (o.model.empty()) return Error("--model (or --soi): a model directory is required");
   if (!o.path.empty() && o.orbit > 0) return Error("--path and --orbit exclude each other");
   if (o.window) return RunWindow(o);

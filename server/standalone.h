@@ -29,6 +29,8 @@ struct StandaloneOptions {
   bool no_png = false;    // statistics only
   bool json = false;      // one-line JSON summary on stdout
   uint64_t cache_mb = 512;
+  bool soi_sync = false;     // --soi: update the cut cache on the render thread, no frame clock
+  double soi_read_mbps = 0;  // --soi: disk-speed emulation of the frame reads, MB/s (0 = off)
   viewer::RenderSettings render;
 };
 

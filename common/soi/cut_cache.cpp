@@ -33,8 +33,8 @@ CutCache::CutCache(const SoiReader& reader, const CutCacheOptions& options)
 core::Result<std::unique_ptr<CutCache>> CutCache::Create(const SoiReader& reader,
                                                          const CutCacheOptions& options) {
   std::unique_ptr<CutCache> c(new CutCache(reader, options));
-  std::lock_guard<std::mutex> lock(c->mu_);
-  PW_TRY(c->Fetch(int(reader.index().header.root)));
+  const int root = int(reader.index().header.root);
+  PW_TRY(c->Load(root));
   return c;
 }
 
@@ -47,22 +47,35 @@ uint64_t CutCache::Cost(int node) const {
   return uint64_t(cam.width) * uint64_t(cam.height) * 3;
 }
 
-core::Status CutCache::Fetch(int node) {
+core::Status CutCache::Load(int node) {
+  // Only Update() (under update_mu_) and Create() change the cached set, so the parent and the
+  // reference of `node` stay cached while it is read and decoded without mu_.
   const auto& n = reader_.index().nodes[size_t(node)].tree;
   std::shared_ptr<const Pixels8> img;
+  uint64_t read = 0;
   if (n.kind == FrameKind::kReference) {
+    std::lock_guard<std::mutex> lock(mu_);
     img = image_[size_t(n.parent)];  // the parent is cached (ancestor closure)
   } else {
+    std::shared_ptr<const Pixels8> ref;
+    if (n.kind == FrameKind::kPredicted) {
+      std::lock_guard<std::mutex> lock(mu_);
+      ref = image_[size_t(n.reference)];
+    }
     PW_TRY_ASSIGN(auto bytes, reader_.ReadFrame(node));
-    const Pixels8* ref = nullptr;
-    if (n.kind == FrameKind::kPredicted) ref = image_[size_t(n.reference)].get();
-    PW_TRY_ASSIGN(auto decoded, reader_.DecodeFrame(node, bytes, ref));
+    read = bytes.size();
+    PW_TRY_ASSIGN(auto decoded, reader_.DecodeFrame(node, bytes, ref.get()));
     img = std::make_shared<const Pixels8>(std::move(decoded));
   }
+  std::lock_guard<std::mutex> lock(mu_);
   image_[size_t(node)] = std::move(img);
   cached_[size_t(node)] = 1;
   bytes_ += Cost(node);
   ++stats_.fetched;
+  if (n.kind != FrameKind::kReference) {
+    ++stats_.frames_read;
+    stats_.bytes_read += read;
+  }
   return core::Ok();
 }
 
@@ -108,42 +121,58 @@ std::vector<int> CutCache::EvictList() const {
   return out;
 }
 
-core::Status CutCache::Update() {
-  std::lock_guard<std::mutex> lock(mu_);
-  ++stats_.updates;
-  const Observer o = observer_;
+int CutCache::PlanFetch(const Observer& o) {
   const auto& nodes = reader_.index().nodes;
-  for (int round = 0; round < options_.max_fetches_per_update; ++round) {
-    std::vector<int> fetch = FetchList();
-    if (fetch.empty()) break;
-    std::vector<double> score(nodes.size(), 0);
-    for (int f : fetch) score[size_t(f)] = Score(f, o);
-    const int best = *std::max_element(fetch.begin(), fetch.end(), [&](int a, int b) {
-      return score[size_t(a)] < score[size_t(b)];
-    });
-    const uint64_t need = Cost(best);
-    bool ok = true;
-    while (bytes_ + need > options_.capacity_bytes) {
-      int worst = -1;
-      double worst_score = 0;
-      for (int e : EvictList()) {
-        if (e == nodes[size_t(best)].tree.parent) continue;
-        const double s = Score(e, o);
-        if (worst < 0 || s < worst_score) {
-          worst = e;
-          worst_score = s;
-        }
+  const std::vector<int> fetch = FetchList();
+  if (fetch.empty()) return -1;
+  std::vector<double> score(nodes.size(), 0);
+  for (int f : fetch) score[size_t(f)] = Score(f, o);
+  const int best = *std::max_element(fetch.begin(), fetch.end(), [&](int a, int b) {
+    return score[size_t(a)] < score[size_t(b)];
+  });
+  const uint64_t need = Cost(best);
+  while (bytes_ + need > options_.capacity_bytes) {
+    int worst = -1;
+    double worst_score = 0;
+    for (int e : EvictList()) {
+      if (e == nodes[size_t(best)].tree.parent) continue;
+      const double s = Score(e, o);
+      if (worst < 0 || s < worst_score) {
+        worst = e;
+        worst_score = s;
       }
-      if (worst < 0 || worst_score >= score[size_t(best)]) {
-        ok = false;
-        break;
-      }
-      Evict(worst);
     }
-    if (!ok) break;
-    PW_TRY(Fetch(best));
+    if (worst < 0 || worst_score >= score[size_t(best)]) return -1;
+    Evict(worst);
   }
-  stats_.bytes = bytes_;
+  return best;
+}
+
+core::Status CutCache::Update() {
+  std::lock_guard<std::mutex> updating(update_mu_);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++stats_.updates;
+  }
+  for (int round = 0; round < options_.max_fetches_per_update; ++round) {
+    if (abort_.load()) break;
+    int best = -1;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      best = PlanFetch(observer_);  // the newest observer: it may have moved during a read
+    }
+    if (best < 0) break;
+    PW_TRY(Load(best));
+  }
+  return core::Ok();
+}
+
+core::Status CutCache::Fill(int max_updates) {
+  for (int i = 0; i < max_updates; ++i) {
+    const uint64_t before = Stats().fetched;
+    PW_TRY(Update());
+    if (Stats().fetched == before) break;
+  }
   return core::Ok();
 }
 
@@ -156,16 +185,19 @@ void CutCache::Start() {
   if (thread_.joinable()) return;
   stop_ = false;
   thread_ = std::thread([this] {
-    const auto period = std::chrono::duration<double>(1.0 / std::max(1.0, options_.rate_hz));
+    const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(1.0 / std::max(1.0, options_.rate_hz)));
     std::unique_lock<std::mutex> lock(mu_);
     while (!stop_) {
+      const auto next = std::chrono::steady_clock::now() + period;
       lock.unlock();
-      if (!Update()) {
-        lock.lock();
+      core::Status s = Update();
+      lock.lock();
+      if (!s) {
+        thread_status_ = std::move(s);
         break;  // a bad record: keep what is cached
       }
-      lock.lock();
-      cv_.wait_for(lock, period, [this] { return stop_; });
+      cv_.wait_until(lock, next, [this] { return stop_; });
     }
   });
 }
@@ -175,8 +207,15 @@ void CutCache::Stop() {
     std::lock_guard<std::mutex> lock(mu_);
     stop_ = true;
   }
+  abort_ = true;  // a running update stops after its current fetch
   cv_.notify_all();
   if (thread_.joinable()) thread_.join();
+  abort_ = false;
+}
+
+core::Status CutCache::ThreadStatus() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return thread_status_;
 }
 
 std::vector<CutEntry> CutCache::Cut() const {

@@ -6,7 +6,9 @@
 // between the view direction and the direction to the box) and, while the best fetch outscores
 // the worst evictable cut node (or fits in the free space), evicts and fetches; never the parent
 // of the node being fetched. Decoding happens here, on the prefetch side. Start() runs updates on
-// a thread of its own at `rate_hz`.
+// a thread of its own at `rate_hz`; reads and decodes run without the lock that Cut(), Stats()
+// and SetObserver() take, so a slow (or throttled: SoiReader::SetReadBytesPerSecond) read never
+// stalls the render thread, and every fetch of an update re-scores from the newest observer.
 #pragma once
 
 #include <atomic>
@@ -42,6 +44,7 @@ struct CutEntry {
 
 struct CutStats {
   uint64_t updates = 0, fetched = 0, evicted = 0, bytes = 0, cached = 0;
+  uint64_t frames_read = 0, bytes_read = 0;  // coded frames read for the fetches, and their bytes
 };
 
 class CutCache {
@@ -53,8 +56,12 @@ class CutCache {
   void SetObserver(const Observer& o);
   // One re-score and fetch/evict round; the first decode error stops it and is returned.
   core::Status Update();
+  // Updates until one fetches nothing (or `max_updates`): the first load of a walk's start.
+  core::Status Fill(int max_updates = 1000);
   void Start();  // updates on the cache thread
   void Stop();
+  // The cache thread's first error (it stops there, keeping what is cached); Ok otherwise.
+  core::Status ThreadStatus() const;
   // The cut: cached nodes without a cached child, with their images.
   std::vector<CutEntry> Cut() const;
   CutStats Stats() const;
@@ -67,7 +74,10 @@ class CutCache {
 
  private:
   CutCache(const SoiReader& reader, const CutCacheOptions& options);
-  core::Status Fetch(int node);
+  // Reads and decodes a node (without mu_) and adds it to the cached set.
+  core::Status Load(int node);
+  // Picks the next fetch for `o` and makes room for it (under mu_); -1 when none is worth it.
+  int PlanFetch(const Observer& o);
   void Evict(int node);
   double Score(int node, const Observer& o) const;
   uint64_t Cost(int node) const;
@@ -82,10 +92,13 @@ class CutCache {
   uint64_t bytes_ = 0;
   CutStats stats_;
   Observer observer_;
-  mutable std::mutex mu_;
+  mutable std::mutex mu_;  // the cached set, the stats and the observer
+  std::mutex update_mu_;   // one Update() at a time (reads and decodes run under it alone)
   std::condition_variable cv_;
   std::thread thread_;
   bool stop_ = false;
+  std::atomic<bool> abort_{false};
+  core::Status thread_status_ = core::Ok();
 };
 
 }  // namespace pw::soi

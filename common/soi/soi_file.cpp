@@ -3,10 +3,12 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "core/crc32c.h"
 #include "core/file.h"
@@ -386,7 +388,24 @@ core::Result<std::vector<uint8_t>> SoiReader::ReadFrame(int node) const {
     return core::Fail(name_, ": node ", S(uint64_t(node)), ": ", s.error().message);
   if (core::Crc32c(out.data(), out.size()) != n.crc)
     return core::Fail(name_, ": node ", S(uint64_t(node)), ": frame checksum mismatch");
+  frame_bytes_read_ += out.size();
+  Throttle(out.size());
   return out;
+}
+
+void SoiReader::Throttle(uint64_t bytes) const {
+  const uint64_t rate = read_rate_.load();
+  if (rate == 0 || bytes == 0) return;
+  std::chrono::steady_clock::time_point until;
+  {
+    std::lock_guard<std::mutex> g(disk_mu_);
+    const auto now = std::chrono::steady_clock::now();
+    const auto busy = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(double(bytes) / double(rate)));
+    disk_free_ = std::max(disk_free_, now) + busy;
+    until = disk_free_;
+  }
+  std::this_thread::sleep_until(until);
 }
 
 int SoiReader::Owner(int node) const {

@@ -3,9 +3,12 @@
 // Written crash-safe (a temporary beside it, then a rename).
 #pragma once
 
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -73,6 +76,14 @@ class SoiReader {
   const Proxy& proxy() const { return proxy_; }
   // The coded bytes of a node, CRC checked. Thread-safe.
   core::Result<std::vector<uint8_t>> ReadFrame(int node) const;
+  // Disk-speed emulation (benchmarks; 0 = off): ReadFrame returns no earlier than one disk of
+  // this many bytes a second, shared by every thread reading through this reader and busy with
+  // the reads before, would have delivered the frame. A file in the page cache then reads like
+  // a disk (the pattern of cache::CacheOptions::read_bytes_per_second).
+  void SetReadBytesPerSecond(uint64_t rate) { read_rate_.store(rate); }
+  uint64_t read_bytes_per_second() const { return read_rate_.load(); }
+  // Frame bytes ReadFrame has delivered so far (all threads).
+  uint64_t frame_bytes_read() const { return frame_bytes_read_.load(); }
   // Decodes a node's image: `reference` is the decoded image of its reference node for
   // P-frames (ignored otherwise).
   core::Result<Pixels8> DecodeFrame(int node, const std::vector<uint8_t>& bytes,
@@ -86,12 +97,17 @@ class SoiReader {
   SoiReader() = default;
   static core::Result<std::unique_ptr<SoiReader>> Parse(std::unique_ptr<SoiReader> r);
   core::Status ReadAt(uint64_t offset, size_t size, uint8_t* out) const;
+  void Throttle(uint64_t bytes) const;
   std::string name_;
   std::string memory_;
   bool in_memory_ = false;
   int fd_ = -1;
   SoiIndex index_;
   Proxy proxy_;
+  std::atomic<uint64_t> read_rate_{0};
+  mutable std::atomic<uint64_t> frame_bytes_read_{0};
+  mutable std::mutex disk_mu_;  // the emulated disk's schedule
+  mutable std::chrono::steady_clock::time_point disk_free_{};
 };
 
 }  // namespace pw::soi

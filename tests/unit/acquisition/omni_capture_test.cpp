@@ -724,8 +724,8 @@ TEST(Scene, SoiOfficeIsATexturedTenSquareMetreCapture) {
 
 TEST(Scene, SoiOfficeVariantsShareTheRoom) {
   sim::Scene base = Shipped("soi-office.toml");
-  for (const char* name :
-       {"soi-office-noisy.toml", "soi-office-dense.toml", "soi-office-small.toml"}) {
+  for (const char* name : {"soi-office-noisy.toml", "soi-office-dense.toml",
+                           "soi-office-small.toml", "soi-office-512.toml"}) {
     sim::Scene v = Shipped(name);
     ASSERT_TRUE(v.has_omni) << name;
     ASSERT_EQ(v.objects.size(), base.objects.size()) << name;
@@ -754,6 +754,13 @@ TEST(Scene, SoiOfficeVariantsShareTheRoom) {
   EXPECT_TRUE(small.effects.empty());
   EXPECT_EQ(sim::CapturePath(small.omni).size(), 121u);  // 11 x 11: a 2-D set for tests
   EXPECT_EQ(small.omni.camera.width, 128);
+  sim::Scene prefetch = Shipped("soi-office-512.toml");
+  EXPECT_TRUE(prefetch.effects.empty());
+  EXPECT_EQ(sim::CapturePath(prefetch.omni).size(), 867u);  // 51 x 17 (its comment)
+  EXPECT_EQ(prefetch.omni.camera.width, 512);
+  EXPECT_EQ(prefetch.omni.camera.height, 512);
+  EXPECT_DOUBLE_EQ(prefetch.omni.step, base.omni.step);
+  EXPECT_DOUBLE_EQ(prefetch.omni.row_spacing, base.omni.row_spacing);
 }
 
 }  // namespace

@@ -7,3 +7,4 @@ pw_add_test(soi_tools_test SOURCES soi_tools_test.cpp DEPS pw::soi nlohmann_json
 add_dependencies(soi_tools_test pw-prep pw-server)
 pw_add_test(soi_reconstruct_test SOURCES reconstruct_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
 pw_add_test(soi_cut_cache_test SOURCES cut_cache_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)
+pw_add_test(soi_lru_test SOURCES lru_baseline_test.cpp DEPS pw::soi LABELS unit TIMEOUT 120)

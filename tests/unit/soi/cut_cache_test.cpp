@@ -2,36 +2,18 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
+#include <chrono>
 #include <random>
+#include <thread>
 
-#include "soi/build.h"
-#include "synthetic_room.h"
+#include "small_soi.h"
 
 namespace pw::soi {
 namespace {
 
-const OmniCamera kCam{OmniModel::kEquirectangular, 32, 16};
+const OmniCamera kCam = test::kSmallCam;
 
-std::unique_ptr<SoiReader> MakeFile(int nx, int ny) {
-  const test::Room room;
-  const auto poses = test::GridPoses(nx, ny, 1.0, 0.8, 0.1);
-  std::vector<Pixels8> images;
-  for (const auto& p : poses) images.push_back(room.Render(kCam, p));
-  SoiIndex index;
-  std::vector<std::vector<uint8_t>> frames;
-  auto s = EncodeSoi(
-      kCam, poses, [&](int v) -> core::Result<Pixels8> { return images[size_t(v)]; },
-      room.MakeProxy(), BuildOptions{}, index, frames);
-  EXPECT_TRUE(s);
-  const auto path = (std::filesystem::temp_directory_path() /
-                     ("pw_soi_cut_" + std::to_string(nx) + "x" + std::to_string(ny) + ".soi"))
-                        .string();
-  EXPECT_TRUE(WriteSoi(path, index, frames));
-  auto r = SoiReader::Open(path);
-  EXPECT_TRUE(r);
-  return std::move(r).value();
-}
+std::unique_ptr<SoiReader> MakeFile(int nx, int ny) { return test::MakeSmallSoi(nx, ny, "cut"); }
 
 TEST(CutCache, InvariantsHoldAfterEveryUpdateAlongAWalk) {
   auto reader = MakeFile(12, 10);
@@ -97,6 +79,74 @@ TEST(CutCache, RunsOnItsOwnThread) {
   (*cache)->Stop();
   EXPECT_EQ((*cache)->Stats().cached, reader->index().nodes.size());
   EXPECT_TRUE((*cache)->CheckInvariants());
+}
+
+TEST(CutCache, ThrottledReadsTakeAtLeastTheirBytesOverTheRate) {
+  auto reader = MakeFile(6, 5);
+  uint64_t total = 0;
+  for (const auto& n : reader->index().nodes) total += n.size;
+  ASSERT_GT(total, 0u);
+  // 0.2 s for the whole file: a lower bound from sleep_until, not a timing of the machine.
+  reader->SetReadBytesPerSecond(total * 5);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(reader->DecodeAll(nullptr));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(s, 0.2 - 1e-3);
+  EXPECT_EQ(reader->frame_bytes_read(), total);
+}
+
+TEST(CutCache, InvariantsHoldWhileItsThreadFetchesThrottled) {
+  auto reader = MakeFile(12, 10);
+  uint64_t total = 0;
+  for (const auto& n : reader->index().nodes) total += n.size;
+  // About 2 s to read every frame once: the thread is mid-read most of the time.
+  reader->SetReadBytesPerSecond(total / 2);
+  const uint64_t image = uint64_t(kCam.width) * kCam.height * 3;
+  CutCacheOptions o;
+  o.capacity_bytes = 20 * image;
+  o.sigma = 0.3;
+  o.rate_hz = 50;
+  o.max_fetches_per_update = 4;
+  auto cache = CutCache::Create(*reader, o);
+  ASSERT_TRUE(cache) << cache.error().message;
+  Observer obs{{1.0, 0.8, 1.5}, {0.8, 0.6, 0}, {1, 0, 0}};
+  (*cache)->SetObserver(obs);
+  (*cache)->Start();
+  for (int step = 0; step < 150; ++step) {
+    obs.position += obs.velocity * 0.01;
+    if (obs.position.x < 1.0 || obs.position.x > 2.1) obs.velocity.x = -obs.velocity.x;
+    if (obs.position.y < 0.8 || obs.position.y > 1.7) obs.velocity.y = -obs.velocity.y;
+    (*cache)->SetObserver(obs);
+    const auto inv = (*cache)->CheckInvariants();
+    ASSERT_TRUE(inv) << "step " << step << ": " << inv.error().message;
+    const auto cut = (*cache)->Cut();
+    for (const auto& e : cut) ASSERT_TRUE(e.image) << "node " << e.node;
+    EXPECT_LE((*cache)->Stats().bytes, o.capacity_bytes);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  (*cache)->Stop();
+  EXPECT_TRUE((*cache)->ThreadStatus());
+  EXPECT_TRUE((*cache)->CheckInvariants());
+  const CutStats st = (*cache)->Stats();
+  EXPECT_GT(st.fetched, 1u);
+  EXPECT_GT(st.evicted, 0u);
+  // Every frame read went through this cache (and the root's at Create).
+  EXPECT_EQ(st.bytes_read, reader->frame_bytes_read());
+  // Stop() returns with the thread gone: nothing changes afterwards.
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ((*cache)->Stats().fetched, st.fetched);
+}
+
+TEST(CutCache, FillLoadsUntilNothingIsWorthFetching) {
+  auto reader = MakeFile(6, 5);
+  CutCacheOptions o;
+  o.capacity_bytes = 1ull << 30;
+  o.max_fetches_per_update = 3;  // several updates are needed
+  auto cache = CutCache::Create(*reader, o);
+  ASSERT_TRUE(cache);
+  ASSERT_TRUE((*cache)->Fill());
+  EXPECT_EQ((*cache)->Stats().cached, reader->index().nodes.size());
+  EXPECT_GT((*cache)->Stats().updates, 1u);
 }
 
 }  // namespace
