@@ -6,6 +6,9 @@
 #include <string>
 
 namespace pw::soi {
+namespace {
+constexpr int kTrackSamples = 8;
+}  // namespace
 
 CutCache::CutCache(const SoiReader& reader, const CutCacheOptions& options)
     : reader_(reader), options_(options) {
@@ -87,16 +90,24 @@ void CutCache::Evict(int node) {
 }
 
 double CutCache::Score(int node, const Observer& o) const {
-  const core::Vec3d p = o.position + o.velocity * options_.lookahead;
+  // d: the distance from the node's box to the eye's predicted track, from its position now to
+  // p + v * lookahead (sampled), so the images around the eye now are kept while those ahead
+  // come in. phi: the angle between the view direction and the box centre seen from the eye.
   const core::Vec3d& lo = box_lo_[size_t(node)];
   const core::Vec3d& hi = box_hi_[size_t(node)];
-  core::Vec3d q;
-  for (int k = 0; k < 3; ++k) q[k] = std::clamp(p[k], lo[k], hi[k]);
-  const core::Vec3d to = (lo + hi) * 0.5 - p;
-  const double d = core::Norm(q - p);
+  const core::Vec3d step = o.velocity * (options_.lookahead / double(kTrackSamples));
+  double d = 1e300;
+  for (int i = 0; i <= kTrackSamples; ++i) {
+    const core::Vec3d p = o.position + step * double(i);
+    core::Vec3d q;
+    for (int k = 0; k < 3; ++k) q[k] = std::clamp(p[k], lo[k], hi[k]);
+    d = std::min(d, core::Norm(q - p));
+  }
+  const core::Vec3d to = (lo + hi) * 0.5 - o.position;
   const double nv = core::Norm(o.view), nt = core::Norm(to);
   const double cos_phi = (nv > 0 && nt > 1e-9) ? core::Dot(o.view, to) / (nv * nt) : 1.0;
-  return std::exp(-d / options_.sigma) * (1 + cos_phi) / 2;
+  const double w = std::clamp(options_.view_weight, 0.0, 1.0);
+  return std::exp(-d / options_.sigma) * ((1 - w) + w * (1 + cos_phi) / 2);
 }
 
 std::vector<int> CutCache::FetchList() const {

@@ -1,14 +1,15 @@
 // The cut cache of the image tree (docs/algorithms.md section 8): a set of decoded node images
 // closed under ancestors and bounded in bytes. The evict list is the cut (cached nodes without a
 // cached child, never the root); the fetch list is every uncached child of any cached node. Each
-// update re-scores both lists from the predicted observer (score = exp(-d / sigma) * (1 + cos phi)
-// / 2 at p + v * lookahead, d the distance to the box around the node's subtree, phi the angle
-// between the view direction and the direction to the box) and, while the best fetch outscores
-// the worst evictable cut node (or fits in the free space), evicts and fetches; never the parent
-// of the node being fetched. Decoding happens here, on the prefetch side. Start() runs updates on
-// a thread of its own at `rate_hz`; reads and decodes run without the lock that Cut(), Stats()
-// and SetObserver() take, so a slow (or throttled: SoiReader::SetReadBytesPerSecond) read never
-// stalls the render thread, and every fetch of an update re-scores from the newest observer.
+// update re-scores both lists from the observer (score = exp(-d / sigma) * ((1 - w) + w (1 +
+// cos phi) / 2), d the distance from the box around the node's subtree to the eye's predicted
+// track from p to p + v * lookahead, phi the angle between the view direction and the direction
+// to the box, w = view_weight) and, while the best fetch outscores the worst evictable cut node
+// (or fits in the free space), evicts and fetches; never the parent of the node being fetched.
+// Decoding happens here, on the prefetch side. Start() runs updates on a thread of its own at
+// `rate_hz`; reads and decodes run without the lock that Cut(), Stats() and SetObserver() take,
+// so a slow (or throttled: SoiReader::SetReadBytesPerSecond) read never stalls the render
+// thread, and every fetch of an update re-scores from the newest observer.
 #pragma once
 
 #include <atomic>
@@ -27,7 +28,11 @@ struct CutCacheOptions {
   uint64_t capacity_bytes = 64ull << 20;  // decoded RGB bytes of the cached images
   double sigma = 1.0;                     // metres
   double lookahead = 0.5;                 // seconds
-  double rate_hz = 20;                    // updates a second on the cache thread
+  // The share of the score that depends on the view direction: the images behind the eye still
+  // form its surrounding triangle, so they are not scored down to nothing (1: the plain
+  // (1 + cos phi) / 2 factor).
+  double view_weight = 0.5;
+  double rate_hz = 20;  // updates a second on the cache thread
   int max_fetches_per_update = 32;
 };
 

@@ -128,6 +128,18 @@ core::Status LruBaseline::LoadOne(int owner) {
   return core::Ok();
 }
 
+core::Result<bool> LruBaseline::LoadNext() {
+  std::lock_guard<std::mutex> loading(load_mu_);
+  int next = -1;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    next = NextMissing();
+  }
+  if (next < 0) return false;
+  PW_TRY(LoadOne(next));
+  return true;
+}
+
 core::Status LruBaseline::Load() {
   std::lock_guard<std::mutex> loading(load_mu_);
   for (;;) {
@@ -205,6 +217,11 @@ LruFrame LruBaseline::Use(double x, double y) {
   else
     f.ratio = best > 0 ? (used / double(k)) / (best / double(wanted.size())) : 1.0;
   return f;
+}
+
+std::vector<int> LruBaseline::Resident() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return {lru_.begin(), lru_.end()};
 }
 
 LruStats LruBaseline::Stats() const {

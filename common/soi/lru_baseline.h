@@ -57,12 +57,16 @@ class LruBaseline {
   void Request(double x, double y);
   // Loads what the newest request lacks, now; the first read or decode error is returned.
   core::Status Load();
+  // Loads the next image the newest request lacks (with its reference first when needed):
+  // false when nothing was missing. For drivers that account for each load's cost.
+  core::Result<bool> LoadNext();
   void Start();  // loads on a thread of its own as requests come
   void Stop();
   core::Status ThreadStatus() const;
   // The frame at (x, y) from what is resident now; the images it uses count as used.
   LruFrame Use(double x, double y);
   LruStats Stats() const;
+  std::vector<int> Resident() const;  // owner nodes of the images held now
   // Bytes against the resident images and the capacity, the LRU list against the resident set.
   core::Status CheckInvariants() const;
 

@@ -1,11 +1,15 @@
 // Sea of Images prefetch benchmark (paper 002, like its Table 3; tests/bench/soi_prefetch_bench.sh
-// writes docs/benchmarks-soi-prefetch.md). One SOI file, walked along a serpentine through its
-// viewpoints' box at each speed, in real time at a fixed frame rate, twice in the same run:
-//  - cut: the cut cache (common/soi/cut_cache.h) on its own thread;
-//  - lru: the on-demand LRU of the three nearest images without a tree (common/soi/lru_baseline.h)
-//    on its own loader thread;
-// both with a capacity of a fraction of the decoded data and reading through a SoiReader of
-// their own whose reads are throttled to the same disk-like rate.
+// writes docs/benchmarks-soi-prefetch.md). One SOI file, walked along a straight or serpentine
+// path through its viewpoints' box at each speed at a fixed frame rate, twice in the same run:
+//  - cut: the cut cache (common/soi/cut_cache.h);
+//  - lru: the on-demand LRU of the three nearest images without a tree (common/soi/lru_baseline.h);
+// both with a capacity of a fraction of the decoded data, reading and decoding through a SoiReader
+// of their own at the same disk-like rate.
+// Clocks: `simulated` (default) drives the cache or the baseline as one worker in simulated time,
+// each step (a cut cache update with at most one fetch, or one on-demand load) costing its thread
+// CPU time plus its bytes at the disk rate, frames ticking every 1/fps; `real` runs the cut
+// cache's thread (or the baseline's loader thread) with SoiReader's throttle while this thread
+// sleeps to the frame clock, so the machine's load shares the time.
 // Frame f: at t_f the eye moves to p(t_f) (observer or request); at t_f + 1/fps, the time a
 // renderer would take to draw it, the frame is judged from what is resident then: quality ratio
 // (mean distance to its 3 images over the mean distance to the 3 nearest of all), whether the
@@ -14,13 +18,15 @@
 //
 // Usage: soi_prefetch_bench SOI [--speeds 0.25,0.5,1.0] [--fps 30] [--read-mbps 4]
 //        [--capacity-fraction 0.1] [--sigma 0.25] [--lookahead 0.5] [--rate-hz 20]
-//        [--margin 0.15] [--rows 3] [--methods cut,lru]
+//        [--margin 0.15] [--rows 3] [--methods cut,lru] [--clock simulated|real]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -43,6 +49,7 @@ struct Args {
   double fps = 30, read_mbps = 4, capacity_fraction = 0.1, sigma = 0.25, lookahead = 0.5;
   double rate_hz = 20, margin = 0.15;
   int rows = 3;
+  bool real_clock = false;
 };
 
 std::vector<std::string> Split(const std::string& s) {
@@ -99,6 +106,12 @@ Walk MakeWalk(const SoiIndex& index, double margin, int rows) {
   for (size_t i = 1; i < w.corner.size(); ++i)
     w.at.push_back(w.at.back() + core::Norm(w.corner[i] - w.corner[i - 1]));
   return w;
+}
+
+double ThreadCpu() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
 double Mean(const std::vector<double>& v) {
@@ -164,6 +177,10 @@ int main(int argc, char** argv) {
       a.rate_hz = std::atof(next().c_str());
     } else if (k == "--margin") {
       a.margin = std::atof(next().c_str());
+    } else if (k == "--clock") {
+      const std::string c = next();
+      if (c != "real" && c != "simulated") return Die("--clock: real or simulated");
+      a.real_clock = c == "real";
     } else if (k == "--rows") {
       a.rows = std::atoi(next().c_str());
     } else if (k.size() > 1 && k[0] == '-') {
@@ -197,8 +214,6 @@ int main(int argc, char** argv) {
       const Walk walk = MakeWalk(index, a.margin, a.rows);
       const double duration = walk.length() / speed;
       const size_t frames = size_t(std::floor(duration * a.fps)) + 1;
-      r.SetReadBytesPerSecond(uint64_t(a.read_mbps * 1e6));
-
       std::unique_ptr<CutCache> cut;
       std::unique_ptr<LruBaseline> lru;
       const auto [p0, d0] = walk.Sample(0);
@@ -209,6 +224,7 @@ int main(int argc, char** argv) {
         co.sigma = a.sigma;
         co.lookahead = a.lookahead;
         co.rate_hz = a.rate_hz;
+        if (!a.real_clock) co.max_fetches_per_update = 1;  // a step is one fetch
         auto c = CutCache::Create(r, co);
         if (!c) return Die(c.error().message);
         cut = std::move(c).value();
@@ -226,58 +242,134 @@ int main(int argc, char** argv) {
       const double fill_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - fill0).count();
       const uint64_t bytes0 = r.frame_bytes_read();
-      if (cut) cut->Start();
-      if (lru) lru->Start();
 
+      // A frame judged from a snapshot: the cut's entries (cut) or the resident owners (lru).
       std::vector<double> ratio;
       size_t no_triangle = 0, not_nearest = 0, late = 0;
-      const auto clock0 = std::chrono::steady_clock::now();
-      auto due = [&](size_t f) {
-        return clock0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                            std::chrono::duration<double>(double(f) / a.fps));
-      };
-      core::Vec3d eye = p0;
-      for (size_t f = 0; f <= frames; ++f) {
-        if (std::chrono::steady_clock::now() > due(f) + std::chrono::milliseconds(5))
-          ++late;
-        else
-          std::this_thread::sleep_until(due(f));
-        if (f > 0) {
-          // Judge frame f - 1 (eye `eye`) from what is resident at the end of its period.
-          const std::vector<int> want = Nearest3(r, leaves, eye.x, eye.y);
-          if (cut) {
-            const auto entries = cut->Cut();
-            Delaunay dt;
-            std::vector<int> owners;
-            for (size_t i = 0; i < entries.size(); ++i) {
-              dt.Insert(entries[i].pose.position.x, entries[i].pose.position.y, int(i));
-              owners.push_back(r.Owner(entries[i].node));
-            }
-            const Location loc = dt.Locate(eye.x, eye.y);
-            no_triangle += loc.count < 3 || loc.clamped;
-            bool all = true;
-            for (int w : want) all &= std::find(owners.begin(), owners.end(), w) != owners.end();
-            not_nearest += !all;
-            ratio.push_back(cut->QualityRatio(eye.x, eye.y));
-          } else {
-            const LruFrame lf = lru->Use(eye.x, eye.y);
-            not_nearest += lf.missing;
-            no_triangle += lf.images.size() < 3;
-            ratio.push_back(lf.ratio);
-          }
+      auto judge = [&](const core::Vec3d& eye, const std::vector<int>& owners,
+                       const std::vector<CutEntry>* entries) {
+        const std::vector<int> want = Nearest3(r, leaves, eye.x, eye.y);
+        bool all = true;
+        for (int w : want) all &= std::find(owners.begin(), owners.end(), w) != owners.end();
+        not_nearest += !all;
+        std::vector<double> d;
+        for (int o : owners) {
+          const auto& p = index.nodes[size_t(o)].pose.position;
+          d.push_back(std::hypot(p.x - eye.x, p.y - eye.y));
         }
-        if (f == frames) break;
+        std::sort(d.begin(), d.end());
+        double used = 0, best = 0;
+        const size_t k = std::min<size_t>(3, d.size());
+        for (size_t i = 0; i < k; ++i) used += d[i];
+        for (int w : want) {
+          const auto& p = index.nodes[size_t(w)].pose.position;
+          best += std::hypot(p.x - eye.x, p.y - eye.y);
+        }
+        ratio.push_back(k == 0     ? 1e9
+                        : best > 0 ? (used / double(k)) / (best / double(want.size()))
+                                   : 1.0);
+        if (entries) {
+          Delaunay dt;
+          for (size_t i = 0; i < entries->size(); ++i)
+            dt.Insert((*entries)[i].pose.position.x, (*entries)[i].pose.position.y, int(i));
+          const Location loc = dt.Locate(eye.x, eye.y);
+          no_triangle += loc.count < 3 || loc.clamped;
+        } else {
+          no_triangle += owners.size() < 3;
+        }
+      };
+      struct Snapshot {
+        std::vector<int> owners;
+        std::vector<CutEntry> entries;
+      };
+      auto snapshot = [&]() {
+        Snapshot sn;
+        if (cut) {
+          sn.entries = cut->Cut();
+          for (const auto& e : sn.entries) sn.owners.push_back(r.Owner(e.node));
+        } else {
+          sn.owners = lru->Resident();
+        }
+        return sn;
+      };
+      auto judge_snapshot = [&](const core::Vec3d& eye, const Snapshot& sn) {
+        judge(eye, sn.owners, cut ? &sn.entries : nullptr);
+        if (lru) (void)lru->Use(eye.x, eye.y);  // the images the frame uses count as used
+      };
+      auto set_eye = [&](size_t f, core::Vec3d& eye) {
         const auto [p, dir] = walk.Sample(speed * double(f) / a.fps);
         eye = p;
         if (cut) cut->SetObserver({p, dir * speed, dir});
         if (lru) lru->Request(p.x, p.y);
+      };
+
+      double wall = 0, busy = 0;
+      core::Vec3d eye = p0;
+      if (a.real_clock) {
+        r.SetReadBytesPerSecond(uint64_t(a.read_mbps * 1e6));
+        if (cut) cut->Start();
+        if (lru) lru->Start();
+        const auto clock0 = std::chrono::steady_clock::now();
+        auto due = [&](size_t f) {
+          return clock0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(double(f) / a.fps));
+        };
+        for (size_t f = 0; f <= frames; ++f) {
+          if (std::chrono::steady_clock::now() > due(f) + std::chrono::milliseconds(5))
+            ++late;
+          else
+            std::this_thread::sleep_until(due(f));
+          // Frame f - 1 (eye `eye`) from what is resident at the end of its period.
+          if (f > 0) judge_snapshot(eye, snapshot());
+          if (f == frames) break;
+          set_eye(f, eye);
+        }
+        wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0).count();
+        if (cut) cut->Stop();
+        if (lru) lru->Stop();
+        const core::Status thread = cut ? cut->ThreadStatus() : lru->ThreadStatus();
+        if (!thread) return Die(thread.error().message);
+      } else {
+        // Simulated clock: one worker (the cache thread) whose every step costs its thread CPU
+        // time plus its bytes at the disk rate; frames tick at 1/fps. A step that ends after a
+        // tick is not seen by the frame judged at that tick.
+        const double rate = a.read_mbps * 1e6;
+        double t = 0;
+        const auto clock0 = std::chrono::steady_clock::now();
+        for (size_t f = 0; f <= frames; ++f) {
+          const double tick = double(f) / a.fps;
+          std::optional<Snapshot> before;
+          while (t < tick) {
+            Snapshot sn = snapshot();
+            const double cpu0 = ThreadCpu();
+            const uint64_t b0 = r.frame_bytes_read();
+            bool worked = false;
+            if (cut) {
+              const uint64_t n0 = cut->Stats().fetched;
+              if (auto st = cut->Update(); !st) return Die(st.error().message);
+              worked = cut->Stats().fetched != n0;
+            } else {
+              auto st = lru->LoadNext();
+              if (!st) return Die(st.error().message);
+              worked = *st;
+            }
+            const double cost = ThreadCpu() - cpu0 + double(r.frame_bytes_read() - b0) / rate;
+            busy += worked ? cost : 0;
+            if (worked) {
+              if (t + cost > tick) before = std::move(sn);
+              t += cost;
+            } else if (cut) {
+              t = std::max(t + cost, std::floor(t * a.rate_hz + 1) / a.rate_hz);
+            } else {
+              t = tick;  // idle until the next request
+            }
+          }
+          if (f > 0) judge_snapshot(eye, before ? *before : snapshot());
+          if (f == frames) break;
+          set_eye(f, eye);
+        }
+        wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0).count();
       }
-      const double wall =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0).count();
-      if (cut) cut->Stop();
-      if (lru) lru->Stop();
-      const core::Status thread = cut ? cut->ThreadStatus() : lru->ThreadStatus();
-      if (!thread) return Die(thread.error().message);
       nlohmann::json j{{"method", method},
                        {"speed", speed},
                        {"resolution", cam.width},
@@ -295,6 +387,8 @@ int main(int argc, char** argv) {
                        {"late_frames", late},
                        {"fill_s", fill_s},
                        {"wall_s", wall},
+                       {"clock", a.real_clock ? "real" : "simulated"},
+                       {"busy_s", busy},
                        {"mean_ratio", Mean(ratio)},
                        {"p95_ratio", Quantile(ratio, 0.95)},
                        {"max_ratio", Quantile(ratio, 1.0)},
