@@ -7,8 +7,11 @@
 # Environment: PW_BUILD (default build), PW_BENCH_DIR (scratch, default /tmp/pw-bench-soi-prefetch),
 # PW_BENCH_SIZES (default "256 512"), PW_BENCH_SPEEDS (default 0.25,0.5,1.0), PW_BENCH_READ_MBPS
 # (default 4), PW_BENCH_SIGMA (cut cache sigma in metres, default 0.25), PW_BENCH_FPS (default 30),
-# PW_BENCH_REUSE=1 keeps SOI files already built in PW_BENCH_DIR, PW_BENCH_OUT (default
-# docs/benchmarks-soi-prefetch.md).
+# PW_BENCH_ROWS (legs of the walk, default 1: straight), PW_BENCH_CLOCK (simulated or real,
+# default simulated),
+# PW_BENCH_REUSE=1 keeps SOI files already built in PW_BENCH_DIR, PW_BENCH_APPEND=1 adds to the
+# results already in PW_BENCH_DIR (one size at a time; the page shows them all), PW_BENCH_OUT
+# (default docs/benchmarks-soi-prefetch.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -20,6 +23,8 @@ SPEEDS=${PW_BENCH_SPEEDS:-0.25,0.5,1.0}
 MBPS=${PW_BENCH_READ_MBPS:-4}
 SIGMA=${PW_BENCH_SIGMA:-0.25}
 FPS=${PW_BENCH_FPS:-30}
+ROWS=${PW_BENCH_ROWS:-1}
+CLOCK=${PW_BENCH_CLOCK:-simulated}
 OUT=${PW_BENCH_OUT:-docs/benchmarks-soi-prefetch.md}
 SCENE=config/scenes/soi-office-512.toml
 for t in "$PREP" "$BENCH"; do
@@ -27,7 +32,7 @@ for t in "$PREP" "$BENCH"; do
 done
 mkdir -p "$WORK"
 RESULTS=$WORK/results.jsonl
-: > "$RESULTS"
+[ "${PW_BENCH_APPEND:-0}" = 1 ] || : > "$RESULTS"
 START=$(date -u '+%Y-%m-%d %H:%M UTC')
 LOAD_BEFORE=$(cut -d' ' -f1-3 /proc/loadavg)
 T0=$(date +%s)
@@ -42,14 +47,14 @@ for s in $SIZES; do
   fi
   echo "soi_prefetch_bench.sh: walks at $s x $s" >&2
   "$BENCH" "$soi" --speeds "$SPEEDS" --read-mbps "$MBPS" --sigma "$SIGMA" --fps "$FPS" \
-    >> "$RESULTS"
+    --rows "$ROWS" --clock "$CLOCK" >> "$RESULTS"
 done
 T1=$(date +%s)
 LOAD_AFTER=$(cut -d' ' -f1-3 /proc/loadavg)
 
-python3 - "$RESULTS" "$OUT" "$START" "$LOAD_BEFORE" "$LOAD_AFTER" "$((T1 - T0))" "$WORK" <<'PY'
+python3 - "$RESULTS" "$OUT" "$START" "$LOAD_BEFORE" "$LOAD_AFTER" "$((T1 - T0))" "$WORK" "$ROWS" <<'PY'
 import json, os, platform, sys
-results, out, start, load_before, load_after, run_s, work = sys.argv[1:]
+results, out, start, load_before, load_after, run_s, work, legs = sys.argv[1:]
 rows = [json.loads(l) for l in open(results) if l.strip()]
 def cpu():
     for l in open("/proc/cpuinfo"):
@@ -72,28 +77,51 @@ L.append("|---|---|")
 L.append(f"| machine | {cpu()}, {os.cpu_count()} cores, {platform.system()} {platform.release()} |")
 L.append(f"| date | {start} |")
 L.append(f"| load (1, 5, 15 min) | before {load_before}, after {load_after} |")
-L.append(f"| run time | {run_s} s (captures, builds and walks) |")
+L.append(f"| run time | {run_s} s (walks, plus any capture and build not reused) |")
+for res in sizes:
+    try:
+        b = json.load(open(f"{work}/build-{res}.json"))
+        L.append(f"| soi-build {res} | {b['seconds']['total']:.0f} s wall, {b['file_bytes'] / 1e6:.2f} MB, "
+                 f"{b['i_frames']} I + {b['p_frames']} P frames |")
+    except (OSError, KeyError, ValueError):
+        pass
 r0 = rows[0]
-L.append(f"| disk emulation | {r0['read_mbps']:g} MB/s (SoiReader::SetReadBytesPerSecond), one "
-         "emulated disk per walk, shared by the threads that read it |")
-L.append(f"| frame rate | {r0['fps']:g} frames a second of real time |")
+L.append(f"| disk emulation | {r0['read_mbps']:g} MB/s, one emulated disk per walk (about a "
+         "seek-bound hard disk: some 125 random reads a second of the ~30 KB frames of a 512 "
+         "file; SoiReader::SetReadBytesPerSecond in the real clock) |")
+clock = r0.get("clock", "simulated")
+L.append(f"| frame rate | {r0['fps']:g} frames a second of {clock} time |")
 L.append("")
 L.append("Captures: `pw-prep simulate config/scenes/soi-office-512.toml --size S` (the soi-office "
          "room, 867 viewpoints 5 cm apart along rows 9 cm apart over 2.5 x 1.5 m, exact images "
          "and poses), then `pw-prep soi-build` with its defaults. The area is smaller than "
          "soi-office's 10 m^2 so that the 512 capture builds in minutes on this machine.\n")
-L.append("Walk: a serpentine of 3 legs along x through the viewpoints' box shrunk by 0.15 m, "
-         "joined along y, looking along the motion, at constant speed, in real time: the bench "
-         "thread sleeps to the frame clock, the cache (or loader) thread runs meanwhile, and both "
-         "share the machine's cores with its other load. At each frame the eye moves and is "
-         "given to the cache (observer: position, velocity, view direction) or to the baseline "
-         "(request); the frame is judged one frame period later (the time a renderer would "
-         "take to draw it) from what is resident then. Both start from the same warm state: the "
-         "first eye's images are loaded before the clock starts. No frames are drawn (the "
-         "reconstruction's cost is measured in docs/benchmarks-soi.md).\n")
-L.append("- **cut**: the cut cache (common/soi/cut_cache.h) on its own thread at "
-         f"{r0.get('rate_hz', 20):g} updates a second, sigma {r0.get('sigma', 0):g} m, look-ahead "
-         f"{r0.get('lookahead', 0):g} s; decoding on its thread.")
+walk = "a straight walk along x through the middle of" if legs == "1" else \
+    f"a serpentine of {legs} legs along x, joined along y, through"
+L.append(f"Walk: {walk} the viewpoints' box shrunk by 0.15 m, looking along the motion, at "
+         "constant speed. At each frame the eye moves and is given to the cache (observer: "
+         "position, velocity, view direction) or to the baseline (request); the frame is judged "
+         "one frame period later (the time a renderer would take to draw it) from what is "
+         "resident then. Both start from the same warm state: the first eye's images are loaded "
+         "before the clock starts. No frames are drawn (the reconstruction's cost is measured in "
+         "docs/benchmarks-soi.md).\n")
+if clock == "simulated":
+    L.append("Clock: **simulated**. The machine is shared (see the load), so real time would "
+             "measure the other users: the cache (or the baseline's loader) runs as one worker "
+             "in simulated time, each step (one cut cache update with at most one fetch, or one "
+             "on-demand load) costing its thread CPU time (reading, decoding, scoring) plus its "
+             "coded bytes at the disk rate; frames tick every 1/fps; a step that ends after a "
+             "tick is not seen by the frame judged at that tick. This is one core doing nothing "
+             "else plus the emulated disk. *busy* is the worker's simulated time spent working "
+             "over the walk's duration.\n")
+else:
+    L.append("Clock: **real**. The cache thread (or the baseline's loader thread) runs with "
+             "SoiReader's throttle while the bench thread sleeps to the frame clock; the "
+             "machine's other load shares the time.\n")
+L.append("- **cut**: the cut cache (common/soi/cut_cache.h), sigma "
+         f"{r0.get('sigma', 0):g} m, look-ahead {r0.get('lookahead', 0):g} s, view weight 0.5; "
+         "re-scored before every fetch and, when idle, "
+         f"{r0.get('rate_hz', 20):g} times a second; decoding on the prefetch side.")
 L.append("- **lru**: the on-demand baseline (common/soi/lru_baseline.h): per frame the images of "
          "the 3 leaf viewpoints nearest the eye, no tree; misses are read and decoded on demand "
          "by its loader thread through the same throttled reader, a P-frame's I-frame first when "
@@ -117,8 +145,8 @@ for res in sizes:
              f"{any_row['decoded_bytes'] / 1e6:.1f} MB decoded; capacity "
              f"{any_row['capacity_bytes'] / 1e6:.1f} MB ({any_row['capacity_images']} images); "
              f"walk {any_row['walk_m']:.2f} m.\n")
-    L.append("| speed m/s | method | frames | mean ratio | p95 ratio | max ratio | without triangle | nearest missing | fetched | MB read | late |")
-    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    L.append("| speed m/s | method | frames | mean ratio | p95 ratio | max ratio | without triangle | nearest missing | fetched | MB read | busy | late |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for sp in speeds:
         for m in ("cut", "lru"):
             r = get(m, res, sp)
@@ -127,7 +155,8 @@ for res in sizes:
             L.append(f"| {sp:g} | {m} | {r['frames']} | {r['mean_ratio']:.3f} | "
                      f"{r['p95_ratio']:.3f} | {r['max_ratio']:.3f} | "
                      f"{r['frames_without_triangle']} | {r['frames_missing_nearest']} | "
-                     f"{r['fetched']} | {r['bytes_read'] / 1e6:.2f} | {r['late_frames']} |")
+                     f"{r['fetched']} | {r['bytes_read'] / 1e6:.2f} | "
+                     f"{r['busy_s'] / (r['walk_m'] / r['speed']):.2f} | {r['late_frames']} |")
     L.append("")
 L.append("## Against the issue's targets\n")
 def verdict(ok):
