@@ -127,7 +127,10 @@ TEST(SoiTools, BuildVerifyInfoAndOneLineErrors) {
                "/frames --fps 4 --width 80 --height 60 --json",
            kPwServer);
   ASSERT_EQ(r.rc, 0) << r.out;
-  EXPECT_EQ(nlohmann::json::parse(r.out)["frames"].get<int>(), 5);
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary["frames"].get<int>(), 5);
+  EXPECT_EQ(summary["cache"], "thread");
+  EXPECT_EQ(summary["frames_without_triangle"].get<int>(), 0);
   EXPECT_TRUE(std::filesystem::exists(dir + "/frames/frame_00004.png"));
   std::ifstream stats(dir + "/frames/stats.json");
   const auto frames = nlohmann::json::parse(stats);
@@ -135,7 +138,19 @@ TEST(SoiTools, BuildVerifyInfoAndOneLineErrors) {
   for (const auto& f : frames) {
     EXPECT_GE(f["quality_ratio"].get<double>(), 1.0);
     EXPECT_EQ(f["images"].get<int>(), 3);  // the path stays inside the viewpoints' hull
+    EXPECT_TRUE(f["triangle"].get<bool>());
   }
+  // --soi-sync: one update per frame on the render thread; a throttled disk only slows it.
+  r = Exec("--standalone --soi " + soi + " --path " + dir + "/walk.path --out " + dir +
+               "/frames-sync --fps 4 --width 80 --height 60 --no-png --soi-sync "
+               "--soi-read-mbps 50 --json",
+           kPwServer);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto sync = nlohmann::json::parse(r.out);
+  EXPECT_EQ(sync["cache"], "sync");
+  EXPECT_EQ(sync["frames"].get<int>(), 5);
+  EXPECT_EQ(sync["frames_without_triangle"].get<int>(), 0);
+  EXPECT_GT(sync["bytes_read"].get<int64_t>(), 0);
   r = Exec("--standalone --soi " + bad + " --path " + dir + "/walk.path --out " + dir + "/frames",
            kPwServer);
   EXPECT_NE(r.rc, 0);
