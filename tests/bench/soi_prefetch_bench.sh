@@ -10,8 +10,9 @@
 # PW_BENCH_ROWS (legs of the walk, default 1: straight), PW_BENCH_CLOCK (simulated or real,
 # default simulated),
 # PW_BENCH_REUSE=1 keeps SOI files already built in PW_BENCH_DIR, PW_BENCH_APPEND=1 adds to the
-# results already in PW_BENCH_DIR (one size at a time; the page shows them all), PW_BENCH_OUT
-# (default docs/benchmarks-soi-prefetch.md).
+# results already in PW_BENCH_DIR (one size at a time; the page shows them all), PW_BENCH_REAL
+# (speeds walked again on the real clock at the smallest size, default 0.25; empty: none),
+# PW_BENCH_OUT (default docs/benchmarks-soi-prefetch.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -46,16 +47,28 @@ for s in $SIZES; do
     rm -rf "$WORK/capture-$s"
   fi
   echo "soi_prefetch_bench.sh: walks at $s x $s" >&2
+  echo "{\"kind\": \"load\", \"size\": $s, \"when\": \"before\", \"date\": \"$(date -u '+%H:%M')\", \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >> "$RESULTS"
   "$BENCH" "$soi" --speeds "$SPEEDS" --read-mbps "$MBPS" --sigma "$SIGMA" --fps "$FPS" \
     --rows "$ROWS" --clock "$CLOCK" >> "$RESULTS"
+  echo "{\"kind\": \"load\", \"size\": $s, \"when\": \"after\", \"date\": \"$(date -u '+%H:%M')\", \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >> "$RESULTS"
 done
+REAL=${PW_BENCH_REAL-0.25}
+if [ -n "$REAL" ] && [ "$CLOCK" != real ]; then
+  s=$(echo $SIZES | cut -d' ' -f1)
+  echo "soi_prefetch_bench.sh: real-clock walks at $s x $s" >&2
+  "$BENCH" "$WORK/office-$s.soi" --speeds "$REAL" --read-mbps "$MBPS" --sigma "$SIGMA" \
+    --fps "$FPS" --rows "$ROWS" --clock real >> "$RESULTS"
+fi
 T1=$(date +%s)
 LOAD_AFTER=$(cut -d' ' -f1-3 /proc/loadavg)
 
 python3 - "$RESULTS" "$OUT" "$START" "$LOAD_BEFORE" "$LOAD_AFTER" "$((T1 - T0))" "$WORK" "$ROWS" <<'PY'
 import json, os, platform, sys
 results, out, start, load_before, load_after, run_s, work, legs = sys.argv[1:]
-rows = [json.loads(l) for l in open(results) if l.strip()]
+lines = [json.loads(l) for l in open(results) if l.strip()]
+loads = [r for r in lines if r.get("kind") == "load"]
+real_rows = [r for r in lines if "method" in r and r.get("clock") == "real"]
+rows = [r for r in lines if "method" in r and r.get("clock") != "real"]
 def cpu():
     for l in open("/proc/cpuinfo"):
         if l.startswith("model name"):
@@ -140,6 +153,11 @@ L.append("- fetched: images decoded during the walk (lru: wanted + reference I-f
 for res in sizes:
     any_row = next(r for r in rows if r["resolution"] == res)
     L.append(f"## {res} x {res}\n")
+    for ld in loads:
+        if ld["size"] == res:
+            L.append(f"- load {ld['when']} these walks ({ld['date']} UTC): {ld['load']}")
+    if any(ld["size"] == res for ld in loads):
+        L.append("")
     L.append(f"{any_row['leaves']} viewpoints, {any_row['coded_frames']} coded frames, "
              f"{any_row['coded_bytes'] / 1e6:.2f} MB coded, "
              f"{any_row['decoded_bytes'] / 1e6:.1f} MB decoded; capacity "
@@ -161,6 +179,14 @@ for res in sizes:
 L.append("## Against the issue's targets\n")
 def verdict(ok):
     return "met" if ok else "NOT met"
+def trend(seq):
+    if all(b > a + 5e-4 for a, b in zip(seq, seq[1:])):
+        return "yes"
+    if all(abs(b - a) <= 5e-4 for a, b in zip(seq, seq[1:])):
+        return "no, flat"
+    if all(b >= a - 5e-4 for a, b in zip(seq, seq[1:])):
+        return "not decreasing, not strictly rising"
+    return "no"
 c = get("cut", 256, 0.25)
 if c:
     L.append(f"- cut, 0.25 m/s, 256: mean ratio {c['mean_ratio']:.3f} (target <= 1.10, paper "
@@ -174,17 +200,15 @@ for res in sizes:
     seq = [get("cut", res, sp) for sp in speeds]
     seq = [r["mean_ratio"] for r in seq if r]
     if len(seq) > 1:
-        rising = all(b >= a for a, b in zip(seq, seq[1:]))
         L.append(f"- cut at {res}: mean ratio by speed " + ", ".join(f"{v:.3f}" for v in seq) +
-                 f" (rising with speed: {'yes' if rising else 'no'}).")
+                 f" (rising with speed: {trend(seq)}).")
 for sp in speeds:
     seq = [get("cut", res, sp) for res in sizes]
     seq = [r["mean_ratio"] for r in seq if r]
     if len(seq) > 1:
-        rising = all(b >= a for a, b in zip(seq, seq[1:]))
         L.append(f"- cut at {sp:g} m/s: mean ratio by resolution " +
                  ", ".join(f"{v:.3f}" for v in seq) +
-                 f" (rising with resolution: {'yes' if rising else 'no'}).")
+                 f" (rising with resolution: {trend(seq)}).")
 worse = []
 for res in sizes:
     for sp in speeds:
@@ -197,6 +221,20 @@ if worse:
              f"{sum(worse)} of {len(worse)} speed x resolution cells.")
 L.append("- 1024 x 1024: not run (its capture and build do not fit this machine's time budget).")
 L.append("- No plot: the machine has no plotting library.")
+if real_rows:
+    L.append("\n## The same walk on the real clock (this machine, with its load)\n")
+    L.append("The cut cache on its own thread, the baseline's loader on its own, SoiReader's "
+             "throttle at the same rate; the bench thread sleeps to the frame clock. The load "
+             "above shares the two cores, so these rows measure this machine at this moment, "
+             "not the method.\n")
+    L.append("| size | speed m/s | method | frames | mean ratio | p95 ratio | without triangle | nearest missing | fetched | MB read | late |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in real_rows:
+        L.append(f"| {r['resolution']} | {r['speed']:g} | {r['method']} | {r['frames']} | "
+                 f"{r['mean_ratio']:.3f} | {r['p95_ratio']:.3f} | "
+                 f"{r['frames_without_triangle']} | {r['frames_missing_nearest']} | "
+                 f"{r['fetched']} | {r['bytes_read'] / 1e6:.2f} | {r['late_frames']} |")
+    L.append("")
 open(out, "w").write("\n".join(L) + "\n")
 print(f"soi_prefetch_bench.sh: wrote {out}", file=sys.stderr)
 PY
