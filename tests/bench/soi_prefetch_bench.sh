@@ -126,7 +126,8 @@ if clock == "simulated":
              "coded bytes at the disk rate; frames tick every 1/fps; a step that ends after a "
              "tick is not seen by the frame judged at that tick. This is one core doing nothing "
              "else plus the emulated disk. *busy* is the worker's simulated time spent working "
-             "over the walk's duration.\n")
+             "over the walk's duration. The CPU times are measured, so the counts vary from run "
+             "to run, most where the worker is saturated (busy about 1).\n")
 else:
     L.append("Clock: **real**. The cache thread (or the baseline's loader thread) runs with "
              "SoiReader's throttle while the bench thread sleeps to the frame clock; the "
