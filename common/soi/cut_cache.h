@@ -1,12 +1,15 @@
 // The cut cache of the image tree (docs/algorithms.md section 8): a set of decoded node images
 // closed under ancestors and bounded in bytes. The evict list is the cut (cached nodes without a
 // cached child, never the root); the fetch list is every uncached child of any cached node. Each
-// update re-scores both lists from the predicted observer (score = exp(-d / sigma) * (1 + cos phi)
-// / 2 at p + v * lookahead, d the distance to the box around the node's subtree, phi the angle
-// between the view direction and the direction to the box) and, while the best fetch outscores
-// the worst evictable cut node (or fits in the free space), evicts and fetches; never the parent
-// of the node being fetched. Decoding happens here, on the prefetch side. Start() runs updates on
-// a thread of its own at `rate_hz`.
+// update re-scores both lists from the observer (score = exp(-d / sigma) * ((1 - w) + w (1 +
+// cos phi) / 2), d the distance from the box around the node's subtree to the eye's predicted
+// track from p to p + v * lookahead, phi the angle between the view direction and the direction
+// to the box, w = view_weight) and, while the best fetch outscores the worst evictable cut node
+// (or fits in the free space), evicts and fetches; never the parent of the node being fetched.
+// Decoding happens here, on the prefetch side. Start() runs updates on a thread of its own at
+// `rate_hz`; reads and decodes run without the lock that Cut(), Stats() and SetObserver() take,
+// so a slow (or throttled: SoiReader::SetReadBytesPerSecond) read never stalls the render
+// thread, and every fetch of an update re-scores from the newest observer.
 #pragma once
 
 #include <atomic>
@@ -25,7 +28,11 @@ struct CutCacheOptions {
   uint64_t capacity_bytes = 64ull << 20;  // decoded RGB bytes of the cached images
   double sigma = 1.0;                     // metres
   double lookahead = 0.5;                 // seconds
-  double rate_hz = 20;                    // updates a second on the cache thread
+  // The share of the score that depends on the view direction: the images behind the eye still
+  // form its surrounding triangle, so they are not scored down to nothing (1: the plain
+  // (1 + cos phi) / 2 factor).
+  double view_weight = 0.5;
+  double rate_hz = 20;  // updates a second on the cache thread
   int max_fetches_per_update = 32;
 };
 
@@ -42,6 +49,7 @@ struct CutEntry {
 
 struct CutStats {
   uint64_t updates = 0, fetched = 0, evicted = 0, bytes = 0, cached = 0;
+  uint64_t frames_read = 0, bytes_read = 0;  // coded frames read for the fetches, and their bytes
 };
 
 class CutCache {
@@ -53,8 +61,12 @@ class CutCache {
   void SetObserver(const Observer& o);
   // One re-score and fetch/evict round; the first decode error stops it and is returned.
   core::Status Update();
+  // Updates until one fetches nothing (or `max_updates`): the first load of a walk's start.
+  core::Status Fill(int max_updates = 1000);
   void Start();  // updates on the cache thread
   void Stop();
+  // The cache thread's first error (it stops there, keeping what is cached); Ok otherwise.
+  core::Status ThreadStatus() const;
   // The cut: cached nodes without a cached child, with their images.
   std::vector<CutEntry> Cut() const;
   CutStats Stats() const;
@@ -67,7 +79,10 @@ class CutCache {
 
  private:
   CutCache(const SoiReader& reader, const CutCacheOptions& options);
-  core::Status Fetch(int node);
+  // Reads and decodes a node (without mu_) and adds it to the cached set.
+  core::Status Load(int node);
+  // Picks the next fetch for `o` and makes room for it (under mu_); -1 when none is worth it.
+  int PlanFetch(const Observer& o);
   void Evict(int node);
   double Score(int node, const Observer& o) const;
   uint64_t Cost(int node) const;
@@ -82,10 +97,13 @@ class CutCache {
   uint64_t bytes_ = 0;
   CutStats stats_;
   Observer observer_;
-  mutable std::mutex mu_;
+  mutable std::mutex mu_;  // the cached set, the stats and the observer
+  std::mutex update_mu_;   // one Update() at a time (reads and decodes run under it alone)
   std::condition_variable cv_;
   std::thread thread_;
   bool stop_ = false;
+  std::atomic<bool> abort_{false};
+  core::Status thread_status_ = core::Ok();
 };
 
 }  // namespace pw::soi
