@@ -16,6 +16,7 @@
 #include "soi/cut_cache.h"
 #include "soi/delaunay.h"
 #include "soi/reconstruct.h"
+#include "soi/sources.h"
 #include "viewer/camera_path.h"
 
 namespace pw::server {
@@ -27,20 +28,6 @@ int Fail(const std::string& msg) {
 }
 
 }  // namespace
-
-SoiSources SourcesForEye(const std::vector<soi::CutEntry>& cut, double x, double y) {
-  soi::Delaunay dt;
-  for (size_t i = 0; i < cut.size(); ++i)
-    dt.Insert(cut[i].pose.position.x, cut[i].pose.position.y, int(i));
-  SoiSources out;
-  out.location = dt.Locate(x, y);
-  out.triangle = out.location.count == 3 && !out.location.clamped;
-  for (int k = 0; k < out.location.count; ++k) {
-    const auto& e = cut[size_t(out.location.id[size_t(k)])];
-    out.sources.push_back({e.pose, e.image.get(), out.location.weight[size_t(k)]});
-  }
-  return out;
-}
 
 int RunSoiView(const SoiViewOptions& o) {
   if (o.path.empty()) return Fail("--soi needs --path PATH");
@@ -56,12 +43,15 @@ int RunSoiView(const SoiViewOptions& o) {
   if (!cache.ok()) return Fail(cache.error().message);
   std::vector<double> times = path->FrameTimes(o.fps);
   if (o.max_frames > 0 && times.size() > size_t(o.max_frames)) times.resize(size_t(o.max_frames));
-  auto observer = [&](const viewer::PathKey& key, const core::Vec3d& velocity) {
-    return soi::Observer{key.position, velocity, core::Rotate(key.orientation, {0, 0, -1})};
+  auto observer = [](const viewer::PathKey& key, const core::Vec3d& previous, double dt) {
+    return soi::PredictObserver(key.position, core::Rotate(key.orientation, {0, 0, -1}), previous,
+                                dt);
   };
+  const int threads =
+      o.threads > 0 ? o.threads : std::max(1, int(std::thread::hardware_concurrency()));
   // The first view loads before the clock starts, as a viewer's first frame would.
   if (!times.empty()) {
-    (*cache)->SetObserver(observer(path->Sample(times[0]), {}));
+    (*cache)->SetObserver(observer(path->Sample(times[0]), {}, 0));
     if (auto s = (*cache)->Fill(); !s) return Fail(s.error().message);
   }
   if (!o.sync) (*cache)->Start();
@@ -90,23 +80,24 @@ int RunSoiView(const SoiViewOptions& o) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     const viewer::PathKey key = path->Sample(times[f]);
-    const soi::Observer obs = observer(key, (key.position - last) * o.fps);
-    const core::Vec3d fwd = obs.view;
+    const soi::Observer obs = observer(key, last, 1.0 / o.fps);
     last = key.position;
     (*cache)->SetObserver(obs);
     if (o.sync)
       if (auto s = (*cache)->Update(); !s) return Fail(s.error().message);
-    const auto cut = (*cache)->Cut();
-    const SoiSources eye = SourcesForEye(cut, key.position.x, key.position.y);
+    const soi::EyeSources eye = soi::SourcesAtEye((*cache)->Cut(), key.position.x, key.position.y);
     const soi::Location& loc = eye.location;
-    const std::vector<soi::Source>& src = eye.sources;
-    without_triangle += !eye.triangle;
+    // Fewer than 3 cut viewpoints, or the eye outside their hull: the 1 or 2 images at the hull
+    // point nearest the eye (Location's clamping).
+    const bool triangle = loc.count == 3 && !loc.clamped;
+    without_triangle += !triangle;
     soi::OutputView view;
     view.width = o.width;
     view.height = o.height;
     view.hfov = 2 * std::atan(std::tan(0.5 * key.fov_y) * double(o.width) / double(o.height));
-    view.pose = {key.position, std::atan2(fwd.y, fwd.x)};
-    const soi::Pixels8 img = soi::Reconstruct(header.camera, (*reader)->proxy(), view, src);
+    view.pose = soi::EyePose({key.position, key.orientation});
+    const soi::Pixels8 img = soi::Reconstruct(header.camera, (*reader)->proxy(), view, eye.sources,
+                                              {.threads = threads});
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const double ratio = (*cache)->QualityRatio(key.position.x, key.position.y);
@@ -117,9 +108,9 @@ int RunSoiView(const SoiViewOptions& o) {
                       {"ms", ms},
                       {"images", loc.count},
                       {"clamped", loc.clamped},
-                      {"triangle", eye.triangle},
+                      {"triangle", triangle},
                       {"quality_ratio", ratio},
-                      {"cut", cut.size()},
+                      {"cut", eye.cut.size()},
                       {"cached_nodes", st.cached},
                       {"cache_bytes", st.bytes},
                       {"fetched", st.fetched},

@@ -9,10 +9,6 @@
 #include <string>
 #include <vector>
 
-#include "soi/cut_cache.h"
-#include "soi/delaunay.h"
-#include "soi/reconstruct.h"
-
 namespace pw::server {
 
 struct SoiViewOptions {
@@ -26,19 +22,8 @@ struct SoiViewOptions {
   // depend on the path alone (tests); otherwise the cache thread runs and frames keep to --fps.
   bool sync = false;
   uint64_t read_bytes_per_second = 0;  // disk-speed emulation of the frame reads (0 = off)
+  int threads = 0;                     // reconstruction threads (0: the machine's cores)
 };
-
-// The images for an eye at (x, y) from a cut: the Delaunay triangle of the cut's viewpoints
-// around it with barycentric weights. `triangle` is false when the cut has no triangle around
-// the eye (fewer than 3 viewpoints, or the eye outside their hull): the sources are then the 1
-// or 2 cut images at the hull point nearest the eye (Location's clamping). The sources point
-// into `cut`, which must outlive them.
-struct SoiSources {
-  std::vector<soi::Source> sources;
-  soi::Location location;
-  bool triangle = false;
-};
-SoiSources SourcesForEye(const std::vector<soi::CutEntry>& cut, double x, double y);
 
 // Prints one-line errors "pw-server: <where>: <what>" and returns the exit code.
 int RunSoiView(const SoiViewOptions& o);

@@ -416,7 +416,8 @@ void AddStandaloneOptions(CLI::App& app, StandaloneOptions& o) {
 int RunStandalone(const StandaloneOptions& o) {
   if (!o.soi.empty())
     return RunSoiView({o.soi, o.path, o.out, o.render.width, o.render.height, o.fps, o.max_frames,
-                       o.cache_mb, o.no_png, o.json, o.soi_sync, uint64_t(o.soi_read_mbps * 1e6)});
+                       o.cache_mb, o.no_png, o.json, o.soi_sync, uint64_t(o.soi_read_mbps * 1e6),
+                       o.render.cpu_threads});
   if (o.model.empty()) return Error("--model (or --soi): a model directory is required");
   if (!o.path.empty() && o.orbit > 0) return Error("--path and --orbit exclude each other");
   if (o.window) return RunWindow(o);

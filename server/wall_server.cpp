@@ -237,7 +237,7 @@ std::string Setup(const WallServerOptions& o, int rank, int size, int ranks_on_h
   }
   if (!o.soi.empty()) {
     if (o.renderer == "test") return "--soi and --renderer test exclude each other";
-    auto r = WallSoiRenderer::Create(o.soi, s.width, s.height, o.render.cache_bytes);
+    auto r = WallSoiRenderer::Create(o.soi, s.width, s.height, o.render.cache_bytes, s.cpu_threads);
     if (!r.ok()) return "host " + host + ": " + r.error().message;
     rs.soi = r->get();
     rs.renderer = std::move(*r);

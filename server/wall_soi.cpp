@@ -1,5 +1,6 @@
 #include "server/wall_soi.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <utility>
@@ -47,6 +48,7 @@ struct WallSoiRenderer::Impl {
   image::Image image;
   WallSoiFrame frame;
   uint64_t frames = 0;
+  int threads = 1;
 };
 
 WallSoiRenderer::WallSoiRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -54,7 +56,8 @@ WallSoiRenderer::~WallSoiRenderer() = default;
 
 core::Result<std::unique_ptr<WallSoiRenderer>> WallSoiRenderer::Create(const std::string& soi,
                                                                        int width, int height,
-                                                                       uint64_t cache_bytes) {
+                                                                       uint64_t cache_bytes,
+                                                                       int threads) {
   auto impl = std::make_unique<Impl>();
   PW_TRY_ASSIGN(impl->reader, soi::SoiReader::Open(soi));
   soi::CutCacheOptions co;
@@ -62,6 +65,7 @@ core::Result<std::unique_ptr<WallSoiRenderer>> WallSoiRenderer::Create(const std
   PW_TRY_ASSIGN(impl->cache, soi::CutCache::Create(*impl->reader, co));
   impl->width = width;
   impl->height = height;
+  impl->threads = std::max(1, threads);
   impl->image = image::Image(width, height);
   return std::unique_ptr<WallSoiRenderer>(new WallSoiRenderer(std::move(impl)));
 }
@@ -105,8 +109,8 @@ core::Result<viewer::FrameStats> WallSoiRenderer::Render(const core::View& view,
   } else {
     SetWindow(ov, tile, view, m.width, m.height);
   }
-  const soi::Pixels8 px =
-      soi::Reconstruct(m.reader->index().header.camera, m.reader->proxy(), ov, src.sources);
+  const soi::Pixels8 px = soi::Reconstruct(m.reader->index().header.camera, m.reader->proxy(), ov,
+                                           src.sources, {.threads = m.threads});
   if (px.width != m.width || px.height != m.height)
     return core::Fail("soi: reconstruction of ", std::to_string(px.width), "x",
                       std::to_string(px.height), " pixels for a ", std::to_string(m.width), "x",

@@ -29,9 +29,10 @@ struct WallSoiFrame {
 class WallSoiRenderer : public viewer::FrameRenderer {
  public:
   // Opens `soi` (errors name the file) for tiles of width x height with a cut cache of
-  // `cache_bytes` of decoded images.
+  // `cache_bytes` of decoded images, reconstructing on `threads` threads.
   static core::Result<std::unique_ptr<WallSoiRenderer>> Create(const std::string& soi, int width,
-                                                               int height, uint64_t cache_bytes);
+                                                               int height, uint64_t cache_bytes,
+                                                               int threads = 1);
   ~WallSoiRenderer() override;
 
   // The tile: `tile` is ignored in favour of the canvas placement (the tile's pixels are the

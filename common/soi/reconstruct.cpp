@@ -223,23 +223,25 @@ void FillCell(const Mapper& mp, const Mapped* corner, unsigned use, int cx0, int
 }
 
 // Cell rows [row0, row1) of the grid: vertices at multiples of `cell`, plus the last pixel.
-void RenderBand(const Mapper& mp, const Proxy& proxy, const std::vector<int>& gx,
-                const std::vector<int>& gy, size_t row0, size_t row1, double tolerance,
-                Pixels8& out, ReconstructStats& stats) {
+void RenderBand(const Mapper& mp, const Proxy& proxy, const GridAxis& ax_x, const GridAxis& ax_y,
+                size_t row0, size_t row1, double tolerance, Pixels8& out, ReconstructStats& stats) {
   using Clock = std::chrono::steady_clock;
+  const std::vector<int>& gx = ax_x.line;
+  const std::vector<int>& gy = ax_y.line;
   std::vector<Mapped> top(gx.size()), bottom(gx.size());
   auto t0 = Clock::now();
   for (size_t i = 0; i < gx.size(); ++i) top[i] = mp.Map(gx[i], gy[row0]);
   for (size_t r = row0; r < row1; ++r) {
     const int y0 = gy[r], y1 = gy[r + 1];
     for (size_t i = 0; i < gx.size(); ++i) bottom[i] = mp.Map(gx[i], y1);
-    // The last cell row also owns the bottom pixel row.
-    const int ye = r + 2 == gy.size() ? y1 + 1 : y1;
+    const auto [ya, ye] = ax_y.fill[r];
     for (size_t c = 0; c + 1 < gx.size(); ++c) {
       const int x0 = gx[c], x1 = gx[c + 1];
-      const int xe = c + 2 == gx.size() ? x1 + 1 : x1;
+      const auto [xa, xe] = ax_x.fill[c];
+      if (xa >= xe || ya >= ye) continue;
       const Mapped corner[4] = {top[c], top[c + 1], bottom[c], bottom[c + 1]};
-      const int mx = (x0 + x1) / 2, my = (y0 + y1) / 2;
+      // Offsets from the cell's corner, the same in a tile as in its canvas.
+      const int mx = x0 + (x1 - x0) / 2, my = y0 + (y1 - y0) / 2;
       unsigned use = 0;
       bool fast = mp.count() <= size_t(kMaxFastSources) && x1 - x0 >= 2 && y1 - y0 >= 2;
       if (fast) {
@@ -251,15 +253,15 @@ void RenderBand(const Mapper& mp, const Proxy& proxy, const std::vector<int>& gx
       stats.grid_seconds += Seconds(t0, t1);
       ++stats.cells;
       if (fast) {
-        FillCell(mp, corner, use, x0, y0, x1, y1, x0, xe, y0, ye, out);
+        FillCell(mp, corner, use, x0, y0, x1, y1, xa, xe, ya, ye, out);
         ++stats.interpolated_cells;
         t0 = Clock::now();
         stats.interpolated_seconds += Seconds(t1, t0);
         continue;
       }
-      stats.exact_pixels += uint64_t(xe - x0) * uint64_t(ye - y0);
-      for (int y = y0; y < ye; ++y)
-        for (int x = x0; x < xe; ++x)
+      stats.exact_pixels += uint64_t(xe - xa) * uint64_t(ye - ya);
+      for (int y = ya; y < ye; ++y)
+        for (int x = xa; x < xe; ++x)
           BlendMapped(mp, mp.Map(x, y), &out.data[(size_t(y) * size_t(out.width) + size_t(x)) * 3]);
       t0 = Clock::now();
       stats.exact_seconds += Seconds(t1, t0);
@@ -300,11 +302,35 @@ void RenderExact(const OmniCamera& cam, const Proxy& proxy, const OutputView& vi
     }
 }
 
-std::vector<int> GridLines(int n, int cell) {
-  std::vector<int> g;
-  for (int i = 0; i < n - 1; i += cell) g.push_back(i);
-  g.push_back(n - 1);
-  if (g.size() == 1) g.push_back(n - 1);  // a one-pixel-wide image: one degenerate cell
+// Grid lines along one axis of a view that is the pixels [offset, offset + n) of a canvas of
+// `canvas` pixels: every multiple of `cell` and the canvas's last pixel, in the view's
+// coordinates, from the last line at or before the view's first pixel to the first at or after
+// its last. Lines outside the view are mapped too, so a tile's cells are the canvas's cells and
+// tiles stitch to the canvas bit for bit. Cell i fills the view's pixels [fill[i].first,
+// fill[i].second): its left line up to its right line, which only the canvas's last cell owns.
+struct GridAxis {
+  std::vector<int> line;
+  std::vector<std::pair<int, int>> fill;
+};
+
+GridAxis GridLines(int offset, int n, int canvas, int cell) {
+  GridAxis g;
+  const int last = canvas - 1;
+  for (int c = offset / cell * cell;; c += cell) {  // from the last multiple at or before offset
+    if (c >= last) {
+      g.line.push_back(last);
+      break;
+    }
+    g.line.push_back(c);
+    if (g.line.size() >= 2 && c >= offset + n - 1) break;
+  }
+  if (g.line.size() == 1) g.line.push_back(last);  // a one-pixel canvas: one degenerate cell
+  for (size_t i = 0; i + 1 < g.line.size(); ++i) {
+    const int a = std::max(g.line[i], offset);
+    const int b = std::min(g.line[i + 1] == last ? last + 1 : g.line[i + 1], offset + n);
+    g.fill.push_back({a - offset, b - offset});
+  }
+  for (int& l : g.line) l -= offset;
   return g;
 }
 
@@ -338,8 +364,16 @@ Pixels8 Reconstruct(const OmniCamera& cam, const Proxy& proxy, const OutputView&
     band(0);
   } else {
     const int cell = options.cell;
-    const std::vector<int> gx = GridLines(w, cell), gy = GridLines(h, cell);
-    const size_t rows = gy.size() - 1;
+    // A wall tile's grid is its canvas's (OutputView::canvas_*), so that tiles stitch exactly.
+    const bool part = view.kind != OutputView::Kind::kOmni && view.canvas_width > 0 &&
+                      view.canvas_height > 0 && view.canvas_x >= 0 && view.canvas_y >= 0 &&
+                      view.canvas_x + w <= view.canvas_width &&
+                      view.canvas_y + h <= view.canvas_height;
+    const GridAxis gx =
+        part ? GridLines(view.canvas_x, w, view.canvas_width, cell) : GridLines(0, w, w, cell);
+    const GridAxis gy =
+        part ? GridLines(view.canvas_y, h, view.canvas_height, cell) : GridLines(0, h, h, cell);
+    const size_t rows = gy.line.size() - 1;
     auto band = [&](int t) {
       const size_t r0 = rows * size_t(t) / size_t(threads),
                    r1 = rows * size_t(t + 1) / size_t(threads);

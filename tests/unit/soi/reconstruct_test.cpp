@@ -164,6 +164,44 @@ TEST(Reconstruct, ThreadsGiveTheSameImageAsOneThread) {
   }
 }
 
+TEST(Reconstruct, GridTilesStitchToTheCanvasBitForBit) {
+  const GridCase g;
+  OutputView canvas;
+  canvas.width = 101;
+  canvas.height = 75;
+  canvas.pose = {{2.0, 1.45, 1.5}, 0.6};  // a room corner in view: some cells fall back
+  ReconstructStats st;
+  const Pixels8 whole = Reconstruct(g.cam, g.proxy, canvas, g.src, {}, &st);
+  ASSERT_GT(st.interpolated_cells, 0u);
+  ASSERT_LT(st.interpolated_cells, st.cells);
+  // Tiles at offsets that are not multiples of the cell, a one-pixel column and row, the corner
+  // pixel, and a tile that leaves bezel pixels of the canvas uncovered.
+  struct Tile {
+    int x, y, w, h;
+  };
+  for (const Tile t :
+       {Tile{0, 0, 37, 30}, Tile{37, 0, 24, 30}, Tile{61, 30, 40, 45}, Tile{50, 0, 1, 75},
+        Tile{0, 74, 101, 1}, Tile{100, 74, 1, 1}, Tile{9, 13, 17, 5}}) {
+    OutputView tile = canvas;
+    tile.width = t.w;
+    tile.height = t.h;
+    tile.canvas_width = canvas.width;
+    tile.canvas_height = canvas.height;
+    tile.canvas_x = t.x;
+    tile.canvas_y = t.y;
+    const Pixels8 part = Reconstruct(g.cam, g.proxy, tile, g.src);
+    int differ = 0;
+    for (int y = 0; y < t.h; ++y)
+      for (int x = 0; x < t.w; ++x)
+        for (int c = 0; c < 3; ++c)
+          differ +=
+              part.data[(size_t(y) * size_t(t.w) + size_t(x)) * 3 + size_t(c)] !=
+              whole
+                  .data[(size_t(y + t.y) * size_t(canvas.width) + size_t(x + t.x)) * 3 + size_t(c)];
+    EXPECT_EQ(differ, 0) << "tile at " << t.x << "," << t.y << " size " << t.w << "x" << t.h;
+  }
+}
+
 TEST(Reconstruct, TinyAndEmptyOutputsAndNoSources) {
   const GridCase g;
   OutputView view;
