@@ -84,15 +84,18 @@ core::Result<viewer::FrameStats> WallSoiRenderer::Render(const core::View& view,
   Impl& m = *impl_;
   const auto t0 = std::chrono::steady_clock::now();
   // The cut cache steps once per frame from the broadcast view and frame time alone, so that
-  // every rank's cache takes the same decisions.
+  // every rank's cache takes the same decisions; before the first frame it loads for the first
+  // eye until nothing more is worth fetching, as the standalone walkthrough does.
   const soi::Pose eye = soi::EyePose(view);
   const core::Vec3d forward = core::Rotate(view.orientation, {0, 0, -1});
   const double dt = m.has_last && m.has_time ? m.time - m.last_time : 0;
   m.cache->SetObserver(
       soi::PredictObserver(eye.position, forward, m.has_last ? m.last_eye : eye.position, dt));
+  const bool first = !m.has_last;
   m.last_eye = eye.position;
   m.last_time = m.time;
   m.has_last = true;
+  if (first) PW_TRY(m.cache->Fill());
   PW_TRY(m.cache->Update());
   const soi::EyeSources src = soi::SourcesAtEye(m.cache->Cut(), eye.position.x, eye.position.y);
 

@@ -222,6 +222,38 @@ void FillCell(const Mapper& mp, const Mapped* corner, unsigned use, int cx0, int
   }
 }
 
+// Grid lines along one axis of a view that is the pixels [offset, offset + n) of a canvas of
+// `canvas` pixels: every multiple of `cell` and the canvas's last pixel, in the view's
+// coordinates, from the last line at or before the view's first pixel to the first at or after
+// its last. Lines outside the view are mapped too, so a tile's cells are the canvas's cells and
+// tiles stitch to the canvas bit for bit. Cell i fills the view's pixels [fill[i].first,
+// fill[i].second): its left line up to its right line, which only the canvas's last cell owns.
+struct GridAxis {
+  std::vector<int> line;
+  std::vector<std::pair<int, int>> fill;
+};
+
+GridAxis GridLines(int offset, int n, int canvas, int cell) {
+  GridAxis g;
+  const int last = canvas - 1;
+  for (int c = offset / cell * cell;; c += cell) {  // from the last multiple at or before offset
+    if (c >= last) {
+      g.line.push_back(last);
+      break;
+    }
+    g.line.push_back(c);
+    if (g.line.size() >= 2 && c >= offset + n - 1) break;
+  }
+  if (g.line.size() == 1) g.line.push_back(last);  // a one-pixel canvas: one degenerate cell
+  for (size_t i = 0; i + 1 < g.line.size(); ++i) {
+    const int a = std::max(g.line[i], offset);
+    const int b = std::min(g.line[i + 1] == last ? last + 1 : g.line[i + 1], offset + n);
+    g.fill.push_back({a - offset, b - offset});
+  }
+  for (int& l : g.line) l -= offset;
+  return g;
+}
+
 // Cell rows [row0, row1) of the grid: vertices at multiples of `cell`, plus the last pixel.
 void RenderBand(const Mapper& mp, const Proxy& proxy, const GridAxis& ax_x, const GridAxis& ax_y,
                 size_t row0, size_t row1, double tolerance, Pixels8& out, ReconstructStats& stats) {
@@ -302,38 +334,6 @@ void RenderExact(const OmniCamera& cam, const Proxy& proxy, const OutputView& vi
     }
 }
 
-// Grid lines along one axis of a view that is the pixels [offset, offset + n) of a canvas of
-// `canvas` pixels: every multiple of `cell` and the canvas's last pixel, in the view's
-// coordinates, from the last line at or before the view's first pixel to the first at or after
-// its last. Lines outside the view are mapped too, so a tile's cells are the canvas's cells and
-// tiles stitch to the canvas bit for bit. Cell i fills the view's pixels [fill[i].first,
-// fill[i].second): its left line up to its right line, which only the canvas's last cell owns.
-struct GridAxis {
-  std::vector<int> line;
-  std::vector<std::pair<int, int>> fill;
-};
-
-GridAxis GridLines(int offset, int n, int canvas, int cell) {
-  GridAxis g;
-  const int last = canvas - 1;
-  for (int c = offset / cell * cell;; c += cell) {  // from the last multiple at or before offset
-    if (c >= last) {
-      g.line.push_back(last);
-      break;
-    }
-    g.line.push_back(c);
-    if (g.line.size() >= 2 && c >= offset + n - 1) break;
-  }
-  if (g.line.size() == 1) g.line.push_back(last);  // a one-pixel canvas: one degenerate cell
-  for (size_t i = 0; i + 1 < g.line.size(); ++i) {
-    const int a = std::max(g.line[i], offset);
-    const int b = std::min(g.line[i + 1] == last ? last + 1 : g.line[i + 1], offset + n);
-    g.fill.push_back({a - offset, b - offset});
-  }
-  for (int& l : g.line) l -= offset;
-  return g;
-}
-
 }  // namespace
 
 Pixels8 Reconstruct(const OmniCamera& cam, const Proxy& proxy, const OutputView& view,
@@ -362,17 +362,18 @@ Pixels8 Reconstruct(const OmniCamera& cam, const Proxy& proxy, const OutputView&
     };
     for (int t = 1; t < threads; ++t) pool.emplace_back(band, t);
     band(0);
+    for (auto& t : pool) t.join();
   } else {
     const int cell = options.cell;
     // A wall tile's grid is its canvas's (OutputView::canvas_*), so that tiles stitch exactly.
-    const bool part = view.kind != OutputView::Kind::kOmni && view.canvas_width > 0 &&
-                      view.canvas_height > 0 && view.canvas_x >= 0 && view.canvas_y >= 0 &&
-                      view.canvas_x + w <= view.canvas_width &&
-                      view.canvas_y + h <= view.canvas_height;
+    const bool in_canvas = view.kind != OutputView::Kind::kOmni && view.canvas_width > 0 &&
+                           view.canvas_height > 0 && view.canvas_x >= 0 && view.canvas_y >= 0 &&
+                           view.canvas_x + w <= view.canvas_width &&
+                           view.canvas_y + h <= view.canvas_height;
     const GridAxis gx =
-        part ? GridLines(view.canvas_x, w, view.canvas_width, cell) : GridLines(0, w, w, cell);
-    const GridAxis gy =
-        part ? GridLines(view.canvas_y, h, view.canvas_height, cell) : GridLines(0, h, h, cell);
+        in_canvas ? GridLines(view.canvas_x, w, view.canvas_width, cell) : GridLines(0, w, w, cell);
+    const GridAxis gy = in_canvas ? GridLines(view.canvas_y, h, view.canvas_height, cell)
+                                  : GridLines(0, h, h, cell);
     const size_t rows = gy.line.size() - 1;
     auto band = [&](int t) {
       const size_t r0 = rows * size_t(t) / size_t(threads),
@@ -382,8 +383,8 @@ Pixels8 Reconstruct(const OmniCamera& cam, const Proxy& proxy, const OutputView&
     };
     for (int t = 1; t < threads; ++t) pool.emplace_back(band, t);
     band(0);
+    for (auto& t : pool) t.join();  // before the grid the threads read goes out of scope
   }
-  for (auto& t : pool) t.join();
   if (stats) {
     *stats = {};
     for (const ReconstructStats& p : part) {

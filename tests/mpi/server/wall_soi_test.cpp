@@ -168,9 +168,9 @@ TEST(WallSoi, FourTilesStitchToTheStandaloneCanvasReconstruction) {
   ASSERT_EQ(times.size(), 5u);
   const fs::path ref_dir = dir / "standalone";
   {
-    Child sa({Bin("pw-server"), "--standalone", "--soi", built.soi, "--path", path_file, "--fps",
-              "1", "--width", std::to_string(W), "--height", std::to_string(H), "--cache-mb", "1",
-              "--out", ref_dir.string()},
+    Child sa({Bin("pw-server"), "--standalone", "--soi", built.soi, "--soi-sync", "--path",
+              path_file, "--fps", "1", "--width", std::to_string(W), "--height", std::to_string(H),
+              "--cache-mb", "1", "--out", ref_dir.string()},
              (dir / "standalone.log").string());
     ASSERT_EQ(sa.Wait(120), 0) << sa.Output();
   }
