@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -51,24 +52,47 @@ double Median(std::vector<double> v) {
 
 struct Scene {
   test::Room room;
+  std::string effects = "exact images, exact proxy";
   OmniCamera cam;
   std::vector<Pose> poses;
   std::vector<Pixels8> images;
   Proxy proxy;
 };
 
-Scene MakeScene(OmniModel model, int size, int nx, int ny, double step) {
+// `noise`: Gaussian sensor noise (standard deviation in 8-bit levels, per sample, fixed seed);
+// `proxy_error`: the proxy box's walls moved this far inwards (metres) from the true room.
+Scene MakeScene(OmniModel model, int size, int nx, int ny, double step, double noise = 0,
+                double proxy_error = 0) {
   Scene s;
   s.cam = {model, size, model == OmniModel::kEquirectangular ? size / 2 : size};
   s.poses = test::GridPoses(nx, ny, 2.0 - 0.5 * step * (nx - 1), 1.5 - 0.5 * step * (ny - 1), step);
-  for (auto& p : s.poses) s.images.push_back(s.room.Render(s.cam, p));
-  s.proxy = s.room.MakeProxy();
+  std::mt19937 rng(20261217);
+  std::normal_distribution<double> gauss(0.0, noise > 0 ? noise : 1.0);
+  for (auto& p : s.poses) {
+    Pixels8 img = s.room.Render(s.cam, p);
+    if (noise > 0)
+      for (auto& v : img.data) v = uint8_t(std::clamp(std::lround(v + gauss(rng)), 0L, 255L));
+    s.images.push_back(std::move(img));
+  }
+  test::Room proxy_room = s.room;
+  const core::Vec3d e{proxy_error, proxy_error, proxy_error};
+  proxy_room.lo = proxy_room.lo + e;
+  proxy_room.hi = proxy_room.hi - e;
+  s.proxy = proxy_room.MakeProxy();
+  if (noise > 0 || proxy_error > 0) {
+    char b[128];
+    std::snprintf(b, sizeof b,
+                  "sensor noise sigma %.1f levels, proxy walls %.0f cm inside the room", noise,
+                  100 * proxy_error);
+    s.effects = b;
+  }
   return s;
 }
 
 void Compression(const Scene& s, bool subsample) {
-  std::printf("\n### Compression: %s %dx%d, %zu images, %s chroma\n\n", ModelName(s.cam.model),
-              s.cam.width, s.cam.height, s.images.size(), subsample ? "4:2:0" : "4:4:4");
+  std::printf("\n### Compression: %s %dx%d, %zu images, %s chroma, %s\n\n", ModelName(s.cam.model),
+              s.cam.width, s.cam.height, s.images.size(), subsample ? "4:2:0" : "4:4:4",
+              s.effects.c_str());
   std::printf(
       "| coding | quality | I | P | bytes | mean PSNR (dB) | bytes / flat q75 "
       "|\n|---|---|---|---|---|---|---|\n");
@@ -120,12 +144,13 @@ void Compression(const Scene& s, bool subsample) {
           "**%.3f** |\n",
           scale, at, flat_psnr, at / double(flat_bytes));
       const double ratio = at / double(flat_bytes);
-      verdicts.push_back("compression, residual scale " + std::to_string(scale) + ": " +
-                         Fmt(ratio) +
+      verdicts.push_back("compression (" + s.effects + "), residual scale " +
+                         std::to_string(scale) + ": " + Fmt(ratio) +
                          "x the flat JPEG bytes at equal mean PSNR (target <= 0.55x): " +
                          (ratio <= 0.55 ? "met" : "missed"));
     } else {
-      verdicts.push_back("compression, residual scale " + std::to_string(scale) +
+      verdicts.push_back("compression (" + s.effects + "), residual scale " +
+                         std::to_string(scale) +
                          ": does not reach the flat PSNR (target <= 0.55x): missed");
     }
     if (at <= 0)
@@ -261,6 +286,8 @@ int main(int argc, char** argv) {
     const Scene s = MakeScene(OmniModel::kCatadioptric, 256, 24, 20, 0.038);
     Compression(s, true);
     if (what == "all444") Compression(s, false);
+    const Scene noisy = MakeScene(OmniModel::kCatadioptric, 256, 24, 20, 0.038, 2.0, 0.05);
+    Compression(noisy, true);
   }
   if (what == "all" || what == "all444" || what == "loo") {
     const Scene s = MakeScene(OmniModel::kCatadioptric, 256, 24, 20, 0.038);
