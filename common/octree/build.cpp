@@ -124,7 +124,7 @@ class Distributor {
   core::Result<std::vector<Spill>> Finish(NodeSink& sink, uint64_t seed) {
     for (auto& s : spills_) {
       PW_TRY(Flush(s));
-      if (!in_memory_) s.buf = {};
+      if (!in_memory_) Release(s.buf);
     }
     for (auto& up : uppers_) {
       std::vector<uint32_t> idx(up.heap.size());
@@ -132,8 +132,8 @@ class Distributor {
       std::sort(idx.begin(), idx.end());
       Shuffle(idx.data(), idx.size(), KeySeed(seed, up.key));
       PW_TRY(sink.Emit(up.key, up.recs.data(), S_, 4, idx.data(), idx.size()));
-      up.recs = {};
-      up.heap = {};
+      Release(up.recs);
+      Release(up.heap);
     }
     return std::move(spills_);
   }
@@ -340,7 +340,7 @@ core::Status BuildDeepLeaf(Spill& s, GenContext& cx, WorkerScratch& ws) {
             CopyRecord(out + k * R, src + size_t(idx[first + k]) * S, R);
           return core::Ok();
         }));
-    s.buf = {};
+    Release(s.buf);
     return core::Ok();
   }
   const uint64_t per_bucket = std::max<uint64_t>(1, cx.chunk_limit / 2);
@@ -369,7 +369,7 @@ core::Status BuildDeepLeaf(Spill& s, GenContext& cx, WorkerScratch& ws) {
   if (!scattered.ok()) return scattered;
   for (auto& p : parts) {
     PW_TRY(FlushSpill(p));
-    p.buf = {};
+    Release(p.buf);
   }
   std::filesystem::remove(s.path);
   // Bucket `cur` (records [cur_start, cur_start + cur_n) of the node) is loaded and shuffled.
@@ -431,7 +431,7 @@ core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
     PW_TRY_ASSIGN(const uint8_t* recs, LoadSpill(s, S, ws.spill));
     if (!s.path.empty()) std::filesystem::remove(s.path);
     PW_TRY(BuildSubtree(s.key, recs, S, 4, s.count, cx.capacity, cx.seed, cx.g, cx.sink, ws.build));
-    s.buf = {};
+    Release(s.buf);
     uint64_t done = cx.built += s.count;
     if (cx.progress) {
       std::lock_guard<std::mutex> lock(cx.progress_mu);
@@ -449,19 +449,23 @@ core::Status ProcessSpill(Spill& s, GenContext& cx, WorkerScratch& ws) {
   std::string prefix = "r" + ToString(s.key);
   size_t cells = size_t{1} << (3 * depth);
   size_t flush = std::clamp<size_t>(size_t(share / 4) / cells, kMinFlush, 1 << 20);
-  Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, flush,
-                &prefix);
-  core::Status distributed =
-      ForSpillBlocks(s, S, [&](const uint8_t* recs, size_t n) -> core::Status {
-        for (size_t k = 0; k < n; ++k) PW_TRY(d.PutSpilled(recs + k * S));
-        return core::Ok();
-      });
-  if (!distributed.ok()) return distributed;
-  if (!s.path.empty()) std::filesystem::remove(s.path);
-  s.buf = {};
-  uint64_t before = cx.sink.points();
-  PW_TRY_ASSIGN(std::vector<Spill> subs, d.Finish(cx.sink, cx.seed));
-  cx.built += cx.sink.points() - before;
+  std::vector<Spill> subs;
+  {
+    // Gone before the sub-chunks are built: the recursion holds no distributor's buffers.
+    Distributor d(cx.g, s.key, depth, cx.capacity, cx.layout.bytes, false, cx.spill_dir, flush,
+                  &prefix);
+    core::Status distributed =
+        ForSpillBlocks(s, S, [&](const uint8_t* recs, size_t n) -> core::Status {
+          for (size_t k = 0; k < n; ++k) PW_TRY(d.PutSpilled(recs + k * S));
+          return core::Ok();
+        });
+    if (!distributed.ok()) return distributed;
+    if (!s.path.empty()) std::filesystem::remove(s.path);
+    Release(s.buf);
+    uint64_t before = cx.sink.points();
+    PW_TRY_ASSIGN(subs, d.Finish(cx.sink, cx.seed));
+    cx.built += cx.sink.points() - before;
+  }
   for (auto& sub : subs) PW_TRY(ProcessSpill(sub, cx, ws));
   return core::Ok();
 }

@@ -29,6 +29,14 @@ uint64_t KeySeed(uint64_t seed, const NodeKey& k);
 // Fisher-Yates with a splitmix64 stream seeded by `seed`.
 void Shuffle(uint32_t* idx, size_t n, uint64_t seed);
 
+// Frees a container's memory. `v = {}` does not: for a vector it is the assignment of an empty
+// initializer list, which keeps the capacity, so buffers "freed" that way stay allocated (and
+// resident) for the life of their owner.
+template <class Container>
+void Release(Container& v) {
+  Container().swap(v);
+}
+
 // Copies one record of n bytes (n >= 8, e.g. a model record of 12 to 44 bytes) with two
 // fixed-size, possibly overlapping moves instead of a library call per record.
 inline void CopyRecord(uint8_t* dst, const uint8_t* src, size_t n) {
