@@ -490,12 +490,17 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     return core::Ok();
   };
 
+  // The reader's three chunks in flight (positions in double and attributes) within 1/16 of
+  // the budget, as oct-gen's.
+  const size_t read_points = std::clamp<size_t>(
+      size_t(memory / 16 / (3 * (sizeof(core::Vec3d) + 32))), 4096, size_t{1} << 18);
   uint16_t scan_base = static_cast<uint16_t>(m.scans.size());
   for (size_t f = 0; f < inputs.size(); ++f) {
     const InputSpec& in = inputs[f];
     uint64_t seen = 0;
-    core::Status streamed =
-        (StreamInput(in, [&](const io::PointChunk& c, uint64_t first) -> core::Status {
+    core::Status streamed = (StreamInput(
+        in, nullptr,
+        [&](const io::PointChunk& c, uint64_t first, const PreparedChunk&) -> core::Status {
           for (size_t i = 0; i < c.size(); ++i) {
             IVec3 q = g.Quantize(c.position[i]);
             int64_t side = int64_t{1} << g.log2;
@@ -522,7 +527,8 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
           }
           seen += c.size();
           return core::Ok();
-        }));
+        },
+        read_points));
     if (!streamed.ok()) return streamed.error();
     PW_TRY(RecordInputScans(in, stats[f], seen, m, dir));
     scan_base = static_cast<uint16_t>(m.scans.size());

@@ -1,5 +1,6 @@
 // Model format, builder, update and verifier: the hard cases of docs/algorithms.md section 5.
 #include <fcntl.h>
+#include <malloc.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -758,6 +759,16 @@ uint64_t StatusKiB(const char* field) {
   return 0;
 }
 
+// A forked child starts with its parent's heap, free memory included. That is returned to the
+// system first, so that the build cannot hide what it allocates in memory that earlier tests
+// freed (how much it could depended on those tests and on which threads had freed it); then the
+// peak (VmHWM, set at the fork) is reset to the resident memory now.
+uint64_t ResidentKiBAfterTrim() {
+  ::malloc_trim(0);
+  std::ofstream("/proc/self/clear_refs") << "5";
+  return StatusKiB("VmRSS:");
+}
+
 // What oct-gen allocates (reading, spill buffers, coarse samples, chunks, scratch) stays within
 // --memory: peak resident memory of a child process while it builds, minus what it held before.
 TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
@@ -780,7 +791,7 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
           "slab", [points, same]() -> core::Result<std::unique_ptr<io::PointReader>> {
             return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points, same));
           }};
-      uint64_t before = StatusKiB("VmRSS:");
+      uint64_t before = ResidentKiBAfterTrim();
       auto r = BuildModel({in}, t / ("m" + std::to_string(budget) + "-" + std::to_string(same)), o);
       uint64_t peak = StatusKiB("VmHWM:");
       uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0,
@@ -841,7 +852,7 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
     BuildOptions a;
     a.threads = 2;
     a.memory = budget;
-    uint64_t before = StatusKiB("VmRSS:");
+    uint64_t before = ResidentKiBAfterTrim();
     auto r = AddToModel(t / "m", {slab(new_points)}, a);
     uint64_t peak = StatusKiB("VmHWM:");
     uint64_t msg[2] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0};
