@@ -45,8 +45,17 @@ class ModelReader : public io::PointReader {
           ++node_;  // file order is level first: all that follow are deeper too
           continue;
         }
-        PW_TRY_ASSIGN(cur_, model_.ReadNodeExact(node_));
-        ++node_;
+        // A node in pieces of whole blocks (a leaf at the depth cap may exceed memory);
+        // models without block checksums (versions 1-2) can only be verified whole.
+        const Node& n = model_.nodes()[node_];
+        const uint32_t B = model_.metadata().block_records;
+        const uint64_t piece = B == 0 ? n.point_count : (kPiece + B - 1) / B * B;
+        PW_TRY_ASSIGN(cur_, model_.ReadNodeExactRange(node_, offset_, piece));
+        offset_ += std::max<uint64_t>(cur_.size(), 1);
+        if (offset_ >= n.point_count) {
+          ++node_;
+          offset_ = 0;
+        }
         pos_ = 0;
         continue;
       }
@@ -61,8 +70,10 @@ class ModelReader : public io::PointReader {
   Model model_;
   int max_level_ = -1;
   io::ScanInfo info_;
+  static constexpr uint64_t kPiece = 65536;  // points read from a node at a time
   io::PointChunk cur_;
   size_t node_ = 0, pos_ = 0;
+  uint64_t offset_ = 0;  // points of nodes()[node_] read so far
 };
 
 class ChunkReader : public io::PointReader {

@@ -174,22 +174,7 @@ core::Result<NodePoints> Model::ReadNodeRange(size_t i, uint64_t first, uint64_t
   count = std::min(count, n.point_count - first);
   std::vector<uint8_t> raw;
   uint64_t raw_first = 0;  // the record raw starts with
-  if (count > 0) {
-    const uint32_t B = impl_->meta.block_records;
-    const int fd = impl_->fds.at(n.file);
-    if (B == 0) {  // versions 1-2: the whole node, its checksum verified
-      PW_TRY_ASSIGN(raw, ReadNodeBytes(fd, n, impl_->PackPath(n.file)));
-      impl_->bytes_read += n.bytes;
-      if (read) *read = n.bytes;
-    } else {  // the blocks that hold the range, each verified
-      raw_first = first / B * B;
-      const uint64_t end = std::min(n.point_count, BlockCount(first + count, B) * B);
-      PW_TRY_ASSIGN(raw, ReadNodeBlocks(fd, n, impl_->PackPath(n.file), B, L.bytes, raw_first,
-                                        end - raw_first));
-      impl_->bytes_read += raw.size();
-      if (read) *read = raw.size();
-    }
-  }
+  PW_TRY(ReadRecords(i, first, count, raw, raw_first, read));
   NodePoints out;
   out.origin = n.box.min;
   const Grid& g = impl_->grid;
@@ -217,6 +202,47 @@ core::Result<NodePoints> Model::ReadNodeRange(size_t i, uint64_t first, uint64_t
     }
   }
   return out;
+}
+
+core::Status Model::ReadRecords(size_t i, uint64_t first, uint64_t count, std::vector<uint8_t>& raw,
+                                uint64_t& raw_first, uint64_t* read) const {
+  raw_first = 0;
+  if (count == 0) return core::Ok();
+  const Node& n = impl_->nodes[i];
+  const uint32_t B = impl_->meta.block_records;
+  const int fd = impl_->fds.at(n.file);
+  if (B == 0) {  // versions 1-2: the whole node, its checksum verified
+    PW_TRY_ASSIGN(raw, ReadNodeBytes(fd, n, impl_->PackPath(n.file)));
+    impl_->bytes_read += n.bytes;
+    if (read) *read = n.bytes;
+  } else {  // the blocks that hold the range, each verified
+    raw_first = first / B * B;
+    const uint64_t end = std::min(n.point_count, BlockCount(first + count, B) * B);
+    PW_TRY_ASSIGN(raw, ReadNodeBlocks(fd, n, impl_->PackPath(n.file), B, impl_->layout.bytes,
+                                      raw_first, end - raw_first));
+    impl_->bytes_read += raw.size();
+    if (read) *read = raw.size();
+  }
+  return core::Ok();
+}
+
+core::Result<io::PointChunk> Model::ReadNodeExactRange(size_t i, uint64_t first,
+                                                       uint64_t count) const {
+  if (i >= impl_->nodes.size())
+    return Fail(impl_->dir, ": node index ", std::to_string(i), " out of range");
+  const Node& n = impl_->nodes[i];
+  first = std::min(first, n.point_count);
+  count = std::min(count, n.point_count - first);
+  std::vector<uint8_t> raw;
+  uint64_t raw_first = 0;
+  PW_TRY(ReadRecords(i, first, count, raw, raw_first, nullptr));
+  const RecordLayout& L = impl_->layout;
+  io::PointChunk c;
+  c.attributes = L.attributes;
+  c.reserve(size_t(count));
+  for (uint64_t k = 0; k < count; ++k)
+    L.DecodeAppend(raw.data() + size_t(first - raw_first + k) * L.bytes, impl_->grid, c);
+  return c;
 }
 
 core::Result<io::PointChunk> Model::ReadNodeExact(size_t i) const {

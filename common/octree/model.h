@@ -137,6 +137,9 @@ class Model {
   uint64_t bytes_read() const;
   // All points of node i with exact double positions and every stored attribute.
   core::Result<io::PointChunk> ReadNodeExact(size_t i) const;
+  // Points [first, first + count) of node i (clamped to the node), as ReadNodeExact gives them:
+  // version 3 reads and verifies only the blocks that hold them, versions 1-2 the whole node.
+  core::Result<io::PointChunk> ReadNodeExactRange(size_t i, uint64_t first, uint64_t count) const;
   // The stored records of node i (record_bytes each, docs/formats/model.md), checksum verified.
   core::Result<std::vector<uint8_t>> ReadNodeRaw(size_t i) const;
   // Index of the node with key k, or -1.
@@ -145,6 +148,11 @@ class Model {
  private:
   struct Impl;
   explicit Model(std::unique_ptr<Impl> impl);
+  // The verified records that hold points [first, first + count) of node i (first and count
+  // already clamped): whole blocks (version 3) or the whole node; raw_first is the point that
+  // `raw` starts with.
+  core::Status ReadRecords(size_t i, uint64_t first, uint64_t count, std::vector<uint8_t>& raw,
+                           uint64_t& raw_first, uint64_t* read) const;
   // The generation that `text` (model.json as read) describes.
   static core::Result<Model> OpenCommitted(const std::string& dir, const std::string& text);
   std::unique_ptr<Impl> impl_;

@@ -893,6 +893,57 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
   EXPECT_NEAR(double(fresh_prefix) / double(prefix), double(fresh) / double(n), 0.005);
 }
 
+// oct-rebalance of a model whose depth-cap leaf is twice the budget: the model is read as input
+// in pieces of whole blocks, so the rebuild stays within --memory like oct-gen (the leaf was
+// read whole, as 2M points in double, before).
+TEST(OctRebalance, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
+  TempDir t;
+  const uint64_t points = 2000000;  // a 36 MB leaf, 16 MiB budget
+  BuildOptions o;
+  o.threads = 2;
+  o.memory = 64ull << 20;
+  ASSERT_TRUE(BuildModel({InputSpec{"slab",
+                                    [points]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                                      return std::unique_ptr<io::PointReader>(
+                                          std::make_unique<SlabReader>(points, points));
+                                    }}},
+                         t / "m", o)
+                  .ok());
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  const uint64_t budget = 16ull << 20;
+  if (pid == 0) {
+    ::close(fds[0]);
+    BuildOptions a;
+    a.threads = 2;
+    a.memory = budget;
+    uint64_t before = ResidentKiBAfterTrim();
+    auto r = RebalanceModel(t / "m", a);
+    uint64_t peak = StatusKiB("VmHWM:");
+    uint64_t msg[2] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0};
+    (void)!::write(fds[1], msg, sizeof msg);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  uint64_t msg[2] = {};
+  ASSERT_EQ(::read(fds[0], msg, sizeof msg), ssize_t(sizeof msg));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_EQ(msg[0], 1u) << "the rebalance failed";
+  EXPECT_LE(msg[1], budget) << "the rebalance grew by " << (msg[1] >> 20) << " MiB";
+  std::printf(
+      "oct-rebalance of a model with a 36 MB depth-cap leaf: peak growth %.1f MiB "
+      "(budget %llu MiB)\n",
+      double(msg[1]) / 1048576.0, (unsigned long long)(budget >> 20));
+  ExpectVerifies(t / "m");
+  Model m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(m.metadata().total_points, points);
+  EXPECT_EQ(m.metadata().generation, 2u);
+}
+
 TEST(OctGen, DepthCapLeafLargerThanTheBudget) {
   TempDir t;
   const size_t same = 150000;
