@@ -253,13 +253,14 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     auto cleaned = CleanLeftovers(dir, m);
     if (!cleaned.ok()) return cleaned.error();
   }
+  BuildSummary sum;
+  PW_TRY_ASSIGN(sum.removed_temp_dirs, RemoveStaleTempDirs(dir));
   const uint64_t memory = opt.memory ? opt.memory : DefaultMemoryBudget();
   const int threads = ThreadCount(opt.threads);
   Grid g = Grid::Of(m);
   const RecordLayout layout = RecordLayout::For(m.attributes);
   const size_t R = layout.bytes;
   const uint32_t cap = m.node_capacity;
-  BuildSummary sum;
 
   // 1. New points' bounds.
   std::vector<InputStats> stats;

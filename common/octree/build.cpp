@@ -536,11 +536,15 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
                   std::to_string(opt.resolution),
                   " m steps around its origin; use a coarser --resolution");
 
-  // 3. Output directory (renamed into place at the end).
-  std::string tmp_dir = out_dir + ".tmp-" + std::to_string(::getpid());
+  // 3. Output directory (renamed into place at the end), locked while this build runs; the
+  //    temporary directories of killed builds of the same model go first.
+  BuildSummary sum;
+  PW_TRY_ASSIGN(sum.removed_temp_dirs, RemoveStaleTempDirs(out_dir));
+  std::string tmp_dir = TempDirOf(out_dir, ::getpid());
   fs::remove_all(tmp_dir, ec);
   fs::create_directories(tmp_dir, ec);
   if (ec) return Fail(tmp_dir, ": cannot create: ", ec.message());
+  PW_TRY_ASSIGN(ModelLock tmp_lock, LockTempDir(tmp_dir));
   std::string spill_dir = opt.temp_dir.empty()
                               ? tmp_dir + "/spill"
                               : opt.temp_dir + "/pw-spill-" + std::to_string(::getpid());
@@ -590,7 +594,6 @@ core::Result<BuildSummary> BuildModel(const std::vector<InputSpec>& inputs,
   // 4. Distribution pass.
   //    The reading thread quantises and encodes each chunk into [priority][record]s (and
   //    checks it); this thread only sends the records down the coarse levels.
-  BuildSummary sum;
   IntensityHistogram intensities;
   IVec3 tight_lo{}, tight_hi{};
   bool tight_any = false;

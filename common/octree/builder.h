@@ -51,6 +51,9 @@ struct BuildSummary {
   bool compacted = false;
   uint64_t generation = 0;
   uint32_t dropped_attributes = 0;  // oct-add: input attributes the model does not store
+  // "MODEL.tmp-<pid>" directories that builds killed before their end had left beside the
+  // model, removed by this run (RemoveStaleTempDirs in octree/store.h).
+  std::vector<std::string> removed_temp_dirs;
   double seconds = 0;
 };
 

@@ -167,7 +167,9 @@ core::Status PackWriter::Sync() {
 
 void CommitFaultPoint(const char* step) {
   static const char* const wanted = std::getenv("PW_FAULT_COMMIT_STEP");
-  if (wanted && std::strcmp(wanted, step) == 0) ::raise(SIGKILL);
+  static const char* const action = std::getenv("PW_FAULT_COMMIT_ACTION");
+  if (!wanted || std::strcmp(wanted, step) != 0) return;
+  ::raise(action && std::strcmp(action, "stop") == 0 ? SIGSTOP : SIGKILL);
 }
 
 core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::vector<Node>& nodes) {
@@ -192,8 +194,15 @@ core::Status CommitGeneration(const std::string& dir, Metadata& m, const std::ve
   if (::rename(tmp.c_str(), (dir + "/" + kMetadataFile).c_str()) != 0)
     return Fail(tmp, ": rename to ", kMetadataFile, " failed: ", Errno());
   CommitFaultPoint("after-rename");
+  // The new entry survives a power cut only once the directory is fsynced.
+  int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir_fd < 0) return Fail(dir, ": cannot open the directory to fsync it: ", Errno());
   CommitFaultPoint("before-dir-fsync");
-  return FsyncDir(dir);
+  const int synced = ::fsync(dir_fd);
+  const std::string error = synced != 0 ? Errno() : std::string();
+  ::close(dir_fd);
+  if (synced != 0) return Fail(dir, ": fsync of the directory failed: ", error);
+  return core::Ok();
 }
 
 namespace {
@@ -254,6 +263,49 @@ core::Result<int> CleanLeftovers(const std::string& dir, const Metadata& m) {
   });
   if (!error.empty()) return core::Error{error};
   if (removed) PW_TRY(FsyncDir(dir));
+  return removed;
+}
+
+std::string TempDirOf(const std::string& model_dir, long pid) {
+  return model_dir + ".tmp-" + std::to_string(pid);
+}
+
+core::Result<ModelLock> LockTempDir(const std::string& temp_dir) {
+  return ModelLock::Acquire(temp_dir);
+}
+
+core::Result<std::vector<std::string>> RemoveStaleTempDirs(const std::string& model_dir) {
+  std::vector<std::string> removed;
+  fs::path model = fs::path(model_dir).lexically_normal();
+  if (!model.has_filename()) model = model.parent_path();  // "a/m/" names "a/m"
+  const std::string prefix = model.filename().string() + ".tmp-";
+  fs::path parent = model.parent_path();
+  if (parent.empty()) parent = ".";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(parent, ec)) {
+    const std::string name = e.path().filename().string();
+    uint64_t pid = 0;
+    std::error_code ec2;
+    if (!NumberedName(name, prefix, "", pid) || pid == 0 || pid > uint64_t(INT32_MAX) ||
+        pid_t(pid) == ::getpid() || !fs::is_directory(fs::symlink_status(e.path(), ec2)))
+      continue;
+    // A process that exists (or that we may not signal) may still be building in it.
+    if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;
+    // Its lock, when it has one, tells a live build in another PID namespace.
+    const std::string lock = (e.path() / kLockFile).string();
+    int fd = ::open(lock.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd < 0 && errno != ENOENT) continue;
+    if (fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd);
+      continue;
+    }
+    fs::remove_all(e.path(), ec2);
+    if (fd >= 0) ::close(fd);
+    if (ec2)
+      return Fail(e.path().string(),
+                  ": cannot remove this temporary directory of a killed build: ", ec2.message());
+    removed.push_back(name);
+  }
   return removed;
 }
 

@@ -71,10 +71,13 @@ class PackWriter {
 };
 
 // Fault injection for the crash tests: when the environment variable PW_FAULT_COMMIT_STEP names
-// `step`, the process kills itself with SIGKILL there (as a power cut would stop it); otherwise
-// nothing happens. The steps, in protocol order: "pack-fsync" (after the pack fsync),
-// "hierarchy" (after the hierarchy file is written), "before-rename", "after-rename",
-// "before-dir-fsync" (docs/formats/model.md, "Updates").
+// `step`, the process kills itself with SIGKILL there (as a power cut would stop it), or stops
+// itself with SIGSTOP when PW_FAULT_COMMIT_ACTION is "stop" (so that a test can look at it and
+// let it go on); otherwise nothing happens. The steps, in protocol order: "pack-fsync" (after
+// the pack fsync), "hierarchy" (after the hierarchy file is written), "before-rename" (after
+// model.json.tmp is written), "after-rename" (model.json replaced, the directory not yet open),
+// "before-dir-fsync" (the directory open, its fsync not yet issued) (docs/formats/model.md,
+// "Updates").
 void CommitFaultPoint(const char* step);
 
 // Writes hierarchy-<m.generation>.bin and model.json (fills m's hierarchy fields and
@@ -89,5 +92,19 @@ core::Result<int> CleanLeftovers(const std::string& dir, const Metadata& m);
 
 // Lists leftovers without touching them (for oct-verify's report).
 std::vector<std::string> ListLeftovers(const std::string& dir, const Metadata& m);
+
+// The name of the directory an oct-gen of process `pid` builds `model_dir` in, beside it:
+// "<model_dir>.tmp-<pid>".
+std::string TempDirOf(const std::string& model_dir, long pid);
+
+// Held by a build for the life of its temporary directory (a flock on its `lock` file), so that
+// another process can tell a live build's directory from one a killed build left.
+core::Result<ModelLock> LockTempDir(const std::string& temp_dir);
+
+// Removes the "<model_dir>.tmp-<pid>" directories of builds that no longer run: the process
+// `pid` does not exist and nobody holds the directory's lock. A live build's directory (its
+// process exists, or its lock is held, e.g. by a process in another PID namespace) and this
+// process's own are never touched. Returns the names removed (without their parent directory).
+core::Result<std::vector<std::string>> RemoveStaleTempDirs(const std::string& model_dir);
 
 }  // namespace pw::octree

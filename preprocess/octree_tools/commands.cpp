@@ -97,6 +97,7 @@ nlohmann::json SummaryJson(const octree::BuildSummary& s) {
           {"growth_steps", s.growth_steps},
           {"compacted", s.compacted},
           {"generation", s.generation},
+          {"removed_temp_dirs", s.removed_temp_dirs},
           {"seconds", s.seconds},
           {"points_per_second", s.seconds > 0 ? double(s.input_points) / s.seconds : 0.0}};
 }
@@ -115,6 +116,17 @@ void PrintSummary(const char* what, const std::string& model, const octree::Buil
     std::printf(", dropped attributes the model does not store: %s",
                 octree::AttributeNames(s.dropped_attributes).c_str());
   std::printf("\n");
+}
+
+// One line on stderr (stdout may carry JSON) naming the temporary directories of killed builds
+// that this run removed beside the model.
+void ReportRemovedTempDirs(const char* what, const std::string& model,
+                           const octree::BuildSummary& s) {
+  if (s.removed_temp_dirs.empty()) return;
+  std::string names;
+  for (const auto& n : s.removed_temp_dirs) names += (names.empty() ? "" : ", ") + n;
+  std::fprintf(stderr, "%s: %s: removed what killed builds left beside it: %s\n", what,
+               model.c_str(), names.c_str());
 }
 
 // --transforms FILE (docs/formats/transforms.md): a reader that applies the scan's registered
@@ -250,6 +262,7 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         auto r = octree::BuildModel(in, o.output, b);
         line.Finish();
         if (!r.ok()) return ReportError(r.error());
+        ReportRemovedTempDirs("oct-gen", o.output, *r);
         if (o.json)
           std::printf("%s\n", SummaryJson(*r).dump(2).c_str());
         else
@@ -292,6 +305,7 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         auto r = octree::AddToModel(o.model, in, b);
         line.Finish();
         if (!r.ok()) return ReportError(r.error());
+        ReportRemovedTempDirs("oct-add", o.model, *r);
         if (o.json)
           std::printf("%s\n", SummaryJson(*r).dump(2).c_str());
         else
@@ -323,6 +337,7 @@ void RegisterOctreeCommands(CLI::App& app, RunFn& run) {
         auto r = octree::RebalanceModel(o.model, b);
         line.Finish();
         if (!r.ok()) return ReportError(r.error());
+        ReportRemovedTempDirs("oct-rebalance", o.model, *r);
         if (o.json)
           std::printf("%s\n", SummaryJson(*r).dump(2).c_str());
         else

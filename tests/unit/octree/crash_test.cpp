@@ -3,12 +3,15 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -30,15 +33,17 @@ using test::TempDir;
 
 const std::string kPwPrep = std::string(PW_BINARY_DIR) + "/bin/pw-prep";
 
-// With extra environment entries ("NAME=value") besides the test's own.
-pid_t Spawn(const std::vector<std::string>& args, const std::vector<std::string>& env) {
+// With extra environment entries ("NAME=value") besides the test's own; stderr goes to
+// `err_path` when given.
+pid_t Spawn(const std::vector<std::string>& args, const std::vector<std::string>& env,
+            const std::string& err_path = "/dev/null") {
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   std::vector<char*> envp;
   for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
   for (char** e = environ; *e; ++e) envp.push_back(*e);
@@ -218,6 +223,164 @@ TEST(CommitFaults, OctAddAndOctGenKilledAtEachStepLeaveOldOrNew) {
   EXPECT_EQ(gen.new_model, 2);
   std::printf("commit faults: oct-add %d old / %d new, oct-gen %d old / %d new of %zu steps each\n",
               add.old_model, add.new_model, gen.old_model, gen.new_model, kSteps.size());
+}
+
+// The generation model.json names (0 when it cannot be read).
+uint64_t CommittedGeneration(const std::string& dir) {
+  auto text = ReadWholeFile(dir + "/model.json");
+  if (!text.ok()) return 0;
+  auto m = ParseMetadata(*text, dir);
+  return m.ok() ? m->generation : 0;
+}
+
+// Descriptors of process `pid` open on directory `dir`.
+int OpenDescriptorsOf(pid_t pid, const std::string& dir) {
+  const auto want = std::filesystem::canonical(dir);
+  int n = 0;
+  std::error_code ec;
+  for (const auto& e :
+       std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec)) {
+    std::error_code ec2;
+    auto target = std::filesystem::read_symlink(e.path(), ec2);
+    n += !ec2 && target == want;
+  }
+  return n;
+}
+
+// Each commit step is a point of its own: oct-add stopped (not killed) at each one shows that
+// step's state of the model directory, and carries on to the new model when let go.
+TEST(CommitFaults, EachStepIsADistinctPointOfTheProtocol) {
+  ASSERT_TRUE(std::filesystem::exists(kPwPrep))
+      << kPwPrep << " is not built (build the pw-prep target)";
+  TempDir t;
+  auto a = RandomPoints(20000, 0, 20, 61);
+  auto b = RandomPoints(5000, 5, 15, 62);
+  ASSERT_TRUE(BuildModel({ChunkInput("a", a)}, t / "base", test::SmallOptions(1000)).ok());
+  {
+    io::WriterOptions w;
+    w.attributes = b.attributes;
+    auto writer = io::CreatePointWriter(t / "b.ply", w);
+    ASSERT_TRUE(writer.ok()) << writer.error().message;
+    ASSERT_TRUE((*writer)->Write(b).ok());
+    ASSERT_TRUE((*writer)->Close().ok());
+  }
+  const std::string dir = t / "m";
+  for (const std::string& step : kSteps) {
+    std::filesystem::remove_all(dir);
+    std::filesystem::copy(t / "base", dir, std::filesystem::copy_options::recursive);
+    pid_t p = Spawn({kPwPrep, "oct-add", dir, t / "b.ply"},
+                    {"PW_FAULT_COMMIT_STEP=" + step, "PW_FAULT_COMMIT_ACTION=stop"});
+    ASSERT_GT(p, 0);
+    int st = 0;
+    ASSERT_EQ(waitpid(p, &st, WUNTRACED), p);
+    ASSERT_TRUE(WIFSTOPPED(st)) << step << ": the process did not stop at the step";
+    const bool new_hierarchy = std::filesystem::exists(dir + "/hierarchy-2.bin");
+    const bool temp_metadata = std::filesystem::exists(dir + "/model.json.tmp");
+    const uint64_t generation = CommittedGeneration(dir);
+    const int dir_fds = OpenDescriptorsOf(p, dir);
+    ::kill(p, SIGCONT);
+    const int end = Wait(p);
+    EXPECT_TRUE(WIFEXITED(end) && WEXITSTATUS(end) == 0) << step << ": oct-add did not finish";
+    EXPECT_TRUE(VerifyModel(dir).ok()) << step;
+    if (step == "pack-fsync") {
+      EXPECT_FALSE(new_hierarchy) << step;
+      EXPECT_EQ(generation, 1u) << step;
+    } else if (step == "hierarchy") {
+      EXPECT_TRUE(new_hierarchy) << step;
+      EXPECT_FALSE(temp_metadata) << step;
+      EXPECT_EQ(generation, 1u) << step;
+    } else if (step == "before-rename") {
+      EXPECT_TRUE(temp_metadata) << step;
+      EXPECT_EQ(generation, 1u) << step;
+    } else if (step == "after-rename") {
+      EXPECT_FALSE(temp_metadata) << step;
+      EXPECT_EQ(generation, 2u) << step;
+      EXPECT_EQ(dir_fds, 0) << step << ": the directory is open already";
+    } else {
+      ASSERT_EQ(step, "before-dir-fsync");
+      EXPECT_FALSE(temp_metadata) << step;
+      EXPECT_EQ(generation, 2u) << step;
+      EXPECT_EQ(dir_fds, 1) << step << ": the directory is not open for its fsync";
+    }
+  }
+}
+
+// A killed oct-gen leaves its MODEL.tmp-<pid> directory; the next oct-add on that model, or
+// oct-gen of it, removes those of processes that no longer run (and says so in one line), never
+// one whose process runs or whose lock is held.
+TEST(CommitFaults, NextRunRemovesTheTempDirsOfKilledBuildsOnly) {
+  ASSERT_TRUE(std::filesystem::exists(kPwPrep))
+      << kPwPrep << " is not built (build the pw-prep target)";
+  TempDir t;
+  auto a = RandomPoints(20000, 0, 20, 71);
+  auto b = RandomPoints(5000, 5, 15, 72);
+  ASSERT_TRUE(BuildModel({ChunkInput("a", a)}, t / "m", test::SmallOptions(1000)).ok());
+  {
+    io::WriterOptions w;
+    w.attributes = b.attributes;
+    auto writer = io::CreatePointWriter(t / "b.ply", w);
+    ASSERT_TRUE(writer.ok()) << writer.error().message;
+    ASSERT_TRUE((*writer)->Write(b).ok());
+    ASSERT_TRUE((*writer)->Close().ok());
+  }
+  // oct-gen --force over the model, and oct-gen of a new model, killed before their end.
+  auto killed_gen = [&](const std::string& out, const std::string& step) {
+    pid_t p = Spawn({kPwPrep, "oct-gen", "--force", "--capacity", "1000", "-o", out, t / "b.ply"},
+                    {"PW_FAULT_COMMIT_STEP=" + step});
+    EXPECT_GT(p, 0);
+    const int st = Wait(p);
+    EXPECT_TRUE(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL) << out << ": not killed at " << step;
+    const std::string left = out + ".tmp-" + std::to_string(p);
+    EXPECT_TRUE(std::filesystem::is_directory(left)) << left << ": the kill left nothing";
+    return left;
+  };
+  const std::string stale_m = killed_gen(t / "m", "pack-fsync");
+  const std::string stale_n = killed_gen(t / "n", "hierarchy");
+  // A live build's directory (this process runs), and one of a process that is gone but whose
+  // lock is held (as by a build in another PID namespace).
+  const std::string live = t / ("m.tmp-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(live);
+  pid_t gone = Spawn({"/bin/true"}, {});
+  ASSERT_GT(gone, 0);
+  Wait(gone);
+  const std::string locked = t / ("m.tmp-" + std::to_string(gone));
+  std::filesystem::create_directories(locked);
+  int lock_fd = ::open((locked + "/lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  ASSERT_GE(lock_fd, 0);
+  ASSERT_EQ(::flock(lock_fd, LOCK_EX), 0);
+
+  auto run = [&](const std::vector<std::string>& args) {
+    const std::string err = t / "stderr.txt";
+    pid_t p = Spawn(args, {}, err);
+    EXPECT_GT(p, 0);
+    const int st = Wait(p);
+    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << args[1] << " failed";
+    std::ifstream f(err);
+    std::stringstream text;
+    text << f.rdbuf();
+    return text.str();
+  };
+  const std::string said = run({kPwPrep, "oct-add", t / "m", t / "b.ply"});
+  EXPECT_FALSE(std::filesystem::exists(stale_m)) << stale_m;
+  EXPECT_TRUE(std::filesystem::is_directory(live)) << "a live build's directory was removed";
+  EXPECT_TRUE(std::filesystem::is_directory(locked)) << "a locked directory was removed";
+  EXPECT_TRUE(std::filesystem::is_directory(stale_n)) << "another model's directory was removed";
+  const std::string name = std::filesystem::path(stale_m).filename().string();
+  EXPECT_EQ(std::count(said.begin(), said.end(), '\n'), 1) << said;
+  EXPECT_NE(said.find("removed"), std::string::npos) << said;
+  EXPECT_NE(said.find(name), std::string::npos) << said;
+  EXPECT_EQ(said.find(std::filesystem::path(live).filename().string()), std::string::npos);
+  EXPECT_TRUE(VerifyModel(t / "m").ok());
+
+  run({kPwPrep, "oct-gen", "--capacity", "1000", "-o", t / "n", t / "b.ply"});
+  EXPECT_FALSE(std::filesystem::exists(stale_n)) << stale_n;
+  EXPECT_TRUE(VerifyModel(t / "n").ok());
+  // Once its lock is released, the dead build's directory goes too.
+  ::close(lock_fd);
+  run({kPwPrep, "oct-add", t / "m", t / "b.ply"});
+  EXPECT_FALSE(std::filesystem::exists(locked)) << locked;
+  EXPECT_TRUE(std::filesystem::is_directory(live));
+  std::filesystem::remove_all(live);
 }
 
 }  // namespace
