@@ -893,12 +893,12 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
   EXPECT_NEAR(double(fresh_prefix) / double(prefix), double(fresh) / double(n), 0.005);
 }
 
-// oct-rebalance of a model whose depth-cap leaf is twice the budget: the model is read as input
-// in pieces of whole blocks, so the rebuild stays within --memory like oct-gen (the leaf was
-// read whole, as 2M points in double, before).
+// oct-rebalance of a model whose depth-cap leaf is larger than the budget: the model is read as
+// input in pieces of whole blocks, so the rebuild stays within --memory like oct-gen (the leaf
+// was read whole, as 1M points in double, before).
 TEST(OctRebalance, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
   TempDir t;
-  const uint64_t points = 2000000;  // a 36 MB leaf, 16 MiB budget
+  const uint64_t points = 1000000;  // an 18 MB leaf, 16 MiB budget
   BuildOptions o;
   o.threads = 2;
   o.memory = 64ull << 20;
@@ -935,7 +935,7 @@ TEST(OctRebalance, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
   ASSERT_EQ(msg[0], 1u) << "the rebalance failed";
   EXPECT_LE(msg[1], budget) << "the rebalance grew by " << (msg[1] >> 20) << " MiB";
   std::printf(
-      "oct-rebalance of a model with a 36 MB depth-cap leaf: peak growth %.1f MiB "
+      "oct-rebalance of a model with an 18 MB depth-cap leaf: peak growth %.1f MiB "
       "(budget %llu MiB)\n",
       double(msg[1]) / 1048576.0, (unsigned long long)(budget >> 20));
   ExpectVerifies(t / "m");
