@@ -44,15 +44,22 @@ constexpr uint64_t kRefillDivisor = 16;
 class CoarseFiller {
  public:
   using ReadFn = std::function<core::Result<std::vector<uint8_t>>(const Node&)>;
-  // Nodes at levels below `grown_levels` are the grown ones: they are always refilled.
+  // Records [first, first + count) of a node, verified.
+  using RangeFn =
+      std::function<core::Result<std::vector<uint8_t>>(const Node&, uint64_t, uint64_t)>;
+  // Nodes at levels below `grown_levels` are the grown ones: they are always refilled. A leaf
+  // of more than `big_bytes` is never read whole when read_range is given (see Pull).
   CoarseFiller(std::vector<Node>& nodes, size_t record_bytes, uint32_t capacity, int grown_levels,
-               uint64_t seed, ReadFn read)
+               uint64_t seed, ReadFn read, RangeFn read_range = nullptr,
+               uint64_t big_bytes = UINT64_MAX)
       : nodes_(nodes),
         R_(record_bytes),
         cap_(capacity),
         grown_levels_(grown_levels),
         rng_(seed),
-        read_(std::move(read)) {
+        read_(std::move(read)),
+        read_range_(std::move(read_range)),
+        big_bytes_(big_bytes) {
     sub_.resize(nodes.size());
     for (size_t i = 0; i < nodes.size(); ++i) sub_[i] = nodes[i].subtree_points;
   }
@@ -70,6 +77,8 @@ class CoarseFiller {
 
   // Nodes whose records changed, with their new records.
   std::unordered_map<int32_t, std::vector<uint8_t>>& touched() { return cur_; }
+  // Large leaves that gave records: how many of their first stored records they keep.
+  const std::unordered_map<int32_t, uint64_t>& truncated() const { return kept_; }
 
  private:
   core::Result<std::vector<uint8_t>*> Records(int32_t i) {
@@ -91,6 +100,18 @@ class CoarseFiller {
   core::Status Pull(int32_t i, uint64_t k, std::vector<uint8_t>& out) {
     k = std::min(k, sub_[size_t(i)]);
     if (k == 0) return core::Ok();
+    const Node& nd = nodes_[size_t(i)];
+    if (read_range_ && nd.is_leaf() && nd.bytes > big_bytes_ && !cur_.count(i)) {
+      // A leaf too large for memory (at the depth cap) gives its last records: its stored order
+      // is random, so they are a uniform sample, and what it keeps is a prefix of its records.
+      auto it = kept_.try_emplace(i, nd.point_count).first;
+      const uint64_t take = std::min(k, it->second);
+      PW_TRY_ASSIGN(std::vector<uint8_t> tail, read_range_(nd, it->second - take, take));
+      out.insert(out.end(), tail.begin(), tail.end());
+      it->second -= take;
+      sub_[size_t(i)] -= take;
+      return core::Ok();
+    }
     PW_TRY_ASSIGN(std::vector<uint8_t> * own, Records(i));
     uint64_t n = own->size() / R_;
     const uint64_t take = std::min(k, n);
@@ -173,8 +194,11 @@ class CoarseFiller {
   int grown_levels_;
   uint64_t rng_;
   ReadFn read_;
+  RangeFn read_range_;
+  uint64_t big_bytes_;
   std::vector<uint64_t> sub_;
   std::unordered_map<int32_t, std::vector<uint8_t>> cur_;
+  std::unordered_map<int32_t, uint64_t> kept_;
 };
 
 // A leaf at the depth cap (its cell one step wide) keeps every point, however many: its old
@@ -542,10 +566,24 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
     std::sort(order.begin(), order.end(), [](const NodeKey& a, const NodeKey& b) {
       return a.level != b.level ? a.level > b.level : KeyLess(a, b);
     });
-    CoarseFiller filler(nodes, R, cap, sum.growth_steps,
-                        SplitMix(opt.seed ^ (m.generation + 1) ^ 0xc0a75e), [&](const Node& nd) {
-                          return ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file));
-                        });
+    // Records [first, first + count) of a node, read in whole verified blocks.
+    auto read_range = [&](const Node& nd, uint64_t first,
+                          uint64_t count) -> core::Result<std::vector<uint8_t>> {
+      const uint32_t B = kBlockRecords;
+      const uint64_t from = first / B * B;
+      const uint64_t to = std::min(nd.point_count, BlockCount(first + count, B) * B);
+      PW_TRY_ASSIGN(
+          std::vector<uint8_t> blocks,
+          ReadNodeBlocks(fd_of(nd.file), nd, dir + "/" + PackName(nd.file), B, R, from, to - from));
+      const auto begin = blocks.begin() + ptrdiff_t((first - from) * R);
+      return std::vector<uint8_t>(begin, begin + ptrdiff_t(count * R));
+    };
+    CoarseFiller filler(
+        nodes, R, cap, sum.growth_steps, SplitMix(opt.seed ^ (m.generation + 1) ^ 0xc0a75e),
+        [&](const Node& nd) {
+          return ReadNodeBytes(fd_of(nd.file), nd, dir + "/" + PackName(nd.file));
+        },
+        rechecksum ? CoarseFiller::RangeFn() : CoarseFiller::RangeFn(read_range), memory / 8);
     std::unordered_map<NodeKey, int32_t, NodeKeyHash> index;
     for (size_t k = 0; k < nodes.size(); ++k) index.emplace(nodes[k].key, int32_t(k));
     for (const NodeKey& k : order) PW_TRY(filler.Fill(index.at(k)));
@@ -566,6 +604,23 @@ core::Result<BuildSummary> AddToModel(const std::string& dir, const std::vector<
       for (size_t k = 0; k < cnt; ++k) idx[k] = uint32_t(k);
       Shuffle(idx.data(), cnt, KeySeed(SplitMix(opt.seed ^ (m.generation + 1)), nd.key));
       PW_TRY(sink.Emit(nd.key, recs.data(), R, 0, idx.data(), cnt));
+    }
+    // A large leaf that gave records is rewritten from the records it keeps, in pieces.
+    for (const auto& [i, keep] : filler.truncated()) {
+      const Node nd = nodes[size_t(i)];
+      if (keep == nd.point_count) continue;
+      if (keep == 0) {
+        drop[size_t(i)] = 1;
+        garbage += nd.bytes;
+        continue;
+      }
+      PW_TRY(sink.EmitStream(nd.key, keep, kBlockRecords * 64,
+                             [&](uint8_t* out, uint64_t first, size_t count) -> core::Status {
+                               PW_TRY_ASSIGN(std::vector<uint8_t> recs,
+                                             read_range(nd, first, count));
+                               std::memcpy(out, recs.data(), recs.size());
+                               return core::Ok();
+                             }));
     }
     for (Node& f : sink.Take()) {
       const int32_t i = index.at(f.key);

@@ -893,6 +893,64 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
   EXPECT_NEAR(double(fresh_prefix) / double(prefix), double(fresh) / double(n), 0.005);
 }
 
+// oct-add of a far scan grows the root above a depth-cap leaf larger than the budget; the fill
+// of the grown levels draws its share from that leaf without reading it whole (its last stored
+// records, a uniform sample), within --memory, and keeps every point. (The fill also holds each
+// node of the column of 25 levels above the leaf; a small capacity keeps those few.)
+TEST(OctAdd, FillOfGrownLevelsFromADepthCapLeafStaysWithinMemory) {
+  TempDir t;
+  const uint64_t same = 1000000;  // an 18 MB leaf, 16 MiB budget
+  BuildOptions o;
+  o.capacity = 2000;
+  o.threads = 2;
+  o.memory = 64ull << 20;
+  ASSERT_TRUE(BuildModel({InputSpec{"slab",
+                                    [same]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                                      return std::unique_ptr<io::PointReader>(
+                                          std::make_unique<SlabReader>(same, same));
+                                    }}},
+                         t / "m", o)
+                  .ok());
+  const auto far = RandomPoints(50000, 5000, 5100, 91);  // outside the root: it grows
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  const uint64_t budget = 16ull << 20;
+  if (pid == 0) {
+    ::close(fds[0]);
+    BuildOptions a;
+    a.threads = 2;
+    a.memory = budget;
+    uint64_t before = ResidentKiBAfterTrim();
+    auto r = AddToModel(t / "m", {ChunkInput("far", far)}, a);
+    uint64_t peak = StatusKiB("VmHWM:");
+    uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0,
+                       r.ok() ? uint64_t(r->growth_steps) : 0};
+    (void)!::write(fds[1], msg, sizeof msg);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  uint64_t msg[3] = {};
+  ASSERT_EQ(::read(fds[0], msg, sizeof msg), ssize_t(sizeof msg));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_EQ(msg[0], 1u) << "the add failed";
+  EXPECT_GT(msg[2], 0u) << "the root did not grow";
+  EXPECT_LE(msg[1], budget) << "the add grew by " << (msg[1] >> 20) << " MiB";
+  std::printf(
+      "oct-add growing the root above an 18 MB depth-cap leaf: peak growth %.1f MiB "
+      "(budget %llu MiB)\n",
+      double(msg[1]) / 1048576.0, (unsigned long long)(budget >> 20));
+  ExpectVerifies(t / "m");
+  Model m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(m.metadata().total_points, same + far.size());
+  // The root is a fair sample of everything: the far scan's share of it is its share of all.
+  auto shares = test::ScanShares(m, 1);
+  EXPECT_NEAR(shares[0].OwnFraction(), double(far.size()) / double(same + far.size()), 0.03);
+}
+
 // oct-rebalance of a model whose depth-cap leaf is larger than the budget: the model is read as
 // input in pieces of whole blocks, so the rebuild stays within --memory like oct-gen (the leaf
 // was read whole, as 1M points in double, before).
