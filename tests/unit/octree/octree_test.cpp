@@ -759,6 +759,20 @@ uint64_t StatusKiB(const char* field) {
   return 0;
 }
 
+// Resident memory under AddressSanitizer counts its shadow memory and quarantine: the memory
+// budget tests skip there (deploy/test.sh leaves the older two out by name).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kUnderAsan = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kUnderAsan = true;
+#else
+constexpr bool kUnderAsan = false;
+#endif
+#else
+constexpr bool kUnderAsan = false;
+#endif
+
 // A forked child starts with its parent's heap, free memory included. That is returned to the
 // system first, so that the build cannot hide what it allocates in memory that earlier tests
 // freed (how much it could depended on those tests and on which threads had freed it); then the
@@ -898,6 +912,7 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
 // records, a uniform sample), within --memory, and keeps every point. (The fill also holds each
 // node of the column of 25 levels above the leaf; a small capacity keeps those few.)
 TEST(OctAdd, FillOfGrownLevelsFromADepthCapLeafStaysWithinMemory) {
+  if (kUnderAsan) GTEST_SKIP() << "resident memory under AddressSanitizer is not the build's";
   TempDir t;
   const uint64_t same = 1000000;  // an 18 MB leaf, 16 MiB budget
   BuildOptions o;
@@ -955,6 +970,7 @@ TEST(OctAdd, FillOfGrownLevelsFromADepthCapLeafStaysWithinMemory) {
 // input in pieces of whole blocks, so the rebuild stays within --memory like oct-gen (the leaf
 // was read whole, as 1M points in double, before).
 TEST(OctRebalance, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
+  if (kUnderAsan) GTEST_SKIP() << "resident memory under AddressSanitizer is not the build's";
   TempDir t;
   const uint64_t points = 1000000;  // an 18 MB leaf, 16 MiB budget
   BuildOptions o;
