@@ -1,5 +1,6 @@
 // Model format, builder, update and verifier: the hard cases of docs/algorithms.md section 5.
 #include <fcntl.h>
+#include <malloc.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -758,6 +759,30 @@ uint64_t StatusKiB(const char* field) {
   return 0;
 }
 
+// Resident memory under AddressSanitizer counts its shadow memory and quarantine: the memory
+// budget tests skip there (deploy/test.sh leaves the older two out by name).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kUnderAsan = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kUnderAsan = true;
+#else
+constexpr bool kUnderAsan = false;
+#endif
+#else
+constexpr bool kUnderAsan = false;
+#endif
+
+// A forked child starts with its parent's heap, free memory included. That is returned to the
+// system first, so that the build cannot hide what it allocates in memory that earlier tests
+// freed (how much it could depended on those tests and on which threads had freed it); then the
+// peak (VmHWM, set at the fork) is reset to the resident memory now.
+uint64_t ResidentKiBAfterTrim() {
+  ::malloc_trim(0);
+  std::ofstream("/proc/self/clear_refs") << "5";
+  return StatusKiB("VmRSS:");
+}
+
 // What oct-gen allocates (reading, spill buffers, coarse samples, chunks, scratch) stays within
 // --memory: peak resident memory of a child process while it builds, minus what it held before.
 TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
@@ -780,7 +805,7 @@ TEST(OctGen, PeakMemoryStaysWithinTheBudget) {
           "slab", [points, same]() -> core::Result<std::unique_ptr<io::PointReader>> {
             return std::unique_ptr<io::PointReader>(std::make_unique<SlabReader>(points, same));
           }};
-      uint64_t before = StatusKiB("VmRSS:");
+      uint64_t before = ResidentKiBAfterTrim();
       auto r = BuildModel({in}, t / ("m" + std::to_string(budget) + "-" + std::to_string(same)), o);
       uint64_t peak = StatusKiB("VmHWM:");
       uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0,
@@ -841,7 +866,7 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
     BuildOptions a;
     a.threads = 2;
     a.memory = budget;
-    uint64_t before = StatusKiB("VmRSS:");
+    uint64_t before = ResidentKiBAfterTrim();
     auto r = AddToModel(t / "m", {slab(new_points)}, a);
     uint64_t peak = StatusKiB("VmHWM:");
     uint64_t msg[2] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0};
@@ -880,6 +905,117 @@ TEST(OctAdd, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
   }
   EXPECT_EQ(fresh, new_points);  // every new point reached the leaf
   EXPECT_NEAR(double(fresh_prefix) / double(prefix), double(fresh) / double(n), 0.005);
+}
+
+// oct-add of a far scan grows the root above a depth-cap leaf larger than the budget; the fill
+// of the grown levels draws its share from that leaf without reading it whole (its last stored
+// records, a uniform sample), within --memory, and keeps every point. (The fill also holds each
+// node of the column of 25 levels above the leaf; a small capacity keeps those few.)
+TEST(OctAdd, FillOfGrownLevelsFromADepthCapLeafStaysWithinMemory) {
+  if (kUnderAsan) GTEST_SKIP() << "resident memory under AddressSanitizer is not the build's";
+  TempDir t;
+  const uint64_t same = 1000000;  // an 18 MB leaf, 16 MiB budget
+  BuildOptions o;
+  o.capacity = 2000;
+  o.threads = 2;
+  o.memory = 64ull << 20;
+  ASSERT_TRUE(BuildModel({InputSpec{"slab",
+                                    [same]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                                      return std::unique_ptr<io::PointReader>(
+                                          std::make_unique<SlabReader>(same, same));
+                                    }}},
+                         t / "m", o)
+                  .ok());
+  const auto far = RandomPoints(50000, 5000, 5100, 91);  // outside the root: it grows
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  const uint64_t budget = 16ull << 20;
+  if (pid == 0) {
+    ::close(fds[0]);
+    BuildOptions a;
+    a.threads = 2;
+    a.memory = budget;
+    uint64_t before = ResidentKiBAfterTrim();
+    auto r = AddToModel(t / "m", {ChunkInput("far", far)}, a);
+    uint64_t peak = StatusKiB("VmHWM:");
+    uint64_t msg[3] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0,
+                       r.ok() ? uint64_t(r->growth_steps) : 0};
+    (void)!::write(fds[1], msg, sizeof msg);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  uint64_t msg[3] = {};
+  ASSERT_EQ(::read(fds[0], msg, sizeof msg), ssize_t(sizeof msg));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_EQ(msg[0], 1u) << "the add failed";
+  EXPECT_GT(msg[2], 0u) << "the root did not grow";
+  EXPECT_LE(msg[1], budget) << "the add grew by " << (msg[1] >> 20) << " MiB";
+  std::printf(
+      "oct-add growing the root above an 18 MB depth-cap leaf: peak growth %.1f MiB "
+      "(budget %llu MiB)\n",
+      double(msg[1]) / 1048576.0, (unsigned long long)(budget >> 20));
+  ExpectVerifies(t / "m");
+  Model m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(m.metadata().total_points, same + far.size());
+  // The root is a fair sample of everything: the far scan's share of it is its share of all.
+  auto shares = test::ScanShares(m, 1);
+  EXPECT_NEAR(shares[0].OwnFraction(), double(far.size()) / double(same + far.size()), 0.03);
+}
+
+// oct-rebalance of a model whose depth-cap leaf is larger than the budget: the model is read as
+// input in pieces of whole blocks, so the rebuild stays within --memory like oct-gen (the leaf
+// was read whole, as 1M points in double, before).
+TEST(OctRebalance, DepthCapLeafLargerThanTheBudgetStaysWithinMemory) {
+  if (kUnderAsan) GTEST_SKIP() << "resident memory under AddressSanitizer is not the build's";
+  TempDir t;
+  const uint64_t points = 1000000;  // an 18 MB leaf, 16 MiB budget
+  BuildOptions o;
+  o.threads = 2;
+  o.memory = 64ull << 20;
+  ASSERT_TRUE(BuildModel({InputSpec{"slab",
+                                    [points]() -> core::Result<std::unique_ptr<io::PointReader>> {
+                                      return std::unique_ptr<io::PointReader>(
+                                          std::make_unique<SlabReader>(points, points));
+                                    }}},
+                         t / "m", o)
+                  .ok());
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  const uint64_t budget = 16ull << 20;
+  if (pid == 0) {
+    ::close(fds[0]);
+    BuildOptions a;
+    a.threads = 2;
+    a.memory = budget;
+    uint64_t before = ResidentKiBAfterTrim();
+    auto r = RebalanceModel(t / "m", a);
+    uint64_t peak = StatusKiB("VmHWM:");
+    uint64_t msg[2] = {r.ok() ? 1u : 0u, peak > before ? (peak - before) << 10 : 0};
+    (void)!::write(fds[1], msg, sizeof msg);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  uint64_t msg[2] = {};
+  ASSERT_EQ(::read(fds[0], msg, sizeof msg), ssize_t(sizeof msg));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_EQ(msg[0], 1u) << "the rebalance failed";
+  EXPECT_LE(msg[1], budget) << "the rebalance grew by " << (msg[1] >> 20) << " MiB";
+  std::printf(
+      "oct-rebalance of a model with an 18 MB depth-cap leaf: peak growth %.1f MiB "
+      "(budget %llu MiB)\n",
+      double(msg[1]) / 1048576.0, (unsigned long long)(budget >> 20));
+  ExpectVerifies(t / "m");
+  Model m = test::OpenOrDie(t / "m");
+  EXPECT_EQ(m.metadata().total_points, points);
+  EXPECT_EQ(m.metadata().generation, 2u);
 }
 
 TEST(OctGen, DepthCapLeafLargerThanTheBudget) {
