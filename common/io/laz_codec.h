@@ -56,8 +56,11 @@ class SymbolModel {
  public:
   SymbolModel(uint32_t symbols, bool decoder) : symbols_(symbols), last_(symbols - 1) {
     if (decoder && symbols > 16) {
-      uint32_t bits = 3;
-      while (symbols > (1u << (bits + 2))) ++bits;
+      // One table entry per symbol or more (rounded up to a power of two): a bucket then
+      // mostly holds one or two symbols and the search after the lookup is short. The table
+      // only speeds the search up; any size decodes the same symbols.
+      uint32_t bits = 4;
+      while (symbols > (1u << bits) && bits < 12) ++bits;
       table_size_ = 1u << bits;
       table_shift_ = kSymLengthShift - bits;
     }
@@ -78,7 +81,8 @@ class SymbolModel {
   }
   uint32_t symbols() const { return symbols_; }
 
-  void Update() {
+  // Out of line: it runs once per update cycle, and inlined it would crowd the decoding loop.
+  [[gnu::noinline]] void Update() {
     if ((total_ += update_cycle_) > kSymMaxCount) {
       total_ = 0;
       for (uint32_t k = 0; k < symbols_; ++k) total_ += (count_[k] = (count_[k] + 1) >> 1);
@@ -145,7 +149,7 @@ class ByteIn {
   uint64_t position() const { return offset_ + static_cast<uint64_t>(p_ - begin_); }
 
  private:
-  uint8_t Slow() {
+  [[gnu::noinline]] uint8_t Slow() {
     if (refill_ && !overrun_) {
       const uint8_t* data = nullptr;
       uint64_t pos = position();
@@ -165,6 +169,10 @@ class ByteIn {
   void* ctx_ = nullptr;
 };
 
+// The range decoder. Its state lives in 64-bit members although it is 32-bit arithmetic: the
+// models' counters are 32-bit (and 16-bit) stores, and a member of the same type could alias
+// them, which makes the compiler store and reload the state around every symbol, on the
+// critical path of the decoding.
 class Decoder {
  public:
   explicit Decoder(ByteIn* in = nullptr) : in_(in) {}
@@ -176,57 +184,62 @@ class Decoder {
   }
   bool overrun() const { return in_->overrun(); }
 
-  uint32_t DecodeBit(BitModel& m) {
-    uint32_t x = m.bit0_prob * (length_ >> kBitLengthShift);
-    uint32_t sym = value_ >= x;
+  [[gnu::always_inline]] uint32_t DecodeBit(BitModel& m) {
+    uint32_t value = static_cast<uint32_t>(value_), length = static_cast<uint32_t>(length_);
+    uint32_t x = m.bit0_prob * (length >> kBitLengthShift);
+    uint32_t sym = value >= x;
     if (sym == 0) {
-      length_ = x;
+      length = x;
       ++m.bit0_count;
     } else {
-      value_ -= x;
-      length_ -= x;
+      value -= x;
+      length -= x;
     }
-    if (length_ < kMinLength) Renorm();
+    if (length < kMinLength) Renorm(value, length);
+    value_ = value;
+    length_ = length;
     if (--m.until_update == 0) m.Update();
     return sym;
   }
 
-  uint32_t DecodeSymbol(SymbolModel& m) {
-    uint32_t n, sym, x, y = length_;
+  [[gnu::always_inline]] uint32_t DecodeSymbol(SymbolModel& m) {
+    uint32_t value = static_cast<uint32_t>(value_), length = static_cast<uint32_t>(length_);
+    uint32_t n, sym, x, y = length;
     if (m.table_size_) {
-      length_ >>= kSymLengthShift;
-      uint32_t dv = value_ / length_;
+      length >>= kSymLengthShift;
+      uint32_t dv = value / length;
       uint32_t t = dv >> m.table_shift_;
       if (t > m.table_size_) t = m.table_size_;  // only on corrupt input (value >= length)
       sym = m.table_[t];
       n = m.table_[t + 1] + 1;
+      // Branch-free bisection: which half the symbol lies in is data, and a mispredicted
+      // branch costs more than the two selects.
       while (n > sym + 1) {
         uint32_t k = (sym + n) >> 1;
-        if (m.dist_[k] > dv)
-          n = k;
-        else
-          sym = k;
+        uint32_t above = 0u - static_cast<uint32_t>(m.dist_[k] > dv);  // all ones or zero
+        n = (k & above) | (n & ~above);
+        sym = (sym & above) | (k & ~above);
       }
-      x = m.dist_[sym] * length_;
-      if (sym != m.last_) y = m.dist_[sym + 1] * length_;
+      x = m.dist_[sym] * length;
+      if (sym != m.last_) y = m.dist_[sym + 1] * length;
     } else {
       x = sym = 0;
-      length_ >>= kSymLengthShift;
+      length >>= kSymLengthShift;
       uint32_t k = (n = m.symbols_) >> 1;
       do {
-        uint32_t z = length_ * m.dist_[k];
-        if (z > value_) {
-          n = k;
-          y = z;
-        } else {
-          sym = k;
-          x = z;
-        }
+        uint32_t z = length * m.dist_[k];
+        uint32_t above = 0u - static_cast<uint32_t>(z > value);
+        n = (k & above) | (n & ~above);
+        y = (z & above) | (y & ~above);
+        sym = (sym & above) | (k & ~above);
+        x = (x & above) | (z & ~above);
       } while ((k = (sym + n) >> 1) != sym);
     }
-    value_ -= x;
-    length_ = y - x;
-    if (length_ < kMinLength) Renorm();
+    value -= x;
+    length = y - x;
+    if (length < kMinLength) Renorm(value, length);
+    value_ = value;
+    length_ = length;
     ++m.count_[sym];
     if (--m.until_update_ == 0) m.Update();
     return sym;
@@ -238,17 +251,9 @@ class Decoder {
       uint32_t hi = ReadBits(bits - 16);
       return (hi << 16) | lo;
     }
-    uint32_t sym = value_ / (length_ >>= bits);
-    value_ -= length_ * sym;
-    if (length_ < kMinLength) Renorm();
-    return sym;
+    return ReadLow(bits);
   }
-  uint32_t ReadShort() {
-    uint32_t sym = value_ / (length_ >>= 16);
-    value_ -= length_ * sym;
-    if (length_ < kMinLength) Renorm();
-    return sym;
-  }
+  uint32_t ReadShort() { return ReadLow(16); }
   uint32_t ReadInt() {
     uint32_t lo = ReadShort();
     uint32_t hi = ReadShort();
@@ -261,13 +266,23 @@ class Decoder {
   }
 
  private:
-  void Renorm() {
+  // `bits` raw bits, at most 19.
+  uint32_t ReadLow(uint32_t bits) {
+    uint32_t value = static_cast<uint32_t>(value_), length = static_cast<uint32_t>(length_);
+    uint32_t sym = value / (length >>= bits);
+    value -= length * sym;
+    if (length < kMinLength) Renorm(value, length);
+    value_ = value;
+    length_ = length;
+    return sym;
+  }
+  void Renorm(uint32_t& value, uint32_t& length) {
     do {
-      value_ = (value_ << 8) | in_->Get();
-    } while ((length_ <<= 8) < kMinLength);
+      value = (value << 8) | in_->Get();
+    } while ((length <<= 8) < kMinLength);
   }
   ByteIn* in_;
-  uint32_t value_ = 0, length_ = kMaxLength;
+  uint64_t value_ = 0, length_ = kMaxLength;
 };
 
 class Encoder {
@@ -375,7 +390,7 @@ class IntegerCoder {
   void Init();
   uint32_t k() const { return k_; }
 
-  int32_t Decompress(Decoder& d, int32_t pred, uint32_t context = 0) {
+  [[gnu::always_inline]] int32_t Decompress(Decoder& d, int32_t pred, uint32_t context = 0) {
     int32_t real = static_cast<int32_t>(static_cast<uint32_t>(pred) +
                                         static_cast<uint32_t>(ReadCorrector(d, bits_[context])));
     if (range_ != 0) {
@@ -398,7 +413,7 @@ class IntegerCoder {
   }
 
  private:
-  int32_t ReadCorrector(Decoder& d, SymbolModel& mbits) {
+  [[gnu::always_inline]] int32_t ReadCorrector(Decoder& d, SymbolModel& mbits) {
     k_ = d.DecodeSymbol(mbits);
     if (k_ == 0) return static_cast<int32_t>(d.DecodeBit(bit0_));
     if (k_ >= 32) return min_;
