@@ -78,8 +78,9 @@ class LazDecoder {
     uint64_t points = 0;
   };
   std::unique_ptr<Worker> MakeWorker() const;
+  // `records` is a spare buffer to decode into (its old contents do not matter).
   ChunkOut DecodeChunk(Worker& w, uint64_t chunk, uint64_t first_point,
-                       const std::vector<uint8_t>& bytes) const;
+                       const std::vector<uint8_t>& bytes, std::vector<uint8_t> records) const;
   core::Error ChunkErrorAt(uint64_t chunk, uint64_t first, uint64_t points,
                            const std::string& what) const;
   void SubmitChunks();
@@ -114,6 +115,9 @@ class LazDecoder {
   uint64_t next_chunk_ = 0, next_first_ = 0;
   std::mutex workers_mu_;
   std::vector<std::unique_ptr<Worker>> idle_workers_;
+  // Record buffers of chunks already handed out, reused (a fresh chunk-sized buffer per chunk
+  // costs its page faults and clearing); guarded by workers_mu_, at most threads + 1.
+  std::vector<std::vector<uint8_t>> spare_records_;
   ChunkOut ready_;
   uint64_t ready_pos_ = 0;
   std::deque<std::future<ChunkOut>> jobs_;  // last: destroyed (waited for) first

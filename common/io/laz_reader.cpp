@@ -354,8 +354,10 @@ std::unique_ptr<LazDecoder::Worker> LazDecoder::MakeWorker() const {
 
 // One chunk from its bytes in memory: what StartChunk and Decode do for it, on a worker thread.
 LazDecoder::ChunkOut LazDecoder::DecodeChunk(Worker& w, uint64_t chunk, uint64_t first_point,
-                                             const std::vector<uint8_t>& bytes) const {
+                                             const std::vector<uint8_t>& bytes,
+                                             std::vector<uint8_t> records) const {
   ChunkOut r;
+  r.records = std::move(records);
   const size_t rl = layout_.record_length;
   const uint64_t points = counts_[chunk], start = starts_[chunk];
   const uint64_t end = chunk + 1 < starts_.size() ? starts_[chunk + 1] : table_offset_;
@@ -446,15 +448,20 @@ void LazDecoder::SubmitChunks() {
     }
     jobs_.push_back(std::async(std::launch::async, [this, k, first, bytes] {
       std::unique_ptr<Worker> w;
+      std::vector<uint8_t> records;
       {
         std::lock_guard<std::mutex> lock(workers_mu_);
         if (!idle_workers_.empty()) {
           w = std::move(idle_workers_.back());
           idle_workers_.pop_back();
         }
+        if (!spare_records_.empty()) {
+          records = std::move(spare_records_.back());
+          spare_records_.pop_back();
+        }
       }
       if (!w) w = MakeWorker();
-      ChunkOut r = DecodeChunk(*w, k, first, *bytes);
+      ChunkOut r = DecodeChunk(*w, k, first, *bytes, std::move(records));
       std::lock_guard<std::mutex> lock(workers_mu_);
       idle_workers_.push_back(std::move(w));
       return r;
@@ -476,6 +483,10 @@ core::Status LazDecoder::DecodeParallel(uint8_t* out, size_t n) {
       if (jobs_.empty()) {
         failed_ = true;
         return core::Fail(src_.name(), ": no chunk left for point ", std::to_string(done_));
+      }
+      if (ready_.records.capacity() > 0) {
+        std::lock_guard<std::mutex> lock(workers_mu_);
+        spare_records_.push_back(std::move(ready_.records));
       }
       ready_ = jobs_.front().get();
       jobs_.pop_front();

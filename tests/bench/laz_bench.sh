@@ -5,7 +5,10 @@
 # package, under node, installed into the build folder) decoding the same files when npm can
 # install it; and `pw-prep oct-gen` from autzen_trim.laz against autzen_trim.las.
 # Writes docs/benchmarks-laz.md. Environment: PW_BUILD (default build), PW_BENCH_REPEAT (default 5;
-# medians), PW_BENCH_DIR (scratch, default $PW_BUILD/laz-bench), PW_BENCH_NO_LAZPERF=1.
+# medians), PW_BENCH_DIR (scratch, default $PW_BUILD/laz-bench), PW_BENCH_NO_LAZPERF=1,
+# PW_BENCH_BASELINE (a laz_bench binary built from an earlier commit, e.g. main before a decoder
+# change: it decodes the same files in the same run, right before the current one, and the decoded
+# records of both are compared byte for byte) with PW_BENCH_BASELINE_NAME (its label, e.g. the commit).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PW_BUILD:-build}
@@ -33,10 +36,27 @@ FILES=("$DATA/laz/autzen_trim.laz" "$WORK/autzen_trim_f1.laz" "$DATA/autzen-las/
        "$WORK/autzen_trim_7.laz" "$DATA/laz/autzen_trim_7.las"
        "$DATA/laz/las_with_several_extra_byte_bloc.laz" "$DATA/laz/1.2-with-color.copc.laz"
        "$DATA/laz/simple.laz")
-echo "bench laz: decoding (${REPEAT} runs each), one thread" >&2
-"$BENCH" --repeat "$REPEAT" --threads 1 "${FILES[@]}" >> "$WORK/results.jsonl"
 LAZ_FILES=()
 for f in "${FILES[@]}"; do case $f in *.laz) LAZ_FILES+=("$f");; esac; done
+BASELINE=${PW_BENCH_BASELINE:-}
+if [ -n "$BASELINE" ]; then
+  [ -x "$BASELINE" ] || { echo "laz_bench.sh: PW_BENCH_BASELINE=$BASELINE is not executable" >&2; exit 1; }
+  echo "bench laz: baseline decoder (${REPEAT} runs each), one thread" >&2
+  "$BASELINE" --repeat "$REPEAT" --threads 1 "${LAZ_FILES[@]}" |
+    sed 's/^{/{"baseline": true, /' >> "$WORK/results.jsonl"
+fi
+echo "bench laz: decoding (${REPEAT} runs each), one thread" >&2
+"$BENCH" --repeat "$REPEAT" --threads 1 "${FILES[@]}" >> "$WORK/results.jsonl"
+if [ -n "$BASELINE" ]; then
+  # The same records from both decoders, byte for byte.
+  for f in "${LAZ_FILES[@]}"; do
+    "$BASELINE" --repeat 1 --dump "$f" "$WORK/base.bin" > /dev/null
+    "$BENCH" --repeat 1 --dump "$f" "$WORK/now.bin" > /dev/null
+    if cmp -s "$WORK/base.bin" "$WORK/now.bin"; then same=true; else same=false; fi
+    echo "{\"baseline_same\": \"$f\", \"same\": $same}" >> "$WORK/results.jsonl"
+  done
+  rm -f "$WORK/base.bin" "$WORK/now.bin"
+fi
 echo "bench laz: decoding (${REPEAT} runs each), two threads" >&2
 "$BENCH" --repeat "$REPEAT" --threads 2 "${LAZ_FILES[@]}" >> "$WORK/results.jsonl"
 
@@ -127,10 +147,12 @@ if [ -x "$PREP" ]; then
   done
 fi
 
-python3 - "$WORK/results.jsonl" "$OUT" "$REPEAT" "$LAZPERF" "$OCT" <<'PY'
+python3 - "$WORK/results.jsonl" "$OUT" "$REPEAT" "$LAZPERF" "$OCT" "${PW_BENCH_BASELINE_NAME:-baseline}" <<'PY'
 import json, os, platform, statistics, subprocess, sys, time
 res = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
-out, repeat, lazperf, oct = sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5]
+out, repeat, lazperf, oct, base_name = sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[6]
+base = {r["file"]: r for r in res if r.get("baseline")}
+res = [r for r in res if not r.get("baseline")]
 cpu = "unknown"
 for l in open("/proc/cpuinfo"):
     if l.startswith("model name"):
@@ -163,6 +185,25 @@ for r in res:
             name(r["file"]), r["format"], "yes" if r["compressed"] else "no", n,
             r["records_cpu"], mp(n, r["records_cpu"]), mp(n, r["records_seconds"]),
             r["points_cpu"], mp(n, r["points_cpu"]), mp(n, r["points_seconds"])))
+if base:
+    L.append("\n### Against the baseline decoder (same run)\n")
+    L.append("`laz_bench` built from %s decoded the same files on one thread right before the "
+             "rows above (median of %s runs); *ratio* = baseline CPU time / current CPU time "
+             "(above 1: the current decoder is faster). *same records*: both decoders' records "
+             "compared byte for byte in this run.\n" % (base_name, repeat))
+    L.append("| file | format | points | baseline records M pts/s CPU | current records M pts/s CPU | ratio (CPU) | baseline M pts/s wall | current M pts/s wall | same records |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+    same = {r["baseline_same"]: r["same"] for r in res if "baseline_same" in r}
+    for r in res:
+        b = base.get(r.get("file"))
+        if not b or r.get("threads", 1) != 1:
+            continue
+        n = r["points"]
+        L.append("| %s | %d | %d | %.2f | %.2f | %.2f | %.2f | %.2f | %s |" % (
+            name(r["file"]), r["format"], n, mp(n, b["records_cpu"]), mp(n, r["records_cpu"]),
+            b["records_cpu"] / r["records_cpu"], mp(n, b["records_seconds"]),
+            mp(n, r["records_seconds"]),
+            {True: "yes", False: "**no**"}.get(same.get(r["file"]), "not compared")))
 for r in [r for r in res if "encode3" in r]:
     L.append("\nEncoding `%s` (%d points, format 7, compressor 3; `pw-prep convert` from the LAS "
              "file, whole process, wall): %.3f s, %.2f M points/s (one run).\n" % (
@@ -180,17 +221,19 @@ if two:
              "process's CPU time (all threads). On a machine whose cores are busy with other work "
              "(see the load average above) the two threads do not get two cores and the wall "
              "speed-up stays near 1; files of 1 to 3 chunks cannot gain much.\n" % repeat)
-    L.append("| file | points | records wall s, 1 thread | records wall s, 2 threads | speed-up (wall) | records CPU s, 2 threads | points wall s, 1 thread | points wall s, 2 threads |")
-    L.append("|---|---|---|---|---|---|---|---|")
+    L.append("*CPU 2 / CPU 1* is the two threads' total CPU time over the one thread's: the work "
+             "the second thread adds (1.0 = none); a wall speed-up needs a free second core on top.\n")
+    L.append("| file | points | records wall s, 1 thread | records wall s, 2 threads | speed-up (wall) | records CPU s, 1 thread | records CPU s, 2 threads | CPU 2 / CPU 1 | points wall s, 1 thread | points wall s, 2 threads |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
     ones = {r["file"]: r for r in res if "file" in r and r.get("threads", 1) == 1}
     for r in two:
         o = ones.get(r["file"])
         if not o:
             continue
-        L.append("| %s | %d | %.4f | %.4f | %.2f | %.4f | %.4f | %.4f |" % (
+        L.append("| %s | %d | %.4f | %.4f | %.2f | %.4f | %.4f | %.2f | %.4f | %.4f |" % (
             name(r["file"]), r["points"], o["records_seconds"], r["records_seconds"],
-            o["records_seconds"] / r["records_seconds"], r["records_cpu"], o["points_seconds"],
-            r["points_seconds"]))
+            o["records_seconds"] / r["records_seconds"], o["records_cpu"], r["records_cpu"],
+            r["records_cpu"] / o["records_cpu"], o["points_seconds"], r["points_seconds"]))
     L.append("")
 lp = [r for r in res if "lazperf" in r]
 if lazperf and lp:
