@@ -30,7 +30,7 @@ echo "bench laz: writing autzen_trim_7.las as LAZ compressor 3 with pw-prep conv
 t0=$(date +%s.%N)
 "$PREP" convert "$DATA/laz/autzen_trim_7.las" -o "$WORK/autzen_trim_7.laz" > /dev/null
 t1=$(date +%s.%N)
-echo "{\"encode3\": \"autzen_trim_7.laz\", \"points\": 110000, \"seconds\": $(echo "$t1 - $t0" | bc)}" \
+echo "{\"encode3\": \"autzen_trim_7.laz\", \"points\": 110000, \"seconds\": $(awk -v a="$t1" -v b="$t0" 'BEGIN { printf "%.6f", a - b }')}" \
   >> "$WORK/results.jsonl"
 FILES=("$DATA/laz/autzen_trim.laz" "$WORK/autzen_trim_f1.laz" "$DATA/autzen-las/autzen_trim.las"
        "$WORK/autzen_trim_7.laz" "$DATA/laz/autzen_trim_7.las"
