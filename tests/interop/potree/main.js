@@ -38,6 +38,12 @@ async function main() {
   pco.material.size = Number(q.get('size'));
   pco.material.minSize = 1;
   pco.material.pointColorType = PointColorType.RGB;
+  // potree-core 2.0.15 converts colours from sRGB to linear by default (input sRGB, output
+  // linear), and its conversion picks the linear segment of the sRGB curve above the cut-off
+  // (mix() with swapped arguments): every colour is multiplied by 12.92 and drawn white. Equal
+  // encodings skip the conversion; the exported colours are then drawn as they are
+  // (docs/interop.md).
+  pco.material.outputColorEncoding = pco.material.inputColorEncoding;
   scene.add(pco);
 
   let last = -1, stable = 0, frames = 0, result = null;
