@@ -169,6 +169,22 @@ TEST(PotreeBrowser, ExportDrawnByPotreeCoreMatchesOurRender) {
               overlap, mirrored_overlap);
   EXPECT_GE(overlap, 0.90);
   EXPECT_LT(mirrored_overlap, 0.6);
+  // Colours: the browser draws the exported RGB (the "F" red, the ball blue; flat colours with
+  // no lighting), not white. A foreground pixel counts when it is within 12 of one of the two.
+  auto near = [](const uint8_t* p, int r, int g, int bl) {
+    return std::abs(p[0] - r) <= 12 && std::abs(p[1] - g) <= 12 && std::abs(p[2] - bl) <= 12;
+  };
+  size_t red = 0, blue = 0;
+  for (int y = 0; y < theirs->height; ++y)
+    for (int x = 0; x < theirs->width; ++x) {
+      const uint8_t* p = theirs->at(x, y);
+      red += near(p, 220, 60, 40);
+      blue += near(p, 60, 180, 220);
+    }
+  std::printf("browser colours: %zu red px, %zu blue px of %zu foreground\n", red, blue, fb);
+  EXPECT_GE(double(red + blue), 0.9 * double(fb));
+  EXPECT_GT(red, fb / 10);
+  EXPECT_GT(blue, fb / 10);
   if (!HasFailure()) fs::remove_all(dir);
 }
 
