@@ -1,7 +1,6 @@
 #include "client/playback.h"
 
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -9,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/format.h"
 #include "viewer/camera_path.h"
 
 namespace pw::client {
@@ -31,16 +31,6 @@ ViewSource OrbitSource(const core::Vec3d& center, double radius, double height, 
   };
 }
 
-namespace {
-
-std::string D(double v) {
-  char b[64];
-  auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
-}
-
-}  // namespace
-
 int64_t WallClockUs() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -61,7 +51,8 @@ core::Result<PlaybackResult> Play(const PlaybackOptions& o, const ViewSource& so
   if (o.wait_subscribers > 0 &&
       !link->WaitForSubscribers(o.wait_subscribers, int(o.connect_timeout_s * 1000)))
     return Fail(link->view_endpoint(), ": no render server subscribed within ",
-                D(o.connect_timeout_s), " s (is pw-server running with this endpoint?)");
+                core::FormatNumber(o.connect_timeout_s),
+                " s (is pw-server running with this endpoint?)");
   PlaybackResult res;
   std::map<uint64_t, size_t> by_seq;
   const auto start = Clock::now();
@@ -231,17 +222,19 @@ std::string FramesCsv(const PlaybackResult& r) {
       "seq,send_s,answered,frame,wall_ms,slowest_tile_ms,slowest_rank,latency_ms,points_drawn,"
       "coherence_violations,dropped_messages,accuracy,accuracy_foreground,accuracy_surface\n";
   for (const FrameRecord& f : r.frames) {
-    s += std::to_string(f.seq) + "," + D(f.send_s) + "," + (f.answered ? "1" : "0") + ",";
+    s += std::to_string(f.seq) + "," + core::FormatNumber(f.send_s) + "," +
+         (f.answered ? "1" : "0") + ",";
     if (f.answered)
-      s += std::to_string(f.stats.frame) + "," + D(f.stats.wall_ms) + "," +
-           D(f.stats.slowest_tile_ms) + "," + std::to_string(f.stats.slowest_rank) + "," +
-           D(f.latency_ms) + "," + std::to_string(f.stats.points_drawn) + "," +
+      s += std::to_string(f.stats.frame) + "," + core::FormatNumber(f.stats.wall_ms) + "," +
+           core::FormatNumber(f.stats.slowest_tile_ms) + "," +
+           std::to_string(f.stats.slowest_rank) + "," + core::FormatNumber(f.latency_ms) + "," +
+           std::to_string(f.stats.points_drawn) + "," +
            std::to_string(f.stats.coherence_violations) + "," +
            std::to_string(f.stats.dropped_messages) + "," +
-           (f.stats.accuracy.measured()
-                ? D(f.stats.accuracy.all) + "," + D(f.stats.accuracy.foreground) + "," +
-                      D(f.stats.accuracy.surface)
-                : std::string(",,"));
+           (f.stats.accuracy.measured() ? core::FormatNumber(f.stats.accuracy.all) + "," +
+                                              core::FormatNumber(f.stats.accuracy.foreground) +
+                                              "," + core::FormatNumber(f.stats.accuracy.surface)
+                                        : std::string(",,"));
     else
       s += ",,,,,,,,,,";
     s += "\n";

@@ -1,9 +1,10 @@
 #include "net/messages.h"
 
 #include <bit>
-#include <charconv>
 #include <cmath>
 #include <cstring>
+
+#include "core/format.h"
 
 namespace pw::net {
 
@@ -63,12 +64,6 @@ void PutHeader(Writer& w, MessageType t, size_t payload) {
   w.Put<uint32_t>(uint32_t(payload));
 }
 
-std::string D(double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
 // Checks a view; on failure `field` is the index of the offending double in wire order
 // (position x y z, orientation w x y z, fov_y, aspect, near, far).
 core::Status CheckView(const core::View& v, int& field) {
@@ -92,17 +87,17 @@ core::Status CheckView(const core::View& v, int& field) {
   double qn = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
   field = 3;
   if (std::abs(qn - 1) > 1e-3)
-    return Fail("view orientation is not a unit quaternion (norm ", D(qn), ")");
+    return Fail("view orientation is not a unit quaternion (norm ", core::FormatNumber(qn), ")");
   field = 7;
   if (!(v.fov_y > 0 && v.fov_y < M_PI))
-    return Fail("view fov_y ", D(v.fov_y), " is outside (0, pi)");
+    return Fail("view fov_y ", core::FormatNumber(v.fov_y), " is outside (0, pi)");
   field = 8;
   if (!(v.aspect > 0 && v.aspect <= 1000))
-    return Fail("view aspect ", D(v.aspect), " is outside (0, 1000]");
+    return Fail("view aspect ", core::FormatNumber(v.aspect), " is outside (0, 1000]");
   field = v.near_plane > 0 ? 10 : 9;
   if (!(v.near_plane > 0 && v.far_plane > v.near_plane))
-    return Fail("view near ", D(v.near_plane), " / far ", D(v.far_plane),
-                " are not 0 < near < far");
+    return Fail("view near ", core::FormatNumber(v.near_plane), " / far ",
+                core::FormatNumber(v.far_plane), " are not 0 < near < far");
   for (field = 0; field < 3; ++field)
     if (std::abs(nums[field]) > 1e12) return Fail("view ", names[field], " is beyond 1e12");
   field = -1;

@@ -1,9 +1,16 @@
 #include <gtest/gtest.h>
 
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
+#include <limits>
+#include <random>
 
 #include "core/box.h"
 #include "core/file.h"
+#include "core/format.h"
 #include "core/result.h"
 
 namespace pw::core {
@@ -18,6 +25,57 @@ Result<int> Quarter(int x) {
   PW_TRY_ASSIGN(int h, Half(x));
   PW_TRY_ASSIGN(int q, Half(h));
   return q;
+}
+
+// The text reads back to the very same bits, for hard values and for random bit patterns.
+template <class T, class Bits>
+void ExpectRoundTrip(T v) {
+  const std::string s = FormatNumber(v);
+  T back{};
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), back);
+  ASSERT_EQ(r.ec, std::errc()) << s;
+  ASSERT_EQ(r.ptr, s.data() + s.size()) << s;
+  Bits a, b;
+  std::memcpy(&a, &v, sizeof v);
+  std::memcpy(&b, &back, sizeof back);
+  EXPECT_EQ(a, b) << s;
+}
+
+TEST(Format, NumbersReadBackToTheSameBits) {
+  using L = std::numeric_limits<double>;
+  for (double v : {0.0, -0.0, 0.1, 1.0 / 3, 2.0 / 3, 1e-310, L::denorm_min(), L::min(), L::max(),
+                   -L::max(), L::epsilon(), 9007199254740993.0, 123456789.123456789, 1e22, 1e23})
+    ExpectRoundTrip<double, uint64_t>(v);
+  using F = std::numeric_limits<float>;
+  for (float v : {0.1f, 1.0f / 3, F::denorm_min(), F::min(), F::max(), 16777217.0f})
+    ExpectRoundTrip<float, uint32_t>(v);
+  std::mt19937_64 rng(7);
+  for (int i = 0; i < 20000; ++i) {
+    const uint64_t bits = rng();
+    double v;
+    std::memcpy(&v, &bits, 8);
+    if (std::isfinite(v)) ExpectRoundTrip<double, uint64_t>(v);
+    const auto b32 = uint32_t(bits >> 32);
+    float f;
+    std::memcpy(&f, &b32, 4);
+    if (std::isfinite(f)) ExpectRoundTrip<float, uint32_t>(f);
+  }
+}
+
+TEST(Format, ShortestFormWithoutLocale) {
+  EXPECT_EQ(FormatNumber(0.1), "0.1");
+  EXPECT_EQ(FormatNumber(0.1f), "0.1");  // a float as a float, not as the double 0.100000001...
+  EXPECT_EQ(FormatNumber(-0.0), "-0");
+  EXPECT_EQ(FormatNumber(1e-7), "1e-07");
+  // The shorter of the fixed and the exponent form: 300000 is "3e+05" (io::FormatDouble, which
+  // keeps "300000" for messages, is the one other form).
+  EXPECT_EQ(FormatNumber(300000.0), "3e+05");
+  EXPECT_EQ(FormatNumber(123456.0), "123456");
+  EXPECT_EQ(FormatNumber(uint8_t(7)), "7");
+  EXPECT_EQ(FormatNumber(int64_t(-9007199254740993)), "-9007199254740993");
+  std::string s = "x=";
+  AppendNumber(s, 2.5);
+  EXPECT_EQ(s, "x=2.5");
 }
 
 TEST(Result, PropagatesTheFirstError) {
