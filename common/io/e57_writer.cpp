@@ -1,17 +1,13 @@
 #include "io/e57_writer.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
-#include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <limits>
 
+#include "core/file.h"
 #include "core/format.h"
 #include "io/e57_pages.h"
 #include "io/rtpi.h"
@@ -123,18 +119,13 @@ struct Packer {
   }
 };
 
-// The logical byte stream of an E57 file, cut into checksummed pages as it is written.
+// The logical byte stream of an E57 file, cut into checksummed pages as it is written, into a
+// crash-safe temporary that Commit() renames into place.
 class PagedOut {
  public:
-  ~PagedOut() {
-    if (fd_ >= 0) ::close(fd_);
-  }
   core::Status Open(const std::string& path) {
-    path_ = path;
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0) return Fail(path, ": cannot create: ", std::strerror(errno));
     page_.fill(0);
-    return core::Ok();
+    return file_.Open(path);
   }
   uint64_t pos() const { return page_index_ * e::kPageData + fill_; }
   core::Status Write(const void* data, size_t n) {
@@ -158,7 +149,7 @@ class PagedOut {
     }
     return core::Ok();
   }
-  // Overwrites bytes already written (in the current page or in pages on disk).
+  // Overwrites bytes already written (in the current page or in pages already written).
   core::Status Patch(uint64_t logical, const uint8_t* data, size_t n) {
     while (n > 0) {
       uint64_t page = logical / e::kPageData, in = logical % e::kPageData;
@@ -167,13 +158,10 @@ class PagedOut {
         std::memcpy(page_.data() + in, data, take);
       } else {
         std::array<uint8_t, e::kPageSize> buf;
-        if (::pread(fd_, buf.data(), buf.size(), off_t(page * e::kPageSize)) != ssize_t(buf.size()))
-          return Fail(path_, ": cannot read back page ", std::to_string(page));
+        PW_TRY(file_.ReadAt(page * e::kPageSize, buf.data(), buf.size()));
         std::memcpy(buf.data() + in, data, take);
         e::StorePageCrc(buf.data());
-        if (::pwrite(fd_, buf.data(), buf.size(), off_t(page * e::kPageSize)) !=
-            ssize_t(buf.size()))
-          return Fail(path_, ": write failed: ", std::strerror(errno));
+        PW_TRY(file_.WriteAt(page * e::kPageSize, buf.data(), buf.size()));
       }
       logical += take;
       data += take;
@@ -181,44 +169,28 @@ class PagedOut {
     }
     return core::Ok();
   }
-  // Pads the last page and writes it; returns the physical length.
+  // Pads and writes the last page; returns the physical length.
   core::Result<uint64_t> Finish() {
     if (fill_ > 0) {
       std::memset(page_.data() + fill_, 0, e::kPageData - fill_);
       fill_ = e::kPageData;
       PW_TRY(FlushPage());
     }
-    if (::fsync(fd_) != 0) return Fail(path_, ": fsync failed: ", std::strerror(errno));
-    if (::close(fd_) != 0) {
-      fd_ = -1;
-      return Fail(path_, ": close failed: ", std::strerror(errno));
-    }
-    fd_ = -1;
     return page_index_ * e::kPageSize;
   }
+  core::Status Commit() { return file_.Commit(); }
 
  private:
   core::Status FlushPage() {
     e::StorePageCrc(page_.data());
-    const uint8_t* p = page_.data();
-    size_t left = e::kPageSize;
-    off_t off = off_t(page_index_ * e::kPageSize);
-    while (left > 0) {
-      ssize_t w = ::pwrite(fd_, p, left, off);
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) return Fail(path_, ": write failed: ", std::strerror(errno));
-      p += w;
-      off += w;
-      left -= size_t(w);
-    }
+    PW_TRY(file_.Write(page_.data(), e::kPageSize));
     ++page_index_;
     fill_ = 0;
     page_.fill(0);
     return core::Ok();
   }
 
-  std::string path_;
-  int fd_ = -1;
+  core::AtomicFileWriter file_;
   std::array<uint8_t, e::kPageSize> page_{};
   uint64_t page_index_ = 0;
   size_t fill_ = 0;
@@ -242,16 +214,11 @@ class FileWriter {
  public:
   core::Status Open(const std::string& path, const E57WriteOptions& o) {
     path_ = path;
-    tmp_ = path + ".tmp";
     opt_ = o;
     if (o.packet_bytes < 64 || o.packet_bytes > 65536)
       return Fail(path, ": packet_bytes ", std::to_string(o.packet_bytes), " outside 64..65536");
-    PW_TRY(out_.Open(tmp_));
-    open_ = true;
+    PW_TRY(out_.Open(path));
     return out_.Zeros(e::kHeaderSize);
-  }
-  ~FileWriter() {
-    if (open_) ::unlink(tmp_.c_str());
   }
 
   core::Status BeginScan(ScanLayout layout) {
@@ -377,10 +344,7 @@ class FileWriter {
     PW_TRY(out_.Patch(0, h, sizeof h));
     PW_TRY_ASSIGN(uint64_t len, out_.Finish());
     if (len != hd.file_physical_length) return Fail(path_, ": internal error: length mismatch");
-    if (::rename(tmp_.c_str(), path_.c_str()) != 0)
-      return Fail(path_, ": cannot rename the temporary file into place: ", std::strerror(errno));
-    open_ = false;
-    return core::Ok();
+    return out_.Commit();
   }
 
   const ScanLayout& layout() const { return layout_; }
@@ -468,10 +432,9 @@ class FileWriter {
     return s;
   }
 
-  std::string path_, tmp_;
+  std::string path_;
   E57WriteOptions opt_;
   PagedOut out_;
-  bool open_ = false;
   ScanLayout layout_;
   std::vector<Packer> packers_;
   uint64_t section_ = 0, data_ = 0, records_ = 0, packets_ = 0, total_records_ = 0;

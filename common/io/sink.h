@@ -1,14 +1,15 @@
-// Internal to pw::io: the temporary output file every writer streams into. The data goes to
-// "<path>.tmp"; Commit() flushes, syncs and renames it into place; destruction without Commit()
-// removes the temporary file, so the target path never holds a partial file.
+// Internal to pw::io: the output file every writer streams into, core::AtomicFileWriter under
+// the name the writers use. The data goes to "<path>.tmp"; Commit() syncs and renames it into
+// place; destruction without Commit() removes the temporary file, so the target path never holds
+// a partial file.
 #pragma once
 
 #include <cstdint>
-#include <cstdio>
 #include <memory>
 #include <string>
 #include <string_view>
 
+#include "core/file.h"
 #include "core/result.h"
 #include "io/writer.h"
 
@@ -17,25 +18,20 @@ namespace pw::io {
 class Sink {
  public:
   static core::Result<std::unique_ptr<Sink>> Create(const std::string& path);
-  ~Sink();
-  Sink(const Sink&) = delete;
-  Sink& operator=(const Sink&) = delete;
 
-  const std::string& path() const { return path_; }
-  uint64_t tell() const { return written_; }
-  core::Status Write(const void* data, size_t n);
-  core::Status Write(std::string_view s) { return Write(s.data(), s.size()); }
-  // Overwrites bytes at an earlier offset (header rewrites), then returns to the end.
-  core::Status WriteAt(uint64_t offset, const void* data, size_t n);
-  core::Status Commit();
+  const std::string& path() const { return file_.path(); }
+  uint64_t tell() const { return file_.size(); }
+  core::Status Write(const void* data, size_t n) { return file_.Write(data, n); }
+  core::Status Write(std::string_view s) { return file_.Write(s); }
+  // Overwrites bytes at an earlier offset (header rewrites); writing goes on at the end.
+  core::Status WriteAt(uint64_t offset, const void* data, size_t n) {
+    return file_.WriteAt(offset, data, n);
+  }
+  core::Status Commit() { return file_.Commit(); }
 
  private:
   Sink() = default;
-  core::Error Fail(const std::string& what) const;
-  std::string path_, tmp_;
-  std::FILE* f_ = nullptr;
-  uint64_t written_ = 0;
-  bool committed_ = false;
+  core::AtomicFileWriter file_;
 };
 
 // The writers (one per format); CreatePointWriter picks one by extension.

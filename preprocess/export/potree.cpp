@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/bytes.h"
+#include "core/file.h"
 #include "io/point_chunk.h"
 
 namespace pw::exporter {
@@ -46,50 +47,6 @@ struct Chunk {
   std::vector<bool> proxy;
   uint64_t offset = 0;
   uint64_t bytes() const { return nodes.size() * kPotreeNodeRecordBytes; }
-};
-
-// A file written under NAME.tmp and renamed to NAME by Commit().
-class TmpFile {
- public:
-  core::Status Open(const std::string& path) {
-    path_ = path;
-    f_ = std::fopen((path + ".tmp").c_str(), "wb");
-    if (!f_) return core::Fail(path, ".tmp: cannot create: ", std::strerror(errno));
-    return core::Ok();
-  }
-  core::Status Write(const void* p, size_t n) {
-    if (n && std::fwrite(p, 1, n, f_) != n)
-      return core::Fail(path_, ".tmp: write failed: ", std::strerror(errno));
-    return core::Ok();
-  }
-  core::Status Close() {
-    if (!f_) return core::Ok();
-    const bool ok = std::fclose(f_) == 0;
-    f_ = nullptr;
-    if (!ok) return core::Fail(path_, ".tmp: write failed");
-    return core::Ok();
-  }
-  core::Status Commit() {
-    auto st = Close();
-    if (!st.ok()) return st;
-    std::error_code ec;
-    fs::rename(path_ + ".tmp", path_, ec);
-    if (ec) return core::Fail(path_, ": cannot rename into place: ", ec.message());
-    committed_ = true;
-    return core::Ok();
-  }
-  ~TmpFile() {
-    if (f_) std::fclose(f_);
-    if (!committed_ && !path_.empty()) {
-      std::error_code ec;
-      fs::remove(path_ + ".tmp", ec);
-    }
-  }
-
- private:
-  std::string path_;
-  std::FILE* f_ = nullptr;
-  bool committed_ = false;
 };
 
 nlohmann::ordered_json Vec(const core::Vec3d& v) { return {v.x, v.y, v.z}; }
@@ -163,7 +120,7 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
 
   // octree.bin: every node's points, in the order of the chunks (breadth first).
   std::vector<uint64_t> data_offset(nodes.size(), 0);
-  TmpFile octree_bin;
+  core::AtomicFileWriter octree_bin;
   auto st = octree_bin.Open(dir + "/octree.bin");
   if (!st.ok()) return st.error();
   uint64_t intensity_min = 65535, intensity_max = 0, source_min = 65535, source_max = 0;
@@ -251,7 +208,7 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
       StoreLE(r + 14, bytes);
     }
   }
-  TmpFile hierarchy_bin;
+  core::AtomicFileWriter hierarchy_bin;
   st = hierarchy_bin.Open(dir + "/hierarchy.bin");
   if (st.ok()) st = hierarchy_bin.Write(hier.data(), hier.size());
   if (!st.ok()) return st.error();
@@ -312,7 +269,7 @@ core::Result<PotreeSummary> ExportPotree(const octree::Model& model, const std::
       {"encoding", "DEFAULT"},
       {"attributes", attrs}};
   const std::string text = meta.dump(2) + "\n";
-  TmpFile metadata_json;
+  core::AtomicFileWriter metadata_json;
   st = metadata_json.Open(dir + "/metadata.json");
   if (st.ok()) st = metadata_json.Write(text.data(), text.size());
   if (st.ok()) st = octree_bin.Commit();

@@ -223,3 +223,117 @@ TEST(File, FullDiskIsAnErrorNotAPartialFile) {
   EXPECT_NE(s.error().message.find("/dev/full: write failed"), std::string::npos)
       << s.error().message;
 }
+
+namespace pw::core {
+namespace {
+
+// Bytes with a position-dependent pattern, so that a misplaced or lost block shows.
+std::string Pattern(size_t n, unsigned seed) {
+  std::string s(n, '\0');
+  for (size_t i = 0; i < n; ++i) s[i] = char((i * 131 + seed) % 251);
+  return s;
+}
+
+TEST(AtomicFileWriter, StreamsRewritesAndCommitsWhole) {
+  const std::string dir = FreshDir("pw_core_writer_test"), path = dir + "/big.bin";
+  ASSERT_TRUE(WriteFileAtomic(path, "old").ok());
+  // Small appends stay in the buffer, a block larger than the buffer goes straight through,
+  // and the rewrites land in both the flushed and the still-buffered part.
+  const std::string a = Pattern(1000, 1), big = Pattern(700000, 2), c = Pattern(5000, 3);
+  std::string expect = a + big + c;
+  {
+    AtomicFileWriter w;
+    ASSERT_TRUE(w.Open(path).ok());
+    EXPECT_EQ(w.temp_path(), path + ".tmp");
+    ASSERT_TRUE(w.Write(a).ok());
+    ASSERT_TRUE(w.Write(big).ok());
+    ASSERT_TRUE(w.Write(c).ok());
+    EXPECT_EQ(w.size(), expect.size());
+    ASSERT_TRUE(w.WriteAt(0, "HEAD", 4).ok());
+    ASSERT_TRUE(w.WriteAt(expect.size() - 4, "TAIL", 4).ok());
+    expect.replace(0, 4, "HEAD");
+    expect.replace(expect.size() - 4, 4, "TAIL");
+    std::string back(8, '\0');
+    ASSERT_TRUE(w.ReadAt(expect.size() - 8, back.data(), back.size()).ok());
+    EXPECT_EQ(back, expect.substr(expect.size() - 8));
+    // Until the commit, readers of `path` see the old file.
+    EXPECT_EQ(*ReadWholeFile(path), "old");
+    EXPECT_TRUE(std::filesystem::exists(path + ".tmp"));
+    ASSERT_TRUE(w.Commit().ok());
+    EXPECT_FALSE(w.is_open());
+    EXPECT_FALSE(w.Write("x", 1).ok());
+  }
+  auto got = ReadWholeFile(path);
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->size(), expect.size());
+  EXPECT_TRUE(*got == expect);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+TEST(AtomicFileWriter, WithoutCommitTheOldFileStaysAndTheTemporaryGoes) {
+  const std::string dir = FreshDir("pw_core_writer_test2"), path = dir + "/a.txt";
+  ASSERT_TRUE(WriteFileAtomic(path, "old").ok());
+  {
+    AtomicFileWriter w;
+    ASSERT_TRUE(w.Open(path).ok());
+    ASSERT_TRUE(w.Write(Pattern(600000, 4)).ok());
+    // Rewrites and reads stay inside what was written.
+    auto past = w.WriteAt(599999, "ab", 2);
+    ASSERT_FALSE(past.ok());
+    EXPECT_NE(past.error().message.find(path + ".tmp: offset 599999"), std::string::npos)
+        << past.error().message;
+    char b[4];
+    EXPECT_FALSE(w.ReadAt(600000, b, 1).ok());
+  }
+  EXPECT_EQ(*ReadWholeFile(path), "old");
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  // A missing directory: the open fails and names the temporary.
+  AtomicFileWriter m;
+  auto s = m.Open(dir + "/missing/x.bin");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("missing/x.bin.tmp: cannot create: "), std::string::npos)
+      << s.error().message;
+}
+
+TEST(AtomicFileWriter, FailedRenameNamesTheFileAndRemovesTheTemporary) {
+  const std::string dir = FreshDir("pw_core_writer_test3"), target = dir + "/target";
+  std::filesystem::create_directories(target + "/inside");
+  AtomicFileWriter w;
+  ASSERT_TRUE(w.Open(target).ok());
+  ASSERT_TRUE(w.Write("data", 4).ok());
+  auto s = w.Commit();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find(target + ": cannot rename the temporary file into place"),
+            std::string::npos)
+      << s.error().message;
+  EXPECT_FALSE(std::filesystem::exists(target + ".tmp"));
+  EXPECT_TRUE(std::filesystem::is_directory(target + "/inside"));
+}
+
+TEST(AtomicFileWriter, FullDiskIsAnErrorNotAPartialFile) {
+  // The temporary is a link to /dev/full: the open succeeds and every write fails with ENOSPC,
+  // as on a full disk.
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const std::string dir = FreshDir("pw_core_writer_test4"), path = dir + "/full.bin";
+  for (size_t n : {size_t(10), size_t(1) << 20}) {  // buffered until Commit / written at once
+    std::filesystem::remove(path + ".tmp");
+    std::filesystem::create_symlink("/dev/full", path + ".tmp");
+    Status s;
+    {
+      AtomicFileWriter w;
+      ASSERT_TRUE(w.Open(path).ok());
+      s = w.Write(Pattern(n, 5));
+      if (s.ok()) s = w.Commit();
+    }
+    ASSERT_FALSE(s.ok()) << n;
+    EXPECT_NE(s.error().message.find(path + ".tmp: offset 0: write failed: "), std::string::npos)
+        << s.error().message;
+    EXPECT_EQ(s.error().message.find('\n'), std::string::npos);
+    EXPECT_FALSE(std::filesystem::exists(path));
+    EXPECT_FALSE(std::filesystem::is_symlink(path + ".tmp"));
+    EXPECT_TRUE(std::filesystem::exists("/dev/full"));
+  }
+}
+
+}  // namespace
+}  // namespace pw::core
