@@ -208,76 +208,110 @@ std::string Reasons(const reg::PairConfidence& c) {
   return s;
 }
 
-int RunRegister(RegisterOpts& o) {
+// The scans as read, each in its file's frame: points, normals (empty where a scan has none) and
+// the scanner origin (from an .rtpi file or --origin) where one is known.
+struct ScanSet {
+  std::vector<std::vector<Vec3d>> pts, nrm;
+  std::vector<std::optional<Eigen::Vector3d>> origin;
+};
+
+// What a run reports: the --json document and one line per doubtful verdict ("A -> B: reasons").
+struct RegisterFindings {
+  nlohmann::json js;
+  std::vector<std::string> doubtful;
+};
+
+// Options that exclude each other or are out of range, before any file is read.
+core::Status CheckRegisterOptions(const RegisterOpts& o) {
   if (o.scans.size() < 2)
-    return Report("rtpi-register: give at least two scans (the first is fixed)");
+    return core::Error{"rtpi-register: give at least two scans (the first is fixed)"};
   if (!o.picks.empty() && o.scans.size() != 2)
-    return Report(
-        "rtpi-register: --picks needs exactly two scans (moving pairs first, fixed second)");
+    return core::Error{
+        "rtpi-register: --picks needs exactly two scans (moving pairs first, fixed second)"};
   if (o.auto_start && o.no_auto)
-    return Report("rtpi-register: --auto and --no-auto exclude each other");
+    return core::Error{"rtpi-register: --auto and --no-auto exclude each other"};
   if (o.max_distance < 0 || o.initial_error < 0 || !std::isfinite(o.max_distance) ||
       !std::isfinite(o.initial_error))
-    return Report("rtpi-register: --max-distance and --initial-error must be >= 0");
-  std::vector<std::vector<Vec3d>> pts, nrm;  // nrm[k] empty where scan k has no normals
-  std::vector<std::optional<Eigen::Vector3d>> origin(o.scans.size());
-  for (size_t k = 0; k < o.scans.size(); ++k) {
-    const std::string& s = o.scans[k];
+    return core::Error{"rtpi-register: --max-distance and --initial-error must be >= 0"};
+  return core::Ok();
+}
+
+// Reads every scan: at least 10 points, all finite; an .rtpi scan also gives its station.
+core::Result<ScanSet> ReadScans(const std::vector<std::string>& scans) {
+  ScanSet set;
+  set.origin.resize(scans.size());
+  for (size_t k = 0; k < scans.size(); ++k) {
+    const std::string& s = scans[k];
     auto r = io::ReadAll(s);
-    if (!r.ok()) return ReportError(r.error());
-    if (r->size() < 10) return Report(s + ": fewer than 10 points, nothing to register");
+    if (!r.ok()) return r.error();
+    if (r->size() < 10) return core::Error{s + ": fewer than 10 points, nothing to register"};
     for (size_t i = 0; i < r->position.size(); ++i) {
       const Vec3d& q = r->position[i];
       if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z))
-        return Report(s + ": point " + std::to_string(i) + " has a non-finite coordinate");
+        return core::Error{s + ": point " + std::to_string(i) + " has a non-finite coordinate"};
     }
-    pts.push_back(std::move(r->position));
-    nrm.emplace_back();
+    set.pts.push_back(std::move(r->position));
+    set.nrm.emplace_back();
     if (r->has(io::kNormal))
-      for (const auto& n : r->normal) nrm.back().push_back({n.x, n.y, n.z});
+      for (const auto& n : r->normal) set.nrm.back().push_back({n.x, n.y, n.z});
     if (EndsWith(s, ".rtpi")) {  // the station: the scanner origin in the file's frame
       auto scan = io::ReadRtpi(s);
-      if (!scan.ok()) return ReportError(scan.error());
-      origin[k] = Eigen::Vector3d(scan->pose.t.x, scan->pose.t.y, scan->pose.t.z);
+      if (!scan.ok()) return scan.error();
+      set.origin[k] = Eigen::Vector3d(scan->pose.t.x, scan->pose.t.y, scan->pose.t.z);
     }
   }
-  for (const auto& spec : o.origins) {
+  return set;
+}
+
+// --origin NAME=X,Y,Z: the scanner origin of the scan NAME (path or file name).
+core::Status ApplyOrigins(const std::vector<std::string>& specs,
+                          const std::vector<std::string>& scans,
+                          std::vector<std::optional<Eigen::Vector3d>>& origin) {
+  for (const auto& spec : specs) {
     const size_t eq = spec.rfind('=');
     double x, y, z;
     char tail;
     if (eq == std::string::npos ||
         std::sscanf(spec.c_str() + eq + 1, "%lf,%lf,%lf%c", &x, &y, &z, &tail) != 3 ||
         !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
-      return Report("rtpi-register: --origin '" + spec + "' is not NAME=X,Y,Z");
+      return core::Error{"rtpi-register: --origin '" + spec + "' is not NAME=X,Y,Z"};
     const std::string nm = spec.substr(0, eq);
     bool found = false;
-    for (size_t k = 0; k < o.scans.size(); ++k)
-      if (o.scans[k] == nm || BaseName(o.scans[k]) == nm) {
+    for (size_t k = 0; k < scans.size(); ++k)
+      if (scans[k] == nm || BaseName(scans[k]) == nm) {
         origin[k] = Eigen::Vector3d(x, y, z);
         found = true;
       }
     if (!found)
-      return Report("rtpi-register: --origin names " + nm + ", which is not a given scan");
+      return core::Error{"rtpi-register: --origin names " + nm + ", which is not a given scan"};
   }
-  const bool up_given = !o.up.empty();
-  if (!up_given) o.up = {0, 0, 1};
-  if (o.up.size() != 3 || !(std::hypot(o.up[0], o.up[1], o.up[2]) > 0) || !std::isfinite(o.up[0]) ||
-      !std::isfinite(o.up[1]) || !std::isfinite(o.up[2]))
-    return Report("rtpi-register: --up needs three finite numbers, not all zero");
-  std::vector<reg::RigidPose> initial(pts.size());
-  bool have_initial = false;
-  if (!o.initial.empty()) {
-    auto tf = reg::ReadTransforms(o.initial);
-    if (!tf.ok()) return ReportError(tf.error());
-    for (size_t k = 0; k < o.scans.size(); ++k) {
-      const reg::ScanTransform* st = tf->Find(BaseName(o.scans[k]));
-      if (!st) return Report(o.initial + ": no transform for scan " + BaseName(o.scans[k]));
-      initial[k] = reg::FromMatrix(PoseMatrix(st->pose));
-    }
-    have_initial = true;
+  return core::Ok();
+}
+
+// The vertical: --up as given, else 0 0 1. Returns whether --up was given.
+core::Result<bool> ResolveUp(std::vector<double>& up) {
+  const bool up_given = !up.empty();
+  if (!up_given) up = {0, 0, 1};
+  if (up.size() != 3 || !(std::hypot(up[0], up[1], up[2]) > 0) || !std::isfinite(up[0]) ||
+      !std::isfinite(up[1]) || !std::isfinite(up[2]))
+    return core::Error{"rtpi-register: --up needs three finite numbers, not all zero"};
+  return up_given;
+}
+
+// The start pose of every scan from --initial, found by file name.
+core::Result<std::vector<reg::RigidPose>> ReadInitialPoses(const std::string& initial,
+                                                           const std::vector<std::string>& scans) {
+  PW_TRY_ASSIGN(auto tf, reg::ReadTransforms(initial));
+  std::vector<reg::RigidPose> poses(scans.size());
+  for (size_t k = 0; k < scans.size(); ++k) {
+    const reg::ScanTransform* st = tf.Find(BaseName(scans[k]));
+    if (!st) return core::Error{initial + ": no transform for scan " + BaseName(scans[k])};
+    poses[k] = reg::FromMatrix(PoseMatrix(st->pose));
   }
-  // A given start is used as it is; the automatic coarse search runs without one, or with --auto.
-  const bool coarse_search = have_initial ? o.auto_start : !o.no_auto;
+  return poses;
+}
+
+reg::PairOptions PairOptionsFrom(const RegisterOpts& o) {
   reg::PairOptions po;
   po.use_icp = !o.no_icp;
   po.refine.start_distance = o.max_distance;
@@ -287,232 +321,307 @@ int RunRegister(RegisterOpts& o) {
   po.features.levelled = o.levelled;
   po.features.up = {o.up[0], o.up[1], o.up[2]};
   po.features.max_tilt_deg = o.max_tilt;
-  nlohmann::json js;
-  js["scans"] = o.scans;
-  core::ProgressLine line;
-  std::vector<reg::RigidPose> poses = initial;
-  const bool pairwise = o.scans.size() == 2 && !o.global;
-  std::vector<std::string> doubtful;  // "A -> B: reasons"
+  return po;
+}
+
+// The vertical of two levelled scans found in their data (both as placed); they must agree.
+core::Result<Eigen::Vector3d> DataUp(const std::vector<Vec3d>& fixed,
+                                     const std::vector<Vec3d>& moving,
+                                     const std::string& fixed_name,
+                                     const std::string& moving_name) {
+  const Eigen::Vector3d z(0, 0, 1);
+  auto uf = reg::DominantUp(reg::ScanModel(fixed), z);
+  if (!uf.ok()) return core::Error{fixed_name + ": " + uf.error().message};
+  auto um = reg::DominantUp(reg::ScanModel(moving), z);
+  if (!um.ok()) return core::Error{moving_name + ": " + um.error().message};
+  const double a = std::acos(std::clamp(uf->dot(*um), -1.0, 1.0)) * 180 / M_PI;
+  if (a > 2)
+    return core::Error{moving_name + " -> " + fixed_name + ": the verticals found in the " +
+                       "data differ by " + std::to_string(a) +
+                       " degrees, so the scans are not both levelled; give --up or drop " +
+                       "--levelled"};
+  return Eigen::Vector3d((*uf + *um).normalized());
+}
+
+// The --json entry of one chain pair; `up` is the vertical its coarse search used.
+nlohmann::json ChainPairJson(const RegisterOpts& o, size_t k, const reg::PairReport& r,
+                             const Vec3d& up, bool up_given, const reg::RigidPose& pose) {
+  nlohmann::json pj;
+  pj["moving"] = o.scans[k];
+  pj["fixed"] = o.scans[k - 1];
+  pj["coarse"] = r.coarse;
+  if (r.coarse == "picks")
+    pj["picks"] = {{"status", reg::ToString(r.picks.status)},
+                   {"rms", r.picks.rms},
+                   {"pairs", r.picks.used_pairs}};
+  if (r.coarse == "features")
+    pj["features"] = {{"inliers", r.features.inliers},
+                      {"fitness", r.features.fitness},
+                      {"seconds", r.features.seconds},
+                      {"levelled", o.levelled},
+                      {"up", {up.x, up.y, up.z}},
+                      {"up_from", up_given ? "--up" : (o.levelled ? "data" : "default")},
+                      {"hypotheses", r.features.hypotheses},
+                      {"tilt_deg", r.features.tilt_deg},
+                      {"voxel", r.features.voxel}};
+  if (r.icp_ran)
+    pj["icp"] = {{"schedule", r.icp.schedule},
+                 {"start_from", r.start_from},
+                 {"iterations", r.icp.iterations},
+                 {"matches", r.icp.matches},
+                 {"seconds", r.icp.seconds}};
+  pj["overlap"] = r.overlap.overlap;
+  pj["residual_rms"] = r.overlap.rms;
+  pj["residual_median"] = r.overlap.median;
+  pj["confidence"] = ConfidenceJson(r.confidence);
+  pj["verdict"] = r.confidence.verdict();
+  pj["transform"] = MatrixJson(ToMatrix(pose));
+  return pj;
+}
+
+void PrintChainPair(const std::string& moving, const std::string& fixed, const reg::PairReport& r) {
+  const auto& c = r.confidence;
+  std::printf(
+      "%s -> %s: %s%s, overlap %.1f%% / %.1f%% at %.3g m, residual median %.3g m "
+      "(%.2f x noise)%s: %s%s%s\n",
+      BaseName(moving).c_str(), BaseName(fixed).c_str(), r.coarse.c_str(),
+      r.icp_ran ? " + ICP" : "", 100 * c.overlap_moving, 100 * c.overlap_fixed, c.noise_level,
+      c.residual_median, c.residual_ratio,
+      c.free_space
+          ? (", free space " + std::to_string(100 * *c.free_space).substr(0, 5) + "%").c_str()
+          : "",
+      c.verdict().c_str(), c.ok ? "" : " (", c.ok ? "" : (Reasons(c) + ")").c_str());
+}
+
+// The pairwise chain (also the start of the global mode when no initial poses were given): scan
+// k moves onto scan k-1 as already placed. Updates `poses` (and the vertical in `po` where it
+// comes from the data); returns the largest point spacing the pairs measured.
+core::Result<double> RegisterChain(const RegisterOpts& o, const ScanSet& scans, bool up_given,
+                                   bool coarse_search, reg::PairOptions& po,
+                                   std::vector<reg::RigidPose>& poses, RegisterFindings& out,
+                                   core::ProgressLine& line) {
+  const auto& pts = scans.pts;
+  const auto& nrm = scans.nrm;
   double chain_spacing = 0;
   auto place = [&](const std::optional<Eigen::Vector3d>& x, const reg::RigidPose& P) {
     return x ? std::optional<Eigen::Vector3d>(P.Apply(*x)) : std::nullopt;
   };
-  // Pairwise chain (also the start of the global mode when no initial poses were given):
-  // scan k moves onto scan k-1 as already placed.
-  std::vector<reg::RigidPose> chain_poses;
-  if (pairwise || !have_initial) {
-    for (size_t k = 1; k < pts.size(); ++k) {
-      const auto fixed = reg::TransformPoints(pts[k - 1], poses[k - 1]);
-      reg::PointPairs pp;
-      if (!o.picks.empty()) {
-        auto r = reg::ReadPointPairs(o.picks);
-        if (!r.ok()) return ReportError(r.error());
-        pp = std::move(r).value();
-        if (o.svd) {
-          const auto u = reg::UmeyamaAlign(pp.a, pp.b, pp.w);
-          js["svd"] = {{"status", reg::ToString(u.status)}, {"rms", u.rms}};
-        }
-      }
-      const bool use_picks = !o.picks.empty();
-      const Eigen::Matrix4d start = ToMatrix(poses[k]);
-      // Without picks the coarse step runs on points in the pose they already have.
-      auto moving = reg::TransformPoints(pts[k], poses[k]);
-      auto rotated = [&](size_t s) {
-        std::vector<Vec3d> n(nrm[s].size());
-        for (size_t i = 0; i < n.size(); ++i) {
-          const Eigen::Vector3d v =
-              poses[s].R * Eigen::Vector3d(nrm[s][i].x, nrm[s][i].y, nrm[s][i].z);
-          n[i] = {v.x(), v.y(), v.z()};
-        }
-        return n;
-      };
-      const auto moving_n = rotated(k), fixed_n = rotated(k - 1);
-      po.features.source_normals = moving_n.empty() ? nullptr : &moving_n;
-      po.features.target_normals = fixed_n.empty() ? nullptr : &fixed_n;
-      po.moving_normals = po.features.source_normals;
-      po.fixed_normals = po.features.target_normals;
-      po.moving_origin = use_picks ? origin[k] : place(origin[k], poses[k]);
-      po.fixed_origin = place(origin[k - 1], poses[k - 1]);
-      std::optional<Eigen::Vector3d> data_up;
-      if (o.levelled && !up_given && !use_picks && coarse_search) {
-        // The vertical from the data (the fixed scan as placed), and the moving scan must agree:
-        // levelled scans share it.
-        const Eigen::Vector3d z(0, 0, 1);
-        auto uf = reg::DominantUp(reg::ScanModel(fixed), z);
-        if (!uf.ok()) return Report(o.scans[k - 1] + ": " + uf.error().message);
-        auto um = reg::DominantUp(reg::ScanModel(moving), z);
-        if (!um.ok()) return Report(o.scans[k] + ": " + um.error().message);
-        const double a = std::acos(std::clamp(uf->dot(*um), -1.0, 1.0)) * 180 / M_PI;
-        if (a > 2)
-          return Report(o.scans[k] + " -> " + o.scans[k - 1] + ": the verticals found in the " +
-                        "data differ by " + std::to_string(a) +
-                        " degrees, so the scans are not both levelled; give --up or drop " +
-                        "--levelled");
-        data_up = (*uf + *um).normalized();
-        po.features.up = {data_up->x(), data_up->y(), data_up->z()};
-      }
-      line.fn()({"registering " + BaseName(o.scans[k]), k - 1, pts.size() - 1, "pairs"});
-      auto r = reg::AlignPair(use_picks ? pts[k] : moving, fixed, use_picks ? &pp.a : nullptr,
-                              use_picks ? &pp.b : nullptr, use_picks ? &pp.w : nullptr,
-                              !use_picks && !coarse_search, Eigen::Matrix4d::Identity(), po);
-      po.features.source_normals = po.features.target_normals = nullptr;  // they die here
-      po.moving_normals = po.fixed_normals = nullptr;
-      if (!r.ok()) return Report(o.scans[k] + " -> " + o.scans[k - 1] + ": " + r.error().message);
-      const Eigen::Matrix4d T = use_picks ? r->transform : Eigen::Matrix4d(r->transform * start);
-      poses[k] = reg::FromMatrix(T);
-      chain_spacing = std::max(chain_spacing, r->confidence.spacing);
-      const auto& c = r->confidence;
-      nlohmann::json pj;
-      pj["moving"] = o.scans[k];
-      pj["fixed"] = o.scans[k - 1];
-      pj["coarse"] = r->coarse;
-      if (r->coarse == "picks")
-        pj["picks"] = {{"status", reg::ToString(r->picks.status)},
-                       {"rms", r->picks.rms},
-                       {"pairs", r->picks.used_pairs}};
-      if (r->coarse == "features")
-        pj["features"] = {{"inliers", r->features.inliers},
-                          {"fitness", r->features.fitness},
-                          {"seconds", r->features.seconds},
-                          {"levelled", o.levelled},
-                          {"up", {po.features.up.x, po.features.up.y, po.features.up.z}},
-                          {"up_from", up_given ? "--up" : (o.levelled ? "data" : "default")},
-                          {"hypotheses", r->features.hypotheses},
-                          {"tilt_deg", r->features.tilt_deg},
-                          {"voxel", r->features.voxel}};
-      if (r->icp_ran)
-        pj["icp"] = {{"schedule", r->icp.schedule},
-                     {"start_from", r->start_from},
-                     {"iterations", r->icp.iterations},
-                     {"matches", r->icp.matches},
-                     {"seconds", r->icp.seconds}};
-      pj["overlap"] = r->overlap.overlap;
-      pj["residual_rms"] = r->overlap.rms;
-      pj["residual_median"] = r->overlap.median;
-      pj["confidence"] = ConfidenceJson(c);
-      pj["verdict"] = c.verdict();
-      pj["transform"] = MatrixJson(ToMatrix(poses[k]));
-      js["pairs"].push_back(pj);
-      if (!c.ok)
-        doubtful.push_back(BaseName(o.scans[k]) + " -> " + BaseName(o.scans[k - 1]) + ": " +
-                           Reasons(c));
-      if (!o.json) {
-        std::printf(
-            "%s -> %s: %s%s, overlap %.1f%% / %.1f%% at %.3g m, residual median %.3g m "
-            "(%.2f x noise)%s: %s%s%s\n",
-            BaseName(o.scans[k]).c_str(), BaseName(o.scans[k - 1]).c_str(), r->coarse.c_str(),
-            r->icp_ran ? " + ICP" : "", 100 * c.overlap_moving, 100 * c.overlap_fixed,
-            c.noise_level, c.residual_median, c.residual_ratio,
-            c.free_space
-                ? (", free space " + std::to_string(100 * *c.free_space).substr(0, 5) + "%").c_str()
-                : "",
-            c.verdict().c_str(), c.ok ? "" : " (", c.ok ? "" : (Reasons(c) + ")").c_str());
+  for (size_t k = 1; k < pts.size(); ++k) {
+    const auto fixed = reg::TransformPoints(pts[k - 1], poses[k - 1]);
+    reg::PointPairs pp;
+    if (!o.picks.empty()) {
+      PW_TRY_ASSIGN(pp, reg::ReadPointPairs(o.picks));
+      if (o.svd) {
+        const auto u = reg::UmeyamaAlign(pp.a, pp.b, pp.w);
+        out.js["svd"] = {{"status", reg::ToString(u.status)}, {"rms", u.rms}};
       }
     }
-    line.Finish();
-  }
-  chain_poses = poses;
-  int rc = 0;
-  if (!pairwise) {
-    reg::GlobalOptions go;
-    go.icp.max_correspondence_distance = o.max_distance > 0 ? o.max_distance
-                                         : have_initial
-                                             ? (o.initial_error > 0 ? o.initial_error : 0)
-                                             : 8 * chain_spacing;
-    go.rounds = o.rounds;
-    go.min_overlap = o.min_overlap;
-    for (const auto& s : o.scans) go.names.push_back(BaseName(s));
-    if (!(go.icp.max_correspondence_distance > 0)) {
-      // From a given start without --initial-error: min(0.5 m, extent / 4) of the largest scan.
-      double ext = 0;
-      for (const auto& p : pts) ext = std::max(ext, reg::ScanModel(p).extent());
-      go.icp.max_correspondence_distance = std::min(0.5, ext / 4);
-    }
-    auto g = reg::RegisterGlobal(pts, poses, go, line.fn());
-    line.Finish();
-    if (!g.ok()) {
-      // The start poses are still written, so that nothing of the pairwise work is lost.
-      reg::TransformsFile tf;
-      for (size_t k = 0; k < o.scans.size(); ++k)
-        tf.scans.push_back({BaseName(o.scans[k]), ToIoPose(ToMatrix(poses[k]))});
-      if (auto st = reg::WriteTransforms(o.output, tf); !st.ok()) return ReportError(st.error());
-      return Report(g.error().message + " (the start poses were written to " + o.output + ")");
-    }
-    poses = g->poses;
-    js["global"] = {{"rms_before", g->rms_before},
-                    {"rms_after", g->rms_after},
-                    {"seconds", g->seconds},
-                    {"lever", g->lever}};
-    for (size_t k = 0; k < o.scans.size(); ++k) {
-      js["global"]["scans"].push_back({{"scan", o.scans[k]},
-                                       {"score_start", g->score_start[k]},
-                                       {"score_solved", g->score_solved[k]},
-                                       {"kept_start", bool(g->kept_start[k])}});
-      if (g->kept_start[k])
-        std::fprintf(stderr,
-                     "pw-prep: rtpi-register: %s keeps its start pose: the joint solve raised its "
-                     "residual score from %.3g m to %.3g m\n",
-                     o.scans[k].c_str(), g->score_start[k], g->score_solved[k]);
-    }
-    // Verdicts of the global edges, with the final poses (each scan in its own frame).
-    std::vector<std::unique_ptr<reg::ScanModel>> models(pts.size());
-    auto model = [&](size_t k) -> const reg::ScanModel& {
-      if (!models[k]) {
-        models[k] = std::make_unique<reg::ScanModel>(pts[k]);
-        models[k]->Orient(origin[k], nrm[k].empty() ? nullptr : &nrm[k]);
+    const bool use_picks = !o.picks.empty();
+    const Eigen::Matrix4d start = ToMatrix(poses[k]);
+    // Without picks the coarse step runs on points in the pose they already have.
+    auto moving = reg::TransformPoints(pts[k], poses[k]);
+    auto rotated = [&](size_t s) {
+      std::vector<Vec3d> n(nrm[s].size());
+      for (size_t i = 0; i < n.size(); ++i) {
+        const Eigen::Vector3d v =
+            poses[s].R * Eigen::Vector3d(nrm[s][i].x, nrm[s][i].y, nrm[s][i].z);
+        n[i] = {v.x(), v.y(), v.z()};
       }
-      return *models[k];
+      return n;
     };
-    doubtful.clear();
-    std::vector<bool> has_ok(pts.size(), false);
-    for (const auto& e : g->edges) {
-      const Eigen::Matrix4d T =
-          ToMatrix(reg::RigidPose{poses[e.j].R.transpose() * poses[e.i].R,
-                                  poses[e.j].R.transpose() * (poses[e.i].t - poses[e.j].t)});
-      const auto c = reg::AssessPair(model(e.i), model(e.j), T, origin[e.i], origin[e.j]);
-      if (c.ok) has_ok[e.i] = has_ok[e.j] = true;
-      js["global"]["edges"].push_back({{"i", e.i},
-                                       {"j", e.j},
-                                       {"moving", o.scans[e.i]},
-                                       {"fixed", o.scans[e.j]},
-                                       {"overlap", e.overlap},
-                                       {"residual_rms", e.rms},
-                                       {"residual_median", e.median},
-                                       {"pairs", e.pairs},
-                                       {"confidence", ConfidenceJson(c)},
-                                       {"verdict", c.verdict()}});
-      if (!o.json)
-        std::printf(
-            "edge %s - %s: overlap %.1f%% / %.1f%%, residual median %.3g m (%.2f x noise): "
-            "%s%s%s%s\n",
-            BaseName(o.scans[e.i]).c_str(), BaseName(o.scans[e.j]).c_str(), 100 * c.overlap_moving,
-            100 * c.overlap_fixed, c.residual_median, c.residual_ratio, c.verdict().c_str(),
-            c.ok ? "" : " (", c.ok ? "" : Reasons(c).c_str(), c.ok ? "" : ")");
+    const auto moving_n = rotated(k), fixed_n = rotated(k - 1);
+    po.features.source_normals = moving_n.empty() ? nullptr : &moving_n;
+    po.features.target_normals = fixed_n.empty() ? nullptr : &fixed_n;
+    po.moving_normals = po.features.source_normals;
+    po.fixed_normals = po.features.target_normals;
+    po.moving_origin = use_picks ? scans.origin[k] : place(scans.origin[k], poses[k]);
+    po.fixed_origin = place(scans.origin[k - 1], poses[k - 1]);
+    if (o.levelled && !up_given && !use_picks && coarse_search) {
+      PW_TRY_ASSIGN(const Eigen::Vector3d up, DataUp(fixed, moving, o.scans[k - 1], o.scans[k]));
+      po.features.up = {up.x(), up.y(), up.z()};
     }
-    for (size_t k = 0; k < pts.size(); ++k)
-      if (!has_ok[k]) doubtful.push_back(BaseName(o.scans[k]) + ": no edge with an ok verdict");
-    if (!o.json)
-      std::printf("global: pose-graph RMS %.3g m -> %.3g m in %.1f s\n", g->rms_before,
-                  g->rms_after, g->seconds);
+    line.fn()({"registering " + BaseName(o.scans[k]), k - 1, pts.size() - 1, "pairs"});
+    auto r = reg::AlignPair(use_picks ? pts[k] : moving, fixed, use_picks ? &pp.a : nullptr,
+                            use_picks ? &pp.b : nullptr, use_picks ? &pp.w : nullptr,
+                            !use_picks && !coarse_search, Eigen::Matrix4d::Identity(), po);
+    po.features.source_normals = po.features.target_normals = nullptr;  // they die here
+    po.moving_normals = po.fixed_normals = nullptr;
+    if (!r.ok())
+      return core::Error{o.scans[k] + " -> " + o.scans[k - 1] + ": " + r.error().message};
+    const Eigen::Matrix4d T = use_picks ? r->transform : Eigen::Matrix4d(r->transform * start);
+    poses[k] = reg::FromMatrix(T);
+    chain_spacing = std::max(chain_spacing, r->confidence.spacing);
+    const auto& c = r->confidence;
+    out.js["pairs"].push_back(ChainPairJson(o, k, *r, po.features.up, up_given, poses[k]));
+    if (!c.ok)
+      out.doubtful.push_back(BaseName(o.scans[k]) + " -> " + BaseName(o.scans[k - 1]) + ": " +
+                             Reasons(c));
+    if (!o.json) PrintChainPair(o.scans[k], o.scans[k - 1], *r);
   }
-  js["verdict"] = doubtful.empty() ? "ok" : "doubtful";
+  line.Finish();
+  return chain_spacing;
+}
+
+// The global mode's options: the first correspondence distance from --max-distance, the start's
+// uncertainty or the chain's spacing, in that order.
+reg::GlobalOptions GlobalOptionsFrom(const RegisterOpts& o, bool have_initial, double chain_spacing,
+                                     const ScanSet& scans) {
+  reg::GlobalOptions go;
+  go.icp.max_correspondence_distance = o.max_distance > 0 ? o.max_distance
+                                       : have_initial ? (o.initial_error > 0 ? o.initial_error : 0)
+                                                      : 8 * chain_spacing;
+  go.rounds = o.rounds;
+  go.min_overlap = o.min_overlap;
+  for (const auto& s : o.scans) go.names.push_back(BaseName(s));
+  if (!(go.icp.max_correspondence_distance > 0)) {
+    // From a given start without --initial-error: min(0.5 m, extent / 4) of the largest scan.
+    double ext = 0;
+    for (const auto& p : scans.pts) ext = std::max(ext, reg::ScanModel(p).extent());
+    go.icp.max_correspondence_distance = std::min(0.5, ext / 4);
+  }
+  return go;
+}
+
+// The transforms file: one pose per scan, named by its file name.
+core::Status WritePoses(const std::string& output, const std::vector<std::string>& scans,
+                        const std::vector<reg::RigidPose>& poses) {
   reg::TransformsFile tf;
-  for (size_t k = 0; k < o.scans.size(); ++k)
-    tf.scans.push_back({BaseName(o.scans[k]), ToIoPose(ToMatrix(poses[k]))});
-  if (auto st = reg::WriteTransforms(o.output, tf); !st.ok()) return ReportError(st.error());
-  if (o.json) std::printf("%s\n", js.dump(2).c_str());
-  if (!doubtful.empty()) {
-    for (const auto& d : doubtful)
-      std::fprintf(stderr, "pw-prep: rtpi-register: doubtful: %s\n", d.c_str());
-    if (!o.accept_doubtful) {
-      std::fprintf(stderr,
-                   "pw-prep: rtpi-register: %zu doubtful result(s); %s was written, exit 2 "
-                   "(--accept-doubtful to accept)\n",
-                   doubtful.size(), o.output.c_str());
-      rc = 2;
-    }
+  for (size_t k = 0; k < scans.size(); ++k)
+    tf.scans.push_back({BaseName(scans[k]), ToIoPose(ToMatrix(poses[k]))});
+  return reg::WriteTransforms(output, tf);
+}
+
+// The joint solve from `poses`. When it fails the start poses are still written, so that
+// nothing of the pairwise work is lost.
+core::Result<reg::GlobalReport> SolveGlobal(const RegisterOpts& o, const ScanSet& scans,
+                                            const std::vector<reg::RigidPose>& poses,
+                                            const reg::GlobalOptions& go,
+                                            core::ProgressLine& line) {
+  auto g = reg::RegisterGlobal(scans.pts, poses, go, line.fn());
+  line.Finish();
+  if (!g.ok()) {
+    PW_TRY(WritePoses(o.output, o.scans, poses));
+    return core::Error{g.error().message + " (the start poses were written to " + o.output + ")"};
   }
-  return rc;
+  return g;
+}
+
+// Reports the solve and the verdict of each global edge under the final poses (each scan in
+// its own frame); a scan without an edge judged ok is doubtful. Replaces the chain's verdicts.
+void AssessGlobal(const RegisterOpts& o, const ScanSet& scans, const reg::GlobalReport& g,
+                  RegisterFindings& out) {
+  const auto& pts = scans.pts;
+  const auto& poses = g.poses;
+  out.js["global"] = {{"rms_before", g.rms_before},
+                      {"rms_after", g.rms_after},
+                      {"seconds", g.seconds},
+                      {"lever", g.lever}};
+  for (size_t k = 0; k < o.scans.size(); ++k) {
+    out.js["global"]["scans"].push_back({{"scan", o.scans[k]},
+                                         {"score_start", g.score_start[k]},
+                                         {"score_solved", g.score_solved[k]},
+                                         {"kept_start", bool(g.kept_start[k])}});
+    if (g.kept_start[k])
+      std::fprintf(stderr,
+                   "pw-prep: rtpi-register: %s keeps its start pose: the joint solve raised its "
+                   "residual score from %.3g m to %.3g m\n",
+                   o.scans[k].c_str(), g.score_start[k], g.score_solved[k]);
+  }
+  std::vector<std::unique_ptr<reg::ScanModel>> models(pts.size());
+  auto model = [&](size_t k) -> const reg::ScanModel& {
+    if (!models[k]) {
+      models[k] = std::make_unique<reg::ScanModel>(pts[k]);
+      models[k]->Orient(scans.origin[k], scans.nrm[k].empty() ? nullptr : &scans.nrm[k]);
+    }
+    return *models[k];
+  };
+  out.doubtful.clear();
+  std::vector<bool> has_ok(pts.size(), false);
+  for (const auto& e : g.edges) {
+    const Eigen::Matrix4d T =
+        ToMatrix(reg::RigidPose{poses[e.j].R.transpose() * poses[e.i].R,
+                                poses[e.j].R.transpose() * (poses[e.i].t - poses[e.j].t)});
+    const auto c = reg::AssessPair(model(e.i), model(e.j), T, scans.origin[e.i], scans.origin[e.j]);
+    if (c.ok) has_ok[e.i] = has_ok[e.j] = true;
+    out.js["global"]["edges"].push_back({{"i", e.i},
+                                         {"j", e.j},
+                                         {"moving", o.scans[e.i]},
+                                         {"fixed", o.scans[e.j]},
+                                         {"overlap", e.overlap},
+                                         {"residual_rms", e.rms},
+                                         {"residual_median", e.median},
+                                         {"pairs", e.pairs},
+                                         {"confidence", ConfidenceJson(c)},
+                                         {"verdict", c.verdict()}});
+    if (!o.json)
+      std::printf(
+          "edge %s - %s: overlap %.1f%% / %.1f%%, residual median %.3g m (%.2f x noise): "
+          "%s%s%s%s\n",
+          BaseName(o.scans[e.i]).c_str(), BaseName(o.scans[e.j]).c_str(), 100 * c.overlap_moving,
+          100 * c.overlap_fixed, c.residual_median, c.residual_ratio, c.verdict().c_str(),
+          c.ok ? "" : " (", c.ok ? "" : Reasons(c).c_str(), c.ok ? "" : ")");
+  }
+  for (size_t k = 0; k < pts.size(); ++k)
+    if (!has_ok[k]) out.doubtful.push_back(BaseName(o.scans[k]) + ": no edge with an ok verdict");
+  if (!o.json)
+    std::printf("global: pose-graph RMS %.3g m -> %.3g m in %.1f s\n", g.rms_before, g.rms_after,
+                g.seconds);
+}
+
+// Writes the transforms file, prints the --json report and the doubtful verdicts; exit code 2
+// when something is doubtful and --accept-doubtful is not given.
+int FinishRegister(const RegisterOpts& o, const std::vector<reg::RigidPose>& poses,
+                   RegisterFindings& out) {
+  out.js["verdict"] = out.doubtful.empty() ? "ok" : "doubtful";
+  if (auto st = WritePoses(o.output, o.scans, poses); !st.ok()) return ReportError(st.error());
+  if (o.json) std::printf("%s\n", out.js.dump(2).c_str());
+  if (out.doubtful.empty()) return 0;
+  for (const auto& d : out.doubtful)
+    std::fprintf(stderr, "pw-prep: rtpi-register: doubtful: %s\n", d.c_str());
+  if (o.accept_doubtful) return 0;
+  std::fprintf(stderr,
+               "pw-prep: rtpi-register: %zu doubtful result(s); %s was written, exit 2 "
+               "(--accept-doubtful to accept)\n",
+               out.doubtful.size(), o.output.c_str());
+  return 2;
+}
+
+int RunRegister(RegisterOpts& o) {
+  if (auto st = CheckRegisterOptions(o); !st.ok()) return ReportError(st.error());
+  auto scans = ReadScans(o.scans);
+  if (!scans.ok()) return ReportError(scans.error());
+  if (auto st = ApplyOrigins(o.origins, o.scans, scans->origin); !st.ok())
+    return ReportError(st.error());
+  auto up_given = ResolveUp(o.up);
+  if (!up_given.ok()) return ReportError(up_given.error());
+  std::vector<reg::RigidPose> poses(scans->pts.size());
+  const bool have_initial = !o.initial.empty();
+  if (have_initial) {
+    auto initial = ReadInitialPoses(o.initial, o.scans);
+    if (!initial.ok()) return ReportError(initial.error());
+    poses = std::move(initial).value();
+  }
+  // A given start is used as it is; the automatic coarse search runs without one, or with --auto.
+  const bool coarse_search = have_initial ? o.auto_start : !o.no_auto;
+  reg::PairOptions po = PairOptionsFrom(o);
+  RegisterFindings out;
+  out.js["scans"] = o.scans;
+  core::ProgressLine line;
+  const bool pairwise = o.scans.size() == 2 && !o.global;
+  double chain_spacing = 0;
+  if (pairwise || !have_initial) {
+    auto chain = RegisterChain(o, *scans, *up_given, coarse_search, po, poses, out, line);
+    if (!chain.ok()) return ReportError(chain.error());
+    chain_spacing = *chain;
+  }
+  if (!pairwise) {
+    auto g = SolveGlobal(o, *scans, poses,
+                         GlobalOptionsFrom(o, have_initial, chain_spacing, *scans), line);
+    if (!g.ok()) return ReportError(g.error());
+    poses = g->poses;
+    AssessGlobal(o, *scans, *g, out);
+  }
+  return FinishRegister(o, poses, out);
 }
 
 // ---------------------------------------------------------------- colorize
