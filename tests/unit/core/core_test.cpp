@@ -12,6 +12,7 @@
 #include "core/file.h"
 #include "core/format.h"
 #include "core/result.h"
+#include "temp_dir.h"
 
 namespace pw::core {
 namespace {
@@ -175,17 +176,9 @@ TEST(Camera, SlerpIsStableForNearlyIdenticalAndOppositeQuaternions) {
 }  // namespace
 }  // namespace pw::core
 
-namespace {
-std::string FreshDir(const char* name) {
-  const auto dir = std::filesystem::temp_directory_path() / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir.string();
-}
-}  // namespace
-
 TEST(File, AtomicWriteReplacesWholeAndReadsBack) {
-  const std::string dir = FreshDir("pw_core_file_test"), path = dir + "/a.bin";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/a.bin";
   ASSERT_TRUE(pw::core::WriteFileAtomic(path, "old contents").ok());
   const std::string zeros(3, '\0');
   ASSERT_TRUE(pw::core::WriteFileAtomic(path, {"new", zeros, "tail"}).ok());
@@ -196,7 +189,8 @@ TEST(File, AtomicWriteReplacesWholeAndReadsBack) {
 }
 
 TEST(File, FailedWriteKeepsTheOldFileAndNamesIt) {
-  const std::string dir = FreshDir("pw_core_file_test2");
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path();
   // A directory where the file should go: the rename must fail, the temporary must go, and the
   // directory must stay.
   const std::string target = dir + "/target";
@@ -235,7 +229,8 @@ std::string Pattern(size_t n, unsigned seed) {
 }
 
 TEST(AtomicFileWriter, StreamsRewritesAndCommitsWhole) {
-  const std::string dir = FreshDir("pw_core_writer_test"), path = dir + "/big.bin";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/big.bin";
   ASSERT_TRUE(WriteFileAtomic(path, "old").ok());
   // Small appends stay in the buffer, a block larger than the buffer goes straight through,
   // and the rewrites land in both the flushed and the still-buffered part.
@@ -271,7 +266,8 @@ TEST(AtomicFileWriter, StreamsRewritesAndCommitsWhole) {
 }
 
 TEST(AtomicFileWriter, WithoutCommitTheOldFileStaysAndTheTemporaryGoes) {
-  const std::string dir = FreshDir("pw_core_writer_test2"), path = dir + "/a.txt";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/a.txt";
   ASSERT_TRUE(WriteFileAtomic(path, "old").ok());
   {
     AtomicFileWriter w;
@@ -296,7 +292,8 @@ TEST(AtomicFileWriter, WithoutCommitTheOldFileStaysAndTheTemporaryGoes) {
 }
 
 TEST(AtomicFileWriter, FailedRenameNamesTheFileAndRemovesTheTemporary) {
-  const std::string dir = FreshDir("pw_core_writer_test3"), target = dir + "/target";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), target = dir + "/target";
   std::filesystem::create_directories(target + "/inside");
   AtomicFileWriter w;
   ASSERT_TRUE(w.Open(target).ok());
@@ -314,7 +311,8 @@ TEST(AtomicFileWriter, FullDiskIsAnErrorNotAPartialFile) {
   // The temporary is a link to /dev/full: the open succeeds and every write fails with ENOSPC,
   // as on a full disk.
   if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
-  const std::string dir = FreshDir("pw_core_writer_test4"), path = dir + "/full.bin";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/full.bin";
   for (size_t n : {size_t(10), size_t(1) << 20}) {  // buffered until Commit / written at once
     std::filesystem::remove(path + ".tmp");
     std::filesystem::create_symlink("/dev/full", path + ".tmp");

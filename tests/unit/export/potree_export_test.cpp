@@ -3,16 +3,13 @@
 // Potree's node of the same cube, with its attributes; the hierarchy's chunks and proxies resolve.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
-#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <string>
 
 #include "export/potree.h"
+#include "export_model.h"
 #include "octree/builder.h"
 #include "octree/input.h"
 #include "octree/model.h"
@@ -23,50 +20,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
+// The shared scaffolding (tests/support), under the names these tests use.
+class TempDir : public ::pw::test::TempDir {
  public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = (fs::temp_directory_path() /
-             ("pw-potree-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++)))
-                .string();
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
+  TempDir() : ::pw::test::TempDir("pw-potree-test") {}
 };
 
-// n points in a 10 m cube at UTM-like coordinates, on a 1 mm grid (+0.2 mm), with the given
-// attributes (intensity and colour vary per point).
 io::PointChunk Points(size_t n, uint32_t attributes, uint32_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> d(0, 10);
-  io::PointChunk c;
-  c.attributes = attributes;
-  for (size_t i = 0; i < n; ++i) {
-    auto snap = [](double v) { return std::floor(v * 1000.0) / 1000.0 + 0.0002; };
-    c.position.push_back({500000 + snap(d(rng)), 4000000 + snap(d(rng)), 100 + snap(d(rng))});
-    if (attributes & io::kIntensity) c.intensity.push_back(float(i % 997) / 996.f);
-    if (attributes & io::kColor)
-      c.color.push_back({uint16_t(i * 7 % 65536), uint16_t(i * 13 % 65536), uint16_t(i % 256)});
-  }
-  return c;
+  return ::pw::test::UtmPoints(n, attributes, seed);
 }
 
 octree::Model Build(const TempDir& t, io::PointChunk c, uint32_t capacity) {
-  octree::BuildOptions o;
-  o.capacity = capacity;
-  o.threads = 2;
-  o.memory = 64ull << 20;
-  auto s = octree::BuildModel({octree::ChunkInput("scan", std::move(c))}, t / "model", o);
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  auto m = octree::Model::Open(t / "model");
-  EXPECT_TRUE(m.ok()) << m.error().message;
-  return std::move(m).value();
+  return ::pw::test::BuildTestModel(t, std::move(c), capacity);
 }
 
 // The model node of a Potree node name ("r" + child indices, x << 2 | y << 1 | z).

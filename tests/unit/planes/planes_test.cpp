@@ -2,10 +2,7 @@
 // cell rules, the 42- and 448-bit encodings, atlas packing, the layer file and a whole run.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +18,7 @@
 #include "planes/hybrid.h"
 #include "planes/layer.h"
 #include "planes/ransac.h"
+#include "temp_dir.h"
 
 namespace pw::planes {
 namespace {
@@ -28,22 +26,7 @@ namespace {
 using core::Vec3d;
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = (fs::temp_directory_path() /
-             ("pw-planes-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++)))
-                .string();
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
+using ::pw::test::TempDir;
 
 const core::Box3d kUnit{{0, 0, 0}, {1, 1, 1}};
 
