@@ -22,20 +22,15 @@
 #include "io/writer.h"
 #include "octree/model.h"
 #include "require.h"
+#include "tools.h"
 
 namespace pw::interop {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-bool HaveTool(const std::string& name) {
-  return std::system(("command -v " + name + " > /dev/null 2>&1").c_str()) == 0;
-}
+using test::HaveTool;
+using test::Slurp;
 
 // A tilted, wavy sheet and a ball, at UTM-like coordinates, with intensity and colour.
 io::PointChunk Cloud() {
@@ -61,12 +56,10 @@ io::PointChunk Cloud() {
 
 TEST(CopcInterop, CopcPackageReadsEveryNodeAndLazPerfDecodesCompressor3) {
   if (!HaveTool("node")) PW_SKIP_UNLESS_REQUIRED("TOOLS", "node not found (deploy/setup.sh)");
-  const std::string modules = std::string(PW_BINARY_DIR) + "/interop";
-  if (!fs::exists(modules + "/node_modules/copc/package.json") ||
-      !fs::exists(modules + "/node_modules/laz-perf/package.json")) {
+  const std::string modules = test::NpmModules();
+  if (!test::HaveNpmPackages({"copc", "laz-perf"})) {
     if (!HaveTool("npm")) PW_SKIP_UNLESS_REQUIRED("TOOLS", "npm not found (deploy/setup.sh)");
-    const std::string cmd = std::string(PW_SOURCE_DIR) + "/tests/interop/npm_install.sh " + modules;
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    ASSERT_EQ(test::InstallNpmPackages(), 0) << "tests/interop/npm_install.sh " << modules;
   }
   const std::string dir =
       (fs::temp_directory_path() / ("pw-copc-interop-" + std::to_string(::getpid()))).string();

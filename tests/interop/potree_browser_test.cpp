@@ -24,20 +24,15 @@
 #include "image/image.h"
 #include "io/writer.h"
 #include "require.h"
+#include "tools.h"
 
 namespace pw::interop {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-bool HaveTool(const std::string& name) {
-  return std::system(("command -v " + name + " > /dev/null 2>&1").c_str()) == 0;
-}
+using test::HaveTool;
+using test::Slurp;
 
 // A flat "F" (1 cm grid in the plane y = 0) and a ball of radius 0.6 m beside its foot.
 io::PointChunk Shape() {
@@ -87,11 +82,10 @@ TEST(PotreeBrowser, ExportDrawnByPotreeCoreMatchesOurRender) {
   const std::string chromium = chromium_env && *chromium_env ? chromium_env : "chromium";
   for (const std::string& tool : {std::string("node"), chromium})
     if (!HaveTool(tool)) PW_SKIP_UNLESS_REQUIRED("TOOLS", tool << " not found (deploy/setup.sh)");
-  const std::string modules = std::string(PW_BINARY_DIR) + "/interop";
-  if (!fs::exists(modules + "/node_modules/potree-core/package.json")) {
+  const std::string modules = test::NpmModules();
+  if (!test::HaveNpmPackages({"potree-core"})) {
     if (!HaveTool("npm")) PW_SKIP_UNLESS_REQUIRED("TOOLS", "npm not found (deploy/setup.sh)");
-    const std::string cmd = std::string(PW_SOURCE_DIR) + "/tests/interop/npm_install.sh " + modules;
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    ASSERT_EQ(test::InstallNpmPackages(), 0) << "tests/interop/npm_install.sh " << modules;
   }
 
   const std::string dir =

@@ -18,6 +18,7 @@
 #include "octree/format.h"
 #include "octree/input.h"
 #include "octree/model.h"
+#include "tools.h"
 
 namespace pw::exporter {
 namespace {
@@ -112,10 +113,7 @@ TEST(CopcExport, ColourAndIntensityRoundTrip) {
 TEST(CopcExport, IntensityOnlyIsFormat6) { ExpectRoundTrip(io::kIntensity, 8000, 1000); }
 TEST(CopcExport, OneNodeModel) { ExpectRoundTrip(io::kColor, 500, 10000); }
 
-std::string Slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), {});
-}
+using ::pw::test::Slurp;
 void Spill(const std::string& p, const std::string& b) { std::ofstream(p, std::ios::binary) << b; }
 
 TEST(CopcExport, DamagedFilesAreOneLineErrors) {
