@@ -14,16 +14,14 @@
 #include <nlohmann/json.hpp>
 
 #include "io/reader.h"
+#include "tools.h"
 
 namespace pw::io {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+using ::pw::test::Slurp;
 
 TEST(ConvertE2E, PtxToPlyAndLasWithJsonSummary) {
   const std::string dir =

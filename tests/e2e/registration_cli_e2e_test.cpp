@@ -20,15 +20,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tools.h"
+
 namespace pw {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+using ::pw::test::Slurp;
 
 // A closed room (6 x 4 x 2.5 m) with two boxes in it, points on every face a scanner in the
 // room would see: the walls, floor, ceiling and the boxes fix all six pose parameters.

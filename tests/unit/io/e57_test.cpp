@@ -15,6 +15,7 @@
 #include "io/e57_reader.h"
 #include "io/e57_writer.h"
 #include "io/rtpi.h"
+#include "tools.h"
 
 namespace pw::io {
 namespace {
@@ -23,12 +24,7 @@ std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "pw_e57_" + std::to_string(::getpid()) + "_" + name + ".e57";
 }
 
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using ::pw::test::Slurp;
 
 void Dump(const std::string& path, const std::string& bytes) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
