@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iterator>
 #include <random>
 #include <string>
@@ -21,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/camera.h"
+#include "core/format.h"
 #include "image/image.h"
 #include "io/writer.h"
 #include "require.h"
@@ -118,18 +120,29 @@ TEST(PotreeBrowser, ExportDrawnByPotreeCoreMatchesOurRender) {
   // One camera for both renderers: obliquely in front of the shape, looking at it.
   const core::Vec3d eye{4.5, -5, 2.8}, target{1.1, 0.5, 1.5};
   const core::Quat q = core::LookRotation(target - eye, {0, 0, 1});
-  char key[256];
-  std::snprintf(key, sizeof key, "0 %.17g %.17g %.17g %.17g %.17g %.17g %.17g 50", eye.x, eye.y,
-                eye.z, q.w, q.x, q.y, q.z);
+  // Numbers as core's formatter writes them (shortest text that reads back to the same value).
+  auto join = [](std::initializer_list<double> values, char sep) {
+    std::string s;
+    for (double v : values) {
+      if (!s.empty()) s += sep;
+      core::AppendNumber(s, v);
+    }
+    return s;
+  };
+  std::string key = "0 ";
+  key += join({eye.x, eye.y, eye.z, q.w, q.x, q.y, q.z}, ' ');
+  key += " 50";
   { std::ofstream(dir + "/view.path") << "pwpath 1\n" << key << "\n"; }
   ASSERT_EQ(run(bin + "pw-server --standalone --model " + dir + "/model --path " + dir +
                 "/view.path --out " + dir + "/ours --visibility frustum --complete --point-size 3" +
                 " --width 640 --height 480 --color rgb > /dev/null"),
             0)
       << Slurp(err);
-  char cam[512];
-  std::snprintf(cam, sizeof cam, " --eye %.17g,%.17g,%.17g --quat %.17g,%.17g,%.17g,%.17g --fov 50",
-                eye.x, eye.y, eye.z, q.w, q.x, q.y, q.z);
+  std::string cam = " --eye ";
+  cam += join({eye.x, eye.y, eye.z}, ',');
+  cam += " --quat ";
+  cam += join({q.w, q.x, q.y, q.z}, ',');
+  cam += " --fov 50";
   ASSERT_EQ(run("node " + std::string(PW_SOURCE_DIR) + "/tests/interop/potree_browser.mjs" +
                 " --cloud " + dir + "/potree --modules " + modules + "/node_modules --out " + dir +
                 "/browser.png --json " + dir + "/browser.json --chromium " + chromium + cam +
