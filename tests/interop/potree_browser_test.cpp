@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iterator>
 #include <random>
 #include <string>
@@ -21,23 +22,19 @@
 #include <nlohmann/json.hpp>
 
 #include "core/camera.h"
+#include "core/format.h"
 #include "image/image.h"
 #include "io/writer.h"
 #include "require.h"
+#include "tools.h"
 
 namespace pw::interop {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-bool HaveTool(const std::string& name) {
-  return std::system(("command -v " + name + " > /dev/null 2>&1").c_str()) == 0;
-}
+using test::HaveTool;
+using test::Slurp;
 
 // A flat "F" (1 cm grid in the plane y = 0) and a ball of radius 0.6 m beside its foot.
 io::PointChunk Shape() {
@@ -87,11 +84,10 @@ TEST(PotreeBrowser, ExportDrawnByPotreeCoreMatchesOurRender) {
   const std::string chromium = chromium_env && *chromium_env ? chromium_env : "chromium";
   for (const std::string& tool : {std::string("node"), chromium})
     if (!HaveTool(tool)) PW_SKIP_UNLESS_REQUIRED("TOOLS", tool << " not found (deploy/setup.sh)");
-  const std::string modules = std::string(PW_BINARY_DIR) + "/interop";
-  if (!fs::exists(modules + "/node_modules/potree-core/package.json")) {
+  const std::string modules = test::NpmModules();
+  if (!test::HaveNpmPackages({"potree-core"})) {
     if (!HaveTool("npm")) PW_SKIP_UNLESS_REQUIRED("TOOLS", "npm not found (deploy/setup.sh)");
-    const std::string cmd = std::string(PW_SOURCE_DIR) + "/tests/interop/npm_install.sh " + modules;
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    ASSERT_EQ(test::InstallNpmPackages(), 0) << "tests/interop/npm_install.sh " << modules;
   }
 
   const std::string dir =
@@ -124,18 +120,29 @@ TEST(PotreeBrowser, ExportDrawnByPotreeCoreMatchesOurRender) {
   // One camera for both renderers: obliquely in front of the shape, looking at it.
   const core::Vec3d eye{4.5, -5, 2.8}, target{1.1, 0.5, 1.5};
   const core::Quat q = core::LookRotation(target - eye, {0, 0, 1});
-  char key[256];
-  std::snprintf(key, sizeof key, "0 %.17g %.17g %.17g %.17g %.17g %.17g %.17g 50", eye.x, eye.y,
-                eye.z, q.w, q.x, q.y, q.z);
+  // Numbers as core's formatter writes them (shortest text that reads back to the same value).
+  auto join = [](std::initializer_list<double> values, char sep) {
+    std::string s;
+    for (double v : values) {
+      if (!s.empty()) s += sep;
+      core::AppendNumber(s, v);
+    }
+    return s;
+  };
+  std::string key = "0 ";
+  key += join({eye.x, eye.y, eye.z, q.w, q.x, q.y, q.z}, ' ');
+  key += " 50";
   { std::ofstream(dir + "/view.path") << "pwpath 1\n" << key << "\n"; }
   ASSERT_EQ(run(bin + "pw-server --standalone --model " + dir + "/model --path " + dir +
                 "/view.path --out " + dir + "/ours --visibility frustum --complete --point-size 3" +
                 " --width 640 --height 480 --color rgb > /dev/null"),
             0)
       << Slurp(err);
-  char cam[512];
-  std::snprintf(cam, sizeof cam, " --eye %.17g,%.17g,%.17g --quat %.17g,%.17g,%.17g,%.17g --fov 50",
-                eye.x, eye.y, eye.z, q.w, q.x, q.y, q.z);
+  std::string cam = " --eye ";
+  cam += join({eye.x, eye.y, eye.z}, ',');
+  cam += " --quat ";
+  cam += join({q.w, q.x, q.y, q.z}, ',');
+  cam += " --fov 50";
   ASSERT_EQ(run("node " + std::string(PW_SOURCE_DIR) + "/tests/interop/potree_browser.mjs" +
                 " --cloud " + dir + "/potree --modules " + modules + "/node_modules --out " + dir +
                 "/browser.png --json " + dir + "/browser.json --chromium " + chromium + cam +

@@ -1,10 +1,18 @@
 #include <gtest/gtest.h>
 
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
+#include <limits>
+#include <random>
 
 #include "core/box.h"
 #include "core/file.h"
+#include "core/format.h"
 #include "core/result.h"
+#include "temp_dir.h"
 
 namespace pw::core {
 namespace {
@@ -18,6 +26,57 @@ Result<int> Quarter(int x) {
   PW_TRY_ASSIGN(int h, Half(x));
   PW_TRY_ASSIGN(int q, Half(h));
   return q;
+}
+
+// The text reads back to the very same bits, for hard values and for random bit patterns.
+template <class T, class Bits>
+void ExpectRoundTrip(T v) {
+  const std::string s = FormatNumber(v);
+  T back{};
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), back);
+  ASSERT_EQ(r.ec, std::errc()) << s;
+  ASSERT_EQ(r.ptr, s.data() + s.size()) << s;
+  Bits a, b;
+  std::memcpy(&a, &v, sizeof v);
+  std::memcpy(&b, &back, sizeof back);
+  EXPECT_EQ(a, b) << s;
+}
+
+TEST(Format, NumbersReadBackToTheSameBits) {
+  using L = std::numeric_limits<double>;
+  for (double v : {0.0, -0.0, 0.1, 1.0 / 3, 2.0 / 3, 1e-310, L::denorm_min(), L::min(), L::max(),
+                   -L::max(), L::epsilon(), 9007199254740993.0, 123456789.123456789, 1e22, 1e23})
+    ExpectRoundTrip<double, uint64_t>(v);
+  using F = std::numeric_limits<float>;
+  for (float v : {0.1f, 1.0f / 3, F::denorm_min(), F::min(), F::max(), 16777217.0f})
+    ExpectRoundTrip<float, uint32_t>(v);
+  std::mt19937_64 rng(7);
+  for (int i = 0; i < 20000; ++i) {
+    const uint64_t bits = rng();
+    double v;
+    std::memcpy(&v, &bits, 8);
+    if (std::isfinite(v)) ExpectRoundTrip<double, uint64_t>(v);
+    const auto b32 = uint32_t(bits >> 32);
+    float f;
+    std::memcpy(&f, &b32, 4);
+    if (std::isfinite(f)) ExpectRoundTrip<float, uint32_t>(f);
+  }
+}
+
+TEST(Format, ShortestFormWithoutLocale) {
+  EXPECT_EQ(FormatNumber(0.1), "0.1");
+  EXPECT_EQ(FormatNumber(0.1f), "0.1");  // a float as a float, not as the double 0.100000001...
+  EXPECT_EQ(FormatNumber(-0.0), "-0");
+  EXPECT_EQ(FormatNumber(1e-7), "1e-07");
+  // The shorter of the fixed and the exponent form: 300000 is "3e+05" (io::FormatDouble, which
+  // keeps "300000" for messages, is the one other form).
+  EXPECT_EQ(FormatNumber(300000.0), "3e+05");
+  EXPECT_EQ(FormatNumber(123456.0), "123456");
+  EXPECT_EQ(FormatNumber(uint8_t(7)), "7");
+  EXPECT_EQ(FormatNumber(int64_t(-9007199254740993)), "-9007199254740993");
+  std::string s = "x=";
+  AppendNumber(s, 2.5);
+  EXPECT_EQ(s, "x=2.5");
 }
 
 TEST(Result, PropagatesTheFirstError) {
@@ -117,17 +176,9 @@ TEST(Camera, SlerpIsStableForNearlyIdenticalAndOppositeQuaternions) {
 }  // namespace
 }  // namespace pw::core
 
-namespace {
-std::string FreshDir(const char* name) {
-  const auto dir = std::filesystem::temp_directory_path() / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir.string();
-}
-}  // namespace
-
 TEST(File, AtomicWriteReplacesWholeAndReadsBack) {
-  const std::string dir = FreshDir("pw_core_file_test"), path = dir + "/a.bin";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/a.bin";
   ASSERT_TRUE(pw::core::WriteFileAtomic(path, "old contents").ok());
   const std::string zeros(3, '\0');
   ASSERT_TRUE(pw::core::WriteFileAtomic(path, {"new", zeros, "tail"}).ok());
@@ -138,7 +189,8 @@ TEST(File, AtomicWriteReplacesWholeAndReadsBack) {
 }
 
 TEST(File, FailedWriteKeepsTheOldFileAndNamesIt) {
-  const std::string dir = FreshDir("pw_core_file_test2");
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path();
   // A directory where the file should go: the rename must fail, the temporary must go, and the
   // directory must stay.
   const std::string target = dir + "/target";
@@ -165,3 +217,121 @@ TEST(File, FullDiskIsAnErrorNotAPartialFile) {
   EXPECT_NE(s.error().message.find("/dev/full: write failed"), std::string::npos)
       << s.error().message;
 }
+
+namespace pw::core {
+namespace {
+
+// Bytes with a position-dependent pattern, so that a misplaced or lost block shows.
+std::string Pattern(size_t n, unsigned seed) {
+  std::string s(n, '\0');
+  for (size_t i = 0; i < n; ++i) s[i] = char((i * 131 + seed) % 251);
+  return s;
+}
+
+TEST(AtomicFileWriter, StreamsRewritesAndCommitsWhole) {
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/big.bin";
+  ASSERT_TRUE(WriteFileAtomic(path, "old").ok());
+  // Small appends stay in the buffer, a block larger than the buffer goes straight through,
+  // and the rewrites land in both the flushed and the still-buffered part.
+  const std::string a = Pattern(1000, 1), big = Pattern(700000, 2), c = Pattern(5000, 3);
+  std::string expect = a + big + c;
+  {
+    AtomicFileWriter w;
+    ASSERT_TRUE(w.Open(path).ok());
+    EXPECT_EQ(w.temp_path(), path + ".tmp");
+    ASSERT_TRUE(w.Write(a).ok());
+    ASSERT_TRUE(w.Write(big).ok());
+    ASSERT_TRUE(w.Write(c).ok());
+    EXPECT_EQ(w.size(), expect.size());
+    ASSERT_TRUE(w.WriteAt(0, "HEAD", 4).ok());
+    ASSERT_TRUE(w.WriteAt(expect.size() - 4, "TAIL", 4).ok());
+    expect.replace(0, 4, "HEAD");
+    expect.replace(expect.size() - 4, 4, "TAIL");
+    std::string back(8, '\0');
+    ASSERT_TRUE(w.ReadAt(expect.size() - 8, back.data(), back.size()).ok());
+    EXPECT_EQ(back, expect.substr(expect.size() - 8));
+    // Until the commit, readers of `path` see the old file.
+    EXPECT_EQ(*ReadWholeFile(path), "old");
+    EXPECT_TRUE(std::filesystem::exists(path + ".tmp"));
+    ASSERT_TRUE(w.Commit().ok());
+    EXPECT_FALSE(w.is_open());
+    EXPECT_FALSE(w.Write("x", 1).ok());
+  }
+  auto got = ReadWholeFile(path);
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->size(), expect.size());
+  EXPECT_TRUE(*got == expect);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+TEST(AtomicFileWriter, WithoutCommitTheOldFileStaysAndTheTemporaryGoes) {
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/a.txt";
+  ASSERT_TRUE(WriteFileAtomic(path, "old").ok());
+  {
+    AtomicFileWriter w;
+    ASSERT_TRUE(w.Open(path).ok());
+    ASSERT_TRUE(w.Write(Pattern(600000, 4)).ok());
+    // Rewrites and reads stay inside what was written.
+    auto past = w.WriteAt(599999, "ab", 2);
+    ASSERT_FALSE(past.ok());
+    EXPECT_NE(past.error().message.find(path + ".tmp: offset 599999"), std::string::npos)
+        << past.error().message;
+    char b[4];
+    EXPECT_FALSE(w.ReadAt(600000, b, 1).ok());
+  }
+  EXPECT_EQ(*ReadWholeFile(path), "old");
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  // A missing directory: the open fails and names the temporary.
+  AtomicFileWriter m;
+  auto s = m.Open(dir + "/missing/x.bin");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("missing/x.bin.tmp: cannot create: "), std::string::npos)
+      << s.error().message;
+}
+
+TEST(AtomicFileWriter, FailedRenameNamesTheFileAndRemovesTheTemporary) {
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), target = dir + "/target";
+  std::filesystem::create_directories(target + "/inside");
+  AtomicFileWriter w;
+  ASSERT_TRUE(w.Open(target).ok());
+  ASSERT_TRUE(w.Write("data", 4).ok());
+  auto s = w.Commit();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find(target + ": cannot rename the temporary file into place"),
+            std::string::npos)
+      << s.error().message;
+  EXPECT_FALSE(std::filesystem::exists(target + ".tmp"));
+  EXPECT_TRUE(std::filesystem::is_directory(target + "/inside"));
+}
+
+TEST(AtomicFileWriter, FullDiskIsAnErrorNotAPartialFile) {
+  // The temporary is a link to /dev/full: the open succeeds and every write fails with ENOSPC,
+  // as on a full disk.
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const pw::test::TempDir tmp;
+  const std::string dir = tmp.path(), path = dir + "/full.bin";
+  for (size_t n : {size_t(10), size_t(1) << 20}) {  // buffered until Commit / written at once
+    std::filesystem::remove(path + ".tmp");
+    std::filesystem::create_symlink("/dev/full", path + ".tmp");
+    Status s;
+    {
+      AtomicFileWriter w;
+      ASSERT_TRUE(w.Open(path).ok());
+      s = w.Write(Pattern(n, 5));
+      if (s.ok()) s = w.Commit();
+    }
+    ASSERT_FALSE(s.ok()) << n;
+    EXPECT_NE(s.error().message.find(path + ".tmp: offset 0: write failed: "), std::string::npos)
+        << s.error().message;
+    EXPECT_EQ(s.error().message.find('\n'), std::string::npos);
+    EXPECT_FALSE(std::filesystem::exists(path));
+    EXPECT_FALSE(std::filesystem::is_symlink(path + ".tmp"));
+    EXPECT_TRUE(std::filesystem::exists("/dev/full"));
+  }
+}
+
+}  // namespace
+}  // namespace pw::core
