@@ -4,7 +4,7 @@ if(NOT DEFINED CMAKE_BUILD_TYPE AND NOT DEFINED CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type")
 endif()
 # C is enabled because PCL's VTK dependency asks for MPI::MPI_C.
-project(pointwall VERSION 0.4.0 LANGUAGES C CXX)
+project(pointwall VERSION 0.5.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -16,6 +16,8 @@ tests/bench/planes_bench.sh
 tests/bench/mesh_color_bench.sh
 tests/bench/soi_capture_bench.sh
 tests/bench/soi_bench.sh
+# The cut cache against an on-demand LRU (docs/benchmarks-soi-prefetch.md; builds its captures).
+tests/bench/soi_prefetch_bench.sh
 
 # Reading/writing throughput of the scan formats, and the draw backends (printed; copy the medians
 # into docs/benchmarks.md together with the date and the machine).

@@ -37,7 +37,8 @@ SAN_TESTS=(core_test io_ply_test io_rtpi_test io_las_test io_pcd_test io_text_te
            e57_test io_laz_test io_ptx_test net_messages_test net_transport_test wall_geometry_test
            wall_config_test octree_test octree_spacing_test visibility_test cache_test image_test
            raster_test io_mesh_test io_pcd_writer_test io_vtk_test soi_camera_test soi_file_test
-           viewer_camera_path_test octree_prefix_test export_copc_test render_cpu_raster_test)
+           viewer_camera_path_test octree_prefix_test export_copc_test render_cpu_raster_test
+           soi_reconstruct_test)
 echo "== unit tests under ASan+UBSan"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPW_SANITIZE=address,undefined >/dev/null
 cmake --build build/asan -j "$JOBS" --target "${SAN_TESTS[@]}"
