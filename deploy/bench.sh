@@ -9,11 +9,13 @@ cmake --build build -j "${PW_JOBS:-$(nproc)}"
 tests/bench/octree_bench.sh
 tests/bench/acquisition_bench.sh
 # Areas with a page of their own: LAZ decoding (docs/benchmarks-laz.md), the hybrid plane layer
-# (docs/benchmarks-planes.md), mesh colouring (docs/benchmarks-mesh-color.md), the Sea of Images
+# (docs/benchmarks-planes.md), mesh colouring (docs/benchmarks-mesh-color.md and, at 279k
+# triangles, docs/benchmarks-mesh-color-time.md), the Sea of Images
 # capture (docs/benchmarks-soi-capture.md) and image tree (docs/benchmarks-soi.md).
 tests/bench/laz_bench.sh
 tests/bench/planes_bench.sh
 tests/bench/mesh_color_bench.sh
+tests/bench/mesh_color_time_bench.sh
 tests/bench/soi_capture_bench.sh
 tests/bench/soi_bench.sh
 

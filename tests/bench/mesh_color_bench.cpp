@@ -459,6 +459,7 @@ int main(int argc, char** argv) {
       const uint64_t n = s.position.size();
       const uint64_t d = n > target ? n - target : target - n;
       if (d < best_d) best_d = d, best = r;
+      if (n > target) break;  // counts grow with R: a finer R is only farther (and huge)
     }
     return best;
   };
