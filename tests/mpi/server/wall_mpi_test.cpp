@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -522,7 +523,15 @@ TEST_F(WallMpi, CurveWallWithSplitKeys) {
   EXPECT_EQ(good.Wait(120), 0) << good.Output() << server->Output();
   EXPECT_NE(good.Output().find("\"frames_answered\": 5"), std::string::npos) << good.Output();
   ASSERT_EQ(server->Wait(60), 0) << server->Output();
-  EXPECT_NE(server->Output().find("\"frames\":5"), std::string::npos) << server->Output();
+  // A paced client resends a view whose statistics are late (--stats-timeout, 2 s: a loaded
+  // machine's first CURVE frame can take that long); the wall renders every view it receives.
+  const std::string out = good.Output();
+  const size_t at = out.find("\"resends\": ");
+  ASSERT_NE(at, std::string::npos) << out;
+  const int resends = std::atoi(out.c_str() + at + 12);
+  EXPECT_NE(server->Output().find("\"frames\":" + std::to_string(5 + resends)), std::string::npos)
+      << resends << " resends\n"
+      << server->Output();
 }
 
 // pw-client --interactive stamps each view's send time; the wall echoes it, and the client
