@@ -31,10 +31,10 @@ for line in sys.stdin:
     if len(c) >= 6 and c[0] in ("vertices only (baseline)", "adaptive K = 1"):
         rows[c[0]] = float(c[5])
 base, up = rows["vertices only (baseline)"], rows["adaptive K = 1"]
-print(f"- adaptive K = 1: {up / 1000:.3f} s CPU per view (target <= 0.5 s): "
-      f"{\"met\" if up <= 500 else \"missed\"}")
-print(f"- upsampling costs {up / base:.2f}x the vertices-only run of the same process "
-      f"(target <= 2x): {\"met\" if up <= 2 * base else \"missed\"}")
+met1 = "met" if up <= 500 else "missed"
+met2 = "met" if up <= 2 * base else "missed"
+print(f"- adaptive K = 1: {up / 1000:.3f} s CPU per view (target <= 0.5 s): {met1}")
+print(f"- upsampling costs {up / base:.2f}x the vertices-only run of the same process (target <= 2x): {met2}")
 ')
 {
   echo "# Mesh colouring time at scale"
