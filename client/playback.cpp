@@ -182,6 +182,31 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
                      {"mean", double(acc[0]) / double(acc_n)},
                      {"mean_foreground", acc[1] / double(acc_n)},
                      {"mean_surface", acc[2] / double(acc_n)}};
+  // Sea of Images walls (pw-server --wall --soi): the cut's quality ratio over the frames, and
+  // the cache figures of the last answered frame (fetches and mismatched tiles count from the
+  // start).
+  double ratio_sum = 0;
+  uint64_t soi_n = 0;
+  const net::SoiStats* last_soi = nullptr;
+  for (const FrameRecord& f : r.frames)
+    if (f.answered && f.stats.soi.measured()) {
+      ratio_sum += f.stats.soi.quality_ratio;
+      ++soi_n;
+      last_soi = &f.stats.soi;
+    }
+  if (soi_n)
+    j["soi"] = {{"frames", soi_n},
+                {"mean_quality_ratio", ratio_sum / double(soi_n)},
+                {"fetched", last_soi->fetched},
+                {"cache_bytes", last_soi->cache_bytes},
+                {"source_mismatches", last_soi->source_mismatches}};
+  auto soi_json = [](const net::SoiStats& s) {
+    return nlohmann::json{{"quality_ratio", s.quality_ratio},
+                          {"cut_nodes", s.cut_nodes},
+                          {"cache_bytes", s.cache_bytes},
+                          {"fetched", s.fetched},
+                          {"source_mismatches", s.source_mismatches}};
+  };
   auto accuracy_json = [](const net::AccuracyStats& a) {
     return nlohmann::json{{"all", a.all}, {"foreground", a.foreground}, {"surface", a.surface}};
   };
@@ -198,6 +223,7 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
         fj["points_drawn"] = f.stats.points_drawn;
         fj["coherence_violations"] = f.stats.coherence_violations;
         if (f.stats.accuracy.measured()) fj["accuracy"] = accuracy_json(f.stats.accuracy);
+        if (f.stats.soi.measured()) fj["soi"] = soi_json(f.stats.soi);
         nlohmann::json tiles = nlohmann::json::array();
         for (const auto& t : f.stats.tiles) {
           nlohmann::json tj{{"rank", t.rank},         {"ok", t.ok == 1},
@@ -220,7 +246,8 @@ std::string SummaryJson(const PlaybackResult& r, bool with_frames) {
 std::string FramesCsv(const PlaybackResult& r) {
   std::string s =
       "seq,send_s,answered,frame,wall_ms,slowest_tile_ms,slowest_rank,latency_ms,points_drawn,"
-      "coherence_violations,dropped_messages,accuracy,accuracy_foreground,accuracy_surface\n";
+      "coherence_violations,dropped_messages,accuracy,accuracy_foreground,accuracy_surface,"
+      "soi_quality_ratio,soi_cut_nodes,soi_cache_bytes,soi_fetched,soi_source_mismatches\n";
   for (const FrameRecord& f : r.frames) {
     s += std::to_string(f.seq) + "," + core::FormatNumber(f.send_s) + "," +
          (f.answered ? "1" : "0") + ",";
@@ -234,9 +261,16 @@ std::string FramesCsv(const PlaybackResult& r) {
            (f.stats.accuracy.measured() ? core::FormatNumber(f.stats.accuracy.all) + "," +
                                               core::FormatNumber(f.stats.accuracy.foreground) +
                                               "," + core::FormatNumber(f.stats.accuracy.surface)
-                                        : std::string(",,"));
+                                        : std::string(",,")) +
+           "," +
+           (f.stats.soi.measured() ? core::FormatNumber(f.stats.soi.quality_ratio) + "," +
+                                         std::to_string(f.stats.soi.cut_nodes) + "," +
+                                         std::to_string(f.stats.soi.cache_bytes) + "," +
+                                         std::to_string(f.stats.soi.fetched) + "," +
+                                         std::to_string(f.stats.soi.source_mismatches)
+                                   : std::string(",,,,"));
     else
-      s += ",,,,,,,,,,";
+      s += ",,,,,,,,,,,,,,,";
     s += "\n";
   }
   return s;

@@ -25,4 +25,4 @@ pw_add_test(wall_soi_test SOURCES wall_soi_test.cpp
             TIMEOUT 300)
 target_include_directories(wall_soi_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/soi)
 target_compile_definitions(wall_soi_test PRIVATE PW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
-add_dependencies(wall_soi_test pw-server)
+add_dependencies(wall_soi_test pw-server pw-client)

@@ -7,6 +7,7 @@
 // exactly, and the cache figures too.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -277,6 +278,83 @@ TEST(WallSoi, ATileWithOtherImagesIsCounted) {
     EXPECT_EQ(stats[i].soi.source_mismatches, i) << "view " << i;
     EXPECT_EQ(stats[i].coherence_violations, i) << "view " << i;
   }
+}
+
+// pw-client records what the SOI wall reports: per frame the quality ratio and cache figures in
+// --stats-json and --stats-csv, and their summary.
+TEST(WallSoi, TheClientRecordsTheSoiStatistics) {
+  for (const char* b : {"pw-server", "pw-client"})
+    ASSERT_TRUE(fs::exists(Bin(b))) << Bin(b) << " is not built";
+  const Built& built = Soi();
+  ASSERT_TRUE(built.error.empty()) << built.error;
+  const fs::path dir = built.dir / "client";
+  fs::create_directories(dir);
+  const std::string cfg = (dir / "wall.toml").string();
+  std::ofstream(cfg) << "[wall]\ncolumns = 2\nrows = 1\ntile_width = 32\ntile_height = 24\n"
+                        "[[tile]]\nrank = 0\ncolumn = 0\nrow = 0\n"
+                        "[[tile]]\nrank = 1\ncolumn = 1\nrow = 0\n";
+  const std::string path_file = (dir / "walk.path").string();
+  ASSERT_TRUE(viewer::WriteCameraPath(path_file, Path()).ok());
+  const int vp = test::UnusedLoopbackPort(), sp = test::UnusedLoopbackPort();
+  ASSERT_GT(vp, 0);
+  ASSERT_GT(sp, 0);
+  ASSERT_NE(vp, sp);
+  const std::string ve = "tcp://127.0.0.1:" + std::to_string(vp);
+  const std::string se = "tcp://127.0.0.1:" + std::to_string(sp);
+  std::vector<std::string> a = Mpirun(2);
+  for (const std::string& s :
+       {Bin("pw-server"), std::string("--wall"), cfg, std::string("--soi"), built.soi,
+        std::string("--cache-mb"), std::string("1"), std::string("--present"),
+        std::string("offscreen"), std::string("--view-endpoint"), ve,
+        std::string("--stats-endpoint"), se})
+    a.push_back(s);
+  Child server(a, (dir / "server.log").string());
+  const std::string json = (dir / "stats.json").string(), csv = (dir / "stats.csv").string();
+  Child client({Bin("pw-client"), "--view-endpoint", ve, "--stats-endpoint", se, "--path",
+                path_file, "--paced", "--frames", "3", "--quit", "--stats-timeout", "60",
+                "--connect-timeout", "90", "--stats-json", json, "--stats-csv", csv},
+               (dir / "client.log").string());
+  ASSERT_EQ(client.Wait(180), 0) << client.Output() << server.Output();
+  ASSERT_EQ(server.Wait(60), 0) << server.Output();
+
+  std::ifstream jf(json);
+  const nlohmann::json j = nlohmann::json::parse(jf, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << json;
+  ASSERT_TRUE(j.contains("soi")) << j.dump(1);
+  EXPECT_EQ(j["soi"]["frames"].get<int>(), 3);
+  EXPECT_GE(j["soi"]["mean_quality_ratio"].get<double>(), 1.0);
+  EXPECT_GT(j["soi"]["cache_bytes"].get<uint64_t>(), 0u);
+  EXPECT_GT(j["soi"]["fetched"].get<uint64_t>(), 0u);
+  EXPECT_EQ(j["soi"]["source_mismatches"].get<uint64_t>(), 0u);
+  ASSERT_EQ(j["frames"].size(), 3u);
+  for (const auto& f : j["frames"]) {
+    ASSERT_TRUE(f.contains("soi")) << f.dump();
+    EXPECT_GE(f["soi"]["quality_ratio"].get<double>(), 1.0);
+    EXPECT_GT(f["soi"]["cut_nodes"].get<uint64_t>(), 0u);
+  }
+
+  std::ifstream cf(csv);
+  std::string header, line;
+  ASSERT_TRUE(std::getline(cf, header));
+  EXPECT_NE(header.find(",soi_quality_ratio,soi_cut_nodes,soi_cache_bytes,soi_fetched,"
+                        "soi_source_mismatches"),
+            std::string::npos)
+      << header;
+  const auto count = [](const std::string& s) { return std::count(s.begin(), s.end(), ','); };
+  int rows = 0;
+  while (std::getline(cf, line)) {
+    ++rows;
+    EXPECT_EQ(count(line), count(header)) << line;
+    // The last five fields: ratio >= 1, then the cut, bytes, fetches and 0 mismatches.
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), size_t(count(header)) + 1) << line;
+    EXPECT_GE(std::atof(f[f.size() - 5].c_str()), 1.0) << line;
+    EXPECT_GT(std::atoll(f[f.size() - 4].c_str()), 0) << line;
+    EXPECT_EQ(f.back(), "0") << line;
+  }
+  EXPECT_EQ(rows, 3);
 }
 
 // Each rank's renderer, without MPI: tiles placed on the canvas (bezel gaps included) equal the
